@@ -105,6 +105,78 @@ def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
     return float(result.q_overall)
 
 
+#: Candidates of sim_lookahead: these policies' pushes and the best finger_clearance ones.
+SIM_LOOKAHEAD_POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
+                          'cluster_diffusion')
+SIM_LOOKAHEAD_TOP = 5
+#: Friction coefficients the forward model tries (the heap prior is U(0.4, 0.8), unknown
+#: to the planner); a candidate's score is its mean predicted Q_o* over them.
+SIM_LOOKAHEAD_FRICTIONS = (0.45, 0.6, 0.75)
+
+_MODEL = None
+
+
+def push_model():
+    """This process's forward model (one pybullet DIRECT client, made on first use)."""
+    global _MODEL
+    if _MODEL is None:
+        from yumi_driver_sim.lookahead import PushModel
+        _MODEL = PushModel()
+    return _MODEL
+
+
+def lookahead_candidates(context, rng, pp, policies, top: int) -> list:
+    """Distinct collision-free PushPlans: the ``top`` best finger_clearance, then ``policies``."""
+    from push_planner.clearance import clearance_table
+    cfg = context.config
+    directions = pp.unit_directions(cfg.n_directions)
+    half = context.scene.bin.half_extents
+    room = clearance_table(context.footprints, half, directions)
+    travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
+                     0.0, None)
+    scores = clearance_scores(context.footprints, half, directions, travel).ravel()
+    n, m = travel.shape
+    lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
+    cands = pp.candidate_pushes(context, np.repeat(np.arange(n), m),
+                                np.tile(directions, (n, 1)), lengths)
+    plans = []
+    for index in np.lexsort((np.arange(len(scores)), -np.round(scores, 9))):
+        if len(plans) >= top:
+            break
+        if isinstance(pp.first_collision_free(context, cands, np.array([index])), int):
+            plans.append(pp.plan_from_candidate(context, cands, int(index), 'candidate', 0.0))
+    for name in policies:
+        found = pp.POLICIES[name](context, rng)
+        if isinstance(found, pp.PushPlan):
+            plans.append(found)
+    distinct = []
+    for plan in plans:
+        if not any(np.allclose(plan.start, o.start, atol=1e-6)
+                   and np.allclose(plan.end, o.end, atol=1e-6) for o in distinct):
+            distinct.append(plan)
+    return distinct
+
+
+def simulated_quality(scene, transforms, key: int = 0) -> float:
+    """Q_o* of ``scene`` after the predicted rigid ``transforms`` (n, 4, 4).
+
+    Every call uses the same seed (common random numbers), so candidates differ only by
+    the geometry they predict. Objects with a mesh keep it; others are footprint prisms.
+    """
+    from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
+    from grasp_quality.scene import MeshObject
+    from yumi_driver_sim.lookahead import moved_meshes
+    items = []
+    for obj, mesh in zip(scene.objects, moved_meshes(scene, transforms)):
+        volume = abs(float(mesh.volume))
+        items.append(MeshObject(mesh=mesh, pose=np.eye(4),
+                                mass=float(np.clip(DENSITY * volume, *MASS_RANGE)),
+                                object_id=obj.id))
+    params = QualityParams(grasps_per_object=LOOKAHEAD_GRASPS, num_samples=LOOKAHEAD_SAMPLES)
+    result = evaluate_mesh_scene(items, scene.bin.size, params, np.random.default_rng(key))
+    return float(result.q_overall)
+
+
 def _register() -> None:
     from push_planner import policies as pp
     from push_planner.clearance import clearance_table
@@ -124,14 +196,14 @@ def _register() -> None:
         n, m = travel.shape
         rows = np.repeat(np.arange(n), m)
         lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
-        candidates = pp._candidates(context, rows, np.tile(directions, (n, 1)), lengths)
+        candidates = pp.candidate_pushes(context, rows, np.tile(directions, (n, 1)), lengths)
         flat = scores.ravel()
         order = np.lexsort((np.arange(len(flat)), -np.round(travel.ravel(), 6),
                             -np.round(flat, 9)))
-        found = pp._first_free(context, candidates, order)
+        found = pp.first_collision_free(context, candidates, order)
         if isinstance(found, str):
             return pp.PlanFailure(f'finger_clearance: {found}', 'finger_clearance')
-        return pp._plan(context, candidates, found, 'finger_clearance', flat[found])
+        return pp.plan_from_candidate(context, candidates, found, 'finger_clearance', flat[found])
 
     @pp.register_policy('quality_lookahead')
     def quality_lookahead(context, rng):
@@ -155,13 +227,14 @@ def _register() -> None:
         n, m = travel.shape
         rows = np.repeat(np.arange(n), m)
         lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
-        cands = pp._candidates(context, rows, np.tile(directions, (n, 1)), lengths)
+        cands = pp.candidate_pushes(context, rows, np.tile(directions, (n, 1)), lengths)
         plans = []
         for index in np.lexsort((np.arange(len(scores)), -np.round(scores, 9))):
             if len(plans) >= LOOKAHEAD_TOP:
                 break
-            if isinstance(pp._first_free(context, cands, np.array([index])), int):
-                plans.append(pp._plan(context, cands, int(index), 'quality_lookahead', 0.0))
+            if isinstance(pp.first_collision_free(context, cands, np.array([index])), int):
+                plans.append(pp.plan_from_candidate(context, cands, int(index),
+                                                    'quality_lookahead', 0.0))
         for name in LOOKAHEAD_POLICIES:
             found = pp.POLICIES[name](context, rng)
             if isinstance(found, pp.PushPlan):
@@ -181,6 +254,34 @@ def _register() -> None:
                 best, best_q = plan, q
         return pp.PushPlan(start=best.start, end=best.end, object_id=best.object_id,
                            policy='quality_lookahead', score=best_q)
+
+    @pp.register_policy('sim_lookahead')
+    def sim_lookahead(context, rng):
+        """Simulate every candidate push in a forward model; keep the best predicted Q_o*.
+
+        Candidates: the pushes of SIM_LOOKAHEAD_POLICIES and the SIM_LOOKAHEAD_TOP best
+        finger_clearance pushes. Prediction: ``yumi_driver_sim.lookahead.PushModel``
+        (nominal friction, a box pusher), then grasp_quality on the moved meshes.
+        """
+        scene, cfg = context.scene, context.config
+        plans = lookahead_candidates(context, rng, pp, SIM_LOOKAHEAD_POLICIES,
+                                     SIM_LOOKAHEAD_TOP)
+        if not plans:
+            return pp.PlanFailure('sim_lookahead: no collision-free candidate push',
+                                  'sim_lookahead')
+        model = push_model()
+        try:
+            model.load(scene, cfg.pusher)
+        except ValueError as err:
+            return pp.PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
+        best, best_q = None, -1.0
+        for plan in plans:
+            q = float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
+                               for mu in SIM_LOOKAHEAD_FRICTIONS]))
+            if q > best_q + 1e-12:
+                best, best_q = plan, q
+        return pp.PushPlan(start=best.start, end=best.end, object_id=best.object_id,
+                           policy='sim_lookahead', score=best_q)
 
 
 _register()
