@@ -111,6 +111,36 @@ def test_robust_regression_recovers_additive_policy_effects():
     assert coefs['boundary_shear']['p'] == pytest.approx(2 * sps.norm.sf(abs(z)), rel=1e-6)
 
 
+def test_robust_regression_equals_statsmodels_rlm_with_heap_dummies():
+    # The within-heap computation must give statsmodels' numbers on zero-inflated gains
+    # (half the rows exactly 0, as pushes that change no grasp), unsorted heap ids.
+    import statsmodels.api as sm
+    import statsmodels.formula.api as smf
+    import warnings
+    rng = np.random.default_rng(3)
+    rows = []
+    for h in rng.permutation(60):
+        base = rng.normal(0, 0.1)
+        for j, p in enumerate(POLICIES):
+            gain = 0.0 if rng.random() < 0.5 else base + 0.05 * j + rng.normal(0, 0.15)
+            rows.append({**{m: 0.0 for m in analysis.METRICS}, 'heap_id': int(h) * 7,
+                         'policy': p, 'overall_gain': gain})
+    df = pd.DataFrame(rows)
+    ours = analysis.robust_regression(df, 'overall_gain')
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore')
+        fit = smf.rlm("overall_gain ~ C(policy, Treatment('quasi_random')) + C(heap_id)",
+                      data=df, M=sm.robust.norms.HuberT()).fit(
+                          scale_est=sm.robust.scale.HuberScale())
+    assert ours['scale'] == pytest.approx(fit.scale, rel=1e-8)
+    for p in POLICIES[1:]:
+        name = f"C(policy, Treatment('quasi_random'))[T.{p}]"
+        got = ours['coefficients'][p]
+        assert got['coef'] == pytest.approx(fit.params[name], rel=1e-7, abs=1e-10)
+        assert got['se'] == pytest.approx(fit.bse[name], rel=1e-7)
+        assert got['p'] == pytest.approx(fit.pvalues[name], rel=1e-6)
+
+
 def test_robust_regression_needs_the_baseline():
     df = table_frame()
     with pytest.raises(ValueError, match='baseline policy'):

@@ -10,8 +10,9 @@ Input is the rollout table (one row per heap x policy, see ``rollout.ROLLOUT_COL
 - **Repeated-measures ANOVA** per metric: one within-subject factor (policy), the heap as
   subject (statsmodels ``AnovaRM``). Only heaps that have a row for every policy enter
   (AnovaRM needs a balanced design); their number is reported.
-- **Robust regression** per metric with heap fixed effects (statsmodels ``RLM``, Huber's
-  T norm, Huber's proposal 2 scale; the default MAD scale is 0 on zero-inflated gains):
+- **Robust regression** per metric with heap fixed effects (statsmodels ``RLM``'s
+  estimator, Huber's T norm, Huber's proposal 2 scale; the default MAD scale is 0 on
+  zero-inflated gains), computed by within-heap demeaning (:func:`huber_fixed_effects`):
   ``metric ~ C(policy, Treatment('quasi_random')) + C(heap_id)``.
   The policy coefficients are each policy's mean difference from the baseline controlling
   for the heap; their p-values are the two-sided normal-approximation (z) p-values that
@@ -157,8 +158,128 @@ def rm_anova(rollouts: pd.DataFrame, metric: str) -> dict:
     return out
 
 
+#: Huber's T tuning constant and Huber's proposal 2 settings (statsmodels' defaults).
+HUBER_T, HUBER_SCALE_D, HUBER_SCALE_TOL, HUBER_SCALE_MAXITER = 1.345, 2.5, 1e-8, 30
+#: IRLS stopping rule of statsmodels' RLM.fit (conv='dev').
+IRLS_TOL, IRLS_MAXITER = 1e-8, 50
+
+
+def _mad(x: np.ndarray) -> float:
+    from scipy.stats import norm
+    return float(np.median(np.abs(x - np.median(x))) / norm.ppf(0.75))
+
+
+def _huber_scale(resid: np.ndarray, df_resid: float) -> float:
+    """Huber's proposal 2 scale (statsmodels ``HuberScale()(df_resid, nobs, resid)``)."""
+    from scipy.stats import norm
+    d, n = HUBER_SCALE_D, len(resid)
+    h = df_resid / n * (d ** 2 + (1 - d ** 2) * norm.cdf(d) - 0.5
+                        - d / math.sqrt(2 * math.pi) * math.exp(-0.5 * d ** 2))
+    history = [np.inf, _mad(resid)]
+    while abs(history[-2] - history[-1]) > HUBER_SCALE_TOL and len(history) - 1 < \
+            HUBER_SCALE_MAXITER:
+        s = history[-1]
+        with np.errstate(divide='ignore', invalid='ignore'):
+            inside = np.abs(resid / s) < d
+            chi = np.where(inside, (resid / s) ** 2 / 2, d ** 2 / 2)
+        history.append(math.sqrt(np.sum(chi) / (n * h) * s ** 2))
+    return float(history[-1])
+
+
+def _within(values: np.ndarray, groups: np.ndarray, weights: np.ndarray, n_groups: int):
+    """Weighted group means of ``values`` (n,) or (n, k), broadcast back to rows."""
+    total = np.bincount(groups, weights, n_groups)
+    if values.ndim == 1:
+        return (np.bincount(groups, weights * values, n_groups) / total)[groups]
+    cols = [np.bincount(groups, weights * values[:, j], n_groups) / total
+            for j in range(values.shape[1])]
+    return np.column_stack(cols)[groups] if cols else values[:, :0]
+
+
+def huber_fixed_effects(y, treatment, groups) -> dict:
+    """Huber-T IRLS of ``y ~ treatment dummies + group fixed effects``, like statsmodels.
+
+    The same estimator as ``smf.rlm('y ~ C(treatment) + C(group)', M=HuberT()).fit(
+    scale_est=HuberScale())`` (IRLS from OLS, deviance convergence, H1 covariance),
+    computed without the (n, groups) dummy matrix: every weighted least-squares step
+    removes the fixed effects by weighted within-group demeaning (Frisch-Waugh-Lovell),
+    and the treatment block of (X'X)^-1 is the inverse of the unweighted within design's
+    cross product. A 1,000-heap, 6-policy study takes well under a second instead of
+    minutes of dense pseudo-inverses.
+
+    Parameters
+    ----------
+    y : (n,) float
+    treatment : (n, k) float
+        Treatment dummy columns (baseline omitted).
+    groups : (n,) int
+        Group index 0 .. G-1 of each row.
+
+    Returns
+    -------
+    dict
+        ``params``, ``bse``, ``z``, ``p`` ((k,) arrays), ``scale``, ``iterations``.
+    """
+    from scipy.stats import norm
+    y = np.asarray(y, dtype=np.float64)
+    x = np.asarray(treatment, dtype=np.float64).reshape(len(y), -1)
+    groups = np.asarray(groups, dtype=np.int64)
+    n, k = x.shape
+    n_groups = int(groups.max()) + 1
+    p = k + n_groups                      # intercept + (G - 1) group dummies + k treatments
+    df_resid = n - p
+
+    def wls(weights):
+        yt = y - _within(y, groups, weights, n_groups)
+        xt = x - _within(x, groups, weights, n_groups)
+        root = np.sqrt(weights)
+        beta = np.linalg.lstsq(xt * root[:, None], yt * root, rcond=None)[0]
+        alpha = _within(y - x @ beta, groups, weights, n_groups)
+        return beta, y - x @ beta - alpha
+
+    def rho(z):
+        a = np.abs(z)
+        return np.where(a <= HUBER_T, 0.5 * z ** 2, HUBER_T * a - 0.5 * HUBER_T ** 2)
+
+    beta, resid = wls(np.ones(n))
+    scale = _huber_scale(resid, df_resid)
+    deviance = [np.inf, float(np.sum(rho(resid / scale)))] if scale > 0 else [np.inf, 0.0]
+    iterations = 1
+    while scale > 0:
+        z = resid / scale
+        weights = np.where(np.abs(z) <= HUBER_T, 1.0,
+                           HUBER_T / np.maximum(np.abs(z), 1e-300))
+        beta, resid = wls(weights)
+        scale = _huber_scale(resid, df_resid)
+        deviance.append(float(np.sum(rho(resid / scale))) if scale > 0 else 0.0)
+        iterations += 1
+        if not (abs(deviance[iterations] - deviance[iterations - 1]) > IRLS_TOL
+                and iterations < IRLS_MAXITER):
+            break
+    out = {'params': beta, 'scale': float(scale), 'iterations': iterations}
+    if not scale > 0:
+        nan = np.full(k, np.nan)
+        return {**out, 'bse': nan, 'z': nan, 'p': nan}
+    z = resid / scale
+    psi = np.clip(z, -HUBER_T, HUBER_T)
+    psi_deriv = (np.abs(z) <= HUBER_T).astype(np.float64)
+    m = psi_deriv.mean()
+    kappa = 1 + p / n * psi_deriv.var() / m ** 2           # df_model + 1 = p
+    xt = x - _within(x, groups, np.ones(n), n_groups)
+    normalized = np.linalg.pinv(xt.T @ xt)
+    cov = kappa ** 2 * (np.sum(psi ** 2) * scale ** 2 / df_resid) / m ** 2 * normalized
+    bse = np.sqrt(np.diag(cov))
+    zval = beta / bse
+    return {**out, 'bse': bse, 'z': zval, 'p': 2 * norm.sf(np.abs(zval))}
+
+
 def robust_regression(rollouts: pd.DataFrame, metric: str, baseline: str = BASELINE) -> dict:
     """Huber robust regression of ``metric`` on policy with heap fixed effects.
+
+    The model is statsmodels' ``rlm(metric ~ C(policy, Treatment(baseline)) +
+    C(heap_id), M=HuberT()).fit(scale_est=HuberScale())``, computed by
+    :func:`huber_fixed_effects` (same estimates, standard errors and z p-values; a
+    test checks it against statsmodels).
 
     Returns
     -------
@@ -175,8 +296,6 @@ def robust_regression(rollouts: pd.DataFrame, metric: str, baseline: str = BASEL
     """
     if metric not in METRICS:
         raise ValueError(f'expected metric in {METRICS}, got {metric!r}')
-    import statsmodels.api as sm
-    import statsmodels.formula.api as smf
     df = check_rollouts(rollouts)
     if baseline not in set(df['policy']):
         raise ValueError(f'expected the baseline policy {baseline!r} in the rollouts, '
@@ -188,28 +307,21 @@ def robust_regression(rollouts: pd.DataFrame, metric: str, baseline: str = BASEL
     if df['policy'].nunique() < 2 or len(df) <= df['policy'].nunique() + n_heaps - 1:
         out['note'] = 'undefined: not more rows than parameters'
         return out
-    heap_term = ' + C(heap_id)' if n_heaps > 1 else ''
-    formula = f"{metric} ~ C(policy, Treatment('{baseline}')){heap_term}"
-    with warnings.catch_warnings(), np.errstate(all='ignore'):
-        warnings.simplefilter('ignore')
-        # Huber's proposal 2 scale, not the default MAD: gains are zero-inflated (a push
-        # that changes no grasp gives exactly 0), and with more than half the residuals
-        # at 0 the MAD is 0 and every non-zero gain is down-weighted to nothing.
+    others = sorted(set(df['policy']) - {baseline})
+    treatment = np.column_stack([(df['policy'] == name).to_numpy(float) for name in others])
+    groups = pd.factorize(df['heap_id'], sort=True)[0]
+    with np.errstate(all='ignore'):
         try:
-            fit = smf.rlm(formula, data=df, M=sm.robust.norms.HuberT()).fit(
-                scale_est=sm.robust.scale.HuberScale())
+            fit = huber_fixed_effects(df[metric].to_numpy(float), treatment, groups)
         except (ValueError, np.linalg.LinAlgError) as err:
             out['note'] = f'undefined: robust fit failed ({err})'
             return out
-    prefix = f"C(policy, Treatment('{baseline}'))[T."
-    for name in fit.params.index:
-        if name.startswith(prefix):
-            policy = name[len(prefix):-1]
-            out['coefficients'][policy] = {
-                'coef': _finite_or_none(fit.params[name]), 'se': _finite_or_none(fit.bse[name]),
-                'z': _finite_or_none(fit.tvalues[name]), 'p': _finite_or_none(fit.pvalues[name])}
-    out['scale'] = _finite_or_none(fit.scale)
-    if not np.isfinite(float(fit.scale)) or float(fit.scale) == 0.0:
+    for j, policy in enumerate(others):
+        out['coefficients'][policy] = {
+            'coef': _finite_or_none(fit['params'][j]), 'se': _finite_or_none(fit['bse'][j]),
+            'z': _finite_or_none(fit['z'][j]), 'p': _finite_or_none(fit['p'][j])}
+    out['scale'] = _finite_or_none(fit['scale'])
+    if not np.isfinite(fit['scale']) or fit['scale'] == 0.0:
         out['note'] = 'degenerate: zero residual scale, standard errors undefined'
     return out
 

@@ -1,8 +1,21 @@
 """Policies of the study: push_planner's registry (the five of Section V) and ours.
 
-Importing this module registers the study's own policy, ``finger_clearance``, into
-push_planner's registry with its ``register_policy`` decorator, so ``plan_push`` and
-``push_experiment --policies`` accept it like the five of the paper.
+Importing this module registers the study's own policies, ``finger_clearance``,
+``quality_lookahead`` and ``sim_lookahead``, into push_planner's registry with its
+``register_policy`` decorator, so ``plan_push`` and ``push_experiment --policies``
+accept them like the five of the paper.
+
+``sim_lookahead`` (ours, the one that beats boundary shear; README "Beyond the paper").
+Every policy of Section V bets on a geometric proxy of what a push will do; the proxy
+fails when the target rotates, rolls or drags a neighbour. ``sim_lookahead`` instead
+collects the candidate pushes of all five policies and the best ``finger_clearance``
+pushes, replays each in a pybullet forward model of the planner's scene
+(``yumi_driver_sim.lookahead.PushModel``: a box pusher, nominal masses, and a friction
+the planner cannot know, so it averages over 0.45, 0.6 and 0.75) and keeps the push
+whose predicted scene gets the highest mean Q_o* from grasp_quality (cheaper settings
+than the study's measurement, a fixed seed so candidates differ only by geometry). It
+optimises the objective the study measures, so it can only lose where the model errs.
+Cost: about 1 to 4 s of planning per push on this machine (10 candidates x 3 frictions).
 
 ``finger_clearance`` (ours). Grasps are lost when a neighbour or a wall is closer to an
 object than the gripper needs: parallel-jaw fingers (about 10 mm pads) must fit beside
