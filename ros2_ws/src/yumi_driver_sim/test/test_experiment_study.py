@@ -142,6 +142,20 @@ def test_resume_skips_finished_heaps_and_redoes_missing_ones(serial, tmp_path):
         study(out, '--workers', '1', '--resume', '--no-images', '--push-length', '0.08')
 
 
+def test_analyse_only_rebuilds_the_outputs_and_keeps_the_run_record(serial, tmp_path):
+    out = tmp_path / 'analysed'
+    os.makedirs(out / 'heaps')
+    for name in os.listdir(serial / 'heaps'):
+        (out / 'heaps' / name).write_bytes((serial / 'heaps' / name).read_bytes())
+    record = {'command': 'push_experiment (the run that made the heaps)'}
+    (out / 'config.json').write_text(json.dumps(record))
+    assert study(out, '--analyse-only', '--no-images') == 0
+    assert json.loads((out / 'config.json').read_text()) == record
+    pd.testing.assert_frame_equal(rows(out), rows(serial))
+    pd.testing.assert_frame_equal(pd.read_csv(out / 'summary.csv'),
+                                  pd.read_csv(serial / 'summary.csv'))
+
+
 def test_cloud_input_plans_on_segmented_objects(tmp_path):
     assert study(tmp_path, '--workers', '1', '--input', 'cloud', '--no-images',
                  heaps=1) == 0

@@ -102,11 +102,15 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
         raise ValueError(f'expected --heaps >= 1, got {args.heaps}')
     os.makedirs(args.out, exist_ok=True)
     tasks = runner.heap_tasks(args.heaps, args.seed, args.first)
-    with open(os.path.join(args.out, 'config.json'), 'w') as f:
-        json.dump({'command': ' '.join(['push_experiment'] + sys.argv[1:]),
-                   'heaps': args.heaps, 'seed': args.seed, 'first': args.first,
-                   'config': config.to_dict(), 'config_digest': config.digest(),
-                   'source': source_version()}, f, indent=2)
+    if not args.analyse_only:
+        # The study's provenance: --analyse-only keeps the record of the run that made the
+        # heaps. The git status is read before config.json (maybe tracked) is rewritten.
+        source = source_version()
+        with open(os.path.join(args.out, 'config.json'), 'w') as f:
+            json.dump({'command': ' '.join(['push_experiment'] + sys.argv[1:]),
+                       'heaps': args.heaps, 'seed': args.seed, 'first': args.first,
+                       'config': config.to_dict(), 'config_digest': config.digest(),
+                       'source': source}, f, indent=2)
     start = time.perf_counter()
     if args.analyse_only:
         results = [runner.read_heap_result(args.out, t, config.digest()) for t in tasks]
