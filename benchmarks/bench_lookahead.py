@@ -1,0 +1,97 @@
+"""Planning time of sim_lookahead against boundary shear, and where its time goes.
+
+Scenarios come from Algorithm 1 (``push_experiment``'s dataset, master seed 0, heaps
+0..N-1, ground-truth state). For each, the same process plans with ``boundary_shear``
+(the baseline) and ``sim_lookahead``, then replays sim_lookahead's stages by hand:
+candidate generation (the five policies and the best finger_clearance pushes), the
+forward model's world build, one prediction per candidate and friction, and one
+grasp-quality evaluation per prediction. Prints medians per heap and, as its last
+line, a JSON object with ``median_ms_sim_lookahead``, ``median_ms_boundary_shear`` and
+``ratio``.
+
+    python benchmarks/bench_lookahead.py [--heaps N]
+"""
+
+import argparse
+import json
+import time
+
+import numpy as np
+
+
+def median(values) -> float:
+    return float(np.median(values)) if len(values) else float('nan')
+
+
+def main() -> None:
+    from push_planner import policies as pp
+    from push_planner.policies import plan_push, PlanContext
+    from yumi_driver_sim.experiment import policies as ours
+    from yumi_driver_sim.experiment import rollout, runner
+    from yumi_driver_sim.experiment.config import StudyConfig
+    from yumi_driver_sim.experiment.dataset import generate_scenario
+
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--heaps', type=int, default=6)
+    args = parser.parse_args()
+    config = StudyConfig(policies=('boundary_shear', 'sim_lookahead'))
+    world = rollout.StudyWorld(config)
+    stats = {k: [] for k in ('boundary_shear', 'sim_lookahead', 'candidates', 'load',
+                             'predict', 'quality', 'n_candidates', 'objects')}
+    try:
+        for task in runner.heap_tasks(args.heaps, 0):
+            scenario, _ = generate_scenario(task.heap_id, task.seed, config, world.cell)
+            if scenario is None:
+                continue
+            world.cell.restore(scenario.state)
+            objects = world.cell.ground_truth(with_touches=False)
+            scene = rollout.scene_from_ground_truth(objects, scenario.state.bin_size)
+            planner = rollout.planner_config(config, 0)
+            for name in ('boundary_shear', 'sim_lookahead'):
+                start = time.perf_counter()
+                plan_push(scene, name, planner, np.random.default_rng(0))
+                stats[name].append(1e3 * (time.perf_counter() - start))
+            start = time.perf_counter()
+            context = PlanContext(scene, planner)
+            plans = ours.lookahead_candidates(context, np.random.default_rng(0), pp,
+                                              ours.SIM_LOOKAHEAD_POLICIES,
+                                              ours.SIM_LOOKAHEAD_TOP)
+            stats['candidates'].append(1e3 * (time.perf_counter() - start))
+            model = ours.push_model()
+            start = time.perf_counter()
+            model.load(scene, planner.pusher)
+            stats['load'].append(1e3 * (time.perf_counter() - start))
+            for plan in plans:
+                for mu in ours.SIM_LOOKAHEAD_FRICTIONS:
+                    start = time.perf_counter()
+                    transforms = model.predict(plan.start, plan.end, mu)
+                    stats['predict'].append(1e3 * (time.perf_counter() - start))
+                    start = time.perf_counter()
+                    ours.simulated_quality(scene, transforms)
+                    stats['quality'].append(1e3 * (time.perf_counter() - start))
+            stats['n_candidates'].append(len(plans))
+            stats['objects'].append(len(scene.objects))
+    finally:
+        world.close()
+    base, look = median(stats['boundary_shear']), median(stats['sim_lookahead'])
+    print(f'{len(stats["objects"])} scenarios, median {median(stats["objects"]):.0f} objects, '
+          f'median {median(stats["n_candidates"]):.0f} candidates x '
+          f'{len(ours.SIM_LOOKAHEAD_FRICTIONS)} frictions')
+    print(f'boundary_shear plan: median {base:.1f} ms')
+    print(f'sim_lookahead plan : median {look:.0f} ms ({look / base:.0f}x boundary_shear)')
+    print(f'  candidates {median(stats["candidates"]):.0f} ms, world build '
+          f'{median(stats["load"]):.0f} ms, one prediction {median(stats["predict"]):.0f} ms, '
+          f'one quality evaluation {median(stats["quality"]):.0f} ms')
+    print(json.dumps({'median_ms_sim_lookahead': round(look, 1),
+                      'median_ms_boundary_shear': round(base, 2),
+                      'ratio': round(look / base, 1),
+                      'median_ms_predict': round(median(stats['predict']), 1),
+                      'median_ms_quality': round(median(stats['quality']), 1),
+                      'median_ms_load': round(median(stats['load']), 1),
+                      'median_ms_candidates': round(median(stats['candidates']), 1),
+                      'median_candidates': median(stats['n_candidates']),
+                      'scenarios': len(stats['objects'])}))
+
+
+if __name__ == '__main__':
+    main()
