@@ -41,3 +41,39 @@ def test_clearing_tallies_add_up_and_pushes_only_when_worth_it():
     summary = clearing.summarize_clearing([base, pushy])
     assert summary['grasp_only']['picks_per_action'] == pytest.approx(
         base['picks'] / base['actions'])
+
+
+def test_predicted_psi_pushes_only_when_the_forward_model_predicts_a_gain():
+    config = StudyConfig(n_objects_range=(3, 3), grasps_per_object=30, quality_samples=16)
+    world = StudyWorld(config)
+    try:
+        result = clearing.clear_heap(world.cell, 3, 'sim_lookahead', {}, config,
+                                     max_actions=4, psi='predicted')
+        with pytest.raises(ValueError, match='psi'):
+            clearing.clear_heap(world.cell, 3, 'sim_lookahead', {}, config, psi='oracle')
+        with pytest.raises(ValueError, match='predicted'):
+            clearing.clear_heap(world.cell, 3, 'boundary_shear', {}, config, psi='predicted')
+    finally:
+        world.close()
+    assert result['policy'] == 'sim_lookahead (predicted Psi_p)'
+    assert result['actions'] == result['grasps'] + result['pushes'] <= 4
+    assert result['picks'] + result['left'] == result['n_objects']
+
+
+def test_predicted_push_value_compares_like_with_like():
+    from push_planner.policies import plan_push
+    from push_planner.scene import BinGeometry, PlannerConfig, Scene, SceneObject
+    import trimesh
+    objects = []
+    for i, (x, y) in enumerate([(0.0, 0.0), (0.041, 0.0), (0.0, 0.041)]):
+        mesh = trimesh.creation.box(extents=(0.04, 0.04, 0.04))
+        mesh.apply_translation([x, y, 0.02])
+        objects.append(SceneObject(id=i, centroid=[x, y, 0.02],
+                                   footprint=np.asarray(mesh.vertices)[:, :2], height=0.04,
+                                   mesh=mesh))
+    scene = Scene(tuple(objects), BinGeometry((0.40, 0.30, 0.10)))
+    push = plan_push(scene, 'sim_lookahead', PlannerConfig(), np.random.default_rng(0))
+    psi_p, psi_g = clearing.predicted_push_value(scene, push)
+    assert psi_p == push.score
+    from yumi_driver_sim.experiment.policies import simulated_quality
+    assert psi_g == simulated_quality(scene, np.tile(np.eye(4), (3, 1, 1)))

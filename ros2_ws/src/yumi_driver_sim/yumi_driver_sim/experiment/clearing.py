@@ -9,7 +9,11 @@ with Psi_g(x) = Q_o*(x), the ground-truth best grasp quality (grasp_quality's nu
 and Psi_p(x) the expected best grasp quality after one push of the chosen policy,
 estimated from a finished study: the mean ``q_overall_after`` of that policy's
 rollouts whose ``q_overall_before`` lies in the same quality bin as Q_o*(x)
-(:func:`push_value_table`). A grasp succeeds with probability Q_o* (seeded draw, as in
+(:func:`push_value_table`). With ``--psi predicted`` Psi_p is instead the plan's own
+prediction for this heap: ``sim_lookahead`` scores its push by the mean Q_o* a forward
+model predicts after it, and the push is made when that beats the same estimator's
+Q_o* of the heap as it is (both with the planner's cheaper grasp evaluation, so the
+comparison is like with like). A grasp succeeds with probability Q_o* (seeded draw, as in
 Algorithm 1) and removes its object; a push is planned on the ground-truth state and
 executed on the simulated YuMi. With no push policy (``policy=None``) the loop only
 grasps: the baseline "without pushing". A heap ends when it is empty, after
@@ -59,14 +63,34 @@ def push_value(table: dict, policy: str, q_overall: float, bins=QUALITY_BINS) ->
     return -np.inf if value is None else float(value)
 
 
+#: Psi_p sources: a study's per-bin means, or the plan's own predicted Q_o*.
+PSI_SOURCES = ('table', 'predicted')
+#: Policies whose PushPlan.score is a predicted post-push Q_o*.
+PREDICTIVE_POLICIES = ('sim_lookahead',)
+
+
+def predicted_push_value(scene, push) -> tuple[float, float]:
+    """(Psi_p, Psi_g) under sim_lookahead's estimator: its score, and Q_o* unmoved."""
+    from yumi_driver_sim.experiment.policies import simulated_quality
+    still = np.tile(np.eye(4), (len(scene.objects), 1, 1))
+    return float(push.score), simulated_quality(scene, still)
+
+
 def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: StudyConfig,
-               max_actions: int = 40, max_failures: int = 3, max_pushes_in_row: int = 2
-               ) -> dict:
+               max_actions: int = 40, max_failures: int = 3, max_pushes_in_row: int = 2,
+               psi: str = 'table') -> dict:
     """Clear one freshly dropped heap with the composite policy; returns the tallies.
 
     At most ``max_pushes_in_row`` pushes follow each other before a grasp is forced
-    (a push that changes nothing would otherwise repeat forever).
+    (a push that changes nothing would otherwise repeat forever). ``psi`` chooses
+    Psi_p (:data:`PSI_SOURCES`); 'predicted' needs a policy of
+    :data:`PREDICTIVE_POLICIES`.
     """
+    if psi not in PSI_SOURCES:
+        raise ValueError(f'expected psi in {PSI_SOURCES}, got {psi!r}')
+    if psi == 'predicted' and policy is not None and policy not in PREDICTIVE_POLICIES:
+        raise ValueError(f'expected a policy of {PREDICTIVE_POLICIES} with psi=predicted, '
+                         f'got {policy!r}')
     from yumi_driver_sim.experiment.rollout import plan, scene_from_ground_truth
     seed = attempt_seed(heap_seed, 0)
     rng = np.random.default_rng(seed)
@@ -79,14 +103,18 @@ def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: St
     picks = pushes = grasps = failures = in_row = 0
     while cell.bodies and grasps + pushes < max_actions:
         quality = evaluate_state_quality(cell, config, [seed, 13, grasps + pushes])
-        if (policy is not None and in_row < max_pushes_in_row
-                and push_value(table, policy, quality.overall) > quality.overall):
+        wanted = policy is not None and in_row < max_pushes_in_row and (
+            psi == 'predicted' or push_value(table, policy, quality.overall) > quality.overall)
+        if wanted:
             try:
                 scene = scene_from_ground_truth(cell.ground_truth(with_touches=False),
                                                 cell.config.bin.size)
                 push, _, _ = plan(scene, policy, config, push_rng)
             except ValueError:
                 push = None
+            if push is not None and psi == 'predicted':
+                psi_p, psi_g = predicted_push_value(scene, push)
+                push = push if psi_p > psi_g else None
             if push is not None and cell.execute_push(push.start, push.end).success:
                 pushes, in_row = pushes + 1, in_row + 1
                 continue
@@ -99,7 +127,8 @@ def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: St
             if failures >= max_failures:
                 break
     actions = grasps + pushes
-    return {'heap_seed': int(heap_seed), 'policy': policy or 'grasp_only',
+    name = policy if policy is None or psi == 'table' else f'{policy} (predicted Psi_p)'
+    return {'heap_seed': int(heap_seed), 'policy': name or 'grasp_only',
             'n_objects': start_objects, 'picks': picks, 'grasps': grasps, 'pushes': pushes,
             'actions': actions, 'left': len(cell.bodies),
             'picks_per_action': picks / actions if actions else 0.0}
@@ -130,13 +159,21 @@ def main(argv=None) -> int:
     p.add_argument('--heaps', type=int, required=True)
     p.add_argument('--seed', type=int, required=True)
     p.add_argument('--policies', nargs='+', required=True)
+    p.add_argument('--psi', choices=PSI_SOURCES, default='table',
+                   help="Psi_p: the study's per-bin mean ('table') or the plan's own "
+                        "prediction ('predicted', sim_lookahead)")
     p.add_argument('--out', required=True, help='JSON file of the results')
     args = p.parse_args(argv)
     rollouts = pd.read_csv(f'{args.study}/rollouts.csv')
     table = push_value_table(rollouts)
-    missing = [q for q in args.policies if q not in table]
+    if args.psi == 'predicted':
+        missing = [q for q in args.policies if q not in PREDICTIVE_POLICIES]
+        where = f'among {PREDICTIVE_POLICIES} (--psi predicted)'
+    else:
+        missing = [q for q in args.policies if q not in table]
+        where = f'in {args.study}'
     if missing:
-        print(f'clearing: error: policies {missing} are not in {args.study}', file=sys.stderr)
+        print(f'clearing: error: policies {missing} are not {where}', file=sys.stderr)
         return 2
     with open(f'{args.study}/config.json') as f:
         config = StudyConfig.from_dict(json.load(f)['config'])
@@ -145,13 +182,14 @@ def main(argv=None) -> int:
     try:
         for task in heap_tasks(args.heaps, args.seed):
             for policy in [None] + list(args.policies):
-                records.append(clear_heap(world.cell, task.seed, policy, table, config))
+                records.append(clear_heap(world.cell, task.seed, policy, table, config,
+                                          psi=args.psi if policy else 'table'))
                 print(json.dumps(records[-1]), file=sys.stderr)
     finally:
         world.close()
     result = {'command': ' '.join(['python -m yumi_driver_sim.experiment.clearing']
                                   + (argv if argv is not None else sys.argv[1:])),
-              'push_value_table': table, 'bins': list(QUALITY_BINS),
+              'psi': args.psi, 'push_value_table': table, 'bins': list(QUALITY_BINS),
               'summary': summarize_clearing(records), 'heaps': records}
     with open(args.out, 'w') as f:
         json.dump(result, f, indent=2)
