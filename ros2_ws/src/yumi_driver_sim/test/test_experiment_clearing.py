@@ -77,3 +77,22 @@ def test_predicted_push_value_compares_like_with_like():
     assert psi_p == push.score
     from yumi_driver_sim.experiment.policies import simulated_quality
     assert psi_g == simulated_quality(scene, np.tile(np.eye(4), (3, 1, 1)))
+
+
+def test_push_factor_asks_a_push_to_pay_for_its_action():
+    config = StudyConfig(n_objects_range=(3, 3), grasps_per_object=30, quality_samples=16)
+    world = StudyWorld(config)
+    try:
+        always = {'quasi_random': [1.0, 1.0, 1.0, 1.0]}
+        paper = clearing.clear_heap(world.cell, 3, 'quasi_random', always, config,
+                                    max_actions=6)
+        # Psi_p = 1 exceeds 1e9 * Psi_g only where no grasp is possible (Q_o* = 0).
+        strict = clearing.clear_heap(world.cell, 3, 'quasi_random', always, config,
+                                     max_actions=6, push_factor=1e9)
+        with pytest.raises(ValueError, match='push_factor'):
+            clearing.clear_heap(world.cell, 3, 'quasi_random', always, config, push_factor=0)
+    finally:
+        world.close()
+    assert strict['policy'] == 'quasi_random (push if Psi_p > 1e+09 Psi_g)'
+    assert strict['pushes'] < paper['pushes']
+    assert strict['actions'] == strict['grasps'] + strict['pushes']

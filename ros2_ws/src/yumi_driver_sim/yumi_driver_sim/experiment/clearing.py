@@ -78,14 +78,18 @@ def predicted_push_value(scene, push) -> tuple[float, float]:
 
 def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: StudyConfig,
                max_actions: int = 40, max_failures: int = 3, max_pushes_in_row: int = 2,
-               psi: str = 'table') -> dict:
+               psi: str = 'table', push_factor: float = 1.0) -> dict:
     """Clear one freshly dropped heap with the composite policy; returns the tallies.
 
     At most ``max_pushes_in_row`` pushes follow each other before a grasp is forced
     (a push that changes nothing would otherwise repeat forever). ``psi`` chooses
     Psi_p (:data:`PSI_SOURCES`); 'predicted' needs a policy of
-    :data:`PREDICTIVE_POLICIES`.
+    :data:`PREDICTIVE_POLICIES`. The push is made when Psi_p > ``push_factor`` * Psi_g:
+    1 is the paper's rule; 2 asks the push to pay for the action it costs (a grasp now
+    picks with probability Psi_g in one action, push-then-grasp with Psi_p in two).
     """
+    if not push_factor > 0:
+        raise ValueError(f'expected push_factor > 0, got {push_factor}')
     if psi not in PSI_SOURCES:
         raise ValueError(f'expected psi in {PSI_SOURCES}, got {psi!r}')
     if psi == 'predicted' and policy is not None and policy not in PREDICTIVE_POLICIES:
@@ -104,7 +108,8 @@ def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: St
     while cell.bodies and grasps + pushes < max_actions:
         quality = evaluate_state_quality(cell, config, [seed, 13, grasps + pushes])
         wanted = policy is not None and in_row < max_pushes_in_row and (
-            psi == 'predicted' or push_value(table, policy, quality.overall) > quality.overall)
+            psi == 'predicted'
+            or push_value(table, policy, quality.overall) > push_factor * quality.overall)
         if wanted:
             try:
                 scene = scene_from_ground_truth(cell.ground_truth(with_touches=False),
@@ -114,7 +119,7 @@ def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: St
                 push = None
             if push is not None and psi == 'predicted':
                 psi_p, psi_g = predicted_push_value(scene, push)
-                push = push if psi_p > psi_g else None
+                push = push if psi_p > push_factor * psi_g else None
             if push is not None and cell.execute_push(push.start, push.end).success:
                 pushes, in_row = pushes + 1, in_row + 1
                 continue
@@ -128,6 +133,8 @@ def clear_heap(cell, heap_seed: int, policy: str | None, table: dict, config: St
                 break
     actions = grasps + pushes
     name = policy if policy is None or psi == 'table' else f'{policy} (predicted Psi_p)'
+    if policy is not None and push_factor != 1.0:
+        name = f'{name} (push if Psi_p > {push_factor:g} Psi_g)'
     return {'heap_seed': int(heap_seed), 'policy': name or 'grasp_only',
             'n_objects': start_objects, 'picks': picks, 'grasps': grasps, 'pushes': pushes,
             'actions': actions, 'left': len(cell.bodies),
@@ -162,6 +169,9 @@ def main(argv=None) -> int:
     p.add_argument('--psi', choices=PSI_SOURCES, default='table',
                    help="Psi_p: the study's per-bin mean ('table') or the plan's own "
                         "prediction ('predicted', sim_lookahead)")
+    p.add_argument('--push-factor', type=float, default=1.0,
+                   help='push when Psi_p > F * Psi_g (1: the paper; 2: a push must pay for '
+                        'the action it costs)')
     p.add_argument('--out', required=True, help='JSON file of the results')
     args = p.parse_args(argv)
     rollouts = pd.read_csv(f'{args.study}/rollouts.csv')
@@ -183,13 +193,15 @@ def main(argv=None) -> int:
         for task in heap_tasks(args.heaps, args.seed):
             for policy in [None] + list(args.policies):
                 records.append(clear_heap(world.cell, task.seed, policy, table, config,
-                                          psi=args.psi if policy else 'table'))
+                                          psi=args.psi if policy else 'table',
+                                          push_factor=args.push_factor))
                 print(json.dumps(records[-1]), file=sys.stderr)
     finally:
         world.close()
     result = {'command': ' '.join(['python -m yumi_driver_sim.experiment.clearing']
                                   + (argv if argv is not None else sys.argv[1:])),
-              'psi': args.psi, 'push_value_table': table, 'bins': list(QUALITY_BINS),
+              'psi': args.psi, 'push_factor': args.push_factor,
+              'push_value_table': table, 'bins': list(QUALITY_BINS),
               'summary': summarize_clearing(records), 'heaps': records}
     with open(args.out, 'w') as f:
         json.dump(result, f, indent=2)
