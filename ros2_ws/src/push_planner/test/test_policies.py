@@ -264,7 +264,7 @@ def test_fcl_and_image_backends_agree_on_clear_scenes(name):
 
 def test_bad_inputs_raise():
     scene = _clump()
-    with pytest.raises(ValueError, match=r"expected policy one of \[.*'quasi_random'\], "
+    with pytest.raises(ValueError, match=r"expected policy one of \[.*'quasi_random'.*\], "
                                          r"got 'shove'"):
         plan_push(scene, 'shove', CONFIG)
     with pytest.raises(ValueError, match='expected policy one of .* got None'):
