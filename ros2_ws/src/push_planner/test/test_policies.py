@@ -14,8 +14,14 @@ import shapely
 from shapely import affinity
 import trimesh
 
-NAMES = sorted(POLICIES)
+# The five of Section V (push_planner's own). Policies registered from elsewhere (the
+# study's, when yumi_driver_sim's tests run first in the same process) have their tests.
+NAMES = ['boundary_shear', 'cluster_diffusion', 'free_space', 'max_clearance', 'quasi_random']
 CONFIG = PlannerConfig()
+
+
+def test_the_five_policies_are_registered():
+    assert set(NAMES) <= set(POLICIES)
 
 
 def _rotate(xy, angle):
