@@ -212,11 +212,6 @@ def _rank(scores: FloatArray) -> np.ndarray:
     return np.lexsort((np.arange(len(scores)), -np.round(scores, 12)))
 
 
-# The earlier names of the building blocks, used by policies registered elsewhere.
-_candidates = candidate_pushes
-_first_free = first_collision_free
-_plan = plan_from_candidate
-
 POLICIES: dict = {}
 
 

@@ -300,13 +300,6 @@ def test_registry_accepts_new_policy():
         del POLICIES['test_first_object_forward']
 
 
-def test_building_blocks_keep_their_old_names():
-    # yumi_driver_sim's study policy uses these names.
-    assert policies._candidates is policies.candidate_pushes
-    assert policies._first_free is policies.first_collision_free
-    assert policies._plan is policies.plan_from_candidate
-
-
 @pytest.mark.parametrize('name', NAMES)
 def test_objects_below_push_height_are_not_targets(name):
     # A 1 cm plate beside a 4 cm box: the jaws at 1.5 cm pass over the plate.
