@@ -188,6 +188,12 @@ def test_sim_mode_load_push_observe(start_node, rclpy_node):
     assert spin_until(rclpy_node, lambda: images, 5.0)
     assert (images[-1].height, images[-1].width, images[-1].encoding) == (120, 160, 'rgb8')
     assert images[-1].header.stamp == cloud.header.stamp
+    # /capture before anything moved publishes the same frame again (same noise), so a
+    # client that lost a best-effort cloud and asks again gets the same numbers.
+    n_clouds = len(clouds)
+    assert call_service(rclpy_node, Trigger, '/capture', Trigger.Request()).success
+    assert spin_until(rclpy_node, lambda: len(clouds) > n_clouds, 10.0)
+    assert bytes(clouds[-1].data) == bytes(cloud.data)
     before = {o.id: o for o in truths[-1].objects}
     target = min(before.values(), key=lambda o: o.centroid.x ** 2 + o.centroid.y ** 2)
     end = np.array([target.centroid.x, target.centroid.y, 0.015])

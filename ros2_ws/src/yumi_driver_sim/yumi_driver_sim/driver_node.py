@@ -88,6 +88,7 @@ class DriverNode(Node):
         config = SimConfig(camera=cam, layout=self.layout, noise=bool(p('noise', True).value),
                            cache_dir=p('cache_dir', '').value)
         self.cell = SimCell(config)
+        self._last_frame = None
         self.cloud_pub = self.create_publisher(PointCloud2, p('cloud_topic', '/camera/points')
                                                .value, 2)
         self.image_pub = None
@@ -129,6 +130,7 @@ class DriverNode(Node):
         seed = int(self.get_parameter('heap_seed').value)
         n_objects = int(self.get_parameter('n_objects').value)
         with self.lock:
+            self._last_frame = None
             state = self.cell.load_heap(seed, n_objects)
         self.state_pub.publish(String(data=state.to_json()))
         self._publish_cloud()
@@ -145,19 +147,29 @@ class DriverNode(Node):
     def _on_capture(self, _request, response):
         response.success = self.cell.has_heap
         if response.success:
-            response.message = self._publish_cloud()
+            # The heap has not moved since the last render: publish that frame again, so
+            # a client that lost a best-effort cloud gets the same one (same numbers).
+            response.message = self._publish_cloud(reuse=True)
         else:
             response.message = 'no heap loaded; call /load_heap first'
         return response
 
-    def _publish_cloud(self) -> str:
-        """Render, publish the cloud and the ground truth with the same stamp."""
+    def _publish_cloud(self, reuse: bool = False) -> str:
+        """Render, publish the cloud and the ground truth with the same stamp.
+
+        With ``reuse`` the last frame rendered since the heap last changed is published
+        again instead of a new render (new noise); loads and pushes clear it.
+        """
         with self.lock:
             if not self.cell.has_heap:
                 return 'no heap'
-            points, ids = self.cell.render()
-            rgb = self.cell.last_rgb
-            truth = self.cell.ground_truth()
+            if reuse and self._last_frame is not None:
+                points, ids, rgb, truth = self._last_frame
+            else:
+                points, ids = self.cell.render()
+                rgb = self.cell.last_rgb
+                truth = self.cell.ground_truth()
+                self._last_frame = (points, ids, rgb, truth)
         stamp = self.get_clock().now().to_msg()
         cam = self.cell.config.camera
         self.cloud_pub.publish(conversions.cloud_msg_from_organised(points, cam.frame_id, stamp))
@@ -309,6 +321,7 @@ class DriverNode(Node):
                 progress=float(progress), tcp=conversions.point_msg(tcp)))
 
         with self.lock:
+            self._last_frame = None
             outcome = self.cell.execute_push(
                 start, end, feedback=feedback,
                 should_cancel=lambda: goal_handle.is_cancel_requested)
