@@ -24,7 +24,6 @@ def median(values) -> float:
 
 
 def main() -> None:
-    from push_planner import policies as pp
     from push_planner.policies import plan_push, PlanContext
     from yumi_driver_sim.experiment import policies as ours
     from yumi_driver_sim.experiment import rollout, runner
@@ -53,7 +52,7 @@ def main() -> None:
                 stats[name].append(1e3 * (time.perf_counter() - start))
             start = time.perf_counter()
             context = PlanContext(scene, planner)
-            plans = ours.lookahead_candidates(context, np.random.default_rng(0), pp,
+            plans = ours.lookahead_candidates(context, np.random.default_rng(0),
                                               ours.SIM_LOOKAHEAD_POLICIES,
                                               ours.SIM_LOOKAHEAD_TOP)
             stats['candidates'].append(1e3 * (time.perf_counter() - start))

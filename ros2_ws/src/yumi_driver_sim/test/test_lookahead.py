@@ -107,9 +107,9 @@ def test_sim_lookahead_plans_a_candidate_push_scored_by_predicted_quality():
                         for mu in policies.SIM_LOOKAHEAD_FRICTIONS])
     assert push.score == pytest.approx(expected)
     ctx = PlanContext(scene, PlannerConfig())
-    cands = policies.lookahead_candidates(ctx, np.random.default_rng(0), __import__(
-        'push_planner.policies', fromlist=['x']), policies.SIM_LOOKAHEAD_POLICIES,
-        policies.SIM_LOOKAHEAD_TOP)
+    cands = policies.lookahead_candidates(ctx, np.random.default_rng(0),
+                                          policies.SIM_LOOKAHEAD_POLICIES,
+                                          policies.SIM_LOOKAHEAD_TOP)
     assert any(np.allclose(c.start, push.start) and np.allclose(c.end, push.end) for c in cands)
 
 

@@ -95,27 +95,63 @@ LOOKAHEAD_GRASPS, LOOKAHEAD_SAMPLES = 40, 16
 DENSITY, MASS_RANGE = 400.0, (0.01, 0.5)
 
 
-def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
-    """Q_o* of ``scene`` with object ``row`` translated by ``shift`` (2,), metres.
+def predicted_scene_quality(scene, meshes: list, poses: list, key: int = 0) -> float:
+    """Q_o* of ``scene``'s objects as ``meshes`` at ``poses`` (4, 4), the planner's way.
 
-    Ground-truth meshes only (``SceneObject.mesh``); masses from the sim's density.
-    Every call uses the same seed (common random numbers), so candidates differ only by
-    the geometry they predict.
+    Masses from the sim's density; the cheaper grasp evaluation of the lookahead
+    policies (LOOKAHEAD_GRASPS, LOOKAHEAD_SAMPLES). Every call uses the same seed
+    (common random numbers), so candidates differ only by the geometry they predict.
     """
     from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
     from grasp_quality.scene import MeshObject
-    items = []
-    for i, obj in enumerate(scene.objects):
-        pose = np.eye(4)
-        if i == row:
-            pose[:2, 3] = shift
-        volume = abs(float(obj.mesh.volume))
-        items.append(MeshObject(mesh=obj.mesh, pose=pose,
-                                mass=float(np.clip(DENSITY * volume, *MASS_RANGE)),
-                                object_id=obj.id))
+    items = [MeshObject(mesh=mesh, pose=pose,
+                        mass=float(np.clip(DENSITY * abs(float(mesh.volume)), *MASS_RANGE)),
+                        object_id=obj.id)
+             for obj, mesh, pose in zip(scene.objects, meshes, poses)]
     params = QualityParams(grasps_per_object=LOOKAHEAD_GRASPS, num_samples=LOOKAHEAD_SAMPLES)
     result = evaluate_mesh_scene(items, scene.bin.size, params, np.random.default_rng(key))
     return float(result.q_overall)
+
+
+def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
+    """Q_o* of ``scene`` with object ``row`` translated by ``shift`` (2,), metres.
+
+    Ground-truth meshes only (``SceneObject.mesh``); see :func:`predicted_scene_quality`.
+    """
+    poses = [np.eye(4) for _ in scene.objects]
+    poses[row][:2, 3] = shift
+    return predicted_scene_quality(scene, [o.mesh for o in scene.objects], poses, key)
+
+
+def clearance_candidates(context) -> tuple:
+    """Every object x direction push stopped 2 mm short of contact (finger_clearance's).
+
+    Returns
+    -------
+    candidates : push_planner.policies.Candidates
+        Row-major over (object, direction), ``config.n_directions`` directions.
+    scores : (n * m,) float64
+        :func:`clearance_scores` of each candidate.
+    travel : (n, m) float64
+        The target's travel, metres.
+    room : (n, m) float64
+        ``clearance_table``: how far each object can move along each direction.
+    """
+    from push_planner import policies as pp
+    from push_planner.clearance import clearance_table
+    cfg = context.config
+    directions = pp.unit_directions(cfg.n_directions)
+    half = context.scene.bin.half_extents
+    room = clearance_table(context.footprints, half, directions)
+    # Stop 2 mm short of contact so the target never shoves a neighbour.
+    travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
+                     0.0, None)
+    scores = clearance_scores(context.footprints, half, directions, travel).ravel()
+    n, m = travel.shape
+    lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
+    candidates = pp.candidate_pushes(context, np.repeat(np.arange(n), m),
+                                     np.tile(directions, (n, 1)), lengths)
+    return candidates, scores, travel, room
 
 
 #: Candidates of sim_lookahead: these policies' pushes and the best finger_clearance ones.
@@ -138,20 +174,13 @@ def push_model():
     return _MODEL
 
 
-def lookahead_candidates(context, rng, pp, policies, top: int) -> list:
-    """Distinct collision-free PushPlans: the ``top`` best finger_clearance, then ``policies``."""
-    from push_planner.clearance import clearance_table
-    cfg = context.config
-    directions = pp.unit_directions(cfg.n_directions)
-    half = context.scene.bin.half_extents
-    room = clearance_table(context.footprints, half, directions)
-    travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
-                     0.0, None)
-    scores = clearance_scores(context.footprints, half, directions, travel).ravel()
-    n, m = travel.shape
-    lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
-    cands = pp.candidate_pushes(context, np.repeat(np.arange(n), m),
-                                np.tile(directions, (n, 1)), lengths)
+def lookahead_candidates(context, rng, policies, top: int, clearance=None) -> list:
+    """Distinct collision-free PushPlans: the ``top`` best finger_clearance, then ``policies``.
+
+    ``clearance``: :func:`clearance_candidates` of ``context`` if already computed.
+    """
+    from push_planner import policies as pp
+    cands, scores, _, _ = clearance if clearance is not None else clearance_candidates(context)
     plans = []
     for index in np.lexsort((np.arange(len(scores)), -np.round(scores, 9))):
         if len(plans) >= top:
@@ -173,44 +202,21 @@ def lookahead_candidates(context, rng, pp, policies, top: int) -> list:
 def simulated_quality(scene, transforms, key: int = 0) -> float:
     """Q_o* of ``scene`` after the predicted rigid ``transforms`` (n, 4, 4).
 
-    Every call uses the same seed (common random numbers), so candidates differ only by
-    the geometry they predict. Objects with a mesh keep it; others are footprint prisms.
+    Objects with a mesh keep it; others are footprint prisms; see
+    :func:`predicted_scene_quality`.
     """
-    from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
-    from grasp_quality.scene import MeshObject
     from yumi_driver_sim.lookahead import moved_meshes
-    items = []
-    for obj, mesh in zip(scene.objects, moved_meshes(scene, transforms)):
-        volume = abs(float(mesh.volume))
-        items.append(MeshObject(mesh=mesh, pose=np.eye(4),
-                                mass=float(np.clip(DENSITY * volume, *MASS_RANGE)),
-                                object_id=obj.id))
-    params = QualityParams(grasps_per_object=LOOKAHEAD_GRASPS, num_samples=LOOKAHEAD_SAMPLES)
-    result = evaluate_mesh_scene(items, scene.bin.size, params, np.random.default_rng(key))
-    return float(result.q_overall)
+    return predicted_scene_quality(scene, moved_meshes(scene, transforms),
+                                   [np.eye(4) for _ in scene.objects], key)
 
 
 def _register() -> None:
     from push_planner import policies as pp
-    from push_planner.clearance import clearance_table
 
     @pp.register_policy('finger_clearance')
     def finger_clearance(context, rng):
         """Push the object whose bounded move frees the most finger clearance (ours)."""
-        cfg = context.config
-        directions = pp.unit_directions(cfg.n_directions)
-        half = context.scene.bin.half_extents
-        footprints = context.footprints
-        room = clearance_table(footprints, half, directions)
-        # Stop 2 mm short of contact so the target never shoves a neighbour.
-        travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
-                         0.0, None)
-        scores = clearance_scores(footprints, half, directions, travel)
-        n, m = travel.shape
-        rows = np.repeat(np.arange(n), m)
-        lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
-        candidates = pp.candidate_pushes(context, rows, np.tile(directions, (n, 1)), lengths)
-        flat = scores.ravel()
+        candidates, flat, travel, _ = clearance_candidates(context)
         order = np.lexsort((np.arange(len(flat)), -np.round(travel.ravel(), 6),
                             -np.round(flat, 9)))
         found = pp.first_collision_free(context, candidates, order)
@@ -232,26 +238,10 @@ def _register() -> None:
             return pp.PlanFailure('quality_lookahead needs ground-truth meshes (state input)',
                                   'quality_lookahead')
         directions = pp.unit_directions(cfg.n_directions)
-        half = scene.bin.half_extents
-        room = clearance_table(context.footprints, half, directions)
-        travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
-                         0.0, None)
-        scores = clearance_scores(context.footprints, half, directions, travel).ravel()
-        n, m = travel.shape
-        rows = np.repeat(np.arange(n), m)
-        lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
-        cands = pp.candidate_pushes(context, rows, np.tile(directions, (n, 1)), lengths)
-        plans = []
-        for index in np.lexsort((np.arange(len(scores)), -np.round(scores, 9))):
-            if len(plans) >= LOOKAHEAD_TOP:
-                break
-            if isinstance(pp.first_collision_free(context, cands, np.array([index])), int):
-                plans.append(pp.plan_from_candidate(context, cands, int(index),
-                                                    'quality_lookahead', 0.0))
-        for name in LOOKAHEAD_POLICIES:
-            found = pp.POLICIES[name](context, rng)
-            if isinstance(found, pp.PushPlan):
-                plans.append(found)
+        clearance = clearance_candidates(context)
+        room = clearance[3]
+        # Duplicates are dropped: a duplicate predicts the same quality and never wins.
+        plans = lookahead_candidates(context, rng, LOOKAHEAD_POLICIES, LOOKAHEAD_TOP, clearance)
         if not plans:
             return pp.PlanFailure('quality_lookahead: no collision-free candidate push',
                                   'quality_lookahead')
@@ -277,8 +267,7 @@ def _register() -> None:
         (nominal friction, a box pusher), then grasp_quality on the moved meshes.
         """
         scene, cfg = context.scene, context.config
-        plans = lookahead_candidates(context, rng, pp, SIM_LOOKAHEAD_POLICIES,
-                                     SIM_LOOKAHEAD_TOP)
+        plans = lookahead_candidates(context, rng, SIM_LOOKAHEAD_POLICIES, SIM_LOOKAHEAD_TOP)
         if not plans:
             return pp.PlanFailure('sim_lookahead: no collision-free candidate push',
                                   'sim_lookahead')
