@@ -29,6 +29,7 @@ from scipy.spatial.transform import Rotation
 import trimesh
 
 from yumi_driver_sim import bin_world
+from yumi_driver_sim.objects import ObjectParams
 from yumi_driver_sim.transforms import matrix_from_pose
 
 
@@ -54,8 +55,8 @@ class ModelParams:
     """
 
     friction: float = 0.6
-    density: float = 400.0
-    mass_range: tuple = (0.01, 0.5)
+    density: float = ObjectParams.density
+    mass_range: tuple = ObjectParams.mass_range
     push_speed: float = 0.1
     time_step: float = 1.0 / 240.0
     settle_time: float = 0.4
@@ -149,6 +150,7 @@ class PushModel:
             self.bodies.append(body)
             poses.append(np.concatenate([centre, [0.0, 0.0, 0.0, 1.0]]))
         self.start_poses = np.array(poses).reshape(-1, 7)
+        self._from_start = [np.linalg.inv(matrix_from_pose(pose)) for pose in self.start_poses]
         half = [pusher.depth / 2, pusher.width / 2, pusher.height / 2]
         box = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
                                             physicsClientId=c)
@@ -167,7 +169,8 @@ class PushModel:
             pybullet.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         self._saved = pybullet.saveState(physicsClientId=c)
 
-    def _place_pusher(self, xyz, yaw: float) -> None:
+    def _place_pusher(self, xyz, yaw: float) -> tuple[list, list]:
+        """Drive the pusher's tip toward ``xyz``; returns its centre and quaternion."""
         quat = Rotation.from_euler('z', yaw).as_quat().tolist()
         centre = [float(xyz[0]), float(xyz[1]), float(xyz[2]) + self.pusher_half_height]
         pybullet.changeConstraint(self.constraint, centre, quat, maxForce=self.params.pusher_force,
@@ -205,18 +208,14 @@ class PushModel:
         for s in range(1, steps + 1):
             self._place_pusher(start + (end - start) * (s / steps), yaw)
             pybullet.stepSimulation(physicsClientId=c)
-        lifted = end + np.array([0.0, 0.0, 0.2])
-        self._place_pusher(lifted, yaw)
-        pybullet.resetBasePositionAndOrientation(
-            self.pusher, [lifted[0], lifted[1], lifted[2] + self.pusher_half_height], quat,
-            physicsClientId=c)
+        centre, quat = self._place_pusher(end + np.array([0.0, 0.0, 0.2]), yaw)
+        pybullet.resetBasePositionAndOrientation(self.pusher, centre, quat, physicsClientId=c)
         for _ in range(int(round(p.settle_time / p.time_step))):
             pybullet.stepSimulation(physicsClientId=c)
         out = np.empty((len(self.bodies), 4, 4))
         for i, body in enumerate(self.bodies):
             pos, orn = pybullet.getBasePositionAndOrientation(body, physicsClientId=c)
-            after = matrix_from_pose(np.concatenate([pos, orn]))
-            out[i] = after @ np.linalg.inv(matrix_from_pose(self.start_poses[i]))
+            out[i] = matrix_from_pose(np.concatenate([pos, orn])) @ self._from_start[i]
         return out
 
 

@@ -38,6 +38,8 @@ gripper needs, so the policy does not spread objects that are already graspable.
 
 import numpy as np
 
+from yumi_driver_sim.objects import ObjectParams
+
 #: Clearance a gripper needs beside an object, metres (one YuMi finger diameter).
 FINGER_CLEARANCE = 0.02
 
@@ -92,7 +94,7 @@ LOOKAHEAD_TOP = 6
 #: Cheaper grasp evaluation inside the planner (the study measures with its own).
 LOOKAHEAD_GRASPS, LOOKAHEAD_SAMPLES = 40, 16
 #: Density (kg/m^3) and mass bounds of the sim's objects, for the predicted scene.
-DENSITY, MASS_RANGE = 400.0, (0.01, 0.5)
+DENSITY, MASS_RANGE = ObjectParams.density, ObjectParams.mass_range
 
 
 def predicted_scene_quality(scene, meshes: list, poses: list, key: int = 0) -> float:
