@@ -15,8 +15,8 @@ import os
 import tempfile
 import time
 
-from yumi_driver_sim.experiment import runner
-from yumi_driver_sim.experiment.config import StudyConfig
+from push_experiment import runner
+from push_experiment.config import StudyConfig
 
 
 def timed_study(n_heaps: int, workers: int, first: int) -> tuple[float, list]:

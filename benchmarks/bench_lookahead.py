@@ -25,10 +25,10 @@ def median(values) -> float:
 
 def main() -> None:
     from push_planner.policies import plan_push, PlanContext
-    from yumi_driver_sim.experiment import policies as ours
-    from yumi_driver_sim.experiment import rollout, runner
-    from yumi_driver_sim.experiment.config import StudyConfig
-    from yumi_driver_sim.experiment.dataset import generate_scenario
+    from push_experiment import policies as ours
+    from push_experiment import rollout, runner
+    from push_experiment.config import StudyConfig
+    from push_experiment.dataset import generate_scenario
 
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--heaps', type=int, default=6)

@@ -31,10 +31,10 @@ import time
 
 import numpy as np
 import open3d as o3d
+from push_core.frames import check_pose, matrix_from_pose, matrix_from_quaternion, transform_points
 from push_perception import cloud, conversions, record_synthetic as rs
 from push_perception.clustering import euclidean_clusters
 from push_perception.filters import voxel_downsample
-from push_perception.frames import check_pose, matrix_from_quaternion, transform_points
 from push_perception.pipeline import label_cloud, segment_cloud, SegmentationConfig
 
 SIZES = {50_000: (258, 194), 200_000: (516, 388), 800_000: (1032, 772)}
@@ -134,7 +134,7 @@ def open3d_pipeline(msg, config, timings, crop=True):
 def point_labels_ours(msg, config):
     """Full-resolution bin-frame valid points and our object label of each (-1 dropped)."""
     xyz = cloud.valid_points(cloud.xyz_from_cloud(msg, organised=False)).astype(np.float64)
-    pts = transform_points(xyz, config.sensor_to_bin)
+    pts = transform_points(matrix_from_pose(config.sensor_to_bin), xyz)
     _, kept_labels, index = label_cloud(xyz, config)
     labels = np.full(pts.shape[0], -1)
     labels[index] = kept_labels

@@ -133,8 +133,8 @@ class Client:
 def bin_points(cloud, sensor_to_bin):
     """Valid points of a PointCloud2 in the bin frame, (n, 3) float64."""
     from push_perception.conversions import points_from_cloud_msg
-    from push_perception.frames import transform_points
-    return transform_points(points_from_cloud_msg(cloud), sensor_to_bin)
+    from push_core.frames import matrix_from_pose, transform_points
+    return transform_points(matrix_from_pose(sensor_to_bin), points_from_cloud_msg(cloud))
 
 
 def save_figure(path, before, after, push, bin_size, title):

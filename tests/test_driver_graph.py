@@ -33,7 +33,7 @@ def send_push(node, start, end, timeout=60.0, frame='bin'):
 
 def fk_in_bin(q_chain, arm):
     from yumi_driver_sim.cell_layout import CellLayout
-    from yumi_driver_sim.transforms import invert_transform, transform_points
+    from push_core.frames import invert_transform, transform_points
     from yumi_driver_sim.yumi import YumiKinematics
     client = pybullet.connect(pybullet.DIRECT)
     try:

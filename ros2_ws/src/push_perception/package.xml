@@ -15,6 +15,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>visualization_msgs</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
+  <exec_depend>push_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- record_synthetic_scenes; rosbags (bag.py) has no rosdep key: pip install rosbags -->

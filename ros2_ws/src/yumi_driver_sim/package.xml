@@ -3,7 +3,7 @@
 <package format="3">
   <name>yumi_driver_sim</name>
   <version>0.1.0</version>
-  <description>pybullet bin world, heaps, YuMi stand-in, simulated depth camera, the push driver node (sim and real) and the simulation study runner.</description>
+  <description>pybullet bin world, heaps, YuMi stand-in, simulated depth camera, the push driver node (sim and real).</description>
   <maintainer email="maintainers@push-policies.org">Push policies maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -21,8 +21,7 @@
   <exec_depend>launch_ros</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_perception</exec_depend>
-  <exec_depend>push_planner</exec_depend>
-  <exec_depend>grasp_quality</exec_depend>
+  <exec_depend>push_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -19,14 +19,13 @@ setup(
     maintainer='Push policies maintainers',
     maintainer_email='maintainers@push-policies.org',
     description=(
-        'pybullet bin world, heaps, YuMi stand-in, simulated depth camera, the push '
-        'driver node (sim and real) and the simulation study runner.'
+        'pybullet bin world, heaps, YuMi stand-in, simulated depth camera and the push '
+        'driver node (sim and real).'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'driver_node = yumi_driver_sim.driver_node:main',
-            'push_experiment = yumi_driver_sim.experiment.cli:main',
             'record_sim_scenes = yumi_driver_sim.record:main',
         ],
     },

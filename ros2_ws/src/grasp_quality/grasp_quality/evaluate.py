@@ -20,9 +20,10 @@ from grasp_quality.geometry import Body
 from grasp_quality.grippers import ParallelJawGripper, SuctionGripper, Uncertainty
 from grasp_quality.scene import (body_from_mesh_object, body_from_observed,
                                  DEFAULT_DENSITY, MeshObject, ObservedObject)
-from grasp_quality.validation import check_bin_size, check_points, DEFAULT_BIN_SIZE
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.validation import check_bin_size, check_points
 from scipy.special import ndtri
 from scipy.stats import qmc
 

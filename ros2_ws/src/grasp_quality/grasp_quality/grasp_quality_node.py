@@ -17,11 +17,12 @@ from typing import Optional
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import ParallelJawGripper, SuctionGripper, Uncertainty
-from grasp_quality.validation import check_bin_size
 import numpy as np
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.params import declare_from_defaults, replace_known
+from push_core.validation import check_bin_size
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
-from push_perception.node_params import declare_from_defaults, replace_known
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -38,7 +39,7 @@ class GraspQualityNodeParams:
     """The node's parameters (names as declared; SI units, bin frame)."""
 
     bin_frame: str = 'bin'
-    bin_size: tuple = (0.40, 0.30, 0.10)
+    bin_size: tuple = DEFAULT_BIN_SIZE
     seed: int = 0
     friction: float = _Q.friction
     friction_sd: float = _UNC.friction_sd

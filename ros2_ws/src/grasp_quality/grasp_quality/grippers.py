@@ -8,8 +8,8 @@ All values are SI (metres, radians, newtons). Each field names its source:
 
 from dataclasses import dataclass, fields
 
-from grasp_quality.validation import check_positive
 import numpy as np
+from push_core.validation import check_positive
 
 
 def _check_fields(obj, allow_zero=()):

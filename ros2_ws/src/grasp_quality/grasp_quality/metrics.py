@@ -17,9 +17,10 @@ interior has d_wall = 0.
 
 from dataclasses import dataclass
 
-from grasp_quality.validation import check_bin_size, check_positive, DEFAULT_BIN_SIZE
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.validation import check_bin_size, check_positive
 from scipy.spatial.distance import pdist
 
 

@@ -18,9 +18,10 @@ unless given.
 from dataclasses import dataclass
 
 from grasp_quality.geometry import Body, planes_from_points
-from grasp_quality.validation import check_points, check_pose, check_positive, check_vector
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.frames import check_transform
+from push_core.validation import check_points, check_positive, check_vector
 from scipy.spatial import cKDTree, ConvexHull, QhullError
 import trimesh
 
@@ -193,7 +194,7 @@ def body_from_mesh_object(obj: MeshObject, index: int) -> Body:
         raise ValueError(f'expected a watertight mesh for object {oid} (mass properties '
                          'and the surface need a closed mesh), got one with open edges')
     mass = check_positive(obj.mass, f'mass of object {oid} (kg)')
-    pose = check_pose(obj.pose, f'pose of object {oid}')
+    pose = check_transform(obj.pose, f'pose of object {oid}')
     com = (mesh.center_mass if obj.center_of_mass is None
            else check_vector(obj.center_of_mass, 3, f'center_of_mass of object {oid}'))
     # A rigid placement keeps the faces: move the vertices, skip trimesh's processing.

@@ -8,9 +8,10 @@ can be evaluated from its meshes and from its observation.
 
 from grasp_quality.geometry import cast_rays_convex, planes_from_mesh
 from grasp_quality.scene import MeshObject, ObservedObject
-from grasp_quality.validation import check_bin_size, DEFAULT_BIN_SIZE
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.validation import check_bin_size
 from scipy.spatial import ConvexHull
 import trimesh
 

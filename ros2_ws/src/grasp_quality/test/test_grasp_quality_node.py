@@ -74,7 +74,7 @@ def test_parameters_validated_as_a_whole():
         params_from_values({'bin_frame': ''}, PARAMS)
     with pytest.raises(ValueError, match='bin_size'):
         params_from_values({'bin_size': [0.4, 0.3]}, PARAMS)
-    with pytest.raises(ValueError, match='expected finite max_width'):
+    with pytest.raises(ValueError, match='expected max_width > 0'):
         params_from_values({'jaw_max_width': -0.01}, PARAMS)
     with pytest.raises(ValueError, match='expected friction > 0'):
         replace(PARAMS, friction=0.0).quality_params()

@@ -16,7 +16,7 @@ def test_yumi_defaults():
 
 
 def test_bad_values_are_rejected():
-    with pytest.raises(ValueError, match='expected finite max_width > 0'):
+    with pytest.raises(ValueError, match='expected max_width > 0'):
         ParallelJawGripper(max_width=0.0)
     with pytest.raises(ValueError, match='expected min_width < max_width'):
         ParallelJawGripper(min_width=0.06)
@@ -24,6 +24,6 @@ def test_bad_values_are_rejected():
         ParallelJawGripper(palm_size=(0.07, 0.04))
     with pytest.raises(ValueError, match='expected num_perimeter >= 3'):
         SuctionGripper(num_perimeter=2)
-    with pytest.raises(ValueError, match='expected finite friction_sd >= 0'):
+    with pytest.raises(ValueError, match='expected friction_sd >= 0'):
         Uncertainty(friction_sd=-0.1)
     assert replace(Uncertainty(), grasp_translation=0.0).grasp_translation == 0.0

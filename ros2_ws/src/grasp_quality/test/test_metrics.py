@@ -31,7 +31,7 @@ def test_gains_and_bad_input():
     assert quality_gain(0.2, 0.9) == pytest.approx(0.7)
     with pytest.raises(ValueError, match='expected Q1 in'):
         quality_gain(0.2, 1.5)
-    with pytest.raises(ValueError, match='expected finite D0'):
+    with pytest.raises(ValueError, match='expected D0 >= 0'):
         separation_gain(-1.0, 0.0)
     with pytest.raises(ValueError, match='expected centroids of shape'):
         mean_object_separation(np.zeros((3, 4)), BIN)

@@ -45,7 +45,7 @@ def test_bad_observed_input():
         body_from_observed(ObservedObject(line, 0))
     with pytest.raises(ValueError, match='height > 1 mm'):
         body_from_observed(ObservedObject(_grid(z=0.0), 0))
-    with pytest.raises(ValueError, match='expected finite mass of object 0'):
+    with pytest.raises(ValueError, match=r'expected mass of object 0 \(kg\) > 0'):
         body_from_observed(ObservedObject(_grid(), 0, mass=0.0))
 
 
@@ -54,9 +54,9 @@ def test_bad_mesh_input():
     opened = trimesh.Trimesh(box.vertices, box.faces[:-1])
     with pytest.raises(ValueError, match='expected a watertight mesh for object 0'):
         body_from_mesh_object(MeshObject(opened), 0)
-    with pytest.raises(ValueError, match='expected finite mass of object 2'):
+    with pytest.raises(ValueError, match=r'expected mass of object 2 \(kg\) > 0'):
         body_from_mesh_object(MeshObject(box, mass=0.0, object_id=2), 0)
     with pytest.raises(ValueError, match='expected a rigid transform'):
         body_from_mesh_object(MeshObject(box, pose=np.diag([2.0, 1, 1, 1])), 0)
-    with pytest.raises(ValueError, match='expected finite bin_size'):
+    with pytest.raises(ValueError, match=r'expected bin_size \[L, W, H\] of 3 finite positive'):
         ev.evaluate_mesh_scene([(box, np.eye(4))], bin_size=[0.4, np.nan, 0.1])

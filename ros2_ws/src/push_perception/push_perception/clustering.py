@@ -14,7 +14,7 @@ alone, and only the points near another component need distances.
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from push_perception.filters import check_points
+from push_core.validation import check_points
 from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
@@ -34,7 +34,7 @@ def radius_graph_components(points: ArrayLike, tolerance: float) -> NDArray[np.i
     labels : (n,) intp
         Component index per point, in ``[0, number of components)``.
     """
-    pts = check_points(points).astype(np.float64)
+    pts = check_points(points, keep_float32=True, finite=False).astype(np.float64)
     if not tolerance > 0:
         raise ValueError(f'expected cluster_tolerance > 0, got {tolerance}')
     n = pts.shape[0]
@@ -92,7 +92,7 @@ def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
     labels : (n,) intp
         Component index per point, in ``[0, number of components)``.
     """
-    pts = check_points(points).astype(np.float64)
+    pts = check_points(points, keep_float32=True, finite=False).astype(np.float64)
     cel = np.asarray(cells)
     if cel.shape != pts.shape or cel.dtype.kind not in 'iu':
         raise ValueError(f'expected integer cells of shape {pts.shape}, got '

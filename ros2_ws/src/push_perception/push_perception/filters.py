@@ -11,23 +11,7 @@ coordinates stay in the calibrated bin frame.
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-
-def check_bin_size(bin_size: ArrayLike) -> NDArray[np.float64]:
-    """Validate ``[L, W, H]`` (metres, all > 0); return it as float64 (3,)."""
-    b = np.asarray(bin_size, dtype=np.float64)
-    if b.shape != (3,) or not np.isfinite(b).all() or (b <= 0).any():
-        raise ValueError(f'expected bin_size [L, W, H] of 3 positive floats, got {b.tolist()}')
-    return b
-
-
-def check_points(points: ArrayLike) -> NDArray:
-    """Validate ``(n, 3)`` points; float32 stays float32, anything else is float64."""
-    pts = np.asarray(points)
-    if pts.dtype != np.float32:
-        pts = pts.astype(np.float64)
-    if pts.ndim != 2 or pts.shape[1] != 3:
-        raise ValueError(f'expected (n, 3) points, got shape {pts.shape}')
-    return pts
+from push_core.validation import check_bin_size, check_points
 
 
 def interior_mask(points: ArrayLike, bin_size: ArrayLike, floor_margin: float = 0.0,
@@ -53,7 +37,7 @@ def interior_mask(points: ArrayLike, bin_size: ArrayLike, floor_margin: float = 
         ``|x| <= L/2 - wall_margin``, ``|y| <= W/2 - wall_margin``,
         ``floor_margin < height`` and ``z <= H``.
     """
-    pts = check_points(points)
+    pts = check_points(points, keep_float32=True, finite=False)
     z = pts[:, 2] if floor_height is None else floor_height
     return interior_mask_columns(pts[:, 0], pts[:, 1], pts[:, 2], bin_size, floor_margin,
                                  wall_margin, z)
@@ -90,7 +74,7 @@ def fit_floor_plane(points: ArrayLike, band: float = 0.01,
     plane : (3,) float64, (a, b, c)
         (0, 0, 0) when fewer than 3 points lie in the band.
     """
-    pts = check_points(points).astype(np.float64)
+    pts = check_points(points, keep_float32=True, finite=False).astype(np.float64)
     sel = np.abs(pts[:, 2]) < band
     plane = np.zeros(3)
     for _ in range(iterations):  # a few refits of the whole set, not a loop over points
@@ -106,7 +90,7 @@ def fit_floor_plane(points: ArrayLike, band: float = 0.01,
 
 def height_above_plane(points: ArrayLike, plane: ArrayLike) -> NDArray:
     """Vertical height of points above ``z = a x + b y + c``; (n,) same dtype."""
-    pts = check_points(points)
+    pts = check_points(points, keep_float32=True, finite=False)
     a, b, c = np.asarray(plane, dtype=np.float64)
     return pts[:, 2] - (a * pts[:, 0] + b * pts[:, 1] + c)
 
@@ -144,7 +128,7 @@ def voxel_downsample(points: ArrayLike, voxel_size: float,
         lies in that cell (up to rounding), which
         :func:`push_perception.clustering.grid_components` relies on.
     """
-    pts = check_points(points)
+    pts = check_points(points, keep_float32=True, finite=False)
     if not voxel_size > 0:
         raise ValueError(f'expected voxel_size > 0, got {voxel_size}')
     if pts.shape[0] == 0:

@@ -4,7 +4,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from push_perception.filters import check_points
+from push_core.validation import check_points
 from scipy.spatial import ConvexHull, QhullError
 
 
@@ -107,7 +107,7 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
     -------
     objects : list of SegmentedObject, ordered by label
     """
-    pts = check_points(points)
+    pts = check_points(points, keep_float32=True, finite=False)
     lab = np.asarray(labels, dtype=np.intp)
     if lab.shape != (pts.shape[0],):
         raise ValueError(f'expected labels of shape ({pts.shape[0]},), got {lab.shape}')

@@ -27,13 +27,16 @@ from typing import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE, DEFAULT_SENSOR_TO_BIN
+from push_core.frames import (check_pose, matrix_from_pose, matrix_from_quaternion,
+                              transform_points)
+from push_core.validation import check_bin_size
 from push_perception.clustering import euclidean_clusters
-from push_perception.filters import (check_bin_size, fit_floor_plane, height_above_plane,
+from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
-from push_perception.frames import check_pose, matrix_from_quaternion, transform_points
 from push_perception.objects import objects_from_labels, SegmentedObject
 
-CELL_SENSOR_TO_BIN = (0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0)
+CELL_SENSOR_TO_BIN = DEFAULT_SENSOR_TO_BIN
 
 
 @dataclass(frozen=True)
@@ -61,7 +64,7 @@ class SegmentationConfig:
         (-L/2, -W/2, 0). Set it only to align the grid with another pipeline's.
     """
 
-    bin_size: Sequence[float] = (0.40, 0.30, 0.10)
+    bin_size: Sequence[float] = DEFAULT_BIN_SIZE
     sensor_to_bin: Sequence[float] = CELL_SENSOR_TO_BIN
     voxel_size: float = 0.003
     cluster_tolerance: float = 0.01
@@ -150,7 +153,8 @@ def label_cloud(
     mask_zeros = config.floor_margin < t_z <= config.bin_size[2]
     clock.lap('valid')
     if config.refit_floor:
-        pts = transform_points(np.stack([x, y, z], axis=1), config.sensor_to_bin)
+        pts = transform_points(matrix_from_pose(config.sensor_to_bin),
+                               np.stack([x, y, z], axis=1))
         keep = ((x != 0) | (y != 0) | (z != 0)) & np.isfinite(pts).all(axis=1)
         height = height_above_plane(pts, fit_floor_plane(pts[keep], config.floor_band))
         clock.lap('transform')
@@ -215,7 +219,8 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
     index : (m,) intp
         Flat index of each kept point.
     points : (m, 3) float32 (float64 for float64 columns), metres, bin frame
-        Bit for bit what ``transform_points`` gives for these points.
+        Bit for bit what ``transform_points`` gives for float32 points (float64: the
+        same column arithmetic, where ``transform_points`` uses a matmul).
     """
     p = check_pose(config.sensor_to_bin)
     dtype = np.dtype(np.float32 if x.dtype.itemsize <= 4 else np.float64)

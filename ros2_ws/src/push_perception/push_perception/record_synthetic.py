@@ -33,13 +33,14 @@ import shutil
 
 import numpy as np
 from numpy.typing import NDArray
+from push_core.constants import DEFAULT_BIN_SIZE, DEFAULT_SENSOR_TO_BIN
+from push_core.frames import check_pose, matrix_from_quaternion
 from push_perception.bag import CloudBagWriter
 from push_perception.cloud import pack_fields
-from push_perception.frames import check_pose, matrix_from_quaternion
 from shapely.geometry import Point as ShapelyPoint, Polygon as ShapelyPolygon
 
-BIN_SIZE = (0.40, 0.30, 0.10)
-SENSOR_TO_BIN = (0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0)
+BIN_SIZE = DEFAULT_BIN_SIZE
+SENSOR_TO_BIN = DEFAULT_SENSOR_TO_BIN
 FRAME_ID = 'phoxi_camera'
 TOPIC = '/camera/points'
 

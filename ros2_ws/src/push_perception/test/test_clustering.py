@@ -158,5 +158,5 @@ def test_errors():
         euclidean_clusters(np.zeros((2, 3)), 0.01, min_size=0)
     with pytest.raises(ValueError, match='expected max_cluster_size >= min_cluster_size 5'):
         euclidean_clusters(np.zeros((2, 3)), 0.01, min_size=5, max_size=4)
-    with pytest.raises(ValueError, match=r'expected \(n, 3\) points'):
+    with pytest.raises(ValueError, match=r'expected points of shape \(n, 3\)'):
         euclidean_clusters(np.zeros((2, 2)), 0.01)

@@ -2,7 +2,7 @@
 
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
-from push_perception.filters import (check_bin_size, fit_floor_plane, height_above_plane,
+from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
 import pytest
 
@@ -34,9 +34,9 @@ def test_interior_mask_margins_and_corners():
 
 
 def test_interior_errors():
-    with pytest.raises(ValueError, match=r'expected bin_size \[L, W, H\] of 3 positive'):
-        check_bin_size([0.4, -0.3, 0.1])
-    with pytest.raises(ValueError, match=r'expected \(n, 3\) points, got shape \(3,\)'):
+    with pytest.raises(ValueError, match=r'expected bin_size \[L, W, H\] of 3 finite positive'):
+        interior_mask(np.zeros((1, 3)), [0.4, -0.3, 0.1])
+    with pytest.raises(ValueError, match=r'expected points of shape \(n, 3\), got shape \(3,\)'):
         interior_mask(np.zeros(3), BIN)
     with pytest.raises(ValueError, match='expected margins >= 0'):
         interior_mask(np.zeros((1, 3)), BIN, floor_margin=-1)

@@ -2,8 +2,8 @@
 
 import numpy as np
 from numpy.testing import assert_allclose, assert_array_equal
+from push_core.frames import matrix_from_pose, transform_points
 from push_perception.filters import interior_mask
-from push_perception.frames import transform_points
 from push_perception.pipeline import _interior_points, segment_cloud, SegmentationConfig
 import pytest
 
@@ -27,7 +27,7 @@ def _walls(rng, n=4000):
 
 
 def _sensor(points_bin, dtype=np.float32):
-    return transform_points(points_bin, BIN_TO_SENSOR).astype(dtype)
+    return transform_points(matrix_from_pose(BIN_TO_SENSOR), points_bin).astype(dtype)
 
 
 def test_three_objects_with_floor_walls_and_invalid_points():
@@ -147,6 +147,21 @@ def test_every_committed_recording_separated_objects_within_5mm():
     assert checked >= 9
 
 
+def _column_transform(a_T_b, points):
+    """transform_points' float32 arithmetic (one column at a time) in any dtype: what the
+    chunked crop computes; for float64 transform_points uses a matmul (the sim's)."""
+    if points.dtype == np.float32:
+        return transform_points(a_T_b, points)
+    rot, t = a_T_b[:3, :3], a_T_b[:3, 3]
+    out = np.empty_like(points)
+    for k in range(3):
+        out[:, k] = points[:, 0] * rot[k, 0]
+        out[:, k] += points[:, 1] * rot[k, 1]
+        out[:, k] += points[:, 2] * rot[k, 2]
+        out[:, k] += t[k]
+    return out
+
+
 @pytest.mark.parametrize('dtype', [np.float32, np.float64, np.dtype('>f4')])
 @pytest.mark.parametrize('pose', [BIN_TO_SENSOR, (0.01, -0.02, 0.79, 0.999, 0.03, -0.02, 0.01),
                                   (0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0)])
@@ -161,14 +176,15 @@ def test_interior_points_bit_for_bit_as_transform_then_crop(dtype, pose):
     edge[:500, 2], edge[500:1000, 2] = cfg.floor_margin, cfg.bin_size[2]
     edge[1000:1500, 0] = 0.2 - cfg.wall_margin
     edge[1500:, 1] = -(0.15 - cfg.wall_margin)
-    inverse = transform_points(np.zeros((1, 3)), pose)  # pose^-1 from R^T, -R^T t
-    rot = transform_points(np.eye(3), pose) - inverse
+    bin_T_sensor = matrix_from_pose(pose)
+    inverse = transform_points(bin_T_sensor, np.zeros((1, 3)))  # pose^-1 from R^T, -R^T t
+    rot = transform_points(bin_T_sensor, np.eye(3)) - inverse
     sensor = (np.vstack([bin_pts, edge]) - inverse) @ rot.T
     sensor = np.vstack([sensor, np.zeros((50, 3)), np.full((50, 3), np.nan)])
     sensor[rng.random(len(sensor)) < 0.02, 0] = np.nan  # NaN x only
     sensor = sensor.astype(dtype)
     cols = tuple(sensor[:, k] for k in range(3))
-    all_bin = transform_points(sensor.astype(np.result_type(dtype, np.float32)), pose)
+    all_bin = _column_transform(bin_T_sensor, sensor.astype(np.result_type(dtype, np.float32)))
     keep = interior_mask(all_bin, cfg.bin_size, cfg.floor_margin, cfg.wall_margin)
     mask_zeros = cfg.floor_margin < pose[2] <= cfg.bin_size[2]
     if mask_zeros:

@@ -4,10 +4,10 @@ import json
 
 import numpy as np
 from numpy.testing import assert_allclose
+from push_core.frames import matrix_from_pose, transform_points
 from push_perception import record_synthetic as rs
 from push_perception.bag import read_messages, typestore
 from push_perception.cloud import valid_mask, xyz_from_cloud
-from push_perception.frames import transform_points
 import pytest
 
 
@@ -48,7 +48,7 @@ def test_ground_truth_centroid_is_mean_of_visible_surface():
     depth, hit = rs.render([box], cam)
     xyz, valid = rs.noisy_frame(depth, cam, np.random.default_rng(1), sigma=0.0)
     truth = rs.ground_truth([box], depth, hit, valid, cam)
-    seen = transform_points(xyz[(hit == 0) & valid], rs.SENSOR_TO_BIN)
+    seen = transform_points(matrix_from_pose(rs.SENSOR_TO_BIN), xyz[(hit == 0) & valid])
     assert_allclose(truth[0]['centroid'], seen.mean(axis=0), atol=1e-6)
     assert truth[0]['centroid'][2] == pytest.approx(0.03, abs=2e-3)  # mostly the top
     assert truth[0]['touches'] == [] and truth[0]['height'] == 0.03

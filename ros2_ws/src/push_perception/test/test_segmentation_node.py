@@ -6,9 +6,9 @@ import pathlib
 
 from builtin_interfaces.msg import Time
 import numpy as np
+from push_core.frames import matrix_from_pose, transform_points
 from push_perception import conversions
 from push_perception.bag import read_messages
-from push_perception.frames import transform_points
 from push_perception.segmentation_node import (cloud_from_serialized, CloudView, CONFIG_PARAMS,
                                                params_from_values, process_cloud,
                                                SegmentationNodeParams)
@@ -28,7 +28,8 @@ def _recorded(name='separated_3', index=0):
 
 
 def _cloud(points_bin, frame='phoxi_camera'):
-    pts = transform_points(np.asarray(points_bin, dtype=np.float64), CELL)  # self-inverse
+    pts = transform_points(matrix_from_pose(CELL),  # self-inverse
+                           np.asarray(points_bin, dtype=np.float64))
     return conversions.cloud_msg_from_points(pts, frame, Time(sec=5))
 
 

@@ -13,9 +13,10 @@ import time
 from typing import Optional
 
 import numpy as np
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.params import declare_from_defaults, replace_known
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
-from push_perception.node_params import declare_from_defaults, replace_known
 from push_planner import conversions
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry
@@ -41,7 +42,7 @@ class PlannerNodeParams:
     policy: str = 'boundary_shear'
     seed: int = 0
     bin_frame: str = 'bin'
-    bin_size: tuple = (0.40, 0.30, 0.10)
+    bin_size: tuple = DEFAULT_BIN_SIZE
     pusher_size: tuple = (0.02, 0.02, 0.05)
     push_length: float = _DEFAULT_CONFIG.push_length
     push_height: float = _DEFAULT_CONFIG.push_height

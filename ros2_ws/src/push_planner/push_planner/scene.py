@@ -11,12 +11,13 @@ x along the bin length (docs/CONVENTIONS.md).
 """
 
 from dataclasses import dataclass, field
-import math
 from typing import Any, Optional
 
 import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.validation import check_non_negative, check_positive, check_vector
 
 FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
@@ -27,38 +28,6 @@ MIN_FOOTPRINT_AREA = 1e-8
 
 #: Collision backends: 'fcl' (full state), 'image' (segmented clouds), 'auto'.
 COLLISION_BACKENDS = ('auto', 'fcl', 'image')
-
-
-def check_finite_vector(value: ArrayLike, size: int, name: str) -> FloatArray:
-    """Return ``value`` as a finite float64 vector of length ``size``.
-
-    Raises
-    ------
-    ValueError
-        If the shape is not ``(size,)`` or an entry is NaN or infinite.
-    """
-    array = np.asarray(value, dtype=np.float64)
-    if array.shape != (size,):
-        raise ValueError(f'expected {name} of shape ({size},), got shape {array.shape}')
-    if not np.all(np.isfinite(array)):
-        raise ValueError(f'expected finite {name}, got {array.tolist()}')
-    return array
-
-
-def check_positive(value: float, name: str) -> float:
-    """Return ``value`` as a float, raising ValueError unless it is finite and > 0."""
-    number = float(value)
-    if not math.isfinite(number) or number <= 0.0:
-        raise ValueError(f'expected {name} > 0, got {value}')
-    return number
-
-
-def check_non_negative(value: float, name: str) -> float:
-    """Return ``value`` as a float, raising ValueError unless it is finite and >= 0."""
-    number = float(value)
-    if not math.isfinite(number) or number < 0.0:
-        raise ValueError(f'expected {name} >= 0, got {value}')
-    return number
 
 
 def convex_hull_2d(points: ArrayLike) -> FloatArray:
@@ -175,7 +144,7 @@ class SceneObject:
         label = f'object {self.id}'
         object.__setattr__(self, 'id', int(self.id))
         object.__setattr__(
-            self, 'centroid', check_finite_vector(self.centroid, 3, f'{label} centroid'))
+            self, 'centroid', check_vector(self.centroid, 3, f'{label} centroid'))
         object.__setattr__(
             self, 'footprint', check_footprint(self.footprint, f'{label} footprint'))
         object.__setattr__(self, 'height', check_non_negative(self.height, f'{label} height'))
@@ -220,7 +189,7 @@ class BinGeometry:
     cell's bin [0.40, 0.30, 0.10] m (docs/CONVENTIONS.md).
     """
 
-    size: tuple = (0.40, 0.30, 0.10)
+    size: tuple = DEFAULT_BIN_SIZE
 
     def __post_init__(self) -> None:
         size = np.asarray(self.size, dtype=np.float64)

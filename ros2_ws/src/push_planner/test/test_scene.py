@@ -2,7 +2,7 @@
 
 import numpy as np
 from numpy.testing import assert_allclose
-from push_planner.scene import (BinGeometry, check_finite_vector, check_footprint,
+from push_planner.scene import (BinGeometry, check_footprint,
                                 object_from_mesh, PlannerConfig, polygon_area,
                                 PusherGeometry, Scene, SceneObject, simplify_convex)
 import pytest
@@ -68,11 +68,6 @@ def test_object_bad_fields(kwargs, match):
     fields.update(kwargs)
     with pytest.raises(ValueError, match=match):
         SceneObject(**fields)
-
-
-def test_check_finite_vector_shape():
-    with pytest.raises(ValueError, match=r'expected c of shape \(3,\), got shape \(2,\)'):
-        check_finite_vector([1, 2], 3, 'c')
 
 
 def test_scene_rejects_empty_duplicates_and_outside():

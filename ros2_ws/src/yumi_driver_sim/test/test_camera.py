@@ -3,12 +3,11 @@
 from dataclasses import replace
 
 import numpy as np
+from push_core.frames import matrix_from_pose, transform_points
 import pytest
-
 from yumi_driver_sim import camera, objects
 from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
-from yumi_driver_sim.transforms import matrix_from_pose, transform_points
 
 SMALL = CameraParams(width=160, height=120)
 

@@ -3,12 +3,11 @@
 from dataclasses import replace
 
 import numpy as np
+from push_core.frames import invert_transform, transform_points
 import pybullet
 import pytest
-
 from yumi_driver_sim.cell_layout import CellLayout, check_layout, load_cell_layout
 from yumi_driver_sim.push_motion import check_push, PHASES, plan_push, PushRefused
-from yumi_driver_sim.transforms import invert_transform, transform_points
 from yumi_driver_sim.yumi import YumiKinematics
 
 LAYOUT = CellLayout()

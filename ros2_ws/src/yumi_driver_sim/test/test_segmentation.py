@@ -1,13 +1,12 @@
 """The simulated cloud of a known scene segments (push_perception) to the right objects."""
 
 import numpy as np
+from push_core.frames import matrix_from_pose, transform_points
 import pytest
-
 from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.heap import HeapObject, HeapState
 from yumi_driver_sim.objects import ObjectSpec
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
-from yumi_driver_sim.transforms import matrix_from_pose, transform_points
 
 pipeline = pytest.importorskip('push_perception.pipeline')
 

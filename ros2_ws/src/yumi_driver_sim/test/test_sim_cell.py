@@ -90,7 +90,7 @@ def test_cancel_stops_the_push(cell):
 @pytest.mark.parametrize('cancel', [False, True])
 def test_arm_is_out_of_the_camera_view_after_a_push(cell, cancel):
     """The cloud taken after a push must show the heap, not the parked arm over it."""
-    from yumi_driver_sim.transforms import matrix_from_pose, transform_points
+    from push_core.frames import matrix_from_pose, transform_points
     cell.restore(two_boxes())
     calls = {'n': 0}
 

@@ -11,6 +11,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.validation import check_bin_size
 import pybullet
 
 GRAVITY = 9.81
@@ -34,25 +36,11 @@ class BinParams:
         pybullet constraint solver iterations.
     """
 
-    size: tuple = (0.40, 0.30, 0.10)
+    size: tuple = DEFAULT_BIN_SIZE
     wall_thickness: float = 0.01
     friction_range: tuple = (0.4, 0.8)
     time_step: float = 1.0 / 240.0
     solver_iterations: int = 50
-
-
-def check_bin_size(size: ArrayLike) -> NDArray[np.float64]:
-    """Return ``size`` as a positive finite (3,) float64 [L, W, H].
-
-    Raises
-    ------
-    ValueError
-        On a wrong shape or a non-positive value.
-    """
-    arr = np.asarray(size, dtype=np.float64)
-    if arr.shape != (3,) or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
-        raise ValueError(f'expected bin_size as 3 positive floats [L, W, H], got {size!r}')
-    return arr
 
 
 def connect() -> int:

@@ -25,11 +25,11 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core import constants
+from push_core.frames import check_pose, matrix_from_pose
 import pybullet
 
-from yumi_driver_sim.transforms import check_pose, matrix_from_pose
-
-DEFAULT_SENSOR_TO_BIN = (0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0)
+DEFAULT_SENSOR_TO_BIN = constants.DEFAULT_SENSOR_TO_BIN
 
 
 @dataclass(frozen=True)

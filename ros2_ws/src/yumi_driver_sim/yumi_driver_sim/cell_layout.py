@@ -12,9 +12,8 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from push_core.frames import check_pose, invert_transform, matrix_from_pose
 import yaml
-
-from yumi_driver_sim.transforms import check_pose, invert_transform, matrix_from_pose
 
 DEFAULT_BASE_TO_BIN = (0.33, 0.0, 0.01, 0.0, 0.0, 0.70710678, 0.70710678)
 

@@ -18,6 +18,7 @@ import threading
 import time
 
 import numpy as np
+from push_core.frames import matrix_from_pose, transform_points
 from push_interfaces.action import ExecutePush
 from push_interfaces.msg import SegmentedScene
 import pybullet
@@ -32,13 +33,11 @@ from sensor_msgs.msg import Image, JointState, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from trajectory_msgs.msg import JointTrajectory
-
 from yumi_driver_sim import conversions
 from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.cell_layout import CellLayout, layout_from_dict
 from yumi_driver_sim.push_motion import plan_push, PushRefused
 from yumi_driver_sim.sim_cell import default_cache_dir, SimCell, SimConfig
-from yumi_driver_sim.transforms import matrix_from_pose, transform_points
 from yumi_driver_sim.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -176,7 +175,8 @@ class DriverNode(Node):
         if self.image_pub is not None:
             self.image_pub.publish(conversions.image_msg_from_rgb(rgb, cam.frame_id, stamp))
         bin_T = matrix_from_pose(cam.sensor_to_bin)
-        visible = {o.id: transform_points(bin_T, points[ids == o.id]) for o in truth}
+        visible = {o.id: transform_points(bin_T, points[ids == o.id].astype(np.float64))
+                   for o in truth}
         self.truth_pub.publish(conversions.scene_msg_from_ground_truth(
             truth, visible, self.bin_frame, stamp))
         return f'published a {points.shape[1]}x{points.shape[0]} cloud'

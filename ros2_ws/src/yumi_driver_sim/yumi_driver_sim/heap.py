@@ -12,15 +12,15 @@ import json
 
 import numpy as np
 from numpy.typing import NDArray
+from push_core.frames import check_pose, matrix_from_pose
+from push_core.validation import check_bin_size
 import pybullet
 from scipy.spatial import ConvexHull, QhullError
 from scipy.spatial.transform import Rotation
 import trimesh
-
-from yumi_driver_sim.bin_world import BinParams, check_bin_size
+from yumi_driver_sim.bin_world import BinParams
 from yumi_driver_sim.objects import (object_mesh, ObjectParams, ObjectSpec, random_spec,
                                      write_object_urdf)
-from yumi_driver_sim.transforms import check_pose, matrix_from_pose
 
 
 @dataclass(frozen=True)

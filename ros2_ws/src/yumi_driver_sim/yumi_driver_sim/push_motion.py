@@ -13,9 +13,8 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-
+from push_core.frames import check_point, invert_transform, transform_points
 from yumi_driver_sim.cell_layout import CellLayout
-from yumi_driver_sim.transforms import check_point, invert_transform, transform_points
 from yumi_driver_sim.yumi import IkError, YumiKinematics
 
 PHASES = ('move', 'descend', 'push', 'retract', 'home')
@@ -232,7 +231,7 @@ def plan_push(kin: YumiKinematics, layout: CellLayout, start: ArrayLike, end: Ar
     start, end, speed = check_push(start, end, layout, speed)
     to_world = kin.world_T_bin
     mid_base = transform_points(invert_transform(kin.world_T_base) @ to_world,
-                                (start + end) / 2)[0]
+                                ((start + end) / 2)[None])[0]
     base_dir = (invert_transform(kin.world_T_base) @ to_world)[:3, :3] @ (end - start)
     heading = math.atan2(base_dir[1], base_dir[0])
     reasons = []
@@ -243,7 +242,7 @@ def plan_push(kin: YumiKinematics, layout: CellLayout, start: ArrayLike, end: Ar
         pts = {'start_bin': start, 'end_bin': end}
         for name, p in (('start', start), ('end', end), ('above_start', start + lift),
                         ('above_end', end + lift)):
-            pts[name] = transform_points(to_world, p)[0]
+            pts[name] = transform_points(to_world, p[None])[0]
         for arm in _arm_order(layout, mid_base):
             q0 = kin.home(arm) if not q_start or arm not in q_start else np.asarray(q_start[arm])
             for yaw in (heading, heading + math.pi):

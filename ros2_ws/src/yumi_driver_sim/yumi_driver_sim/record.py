@@ -21,10 +21,9 @@ import os
 import sys
 
 import numpy as np
-
+from push_core.frames import matrix_from_pose, transform_points
 from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
-from yumi_driver_sim.transforms import matrix_from_pose, transform_points
 
 BASE_STAMP_NS = 1_700_000_000_000_000_000
 
@@ -37,7 +36,7 @@ def frame_truth(cell: SimCell, points, ids, stamp_ns: int) -> dict:
         visible = points[ids == obj.id]
         if len(visible) == 0:
             continue
-        centroid = transform_points(bin_T, visible).mean(axis=0)
+        centroid = transform_points(bin_T, visible.astype(np.float64)).mean(axis=0)
         objects.append({'id': int(obj.id), 'centroid': [float(v) for v in centroid],
                         'height': float(obj.height), 'touches': [int(t) for t in obj.touches]})
     return {'stamp_ns': int(stamp_ns), 'objects': objects}

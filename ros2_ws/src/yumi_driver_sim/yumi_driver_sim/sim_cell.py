@@ -18,8 +18,8 @@ import tempfile
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.frames import pose_from_matrix, transform_points
 import pybullet
-
 from yumi_driver_sim import bin_world, camera, heap
 from yumi_driver_sim.bin_world import BinParams
 from yumi_driver_sim.camera import CameraParams
@@ -27,7 +27,6 @@ from yumi_driver_sim.cell_layout import CellLayout, check_layout
 from yumi_driver_sim.heap import HeapObject, HeapParams, HeapState
 from yumi_driver_sim.objects import ObjectParams
 from yumi_driver_sim.push_motion import PHASES, plan_push, PushPlan, PushRefused
-from yumi_driver_sim.transforms import pose_from_matrix, transform_points
 from yumi_driver_sim.yumi import YumiKinematics
 
 

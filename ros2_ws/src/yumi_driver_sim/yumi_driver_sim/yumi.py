@@ -21,10 +21,9 @@ import os
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.frames import check_point, matrix_from_pose
 import pybullet
 from scipy.spatial.transform import Rotation
-
-from yumi_driver_sim.transforms import check_point, matrix_from_pose
 
 ARMS = ('left', 'right')
 ARM_PREFIX = {'left': 'robl_', 'right': 'robr_'}

@@ -1,0 +1,231 @@
+"""A physics forward model of a linear push: what will the heap look like afterwards?
+
+Policies of Section V choose a push from geometry alone (boundaries, free space,
+clearance ratios); whether the push then makes a grasp possible depends on what the
+heap does: the target rotates, topples or drags a neighbour along. :class:`PushModel`
+predicts that with pybullet in its own DIRECT client, from what a planner knows:
+
+- the objects of a ``push_planner.scene.Scene``: with ground-truth meshes (``state``
+  input) each mesh's connected components become convex collision parts (the sim's
+  objects are unions of convex parts, so the shapes match); without meshes (segmented
+  clouds) each object is the prism of its footprint's convex hull up to its height;
+- masses from a nominal density, and a nominal friction coefficient (the mean of the
+  heap prior), because a planner cannot know the heap's friction;
+- the closed jaws as a box (``PusherGeometry``) driven along the push by a stiff
+  constraint at the study's push speed (no arm, no fingers).
+
+So the model is wrong in the ways a real forward model is: friction, the pusher's
+shape and the arm's compliance differ from the simulated cell. :meth:`PushModel.predict`
+returns each object's rigid transform over the push, which
+:func:`moved_meshes` applies to the scene's meshes. Plain pybullet and numpy, no rclpy.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import NDArray
+from push_core.frames import matrix_from_pose
+import pybullet
+from scipy.spatial.transform import Rotation
+import trimesh
+from yumi_driver_sim import bin_world
+from yumi_driver_sim.objects import ObjectParams
+
+
+@dataclass(frozen=True)
+class ModelParams:
+    """Settings of the forward model (SI units).
+
+    Attributes
+    ----------
+    friction : float
+        Lateral friction of objects, bin and pusher (nominal: mean of the heap prior).
+    density : float
+        kg/m^3 of every object; masses clipped to ``mass_range`` (the sim's values).
+    mass_range : tuple of 2 float
+    push_speed : float
+        m/s along the push.
+    time_step : float
+        Physics step, seconds.
+    settle_time : float
+        Simulated seconds after the push (pusher lifted away) before reading poses.
+    pusher_force : float
+        Largest force of the constraint driving the pusher, newtons.
+    """
+
+    friction: float = 0.6
+    density: float = ObjectParams.density
+    mass_range: tuple = ObjectParams.mass_range
+    push_speed: float = 0.1
+    time_step: float = 1.0 / 240.0
+    settle_time: float = 0.4
+    pusher_force: float = 200.0
+
+
+def object_parts(obj) -> list:
+    """Convex parts (lists of (k, 3) vertices, bin frame) of one scene object.
+
+    A mesh's connected components (the sim's convex parts), each by its convex hull;
+    without a mesh, the prism of the footprint up to the object's height.
+    """
+    if obj.mesh is not None:
+        parts = obj.mesh.split(only_watertight=False) or [obj.mesh]
+        return [np.asarray(p.convex_hull.vertices, dtype=np.float64) for p in parts
+                if len(p.vertices) >= 4]
+    foot = np.asarray(obj.footprint, dtype=np.float64)
+    height = max(float(obj.height), 1e-3)
+    return [np.vstack([np.column_stack([foot, np.zeros(len(foot))]),
+                       np.column_stack([foot, np.full(len(foot), height)])])]
+
+
+class PushModel:
+    """A private pybullet world that replays candidate pushes on one scene.
+
+    Parameters
+    ----------
+    params : ModelParams, optional
+
+    Use :meth:`load` once per scene, then :meth:`predict` per candidate (the scene is
+    restored before each). Call :meth:`close` when done.
+    """
+
+    def __init__(self, params: ModelParams | None = None) -> None:
+        self.params = params or ModelParams()
+        self.client = pybullet.connect(pybullet.DIRECT)
+        self.bodies: list = []
+        self.start_poses: NDArray | None = None
+        self._saved = None
+
+    def close(self) -> None:
+        """Disconnect the model's client (idempotent)."""
+        if self.client is not None and self.client >= 0:
+            pybullet.disconnect(physicsClientId=self.client)
+        self.client = None
+
+    def load(self, scene, pusher) -> None:
+        """Build the world of ``scene`` (push_planner Scene) with a ``pusher`` box.
+
+        Raises
+        ------
+        ValueError
+            If an object has no usable geometry.
+        """
+        p, c = self.params, self.client
+        pybullet.resetSimulation(physicsClientId=c)
+        pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
+        pybullet.setPhysicsEngineParameter(fixedTimeStep=p.time_step, numSolverIterations=50,
+                                           physicsClientId=c)
+        size = tuple(float(s) for s in scene.bin.size)
+        self.bin_body = bin_world.create_bin(c, bin_world.BinParams(size=size), p.friction)
+        self.bodies = []
+        poses = []
+        for obj in scene.objects:
+            parts = object_parts(obj)
+            if not parts:
+                raise ValueError(f'object {obj.id} has no geometry to simulate')
+            centre = np.asarray(obj.centroid, dtype=np.float64)
+            shapes = [pybullet.createCollisionShape(pybullet.GEOM_MESH,
+                                                    vertices=(v - centre).tolist(),
+                                                    physicsClientId=c) for v in parts]
+            volumes = np.array([trimesh.convex.convex_hull(v).volume for v in parts])
+            mass = float(np.clip(p.density * volumes.sum(), *p.mass_range))
+            share = mass * volumes / max(volumes.sum(), 1e-12)
+            # Extra parts as fixed links of one rigid multibody (pybullet's mesh arrays
+            # take files only); every frame at the centre, so the parts keep their places.
+            extra = len(parts) - 1
+            body = pybullet.createMultiBody(
+                float(share[0]), shapes[0], basePosition=centre.tolist(),
+                linkMasses=share[1:].tolist(), linkCollisionShapeIndices=shapes[1:],
+                linkVisualShapeIndices=[-1] * extra, linkPositions=[[0, 0, 0]] * extra,
+                linkOrientations=[[0, 0, 0, 1]] * extra,
+                linkInertialFramePositions=[[0, 0, 0]] * extra,
+                linkInertialFrameOrientations=[[0, 0, 0, 1]] * extra,
+                linkParentIndices=[0] * extra, linkJointTypes=[pybullet.JOINT_FIXED] * extra,
+                linkJointAxis=[[0, 0, 1]] * extra, physicsClientId=c)
+            for link in range(-1, extra):
+                pybullet.changeDynamics(body, link, lateralFriction=p.friction,
+                                        rollingFriction=1e-3, spinningFriction=1e-3,
+                                        restitution=0.0, physicsClientId=c)
+            self.bodies.append(body)
+            poses.append(np.concatenate([centre, [0.0, 0.0, 0.0, 1.0]]))
+        self.start_poses = np.array(poses).reshape(-1, 7)
+        self._from_start = [np.linalg.inv(matrix_from_pose(pose)) for pose in self.start_poses]
+        half = [pusher.depth / 2, pusher.width / 2, pusher.height / 2]
+        box = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
+                                            physicsClientId=c)
+        self.pusher = pybullet.createMultiBody(1.0, box, basePosition=[0, 0, 1.0],
+                                               physicsClientId=c)
+        pybullet.changeDynamics(self.pusher, -1, lateralFriction=p.friction,
+                                physicsClientId=c)
+        self.pusher_half_height = pusher.height / 2
+        self.constraint = pybullet.createConstraint(
+            self.pusher, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1.0],
+            physicsClientId=c)
+        # One step first: pybullet's saveState keeps the contact points (solver warm
+        # start) only once they exist, and without them restoreState is not exact.
+        pybullet.stepSimulation(physicsClientId=c)
+        for body in self.bodies:
+            pybullet.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        self._saved = pybullet.saveState(physicsClientId=c)
+
+    def _place_pusher(self, xyz, yaw: float) -> tuple[list, list]:
+        """Drive the pusher's tip toward ``xyz``; returns its centre and quaternion."""
+        quat = Rotation.from_euler('z', yaw).as_quat().tolist()
+        centre = [float(xyz[0]), float(xyz[1]), float(xyz[2]) + self.pusher_half_height]
+        pybullet.changeConstraint(self.constraint, centre, quat, maxForce=self.params.pusher_force,
+                                  physicsClientId=self.client)
+        return centre, quat
+
+    def set_friction(self, friction: float) -> None:
+        """Lateral friction of every object part, the bin and the pusher."""
+        c = self.client
+        for body in self.bodies + [self.bin_body, self.pusher]:
+            for link in range(-1, pybullet.getNumJoints(body, physicsClientId=c)):
+                pybullet.changeDynamics(body, link, lateralFriction=float(friction),
+                                        physicsClientId=c)
+
+    def predict(self, start, end, friction: float | None = None) -> NDArray[np.float64]:
+        """Rigid transforms (n, 4, 4) of every object from now to after the push.
+
+        ``start``, ``end``: (3,) pusher tip positions in the bin frame (the planner's
+        PushPlan); ``friction`` overrides ``params.friction`` for this prediction. The
+        world is restored to the loaded scene first, so calls are independent and
+        deterministic.
+        """
+        if self._saved is None:
+            raise RuntimeError('PushModel.predict called before load')
+        c, p = self.client, self.params
+        pybullet.restoreState(self._saved, physicsClientId=c)
+        self.set_friction(p.friction if friction is None else friction)
+        start, end = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
+        travel = end[:2] - start[:2]
+        yaw = float(np.arctan2(travel[1], travel[0]))
+        centre, quat = self._place_pusher(start, yaw)
+        pybullet.resetBasePositionAndOrientation(self.pusher, centre, quat, physicsClientId=c)
+        pybullet.resetBaseVelocity(self.pusher, [0, 0, 0], [0, 0, 0], physicsClientId=c)
+        steps = max(1, int(np.ceil(np.linalg.norm(travel) / (p.push_speed * p.time_step))))
+        for s in range(1, steps + 1):
+            self._place_pusher(start + (end - start) * (s / steps), yaw)
+            pybullet.stepSimulation(physicsClientId=c)
+        centre, quat = self._place_pusher(end + np.array([0.0, 0.0, 0.2]), yaw)
+        pybullet.resetBasePositionAndOrientation(self.pusher, centre, quat, physicsClientId=c)
+        for _ in range(int(round(p.settle_time / p.time_step))):
+            pybullet.stepSimulation(physicsClientId=c)
+        out = np.empty((len(self.bodies), 4, 4))
+        for i, body in enumerate(self.bodies):
+            pos, orn = pybullet.getBasePositionAndOrientation(body, physicsClientId=c)
+            out[i] = matrix_from_pose(np.concatenate([pos, orn])) @ self._from_start[i]
+        return out
+
+
+def moved_meshes(scene, transforms: NDArray) -> list:
+    """The scene's meshes (or footprint prisms) moved by ``transforms`` (n, 4, 4)."""
+    out = []
+    for obj, t in zip(scene.objects, transforms):
+        if obj.mesh is not None:
+            mesh = obj.mesh.copy()
+        else:
+            mesh = trimesh.convex.convex_hull(object_parts(obj)[0])
+        mesh.apply_transform(t)
+        out.append(mesh)
+    return out
