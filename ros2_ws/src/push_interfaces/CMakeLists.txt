@@ -15,6 +15,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "srv/PlanPush.srv"
   "srv/EvaluateGrasps.srv"
   "action/ExecutePush.action"
+  "action/ExecuteGrasp.action"
   DEPENDENCIES std_msgs geometry_msgs sensor_msgs
 )
 
