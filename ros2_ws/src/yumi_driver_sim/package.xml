@@ -22,6 +22,7 @@
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>grasp_quality</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

@@ -1,0 +1,225 @@
+"""Grasps executed in the simulated cell: known answers, determinism, refused input."""
+
+from grasp_quality.grippers import SuctionGripper
+from grasp_quality.suction import resists_gravity
+import numpy as np
+import pybullet
+import pytest
+from yumi_driver_sim import heap
+from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams
+from yumi_driver_sim.heap import HeapObject, HeapState
+from yumi_driver_sim.objects import ObjectSpec
+from yumi_driver_sim.sim_cell import SimCell, SimConfig
+from yumi_driver_sim.suction_seal import (ring_rays, seal_from_ring, SealParams,
+                                          wrench_within_limits)
+
+DOWN_X = np.column_stack([[1.0, 0, 0], [0, -1.0, 0], [0, 0, -1.0]])   # jaw axis x
+DOWN_Y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])    # jaw axis y
+BOX = ObjectSpec('box', 0.05, dims=(0.04, 0.03, 0.05))   # 40 x 30 x 50 mm, 24 g
+
+
+@pytest.fixture(scope='module')
+def cell():
+    with SimCell(SimConfig(with_robot=False, noise=False)) as c:
+        yield c
+
+
+def box_heap(x, y):
+    return HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+        HeapObject(3, BOX, np.array([x, y, 0.025, 0, 0, 0, 1.0]))])
+
+
+def settled(cell, state):
+    cell.restore(state)
+    heap.settle(cell.client, list(cell.bodies.values()), cell.config.heap,
+                cell.config.bin.time_step)
+
+
+def box_top(cell):
+    return float(pybullet.getAABB(cell.bodies[3], physicsClientId=cell.client)[1][2])
+
+
+def test_isolated_box_is_picked_by_the_jaws_and_leaves_the_bin(cell):
+    settled(cell, box_heap(0.0, 0.0))
+    phases = []
+    out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
+                        feedback=lambda p, ph: phases.append((p, ph)))
+    assert out.success, out.message
+    assert not out.contact_stop
+    assert 0.095 < out.rise < 0.105
+    assert 3 not in cell.bodies and not cell.specs
+    names = [ph for _, ph in phases]
+    assert names.index('approach') < names.index('close') < names.index('lift') \
+        < names.index('hold')
+    assert all(b[0] >= a[0] for a, b in zip(phases, phases[1:]))
+    # The gripper is gone: only the bin and the table remain in the world.
+    assert pybullet.getNumBodies(physicsClientId=cell.client) == 2
+
+
+def test_isolated_box_is_picked_by_suction_on_its_top(cell):
+    settled(cell, box_heap(0.0, 0.0))
+    out = execute_grasp(cell, 'suction', [0.0, 0.0, box_top(cell)], DOWN_X, 0.0, 3)
+    assert out.success, out.message
+    assert out.sealed and out.contact_stop
+    assert 0.095 < out.rise < 0.105
+    assert 3 not in cell.bodies
+
+
+def test_box_in_a_corner_is_not_picked_when_a_finger_hits_the_wall(cell):
+    # Pressed into the +x, +y corner; the jaw axis along x puts the +x finger (at the
+    # full 50 mm opening) inside the +x wall, so it lands on the rim and never closes
+    # around the box.
+    x, y = 0.2 - 0.02 - 0.001, 0.15 - 0.015 - 0.001
+    settled(cell, box_heap(x, y))
+    before = cell.state().objects[0].pose
+    out = execute_grasp(cell, 'parallel_jaw', [x, y, 0.025], DOWN_X, 0.04, 3, settle=True)
+    assert not out.success
+    assert out.contact_stop and out.phase == 'close'
+    assert 'without holding' in out.message
+    assert 3 in cell.bodies
+    np.testing.assert_allclose(cell.state().objects[0].pose[:3], before[:3], atol=0.005)
+    # The same grasp on the same box in the open is a pick (the failure is the wall's).
+    settled(cell, box_heap(0.0, 0.0))
+    assert execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_X, 0.04, 3).success
+
+
+def sphere_heap(cell, radius):
+    """The bin with one sphere (not a heap kind: added to the world directly)."""
+    cell.restore(HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1)))
+    shape = pybullet.createCollisionShape(pybullet.GEOM_SPHERE, radius=radius,
+                                          physicsClientId=cell.client)
+    body = pybullet.createMultiBody(0.05, shape, basePosition=[0.0, 0.0, radius],
+                                    physicsClientId=cell.client)
+    pybullet.changeDynamics(body, -1, lateralFriction=0.6, rollingFriction=0.01,
+                            spinningFriction=0.01, physicsClientId=cell.client)
+    cell.bodies[0], cell.specs[0] = body, None
+    heap.settle(cell.client, [body], cell.config.heap, cell.config.bin.time_step)
+    return np.array(pybullet.getBasePositionAndOrientation(body,
+                                                           physicsClientId=cell.client)[0])
+
+
+def test_suction_on_a_sphere_edge_fails_the_seal_and_on_its_top_seals(cell):
+    centre = sphere_heap(cell, 0.04)
+    # 50 deg down the side, approached top-down as the picker does: the ring spans
+    # about 18 mm of height on the steep surface.
+    tilt = np.deg2rad(50.0)
+    edge = centre + 0.04 * np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    out = execute_grasp(cell, 'suction', edge, DOWN_X, 0.0, 0, settle=False)
+    assert not out.success and not out.sealed
+    assert out.message.startswith('no seal:')
+    assert out.phase == 'seal'
+    # Along the normal on a small sphere (12 mm radius): the cup cannot conform either.
+    centre = sphere_heap(cell, 0.012)
+    normal = np.array([np.sin(tilt), 0.0, np.cos(tilt)])
+    rot = _frame_from_approach(-normal)
+    out = execute_grasp(cell, 'suction', centre + 0.012 * normal, rot, 0.0, 0, settle=False)
+    assert not out.success and 'strained' in out.message
+    # The top of the large sphere is nearly flat under a 15 mm cup: sealed and lifted.
+    centre = sphere_heap(cell, 0.04)
+    out = execute_grasp(cell, 'suction', centre + [0.0, 0.0, 0.04], DOWN_X, 0.0, 0,
+                        settle=False)
+    assert out.success, out.message
+
+
+def _frame_from_approach(z):
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    return np.column_stack([x, np.cross(z, x), z])
+
+
+def test_heavy_object_off_centre_breaks_the_seal(cell):
+    # A 0.5 kg plate held 45 mm from its centre of mass: the moment m g d = 0.22 N m
+    # is far above the cup's bending limit V r = 0.093 N m.
+    plate = ObjectSpec('plate', 0.12, dims=(0.12, 0.10, 0.01))
+    cell.restore(HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+        HeapObject(0, plate, np.array([0.0, 0.0, 0.005, 0, 0, 0, 1.0]))]))
+    body = cell.bodies[0]
+    pybullet.changeDynamics(body, -1, mass=0.5, physicsClientId=cell.client)
+    heap.settle(cell.client, [body], cell.config.heap, cell.config.bin.time_step)
+    top = float(pybullet.getAABB(body, physicsClientId=cell.client)[1][2])
+    out = execute_grasp(cell, 'suction', [0.045, 0.0, top], DOWN_X, 0.0, 0, settle=False)
+    assert out.sealed and not out.success
+    assert 'seal broke during lift' in out.message
+    assert out.rise < 0.02
+
+
+def test_same_seed_same_outcome():
+    results = []
+    for _ in range(2):
+        with SimCell(SimConfig(with_robot=False, noise=False)) as c:
+            c.load_heap(11, 8)
+            obj = sorted(c.bodies)[0]
+            pos = np.array(pybullet.getBasePositionAndOrientation(
+                c.bodies[obj], physicsClientId=c.client)[0])
+            jaw = execute_grasp(c, 'parallel_jaw', pos, DOWN_Y, 0.03, obj)
+            top = pos + [0.0, 0.0, 0.03]
+            cup = execute_grasp(c, 'suction', top, DOWN_X, 0.0, sorted(c.bodies)[-1])
+            results.append(((jaw.success, jaw.message, jaw.rise),
+                            (cup.success, cup.message, cup.rise),
+                            np.array([o.pose for o in c.state().objects])))
+    assert results[0][0] == results[1][0]
+    assert results[0][1] == results[1][1]
+    np.testing.assert_array_equal(results[0][2], results[1][2])
+
+
+@pytest.mark.parametrize('kind, position, orientation, width, object_id, match', [
+    ('parallel_jaw', [np.nan, 0.0, 0.02], DOWN_X, 0.03, 3, 'finite'),
+    ('parallel_jaw', [0.0, 0.0, 0.02], [0.0, 0.0, 0.0, 0.0], 0.03, 3, 'zero'),
+    ('parallel_jaw', [0.0, 0.0, 0.02], [np.nan, 0.0, 0.0, 1.0], 0.03, 3, 'finite'),
+    ('parallel_jaw', [0.0, 0.0, 0.02], 2.0 * DOWN_X, 0.03, 3, 'rotation matrix'),
+    ('parallel_jaw', [0.0, 0.0, 0.02], DOWN_X, 0.06, 3, 'jaw width'),
+    ('parallel_jaw', [0.0, 0.0, 0.02], DOWN_X, -0.01, 3, 'jaw width'),
+    ('magnet', [0.0, 0.0, 0.02], DOWN_X, 0.03, 3, 'grasp kind'),
+    ('suction', [0.0, 0.0, 0.05], DOWN_X, 0.0, 7, 'object id of the heap'),
+])
+def test_bad_grasps_are_refused_before_anything_moves(cell, kind, position, orientation,
+                                                      width, object_id, match):
+    settled(cell, box_heap(0.0, 0.0))
+    before = cell.state().objects[0].pose
+    with pytest.raises(ValueError, match=match):
+        execute_grasp(cell, kind, position, orientation, width, object_id)
+    np.testing.assert_array_equal(cell.state().objects[0].pose, before)
+    assert pybullet.getNumBodies(physicsClientId=cell.client) == 3
+
+
+def test_seal_params_and_exec_params_validate():
+    with pytest.raises(ValueError, match='flatness'):
+        SealParams(flatness=0.0)
+    with pytest.raises(ValueError, match='lift_height'):
+        GraspExecParams(lift_height=-0.1)
+
+
+def test_wrench_limits_agree_with_the_quality_models_gravity_test():
+    gripper = SuctionGripper()
+    rng = np.random.default_rng(0)
+    for _ in range(200):
+        approach = rng.normal(size=3)
+        approach /= np.linalg.norm(approach)
+        frame = _frame_from_approach(approach) if abs(approach[1]) < 0.99 else np.eye(3)
+        com = rng.normal(scale=0.03, size=3)
+        mass = rng.uniform(0.01, 1.5)
+        expect = resists_gravity(np.zeros((1, 3)), frame[None], com, mass,
+                                 np.array([0.5]), gripper)[0]
+        weight = np.array([0.0, 0.0, -9.81 * mass])
+        force, torque = -weight, -np.cross(com, weight)
+        got = wrench_within_limits(frame.T @ force, frame.T @ torque, gripper, 0.5)
+        assert got == expect
+
+
+def test_seal_from_flat_and_broken_rings():
+    gripper, params = SuctionGripper(), SealParams()
+    rot = DOWN_X
+    starts, ends = ring_rays([0.0, 0.0, 0.0], rot, gripper, params)
+    assert starts.shape == (17, 3)
+    np.testing.assert_allclose(np.linalg.norm(starts[1:, :2], axis=1), 0.0075)
+    flat = starts.copy()
+    flat[:, 2] = 0.0
+    ok = np.ones(17, bool)
+    assert seal_from_ring(flat, ok, rot, gripper, params).sealed
+    bumped = flat.copy()
+    bumped[5, 2] = 0.003   # one ring point 3 mm proud
+    res = seal_from_ring(bumped, ok, rot, gripper, params)
+    assert not res.sealed and 'not flat' in res.reason
+    ok[9] = False
+    res = seal_from_ring(flat, ok, rot, gripper, params)
+    assert not res.sealed and res.reason.startswith('1 of 16 perimeter rays miss')
