@@ -1,0 +1,87 @@
+"""Calibration of predicted grasp quality against executed grasps.
+
+A robust quality is a predicted probability of success; executed grasps give the
+outcomes. Reliability diagram bins (equal-width over [0, 1]), expected calibration
+error and Brier score, as in Guo et al., "On Calibration of Modern Neural Networks"
+(ICML 2017), Sec. 2:
+
+- bin b holds the grasps with predicted quality in [lo_b, hi_b) (the last bin
+  includes 1);
+- ECE = sum_b (n_b / n) |mean predicted_b - success rate_b| over non-empty bins;
+- Brier score = mean (predicted - outcome)^2.
+"""
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+
+def check_predictions(predicted: ArrayLike, outcome: ArrayLike
+                      ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(n,) float64 predictions in [0, 1] and (n,) float64 outcomes in {0, 1}.
+
+    Raises
+    ------
+    ValueError
+        Different lengths, no grasps, NaN or a prediction outside [0, 1], an outcome
+        other than 0/1 (or False/True).
+    """
+    p = np.asarray(predicted, dtype=np.float64).reshape(-1)
+    o = np.asarray(outcome, dtype=np.float64).reshape(-1)
+    if len(p) != len(o):
+        raise ValueError(f'expected as many outcomes as predictions, got {len(o)} and '
+                         f'{len(p)}')
+    if len(p) == 0:
+        raise ValueError('expected at least one grasp, got none')
+    if not np.all(np.isfinite(p)) or np.any((p < 0.0) | (p > 1.0)):
+        raise ValueError('expected predicted qualities in [0, 1], got '
+                         f'{p[~((p >= 0.0) & (p <= 1.0))][:5].tolist()}')
+    if not np.all((o == 0.0) | (o == 1.0)):
+        raise ValueError(f'expected outcomes 0 or 1, got {np.unique(o)[:5].tolist()}')
+    return p, o
+
+
+def reliability_bins(predicted: ArrayLike, outcome: ArrayLike, n_bins: int = 10
+                     ) -> list[dict]:
+    """Equal-width bins over [0, 1]: ``lo``, ``hi``, ``n``, ``mean_predicted``,
+    ``success_rate`` (the last two NaN for an empty bin)."""
+    p, o = check_predictions(predicted, outcome)
+    if isinstance(n_bins, bool) or int(n_bins) != n_bins or n_bins < 1:
+        raise ValueError(f'expected n_bins >= 1, got {n_bins!r}')
+    n_bins = int(n_bins)
+    index = np.minimum((p * n_bins).astype(np.int64), n_bins - 1)
+    bins = []
+    for b in range(n_bins):
+        mask = index == b
+        n = int(mask.sum())
+        bins.append({'lo': b / n_bins, 'hi': (b + 1) / n_bins, 'n': n,
+                     'mean_predicted': float(p[mask].mean()) if n else float('nan'),
+                     'success_rate': float(o[mask].mean()) if n else float('nan')})
+    return bins
+
+
+def expected_calibration_error(predicted: ArrayLike, outcome: ArrayLike,
+                               n_bins: int = 10) -> float:
+    """ECE over ``n_bins`` equal-width bins (see the module docstring)."""
+    bins = reliability_bins(predicted, outcome, n_bins)
+    total = sum(b['n'] for b in bins)
+    return float(sum(b['n'] / total * abs(b['mean_predicted'] - b['success_rate'])
+                     for b in bins if b['n']))
+
+
+def brier_score(predicted: ArrayLike, outcome: ArrayLike) -> float:
+    """Mean squared difference between predicted quality and outcome."""
+    p, o = check_predictions(predicted, outcome)
+    return float(np.mean((p - o) ** 2))
+
+
+def calibration_summary(predicted: ArrayLike, outcome: ArrayLike, n_bins: int = 10) -> dict:
+    """``n``, ``ece``, ``brier``, ``success_rate``, ``mean_predicted`` and ``bins``
+    (JSON-ready; empty bins have ``null`` mean and rate)."""
+    p, o = check_predictions(predicted, outcome)
+    bins = reliability_bins(p, o, n_bins)
+    for b in bins:
+        if not b['n']:
+            b['mean_predicted'] = b['success_rate'] = None
+    return {'n': int(len(p)), 'ece': expected_calibration_error(p, o, n_bins),
+            'brier': brier_score(p, o), 'success_rate': float(o.mean()),
+            'mean_predicted': float(p.mean()), 'bins': bins}

@@ -1,0 +1,68 @@
+"""Reliability bins, ECE and Brier score against hand-computed values."""
+
+from grasp_quality.calibration import (brier_score, calibration_summary,
+                                       expected_calibration_error, reliability_bins)
+import numpy as np
+import pytest
+
+# Five grasps: bins [0.0, 0.1) holds 0.05 (fail); [0.2, 0.3) 0.25 (success);
+# [0.9, 1.0] holds 0.9, 0.95 (both succeed) and 1.0 (fails; 1.0 falls in the last bin).
+PRED = [0.05, 0.25, 0.9, 0.95, 1.0]
+OUT = [0, 1, 1, 1, 0]
+
+
+def test_bins_by_hand():
+    bins = reliability_bins(PRED, OUT)
+    assert [b['n'] for b in bins] == [1, 0, 1, 0, 0, 0, 0, 0, 0, 3]
+    assert bins[0] == {'lo': 0.0, 'hi': 0.1, 'n': 1, 'mean_predicted': 0.05,
+                       'success_rate': 0.0}
+    assert bins[2]['mean_predicted'] == pytest.approx(0.25)
+    assert bins[2]['success_rate'] == 1.0
+    assert bins[9]['mean_predicted'] == pytest.approx(0.95)
+    assert bins[9]['success_rate'] == pytest.approx(2 / 3)
+    assert np.isnan(bins[1]['mean_predicted']) and np.isnan(bins[1]['success_rate'])
+    assert bins[9]['hi'] == 1.0
+
+
+def test_ece_and_brier_by_hand():
+    # ECE = 1/5 |0.05 - 0| + 1/5 |0.25 - 1| + 3/5 |0.95 - 2/3|
+    #     = 0.01 + 0.15 + 0.17 = 0.33
+    assert expected_calibration_error(PRED, OUT) == pytest.approx(0.33)
+    # Brier = (0.05^2 + 0.75^2 + 0.1^2 + 0.05^2 + 1) / 5 = 1.5775 / 5
+    assert brier_score(PRED, OUT) == pytest.approx(0.3155)
+    # Two bins: [0, 0.5) holds 0.05, 0.25 (mean 0.15, rate 0.5), [0.5, 1] the rest.
+    assert expected_calibration_error(PRED, OUT, 2) == pytest.approx(
+        0.4 * 0.35 + 0.6 * (0.95 - 2 / 3))
+
+
+def test_perfectly_calibrated_and_certain_predictions():
+    assert expected_calibration_error([0.0, 1.0, 1.0], [0, 1, 1]) == 0.0
+    assert brier_score([0.0, 1.0], [False, True]) == 0.0
+    # A constant 0.5 for a 50 % success rate: calibrated, Brier 0.25.
+    assert expected_calibration_error([0.5] * 4, [0, 1, 0, 1]) == 0.0
+    assert brier_score([0.5] * 4, [0, 1, 0, 1]) == pytest.approx(0.25)
+
+
+def test_summary_is_json_ready():
+    s = calibration_summary(PRED, OUT)
+    assert s['n'] == 5 and s['success_rate'] == pytest.approx(0.6)
+    assert s['ece'] == pytest.approx(0.33) and s['brier'] == pytest.approx(0.3155)
+    assert s['bins'][1]['mean_predicted'] is None and s['bins'][1]['n'] == 0
+    assert len(s['bins']) == 10
+
+
+@pytest.mark.parametrize('p, o, match', [
+    ([0.5, 0.2], [1], 'as many outcomes'),
+    ([], [], 'at least one'),
+    ([1.2], [1], r'in \[0, 1\]'),
+    ([np.nan], [1], r'in \[0, 1\]'),
+    ([0.5], [0.5], 'outcomes 0 or 1'),
+])
+def test_bad_input_is_refused(p, o, match):
+    with pytest.raises(ValueError, match=match):
+        brier_score(p, o)
+
+
+def test_bad_bin_count_is_refused():
+    with pytest.raises(ValueError, match='n_bins'):
+        reliability_bins(PRED, OUT, 0)
