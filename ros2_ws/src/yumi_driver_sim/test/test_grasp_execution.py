@@ -223,3 +223,20 @@ def test_seal_from_flat_and_broken_rings():
     ok[9] = False
     res = seal_from_ring(flat, ok, rot, gripper, params)
     assert not res.sealed and res.reason.startswith('1 of 16 perimeter rays miss')
+
+
+def test_grasp_without_an_object_id_picks_what_the_gripper_holds(cell):
+    # Grasps planned on an observed cloud carry cluster ids, not the simulator's.
+    settled(cell, box_heap(0.05, 0.0))
+    out = execute_grasp(cell, 'parallel_jaw', [0.05, 0.0, 0.025], DOWN_Y, 0.03, None)
+    assert out.success and out.object_id == 3, out.message
+    settled(cell, box_heap(0.05, 0.0))
+    out = execute_grasp(cell, 'suction', [0.05, 0.0, box_top(cell)], DOWN_X, 0.0, None)
+    assert out.success and out.object_id == 3, out.message
+    # Beside the box: nothing between the jaws, nothing under the cup.
+    settled(cell, box_heap(0.05, 0.0))
+    out = execute_grasp(cell, 'parallel_jaw', [-0.1, 0.0, 0.025], DOWN_Y, 0.03, None)
+    assert not out.success and out.object_id is None and out.phase == 'close'
+    out = execute_grasp(cell, 'suction', [-0.1, 0.0, 0.0], DOWN_X, 0.0, None)
+    assert not out.success and out.object_id is None and out.phase == 'seal'
+    assert 3 in cell.bodies

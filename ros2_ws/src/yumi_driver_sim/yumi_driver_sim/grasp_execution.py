@@ -142,7 +142,7 @@ class GraspRequest:
     position: NDArray[np.float64]
     rotation: NDArray[np.float64]
     width: float
-    object_id: int
+    object_id: int | None
 
 
 @dataclass
@@ -164,6 +164,8 @@ class GraspOutcome:
         Suction: the cup sealed.
     duration : float
         Simulated seconds.
+    object_id : int or None
+        The heap id of the object the gripper closed or sealed on (None if none).
     """
 
     success: bool
@@ -173,6 +175,7 @@ class GraspOutcome:
     contact_stop: bool = False
     sealed: bool = False
     duration: float = 0.0
+    object_id: int | None = None
 
 
 def check_grasp(kind: str, position: ArrayLike, orientation: ArrayLike, width: float,
@@ -189,8 +192,10 @@ def check_grasp(kind: str, position: ArrayLike, orientation: ArrayLike, width: f
         Columns x = jaw axis, z = approach.
     width : float
         Jaw opening at the contacts, metres (ignored for suction).
-    object_id : int
-        The heap's id of the object to pick.
+    object_id : int or None
+        The heap's id of the object to pick; None: whatever object the gripper
+        closes or seals on (a grasp planned on an observed cloud, whose cluster ids
+        are not the simulator's).
     object_ids : collection of int
         Ids of the objects in the heap.
 
@@ -212,6 +217,8 @@ def check_grasp(kind: str, position: ArrayLike, orientation: ArrayLike, width: f
             raise ValueError(f'expected a jaw width in [0, {jaw.max_width}] m, got {width}')
     else:
         w = 0.0
+    if object_id is None:
+        return GraspRequest(kind, pos, rot, w, None)
     if isinstance(object_id, bool) or int(object_id) != object_id:
         raise ValueError(f'expected an integer object id, got {object_id!r}')
     if int(object_id) not in set(int(i) for i in object_ids):
@@ -238,7 +245,8 @@ def _rotation(orientation: ArrayLike) -> NDArray[np.float64]:
 
 
 def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
-                  width: float, object_id: int, params: GraspExecParams | None = None,
+                  width: float, object_id: int | None,
+                  params: GraspExecParams | None = None,
                   feedback=None, settle: bool = True) -> GraspOutcome:
     """Execute one grasp on the cell's heap; see the module docstring.
 
@@ -275,9 +283,10 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     finally:
         run.cleanup()
     outcome.duration = run.t
+    outcome.object_id = run.object_id
     if outcome.success:
-        pybullet.removeBody(cell.bodies.pop(grasp.object_id), physicsClientId=cell.client)
-        cell.specs.pop(grasp.object_id)
+        pybullet.removeBody(cell.bodies.pop(run.object_id), physicsClientId=cell.client)
+        cell.specs.pop(run.object_id)
     if settle and cell.bodies:
         outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
                                         cell.config.heap, cell.config.bin.time_step)
@@ -296,13 +305,16 @@ class _Run:
         self.cell, self.grasp, self.params, self.feedback = cell, grasp, params, feedback
         self.client = cell.client
         self.dt = cell.config.bin.time_step
-        self.target = cell.bodies[grasp.object_id]
+        self.object_id = grasp.object_id
+        self.target = None if grasp.object_id is None else cell.bodies[grasp.object_id]
+        self.ids = {b: i for i, b in cell.bodies.items()}
+        self.z_start = {b: float(pybullet.getBasePositionAndOrientation(
+            b, physicsClientId=self.client)[0][2]) for b in cell.bodies.values()}
         self.quat = Rotation.from_matrix(grasp.rotation).as_quat().tolist()
         self.body = self.drive = self.seal = None
         self.t, self.steps = 0.0, 0
         self.planned = (params.free_run / params.approach_speed + params.close_time
                         + params.lift_time + params.hold_time)
-        self.z0 = self._object_z()
 
     # ------------------------------------------------------------ plumbing
     def cleanup(self):
@@ -313,9 +325,14 @@ class _Run:
             pybullet.removeBody(self.body, physicsClientId=self.client)
         self.body = self.drive = self.seal = None
 
-    def _object_z(self) -> float:
+    def _rise(self) -> float:
+        if self.target is None:
+            return 0.0
         return float(pybullet.getBasePositionAndOrientation(
-            self.target, physicsClientId=self.client)[0][2])
+            self.target, physicsClientId=self.client)[0][2]) - self.z_start[self.target]
+
+    def _set_target(self, body: int):
+        self.target, self.object_id = body, self.ids[body]
 
     def _report(self, phase: str, force: bool = False):
         if self.feedback is not None and (force or self.steps % 12 == 0):
@@ -441,28 +458,33 @@ class _Run:
                 force=g.grip_force, maxVelocity=p.finger_speed, physicsClientId=self.client)
         for _ in range(int(round(p.close_time / self.dt))):
             self._step('close')
-        if not self._fingers_touch():
+        if self.target is None:
+            held = [b for b in self.ids if self._fingers_touch(b)]
+            if held:
+                self._set_target(min(held, key=self.ids.get))
+        if self.target is None or not self._fingers_touch():
             return GraspOutcome(False, self._closed_on_nothing(stopped), 'close',
-                                self._object_z() - self.z0, stopped)
+                                self._rise(), stopped)
 
         def check(phase):
             return '' if self._fingers_touch() else f'object slipped out during {phase}'
         why = self._lift(check)
-        rise = self._object_z() - self.z0
+        rise = self._rise()
         phase = 'hold' if not why or 'hold' in why else 'lift'
         if not why and rise < p.min_rise_fraction * p.lift_height:
             why = f'object rose only {rise * 1000:.0f} mm of {p.lift_height * 1000:.0f} mm'
         if why:
             return GraspOutcome(False, why, phase, rise, stopped)
-        return GraspOutcome(True, f'picked object {self.grasp.object_id} with the jaws',
+        return GraspOutcome(True, f'picked object {self.object_id} with the jaws',
                             'hold', rise, stopped)
 
     def _closed_on_nothing(self, stopped: bool) -> str:
         where = 'after the approach stopped on contact' if stopped else ''
         return ' '.join(['jaws closed without holding the object', where]).strip()
 
-    def _fingers_touch(self) -> bool:
-        return all(pybullet.getContactPoints(self.body, self.target, j, -1,
+    def _fingers_touch(self, body: int | None = None) -> bool:
+        body = self.target if body is None else body
+        return all(pybullet.getContactPoints(self.body, body, j, -1,
                                              physicsClientId=self.client) for j in (0, 1))
 
     def _spawn_jaw(self, g: ParallelJawGripper):
@@ -511,6 +533,8 @@ class _Run:
         pybullet.resetBasePositionAndOrientation(self.body, pos, quat,
                                                  physicsClientId=self.client)
         hits = np.array([r[3] for r in rays])
+        if self.target is None and rays[0][0] in self.ids:
+            self._set_target(rays[0][0])
         on_target = np.array([r[0] == self.target for r in rays])
         seal = seal_from_ring(hits, on_target, rot, g, p.seal)
         if seal.sealed and lip_distance(hits, pos, rot) > p.seal.lip_gap:
@@ -532,17 +556,17 @@ class _Run:
                         f'{np.round(torque, 4).tolist()} N m in the cup frame)')
             return ''
         why = self._lift(check)
-        rise = self._object_z() - self.z0
+        rise = self._rise()
         if why:
             for _ in range(int(0.2 / self.dt)):
                 self._step('hold')
-            rise = self._object_z() - self.z0
+            rise = self._rise()
             return GraspOutcome(False, why, 'hold' if 'hold' in why else 'lift', rise,
                                 stopped, True)
         if rise < p.min_rise_fraction * p.lift_height:
             return GraspOutcome(False, f'object rose only {rise * 1000:.0f} mm', 'hold',
                                 rise, stopped, True)
-        return GraspOutcome(True, f'picked object {self.grasp.object_id} by suction', 'hold',
+        return GraspOutcome(True, f'picked object {self.object_id} by suction', 'hold',
                             rise, stopped, True)
 
     def _spawn_cup(self, g: SuctionGripper):
