@@ -240,3 +240,19 @@ def test_grasp_without_an_object_id_picks_what_the_gripper_holds(cell):
     out = execute_grasp(cell, 'suction', [-0.1, 0.0, 0.0], DOWN_X, 0.0, None)
     assert not out.success and out.object_id is None and out.phase == 'seal'
     assert 3 in cell.bodies
+
+
+def test_execution_noise_is_seeded_and_needs_a_generator(cell):
+    noisy = GraspExecParams(position_noise=0.015)
+    settled(cell, box_heap(0.0, 0.0))
+    with pytest.raises(ValueError, match='expected an rng'):
+        execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3, noisy)
+    outcomes = []
+    for seed in (1, 1, 2, 3, 4, 5):
+        settled(cell, box_heap(0.0, 0.0))
+        out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
+                            noisy, settle=False, rng=np.random.default_rng(seed))
+        outcomes.append((out.success, out.message, out.rise))
+    assert outcomes[0] == outcomes[1]
+    # 15 mm of error on a 30 mm box in a 50 mm opening: some of five draws miss it.
+    assert len({o[0] for o in outcomes}) == 2

@@ -100,6 +100,11 @@ class GraspExecParams:
         Largest force of the constraint that moves the gripper, N.
     break_steps : int
         Consecutive steps over the seal's limit before it breaks.
+    position_noise, rotation_noise : float
+        Standard deviation of the execution error added to the commanded grasp pose
+        (per axis, m; rotation vector, rad), drawn from the ``rng`` given to
+        :func:`execute_grasp` [default 0: the nominal grasp; a cell's hand-eye and
+        robot errors are of the order of 1 mm].
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -120,6 +125,8 @@ class GraspExecParams:
     min_rise_fraction: float = 0.8
     gripper_force: float = 300.0
     break_steps: int = 3
+    position_noise: float = 0.0
+    rotation_noise: float = 0.0
 
     def __post_init__(self):
         for name in ('lip_friction', 'pad_friction', 'approach_speed', 'free_run',
@@ -129,6 +136,10 @@ class GraspExecParams:
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise ValueError(f'expected {name} > 0, got {value}')
+        for name in ('position_noise', 'rotation_noise'):
+            value = getattr(self, name)
+            if not (np.isfinite(value) and value >= 0.0):
+                raise ValueError(f'expected {name} >= 0, got {value}')
         if int(self.break_steps) < 1:
             raise ValueError(f'expected break_steps >= 1, got {self.break_steps}')
 
@@ -247,7 +258,8 @@ def _rotation(orientation: ArrayLike) -> NDArray[np.float64]:
 def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
                   width: float, object_id: int | None,
                   params: GraspExecParams | None = None,
-                  feedback=None, settle: bool = True) -> GraspOutcome:
+                  feedback=None, settle: bool = True,
+                  rng: np.random.Generator | None = None) -> GraspOutcome:
     """Execute one grasp on the cell's heap; see the module docstring.
 
     Parameters
@@ -262,6 +274,9 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         progress in [0, 1] over the grasp's motion and the phase name.
     settle : bool
         Let the heap settle after the grasp (leave False when the heap is restored next).
+    rng : numpy.random.Generator, optional
+        Draws the execution error when ``params`` has position or rotation noise
+        (required then, so that the same seed gives the same outcome).
 
     Returns
     -------
@@ -277,6 +292,7 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         raise ValueError('expected a loaded heap, got none (call load_heap first)')
     grasp = check_grasp(kind, position, orientation, width, object_id, cell.bodies.keys(),
                         params.jaw)
+    grasp = _perturbed(grasp, params, rng)
     run = _Run(cell, grasp, params, feedback)
     try:
         outcome = run.jaw() if grasp.kind == 'parallel_jaw' else run.cup()
@@ -291,6 +307,20 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
                                         cell.config.heap, cell.config.bin.time_step)
     return outcome
+
+
+def _perturbed(grasp: GraspRequest, params: GraspExecParams,
+               rng: np.random.Generator | None) -> GraspRequest:
+    """The grasp moved by the execution error of ``params`` (unchanged without noise)."""
+    if params.position_noise == 0.0 and params.rotation_noise == 0.0:
+        return grasp
+    if rng is None:
+        raise ValueError('expected an rng with execution noise (position_noise or '
+                         'rotation_noise > 0), got None')
+    shift = rng.normal(scale=params.position_noise, size=3)
+    turn = Rotation.from_rotvec(rng.normal(scale=params.rotation_noise, size=3))
+    return GraspRequest(grasp.kind, grasp.position + shift,
+                        turn.as_matrix() @ grasp.rotation, grasp.width, grasp.object_id)
 
 
 def _min_jerk(s: float) -> float:
