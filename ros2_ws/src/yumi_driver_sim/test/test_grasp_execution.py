@@ -256,3 +256,17 @@ def test_execution_noise_is_seeded_and_needs_a_generator(cell):
     assert outcomes[0] == outcomes[1]
     # 15 mm of error on a 30 mm box in a 50 mm opening: some of five draws miss it.
     assert len({o[0] for o in outcomes}) == 2
+
+
+def test_cancel_lets_go_and_leaves_the_object(cell):
+    settled(cell, box_heap(0.0, 0.0))
+    phases = []
+    out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
+                        feedback=lambda p, ph: phases.append(ph),
+                        should_cancel=lambda: 'lift' in phases)
+    assert out.canceled and not out.success
+    assert out.message == 'canceled during lift'
+    assert 3 in cell.bodies
+    # The box fell back and settled on the floor.
+    assert cell.state().objects[0].pose[2] < 0.03
+    assert pybullet.getNumBodies(physicsClientId=cell.client) == 3

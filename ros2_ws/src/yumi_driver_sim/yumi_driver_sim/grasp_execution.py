@@ -177,6 +177,8 @@ class GraspOutcome:
         Simulated seconds.
     object_id : int or None
         The heap id of the object the gripper closed or sealed on (None if none).
+    canceled : bool
+        ``should_cancel`` stopped the grasp (the gripper let go and left).
     """
 
     success: bool
@@ -187,6 +189,11 @@ class GraspOutcome:
     sealed: bool = False
     duration: float = 0.0
     object_id: int | None = None
+    canceled: bool = False
+
+
+class _Canceled(Exception):
+    pass
 
 
 def check_grasp(kind: str, position: ArrayLike, orientation: ArrayLike, width: float,
@@ -259,7 +266,8 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
                   width: float, object_id: int | None,
                   params: GraspExecParams | None = None,
                   feedback=None, settle: bool = True,
-                  rng: np.random.Generator | None = None) -> GraspOutcome:
+                  rng: np.random.Generator | None = None,
+                  should_cancel=None) -> GraspOutcome:
     """Execute one grasp on the cell's heap; see the module docstring.
 
     Parameters
@@ -277,6 +285,9 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     rng : numpy.random.Generator, optional
         Draws the execution error when ``params`` has position or rotation noise
         (required then, so that the same seed gives the same outcome).
+    should_cancel : callable() -> bool, optional
+        Polled every step; when true the gripper lets go (the jaws open, the seal is
+        released), leaves, and the outcome has ``canceled=True``.
 
     Returns
     -------
@@ -293,9 +304,12 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     grasp = check_grasp(kind, position, orientation, width, object_id, cell.bodies.keys(),
                         params.jaw)
     grasp = _perturbed(grasp, params, rng)
-    run = _Run(cell, grasp, params, feedback)
+    run = _Run(cell, grasp, params, feedback, should_cancel)
     try:
         outcome = run.jaw() if grasp.kind == 'parallel_jaw' else run.cup()
+    except _Canceled:
+        outcome = GraspOutcome(False, f'canceled during {run.phase}', run.phase,
+                               run._rise(), canceled=True)
     finally:
         run.cleanup()
     outcome.duration = run.t
@@ -331,8 +345,11 @@ def _min_jerk(s: float) -> float:
 class _Run:
     """One grasp's bodies, constraint and clock (internal to :func:`execute_grasp`)."""
 
-    def __init__(self, cell, grasp: GraspRequest, params: GraspExecParams, feedback):
+    def __init__(self, cell, grasp: GraspRequest, params: GraspExecParams, feedback,
+                 should_cancel=None):
         self.cell, self.grasp, self.params, self.feedback = cell, grasp, params, feedback
+        self.should_cancel = should_cancel
+        self.phase = 'approach'
         self.client = cell.client
         self.dt = cell.config.bin.time_step
         self.object_id = grasp.object_id
@@ -369,6 +386,9 @@ class _Run:
             self.feedback(float(min(self.t / self.planned, 1.0)), phase)
 
     def _step(self, phase: str):
+        self.phase = phase
+        if self.should_cancel is not None and self.should_cancel():
+            raise _Canceled()
         pybullet.stepSimulation(physicsClientId=self.client)
         self.steps += 1
         self.t = self.steps * self.dt
