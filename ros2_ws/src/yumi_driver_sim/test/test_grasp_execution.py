@@ -270,3 +270,26 @@ def test_cancel_lets_go_and_leaves_the_object(cell):
     # The box fell back and settled on the floor.
     assert cell.state().objects[0].pose[2] < 0.03
     assert pybullet.getNumBodies(physicsClientId=cell.client) == 3
+
+
+def test_grasp_quality_best_grasps_through_the_grasp_message_are_picked(cell):
+    # The convention end to end: grasp_quality's best grasps of an isolated box, sent
+    # as Grasp messages (pose quaternion), executed here.
+    from grasp_quality.conversions import grasp_msg_from_result
+    from grasp_quality.evaluate import evaluate_mesh_scene
+    from grasp_quality.scene import MeshObject
+    settled(cell, box_heap(0.03, -0.02))
+    gt = cell.ground_truth(with_touches=False)
+    items = [MeshObject(o.mesh, np.eye(4), o.mass, o.com, o.id) for o in gt]
+    result = evaluate_mesh_scene(items, (0.4, 0.3, 0.1), rng=np.random.default_rng(0))
+    kinds = set()
+    for grasp in result.best_grasps:
+        msg = grasp_msg_from_result(grasp)
+        settled(cell, box_heap(0.03, -0.02))
+        p, q = msg.pose.position, msg.pose.orientation
+        out = execute_grasp(cell, msg.kind, [p.x, p.y, p.z], [q.x, q.y, q.z, q.w],
+                            msg.width, msg.object_id)
+        assert grasp.quality > 0.8
+        assert out.success, (msg.kind, out.message)
+        kinds.add(msg.kind)
+    assert kinds == {'parallel_jaw', 'suction'}
