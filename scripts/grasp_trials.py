@@ -20,6 +20,7 @@ Brier score (``grasp_quality.calibration``).
 import argparse
 import csv
 import json
+import multiprocessing
 import sys
 import time
 
@@ -115,40 +116,66 @@ def summarise(rows: list[dict]) -> dict:
     return out
 
 
-def run(n_heaps: int, master_seed: int, out_csv: str, max_grasps: int, stream=sys.stderr
-        ) -> tuple[list[dict], dict]:
-    config = StudyConfig()
-    world = StudyWorld(config)
-    cell = SimCell(SimConfig(with_robot=False, noise=False, objects=world.cell.config.objects))
-    rows, timing = [], {'generate_s': 0.0, 'evaluate_and_execute_s': 0.0}
+_WORLD = {}
+
+
+def heap_task(index: int, master_seed: int) -> dict:
+    """Heap ``index`` of ``master_seed``: Algorithm 1, then its grasp trials.
+
+    One study cell and one execution cell per process (kept between tasks).
+    Returns ``index``, ``rows``, ``generate_s``, ``trials_s`` and ``reason`` ('' or why
+    there is no scenario).
+    """
+    if not _WORLD:
+        _WORLD['config'] = StudyConfig()
+        _WORLD['world'] = StudyWorld(_WORLD['config'])
+        _WORLD['cell'] = SimCell(SimConfig(with_robot=False, noise=False,
+                                           objects=_WORLD['world'].cell.config.objects))
+    config, world, cell = _WORLD['config'], _WORLD['world'], _WORLD['cell']
+    t0 = time.perf_counter()
+    scenario, _ = generate_scenario(index, heap_seed(master_seed, index), config, world.cell)
+    t1 = time.perf_counter()
+    if scenario is None:
+        return {'index': index, 'rows': [], 'generate_s': t1 - t0, 'trials_s': 0.0,
+                'reason': 'every attempt was discarded'}
+    rows = heap_rows(scenario, world, cell, config)
+    return {'index': index, 'rows': rows, 'generate_s': t1 - t0,
+            'trials_s': time.perf_counter() - t1, 'reason': ''}
+
+
+def _task(args):
+    return heap_task(*args)
+
+
+def run(n_heaps: int, master_seed: int, out_csv: str, max_grasps: int, first: int = 0,
+        workers: int = 1, stream=sys.stderr) -> tuple[list[dict], dict]:
+    """Heaps ``first .. first + n_heaps - 1`` (in order, ``workers`` processes); rows
+    are written to ``out_csv`` as heaps finish, until ``max_grasps`` rows."""
+    tasks = [(i, master_seed) for i in range(int(first), int(first) + int(n_heaps))]
+    rows, timing = [], {'generate_s': 0.0, 'trials_s': 0.0}
+    start = time.perf_counter()
+    pool = multiprocessing.Pool(workers) if workers > 1 else None
+    results = pool.imap(_task, tasks) if pool else map(_task, tasks)
     try:
         with open(out_csv, 'w', newline='') as f:
             writer = csv.DictWriter(f, COLUMNS)
             writer.writeheader()
-            for i in range(int(n_heaps)):
-                seed = heap_seed(master_seed, i)
-                t0 = time.perf_counter()
-                scenario, _ = generate_scenario(i, seed, config, world.cell)
-                t1 = time.perf_counter()
-                timing['generate_s'] += t1 - t0
-                if scenario is None:
-                    print(f'heap {i}: no scenario', file=stream)
-                    continue
-                new = heap_rows(scenario, world, cell, config)
-                timing['evaluate_and_execute_s'] += time.perf_counter() - t1
-                writer.writerows(new)
+            for res in results:
+                timing['generate_s'] += res['generate_s']
+                timing['trials_s'] += res['trials_s']
+                writer.writerows(res['rows'])
                 f.flush()
-                rows += new
-                ok = sum(r['outcome'] for r in new)
-                print(f'heap {i}: {len(new)} grasps, {ok} picked '
-                      f'({len(rows)} in all)', file=stream)
+                rows += res['rows']
+                ok = sum(r['outcome'] for r in res['rows'])
+                print(f"heap {res['index']}: {len(res['rows'])} grasps, {ok} picked "
+                      f"({len(rows)} in all) {res['reason']}", file=stream)
                 if len(rows) >= max_grasps:
                     break
     finally:
-        world.close()
-        cell.close()
+        if pool:
+            pool.terminate()
     exec_s = sum(r['exec_wall_s'] for r in rows)
-    timing.update({'grasps': len(rows), 'exec_s': exec_s,
+    timing.update({'grasps': len(rows), 'exec_s': exec_s, 'wall_s': time.perf_counter() - start,
                    'grasps_per_s': len(rows) / exec_s if exec_s else float('nan')})
     return rows, timing
 
@@ -157,11 +184,14 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--heaps', type=int, default=20)
     parser.add_argument('--seed', type=int, default=2018, help='master seed of the heaps')
+    parser.add_argument('--first', type=int, default=0, help='index of the first heap')
+    parser.add_argument('--workers', type=int, default=1)
     parser.add_argument('--max-grasps', type=int, default=10 ** 9)
     parser.add_argument('--out', default='/tmp/grasp_trials.csv')
     parser.add_argument('--summary', default='/tmp/grasp_trials.json')
     args = parser.parse_args(argv)
-    rows, timing = run(args.heaps, args.seed, args.out, args.max_grasps)
+    rows, timing = run(args.heaps, args.seed, args.out, args.max_grasps, args.first,
+                       args.workers)
     summary = {'timing': timing, 'grippers': summarise(rows)}
     with open(args.summary, 'w') as f:
         json.dump(summary, f, indent=1)
@@ -170,8 +200,8 @@ def main(argv=None) -> int:
               f"{s['mean_predicted']:.3f}, ECE {s['ece']:.3f}, Brier {s['brier']:.3f}")
     print(f"executed {timing['grasps']} grasps in {timing['exec_s']:.1f} s "
           f"({timing['grasps_per_s']:.1f} grasps/s); heap generation "
-          f"{timing['generate_s']:.1f} s, evaluation + execution "
-          f"{timing['evaluate_and_execute_s']:.1f} s")
+          f"{timing['generate_s']:.1f} s, evaluation + execution (restores included) "
+          f"{timing['trials_s']:.1f} s, wall {timing['wall_s']:.1f} s")
     return 0
 
 
