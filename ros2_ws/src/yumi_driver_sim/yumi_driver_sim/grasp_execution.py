@@ -426,14 +426,14 @@ class _Run:
     def _approach(self, end_offset: float) -> bool:
         """Guarded approach to ``position + end_offset * approach``; True on contact.
 
-        The line from above the bin is scanned in ``clearance`` steps for the first
-        pose nearest the grasp whose whole way down is free; the simulated guarded
-        move starts ``free_run`` behind it.
+        The line from above the bin is scanned in steps of twice ``clearance`` for the
+        first pose nearest the grasp whose whole way down is free; the simulated
+        guarded move starts ``free_run`` behind it.
         """
         p, approach = self.params, self.grasp.rotation[:, 2]
         top = self._start_distance(approach)
         others = self._others()
-        s, step = top, 0.005
+        s, step = top, 2.0 * p.clearance
         while s > -end_offset:
             nxt = max(s - step, -end_offset)
             self._teleport(self.grasp.position - nxt * approach)
