@@ -1,16 +1,24 @@
 """Message <-> core conversions; the only module of the package importing message types.
 
-SegmentedScene / ObjectCluster (push_interfaces) -> ObservedObject, and QualityResult
--> Grasp messages and the EvaluateGrasps response. Cluster points are decoded with the
+SegmentedScene / ObjectCluster (push_interfaces) -> the shared
+:class:`push_core.scene_check.SceneData` and ObservedObject, QualityResult -> Grasp
+messages and the EvaluateGrasps response, a :class:`push_core.health.HealthReport`
+-> ``diagnostic_msgs/DiagnosticArray``. Cluster points are decoded with the
 perception package's shared entry point ``push_perception.conversions.
 points_from_cloud_msg`` (docs/CONVENTIONS.md), which drops NaN and (0, 0, 0) points.
 """
 
+from typing import Optional
+
+from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Point32, Polygon, Pose, Quaternion
 from grasp_quality.evaluate import GraspResult, QualityResult
 from grasp_quality.scene import ObservedObject
 import numpy as np
 from numpy.typing import NDArray
+from push_core.health import HealthReport
+from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import Grasp, ObjectCluster, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
 from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
@@ -24,34 +32,63 @@ def check_frame(frame_id: str, bin_frame: str) -> None:
                          '(grasp_quality does not transform scenes)')
 
 
-def observed_object_from_cluster_msg(cluster: ObjectCluster) -> ObservedObject:
-    """An ObservedObject (bin frame) from an ObjectCluster.
+def stamp_ns_from_msg(stamp: Time) -> int:
+    """Nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
-    The footprint is used when it has at least 3 vertices, else recomputed from the
-    points; ``height`` when positive, else the highest point.
 
-    Raises
-    ------
-    ValueError
-        NaN/inf in the footprint or height (the message names the object).
+def object_data_from_cluster_msg(cluster: ObjectCluster, with_points: bool = True
+                                 ) -> ObjectData:
+    """The cluster as arrays for :func:`push_core.scene_check.check_scene`.
+
+    With ``with_points`` the cloud is decoded (valid points: NaN and (0, 0, 0) dropped,
+    as docs/CONVENTIONS.md says); ``num_points`` is the cloud's width x height.
     """
-    points = points_from_cloud_msg(cluster.points)
-    footprint = np.array([[p.x, p.y] for p in cluster.footprint.points],
-                         dtype=np.float64).reshape(-1, 2)
-    height = float(cluster.height)
-    if not np.all(np.isfinite(footprint)) or not np.isfinite(height):
-        raise ValueError(f'expected a finite footprint and height for object {cluster.id}, '
-                         'got NaN/inf')
-    return ObservedObject(points, int(cluster.id),
-                          footprint=footprint if len(footprint) >= 3 else None,
-                          height=height if height > 0.0 else None)
+    points = points_from_cloud_msg(cluster.points) if with_points else None
+    return ObjectData(
+        id=int(cluster.id),
+        centroid=np.array([cluster.centroid.x, cluster.centroid.y, cluster.centroid.z],
+                          dtype=np.float64),
+        footprint=np.array([[p.x, p.y] for p in cluster.footprint.points],
+                           dtype=np.float64).reshape(-1, 2),
+        height=float(cluster.height),
+        num_points=int(cluster.points.width) * int(cluster.points.height), points=points)
+
+
+def scene_data_from_msg(msg: SegmentedScene, with_points: bool = True) -> SceneData:
+    """The SegmentedScene as :class:`SceneData` (clouds decoded with ``with_points``)."""
+    return SceneData(tuple(object_data_from_cluster_msg(c, with_points) for c in msg.objects),
+                     msg.header.frame_id, stamp_ns_from_msg(msg.header.stamp))
+
+
+def observed_object_from_data(obj: ObjectData) -> ObservedObject:
+    """An ObservedObject of a validated cluster (footprint and height as sent; a height
+    of 0 means the highest point)."""
+    return ObservedObject(obj.points, int(obj.id), footprint=obj.footprint,
+                          height=obj.height if obj.height > 0.0 else None)
+
+
+def observed_object_from_cluster_msg(cluster: ObjectCluster) -> ObservedObject:
+    """An ObservedObject (bin frame) from an ObjectCluster (not validated: see
+    :func:`push_core.scene_check.check_scene`)."""
+    return observed_object_from_data(object_data_from_cluster_msg(cluster))
 
 
 def observed_objects_from_scene_msg(msg: SegmentedScene, bin_frame: str = 'bin'
                                     ) -> list[ObservedObject]:
-    """All clusters of a SegmentedScene (``bin_frame`` checked)."""
+    """All clusters of a SegmentedScene (``bin_frame`` checked, objects not validated)."""
     check_frame(msg.header.frame_id, bin_frame)
     return [observed_object_from_cluster_msg(c) for c in msg.objects]
+
+
+def diagnostic_array_from_report(report: HealthReport, name: str, hardware_id: str,
+                                 stamp: Optional[Time] = None) -> DiagnosticArray:
+    """A DiagnosticArray of one status (the ROS /diagnostics convention)."""
+    status = DiagnosticStatus(level=bytes([report.level]), name=name,
+                              message=report.message, hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=v) for k, v in report.values])
+    return DiagnosticArray(header=Header(stamp=Time() if stamp is None else stamp),
+                           status=[status])
 
 
 def quaternion_from_matrix(rotation: NDArray) -> Quaternion:

@@ -8,28 +8,41 @@ grippers, and the qualities and best grasps go back in the response. Every reque
 uses a generator seeded with ``seed``, so the same scene always gives the same answer.
 Bad input yields ``success=false`` with a message naming the problem; the node keeps
 serving.
+
+Intake (issue 13): a latest scene older than ``max_scene_age`` (by its stamp, the
+cloud's) is refused with its age, a request's own scene is evaluated as sent; every
+scene passes :func:`push_core.scene_check.check_scene` (the same refusals as
+planner_node) within ``max_objects``, ``max_points`` and ``max_grasps_per_object``.
+/evaluate_grasps runs in its own callback group on a multi-threaded executor, so the
+scene subscription, the parameter services and ``/diagnostics`` (1 Hz) are served
+while a scene is evaluated.
 """
 
 from dataclasses import dataclass, fields, replace
 import time
 from typing import Optional
 
+from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import ParallelJawGripper, SuctionGripper, Uncertainty
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
-from push_core.params import declare_from_defaults, replace_known
+from push_core.health import HealthMonitor
+from push_core.params import check_ranges, declare_from_defaults, replace_known
+from push_core.scene_check import check_scene, check_scene_age, SceneLimits
 from push_core.validation import check_bin_size
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 
+#: Default of the parameter max_grasps_per_object (the request's grasps_per_object).
 MAX_GRASPS_PER_OBJECT = 1000
 _JAW, _CUP, _UNC, _Q = ParallelJawGripper(), SuctionGripper(), Uncertainty(), QualityParams()
 
@@ -60,6 +73,14 @@ class GraspQualityNodeParams:
     grasp_rotation_sd: float = _UNC.grasp_rotation
     object_translation_sd: float = _UNC.object_translation
     object_rotation_sd: float = _UNC.object_rotation
+    max_scene_age: float = 2.0
+    max_objects: int = 50
+    max_points: int = 1_000_000
+    max_grasps_per_object: int = MAX_GRASPS_PER_OBJECT
+
+    def scene_limits(self) -> SceneLimits:
+        """Per-request bounds of :func:`push_core.scene_check.check_scene`."""
+        return SceneLimits(max_objects=self.max_objects, max_points=self.max_points)
 
     def quality_params(self) -> QualityParams:
         """The core parameters these describe (validates them)."""
@@ -85,6 +106,36 @@ class GraspQualityNodeParams:
 
 PARAM_NAMES = tuple(f.name for f in fields(GraspQualityNodeParams))
 
+#: Accepted ranges (inclusive) of the numeric parameters: what bounds a request's work
+#: (samples, grasps, scene size) and what is physically meaningful for the YuMi cell.
+PARAM_RANGES = {
+    'bin_size': (0.01, 5.0),
+    'seed': (0, 2 ** 63 - 1),
+    'friction': (0.01, 5.0),
+    'friction_sd': (0.0, 1.0),
+    'samples': (1, 1024),
+    'screen_samples': (1, 1024),
+    'refine_count': (1, 100),
+    'grasps_per_object': (1, 10_000),
+    'density': (1.0, 25_000.0),
+    'max_best_grasps': (1, 1000),
+    'jaw_max_width': (0.001, 0.5),
+    'jaw_finger_radius': (0.0005, 0.1),
+    'jaw_finger_length': (0.001, 0.5),
+    'jaw_max_approach_angle': (0.0, 1.5707963267948966),
+    'suction_cup_radius': (0.001, 0.1),
+    'suction_vacuum_force': (0.01, 10_000.0),
+    'suction_max_approach_angle': (0.0, 1.5707963267948966),
+    'grasp_translation_sd': (0.0, 0.1),
+    'grasp_rotation_sd': (0.0, 1.0),
+    'object_translation_sd': (0.0, 0.1),
+    'object_rotation_sd': (0.0, 1.0),
+    'max_scene_age': (0.01, 3600.0),
+    'max_objects': (1, 500),
+    'max_points': (0, 10_000_000),
+    'max_grasps_per_object': (1, 10_000),
+}
+
 
 def params_from_values(values: dict, base: GraspQualityNodeParams) -> GraspQualityNodeParams:
     """``base`` with ``values`` applied, validated as a whole.
@@ -99,30 +150,41 @@ def params_from_values(values: dict, base: GraspQualityNodeParams) -> GraspQuali
         raise ValueError(f'expected a non-empty bin_frame, got {params.bin_frame!r}')
     check_bin_size(params.bin_size)
     params.quality_params()
+    check_ranges(params, PARAM_RANGES)
+    if params.grasps_per_object > params.max_grasps_per_object:
+        raise ValueError(f'expected grasps_per_object <= max_grasps_per_object = '
+                         f'{params.max_grasps_per_object}, got {params.grasps_per_object}')
     return params
 
 
 def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
-            params: GraspQualityNodeParams) -> EvaluateGrasps.Response:
+            params: GraspQualityNodeParams, now_ns: Optional[int] = None
+            ) -> EvaluateGrasps.Response:
     """Answer one EvaluateGrasps request (no rclpy: testable without a graph).
 
-    Empty ``request.scene.objects`` means ``latest``; ``grasps_per_object`` 0 means
-    the parameter. Every problem becomes ``success=false`` with a message naming it.
+    Empty ``request.scene.objects`` means ``latest``, refused when older than
+    ``params.max_scene_age`` at ``now_ns`` (the node's clock; None: the system clock);
+    ``grasps_per_object`` 0 means the parameter. Every problem becomes
+    ``success=false`` with a message naming it.
     """
     scene_msg = request.scene if request.scene.objects else latest
     try:
         if scene_msg is None:
             raise ValueError('expected a scene in the request or on /perception/objects, '
                              'got an empty request scene and no /perception/objects yet')
+        if not request.scene.objects:
+            now_ns = time.time_ns() if now_ns is None else now_ns
+            check_scene_age(conversions.stamp_ns_from_msg(scene_msg.header.stamp), now_ns,
+                            params.max_scene_age)
         if not scene_msg.objects:
             raise ValueError('expected at least one object in the scene, got 0 (the '
                              'latest /perception/objects is empty)')
         count = int(request.grasps_per_object) or params.grasps_per_object
-        if count > MAX_GRASPS_PER_OBJECT:
-            raise ValueError(f'expected grasps_per_object <= {MAX_GRASPS_PER_OBJECT}, '
-                             f'got {count}')
+        if count > params.max_grasps_per_object:
+            raise ValueError(f'expected grasps_per_object <= {params.max_grasps_per_object}'
+                             f' (max_grasps_per_object), got {count}')
         quality = replace(params.quality_params(), grasps_per_object=count)
-        objects = conversions.observed_objects_from_scene_msg(scene_msg, params.bin_frame)
+        objects = intake(scene_msg, params)
         start = time.perf_counter()
         result = evaluate_observed_scene(objects, None, params.bin_size, quality,
                                          np.random.default_rng(params.seed))
@@ -135,8 +197,26 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
         f'{elapsed_ms:.1f} ms')
 
 
+def intake(scene_msg: SegmentedScene, params: GraspQualityNodeParams) -> list:
+    """Observed objects of a scene, after the frame check and the shared validation.
+
+    Raises
+    ------
+    ValueError
+        Wrong frame, or any refusal of :func:`push_core.scene_check.check_scene`.
+    """
+    conversions.check_frame(scene_msg.header.frame_id, params.bin_frame)
+    limits = params.scene_limits()
+    data = conversions.scene_data_from_msg(scene_msg, with_points=False)
+    check_scene(data, params.bin_size, limits)  # cheap checks (and limits) first
+    data = conversions.scene_data_from_msg(scene_msg, with_points=True)
+    check_scene(data, params.bin_size, limits)  # then the decoded points
+    return [conversions.observed_object_from_data(o) for o in data.objects]
+
+
 class GraspQualityNode(Node):
-    """Serves /evaluate_grasps; keeps the latest /perception/objects."""
+    """Serves /evaluate_grasps; keeps the latest /perception/objects; reports on
+    /diagnostics."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('grasp_quality_node', **node_kwargs)
@@ -144,36 +224,65 @@ class GraspQualityNode(Node):
         self.params = params_from_values(
             declare_from_defaults(self, defaults, PARAM_NAMES), defaults)
         self.latest: Optional[SegmentedScene] = None
+        self.health = HealthMonitor('scene', self.params.max_scene_age)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # An evaluation runs in its own group: scenes, parameters and diagnostics go on.
+        evaluating, inputs = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_service(EvaluateGrasps, '/evaluate_grasps', self._on_evaluate)
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+                                 callback_group=inputs)
+        self.create_service(EvaluateGrasps, '/evaluate_grasps', self._on_evaluate,
+                            callback_group=evaluating)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=inputs)
         self.get_logger().info(f'serving /evaluate_grasps in {self.params.bin_frame!r}: '
                                f'{self.params}')
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         try:
             new = params_from_values({p.name: p.value for p in changes}, self.params)
-        except (ValueError, TypeError) as err:
+        except Exception as err:  # noqa: B902 - any refusal is a reason, never a crash
             return SetParametersResult(successful=False, reason=str(err))
+        self.health.stale_after = new.max_scene_age
         self.params = new  # validated as a whole before any request sees it
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:
-        self.latest = msg
+        try:
+            self.health.input(conversions.stamp_ns_from_msg(msg.header.stamp), self._now_ns())
+            self.latest = msg
+        except Exception as err:  # noqa: B902 - an input must not end the process
+            self.get_logger().error(f'/perception/objects callback failed: {err!r}')
 
     def _on_evaluate(self, request: EvaluateGrasps.Request,
                      response: EvaluateGrasps.Response) -> EvaluateGrasps.Response:
+        start = time.perf_counter()
         try:
-            answer = respond(request, self.latest, self.params)
+            answer = respond(request, self.latest, self.params, self._now_ns())
         except Exception as err:  # noqa: B902 - a core bug must not stop the service
             self.get_logger().error(f'evaluate_grasps failed: {err!r}')
+            self.health.failed(repr(err), self._now_ns())
             answer = EvaluateGrasps.Response(success=False, message=f'internal error: {err!r}')
+        self.health.processed(time.perf_counter() - start, self._now_ns(),
+                              '' if answer.success else answer.message)
         if answer.success:
             self.get_logger().debug(answer.message)
         else:
             self.get_logger().warning(f'/evaluate_grasps: {answer.message}')
         return answer
+
+    def _publish_diagnostics(self) -> None:
+        try:
+            now = self.get_clock().now()
+            report = self.health.report(now.nanoseconds)
+            self.diagnostics_pub.publish(conversions.diagnostic_array_from_report(
+                report, f'{self.get_name()}: /evaluate_grasps', self.get_name(),
+                now.to_msg()))
+        except Exception as err:  # noqa: B902 - diagnostics must not end the process
+            self.get_logger().error(f'/diagnostics failed: {err!r}')
 
 
 def main(args: Optional[list] = None) -> None:
@@ -181,7 +290,9 @@ def main(args: Optional[list] = None) -> None:
     node = None
     try:
         node = GraspQualityNode()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=3)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,7 +1,9 @@
 """Node logic without a graph: messages in, response out (grasp_quality_node.respond)."""
 
 from dataclasses import replace
+import time
 
+from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point32
 from grasp_quality import conversions, synthetic
 from grasp_quality.grasp_quality_node import GraspQualityNodeParams, params_from_values, respond
@@ -19,6 +21,13 @@ def _scene(*objects, frame='bin'):
     return conversions.scene_msg_from_observed(observed, frame)
 
 
+def _stamped(scene):
+    """``scene`` stamped now (a latest scene must be fresh: max_scene_age)."""
+    now = time.time_ns()
+    scene.header.stamp = Time(sec=now // 10**9, nanosec=now % 10**9)
+    return scene
+
+
 def _request(scene=None, count=0):
     return EvaluateGrasps.Request(scene=scene or SegmentedScene(), grasps_per_object=count)
 
@@ -34,7 +43,7 @@ def test_small_box_from_request_and_latest_scene():
     q = best.pose.orientation
     assert q.x ** 2 + q.y ** 2 + q.z ** 2 + q.w ** 2 == pytest.approx(1.0)
     # Empty request scene: the latest /perception/objects, same seed, same answer.
-    again = respond(_request(), scene, PARAMS)
+    again = respond(_request(), _stamped(scene), PARAMS)
     assert again.success and again.parallel_jaw_quality == answer.parallel_jaw_quality
     fewer = respond(_request(scene, 10), None, PARAMS)
     assert fewer.success and '10 grasps per object' in fewer.message
@@ -43,7 +52,7 @@ def test_small_box_from_request_and_latest_scene():
 def test_bad_requests_are_named():
     empty = respond(_request(), None, PARAMS)
     assert not empty.success and 'no /perception/objects yet' in empty.message
-    assert 'got 0' in respond(_request(), SegmentedScene(), PARAMS).message
+    assert 'got 0' in respond(_request(), _stamped(SegmentedScene()), PARAMS).message
     scene = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)))
     other = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)), frame='world')
     assert "got frame 'world'" in respond(_request(other), None, PARAMS).message
@@ -56,7 +65,7 @@ def test_bad_requests_are_named():
     nan = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)))
     nan.objects[0].footprint.points[0] = Point32(x=float('nan'), y=0.0, z=0.0)
     answer = respond(_request(nan), None, PARAMS)
-    assert not answer.success and 'finite footprint and height for object 0' in answer.message
+    assert not answer.success and 'finite object 0 footprint vertices' in answer.message
 
 
 def test_nan_points_are_dropped_not_fatal():

@@ -35,3 +35,32 @@ def replace_known(base: Any, values: dict, names: Iterable[str]) -> Any:
     known = {k: tuple(v) if isinstance(v, (list, np.ndarray)) else v
              for k, v in values.items() if k in names}
     return replace(base, **known)
+
+
+def check_ranges(params: Any, ranges: dict) -> None:
+    """Refuse a parameter value outside its range.
+
+    Parameters
+    ----------
+    params : dataclass
+        Node parameters.
+    ranges : dict
+        ``{name: (low, high)}``, both inclusive; a name whose value is a tuple is
+        checked element-wise. ``int`` bounds also require an integer value.
+
+    Raises
+    ------
+    ValueError
+        ``expected NAME in [low, high], got VALUE`` for the first value out of range.
+    """
+    for name, (low, high) in ranges.items():
+        value = getattr(params, name)
+        values = value if isinstance(value, (tuple, list)) else (value,)
+        for v in values:
+            integer = isinstance(low, int) and isinstance(high, int)
+            ok = isinstance(v, (int, float)) and not isinstance(v, bool)
+            ok = ok and (not integer or float(v).is_integer())
+            if not ok or not low <= v <= high:  # NaN fails the comparison too
+                kind = 'an integer' if integer else 'a number'
+                raise ValueError(f'expected {name} {kind} in [{low:g}, {high:g}], got '
+                                 f'{value!r}')

@@ -1,14 +1,19 @@
 """Message <-> core conversions; the only core-facing module importing message types.
 
-SegmentedScene / ObjectCluster (push_interfaces) <-> Scene / SceneObject, PushPlan ->
-PushAction, and the planned push as a MarkerArray arrow for RViz.
+SegmentedScene / ObjectCluster (push_interfaces) <-> Scene / SceneObject and the
+shared :class:`push_core.scene_check.SceneData`, PushPlan -> PushAction, the planned
+push as a MarkerArray arrow for RViz, and a :class:`push_core.health.HealthReport` as
+a ``diagnostic_msgs/DiagnosticArray``.
 """
 
 from typing import Optional
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Point32, Polygon
 import numpy as np
+from push_core.health import HealthReport
+from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import ObjectCluster, PushAction, SegmentedScene
 from push_planner.policies import PushPlan
 from push_planner.scene import BinGeometry, Scene, SceneObject
@@ -62,6 +67,35 @@ def scene_from_msg(msg: SegmentedScene, bin_geometry: BinGeometry, bin_frame: st
     check_frame(msg.header.frame_id, bin_frame)
     objects = tuple(object_from_cluster_msg(c, with_points) for c in msg.objects)
     return Scene(objects, bin_geometry, frame_id=bin_frame)
+
+
+def stamp_ns_from_msg(stamp: Time) -> int:
+    """Nanoseconds of a builtin_interfaces/Time."""
+    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+
+
+def scene_data_from_msg(msg: SegmentedScene) -> SceneData:
+    """The scene as arrays for :func:`push_core.scene_check.check_scene` (points are
+    counted from each cluster cloud's width x height, not decoded)."""
+    objects = tuple(
+        ObjectData(id=int(c.id), centroid=np.array([c.centroid.x, c.centroid.y,
+                                                    c.centroid.z], dtype=np.float64),
+                   footprint=np.array([[p.x, p.y] for p in c.footprint.points],
+                                      dtype=np.float64).reshape(-1, 2),
+                   height=float(c.height),
+                   num_points=int(c.points.width) * int(c.points.height))
+        for c in msg.objects)
+    return SceneData(objects, msg.header.frame_id, stamp_ns_from_msg(msg.header.stamp))
+
+
+def diagnostic_array_from_report(report: HealthReport, name: str, hardware_id: str,
+                                 stamp: Optional[Time] = None) -> DiagnosticArray:
+    """A DiagnosticArray of one status (the ROS /diagnostics convention)."""
+    status = DiagnosticStatus(level=bytes([report.level]), name=name,
+                              message=report.message, hardware_id=hardware_id,
+                              values=[KeyValue(key=k, value=v) for k, v in report.values])
+    return DiagnosticArray(header=Header(stamp=Time() if stamp is None else stamp),
+                           status=[status])
 
 
 def cluster_msg_from_object(obj: SceneObject, frame_id: str = 'bin') -> ObjectCluster:

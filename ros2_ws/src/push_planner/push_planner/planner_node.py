@@ -6,15 +6,26 @@ the on-set callback), the request's scene (or the latest ``/perception/objects``
 converted to a Scene, one core call plans the push, and the answer goes back as a
 PushAction and as an arrow on ``/planner/markers``. Bad input yields
 ``success=false`` with a message naming the problem; the node keeps serving.
+
+Intake (issue 13): a latest scene older than ``max_scene_age`` (by its stamp, the
+cloud's) is refused with its age, a request's own scene is planned as sent; every
+scene passes :func:`push_core.scene_check.check_scene` (the same refusals as
+grasp_quality_node) within the limits ``max_objects`` and ``max_points``. /plan_push
+runs in its own callback group on a multi-threaded executor, so the scene
+subscription, the parameter services and ``/diagnostics`` (1 Hz) are served while a
+plan is computed.
 """
 
 from dataclasses import dataclass, fields
 import time
 from typing import Optional
 
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
-from push_core.params import declare_from_defaults, replace_known
+from push_core.health import HealthMonitor
+from push_core.params import check_ranges, declare_from_defaults, replace_known
+from push_core.scene_check import check_scene, check_scene_age, SceneLimits
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
@@ -22,7 +33,8 @@ from push_planner.policies import check_policy_name, plan_push, PlanFailure
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
-from rclpy.executors import ExternalShutdownException
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
@@ -54,6 +66,13 @@ class PlannerNodeParams:
     min_travel: float = _DEFAULT_CONFIG.min_travel
     cluster_distance: float = _DEFAULT_CONFIG.cluster_distance
     collision_backend: str = _DEFAULT_CONFIG.collision_backend
+    max_scene_age: float = 2.0
+    max_objects: int = 50
+    max_points: int = 1_000_000
+
+    def scene_limits(self) -> SceneLimits:
+        """Per-request bounds of :func:`push_core.scene_check.check_scene`."""
+        return SceneLimits(max_objects=self.max_objects, max_points=self.max_points)
 
     def planner_config(self) -> PlannerConfig:
         """The core configuration these parameters describe (validates them)."""
@@ -78,6 +97,28 @@ class PlannerNodeParams:
 
 PARAM_NAMES = tuple(f.name for f in fields(PlannerNodeParams))
 
+#: Accepted ranges (inclusive) of the numeric parameters: what bounds a request's work
+#: (image pixels, directions, scene size) and what is physically meaningful in a bin.
+PARAM_RANGES = {
+    'seed': (0, 2 ** 63 - 1),
+    'bin_size': (0.01, 5.0),
+    'pusher_size': (0.001, 0.5),
+    'push_length': (0.001, 2.0),
+    'push_height': (0.0, 1.0),
+    'free_space_weight': (0.0, 100.0),
+    'n_directions': (1, 360),
+    'resolution': (0.0005, 0.05),
+    'free_space_resolution': (0.001, 0.05),
+    'approach_clearance': (0.0, 0.2),
+    'min_travel': (0.0, 2.0),
+    'cluster_distance': (0.001, 5.0),
+    'max_scene_age': (0.01, 3600.0),
+    'max_objects': (1, 500),
+    'max_points': (0, 10_000_000),
+}
+#: Largest occupancy image side (pixels) the resolution parameters may ask for.
+MAX_IMAGE_SIDE = 4000
+
 
 def params_from_values(values: dict, base: PlannerNodeParams) -> PlannerNodeParams:
     """``base`` with ``values`` applied, validated as a whole.
@@ -93,16 +134,23 @@ def params_from_values(values: dict, base: PlannerNodeParams) -> PlannerNodePara
         raise ValueError(f'expected a non-empty bin_frame, got {params.bin_frame!r}')
     params.planner_config()
     params.bin_geometry()
+    check_ranges(params, PARAM_RANGES)
+    side = max(params.bin_size[:2]) / min(params.resolution, params.free_space_resolution)
+    if side > MAX_IMAGE_SIDE:
+        raise ValueError(f'expected bin_size / resolution <= {MAX_IMAGE_SIDE} pixels per '
+                         f'side, got {side:.0f} (raise resolution)')
     return params
 
 
 def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
-            params: PlannerNodeParams, rng: np.random.Generator) -> PlanPush.Response:
+            params: PlannerNodeParams, rng: np.random.Generator,
+            now_ns: Optional[int] = None) -> PlanPush.Response:
     """Answer one PlanPush request (no rclpy: testable without a graph).
 
     Empty ``request.policy`` means ``params.policy``; empty ``request.scene.objects``
-    means ``latest`` (the last ``/perception/objects``). Every problem becomes
-    ``success=false`` with a message naming it.
+    means ``latest`` (the last ``/perception/objects``), refused when older than
+    ``params.max_scene_age`` at ``now_ns`` (the node's clock; None: the system clock).
+    Every problem becomes ``success=false`` with a message naming it.
     """
     response = PlanPush.Response()
     policy = request.policy or params.policy
@@ -112,10 +160,14 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
         if scene_msg is None:
             raise ValueError('expected a scene in the request or on /perception/objects, '
                              'got an empty request scene and no /perception/objects yet')
+        if not request.scene.objects:
+            now_ns = time.time_ns() if now_ns is None else now_ns
+            check_scene_age(conversions.stamp_ns_from_msg(scene_msg.header.stamp), now_ns,
+                            params.max_scene_age)
         if not scene_msg.objects:
             raise ValueError('expected at least one object in the scene, got 0 (the '
                              'latest /perception/objects is empty)')
-        scene = conversions.scene_from_msg(scene_msg, params.bin_geometry(), params.bin_frame)
+        scene = intake(scene_msg, params)
         start = time.perf_counter()
         result = plan_push(scene, policy, params.planner_config(), rng)
         elapsed_ms = 1e3 * (time.perf_counter() - start)
@@ -133,8 +185,23 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
     return response
 
 
+def intake(scene_msg: SegmentedScene, params: PlannerNodeParams):
+    """The request's Scene, after the frame check and the shared scene validation.
+
+    Raises
+    ------
+    ValueError
+        Wrong frame, or any refusal of :func:`push_core.scene_check.check_scene`.
+    """
+    conversions.check_frame(scene_msg.header.frame_id, params.bin_frame)
+    check_scene(conversions.scene_data_from_msg(scene_msg), params.bin_size,
+                params.scene_limits())
+    return conversions.scene_from_msg(scene_msg, params.bin_geometry(), params.bin_frame)
+
+
 class PlannerNode(Node):
-    """Serves /plan_push; keeps the latest /perception/objects; draws /planner/markers."""
+    """Serves /plan_push; keeps the latest /perception/objects; draws /planner/markers;
+    reports on /diagnostics."""
 
     def __init__(self, **node_kwargs) -> None:
         super().__init__('planner_node', **node_kwargs)
@@ -143,42 +210,74 @@ class PlannerNode(Node):
             declare_from_defaults(self, defaults, PARAM_NAMES), defaults)
         self.rng = np.random.default_rng(self.params.seed)
         self.latest: Optional[SegmentedScene] = None
+        self.health = HealthMonitor('scene', self.params.max_scene_age)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        # A plan runs in its own group: scenes, parameters and diagnostics go on meanwhile.
+        planning, inputs = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         self.marker_pub = self.create_publisher(MarkerArray, '/planner/markers', 10)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.create_service(PlanPush, '/plan_push', self._on_plan_push)
+                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
+                                 callback_group=inputs)
+        self.create_service(PlanPush, '/plan_push', self._on_plan_push,
+                            callback_group=planning)
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=inputs)
         self.get_logger().info(f'serving /plan_push in {self.params.bin_frame!r}: '
                                f'{self.params}')
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         try:
             new = params_from_values({p.name: p.value for p in changes}, self.params)
-        except (ValueError, TypeError) as err:
+        except Exception as err:  # noqa: B902 - any refusal is a reason, never a crash
             return SetParametersResult(successful=False, reason=str(err))
         if new.seed != self.params.seed:
             self.rng = np.random.default_rng(new.seed)
+        self.health.stale_after = new.max_scene_age
         self.params = new  # validated as a whole before any request sees it
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:
-        self.latest = msg
+        try:
+            self.health.input(conversions.stamp_ns_from_msg(msg.header.stamp), self._now_ns())
+            self.latest = msg
+        except Exception as err:  # noqa: B902 - an input must not end the process
+            self.get_logger().error(f'/perception/objects callback failed: {err!r}')
 
     def _on_plan_push(self, request: PlanPush.Request,
                       response: PlanPush.Response) -> PlanPush.Response:
+        start = time.perf_counter()
+        params = self.params  # one consistent set for the whole request
         try:
-            answer = respond(request, self.latest, self.params, self.rng)
+            answer = respond(request, self.latest, params, self.rng, self._now_ns())
         except Exception as err:  # noqa: B902 - a planner bug must not stop the service
             self.get_logger().error(f'plan_push failed: {err!r}')
+            self.health.failed(repr(err), self._now_ns())
             answer = PlanPush.Response(success=False, message=f'internal error: {err!r}')
+        self.health.processed(time.perf_counter() - start, self._now_ns(),
+                              '' if answer.success else answer.message)
         if answer.success:
             self.get_logger().debug(answer.message)
         else:
             self.get_logger().warning(f'/plan_push: {answer.message}')
-        self.marker_pub.publish(conversions.marker_array_from_push(
-            answer.push if answer.success else None, self.params.bin_frame,
-            answer.push.header.stamp))
+        try:
+            self.marker_pub.publish(conversions.marker_array_from_push(
+                answer.push if answer.success else None, params.bin_frame,
+                answer.push.header.stamp))
+        except Exception as err:  # noqa: B902 - markers are optional, the answer is not
+            self.get_logger().error(f'/planner/markers failed: {err!r}')
         return answer
+
+    def _publish_diagnostics(self) -> None:
+        try:
+            now = self.get_clock().now()
+            report = self.health.report(now.nanoseconds)
+            self.diagnostics_pub.publish(conversions.diagnostic_array_from_report(
+                report, f'{self.get_name()}: /plan_push', self.get_name(), now.to_msg()))
+        except Exception as err:  # noqa: B902 - diagnostics must not end the process
+            self.get_logger().error(f'/diagnostics failed: {err!r}')
 
 
 def main(args: Optional[list] = None) -> None:
@@ -186,7 +285,9 @@ def main(args: Optional[list] = None) -> None:
     node = None
     try:
         node = PlannerNode()
-        rclpy.spin(node)
+        executor = MultiThreadedExecutor(num_threads=3)
+        executor.add_node(node)
+        executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:

@@ -1,7 +1,9 @@
 """Tests of planner_node's logic without a ROS graph: parameters and respond()."""
 
 import re
+import time
 
+from builtin_interfaces.msg import Time
 import numpy as np
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
@@ -22,6 +24,12 @@ def _request(scene=None, policy='', frame_id=None):
 
 def _respond(request, latest=None, params=PARAMS, seed=0):
     return respond(request, latest, params, np.random.default_rng(seed))
+
+
+def _now():
+    """A stamp of now (a latest scene must be fresh: max_scene_age)."""
+    now = time.time_ns()
+    return Time(sec=now // 10**9, nanosec=now % 10**9)
 
 
 def test_defaults_match_the_contract():
@@ -76,7 +84,7 @@ def test_every_policy_answers(policy):
 
 def test_empty_request_scene_uses_latest():
     latest = conversions.scene_msg_from_scene(
-        Scene((box_object(7, [0.15, 0.0], [0.02, 0.02], 0.04),)))
+        Scene((box_object(7, [0.15, 0.0], [0.02, 0.02], 0.04),)), stamp=_now())
     response = _respond(_request(policy='free_space'), latest=latest)
     assert response.success, response.message
     assert response.push.object_id == 7
@@ -97,7 +105,7 @@ def test_bad_requests_fail_with_a_named_reason(request_scene, policy, frame_id, 
                                                match):
     latest_msg = None
     if latest == 'empty':
-        latest_msg = conversions.scene_msg_from_scene(ONE)
+        latest_msg = conversions.scene_msg_from_scene(ONE, stamp=_now())
         latest_msg.objects = []
     response = _respond(_request(request_scene, policy, frame_id), latest_msg)
     assert not response.success
