@@ -47,3 +47,18 @@ def test_replace_known_makes_arrays_tuples_and_ignores_other_keys():
 def test_replace_known_keeps_dataclass_errors():
     with pytest.raises(TypeError):
         replace_known(Params(), {'missing': 1}, ('missing',))
+
+
+def test_check_ranges():
+    from push_core.params import check_ranges
+    ranges = {'size': (0.01, 1.0), 'seed': (0, 10)}
+    check_ranges(Params(), ranges)
+    with pytest.raises(ValueError, match=r'expected size a number in \[0.01, 1\], got '
+                                         r'\(0.4, 3.0, 0.1\)'):
+        check_ranges(Params(size=(0.4, 3.0, 0.1)), ranges)
+    with pytest.raises(ValueError, match=r'expected seed an integer in \[0, 10\], got 11'):
+        check_ranges(Params(seed=11), ranges)
+    with pytest.raises(ValueError, match=r'got \(nan, 0.3'):
+        check_ranges(Params(size=(float('nan'), 0.3, 0.1)), ranges)
+    with pytest.raises(ValueError, match='got True'):
+        check_ranges(Params(seed=True), ranges)
