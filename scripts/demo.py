@@ -67,13 +67,25 @@ class Client:
         if not predicate():
             raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
 
-    def call(self, srv_type, name, request, timeout=60.0):
+    def call(self, srv_type, name, request, timeout=60.0, retries=2):
+        """Call a service; a lost answer is retried ``retries`` times (the demo's calls
+        are idempotent: the same request gives the same effect), then reported."""
         client = self.node.create_client(srv_type, name)
         try:
-            self.spin_until(client.service_is_ready, timeout, f'service {name}')
-            future = client.call_async(request)
-            self.spin_until(future.done, timeout, f'the answer of {name}')
-            return future.result()
+            for attempt in range(retries + 1):
+                self.spin_until(client.service_is_ready, timeout, f'service {name}')
+                future = client.call_async(request)
+                try:
+                    self.spin_until(future.done, timeout, f'the answer of {name}')
+                except TimeoutError:
+                    client.remove_pending_request(future)
+                if future.done() and future.exception() is None \
+                        and future.result() is not None:
+                    return future.result()
+                print(f'[demo] {name}: no answer to request {attempt + 1} of {retries + 1} '
+                      f'within {timeout:.0f} s', flush=True)
+            raise TimeoutError(f'{name} did not answer {retries + 1} requests '
+                               f'({timeout:.0f} s each)')
         finally:
             self.node.destroy_client(client)
 

@@ -64,16 +64,18 @@ def test_bad_input_and_latest_scene(start_node, rclpy_node):
     assert not bad.success and 'expected at least 10 points of object 0' in bad.message
     nan = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)))
     nan.objects[0].height = float('nan')
-    assert 'finite footprint and height' in _call(rclpy_node, nan).message
+    assert 'expected finite object 0 height >= 0, got nan' in _call(rclpy_node, nan).message
     # The node survived every bad request and now takes the latest published scene.
     pub = rclpy_node.create_publisher(
         SegmentedScene, '/perception/objects',
         QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
     scene = _scene(synthetic.box_object(0.03, (0.05, 0.05, 0.015)))
     assert spin_until(rclpy_node, lambda: pub.get_subscription_count() > 0, 10.0)
-    pub.publish(scene)
     answer = None
     for _ in range(20):
+        # A latest scene must be fresh (max_scene_age): stamp it now, as a camera does.
+        scene.header.stamp = rclpy_node.get_clock().now().to_msg()
+        pub.publish(scene)
         answer = _call(rclpy_node)
         if answer.success:
             break

@@ -190,11 +190,13 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
     start_node('push_planner', 'planner_node', params={'bin_size': truth['bin_size']})
     start_node('push_perception', 'segmentation_node',
                params={'sensor_to_bin': truth['sensor_to_bin'],
-                       'bin_size': truth['bin_size']})
+                       'bin_size': truth['bin_size'], 'sensor_frame': truth['frame_id']})
     scenes = []
     _collect_latest(rclpy_node, scenes)
+    # restamp: the recordings' stamps are from 2023, and a latest scene older than the
+    # planner's max_scene_age is refused.
     start_node('push_perception', 'cloud_replay_node',
-               params={'bag': str(DATA / name), 'rate': 5.0, 'loop': True})
+               params={'bag': str(DATA / name), 'rate': 5.0, 'loop': True, 'restamp': True})
     assert spin_until(rclpy_node, lambda: len(scenes) >= 2, 60.0), 'no /perception/objects'
     answered = {}
     for policy in POLICIES:

@@ -157,7 +157,7 @@ def check_object(obj: ObjectData) -> NDArray[np.float64]:
         raise ValueError(f'expected finite {label} centroid, got {centroid.tolist()}')
     height = float(obj.height)
     if not math.isfinite(height) or height < 0.0:
-        raise ValueError(f'expected {label} height >= 0, got {obj.height!r}')
+        raise ValueError(f'expected finite {label} height >= 0, got {obj.height!r}')
     return check_footprint_ring(obj.footprint, f'{label} footprint')
 
 

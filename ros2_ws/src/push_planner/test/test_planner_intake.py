@@ -97,7 +97,7 @@ def test_shared_refusals():
     assert 'expected object 1 footprint inside the bin' in _plan(wall).message
     inf = _pair()
     inf.objects[0].height = float('inf')
-    assert 'expected object 0 height >= 0, got inf' in _plan(inf).message
+    assert 'expected finite object 0 height >= 0, got inf' in _plan(inf).message
 
 
 def test_limits_refuse_large_scenes():
