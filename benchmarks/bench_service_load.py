@@ -16,8 +16,16 @@ answered, calls that needed a retry, calls lost (no answer after every retry), t
 round-trip p50 and p99 of answered calls (ms, from the first send), the answers that
 were refusals, and the node's resident memory (VmRSS) before the phase and after it.
 
-Usage: ``python benchmarks/bench_service_load.py [--plan-calls 1000] [--grasp-calls 200]``.
-The last line printed is one JSON object. Every process started here is stopped on exit.
+``--worst-case`` instead times one request at the nodes' default limits, in this
+process (the nodes' own ``respond``, no middleware): ``/evaluate_grasps`` with
+``max_objects`` = 50 boxes packed in a grid and 50 in one spot, at
+``max_grasps_per_object`` = 1000 and at the default 100, and 50 objects carrying
+``max_points`` = 1,000,000 points together; ``/plan_push`` with 50 packed boxes and 50
+in one spot, every policy. Wall and CPU seconds per request (the machine is shared).
+
+Usage: ``python benchmarks/bench_service_load.py [--plan-calls 1000] [--grasp-calls 200]
+[--worst-case]``. The last line printed is one JSON object. Every process started here
+is stopped on exit.
 """
 
 import argparse
@@ -147,6 +155,79 @@ def wait_ready(graph):
             raise RuntimeError(f'{kind} warm-up failed: {result}')
 
 
+def _timed(call):
+    wall, cpu = time.perf_counter(), time.process_time()
+    answer = call()
+    return answer, time.perf_counter() - wall, time.process_time() - cpu
+
+
+def grasp_scene(layout, n=50, points_per_object=None):
+    """``n`` 3 cm boxes as observed clusters: 'packed' (a 10 x 5 grid, 3.2 cm pitch) or
+    'spot' (all at the bin centre); optionally ``points_per_object`` top points each."""
+    from grasp_quality import conversions, synthetic
+    from grasp_quality.scene import ObservedObject
+    centres = ([(-0.144 + 0.032 * (k % 10), -0.064 + 0.032 * (k // 10)) for k in range(n)]
+               if layout == 'packed' else [(0.0, 0.0)] * n)
+    if points_per_object is None:
+        observed, _ = synthetic.observe_mesh_scene(
+            [synthetic.box_object(0.03, (x, y, 0.015)) for x, y in centres])
+        for k, obj in enumerate(observed):
+            observed[k] = ObservedObject(obj.points, k, obj.footprint, obj.height)
+    else:
+        side = int(np.sqrt(points_per_object))
+        g = np.linspace(-0.0149, 0.0149, side)
+        top = np.column_stack([np.repeat(g, side), np.tile(g, side), np.full(side ** 2, 0.03)])
+        square = np.array([[-0.015, -0.015], [0.015, -0.015], [0.015, 0.015], [-0.015, 0.015]])
+        observed = [ObservedObject(top + [x, y, 0.0], k, square + [x, y], 0.03)
+                    for k, (x, y) in enumerate(centres)]
+    return conversions.scene_msg_from_observed(observed, 'bin')
+
+
+def worst_case():
+    """Time one request at the limits (see the module docstring)."""
+    from grasp_quality.grasp_quality_node import GraspQualityNodeParams
+    from grasp_quality.grasp_quality_node import respond as evaluate
+    from push_interfaces.srv import EvaluateGrasps, PlanPush
+    from push_planner.conversions import scene_msg_from_scene
+    from push_planner.planner_node import PlannerNodeParams
+    from push_planner.planner_node import respond as plan
+    from push_planner.scene import Scene
+    from push_planner.synthetic import box_object
+    rows = {}
+    params = GraspQualityNodeParams()
+    for name, scene, count in (
+            ('grasp 50 packed x 1000 grasps', grasp_scene('packed'), 1000),
+            ('grasp 50 in one spot x 1000 grasps', grasp_scene('spot'), 1000),
+            ('grasp 50 packed x 100 grasps', grasp_scene('packed'), 100),
+            ('grasp 50 x 20000 points x 100 grasps',
+             grasp_scene('packed', points_per_object=20_000), 100)):
+        request = EvaluateGrasps.Request(scene=scene, grasps_per_object=count)
+        answer, wall, cpu = _timed(lambda: evaluate(request, None, params))
+        rows[name] = {'wall_s': round(wall, 2), 'cpu_s': round(cpu, 2),
+                      'success': answer.success, 'message': answer.message[:90]}
+        print(name, rows[name], flush=True)
+    packed = Scene(tuple(box_object(k, (-0.144 + 0.032 * (k % 10), -0.064 + 0.032 * (k // 10)),
+                                    (0.015, 0.015), 0.03) for k in range(50)))
+    spot = scene_msg_from_scene(packed)
+    for cluster in spot.objects:
+        dx, dy = cluster.centroid.x, cluster.centroid.y
+        cluster.centroid.x = cluster.centroid.y = 0.0
+        for p in cluster.footprint.points:
+            p.x -= dx
+            p.y -= dy
+    for layout, msg in (('packed', scene_msg_from_scene(packed)), ('spot', spot)):
+        for policy in POLICIES:
+            request = PlanPush.Request(policy=policy, scene=msg)
+            answer, wall, cpu = _timed(lambda: plan(request, None, PlannerNodeParams(),
+                                                    np.random.default_rng(0)))
+            name = f'plan 50 {layout} {policy}'
+            rows[name] = {'wall_s': round(wall, 3), 'cpu_s': round(cpu, 3),
+                          'success': answer.success, 'message': answer.message[:90]}
+            print(name, rows[name], flush=True)
+    rows['load_average'] = [round(x, 2) for x in os.getloadavg()]
+    print(json.dumps(rows))
+
+
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--plan-clients', type=int, default=8)
@@ -156,12 +237,17 @@ def main():
     parser.add_argument('--timeout', type=float, default=10.0,
                         help='seconds a client waits for one answer before it re-sends')
     parser.add_argument('--retries', type=int, default=3)
+    parser.add_argument('--worst-case', action='store_true',
+                        help='time one request at the limits instead (in-process)')
     parser.add_argument('--client', choices=('plan', 'grasp'), help=argparse.SUPPRESS)
     parser.add_argument('--index', type=int, default=0, help=argparse.SUPPRESS)
     parser.add_argument('--calls', type=int, default=0, help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.client:
         run_client(args)
+        return
+    if args.worst_case:
+        worst_case()
         return
     with tempfile.TemporaryDirectory() as logs, Graph(logs, large_clouds=False) as graph:
         planner = graph.start('push_planner', 'planner_node')
