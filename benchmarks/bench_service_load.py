@@ -163,23 +163,27 @@ def _timed(call):
 
 def grasp_scene(layout, n=50, points_per_object=None):
     """``n`` 3 cm boxes as observed clusters: 'packed' (a 10 x 5 grid, 3.2 cm pitch) or
-    'spot' (all at the bin centre); optionally ``points_per_object`` top points each."""
+    'spot' (n copies of one box at the bin centre, the issue's "300 objects in one
+    spot"); optionally ``points_per_object`` top points each (a 2-D grid)."""
     from grasp_quality import conversions, synthetic
     from grasp_quality.scene import ObservedObject
-    centres = ([(-0.144 + 0.032 * (k % 10), -0.064 + 0.032 * (k // 10)) for k in range(n)]
-               if layout == 'packed' else [(0.0, 0.0)] * n)
+    centres = [(-0.144 + 0.032 * (k % 10), -0.064 + 0.032 * (k // 10)) for k in range(n)]
+    if layout == 'spot':
+        centres = [(0.0, 0.0)]
     if points_per_object is None:
         observed, _ = synthetic.observe_mesh_scene(
             [synthetic.box_object(0.03, (x, y, 0.015)) for x, y in centres])
-        for k, obj in enumerate(observed):
-            observed[k] = ObservedObject(obj.points, k, obj.footprint, obj.height)
     else:
         side = int(np.sqrt(points_per_object))
         g = np.linspace(-0.0149, 0.0149, side)
         top = np.column_stack([np.repeat(g, side), np.tile(g, side), np.full(side ** 2, 0.03)])
         square = np.array([[-0.015, -0.015], [0.015, -0.015], [0.015, 0.015], [-0.015, 0.015]])
-        observed = [ObservedObject(top + [x, y, 0.0], k, square + [x, y], 0.03)
-                    for k, (x, y) in enumerate(centres)]
+        observed = [ObservedObject(top + [x, y, 0.0], 0, square + [x, y], 0.03)
+                    for x, y in centres]
+    if layout == 'spot':          # n copies of one observed box, all in the same place
+        observed = observed * n
+    observed = [ObservedObject(o.points, k, o.footprint, o.height)
+                for k, o in enumerate(observed)]
     return conversions.scene_msg_from_observed(observed, 'bin')
 
 
@@ -192,7 +196,7 @@ def worst_case():
     from push_planner.planner_node import PlannerNodeParams
     from push_planner.planner_node import respond as plan
     from push_planner.scene import Scene
-    from push_planner.synthetic import box_object
+    from push_planner.synthetic import box_object, random_box_scene
     rows = {}
     params = GraspQualityNodeParams()
     for name, scene, count in (
@@ -200,7 +204,9 @@ def worst_case():
             ('grasp 50 in one spot x 1000 grasps', grasp_scene('spot'), 1000),
             ('grasp 50 packed x 100 grasps', grasp_scene('packed'), 100),
             ('grasp 50 x 20000 points x 100 grasps',
-             grasp_scene('packed', points_per_object=20_000), 100)):
+             grasp_scene('packed', points_per_object=20_000), 100),
+            ('grasp 50 x 20000 points x 1000 grasps',
+             grasp_scene('packed', points_per_object=20_000), 1000)):
         request = EvaluateGrasps.Request(scene=scene, grasps_per_object=count)
         answer, wall, cpu = _timed(lambda: evaluate(request, None, params))
         rows[name] = {'wall_s': round(wall, 2), 'cpu_s': round(cpu, 2),
@@ -215,12 +221,14 @@ def worst_case():
         for p in cluster.footprint.points:
             p.x -= dx
             p.y -= dy
-    for layout, msg in (('packed', scene_msg_from_scene(packed)), ('spot', spot)):
+    spread = scene_msg_from_scene(random_box_scene(30, np.random.default_rng(1)))
+    for layout, msg in (('50 packed', scene_msg_from_scene(packed)), ('50 in one spot', spot),
+                        ('30 spread', spread)):
         for policy in POLICIES:
             request = PlanPush.Request(policy=policy, scene=msg)
             answer, wall, cpu = _timed(lambda: plan(request, None, PlannerNodeParams(),
                                                     np.random.default_rng(0)))
-            name = f'plan 50 {layout} {policy}'
+            name = f'plan {layout} {policy}'
             rows[name] = {'wall_s': round(wall, 3), 'cpu_s': round(cpu, 3),
                           'success': answer.success, 'message': answer.message[:90]}
             print(name, rows[name], flush=True)
