@@ -20,8 +20,10 @@ were refusals, and the node's resident memory (VmRSS) before the phase and after
 process (the nodes' own ``respond``, no middleware): ``/evaluate_grasps`` with
 ``max_objects`` = 50 boxes packed in a grid and 50 in one spot, at
 ``max_grasps_per_object`` = 1000 and at the default 100, and 50 objects carrying
-``max_points`` = 1,000,000 points together; ``/plan_push`` with 50 packed boxes and 50
-in one spot, every policy. Wall and CPU seconds per request (the machine is shared).
+``max_points`` = 1,000,000 points together; ``/plan_push`` with 50 packed boxes, 50
+in one spot and a 30-box heap, every policy, and at the parameters' bounds
+(``n_directions`` 64, resolutions 1 mm). Wall and CPU seconds per request (the machine
+is shared).
 
 Usage: ``python benchmarks/bench_service_load.py [--plan-calls 1000] [--grasp-calls 200]
 [--worst-case]``. The last line printed is one JSON object. Every process started here
@@ -193,7 +195,7 @@ def worst_case():
     from grasp_quality.grasp_quality_node import respond as evaluate
     from push_interfaces.srv import EvaluateGrasps, PlanPush
     from push_planner.conversions import scene_msg_from_scene
-    from push_planner.planner_node import PlannerNodeParams
+    from push_planner.planner_node import params_from_values, PlannerNodeParams
     from push_planner.planner_node import respond as plan
     from push_planner.scene import Scene
     from push_planner.synthetic import box_object, random_box_scene
@@ -232,6 +234,17 @@ def worst_case():
             rows[name] = {'wall_s': round(wall, 3), 'cpu_s': round(cpu, 3),
                           'success': answer.success, 'message': answer.message[:90]}
             print(name, rows[name], flush=True)
+    # The parameters' own bounds: the most directions and the finest pixels accepted.
+    finest = params_from_values({'n_directions': 64, 'resolution': 0.001,
+                                 'free_space_resolution': 0.001}, PlannerNodeParams())
+    for policy in ('max_clearance', 'free_space', 'cluster_diffusion'):
+        request = PlanPush.Request(policy=policy, scene=scene_msg_from_scene(packed))
+        answer, wall, cpu = _timed(lambda: plan(request, None, finest,
+                                                np.random.default_rng(0)))
+        name = f'plan 50 packed {policy}, n_directions 64, resolutions 0.001'
+        rows[name] = {'wall_s': round(wall, 3), 'cpu_s': round(cpu, 3),
+                      'success': answer.success, 'message': answer.message[:90]}
+        print(name, rows[name], flush=True)
     rows['load_average'] = [round(x, 2) for x in os.getloadavg()]
     print(json.dumps(rows))
 

@@ -196,8 +196,8 @@ def test_bad_scenes_and_parameters_are_refused_by_both(start_node, rclpy_node):
                             request).results[0]
 
     for node, name, value, reason in [
-            ('planner_node', 'n_directions', 100000, r'n_directions an integer in \[1, 360\]'),
-            ('planner_node', 'resolution', 1e-9, r'resolution a number in \[0.0005, 0.05\]'),
+            ('planner_node', 'n_directions', 100000, r'n_directions an integer in \[1, 64\]'),
+            ('planner_node', 'resolution', 1e-9, r'resolution a number in \[0.001, 0.05\]'),
             ('planner_node', 'max_scene_age', -1.0, 'max_scene_age a number'),
             ('planner_node', 'max_objects', 'many', 'type'),
             ('grasp_quality_node', 'samples', 10**6, r'samples an integer in \[1, 1024\]'),

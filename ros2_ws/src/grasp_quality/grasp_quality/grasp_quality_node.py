@@ -77,6 +77,8 @@ class GraspQualityNodeParams:
     max_objects: int = 50
     max_points: int = 1_000_000
     max_grasps_per_object: int = MAX_GRASPS_PER_OBJECT
+    max_quality_samples: int = 50 * (MAX_GRASPS_PER_OBJECT * _Q.screen_samples
+                                     + _Q.refine_count * _Q.num_samples)
 
     def scene_limits(self) -> SceneLimits:
         """Per-request bounds of :func:`push_core.scene_check.check_scene`."""
@@ -134,6 +136,7 @@ PARAM_RANGES = {
     'max_objects': (1, 500),
     'max_points': (0, 10_000_000),
     'max_grasps_per_object': (1, 10_000),
+    'max_quality_samples': (1, 10_000_000),
 }
 
 
@@ -185,6 +188,7 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
                              f' (max_grasps_per_object), got {count}')
         quality = replace(params.quality_params(), grasps_per_object=count)
         objects = intake(scene_msg, params)
+        check_quality_budget(len(objects), count, params)
         start = time.perf_counter()
         result = evaluate_observed_scene(objects, None, params.bin_size, quality,
                                          np.random.default_rng(params.seed))
@@ -195,6 +199,23 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
         result, f'{len(objects)} objects, {count} grasps per object and gripper: '
         f'Q_j* {result.q_jaw:.3f}, Q_s* {result.q_suction:.3f}, evaluated in '
         f'{elapsed_ms:.1f} ms')
+
+
+def check_quality_budget(n_objects: int, count: int, params: GraspQualityNodeParams) -> None:
+    """Refuse a request whose robust-quality work exceeds ``max_quality_samples``.
+
+    Per gripper, a request evaluates ``n_objects x (count x screen_samples +
+    refine_count x samples)`` perturbation samples (screening every sampled grasp, then
+    refining the best); the default budget is that of 50 objects x 1000 grasps at the
+    default sample counts, whose time is measured in the README.
+    """
+    work = n_objects * (count * params.screen_samples + params.refine_count * params.samples)
+    if work > params.max_quality_samples:
+        raise ValueError(
+            f'expected objects x (grasps_per_object x screen_samples + refine_count x '
+            f'samples) <= max_quality_samples = {params.max_quality_samples} perturbation '
+            f'samples per gripper, got {n_objects} x ({count} x {params.screen_samples} + '
+            f'{params.refine_count} x {params.samples}) = {work}')
 
 
 def intake(scene_msg: SegmentedScene, params: GraspQualityNodeParams) -> list:

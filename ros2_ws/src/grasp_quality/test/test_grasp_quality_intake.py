@@ -133,3 +133,17 @@ def test_scene_data_and_diagnostics_messages():
                                                      'n')
     assert array.status[0].level == DiagnosticStatus.STALE
     assert array.status[0].message == 'no scene received yet'
+
+
+def test_quality_budget_bounds_the_sample_parameters():
+    assert PARAMS.max_quality_samples == 50 * (1000 * 4 + 5 * 32)
+    scene = _scene((0.0, 0.0), (0.1, 0.0))
+    heavy = params_from_values({'samples': 1024, 'refine_count': 100, 'screen_samples': 64},
+                               PARAMS)
+    answer = _evaluate(scene, params=heavy, count=1000)
+    assert not answer.success
+    assert answer.message == (
+        'bad request: expected objects x (grasps_per_object x screen_samples + refine_count '
+        'x samples) <= max_quality_samples = 208000 perturbation samples per gripper, got '
+        '2 x (1000 x 64 + 100 x 1024) = 332800')
+    assert _evaluate(scene, params=heavy, count=10).success      # a small request fits

@@ -114,8 +114,8 @@ def test_limits_refuse_large_scenes():
 
 
 @pytest.mark.parametrize('values, match', [
-    ({'n_directions': 100000}, r'expected n_directions an integer in \[1, 360\]'),
-    ({'resolution': 1e-9}, r'expected resolution a number in \[0.0005, 0.05\]'),
+    ({'n_directions': 100000}, r'expected n_directions an integer in \[1, 64\]'),
+    ({'resolution': 1e-9}, r'expected resolution a number in \[0.001, 0.05\]'),
     ({'bin_size': [5.0, 5.0, 0.1], 'resolution': 0.001},
      r'expected bin_size / resolution <= 4000 pixels per side, got 5000'),
     ({'max_scene_age': 0.0}, r'expected max_scene_age a number in \[0.01, 3600\], got 0.0'),
