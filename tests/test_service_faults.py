@@ -40,6 +40,16 @@ def _stamp_ns(msg):
     return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
+def _until_answered(node, call, timeout=30.0):
+    """``call(node)`` until it succeeds: a node can receive the scenes after the client."""
+    deadline = time.monotonic() + timeout
+    answer = call(node)
+    while not answer.success and time.monotonic() < deadline:
+        spin_until(node, lambda: False, 0.2)
+        answer = call(node)
+    return answer
+
+
 def _diagnostics(node, name, predicate, timeout=15.0):
     """The first status of ``name`` on /diagnostics that satisfies ``predicate``."""
     from diagnostic_msgs.msg import DiagnosticArray
@@ -70,10 +80,10 @@ def test_killed_perception_gives_stale_refusals_then_recovery(start_node, rclpy_
     rclpy_node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
     assert spin_until(rclpy_node, lambda: len(scenes) >= 2, 60.0), 'no /perception/objects'
     # Streaming: the latest scene is fresh, both services answer from it.
-    plan = _plan(rclpy_node)
+    plan = _until_answered(rclpy_node, _plan)
     assert plan.success, plan.message
     assert plan.push.header.stamp.sec > 1_700_000_100     # restamped, not the recording's
-    quality = _evaluate(rclpy_node)
+    quality = _until_answered(rclpy_node, _evaluate)
     assert quality.success, quality.message
 
     segmentation.kill()
@@ -100,15 +110,11 @@ def test_killed_perception_gives_stale_refusals_then_recovery(start_node, rclpy_
     start_node('push_perception', 'segmentation_node', params=seg_params)
     assert spin_until(rclpy_node, lambda: _stamp_ns(scenes[-1]) > _stamp_ns(last), 60.0), \
         'no scene after segmentation_node restarted'
-    fresh = None
-    for _ in range(20):                                   # the planner may lag the client
-        fresh = _plan(rclpy_node)
-        if fresh.success:
-            break
-        spin_until(rclpy_node, lambda: False, 0.2)
+    fresh = _until_answered(rclpy_node, _plan)
     assert fresh.success, fresh.message
     assert _stamp_ns(fresh.push) > _stamp_ns(last)
-    assert _evaluate(rclpy_node).success
+    recovered = _until_answered(rclpy_node, _evaluate)
+    assert recovered.success, recovered.message
     assert planner.poll() is None and grasps.poll() is None
 
 

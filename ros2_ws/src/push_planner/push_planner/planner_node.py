@@ -30,7 +30,7 @@ from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
-from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry
+from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry, Scene
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -185,7 +185,7 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
     return response
 
 
-def intake(scene_msg: SegmentedScene, params: PlannerNodeParams):
+def intake(scene_msg: SegmentedScene, params: PlannerNodeParams) -> Scene:
     """The request's Scene, after the frame check and the shared scene validation.
 
     Raises
