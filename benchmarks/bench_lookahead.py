@@ -17,61 +17,46 @@ import json
 import time
 
 import numpy as np
+from push_experiment import rollout, runner
+from push_experiment.config import StudyConfig
+from push_experiment.dataset import generate_scenario
+from push_lookahead import policies as ours
+from push_planner.policies import plan_push, PlanContext
 
 
 def median(values) -> float:
     return float(np.median(values)) if len(values) else float('nan')
 
 
-def main() -> None:
-    from push_planner.policies import plan_push, PlanContext
-    from push_experiment import policies as ours
-    from push_experiment import rollout, runner
-    from push_experiment.config import StudyConfig
-    from push_experiment.dataset import generate_scenario
+def time_stages(scene, planner, stats: dict) -> None:
+    """Plan ``scene`` with both policies, then time sim_lookahead's stages one by one."""
+    for name in ('boundary_shear', 'sim_lookahead'):
+        start = time.perf_counter()
+        plan_push(scene, name, planner, np.random.default_rng(0))
+        stats[name].append(1e3 * (time.perf_counter() - start))
+    start = time.perf_counter()
+    context = PlanContext(scene, planner)
+    plans = ours.lookahead_candidates(context, np.random.default_rng(0),
+                                      ours.SIM_LOOKAHEAD_POLICIES, ours.SIM_LOOKAHEAD_TOP)
+    stats['candidates'].append(1e3 * (time.perf_counter() - start))
+    model = ours.shared_forward_model()
+    start = time.perf_counter()
+    model.load(scene, planner.pusher)
+    stats['load'].append(1e3 * (time.perf_counter() - start))
+    for plan in plans:
+        for mu in ours.SIM_LOOKAHEAD_FRICTIONS:
+            start = time.perf_counter()
+            transforms = model.predict(plan.start, plan.end, mu)
+            stats['predict'].append(1e3 * (time.perf_counter() - start))
+            start = time.perf_counter()
+            ours.simulated_quality(scene, transforms)
+            stats['quality'].append(1e3 * (time.perf_counter() - start))
+    stats['n_candidates'].append(len(plans))
+    stats['objects'].append(len(scene.objects))
 
-    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--heaps', type=int, default=6)
-    args = parser.parse_args()
-    config = StudyConfig(policies=('boundary_shear', 'sim_lookahead'))
-    world = rollout.StudyWorld(config)
-    stats = {k: [] for k in ('boundary_shear', 'sim_lookahead', 'candidates', 'load',
-                             'predict', 'quality', 'n_candidates', 'objects')}
-    try:
-        for task in runner.heap_tasks(args.heaps, 0):
-            scenario, _ = generate_scenario(task.heap_id, task.seed, config, world.cell)
-            if scenario is None:
-                continue
-            world.cell.restore(scenario.state)
-            objects = world.cell.ground_truth(with_touches=False)
-            scene = rollout.scene_from_ground_truth(objects, scenario.state.bin_size)
-            planner = rollout.planner_config(config, 0)
-            for name in ('boundary_shear', 'sim_lookahead'):
-                start = time.perf_counter()
-                plan_push(scene, name, planner, np.random.default_rng(0))
-                stats[name].append(1e3 * (time.perf_counter() - start))
-            start = time.perf_counter()
-            context = PlanContext(scene, planner)
-            plans = ours.lookahead_candidates(context, np.random.default_rng(0),
-                                              ours.SIM_LOOKAHEAD_POLICIES,
-                                              ours.SIM_LOOKAHEAD_TOP)
-            stats['candidates'].append(1e3 * (time.perf_counter() - start))
-            model = ours.push_model()
-            start = time.perf_counter()
-            model.load(scene, planner.pusher)
-            stats['load'].append(1e3 * (time.perf_counter() - start))
-            for plan in plans:
-                for mu in ours.SIM_LOOKAHEAD_FRICTIONS:
-                    start = time.perf_counter()
-                    transforms = model.predict(plan.start, plan.end, mu)
-                    stats['predict'].append(1e3 * (time.perf_counter() - start))
-                    start = time.perf_counter()
-                    ours.simulated_quality(scene, transforms)
-                    stats['quality'].append(1e3 * (time.perf_counter() - start))
-            stats['n_candidates'].append(len(plans))
-            stats['objects'].append(len(scene.objects))
-    finally:
-        world.close()
+
+def report(stats: dict) -> None:
+    """Print the medians and the JSON summary line."""
     base, look = median(stats['boundary_shear']), median(stats['sim_lookahead'])
     print(f'{len(stats["objects"])} scenarios, median {median(stats["objects"]):.0f} objects, '
           f'median {median(stats["n_candidates"]):.0f} candidates x '
@@ -90,6 +75,28 @@ def main() -> None:
                       'median_ms_candidates': round(median(stats['candidates']), 1),
                       'median_candidates': median(stats['n_candidates']),
                       'scenarios': len(stats['objects'])}))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--heaps', type=int, default=6)
+    args = parser.parse_args()
+    config = StudyConfig(policies=('boundary_shear', 'sim_lookahead'))
+    world = rollout.StudyWorld(config)
+    stats = {k: [] for k in ('boundary_shear', 'sim_lookahead', 'candidates', 'load',
+                             'predict', 'quality', 'n_candidates', 'objects')}
+    try:
+        for task in runner.heap_tasks(args.heaps, 0):
+            scenario, _ = generate_scenario(task.heap_id, task.seed, config, world.cell)
+            if scenario is None:
+                continue
+            world.cell.restore(scenario.state)
+            objects = world.cell.ground_truth(with_touches=False)
+            scene = rollout.scene_from_ground_truth(objects, scenario.state.bin_size)
+            time_stages(scene, rollout.planner_config(config, 0), stats)
+    finally:
+        world.close()
+    report(stats)
 
 
 if __name__ == '__main__':

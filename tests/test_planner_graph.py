@@ -1,7 +1,9 @@
 """Whole graph: the installed planner_node over real DDS, with and without perception.
 
-1. Scenes in the request: every policy answers with a safe push; bad requests get
-   ``success=false`` with a message naming the problem and the node keeps serving.
+1. Scenes in the request: every policy answers with a safe push, the plugins of other
+   packages (sim_lookahead) and finger_clearance included from a plain start; bad
+   requests get ``success=false`` with a message naming the problem (an unknown
+   policy: the installed ones) and the node keeps serving.
 2. replay -> segmentation_node -> planner_node: requests with an empty scene are
    planned on the latest ``/perception/objects`` of the recordings in tests/data.
 """
@@ -9,6 +11,7 @@
 import json
 import math
 import pathlib
+import re
 
 from graph_utils import call_service, spin_until
 import numpy as np
@@ -78,6 +81,36 @@ def test_every_policy_plans_request_scenes(start_node, rclpy_node):
     assert proc.poll() is None
 
 
+# Policies beyond the paper's five, found by entry point (push_planner.registry):
+# finger_clearance is push_planner's own, sim_lookahead push_lookahead's plugin.
+PROJECT_POLICIES = ['finger_clearance', 'sim_lookahead']
+
+
+def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(start_node,
+                                                                          rclpy_node):
+    proc = start_node('push_planner', 'planner_node')
+    scene = _heap_msg(seed=4, n=6)
+    ids = [o.id for o in scene.objects]
+    for policy in PROJECT_POLICIES:
+        # sim_lookahead simulates about ten candidate pushes three times: seconds.
+        response = _plan(rclpy_node, policy, scene, timeout=180.0)
+        assert response.success, f'{policy}: {response.message}'
+        assert response.push.policy == policy
+        assert response.push.object_id in ids
+        _check_safe(response.push, scene)
+    # sim_lookahead's score is a predicted grasp quality Q_o* in [0, 1].
+    assert 0.0 <= response.push.score <= 1.0
+    unknown = _plan(rclpy_node, 'shove', scene)
+    assert not unknown.success
+    listed = re.fullmatch(r"bad request: expected policy one of \[(.*)\], got 'shove'",
+                          unknown.message)
+    assert listed, unknown.message
+    names = [n.strip(" '") for n in listed.group(1).split(',')]
+    assert set(POLICIES + PROJECT_POLICIES + ['quality_lookahead']) <= set(names)
+    assert names == sorted(names)
+    assert proc.poll() is None
+
+
 def test_same_seed_same_quasi_random_pushes(start_node, rclpy_node):
     scene = _heap_msg()
     first = start_node('push_planner', 'planner_node', params={'seed': 7})
@@ -117,7 +150,6 @@ def test_bad_requests_fail_and_node_keeps_serving(start_node, rclpy_node):
         ('max_clearance', outside, f'object {outside.objects[1].id} centroid inside the bin'),
         ('free_space', flat, f'object {flat.objects[0].id} footprint of shape'),
     ]
-    import re
     for policy, scene, match in cases:
         response = _plan(rclpy_node, policy, scene)
         assert not response.success, (policy, match)
@@ -170,6 +202,8 @@ def test_parameter_changes_are_validated(start_node, rclpy_node):
     assert _plan(rclpy_node, '', _heap_msg()).push.policy == 'boundary_shear'
     assert set_policy('free_space').successful
     assert _plan(rclpy_node, '', _heap_msg()).push.policy == 'free_space'
+    assert set_policy('finger_clearance').successful     # any installed policy
+    assert _plan(rclpy_node, '', _heap_msg()).push.policy == 'finger_clearance'
 
 
 def _collect_latest(node, scenes):

@@ -20,4 +20,11 @@ setup(
         'planner_node as plugins.'
     ),
     license='Apache-2.0',
+    entry_points={
+        # Plugins of push_planner's policy registry (push_planner.registry).
+        'push_planner.policies': [
+            'sim_lookahead = push_lookahead.policies:sim_lookahead',
+            'quality_lookahead = push_lookahead.policies:quality_lookahead',
+        ],
+    },
 )

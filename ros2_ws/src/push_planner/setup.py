@@ -27,5 +27,15 @@ setup(
         'console_scripts': [
             'planner_node = push_planner.planner_node:main',
         ],
+        # The policy registry (push_planner.registry): name = policy name. Other
+        # packages add policies with entries of this group in their own setup.py.
+        'push_planner.policies': [
+            'quasi_random = push_planner.policies:quasi_random',
+            'boundary_shear = push_planner.policies:boundary_shear',
+            'free_space = push_planner.policies:free_space',
+            'max_clearance = push_planner.policies:max_clearance',
+            'cluster_diffusion = push_planner.policies:cluster_diffusion',
+            'finger_clearance = push_planner.clearance:finger_clearance',
+        ],
     },
 )

@@ -71,7 +71,7 @@ PREDICTIVE_POLICIES = ('sim_lookahead',)
 
 def predicted_push_value(scene, push) -> tuple[float, float]:
     """(Psi_p, Psi_g) under sim_lookahead's estimator: its score, and Q_o* unmoved."""
-    from push_experiment.policies import simulated_quality
+    from push_lookahead.policies import simulated_quality
     still = np.tile(np.eye(4), (len(scene.objects), 1, 1))
     return float(push.score), simulated_quality(scene, still)
 

@@ -21,7 +21,7 @@ import time
 
 import pandas as pd
 
-from push_experiment.config import INPUTS, PAPER_POLICIES, StudyConfig
+from push_experiment.config import INPUTS, PAPER_POLICIES, registered_policies, StudyConfig
 
 ROLLOUTS_CSV = 'rollouts.csv'
 
@@ -61,7 +61,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> StudyConfig:
     """The study settings of the command line (policies checked against the registry)."""
-    from push_experiment.policies import registered_policies
     known = registered_policies()
     unknown = [p for p in args.policies if p not in known]
     if unknown:

@@ -9,9 +9,16 @@ from dataclasses import asdict, dataclass
 import hashlib
 import json
 
+from push_planner.registry import installed_policies
+
 PAPER_POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
                   'cluster_diffusion')
 INPUTS = ('state', 'cloud')
+
+
+def registered_policies() -> list[str]:
+    """Names of every installed policy (push_planner's registry: entry points), sorted."""
+    return installed_policies()
 
 
 @dataclass(frozen=True)
@@ -21,7 +28,8 @@ class StudyConfig:
     Attributes
     ----------
     policies : tuple of str
-        Push policies run on every heap (names of push_planner's registry).
+        Push policies run on every heap (names of installed policies,
+        :func:`registered_policies`).
     input : str
         'state' (plan on ground-truth objects) or 'cloud' (render the simulated depth
         cloud, segment it with push_perception, plan on the segmented objects).

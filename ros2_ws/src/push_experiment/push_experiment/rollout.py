@@ -130,7 +130,6 @@ def scene_from_cloud(points: np.ndarray, camera_pose: tuple, bin_size) -> tuple:
 def plan(scene, policy: str, config: StudyConfig, rng: np.random.Generator) -> tuple:
     """Plan one push; returns (PushPlan or None, reason, milliseconds)."""
     from push_planner.policies import plan_push, PushPlan
-    from push_experiment import policies  # noqa: F401 (registers ours)
     start = time.perf_counter()
     result = plan_push(scene, policy, planner_config(config, 0), rng)
     ms = (time.perf_counter() - start) * 1e3

@@ -74,7 +74,7 @@ def test_predicted_push_value_compares_like_with_like():
     push = plan_push(scene, 'sim_lookahead', PlannerConfig(), np.random.default_rng(0))
     psi_p, psi_g = clearing.predicted_push_value(scene, push)
     assert psi_p == push.score
-    from push_experiment.policies import simulated_quality
+    from push_lookahead.policies import simulated_quality
     assert psi_g == simulated_quality(scene, np.tile(np.eye(4), (3, 1, 1)))
 
 

@@ -2,8 +2,9 @@
 
 Policies of Section V choose a push from geometry alone (boundaries, free space,
 clearance ratios); whether the push then makes a grasp possible depends on what the
-heap does: the target rotates, topples or drags a neighbour along. :class:`PushModel`
-predicts that with pybullet in its own DIRECT client, from what a planner knows:
+heap does: the target rotates, topples or drags a neighbour along.
+:class:`PushForwardModel` predicts that with pybullet in its own DIRECT client, from
+what a planner knows:
 
 - the objects of a ``push_planner.scene.Scene``: with ground-truth meshes (``state``
   input) each mesh's connected components become convex collision parts (the sim's
@@ -15,9 +16,10 @@ predicts that with pybullet in its own DIRECT client, from what a planner knows:
   constraint at the study's push speed (no arm, no fingers).
 
 So the model is wrong in the ways a real forward model is: friction, the pusher's
-shape and the arm's compliance differ from the simulated cell. :meth:`PushModel.predict`
-returns each object's rigid transform over the push, which
-:func:`moved_meshes` applies to the scene's meshes. Plain pybullet and numpy, no rclpy.
+shape and the arm's compliance differ from the simulated cell.
+:meth:`PushForwardModel.predict` returns each object's rigid transform over the push,
+which :func:`moved_meshes` applies to the scene's meshes. Plain pybullet and numpy,
+no rclpy. The policies that use it are in ``push_lookahead.policies``.
 """
 
 from dataclasses import dataclass
@@ -78,7 +80,7 @@ def object_parts(obj) -> list:
                        np.column_stack([foot, np.full(len(foot), height)])])]
 
 
-class PushModel:
+class PushForwardModel:
     """A private pybullet world that replays candidate pushes on one scene.
 
     Parameters
@@ -193,7 +195,7 @@ class PushModel:
         deterministic.
         """
         if self._saved is None:
-            raise RuntimeError('PushModel.predict called before load')
+            raise RuntimeError('PushForwardModel.predict called before load')
         c, p = self.client, self.params
         pybullet.restoreState(self._saved, physicsClientId=c)
         self.set_friction(p.friction if friction is None else friction)

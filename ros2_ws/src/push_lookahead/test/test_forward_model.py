@@ -1,10 +1,8 @@
-"""The push forward model (push_lookahead.forward_model) and the sim_lookahead policy."""
+"""The push forward model (push_lookahead.forward_model)."""
 
 import numpy as np
-from push_experiment import policies
-from push_lookahead.forward_model import moved_meshes, object_parts, PushModel
-from push_planner.policies import plan_push, PushPlan
-from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry, Scene, SceneObject
+from push_lookahead.forward_model import moved_meshes, object_parts, PushForwardModel
+from push_planner.scene import BinGeometry, PusherGeometry, Scene, SceneObject
 import pytest
 import trimesh
 
@@ -26,7 +24,7 @@ def prism_box(obj_id, x, y, half=0.02, height=0.04):
 
 @pytest.fixture
 def model():
-    m = PushModel()
+    m = PushForwardModel()
     yield m
     m.close()
 
@@ -69,50 +67,24 @@ def test_a_push_moves_the_target_along_it_and_is_deterministic(model, make):
                                                   else -0.02 + shift[0], abs=5e-3)
 
 
-def test_higher_friction_moves_a_pushed_pair_less_far_sideways(model):
-    # Friction is the model's unknown: it is a parameter of each prediction.
+def test_higher_friction_makes_a_pushed_pair_slide_on_less_far(model):
+    # Friction is the model's unknown: it is a parameter of each prediction. The pusher
+    # front starts 5 mm behind box 0 and advances 85 mm, so it drives box 0 (and box 0
+    # drives box 1) 80 mm; with little friction both slide on after the pusher stops.
     scene = Scene((mesh_box(0, 0.0, 0.0), mesh_box(1, 0.041, 0.01)), BIN)
     model.load(scene, PusherGeometry())
-    low = model.predict([-0.035, 0.0, 0.015], [0.05, 0.0, 0.015], friction=0.2)
-    high = model.predict([-0.035, 0.0, 0.015], [0.05, 0.0, 0.015], friction=0.9)
-    assert not np.allclose(low[:, :3, 3], high[:, :3, 3], atol=1e-3)
+    start, end = [-0.035, 0.0, 0.015], [0.05, 0.0, 0.015]
+    shifts = {mu: model.predict(start, end, friction=mu)[:, 0, 3] for mu in (0.2, 0.45, 0.9)}
+    assert shifts[0.9][0] == pytest.approx(0.080, abs=2e-3)       # no sliding on
+    assert shifts[0.2][0] > 0.080 + 8e-3                            # slides on, 8+ mm
+    assert np.all(shifts[0.2] > shifts[0.45]) and np.all(shifts[0.45] > shifts[0.9])
+    assert np.all(shifts[0.2] - shifts[0.9] > 0.01)                # both boxes, 10+ mm
 
 
 def test_predict_before_load_is_an_error():
-    m = PushModel()
+    m = PushForwardModel()
     try:
         with pytest.raises(RuntimeError, match='before load'):
             m.predict([0, 0, 0.015], [0.05, 0, 0.015])
     finally:
         m.close()
-
-
-def test_sim_lookahead_plans_a_candidate_push_scored_by_predicted_quality():
-    # Three touching boxes: separating one makes a parallel-jaw grasp possible.
-    scene = Scene((mesh_box(0, 0.0, 0.0), mesh_box(1, 0.041, 0.0), mesh_box(2, 0.0, 0.041)),
-                  BIN)
-    push = plan_push(scene, 'sim_lookahead', PlannerConfig(), np.random.default_rng(0))
-    assert isinstance(push, PushPlan) and push.policy == 'sim_lookahead'
-    assert 0.0 <= push.score <= 1.0
-    assert np.all(np.abs(push.end[:2]) <= BIN.half_extents)
-    again = plan_push(scene, 'sim_lookahead', PlannerConfig(), np.random.default_rng(0))
-    np.testing.assert_array_equal(again.start, push.start)
-    assert again.score == push.score
-    # Its score is the mean over the friction ensemble of the quality it predicts.
-    from push_planner.policies import PlanContext
-    model = policies.push_model()
-    model.load(scene, PlannerConfig().pusher)
-    expected = np.mean([policies.simulated_quality(scene, model.predict(push.start, push.end, mu))
-                        for mu in policies.SIM_LOOKAHEAD_FRICTIONS])
-    assert push.score == pytest.approx(expected)
-    ctx = PlanContext(scene, PlannerConfig())
-    cands = policies.lookahead_candidates(ctx, np.random.default_rng(0),
-                                          policies.SIM_LOOKAHEAD_POLICIES,
-                                          policies.SIM_LOOKAHEAD_TOP)
-    assert any(np.allclose(c.start, push.start) and np.allclose(c.end, push.end) for c in cands)
-
-
-def test_sim_lookahead_plans_on_segmented_objects_without_meshes():
-    scene = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.041, 0.0)), BIN)
-    push = plan_push(scene, 'sim_lookahead', PlannerConfig(), np.random.default_rng(0))
-    assert isinstance(push, PushPlan) and 0.0 <= push.score <= 1.0

@@ -2,7 +2,8 @@
 # ros2 run push_planner planner_node --ros-args --params-file $(ros2 pkg prefix push_planner)/share/push_planner/config/planner.yaml
 planner_node:
   ros__parameters:
-    policy: boundary_shear          # default when a request's policy is ''
+    policy: boundary_shear          # default when a request's policy is ''; any installed
+                                    # policy (push_planner.registry), e.g. finger_clearance
     seed: 0                         # quasi_random draws: the same seed, the same pushes
     bin_frame: bin                  # scenes in any other frame are rejected
     bin_size: [0.40, 0.30, 0.10]    # inner length (x), width (y), wall height

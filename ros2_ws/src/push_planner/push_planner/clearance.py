@@ -7,11 +7,37 @@ footprints this is exact and needs no image: the translations ``t`` for which
 vertex differences), so the clearance along ``d`` is where the ray ``s d, s >= 0``
 enters that polygon (``translation_clearance``, the reference). ``clearance_table``
 computes the same for all objects at once with the separating-axis theorem.
+
+The same clearances give the project's own policy ``finger_clearance``: grasps are
+lost when a neighbour or a wall is closer to an object than the gripper needs
+(parallel-jaw fingers, about 10 mm pads, must fit beside the object; a suction cup
+and its arm must not touch a neighbour). With ``gap_j`` the distance from footprint
+j to the nearest other footprint or wall (:func:`footprint_gaps`) and ``c`` the
+clearance a gripper needs (FINGER_CLEARANCE, 20 mm, one finger diameter), a push of
+object i along d scores (:func:`clearance_scores`)
+
+    score(i, d) = sum_j min(gap_j after, c) - sum_j min(gap_j before, c),
+
+where "after" moves footprint i by the distance it can travel along d before it would
+touch anything (:func:`clearance_table`), capped by the push length. Each candidate
+push is shortened so that the object stops 2 mm short of contact instead of being
+driven into a neighbour (:func:`clearance_candidates`; unlike boundary shear, whose
+fixed-length push along the boundary often shoves the pair into a third object or a
+wall). All objects and ``n_directions`` directions are candidates; the best
+collision-free one wins (ties: larger travel, then candidate order). The capped sum
+rewards freeing a crowded object and ignores space that no gripper needs, so the
+policy does not spread objects that are already graspable.
 """
 
 import numpy as np
-
+from push_planner.candidates import (candidate_pushes, first_collision_free,
+                                     plan_from_candidate, PlanContext, PlanFailure, PlanResult,
+                                     unit_directions)
+from push_planner.grouping import footprint_distances
 from push_planner.scene import convex_hull_2d, FloatArray
+
+#: Clearance a gripper needs beside an object, metres (one YuMi finger diameter).
+FINGER_CLEARANCE = 0.02
 
 #: Penetration (metres) below which two polygons are taken as touching, not overlapping.
 _TOUCH = 1e-9
@@ -212,3 +238,82 @@ def _contains_origin(polygon: FloatArray) -> bool:
     edges = np.concatenate([polygon[1:], polygon[:1]]) - polygon
     cross = edges[:, 0] * (0.0 - polygon[:, 1]) - edges[:, 1] * (0.0 - polygon[:, 0])
     return bool(np.all(cross > _TOUCH))
+
+
+def footprint_gaps(footprints: list, half_extents) -> FloatArray:
+    """(n,) distance of each footprint to the nearest other footprint or wall, metres."""
+    n = len(footprints)
+    walls = np.array([np.min(np.asarray(half_extents)[None, :] - np.abs(f)) for f in footprints])
+    if n < 2:
+        return np.maximum(walls, 0.0)
+    pair = footprint_distances(footprints) + np.diag(np.full(n, np.inf))
+    return np.maximum(np.minimum(pair.min(axis=1), walls), 0.0)
+
+
+def clearance_scores(footprints: list, half_extents, directions, travel,
+                     cap: float = FINGER_CLEARANCE) -> FloatArray:
+    """Capped finger-clearance gain of moving footprint i by ``travel[i, k] * d_k``.
+
+    Parameters
+    ----------
+    footprints : list of n (k_i, 2) float64, metres
+    half_extents : (2,) float64
+    directions : (m, 2) float64, unit
+    travel : (n, m) float64, metres
+    cap : float, metres
+
+    Returns
+    -------
+    (n, m) float64, metres summed over objects
+    """
+    before = np.minimum(footprint_gaps(footprints, half_extents), cap).sum()
+    scores = np.zeros(np.shape(travel))
+    for i in range(len(footprints)):
+        for k, d in enumerate(directions):
+            moved = list(footprints)
+            moved[i] = footprints[i] + travel[i, k] * np.asarray(d)
+            scores[i, k] = np.minimum(footprint_gaps(moved, half_extents), cap).sum() - before
+    return scores
+
+
+def clearance_candidates(context: PlanContext) -> tuple:
+    """Every object x direction push stopped 2 mm short of contact (finger_clearance's).
+
+    Returns
+    -------
+    candidates : push_planner.candidates.Candidates
+        Row-major over (object, direction), ``config.n_directions`` directions.
+    scores : (n * m,) float64
+        :func:`clearance_scores` of each candidate.
+    travel : (n, m) float64
+        The target's travel, metres.
+    room : (n, m) float64
+        :func:`clearance_table`: how far each object can move along each direction.
+    """
+    cfg = context.config
+    directions = unit_directions(cfg.n_directions)
+    half = context.scene.bin.half_extents
+    room = clearance_table(context.footprints, half, directions)
+    # Stop 2 mm short of contact so the target never shoves a neighbour.
+    travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
+                     0.0, None)
+    scores = clearance_scores(context.footprints, half, directions, travel).ravel()
+    n, m = travel.shape
+    lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)
+    candidates = candidate_pushes(context, np.repeat(np.arange(n), m),
+                                  np.tile(directions, (n, 1)), lengths)
+    return candidates, scores, travel, room
+
+
+def finger_clearance(context: PlanContext, rng: np.random.Generator) -> PlanResult:
+    """Push the object whose bounded move frees the most finger clearance (ours).
+
+    See the module docstring; score = the clearance gain, metres summed over objects.
+    """
+    candidates, flat, travel, _ = clearance_candidates(context)
+    order = np.lexsort((np.arange(len(flat)), -np.round(travel.ravel(), 6),
+                        -np.round(flat, 9)))
+    found = first_collision_free(context, candidates, order)
+    if isinstance(found, str):
+        return PlanFailure(f'finger_clearance: {found}', 'finger_clearance')
+    return plan_from_candidate(context, candidates, found, 'finger_clearance', flat[found])

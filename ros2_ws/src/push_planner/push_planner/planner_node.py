@@ -1,6 +1,9 @@
 """planner_node: serves /plan_push (push_interfaces/srv/PlanPush).
 
-A thin shell around :func:`push_planner.policies.plan_push`: parameters are read once
+A thin shell around :func:`push_planner.policies.plan_push`, serving every installed
+policy by name (``push_planner.registry``: the entry points of group
+``push_planner.policies``, e.g. ``sim_lookahead`` when push_lookahead is installed;
+this package does not depend on the plugins). Parameters are read once
 into a frozen :class:`PlannerNodeParams` (runtime changes are validated as a whole in
 the on-set callback), the request's scene (or the latest ``/perception/objects``) is
 converted to a Scene, one core call plans the push, and the answer goes back as a
@@ -19,6 +22,7 @@ from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
+from push_planner.registry import PolicyLoadError
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
@@ -85,7 +89,8 @@ def params_from_values(values: dict, base: PlannerNodeParams) -> PlannerNodePara
     Raises
     ------
     ValueError
-        Unknown policy, empty bin_frame, or any value PlannerConfig/BinGeometry reject.
+        A policy that is not installed (the message lists the installed ones), empty
+        bin_frame, or any value PlannerConfig/BinGeometry reject.
     """
     params = replace_known(base, values, PARAM_NAMES)
     check_policy_name(params.policy)
@@ -121,6 +126,9 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
         elapsed_ms = 1e3 * (time.perf_counter() - start)
     except ValueError as err:
         response.success, response.message = False, f'bad request: {err}'
+        return response
+    except PolicyLoadError as err:
+        response.success, response.message = False, str(err)
         return response
     if isinstance(result, PlanFailure):
         response.success, response.message = False, result.reason

@@ -12,218 +12,33 @@ Single-object scenes: ``quasi_random``, ``free_space`` (the only object is "the
 closest") and ``max_clearance`` plan normally; ``boundary_shear`` and
 ``cluster_diffusion`` need two objects and return a PlanFailure saying so.
 
-New policies: write ``def my_policy(context, rng) -> PushPlan | PlanFailure`` and
-decorate it with ``@register_policy('my_policy')`` (or add it to ``POLICIES``). The
-building blocks are ``candidate_pushes`` (segments for (object, direction) pairs),
-``first_collision_free`` (best-first collision filtering) and ``plan_from_candidate``.
+``plan_push`` finds a policy by name in the registry (``push_planner.registry``):
+every Python entry point of group ``push_planner.policies``. This package declares
+these five and ``finger_clearance`` (``push_planner.clearance``) in its setup.py;
+other packages add theirs the same way (README "Adding a policy"). The building
+blocks of a policy (PlanContext, candidate_pushes, first_collision_free,
+plan_from_candidate, PushPlan, PlanFailure) are in ``push_planner.candidates`` and
+re-exported here.
 """
 
-from dataclasses import dataclass, field
 import math
-from typing import Callable, Optional, Union
+from typing import Optional
 
 import numpy as np
-
+from push_planner.candidates import (candidate_pushes, Candidates, first_collision_free,
+                                     plan_from_candidate, PlanContext, PlanFailure, PlanResult,
+                                     PushPlan, rank_order, unit_directions)
 from push_planner.clearance import clearance_table
-from push_planner.collision import make_checker, push_segments, start_clear_of_target
-from push_planner.free_space import free_space_point, FreeSpacePoint
 from push_planner.grouping import closest_pair, cluster_objects
-from push_planner.raster import FloorGrid, object_masks
-from push_planner.scene import FloatArray, PlannerConfig, Scene, simplify_convex
+from push_planner.registry import check_policy_name, load_policy
+from push_planner.scene import PlannerConfig, Scene, simplify_convex
 
-#: Candidates in the first collision batch (batches double, up to _MAX_BATCH); the
-#: first free one in rank order wins.
-_BATCH = 8
-_MAX_BATCH = 256
-
-
-@dataclass(frozen=True, eq=False)
-class PushPlan:
-    """A planned linear push, bin frame.
-
-    Attributes
-    ----------
-    start, end : (3,) float64
-        Closed-jaw tip position at the start and end, metres; ``z = push_height``.
-    object_id : int
-        Target object id.
-    policy : str
-    score : float
-        The policy's own score of this push (higher is better).
-    """
-
-    start: FloatArray
-    end: FloatArray
-    object_id: int
-    policy: str
-    score: float
-
-    @property
-    def direction(self) -> FloatArray:
-        """(2,) unit push direction on the floor."""
-        delta = self.end[:2] - self.start[:2]
-        return delta / np.linalg.norm(delta)
+__all__ = ['boundary_shear', 'candidate_pushes', 'Candidates', 'check_policy_name',
+           'cluster_diffusion', 'first_collision_free', 'free_space', 'max_clearance',
+           'plan_from_candidate', 'plan_push', 'PlanContext', 'PlanFailure', 'PlanResult',
+           'PushPlan', 'quasi_random', 'rank_order', 'unit_directions']
 
 
-@dataclass(frozen=True)
-class PlanFailure:
-    """No push: ``reason`` says why (no collision-free candidate, too few objects...)."""
-
-    reason: str
-    policy: str = ''
-
-
-PlanResult = Union[PushPlan, PlanFailure]
-
-
-@dataclass(eq=False)
-class PlanContext:
-    """Per-call caches shared by the policies: images, checker, free-space points."""
-
-    scene: Scene
-    config: PlannerConfig
-    grid: FloorGrid = field(init=False)
-    free_grid: FloorGrid = field(init=False)
-    footprints: list = field(init=False)
-    padded_footprints: FloatArray = field(init=False)
-    pushable: np.ndarray = field(init=False)
-    centroids: FloatArray = field(init=False)
-    _masks: Optional[np.ndarray] = field(default=None, init=False)
-    _checker: object = field(default=None, init=False)
-    _free: dict = field(default_factory=dict, init=False)
-
-    def __post_init__(self) -> None:
-        self.grid = FloorGrid.from_bin(self.scene.bin, self.config.resolution)
-        self.free_grid = FloorGrid.from_bin(self.scene.bin, self.config.free_space_resolution)
-        self.footprints = [o.footprint for o in self.scene.objects]
-        self.centroids = self.scene.centroids_xy
-        # The jaws pass over objects no taller than the push height: not targets.
-        self.pushable = np.array([o.height > self.config.push_height
-                                  for o in self.scene.objects])
-        size = max(len(f) for f in self.footprints)
-        self.padded_footprints = np.array([np.vstack([f, np.repeat(f[-1:], size - len(f), 0)])
-                                           for f in self.footprints])
-
-    @property
-    def checker(self):
-        """The collision checker for this scene (built on first use)."""
-        if self._checker is None:
-            self._checker = make_checker(self.scene, self.config, self.grid)
-        return self._checker
-
-    def free_space(self, row: int) -> FreeSpacePoint:
-        """Free-space point of object ``row`` (Section V), cached."""
-        if row not in self._free:
-            if self._masks is None:
-                self._masks = object_masks(self.free_grid, self.footprints)
-            self._free[row] = free_space_point(
-                self.free_grid, self._masks, row, self.footprints[row], self.centroids[row],
-                self.config.free_space_weight)
-        return self._free[row]
-
-
-@dataclass(frozen=True, eq=False)
-class Candidates:
-    """Candidate pushes: target rows, unit directions, segments, target travel, validity.
-
-    Arrays of length m (``(m, 2)`` for directions, starts, ends); see PushSegments.
-    """
-
-    rows: np.ndarray
-    directions: FloatArray
-    starts: FloatArray
-    ends: FloatArray
-    travel: FloatArray
-    valid: np.ndarray
-
-
-def unit_directions(count: int) -> FloatArray:
-    """(count, 2) unit vectors at angles 2 pi k / count."""
-    angles = 2.0 * math.pi * np.arange(count) / count
-    return np.column_stack([np.cos(angles), np.sin(angles)])
-
-
-def candidate_pushes(context: PlanContext, rows: np.ndarray, directions: FloatArray,
-                     lengths: Optional[FloatArray] = None) -> Candidates:
-    """Push segments for (row, direction) pairs, all at once (building block of policies).
-
-    Parameters
-    ----------
-    context : PlanContext
-    rows : (m,) int
-        Target rows (index into ``context.scene.objects``).
-    directions : (m, 2) float64
-        Unit push directions.
-    lengths : (m,) float64, optional
-        Pusher travel before clipping; default ``config.push_length``.
-    """
-    rows = np.asarray(rows, dtype=np.int64)
-    directions = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
-    segments = push_segments(context.padded_footprints[rows], context.centroids[rows],
-                             directions, context.scene.bin, context.config, lengths)
-    return Candidates(rows, directions, segments.starts, segments.ends, segments.travel,
-                      segments.valid & context.pushable[rows])
-
-
-def first_collision_free(context: PlanContext, candidates: Candidates,
-                         order: np.ndarray) -> Union[int, str]:
-    """Index of the first valid, collision-free candidate in ``order``, else the reason.
-
-    Candidates are checked best first in growing batches, so a policy pays for
-    collision checks only down to its first feasible push.
-    """
-    order = np.asarray(order, dtype=np.int64)
-    ranked = order[candidates.valid[order]]
-    begin, size = 0, _BATCH
-    while begin < len(ranked):
-        # Growing batches: the best few first, then more per call once they collide.
-        batch = ranked[begin:begin + size]
-        begin, size = begin + size, min(2 * size, _MAX_BATCH)
-        rows = candidates.rows[batch]
-        free = start_clear_of_target(context.padded_footprints[rows], candidates.starts[batch],
-                                     candidates.directions[batch],
-                                     context.config.pusher.depth)
-        free &= context.checker.collision_free(rows, candidates.starts[batch],
-                                               candidates.ends[batch])
-        if free.any():
-            return int(batch[np.argmax(free)])
-    low = int((~context.pushable[candidates.rows[order]]).sum())
-    outside = int(len(order) - len(ranked)) - low
-    return (f'no collision-free push among {len(order)} candidates '
-            f'({outside} start outside the bin or travel less than min_travel '
-            f'{context.config.min_travel} m, '
-            + (f'{low} target an object no taller than push_height '
-               f'{context.config.push_height} m, ' if low else '')
-            + f'{len(ranked)} collide with another object or a wall)')
-
-
-def plan_from_candidate(context: PlanContext, candidates: Candidates, index: int,
-                        policy: str, score: float) -> PushPlan:
-    """The PushPlan of candidate ``index`` at ``push_height``."""
-    height = context.config.push_height
-    return PushPlan(start=np.append(candidates.starts[index], height),
-                    end=np.append(candidates.ends[index], height),
-                    object_id=context.scene.objects[candidates.rows[index]].id,
-                    policy=policy, score=float(score))
-
-
-def _rank(scores: FloatArray) -> np.ndarray:
-    """Candidate order, best score first, ties by candidate index (deterministic)."""
-    return np.lexsort((np.arange(len(scores)), -np.round(scores, 12)))
-
-
-POLICIES: dict = {}
-
-
-def register_policy(name: str) -> Callable:
-    """Decorator adding ``function(context, rng) -> PushPlan | PlanFailure`` to POLICIES."""
-    def decorate(function: Callable) -> Callable:
-        POLICIES[name] = function
-        return function
-    return decorate
-
-
-@register_policy('quasi_random')
 def quasi_random(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Section V quasi-random: a random object pushed in a random direction.
 
@@ -241,7 +56,6 @@ def quasi_random(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     return plan_from_candidate(context, candidates, found, 'quasi_random', 0.0)
 
 
-@register_policy('boundary_shear')
 def boundary_shear(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Section V boundary shear: separate the two closest objects along their boundary.
 
@@ -264,13 +78,12 @@ def boundary_shear(context: PlanContext, rng: np.random.Generator) -> PlanResult
     directions = np.array([perpendicular, -perpendicular, perpendicular, -perpendicular])
     scores = np.array([d @ context.free_space(r).direction for r, d in zip(rows, directions)])
     candidates = candidate_pushes(context, rows, directions)
-    found = first_collision_free(context, candidates, _rank(scores))
+    found = first_collision_free(context, candidates, rank_order(scores))
     if isinstance(found, str):
         return PlanFailure(f'boundary_shear: {found}', 'boundary_shear')
     return plan_from_candidate(context, candidates, found, 'boundary_shear', scores[found])
 
 
-@register_policy('free_space')
 def free_space(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Section V free space: push one of the two closest objects towards its free space.
 
@@ -294,7 +107,8 @@ def free_space(context: PlanContext, rng: np.random.Generator) -> PlanResult:
         lengths = np.minimum(context.config.push_length, context.config.approach_clearance
                              + np.maximum(toward, context.config.min_travel))
         candidates = candidate_pushes(context, np.full(len(directions), row), directions, lengths)
-        found = first_collision_free(context, candidates, _rank(directions @ target.direction))
+        order = rank_order(directions @ target.direction)
+        found = first_collision_free(context, candidates, order)
         if isinstance(found, str):
             reasons.append(f'object {context.scene.ids[row]}: {found}')
             continue
@@ -307,7 +121,6 @@ def free_space(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     return best[1]
 
 
-@register_policy('max_clearance')
 def max_clearance(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Section V maximum clearance: push where there is room ahead and none behind.
 
@@ -336,7 +149,6 @@ def max_clearance(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     return plan_from_candidate(context, candidates, found, 'max_clearance', ratios[found])
 
 
-@register_policy('cluster_diffusion')
 def cluster_diffusion(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Section V cluster diffusion: push objects of small clusters apart.
 
@@ -369,17 +181,10 @@ def cluster_diffusion(context: PlanContext, rng: np.random.Generator) -> PlanRes
     rows, directions = np.array(rows), np.array(directions)
     scores = np.array([d @ context.free_space(r).direction for r, d in zip(rows, directions)])
     candidates = candidate_pushes(context, rows, directions)
-    found = first_collision_free(context, candidates, _rank(scores))
+    found = first_collision_free(context, candidates, rank_order(scores))
     if isinstance(found, str):
         return PlanFailure(f'cluster_diffusion: {found}', 'cluster_diffusion')
     return plan_from_candidate(context, candidates, found, 'cluster_diffusion', scores[found])
-
-
-def check_policy_name(policy: str) -> str:
-    """Return ``policy`` if it names a registered policy, else raise ValueError."""
-    if not isinstance(policy, str) or policy not in POLICIES:
-        raise ValueError(f'expected policy one of {sorted(POLICIES)}, got {policy!r}')
-    return policy
 
 
 def plan_push(scene: Scene, policy: str, config: Optional[PlannerConfig] = None,
@@ -391,12 +196,13 @@ def plan_push(scene: Scene, policy: str, config: Optional[PlannerConfig] = None,
     scene : Scene
         Objects (ground-truth meshes or segmented footprints) in the bin frame.
     policy : str
-        A key of ``POLICIES``: quasi_random, boundary_shear, free_space,
-        max_clearance, cluster_diffusion.
+        The name of an installed policy (``push_planner.registry``): the five of
+        Section V, ``finger_clearance``, and any plugin's (``sim_lookahead``...).
     config : PlannerConfig, optional
         Defaults to ``PlannerConfig()``.
     rng : numpy.random.Generator, optional
-        Used by quasi_random; defaults to ``default_rng(config.seed)``.
+        Used by quasi_random (and plugins that draw); defaults to
+        ``default_rng(config.seed)``.
 
     Returns
     -------
@@ -406,9 +212,12 @@ def plan_push(scene: Scene, policy: str, config: Optional[PlannerConfig] = None,
     Raises
     ------
     ValueError
-        Unknown policy, or ``scene``/``config`` of the wrong type. Invalid objects
-        (NaN centroids, degenerate footprints, outside the bin, repeated ids) are
-        already rejected by ``SceneObject`` and ``Scene``.
+        Unknown policy (the message lists the installed ones), or ``scene``/``config``
+        of the wrong type. Invalid objects (NaN centroids, degenerate footprints,
+        outside the bin, repeated ids) are already rejected by ``SceneObject`` and
+        ``Scene``.
+    PolicyLoadError
+        The policy is installed but its entry point fails to import.
     """
     check_policy_name(policy)
     if not isinstance(scene, Scene):
@@ -417,4 +226,4 @@ def plan_push(scene: Scene, policy: str, config: Optional[PlannerConfig] = None,
     if not isinstance(config, PlannerConfig):
         raise ValueError(f'expected config as PlannerConfig, got {type(config).__name__}')
     rng = np.random.default_rng(config.seed) if rng is None else rng
-    return POLICIES[policy](PlanContext(scene, config), rng)
+    return load_policy(policy)(PlanContext(scene, config), rng)

@@ -5,7 +5,9 @@ import re
 import numpy as np
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
+from push_planner import registry
 from push_planner.planner_node import params_from_values, PlannerNodeParams, respond
+from push_planner.registry import GROUP, installed_policies
 from push_planner.scene import Scene
 from push_planner.synthetic import box_object, random_box_scene
 import pytest
@@ -46,6 +48,34 @@ def test_bad_parameters_are_rejected(values, match):
         params_from_values(values, PARAMS)
 
 
+def test_the_policy_parameter_accepts_every_installed_policy():
+    for name in installed_policies():
+        assert params_from_values({'policy': name}, PARAMS).policy == name
+    with pytest.raises(ValueError) as err:
+        params_from_values({'policy': 'shove'}, PARAMS)
+    assert str(err.value) == f"expected policy one of {installed_policies()}, got 'shove'"
+
+
+def test_a_policy_that_fails_to_load_fails_its_requests_naming_it(tmp_path, monkeypatch):
+    info = tmp_path / 'broken_plugin-0.1.dist-info'
+    info.mkdir()
+    (info / 'METADATA').write_text('Metadata-Version: 2.1\nName: broken_plugin\nVersion: 0.1\n')
+    (info / 'entry_points.txt').write_text(f'[{GROUP}]\nbroken = no_such_module_here:policy\n')
+    monkeypatch.syspath_prepend(str(tmp_path))
+    registry.refresh()
+    try:
+        params = params_from_values({'policy': 'broken'}, PARAMS)
+        response = _respond(_request(ONE), params=params)
+        assert not response.success
+        assert response.message.startswith("policy 'broken' (no_such_module_here:policy, "
+                                           'from broken_plugin) failed to load: '
+                                           'ModuleNotFoundError')
+        assert _respond(_request(ONE, 'free_space'), params=params).success
+    finally:
+        monkeypatch.undo()
+        registry.refresh()
+
+
 def test_parameters_apply_as_a_whole():
     params = params_from_values({'policy': 'free_space', 'bin_size': [0.5, 0.4, 0.1],
                                  'unrelated': 1}, PARAMS)
@@ -64,7 +94,7 @@ def test_request_scene_and_default_policy():
 
 
 @pytest.mark.parametrize('policy', ['quasi_random', 'boundary_shear', 'free_space',
-                                    'max_clearance', 'cluster_diffusion'])
+                                    'max_clearance', 'cluster_diffusion', 'finger_clearance'])
 def test_every_policy_answers(policy):
     scene = random_box_scene(10, np.random.default_rng(4))   # a heap every policy clears
     response = _respond(_request(scene, policy))

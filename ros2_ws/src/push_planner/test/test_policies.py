@@ -5,8 +5,8 @@ import math
 import numpy as np
 from numpy.testing import assert_allclose
 from push_planner import policies
-from push_planner.policies import (plan_push, PlanFailure, POLICIES, PushPlan,
-                                   register_policy)
+from push_planner.policies import plan_push, PlanFailure, PushPlan
+from push_planner.registry import installed_policies, load_policy
 from push_planner.scene import BinGeometry, object_from_mesh, PlannerConfig, Scene
 from push_planner.synthetic import box_object, random_box_scene
 import pytest
@@ -14,14 +14,16 @@ import shapely
 from shapely import affinity
 import trimesh
 
-# The five of Section V (push_planner's own). Policies registered from elsewhere (the
-# study's, when yumi_driver_sim's tests run first in the same process) have their tests.
+# The five of Section V (push_planner's own; finger_clearance has test_clearance.py,
+# the plugins of other packages their own tests).
 NAMES = ['boundary_shear', 'cluster_diffusion', 'free_space', 'max_clearance', 'quasi_random']
 CONFIG = PlannerConfig()
 
 
-def test_the_five_policies_are_registered():
-    assert set(NAMES) <= set(POLICIES)
+def test_the_five_policies_are_installed_as_the_functions_of_this_module():
+    assert set(NAMES) <= set(installed_policies())
+    for name in NAMES:
+        assert load_policy(name) is getattr(policies, name)
 
 
 def _rotate(xy, angle):
@@ -279,25 +281,6 @@ def test_bad_inputs_raise():
         plan_push(list(scene.objects), 'free_space', CONFIG)
     with pytest.raises(ValueError, match='expected config as PlannerConfig, got dict'):
         plan_push(scene, 'free_space', {'push_length': 0.1})
-
-
-def test_registry_accepts_new_policy():
-    @register_policy('test_first_object_forward')
-    def first_object_forward(context, rng):
-        candidates = policies.candidate_pushes(context, np.array([0]),
-                                               np.array([[1.0, 0.0]]))
-        found = policies.first_collision_free(context, candidates, np.array([0]))
-        if isinstance(found, str):
-            return PlanFailure(found, 'test_first_object_forward')
-        return policies.plan_from_candidate(context, candidates, found,
-                                            'test_first_object_forward', 1.0)
-
-    try:
-        plan = plan_push(_clump(), 'test_first_object_forward', CONFIG)
-        assert plan.policy == 'test_first_object_forward'
-        assert_allclose(plan.direction, [1.0, 0.0])
-    finally:
-        del POLICIES['test_first_object_forward']
 
 
 @pytest.mark.parametrize('name', NAMES)

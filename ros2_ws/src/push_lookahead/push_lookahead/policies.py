@@ -1,0 +1,193 @@
+"""Policies that predict a push before choosing it: ``sim_lookahead`` and ``quality_lookahead``.
+
+Both are plugins of push_planner's registry: push_lookahead's setup.py declares them
+as entry points of group ``push_planner.policies``, so ``plan_push``, planner_node's
+``/plan_push`` and ``push_experiment --policies`` accept them wherever this package
+is installed (importing this module registers nothing).
+
+``sim_lookahead`` (ours, the one that beats boundary shear). Every policy of Section V
+bets on a geometric proxy of what a push will do; the proxy fails when the target
+rotates, rolls or drags a neighbour. ``sim_lookahead`` instead collects the candidate
+pushes of all five policies and the best ``finger_clearance`` pushes
+(:func:`lookahead_candidates`), replays each in a pybullet forward model of the
+planner's scene (:class:`push_lookahead.forward_model.PushForwardModel`: a box
+pusher, nominal masses, and a friction the planner cannot know, so it averages over
+SIM_LOOKAHEAD_FRICTIONS 0.45, 0.6 and 0.75) and keeps the push whose predicted scene
+gets the highest mean Q_o* from grasp_quality (:func:`simulated_quality`: cheaper
+settings than the study's measurement, a fixed seed so candidates differ only by
+geometry). It optimises the objective the study measures, so it can only lose where
+the model errs. Cost: about 1 to 4 s of planning per push on the project's machine
+(about 10 candidates x 3 frictions; benchmarks/bench_lookahead.py).
+
+``quality_lookahead`` (ours, ground-truth meshes only): the same choice with a cheaper
+prediction, the target translated by the distance it can travel before contact (no
+rotation, no neighbour motion; :func:`predicted_quality`).
+"""
+
+from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
+from grasp_quality.scene import MeshObject
+import numpy as np
+from push_lookahead.forward_model import moved_meshes, PushForwardModel
+from push_planner.candidates import (first_collision_free, plan_from_candidate, PlanContext,
+                                     PlanFailure, PlanResult, PushPlan, unit_directions)
+from push_planner.clearance import clearance_candidates
+from push_planner.registry import load_policy
+from yumi_driver_sim.objects import ObjectParams
+
+#: Candidates of quality_lookahead: the best finger_clearance pushes and the pushes of
+#: these Section V policies.
+LOOKAHEAD_POLICIES = ('boundary_shear', 'free_space', 'max_clearance')
+LOOKAHEAD_TOP = 6
+#: Cheaper grasp evaluation inside the planner (the study measures with its own).
+LOOKAHEAD_GRASPS, LOOKAHEAD_SAMPLES = 40, 16
+#: Density (kg/m^3) and mass bounds of the sim's objects, for the predicted scene.
+DENSITY, MASS_RANGE = ObjectParams.density, ObjectParams.mass_range
+
+#: Candidates of sim_lookahead: these policies' pushes and the best finger_clearance ones.
+SIM_LOOKAHEAD_POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
+                          'cluster_diffusion')
+SIM_LOOKAHEAD_TOP = 5
+#: Friction coefficients the forward model tries (the heap prior is U(0.4, 0.8), unknown
+#: to the planner); a candidate's score is its mean predicted Q_o* over them.
+SIM_LOOKAHEAD_FRICTIONS = (0.45, 0.6, 0.75)
+
+_MODEL = None
+
+
+def shared_forward_model() -> PushForwardModel:
+    """This process's forward model (one pybullet DIRECT client, made on first use)."""
+    global _MODEL
+    if _MODEL is None:
+        _MODEL = PushForwardModel()
+    return _MODEL
+
+
+def predicted_scene_quality(scene, meshes: list, poses: list, key: int = 0) -> float:
+    """Q_o* of ``scene``'s objects as ``meshes`` at ``poses`` (4, 4), the planner's way.
+
+    Masses from the sim's density; the cheaper grasp evaluation of the lookahead
+    policies (LOOKAHEAD_GRASPS, LOOKAHEAD_SAMPLES). Every call uses the same seed
+    (common random numbers), so candidates differ only by the geometry they predict.
+    """
+    items = [MeshObject(mesh=mesh, pose=pose,
+                        mass=float(np.clip(DENSITY * abs(float(mesh.volume)), *MASS_RANGE)),
+                        object_id=obj.id)
+             for obj, mesh, pose in zip(scene.objects, meshes, poses)]
+    params = QualityParams(grasps_per_object=LOOKAHEAD_GRASPS, num_samples=LOOKAHEAD_SAMPLES)
+    result = evaluate_mesh_scene(items, scene.bin.size, params, np.random.default_rng(key))
+    return float(result.q_overall)
+
+
+def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
+    """Q_o* of ``scene`` with object ``row`` translated by ``shift`` (2,), metres.
+
+    Ground-truth meshes only (``SceneObject.mesh``); see :func:`predicted_scene_quality`.
+    """
+    poses = [np.eye(4) for _ in scene.objects]
+    poses[row][:2, 3] = shift
+    return predicted_scene_quality(scene, [o.mesh for o in scene.objects], poses, key)
+
+
+def simulated_quality(scene, transforms, key: int = 0) -> float:
+    """Q_o* of ``scene`` after the predicted rigid ``transforms`` (n, 4, 4).
+
+    Objects with a mesh keep it; others are footprint prisms; see
+    :func:`predicted_scene_quality`.
+    """
+    return predicted_scene_quality(scene, moved_meshes(scene, transforms),
+                                   [np.eye(4) for _ in scene.objects], key)
+
+
+def lookahead_candidates(context: PlanContext, rng: np.random.Generator, policies,
+                         top: int, clearance=None) -> list:
+    """Distinct collision-free PushPlans: the ``top`` best finger_clearance, then ``policies``.
+
+    ``policies`` are names of installed policies, planned in order with ``rng``;
+    ``clearance``: :func:`push_planner.clearance.clearance_candidates` of ``context`` if
+    already computed.
+    """
+    cands, scores, _, _ = clearance if clearance is not None else clearance_candidates(context)
+    plans = []
+    for index in np.lexsort((np.arange(len(scores)), -np.round(scores, 9))):
+        if len(plans) >= top:
+            break
+        if isinstance(first_collision_free(context, cands, np.array([index])), int):
+            plans.append(plan_from_candidate(context, cands, int(index), 'candidate', 0.0))
+    for name in policies:
+        found = load_policy(name)(context, rng)
+        if isinstance(found, PushPlan):
+            plans.append(found)
+    distinct = []
+    for plan in plans:
+        if not any(np.allclose(plan.start, o.start, atol=1e-6)
+                   and np.allclose(plan.end, o.end, atol=1e-6) for o in distinct):
+            distinct.append(plan)
+    return distinct
+
+
+def _best(plans: list, quality, policy: str) -> PushPlan:
+    """The first plan of highest ``quality(plan)``, relabelled as ``policy``'s."""
+    best, best_q = None, -1.0
+    for plan in plans:
+        q = quality(plan)
+        if q > best_q + 1e-12:
+            best, best_q = plan, q
+    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
+                    policy=policy, score=best_q)
+
+
+def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
+    """Choose among candidate pushes by the grasp quality they are predicted to give.
+
+    Candidates: the LOOKAHEAD_TOP best collision-free finger_clearance pushes and
+    the pushes of LOOKAHEAD_POLICIES. Prediction: the target translated by the
+    distance it can travel before contact (no rotation, no neighbour motion), then
+    grasp_quality on the predicted meshes. Needs ground-truth meshes.
+    """
+    scene, cfg = context.scene, context.config
+    if any(o.mesh is None for o in scene.objects):
+        return PlanFailure('quality_lookahead needs ground-truth meshes (state input)',
+                           'quality_lookahead')
+    directions = unit_directions(cfg.n_directions)
+    clearance = clearance_candidates(context)
+    room = clearance[3]
+    # Duplicates are dropped: a duplicate predicts the same quality and never wins.
+    plans = lookahead_candidates(context, rng, LOOKAHEAD_POLICIES, LOOKAHEAD_TOP, clearance)
+    if not plans:
+        return PlanFailure('quality_lookahead: no collision-free candidate push',
+                           'quality_lookahead')
+
+    def quality(plan: PushPlan) -> float:
+        row = scene.ids.index(plan.object_id)
+        toward = plan.direction
+        k = int(np.argmax(directions @ toward))
+        shift = toward * float(min(room[row, k], np.linalg.norm(plan.end[:2] - plan.start[:2])
+                                   - cfg.approach_clearance))
+        return predicted_quality(scene, row, shift)
+
+    return _best(plans, quality, 'quality_lookahead')
+
+
+def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
+    """Simulate every candidate push in a forward model; keep the best predicted Q_o*.
+
+    Candidates: the pushes of SIM_LOOKAHEAD_POLICIES and the SIM_LOOKAHEAD_TOP best
+    finger_clearance pushes. Prediction: :class:`PushForwardModel` (a box pusher,
+    each of SIM_LOOKAHEAD_FRICTIONS), then grasp_quality on the moved meshes; the
+    score is the mean over the frictions.
+    """
+    scene, cfg = context.scene, context.config
+    plans = lookahead_candidates(context, rng, SIM_LOOKAHEAD_POLICIES, SIM_LOOKAHEAD_TOP)
+    if not plans:
+        return PlanFailure('sim_lookahead: no collision-free candidate push', 'sim_lookahead')
+    model = shared_forward_model()
+    try:
+        model.load(scene, cfg.pusher)
+    except ValueError as err:
+        return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
+
+    def quality(plan: PushPlan) -> float:
+        return float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
+                              for mu in SIM_LOOKAHEAD_FRICTIONS]))
+
+    return _best(plans, quality, 'sim_lookahead')

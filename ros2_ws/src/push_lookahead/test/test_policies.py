@@ -1,0 +1,122 @@
+"""The lookahead policies (push_lookahead.policies), served through push_planner's registry."""
+
+import numpy as np
+from push_lookahead import policies
+from push_planner.candidates import PlanContext
+from push_planner.clearance import translation_clearance
+from push_planner.policies import plan_push, PushPlan
+from push_planner.registry import GROUP, installed_policies, load_policy
+from push_planner.scene import BinGeometry, object_from_mesh, PlannerConfig, Scene, SceneObject
+import pytest
+import trimesh
+
+BIN = BinGeometry((0.40, 0.30, 0.10))
+CONFIG = PlannerConfig()
+
+
+def prism_box(obj_id, x, y, half=0.02, height=0.04):
+    corners = np.array([[-half, -half], [half, -half], [half, half], [-half, half]])
+    return SceneObject(id=obj_id, centroid=[x, y, height / 2], footprint=corners + [x, y],
+                       height=height)
+
+
+def sphere(obj_id, x, y, radius=0.015):
+    mesh = trimesh.creation.icosphere(subdivisions=3, radius=radius)
+    mesh.apply_translation([x, y, radius])
+    return object_from_mesh(obj_id, mesh)
+
+
+def touching_three():
+    """Three 30 mm balls in an L, 0.5 mm apart: no suction grasp on a ball this small,
+    and the jaws fit between them badly (predicted Q_o* 0.5; one ball alone, 0.69), so
+    the candidate pushes predict different qualities."""
+    return Scene((sphere(0, 0.0, 0.0), sphere(1, 0.0305, 0.0), sphere(2, 0.0, 0.0305)), BIN)
+
+
+def _best_first(values):
+    """Index of the first maximum (the policies keep the first of equal predictions)."""
+    values = np.asarray(values)
+    return int(np.flatnonzero(values >= values.max() - 1e-12)[0])
+
+
+def test_declared_as_plugins_of_push_planner():
+    entries = {e.name: e.value for e in policies_entry_points()}
+    assert entries == {'sim_lookahead': 'push_lookahead.policies:sim_lookahead',
+                       'quality_lookahead': 'push_lookahead.policies:quality_lookahead'}
+    assert {'sim_lookahead', 'quality_lookahead'} <= set(installed_policies())
+    assert load_policy('sim_lookahead') is policies.sim_lookahead
+    assert load_policy('quality_lookahead') is policies.quality_lookahead
+
+
+def policies_entry_points():
+    from importlib import metadata
+    return [e for e in metadata.entry_points(group=GROUP)
+            if e.dist.name.replace('-', '_') == 'push_lookahead']
+
+
+def test_sim_lookahead_keeps_the_candidate_with_the_best_mean_predicted_quality():
+    scene = touching_three()
+    push = plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0))
+    assert isinstance(push, PushPlan) and push.policy == 'sim_lookahead'
+    assert np.all(np.abs(push.end[:2]) <= BIN.half_extents)
+    # Every candidate (same rng: quasi_random draws the same push), predicted again by
+    # the same model over the friction ensemble: the push is the first best of them,
+    # to the last bit (predictions are deterministic).
+    candidates = policies.lookahead_candidates(
+        PlanContext(scene, CONFIG), np.random.default_rng(0), policies.SIM_LOOKAHEAD_POLICIES,
+        policies.SIM_LOOKAHEAD_TOP)
+    model = policies.shared_forward_model()
+    model.load(scene, CONFIG.pusher)
+    means = [np.mean([policies.simulated_quality(scene, model.predict(c.start, c.end, mu))
+                      for mu in policies.SIM_LOOKAHEAD_FRICTIONS]) for c in candidates]
+    assert len(set(means)) > 1                      # the choice matters
+    best = candidates[_best_first(means)]
+    np.testing.assert_array_equal(push.start, best.start)
+    np.testing.assert_array_equal(push.end, best.end)
+    assert push.object_id == best.object_id
+    assert push.score == max(means)
+    # The scene as it is predicts worse than the chosen push: the push is worth making.
+    still = policies.simulated_quality(scene, np.tile(np.eye(4), (3, 1, 1)))
+    assert push.score > still
+
+
+def test_sim_lookahead_plans_on_segmented_objects_without_meshes():
+    scene = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.041, 0.0)), BIN)
+    push = plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0))
+    assert isinstance(push, PushPlan) and push.object_id in (0, 1)
+    assert 0.0 <= push.score <= 1.0
+
+
+def test_quality_lookahead_picks_the_push_with_the_best_predicted_quality():
+    scene = touching_three()
+    push = plan_push(scene, 'quality_lookahead', CONFIG, np.random.default_rng(0))
+    assert isinstance(push, PushPlan) and push.policy == 'quality_lookahead'
+    assert np.all(np.abs(push.end[:2]) <= scene.bin.half_extents)
+    # Its prediction: the target alone, translated along the push by its travel (the
+    # push less the approach) or until contact, whichever is shorter.
+    candidates = policies.lookahead_candidates(
+        PlanContext(scene, CONFIG), np.random.default_rng(0), policies.LOOKAHEAD_POLICIES,
+        policies.LOOKAHEAD_TOP)
+    footprints = [o.footprint for o in scene.objects]
+    predicted = []
+    for c in candidates:
+        row = scene.ids.index(c.object_id)
+        room = translation_clearance(footprints, row, BIN.half_extents, c.direction[None])[0]
+        travel = np.linalg.norm(c.end[:2] - c.start[:2]) - CONFIG.approach_clearance
+        predicted.append(policies.predicted_quality(scene, row,
+                                                    c.direction * min(room, travel)))
+    assert len(set(predicted)) > 1                  # the choice matters
+    best = candidates[_best_first(predicted)]
+    np.testing.assert_array_equal(push.start, best.start)
+    np.testing.assert_array_equal(push.end, best.end)
+    assert push.score == pytest.approx(max(predicted), abs=1e-9)
+    # No shift reproduces the scene's own quality, whichever object is "moved".
+    q_now = policies.predicted_quality(scene, 0, np.zeros(2))
+    assert q_now == policies.predicted_quality(scene, 1, np.zeros(2))
+    assert push.score > q_now
+
+
+def test_quality_lookahead_needs_meshes():
+    flat = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.05, 0.0)), BIN)
+    failure = plan_push(flat, 'quality_lookahead', CONFIG, np.random.default_rng(0))
+    assert failure.reason == 'quality_lookahead needs ground-truth meshes (state input)'
