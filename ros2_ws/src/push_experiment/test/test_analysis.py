@@ -37,11 +37,11 @@ def test_summary_mean_and_sem_by_hand():
     assert list(summary.columns) == list(analysis.SUMMARY_COLUMNS)
     row = summary[(summary.policy == 'boundary_shear') & (summary.metric == 'overall_gain')
                   & (summary.subset == 'all')].iloc[0]
-    # boundary_shear on all heaps: 0.30, 0.25, 0.00 -> mean 0.55 / 3
-    mean = 0.55 / 3
-    var = ((0.30 - mean) ** 2 + (0.25 - mean) ** 2 + (0.0 - mean) ** 2) / 2
-    assert row['mean'] == pytest.approx(mean, abs=1e-12)
-    assert row['sem'] == pytest.approx(np.sqrt(var / 3), abs=1e-12)
+    # boundary_shear on all heaps: 0.30, 0.25, 0.00 -> mean 11/60; deviations 7/60,
+    # 4/60, -11/60: variance (49 + 16 + 121) / 3600 / 2 = 31/1200, sem sqrt(31) / 60.
+    assert row['mean'] == pytest.approx(11 / 60, abs=1e-12)
+    assert row['sem'] == pytest.approx(np.sqrt(31) / 60, abs=1e-12)
+    assert row['sem'] == pytest.approx(sps.sem([0.30, 0.25, 0.0]), abs=1e-12)
     assert row['n'] == 3
     imp = summary[(summary.policy == 'boundary_shear') & (summary.metric == 'overall_gain')
                   & (summary.subset == 'improvable')].iloc[0]
@@ -50,7 +50,9 @@ def test_summary_mean_and_sem_by_hand():
     assert imp['sem'] == pytest.approx(0.025, abs=1e-12)
     assert imp['n'] == 2
     assert set(summary.metric) == set(analysis.METRICS)
+    # 2 subsets x 3 policies x 4 metrics, each once.
     assert len(summary) == 2 * 3 * 4
+    assert not summary.duplicated(['policy', 'metric', 'subset']).any()
 
 
 def test_sem_of_one_value_is_nan():
@@ -58,23 +60,18 @@ def test_sem_of_one_value_is_nan():
     assert analysis.sem([1.0, 3.0]) == pytest.approx(1.0)
 
 
-def test_rm_anova_matches_hand_sums_of_squares():
-    y = TABLE
-    n, k = y.shape
-    grand = y.mean()
-    ss_policy = n * np.sum((y.mean(axis=0) - grand) ** 2)
-    ss_heap = k * np.sum((y.mean(axis=1) - grand) ** 2)
-    ss_total = np.sum((y - grand) ** 2)
-    ss_error = ss_total - ss_policy - ss_heap
-    f_hand = (ss_policy / (k - 1)) / (ss_error / ((k - 1) * (n - 1)))
-    p_hand = sps.f.sf(f_hand, k - 1, (k - 1) * (n - 1))
+def test_rm_anova_gives_the_answer_worked_out_on_paper():
+    # TABLE by hand: grand mean 0.75 / 9 = 1/12; policy means 1/60, 11/60, 1/20; heap
+    # means 0.2, 0.1, -0.05. SS_policy = 3 * (1/15^2 + 1/10^2 + 1/30^2) = 7/150,
+    # SS_heap = 3 * ((7/60)^2 + (1/60)^2 + (8/60)^2) = 0.095, SS_total = 0.155, so
+    # SS_error = 0.155 - 7/150 - 0.095 = 1/75 and F = (7/150 / 2) / (1/75 / 4) = 7.
+    # With 2 numerator degrees of freedom the F tail is closed-form:
+    # P(F > f) = (1 + 2 f / d)^(-d / 2) = (1 + 14 / 4)^(-2) = 4 / 81.
     out = analysis.rm_anova(table_frame(), 'overall_gain')
-    assert out['F'] == pytest.approx(f_hand, rel=1e-9)
-    assert out['p'] == pytest.approx(p_hand, rel=1e-9)
+    assert out['F'] == pytest.approx(7.0, rel=1e-9)
+    assert out['p'] == pytest.approx(4 / 81, rel=1e-9)
     assert (out['df_num'], out['df_den']) == (2.0, 4.0)
     assert out['n_heaps'] == 3 and out['n_policies'] == 3
-    # The same sums by hand on paper: policy means 0.05/3, 0.55/3, 0.15/3, grand 0.25/3.
-    assert ss_policy == pytest.approx(3 * ((-0.2 / 3) ** 2 + (0.3 / 3) ** 2 + (0.1 / 3) ** 2))
 
 
 def test_rm_anova_uses_complete_heaps_only_and_flags_no_variance():
@@ -185,14 +182,18 @@ def test_write_analysis_outputs(tmp_path):
 def test_paired_comparison_by_hand():
     df = table_frame()
     out = analysis.paired_comparison(df, 'boundary_shear', 'quasi_random')
-    diff = TABLE[:, 1] - TABLE[:, 0]                 # 0.20, 0.25, 0.05
-    t_hand = diff.mean() / (diff.std(ddof=1) / np.sqrt(3))
+    # Differences 0.20, 0.25, 0.05: mean 1/6, variance 13/1200, so
+    # t = (1/6) / sqrt(13/3600) = 10 / sqrt(13). Student's t with 2 degrees of freedom
+    # has the closed-form tail P(T > t) = (1 - t / sqrt(t^2 + 2)) / 2, and
+    # t / sqrt(t^2 + 2) = 10 / sqrt(126).
     assert out['n'] == 3
-    assert out['mean_difference'] == pytest.approx(0.5 / 3)
-    assert out['t'] == pytest.approx(t_hand, rel=1e-9)
-    assert out['p_ttest'] == pytest.approx(2 * sps.t.sf(t_hand, 2), rel=1e-9)
-    assert out['p_ttest_greater'] == pytest.approx(sps.t.sf(t_hand, 2), rel=1e-9)
-    # Wilcoxon, n = 3 all positive: exact two-sided p = 2 / 2**3
+    assert out['mean_difference'] == pytest.approx(1 / 6, abs=1e-12)
+    assert out['sem'] == pytest.approx(np.sqrt(13 / 3600), abs=1e-12)
+    assert out['t'] == pytest.approx(10 / np.sqrt(13), rel=1e-9)
+    assert out['p_ttest'] == pytest.approx(1 - 10 / np.sqrt(126), rel=1e-9)
+    assert out['p_ttest_greater'] == pytest.approx((1 - 10 / np.sqrt(126)) / 2, rel=1e-9)
+    # Wilcoxon, n = 3 all positive: of the 2^3 equally likely sign patterns only all-plus
+    # and all-minus are as extreme, exact two-sided p = 2 / 8.
     assert out['p_wilcoxon'] == pytest.approx(0.25)
     only = analysis.paired_comparison(df, 'boundary_shear', 'quasi_random', heaps=[0, 1])
     assert only['n'] == 2 and only['mean_difference'] == pytest.approx(0.225)

@@ -101,7 +101,8 @@ def test_same_seed_same_rows_in_one_process_whatever_ran_before(serial):
                                   .reset_index(drop=True), on_disk, check_dtype=False)
     states = [json.loads((serial / 'heaps' / f'heap_00000{i}.json').read_text())[
         'scenario']['state'] for i in range(3)]
-    assert states[0] != states[1] != states[2]
+    # Three different heaps: pairwise different states (a != b != c never compares a, c).
+    assert all(states[i] != states[j] for i in range(3) for j in range(i + 1, 3))
 
 
 def test_restoring_a_saved_heap_gives_the_same_state_and_quality(serial):
