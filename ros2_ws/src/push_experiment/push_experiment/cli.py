@@ -137,8 +137,8 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
 
 def write_outputs(df: pd.DataFrame, results: list, args, stdout) -> None:
     """summary.csv, stats.json, Figs. 2 and 3 and (unless disabled) Figs. 4 and 5."""
-    from push_experiment import analysis
-    stats = analysis.write_analysis(df, args.out)
+    from push_experiment import analysis, report
+    stats = report.write_analysis(df, args.out)
     summary = analysis.summarize(df)
     table = summary[summary['subset'] == 'improvable'].pivot(
         index='policy', columns='metric', values='mean')

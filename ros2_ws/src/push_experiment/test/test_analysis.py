@@ -4,7 +4,7 @@ import json
 
 import numpy as np
 import pandas as pd
-from push_experiment import analysis
+from push_experiment import analysis, report
 import pytest
 from scipy import stats as sps
 
@@ -168,7 +168,7 @@ def test_check_rollouts_errors():
 
 
 def test_write_analysis_outputs(tmp_path):
-    stats = analysis.write_analysis(table_frame(), str(tmp_path))
+    stats = report.write_analysis(table_frame(), str(tmp_path))
     for name in ('summary.csv', 'stats.json', 'fig2_metrics.png', 'fig3_grippers.png'):
         assert (tmp_path / name).stat().st_size > 0
     on_disk = json.loads((tmp_path / 'stats.json').read_text())
