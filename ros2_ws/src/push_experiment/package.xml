@@ -7,6 +7,7 @@
   <maintainer email="maintainers@push-policies.org">Push policies maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Keys: ROS packages, and rosdep keys of ros/rosdistro rosdep/python.yaml. -->
   <exec_depend>push_core</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_planner</exec_depend>
@@ -17,11 +18,12 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-statsmodels</exec_depend>
-  <exec_depend>python3-trimesh</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
-  <!-- ray: only for push_experiment --ray (optional); install with pip where wanted. -->
+  <!-- statsmodels (analysis: RM-ANOVA) and ray (only for the option that runs heaps on a ray cluster) have no
+       rosdep key in ros/rosdistro rosdep/python.yaml: install them with pip
+       (requirements.txt pins both; ray is optional and checked at run time). -->
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-trimesh-pip</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

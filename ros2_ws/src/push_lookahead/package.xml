@@ -7,13 +7,16 @@
   <maintainer email="maintainers@push-policies.org">Push policies maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Keys: ROS packages, and rosdep keys of ros/rosdistro rosdep/python.yaml. -->
   <exec_depend>push_core</exec_depend>
+  <!-- A plugin of push_planner's policy registry (entry points in setup.py). -->
   <exec_depend>push_planner</exec_depend>
   <exec_depend>grasp_quality</exec_depend>
   <exec_depend>yumi_driver_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <exec_depend>python3-trimesh</exec_depend>
+  <!-- trimesh and pybullet have only pip keys in rosdep/python.yaml. -->
+  <exec_depend>python3-trimesh-pip</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 

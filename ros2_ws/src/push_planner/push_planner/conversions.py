@@ -10,7 +10,9 @@ from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Point32, Polygon
 import numpy as np
 from push_interfaces.msg import ObjectCluster, PushAction, SegmentedScene
-from push_planner.policies import PushPlan
+# Shared entry points of the perception package (docs/CONVENTIONS.md).
+from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
+from push_planner.candidates import PushPlan
 from push_planner.scene import BinGeometry, Scene, SceneObject
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
@@ -41,8 +43,6 @@ def object_from_cluster_msg(cluster: ObjectCluster, with_points: bool = False) -
     footprint = footprint.reshape(-1, 2)
     points = None
     if with_points and cluster.points.width * cluster.points.height > 0:
-        # Shared entry point of the perception package (docs/CONVENTIONS.md).
-        from push_perception.conversions import points_from_cloud_msg
         points = points_from_cloud_msg(cluster.points)
     centroid = [cluster.centroid.x, cluster.centroid.y, cluster.centroid.z]
     return SceneObject(id=cluster.id, centroid=centroid, footprint=footprint,
@@ -74,7 +74,6 @@ def cluster_msg_from_object(obj: SceneObject, frame_id: str = 'bin') -> ObjectCl
                                     for x, y in obj.footprint])
     msg.height = float(obj.height)
     if obj.points is not None:
-        from push_perception.conversions import cloud_msg_from_points
         msg.points = cloud_msg_from_points(obj.points, frame_id)
         msg.num_points = len(obj.points)
     return msg
