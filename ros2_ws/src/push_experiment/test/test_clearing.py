@@ -48,6 +48,11 @@ def test_predicted_psi_pushes_only_when_the_forward_model_predicts_a_gain():
     try:
         result = clearing.clear_heap(world.cell, 3, 'sim_lookahead', {}, config,
                                      max_actions=4, psi='predicted')
+        # No push is predicted to beat 1e9 times the heap's own predicted Q_o* (> 0
+        # here): the loop then grasps exactly as grasping alone does (same seeds).
+        strict = clearing.clear_heap(world.cell, 3, 'sim_lookahead', {}, config,
+                                     max_actions=2, psi='predicted', push_factor=1e9)
+        alone = clearing.clear_heap(world.cell, 3, None, {}, config, max_actions=2)
         with pytest.raises(ValueError, match='psi'):
             clearing.clear_heap(world.cell, 3, 'sim_lookahead', {}, config, psi='oracle')
         with pytest.raises(ValueError, match='predicted'):
@@ -57,6 +62,9 @@ def test_predicted_psi_pushes_only_when_the_forward_model_predicts_a_gain():
     assert result['policy'] == 'sim_lookahead (predicted Psi_p)'
     assert result['actions'] == result['grasps'] + result['pushes'] <= 4
     assert result['picks'] + result['left'] == result['n_objects']
+    assert strict['pushes'] == 0
+    assert {k: v for k, v in strict.items() if k != 'policy'} == {
+        k: v for k, v in alone.items() if k != 'policy'}
 
 
 def test_predicted_push_value_compares_like_with_like():

@@ -6,6 +6,7 @@ import json
 import numpy as np
 from push_experiment import runner
 from push_experiment.config import StudyConfig
+from push_planner.registry import installed_policies
 import pytest
 
 
@@ -86,6 +87,7 @@ def test_a_failing_heap_is_reported_not_raised():
                          quality_threshold=1.0, grasps_per_object=10, quality_samples=8)
     result = runner.run_task(runner.heap_tasks(1, 3)[0].to_dict(), config.to_dict())
     assert result['ok'] is False and result['rows'] == []
-    assert result['reason'].startswith('error: ValueError') and 'policy' in result['reason']
+    assert result['reason'] == ('error: ValueError: expected policy one of '
+                                f"{installed_policies()}, got 'no_such_policy'")
     assert 'Traceback' in result['traceback']
     assert runner.rows_from_results([result]) == []
