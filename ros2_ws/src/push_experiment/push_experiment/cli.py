@@ -21,7 +21,7 @@ import time
 
 import pandas as pd
 
-from push_experiment.config import INPUTS, PAPER_POLICIES, StudyConfig
+from push_experiment.config import INPUTS, PAPER_POLICIES, registered_policies, StudyConfig
 
 ROLLOUTS_CSV = 'rollouts.csv'
 
@@ -61,7 +61,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 def config_from_args(args: argparse.Namespace) -> StudyConfig:
     """The study settings of the command line (policies checked against the registry)."""
-    from push_experiment.policies import registered_policies
     known = registered_policies()
     unknown = [p for p in args.policies if p not in known]
     if unknown:
@@ -138,8 +137,8 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
 
 def write_outputs(df: pd.DataFrame, results: list, args, stdout) -> None:
     """summary.csv, stats.json, Figs. 2 and 3 and (unless disabled) Figs. 4 and 5."""
-    from push_experiment import analysis
-    stats = analysis.write_analysis(df, args.out)
+    from push_experiment import analysis, report
+    stats = report.write_analysis(df, args.out)
     summary = analysis.summarize(df)
     table = summary[summary['subset'] == 'improvable'].pivot(
         index='policy', columns='metric', values='mean')
