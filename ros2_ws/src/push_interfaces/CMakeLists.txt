@@ -12,6 +12,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/SegmentedScene.msg"
   "msg/PushAction.msg"
   "msg/Grasp.msg"
+  "msg/CycleStatus.msg"
   "srv/PlanPush.srv"
   "srv/EvaluateGrasps.srv"
   "action/ExecutePush.action"

@@ -1,0 +1,17 @@
+# cell_cycle_node (push_cell): grasp when a grasp is good, push when it pays.
+cell_cycle_node:
+  ros__parameters:
+    decision: threshold            # threshold (Algorithm 1) | value (Psi_p > Psi_g, Section III)
+    quality_threshold: 0.5         # threshold mode: grasp when Q_o* > this
+    policy: boundary_shear         # value mode needs sim_lookahead or quality_lookahead
+    max_actions: 50
+    max_consecutive_failures: 3
+    grasps_per_object: 0           # 0 = grasp_quality_node's default
+    capture_service: /capture      # '' with a free-running camera
+    scene_timeout: 30.0            # s
+    capture_retry: 5.0             # s; 0 = never re-capture
+    service_timeout: 30.0          # s
+    motion_timeout: 120.0          # s
+    retries: 2
+    moved_tolerance: 0.005         # m
+    autostart: false

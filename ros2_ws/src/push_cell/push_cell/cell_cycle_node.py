@@ -1,0 +1,313 @@
+"""cell_cycle_node: grasp when a grasp is good, push when it pays, until the bin is clear.
+
+One cycle step: capture -> a ``/perception/objects`` scene captured after the last motion
+ended -> ``/evaluate_grasps`` on that scene -> decide (:mod:`push_cell.decision`) ->
+``/execute_grasp`` with the best grasp, or ``/plan_push`` + ``/execute_push`` -> repeat,
+until the bin is seen empty, ``max_consecutive_failures`` failed actions in a row, or
+``max_actions``. ``/cell_cycle/start`` and ``/cell_cycle/stop`` (std_srvs/Trigger) start
+and stop it; ``/cell_cycle/status`` (push_interfaces/CycleStatus) reports progress.
+The same node drives the sim driver and the real one: it only uses their interfaces.
+
+Threads: the executor (two threads, one reentrant group) runs callbacks; the cycle runs in
+a worker thread of its own and waits on futures with timeouts, so a lost answer is
+reported, never waited on for ever.
+"""
+
+import threading
+import time
+
+from push_cell import decision as dec
+from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved, stop_reason
+from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
+from push_core.params import declare_from_defaults
+from push_interfaces.action import ExecuteGrasp, ExecutePush
+from push_interfaces.msg import CycleStatus, SegmentedScene
+from push_interfaces.srv import EvaluateGrasps, PlanPush
+from rcl_interfaces.msg import SetParametersResult
+import rclpy
+from rclpy.action import ActionClient
+from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from std_srvs.srv import Trigger
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class StepError(RuntimeError):
+    """A step of the cycle could not be done (no answer, refused input); the message says."""
+
+
+def stamp_ns(msg) -> int:
+    """Nanoseconds of a builtin_interfaces/Time."""
+    return int(msg.sec) * 1_000_000_000 + int(msg.nanosec)
+
+
+def centroids(scene) -> list:
+    """(n, 3) list of the scene's object centroids."""
+    return [[o.centroid.x, o.centroid.y, o.centroid.z] for o in scene.objects]
+
+
+class CellCycleNode(Node):
+    """The ROS shell around :mod:`push_cell.decision` and :mod:`push_cell.cycle`."""
+
+    def __init__(self):
+        super().__init__('cell_cycle_node')
+        values = declare_from_defaults(self, CycleParams(), PARAM_NAMES)
+        self.params = params_from_values(values)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        group = ReentrantCallbackGroup()
+        self._scene_ready = threading.Condition()
+        self._scene = None
+        self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene, 10,
+                                 callback_group=group)
+        self.status_pub = self.create_publisher(CycleStatus, '/cell_cycle/status', LATCHED)
+        self.evaluate = self.create_client(EvaluateGrasps, '/evaluate_grasps',
+                                           callback_group=group)
+        self.plan = self.create_client(PlanPush, '/plan_push', callback_group=group)
+        self.capture = None
+        if self.params.capture_service:
+            self.capture = self.create_client(Trigger, self.params.capture_service,
+                                              callback_group=group)
+        self.push_action = ActionClient(self, ExecutePush, '/execute_push',
+                                        callback_group=group)
+        self.grasp_action = ActionClient(self, ExecuteGrasp, '/execute_grasp',
+                                         callback_group=group)
+        self.create_service(Trigger, '/cell_cycle/start', self._on_start, callback_group=group)
+        self.create_service(Trigger, '/cell_cycle/stop', self._on_stop, callback_group=group)
+        self.counters = CycleCounters()
+        self.state = 'idle'
+        self.last = dec.Decision('', '')
+        self.last_quality = 0.0
+        self._stop = threading.Event()
+        self._worker = None
+        self._goal = None
+        self._publish_status()
+        self.get_logger().info(
+            f'cell cycle ready: decision {self.params.decision}, policy {self.params.policy}, '
+            f'threshold {self.params.quality_threshold}; call /cell_cycle/start')
+        if self.params.autostart:
+            self._start()
+
+    # ------------------------------------------------------------------ callbacks
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        if self.state == 'running':
+            return SetParametersResult(successful=False,
+                                       reason='stop the cycle before changing parameters')
+        try:
+            self.params = params_from_values({p.name: p.value for p in changes}, self.params)
+        except (ValueError, TypeError) as err:
+            return SetParametersResult(successful=False, reason=str(err))
+        return SetParametersResult(successful=True)
+
+    def _on_scene(self, msg: SegmentedScene) -> None:
+        with self._scene_ready:
+            self._scene = msg
+            self._scene_ready.notify_all()
+
+    def _on_start(self, request, response):
+        response.success, response.message = self._start()
+        return response
+
+    def _on_stop(self, request, response):
+        if self.state != 'running':
+            response.success, response.message = False, f'the cycle is {self.state}'
+            return response
+        self._stop.set()
+        with self._scene_ready:
+            self._scene_ready.notify_all()
+        goal = self._goal
+        if goal is not None:
+            goal.cancel_goal_async()
+        response.success, response.message = True, 'stopping after the current action'
+        return response
+
+    def _start(self) -> tuple[bool, str]:
+        if self.state == 'running':
+            return False, 'the cycle is already running'
+        self.counters = CycleCounters()
+        self._stop.clear()
+        self.state = 'running'
+        self._publish_status()
+        self._worker = threading.Thread(target=self._run, name='cell_cycle', daemon=True)
+        self._worker.start()
+        return True, 'cycle started'
+
+    # ------------------------------------------------------------------ the cycle
+    def _run(self) -> None:
+        reason = 'stopped by /cell_cycle/stop'
+        motion_end = self.get_clock().now().nanoseconds
+        try:
+            while not self._stop.is_set() and rclpy.ok(context=self.context):
+                scene = self._fresh_scene(motion_end)
+                why = stop_reason(self.counters, len(scene.objects), self.params.max_actions,
+                                  self.params.max_consecutive_failures)
+                if why is not None:
+                    reason = why
+                    break
+                self._step(scene)
+                motion_end = self.get_clock().now().nanoseconds
+                self._publish_status()
+        except StepError as err:
+            reason = f'stopped: {err}'
+        except Exception as err:  # noqa: B902 - the node must survive; the log says why
+            reason = f'stopped by an unexpected error: {err!r}'
+        self.last = dec.Decision('stop', reason)
+        self.state = 'stopped'
+        self._publish_status()
+        c = self.counters
+        self.get_logger().info(
+            f'cycle ended ({reason}): {c.picks} picks, {c.pushes} pushes, {c.failures} '
+            f'failures, {c.actions} actions, {c.picks_per_action:.3f} picks per action')
+
+    def _step(self, scene) -> None:
+        quality = self._call(self.evaluate, EvaluateGrasps.Request(
+            scene=scene, grasps_per_object=self.params.grasps_per_object), '/evaluate_grasps')
+        if not quality.success:
+            raise StepError(f'/evaluate_grasps refused the scene: {quality.message}')
+        q = min(max(float(quality.overall_quality), 0.0), 1.0)
+        self.last_quality = q
+        choice = dec.before_planning(q, self.params.decision, self.params.quality_threshold)
+        push = None
+        if choice.action == 'consider_push':
+            plan = self._call(self.plan, PlanPush.Request(policy=self.params.policy,
+                                                          scene=scene), '/plan_push')
+            predicted = None
+            if plan.success and self.params.decision == 'value':
+                predicted = min(max(float(plan.push.score), 0.0), 1.0)
+            choice = dec.after_planning(q, self.params.decision, plan.success, predicted,
+                                        plan.message)
+            push = plan.push if plan.success else None
+        self.last = choice
+        if choice.action == 'push':
+            self._push(scene, push)
+        else:
+            self._grasp(quality)
+
+    def _grasp(self, quality) -> None:
+        if not quality.best_grasps:
+            raise StepError('/evaluate_grasps returned no grasp')
+        grasp = quality.best_grasps[best_grasp_index([g.quality for g in quality.best_grasps])]
+        ok, message = self._execute(self.grasp_action, ExecuteGrasp.Goal(grasp=grasp),
+                                    '/execute_grasp')
+        self.counters.record_grasp(ok)
+        self.get_logger().info(
+            f'grasp {grasp.kind} on object {grasp.object_id} (q {grasp.quality:.3f}; '
+            f'{self.last.reason}): {"picked" if ok else "missed"} - {message}')
+
+    def _push(self, scene, push) -> None:
+        ok, message = self._execute(self.push_action, ExecutePush.Goal(push=push),
+                                    '/execute_push')
+        moved = None
+        if ok:
+            after = self._fresh_scene(self.get_clock().now().nanoseconds)
+            moved = scene_moved(centroids(scene), centroids(after),
+                                self.params.moved_tolerance)
+        self.counters.record_push(ok, moved)
+        self.get_logger().info(
+            f'push {push.policy} on object {push.object_id} ({self.last.reason}): '
+            f'{"executed" if ok else "failed"}{"" if moved is not False else ", moved nothing"}'
+            f' - {message}')
+
+    # ------------------------------------------------------------------ waiting
+    def _wait(self, future, timeout: float, what: str):
+        done = threading.Event()
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout):
+            raise TimeoutError(f'no answer from {what} within {timeout:.0f} s')
+        result = future.result()
+        if result is None:
+            raise TimeoutError(f'{what} gave no answer (lost response)')
+        return result
+
+    def _call(self, client, request, name: str):
+        """An idempotent service call, retried ``retries`` times when no answer comes."""
+        timeout = self.params.service_timeout
+        if not client.wait_for_service(timeout_sec=timeout):
+            raise StepError(f'service {name} not available after {timeout:.0f} s')
+        errors = []
+        for _ in range(self.params.retries + 1):
+            try:
+                return self._wait(client.call_async(request), timeout, name)
+            except TimeoutError as err:
+                errors.append(str(err))
+                self.get_logger().warning(f'{err}; retrying')
+        raise StepError(f'{name}: {errors[-1]} ({len(errors)} attempts)')
+
+    def _execute(self, client, goal, name: str) -> tuple[bool, str]:
+        """Send an action goal (never retried: motion is not idempotent); its result."""
+        timeout = self.params.motion_timeout
+        if not client.wait_for_server(timeout_sec=self.params.service_timeout):
+            raise StepError(f'action {name} not available')
+        handle = self._wait(client.send_goal_async(goal), self.params.service_timeout,
+                            f'{name} goal')
+        if not handle.accepted:
+            return False, f'{name} rejected the goal'
+        self._goal = handle
+        try:
+            result = self._wait(handle.get_result_async(), timeout, f'{name} result')
+        except TimeoutError as err:
+            handle.cancel_goal_async()
+            raise StepError(str(err)) from None
+        finally:
+            self._goal = None
+        return bool(result.result.success), result.result.message
+
+    def _fresh_scene(self, after_ns: int):
+        """The first scene whose cloud was captured at or after ``after_ns`` (node clock).
+
+        Calls the capture service (if any) first and again every ``capture_retry``
+        seconds without such a scene (a lost cloud); waits on the scene callback.
+        """
+        deadline = time.monotonic() + self.params.scene_timeout
+        retry = self.params.capture_retry or float('inf')
+        next_capture = time.monotonic() if self.capture is not None else float('inf')
+        with self._scene_ready:
+            while True:
+                if self._stop.is_set():
+                    raise StepError('stopped by /cell_cycle/stop')
+                scene = self._scene
+                if scene is not None and stamp_ns(scene.header.stamp) >= after_ns:
+                    return scene
+                now = time.monotonic()
+                if now >= deadline:
+                    raise StepError(f'no scene captured after the last motion within '
+                                    f'{self.params.scene_timeout:.0f} s')
+                if self.capture is not None and now >= next_capture:
+                    if self.capture.service_is_ready():
+                        self.capture.call_async(Trigger.Request())
+                    next_capture = now + retry
+                self._scene_ready.wait(min(deadline, next_capture) - now)
+
+    def _publish_status(self) -> None:
+        c = self.counters
+        msg = CycleStatus(state=self.state, actions=c.actions, picks=c.picks,
+                          grasp_failures=c.grasp_failures, pushes=c.pushes,
+                          pushes_without_motion=c.pushes_without_motion, failures=c.failures,
+                          consecutive_failures=c.consecutive_failures,
+                          last_decision=self.last.action, last_reason=self.last.reason,
+                          last_quality=float(self.last_quality))
+        msg.header.stamp = self.get_clock().now().to_msg()
+        self.status_pub.publish(msg)
+
+
+def main(args=None):
+    rclpy.init(args=args)
+    node = None
+    try:
+        node = CellCycleNode()
+        executor = MultiThreadedExecutor(num_threads=2)
+        executor.add_node(node)
+        executor.spin()
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node._stop.set()
+            node.destroy_node()
+        rclpy.try_shutdown()
+
+
+if __name__ == '__main__':
+    main()

@@ -1,0 +1,107 @@
+"""Bookkeeping of the cell cycle: counters, stop rules, grasp choice, did a push move?
+
+rclpy-free; the node (:mod:`push_cell.cell_cycle_node`) calls these between its service
+and action calls.
+"""
+
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike
+from push_core.validation import check_points
+from scipy.spatial import cKDTree
+
+
+@dataclass
+class CycleCounters:
+    """What the cycle has done since it was started."""
+
+    actions: int = 0
+    picks: int = 0
+    grasp_failures: int = 0
+    pushes: int = 0
+    pushes_without_motion: int = 0
+    failures: int = 0
+    consecutive_failures: int = 0
+
+    def record_grasp(self, picked: bool) -> None:
+        """A grasp was executed (``picked``: the object left the bin with the gripper)."""
+        self.actions += 1
+        if picked:
+            self.picks += 1
+            self.consecutive_failures = 0
+        else:
+            self.grasp_failures += 1
+            self._fail()
+
+    def record_push(self, executed: bool, moved: bool | None = None) -> None:
+        """A push was sent; ``moved`` (if known): some object moved (see :func:`scene_moved`).
+
+        A push does not pick, so it neither resets nor (when executed) adds to the
+        consecutive failures; a push that was refused or failed does.
+        """
+        self.actions += 1
+        if not executed:
+            self._fail()
+            return
+        self.pushes += 1
+        if moved is False:
+            self.pushes_without_motion += 1
+
+    def _fail(self) -> None:
+        self.failures += 1
+        self.consecutive_failures += 1
+
+    @property
+    def picks_per_action(self) -> float:
+        """Picks / all actions (pushes included); 0 before the first action."""
+        return self.picks / self.actions if self.actions else 0.0
+
+
+def stop_reason(counters: CycleCounters, n_objects: int, max_actions: int,
+                max_consecutive_failures: int) -> str | None:
+    """Why the cycle must stop now, or None to go on.
+
+    ``n_objects``: objects in the latest scene (0 only when the bin was *seen* empty).
+    """
+    if n_objects == 0:
+        return 'bin clear'
+    if counters.actions >= max_actions:
+        return f'{counters.actions} actions (max_actions {max_actions})'
+    if counters.consecutive_failures >= max_consecutive_failures:
+        return (f'{counters.consecutive_failures} consecutive failures '
+                f'(max_consecutive_failures {max_consecutive_failures})')
+    return None
+
+
+def best_grasp_index(qualities: ArrayLike) -> int:
+    """Index of the highest quality (the first of equals); ValueError when empty."""
+    q = np.asarray(qualities, dtype=np.float64).reshape(-1)
+    if q.size == 0:
+        raise ValueError('expected at least one grasp, got none')
+    if not np.all(np.isfinite(q)):
+        raise ValueError(f'expected finite grasp qualities, got {q.tolist()}')
+    return int(np.argmax(q))
+
+
+def scene_moved(before: ArrayLike, after: ArrayLike, tolerance: float = 0.005) -> bool:
+    """Did any object move by more than ``tolerance`` metres between two scenes?
+
+    Parameters
+    ----------
+    before, after : (n, 3), (m, 3) float, metres, bin frame
+        Object centroids of the scene before and after the push. Objects are matched to
+        their nearest centroid in the other scene; a different count means something
+        moved (objects merged, split or left the view).
+    tolerance : float, metres
+        Larger than the frame-to-frame jitter of segmented centroids.
+    """
+    a = check_points(before, 'centroids before')
+    b = check_points(after, 'centroids after')
+    if a.shape[0] != b.shape[0]:
+        return True
+    if a.shape[0] == 0:
+        return False
+    forward = cKDTree(b).query(a)[0]
+    backward = cKDTree(a).query(b)[0]
+    return bool(max(forward.max(), backward.max()) > tolerance)

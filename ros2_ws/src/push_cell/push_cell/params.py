@@ -1,0 +1,92 @@
+"""Parameters of cell_cycle_node as one frozen, validated dataclass (rclpy-free)."""
+
+from dataclasses import dataclass, fields, replace
+import math
+
+from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES
+
+
+@dataclass(frozen=True)
+class CycleParams:
+    """cell_cycle_node's parameters (seconds, counts; see the package README).
+
+    Attributes
+    ----------
+    decision : str
+        'threshold' (Algorithm 1) or 'value' (Section III's Psi_p > Psi_g).
+    quality_threshold : float
+        Threshold mode: grasp when Q_o* is above it.
+    policy : str
+        /plan_push policy; value mode needs one of ``PREDICTIVE_POLICIES``.
+    max_actions, max_consecutive_failures : int
+        Stop after that many actions, or that many failed actions in a row.
+    grasps_per_object : int
+        /evaluate_grasps request field (0 = the node's default).
+    capture_service : str
+        std_srvs/Trigger called before waiting for a scene ('' = none: a free-running
+        camera). The sim driver serves /capture.
+    scene_timeout : float
+        Longest wait for a scene captured after the last motion ended.
+    capture_retry : float
+        Call the capture service again after this long without such a scene (a lost
+        cloud); 0 = never.
+    service_timeout, motion_timeout : float
+        Longest wait for a service answer, for an action result.
+    retries : int
+        Extra attempts of an idempotent service call whose answer did not arrive.
+    moved_tolerance : float
+        Metres a centroid must move for a push to count as having moved something.
+    autostart : bool
+        Start the cycle as soon as the node is up.
+    """
+
+    decision: str = 'threshold'
+    quality_threshold: float = 0.5
+    policy: str = 'boundary_shear'
+    max_actions: int = 50
+    max_consecutive_failures: int = 3
+    grasps_per_object: int = 0
+    capture_service: str = '/capture'
+    scene_timeout: float = 30.0
+    capture_retry: float = 5.0
+    service_timeout: float = 30.0
+    motion_timeout: float = 120.0
+    retries: int = 2
+    moved_tolerance: float = 0.005
+    autostart: bool = False
+
+
+PARAM_NAMES = tuple(f.name for f in fields(CycleParams))
+
+
+def check_params(params: CycleParams) -> CycleParams:
+    """Return ``params`` if every value is in range; raise ValueError naming the first not."""
+    if params.decision not in DECISION_MODES:
+        raise ValueError(f'expected decision in {DECISION_MODES}, got {params.decision!r}')
+    if params.decision == 'value' and params.policy not in PREDICTIVE_POLICIES:
+        raise ValueError(f'decision value needs a policy that predicts Q_o* '
+                         f'{PREDICTIVE_POLICIES}, got {params.policy!r}')
+    if not params.policy:
+        raise ValueError('expected a non-empty policy')
+    if not 0.0 <= params.quality_threshold <= 1.0:
+        raise ValueError(f'expected quality_threshold in [0, 1], '
+                         f'got {params.quality_threshold}')
+    for name in ('max_actions', 'max_consecutive_failures'):
+        if int(getattr(params, name)) < 1:
+            raise ValueError(f'expected {name} >= 1, got {getattr(params, name)}')
+    for name in ('grasps_per_object', 'retries'):
+        if int(getattr(params, name)) < 0:
+            raise ValueError(f'expected {name} >= 0, got {getattr(params, name)}')
+    for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance'):
+        value = float(getattr(params, name))
+        if not math.isfinite(value) or value <= 0.0:
+            raise ValueError(f'expected {name} > 0, got {getattr(params, name)}')
+    if not math.isfinite(params.capture_retry) or params.capture_retry < 0.0:
+        raise ValueError(f'expected capture_retry >= 0, got {params.capture_retry}')
+    return params
+
+
+def params_from_values(values: dict, base: CycleParams = CycleParams()) -> CycleParams:
+    """``base`` with the known entries of ``values``, validated as a whole."""
+    known = {k: v for k, v in values.items() if k in PARAM_NAMES}
+    return check_params(replace(base, **known))

@@ -1,0 +1,50 @@
+"""push_cell.cycle: counters, stop rules, grasp choice, did the push move anything."""
+
+import numpy as np
+from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved, stop_reason
+import pytest
+
+
+def test_counters_picks_per_action_and_consecutive_failures():
+    c = CycleCounters()
+    assert c.picks_per_action == 0.0
+    c.record_grasp(False)
+    c.record_push(True, moved=True)
+    assert c.consecutive_failures == 1  # an executed push neither fails nor resets
+    c.record_push(True, moved=False)
+    c.record_push(False)
+    assert (c.pushes, c.pushes_without_motion, c.failures, c.consecutive_failures) == (2, 1, 2, 2)
+    c.record_grasp(True)
+    assert (c.actions, c.picks, c.grasp_failures, c.consecutive_failures) == (5, 1, 1, 0)
+    assert c.picks_per_action == pytest.approx(0.2)
+
+
+def test_stop_reasons_in_order():
+    c = CycleCounters()
+    assert stop_reason(c, 0, 10, 3) == 'bin clear'
+    assert stop_reason(c, 4, 10, 3) is None
+    for _ in range(3):
+        c.record_grasp(False)
+    assert stop_reason(c, 4, 10, 3).startswith('3 consecutive failures')
+    assert stop_reason(c, 4, 3, 3).startswith('3 actions (max_actions 3)')
+
+
+def test_best_grasp_is_the_first_of_the_highest():
+    assert best_grasp_index([0.2, 0.9, 0.9, 0.1]) == 1
+    with pytest.raises(ValueError, match='expected at least one grasp'):
+        best_grasp_index([])
+    with pytest.raises(ValueError, match='expected finite grasp qualities'):
+        best_grasp_index([0.2, float('nan')])
+
+
+def test_scene_moved():
+    before = np.array([[0.0, 0.0, 0.02], [0.1, 0.0, 0.02], [-0.1, 0.05, 0.03]])
+    jitter = before[[2, 0, 1]] + 0.002  # same objects, another order, 3.5 mm jitter
+    assert not scene_moved(before, jitter, 0.005)
+    moved = before.copy()
+    moved[1, 0] += 0.02
+    assert scene_moved(before, moved, 0.005)
+    assert scene_moved(before, before[:2], 0.005)  # an object merged or left the view
+    assert not scene_moved(np.zeros((0, 3)), np.zeros((0, 3)))
+    with pytest.raises(ValueError, match=r'expected centroids after of shape \(n, 3\)'):
+        scene_moved(before, np.zeros((3, 2)))
