@@ -9,8 +9,7 @@ from sensor_msgs.msg import Image, PointCloud2, PointField
 from std_msgs.msg import Header
 from trajectory_msgs.msg import JointTrajectory, JointTrajectoryPoint
 
-from yumi_driver_sim.push_motion import PushPlan
-from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name
+from yumi_driver_sim.trajectory import ControllerTrajectory
 
 _XYZ_FIELDS = [PointField(name=n, offset=4 * i, datatype=PointField.FLOAT32, count=1)
                for i, n in enumerate('xyz')]
@@ -110,28 +109,23 @@ def duration_msg(seconds: float) -> Duration:
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def trajectory_msg_from_plan(plan: PushPlan, prefix: str = '', start_delay: float = 0.5,
-                             frame_id: str = '') -> JointTrajectory:
-    """JointTrajectory of one arm, joints named robX_joint_1..7 in numeric order.
+def trajectory_msg_from_controller(traj: ControllerTrajectory,
+                                   frame_id: str = '') -> JointTrajectory:
+    """JointTrajectory naming every controller joint, in the controller's order.
 
-    The plan's first waypoint (the assumed current configuration) is dropped; the
-    controller interpolates from the arm's actual state to the next point, which is
-    reached ``start_delay`` seconds later than planned.
+    The header stamp stays zero: the controller starts it on receipt.
     """
-    order = [CHAIN_ORDER.index(n) for n in range(1, 8)]
-    msg = JointTrajectory(header=Header(frame_id=frame_id),
-                          joint_names=[joint_name(plan.arm, n, prefix) for n in range(1, 8)])
-    for q, t in zip(plan.q[1:], plan.t[1:]):
-        msg.points.append(JointTrajectoryPoint(positions=[float(q[i]) for i in order],
-                                               time_from_start=duration_msg(t + start_delay)))
+    msg = JointTrajectory(header=Header(frame_id=frame_id), joint_names=list(traj.joint_names))
+    for q, t in zip(traj.positions, traj.times):
+        msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in q],
+                                               time_from_start=duration_msg(t)))
     return msg
 
 
-def q_from_trajectory_msg(msg: JointTrajectory) -> tuple[NDArray, NDArray]:
-    """(n, 7) joint positions in chain order and (n,) times of a trajectory message."""
-    numbers = [int(name.rsplit('_', 1)[-1]) for name in msg.joint_names]
-    cols = [numbers.index(n) for n in CHAIN_ORDER]
-    q = np.array([[p.positions[c] for c in cols] for p in msg.points], dtype=np.float64)
+def positions_from_trajectory_msg(msg: JointTrajectory) -> tuple[list, NDArray, NDArray]:
+    """(joint names, (n, m) positions, (n,) seconds from start) of a trajectory message."""
+    q = np.array([list(p.positions) for p in msg.points], dtype=np.float64).reshape(
+        len(msg.points), len(msg.joint_names))
     t = np.array([p.time_from_start.sec + 1e-9 * p.time_from_start.nanosec
-                  for p in msg.points])
-    return q, t
+                  for p in msg.points], dtype=np.float64)
+    return list(msg.joint_names), q, t

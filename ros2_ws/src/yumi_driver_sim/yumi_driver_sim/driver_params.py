@@ -1,0 +1,198 @@
+"""driver_node's parameters as frozen dataclasses, and their validation (no rclpy).
+
+Three groups, declared by the node from these defaults (nothing is repeated there):
+
+- every mode: ``mode``, ``bin_frame``, ``cache_dir`` (:class:`DriverParams`) and the
+  cell layout and safety limits (the fields of
+  :class:`~yumi_driver_sim.cell_layout.CellLayout`);
+- ``mode:=sim``: :data:`CAMERA_PARAM_NAMES` of
+  :class:`~yumi_driver_sim.camera.CameraParams` and :class:`SimParams`;
+- ``mode:=real``: :class:`RealParams` (abb_ros2's YuMi controller and the tolerances
+  that decide whether the arm arrived).
+"""
+
+from dataclasses import dataclass, fields
+import math
+
+from push_core.constants import DEFAULT_BIN_FRAME
+from push_core.params import replace_known
+from yumi_driver_sim.heap import HeapParams
+from yumi_driver_sim.sim_cell import SimConfig
+from yumi_driver_sim.yumi import ARMS, joint_name
+
+MODES = ('sim', 'real')
+#: The CameraParams fields that are node parameters (the rest keep their defaults).
+CAMERA_PARAM_NAMES = ('width', 'height', 'hfov_deg', 'sensor_to_bin', 'frame_id')
+#: abb_ros2's joint_trajectory_controller (ros2_controllers, Jazzy): '~/joint_trajectory'
+#: and '<name>/follow_joint_trajectory' of the controller named in abb_control.launch.py.
+DEFAULT_TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
+DEFAULT_ACTION_NAME = '/joint_trajectory_controller/follow_joint_trajectory'
+
+
+def default_controller_joints(prefix: str = '') -> tuple:
+    """The 14 joints of abb_ros2's YuMi controller, in its ros2_control order.
+
+    ``robl_joint_1..7`` then ``robr_joint_1..7`` (abb_irb14000_support, PR #86), each
+    with ``prefix`` prepended.
+    """
+    return tuple(joint_name(arm, n, prefix) for arm in ARMS for n in range(1, 8))
+
+
+@dataclass(frozen=True)
+class DriverParams:
+    """Parameters of both modes (the layout's fields are declared beside them)."""
+
+    mode: str = 'sim'
+    bin_frame: str = DEFAULT_BIN_FRAME
+    cache_dir: str = ''
+
+
+@dataclass(frozen=True)
+class SimParams:
+    """``mode:=sim``: the heap, the camera topics and when clouds are published.
+
+    ``publish_rate`` in Hz (0: only on /capture, heap load and push).
+    """
+
+    n_objects: int = HeapParams.n_objects
+    heap_seed: int = 0
+    noise: bool = SimConfig.noise
+    cloud_topic: str = '/camera/points'
+    image_topic: str = '/camera/image'
+    publish_image: bool = True
+    publish_rate: float = 0.0
+    load_heap_on_start: bool = True
+
+
+@dataclass(frozen=True)
+class RealParams:
+    """``mode:=real``: the abb_ros2 YuMi controller and what counts as arrived.
+
+    Attributes
+    ----------
+    trajectory_topic : str
+        The JointTrajectory topic of the controller.
+    joint_prefix : str
+        Prepended to ``robl_joint_N`` / ``robr_joint_N``.
+    joint_states_topic : str
+    controller_joints : tuple of str
+        The controller's joints in order; () means :func:`default_controller_joints`
+        with ``joint_prefix``. Every trajectory names all of them.
+    dry_run : bool
+        Plan, check and log only; nothing is sent.
+    start_delay : float
+        Seconds added before the first waypoint (the controller starts from the arm's
+        actual state).
+    joint_state_timeout : float
+        Joint states older than this (seconds) are stale: refused before a push, a
+        fault during one.
+    wait_for_execution : bool
+        Follow the motion on /joint_states (false: answer at once that the
+        trajectory was sent, without checking arrival; not for the cell).
+    goal_tolerance : float
+        Every joint of the moving arm within this of the final point (rad) = arrived.
+    goal_time_slack : float
+        Seconds after the trajectory's duration the arm may still arrive.
+    path_tolerance : float
+        Largest |actual - desired| (rad, any controller joint) during the motion.
+    monitor_rate : float
+        Hz at which the motion is checked against /joint_states.
+    use_action : bool
+        Send the trajectory as a control_msgs FollowJointTrajectory goal to
+        ``action_name`` and take its result into account (needs control_msgs).
+    action_name : str
+    """
+
+    trajectory_topic: str = DEFAULT_TRAJECTORY_TOPIC
+    joint_prefix: str = ''
+    joint_states_topic: str = '/joint_states'
+    controller_joints: tuple = ()
+    dry_run: bool = True
+    start_delay: float = 0.5
+    joint_state_timeout: float = 0.2
+    wait_for_execution: bool = True
+    goal_tolerance: float = 0.01
+    goal_time_slack: float = 1.0
+    path_tolerance: float = 0.2
+    monitor_rate: float = 50.0
+    use_action: bool = False
+    action_name: str = DEFAULT_ACTION_NAME
+
+    def joints(self) -> tuple:
+        """The controller joints (the default 14 with ``joint_prefix`` if unset)."""
+        return tuple(self.controller_joints) or default_controller_joints(self.joint_prefix)
+
+
+DRIVER_PARAM_NAMES = tuple(f.name for f in fields(DriverParams))
+SIM_PARAM_NAMES = tuple(f.name for f in fields(SimParams))
+REAL_PARAM_NAMES = tuple(f.name for f in fields(RealParams))
+#: Real-mode parameters that may change on a running node (they apply to the next push).
+REAL_RUNTIME_NAMES = ('goal_tolerance', 'goal_time_slack', 'path_tolerance',
+                      'joint_state_timeout')
+SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects')
+
+
+def check_driver_params(params: DriverParams) -> DriverParams:
+    """Raise ValueError on an unknown mode or an empty bin frame."""
+    if params.mode not in MODES:
+        raise ValueError(f"expected mode 'sim' or 'real', got {params.mode!r}")
+    if not isinstance(params.bin_frame, str) or not params.bin_frame:
+        raise ValueError(f'expected a non-empty bin_frame, got {params.bin_frame!r}')
+    return params
+
+
+def check_sim_params(params: SimParams) -> SimParams:
+    """Raise ValueError on a negative seed or object count, or a negative rate."""
+    for name in SIM_RUNTIME_NAMES:
+        value = getattr(params, name)
+        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
+            raise ValueError(f'expected {name} a non-negative integer, got {value!r}')
+    if not params.publish_rate >= 0:
+        raise ValueError(f'expected publish_rate >= 0 Hz, got {params.publish_rate!r}')
+    return params
+
+
+def check_real_params(params: RealParams) -> RealParams:
+    """Raise ValueError on non-positive tolerances or times, or bad joint lists."""
+    for name in ('goal_tolerance', 'path_tolerance', 'joint_state_timeout', 'monitor_rate'):
+        value = getattr(params, name)
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value) and value > 0):
+            raise ValueError(f'expected {name} > 0, got {value!r}')
+    for name in ('goal_time_slack', 'start_delay'):
+        value = getattr(params, name)
+        if isinstance(value, bool) or not (isinstance(value, (int, float))
+                                           and math.isfinite(value) and value >= 0):
+            raise ValueError(f'expected {name} >= 0 s, got {value!r}')
+    if params.goal_tolerance >= params.path_tolerance:
+        raise ValueError(f'expected goal_tolerance < path_tolerance, got '
+                         f'{params.goal_tolerance} and {params.path_tolerance}')
+    joints = params.joints()
+    if not all(isinstance(j, str) and j for j in joints) or len(set(joints)) != len(joints):
+        raise ValueError(f'expected controller_joints as distinct non-empty names, got '
+                         f'{list(joints)}')
+    for name in ('trajectory_topic', 'joint_states_topic', 'action_name'):
+        if not getattr(params, name):
+            raise ValueError(f'expected a non-empty {name}')
+    return params
+
+
+def real_params_from_values(values: dict, base: RealParams) -> RealParams:
+    """``base`` with ``values`` applied (unknown keys ignored), validated as a whole."""
+    return check_real_params(replace_known(base, values, REAL_PARAM_NAMES))
+
+
+def sim_params_from_values(values: dict, base: SimParams) -> SimParams:
+    """``base`` with ``values`` applied (unknown keys ignored), validated as a whole."""
+    return check_sim_params(replace_known(base, values, SIM_PARAM_NAMES))
+
+
+def runtime_change_error(names, mode: str) -> str:
+    """'' if every name may change at run time in ``mode``, else the reason it may not."""
+    allowed = set(SIM_RUNTIME_NAMES if mode == 'sim' else REAL_RUNTIME_NAMES)
+    allowed.add('use_sim_time')
+    for name in names:
+        if name not in allowed:
+            return (f'{name} is read at start-up; restart the node to change it (may change '
+                    f'at run time in {mode} mode: {", ".join(sorted(allowed))})')
+    return ''

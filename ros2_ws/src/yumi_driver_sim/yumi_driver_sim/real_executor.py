@@ -1,0 +1,145 @@
+"""The real YuMi's push: plan, check, build the controller trajectory, follow it (no rclpy).
+
+:class:`RealExecutor` turns a push (bin frame) into a :class:`ControllerTrajectory` of
+every controller joint from the arms' fresh ``/joint_states`` (refused, with the
+reason, when they are missing or stale, when an arm reports positions outside its
+limits, or when anything sent would leave the workspace, speed or joint limits), and
+starts a :class:`~yumi_driver_sim.tracking.TrajectoryTracker` on it. The node only
+moves messages.
+"""
+
+from dataclasses import dataclass
+import threading
+from typing import Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from push_core.frames import invert_transform, transform_points
+from yumi_driver_sim.cell_layout import CellLayout
+from yumi_driver_sim.driver_params import RealParams
+from yumi_driver_sim.push_motion import plan_push, PushPlan, PushRefused
+from yumi_driver_sim.tracking import JointStateBuffer, Tolerances, TrajectoryTracker
+from yumi_driver_sim.trajectory import (arm_positions, check_trajectory_limits,
+                                        ControllerTrajectory, hold_trajectory,
+                                        trajectory_from_plan)
+from yumi_driver_sim.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
+
+#: What the driver assumes and does not command itself; logged at start.
+ASSUMPTIONS = (
+    'the jaws are closed before a push (the paper pushes with closed jaws; this driver '
+    'does not command the SmartGripper: close them with abb_rws_client ~/set_sg_command '
+    'GRIP_IN + ~/run_sg_routine, or in the RAPID program, before dry_run:=false)',
+    'EGM is running and joint_trajectory_controller is active (abb_ros2)',
+    'the arm that does not push is held at its /joint_states positions',
+)
+
+
+@dataclass(frozen=True)
+class PreparedPush:
+    """A checked push: the plan, what is sent, and a one-line summary."""
+
+    plan: PushPlan
+    trajectory: ControllerTrajectory
+    summary: str
+
+
+class RealExecutor:
+    """Plans pushes for the real YuMi and follows them (one at a time).
+
+    Parameters
+    ----------
+    kin : YumiKinematics
+        On its own pybullet client, world frame ``kin.world_T_bin`` from the bin.
+    layout : CellLayout
+    params : RealParams
+    """
+
+    def __init__(self, kin: YumiKinematics, layout: CellLayout, params: RealParams):
+        self.kin = kin
+        self.layout = layout
+        self.params = params
+        self.joint_names = params.joints()
+        self.lock = threading.Lock()
+        self._bin_T_world = invert_transform(kin.world_T_bin)
+
+    def tolerances(self) -> Tolerances:
+        p = self.params
+        return Tolerances(goal=p.goal_tolerance, path=p.path_tolerance,
+                          goal_time_slack=p.goal_time_slack,
+                          state_timeout=p.joint_state_timeout)
+
+    def _start_positions(self, states: JointStateBuffer, now: float) -> tuple[NDArray, str]:
+        p = self.params
+        try:
+            return states.check_fresh(self.joint_names, now, p.joint_state_timeout,
+                                      p.joint_states_topic), 'joint states'
+        except ValueError as exc:
+            if not p.dry_run:
+                raise PushRefused(str(exc)) from None
+        # dry_run without fresh joint states: plan from home, nothing is sent.
+        q = states.positions(self.joint_names)
+        q[np.isnan(q)] = 0.0
+        for arm in ARMS:
+            for n, value in zip(CHAIN_ORDER, self.kin.home(arm)):
+                name = joint_name(arm, n, p.joint_prefix)
+                if name in self.joint_names:
+                    q[self.joint_names.index(name)] = value
+        return q, 'home (no joint states)'
+
+    def prepare(self, start: ArrayLike, end: ArrayLike, states: JointStateBuffer,
+                now: float, speed: Optional[float] = None) -> PreparedPush:
+        """Plan and check a push from the current joint states.
+
+        Raises
+        ------
+        PushRefused
+            Missing or stale joint states (unless dry_run), an arm outside its
+            limits, an unreachable push, or a trajectory outside any limit.
+        """
+        q_now, start_from = self._start_positions(states, now)
+        current = arm_positions(self.joint_names, q_now, self.params.joint_prefix)
+        for arm, q in current.items():
+            if not self.kin.within_limits(q):
+                raise PushRefused(f'{arm} arm reports joint positions outside the limits')
+        with self.lock:
+            plan = plan_push(self.kin, self.layout, start, end, speed, q_start=current)
+        traj = trajectory_from_plan(plan, self.joint_names, q_now, self.params.joint_prefix,
+                                    self.params.start_delay)
+        check_trajectory_limits(traj, self.kin, self.params.joint_prefix)
+        summary = (f'{plan.arm} arm from {start_from}, {len(traj.times)} points x '
+                   f'{len(self.joint_names)} joints, {traj.duration:.2f} s')
+        return PreparedPush(plan, traj, summary)
+
+    def tracker(self, prepared: PreparedPush, t_sent: float) -> TrajectoryTracker:
+        return TrajectoryTracker(prepared.trajectory, self.tolerances(), t_sent)
+
+    def hold(self, states: JointStateBuffer) -> ControllerTrajectory:
+        """Every controller joint where /joint_states last put it."""
+        return hold_trajectory(self.joint_names, states.positions(self.joint_names))
+
+    def feedback(self, prepared: PreparedPush, elapsed: float,
+                 positions: NDArray) -> Optional[tuple[float, NDArray]]:
+        """(progress along the push, fingertip (3,) bin frame from FK of the actual joints).
+
+        None before the push phase starts. Progress counts the push waypoints whose
+        time has passed.
+        """
+        plan = prepared.plan
+        idx = plan.push_indices()
+        t_push = plan.t[idx] + self.params.start_delay
+        k = int(np.searchsorted(t_push, elapsed))
+        if k == 0:
+            return None
+        q_arm = arm_positions(self.joint_names, positions, self.params.joint_prefix)
+        if plan.arm in q_arm and np.all(np.isfinite(q_arm[plan.arm])):
+            with self.lock:
+                tcp_world = self.kin.fk(plan.arm, q_arm[plan.arm])[0]
+            tcp = transform_points(self._bin_T_world, np.asarray(tcp_world)[None])[0]
+        else:
+            tcp = plan.tcp_bin[idx[min(k, len(idx)) - 1]]
+        return min(1.0, k / len(idx)), tcp
+
+    def planned_feedback(self, prepared: PreparedPush):
+        """[(progress, tcp)] of the planned push waypoints (dry run: nothing to follow)."""
+        idx = prepared.plan.push_indices()
+        return [((k + 1) / len(idx), prepared.plan.tcp_bin[i]) for k, i in enumerate(idx)]

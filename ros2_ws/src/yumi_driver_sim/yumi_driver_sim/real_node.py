@@ -1,0 +1,238 @@
+"""driver_node ``mode:=real``: a thin shell over :class:`.real_executor.RealExecutor`.
+
+A push is planned from fresh ``/joint_states`` and sent as one JointTrajectory naming
+every controller joint (``controller_joints``, default abb_ros2's 14 YuMi joints) on
+``trajectory_topic``, or with ``use_action`` as a control_msgs FollowJointTrajectory
+goal to ``action_name``. A timer at ``monitor_rate`` follows ``/joint_states`` with a
+:class:`~yumi_driver_sim.tracking.TrajectoryTracker`: the push succeeds only when the
+moving arm arrived; stale joint states, a tracking error above ``path_tolerance``,
+no arrival by the deadline, a failed action result, or a cancel send a hold (every
+joint where it is) and end the goal with ``success=false`` naming the joint and the
+reason. With ``dry_run`` (the default) the trajectory is only logged.
+"""
+
+from dataclasses import dataclass
+import importlib
+import threading
+import time
+from typing import Optional
+
+from push_core.params import declare_from_defaults
+import pybullet
+from rclpy.action import ActionClient
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from sensor_msgs.msg import JointState
+from trajectory_msgs.msg import JointTrajectory
+from yumi_driver_sim import conversions
+from yumi_driver_sim.driver_params import (default_controller_joints, REAL_PARAM_NAMES,
+                                           real_params_from_values, RealParams)
+from yumi_driver_sim.node_base import DriverNodeBase
+from yumi_driver_sim.push_motion import PushRefused
+from yumi_driver_sim.real_executor import ASSUMPTIONS, PreparedPush, RealExecutor
+from yumi_driver_sim.sim_cell import default_cache_dir
+from yumi_driver_sim.tracking import (ARRIVED, FAULT, JointStateBuffer,
+                                      outcome_from_action_result, TrajectoryTracker)
+from yumi_driver_sim.yumi import YumiKinematics
+
+#: Feedback every this many monitor ticks.
+FEEDBACK_EVERY = 5
+#: Seconds the execute callback waits beyond the tracker's deadline before it ends the
+#: goal itself (only if the monitor timer stopped running).
+WATCHDOG_MARGIN = 2.0
+
+
+@dataclass
+class _Run:
+    """One push being followed (shared by the execute callback and the monitor timer)."""
+
+    goal_handle: object
+    prepared: PreparedPush
+    tracker: TrajectoryTracker
+    done: threading.Event
+    outcome: Optional[tuple] = None
+    action_outcome: Optional[tuple] = None
+    action_handle: object = None
+    ticks: int = 0
+
+
+class RealDriverNode(DriverNodeBase):
+    """The real YuMi's driver (see the module docstring)."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__(**node_kwargs)
+        self.params = self._declare_real_params()
+        p = self.params
+        self._kin_client = pybullet.connect(pybullet.DIRECT)
+        kin = YumiKinematics(self._kin_client, (0, 0, 0, 0, 0, 0, 1),
+                             self.common.cache_dir or default_cache_dir(),
+                             world_T_bin=self.layout.base_T_bin())
+        self.executor = RealExecutor(kin, self.layout, p)
+        self.states = JointStateBuffer()
+        self._run: Optional[_Run] = None
+        self._run_lock = threading.Lock()
+        monitor = MutuallyExclusiveCallbackGroup()
+        self.traj_pub = self.create_publisher(JointTrajectory, p.trajectory_topic, 10)
+        self.create_subscription(JointState, p.joint_states_topic, self._on_joint_states, 10,
+                                 callback_group=monitor)
+        self.create_timer(1.0 / p.monitor_rate, self._tick, callback_group=monitor)
+        self._follow_type, self._action_error, self._action_client = None, '', None
+        if p.use_action:
+            self._init_action(MutuallyExclusiveCallbackGroup())
+        self._log_assumptions()
+
+    def _declare_real_params(self) -> RealParams:
+        defaults = RealParams()
+        names = [n for n in REAL_PARAM_NAMES if n != 'controller_joints']
+        values = declare_from_defaults(self, defaults, names)
+        # The default joint list depends on joint_prefix, so it is declared after it.
+        values['controller_joints'] = self.declare_parameter(
+            'controller_joints', list(default_controller_joints(values['joint_prefix']))).value
+        return real_params_from_values(values, defaults)
+
+    def _init_action(self, group) -> None:
+        """control_msgs is imported only here: it is on the cell (apt), not on PyPI."""
+        try:
+            module = importlib.import_module('control_msgs.action')
+        except ImportError:
+            self._action_error = ('use_action:=true needs control_msgs (apt install '
+                                  'ros-jazzy-control-msgs), which is not importable here; '
+                                  'every push is refused (use_action:=false sends on '
+                                  f'{self.params.trajectory_topic})')
+            self.get_logger().error(self._action_error)
+            return
+        self._follow_type = module.FollowJointTrajectory
+        self._action_client = ActionClient(self, self._follow_type, self.params.action_name,
+                                           callback_group=group)
+
+    def _log_assumptions(self) -> None:
+        p = self.params
+        via = f'action {p.action_name}' if p.use_action else f'topic {p.trajectory_topic}'
+        self.get_logger().info(
+            f"driver_node up in real mode ({'dry_run: nothing is sent' if p.dry_run else 'LIVE'}"
+            f'): trajectories of {len(self.executor.joint_names)} joints '
+            f'{list(self.executor.joint_names)} on {via}; arrival on {p.joint_states_topic} '
+            f'(goal_tolerance {p.goal_tolerance} rad, path_tolerance {p.path_tolerance} rad, '
+            f'goal_time_slack {p.goal_time_slack} s, joint_state_timeout '
+            f'{p.joint_state_timeout} s). Assumes: ' + '; '.join(ASSUMPTIONS))
+
+    def apply_runtime_params(self, values: dict) -> None:
+        self.params = real_params_from_values(values, self.params)
+        self.executor.params = self.params
+
+    # ----------------------------------------------------------- callbacks
+    def _on_joint_states(self, msg: JointState) -> None:
+        self.states.update(msg.name, msg.position, time.monotonic())
+
+    def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
+        p = self.params
+        if self._action_error:
+            raise PushRefused(self._action_error)
+        prepared = self.executor.prepare(start, end, self.states, time.monotonic())
+        msg = conversions.trajectory_msg_from_controller(prepared.trajectory)
+        where = f'action {p.action_name}' if p.use_action else p.trajectory_topic
+        summary = f'{prepared.summary} on {where}'
+        if p.dry_run or not p.wait_for_execution:
+            # Nothing to follow in time: report the planned path at once.
+            for progress, tcp in self.executor.planned_feedback(prepared):
+                self.publish_feedback(goal_handle, progress, tcp)
+        if p.dry_run:
+            self.get_logger().info(f'dry_run: trajectory NOT sent ({summary})')
+            return True, f'dry_run: trajectory logged, nothing sent ({summary})'
+        if p.use_action and not self._action_client.server_is_ready():
+            raise PushRefused(f'no FollowJointTrajectory server at {p.action_name}')
+        run = _Run(goal_handle, prepared, self.executor.tracker(prepared, time.monotonic()),
+                   threading.Event())
+        if p.use_action:
+            self._send_goal(run, msg)
+        else:
+            self.traj_pub.publish(msg)
+        if not p.wait_for_execution:
+            return True, f'trajectory sent, arrival not checked ({summary})'
+        with self._run_lock:
+            self._run = run
+        # The monitor timer ends the run; the bound only matters if it stopped running.
+        if not run.done.wait(run.tracker.deadline - time.monotonic() + WATCHDOG_MARGIN):
+            self._finish(run, False, 'monitor did not finish in time')
+        with self._run_lock:
+            self._run = None
+        ok, message = run.outcome
+        return ok, (f'trajectory executed ({summary}): {message}' if ok
+                    else f'push failed ({summary}): {message}')
+
+    def _tick(self) -> None:
+        """Check the running push against /joint_states (monitor_rate)."""
+        with self._run_lock:
+            run = self._run
+        if run is None or run.done.is_set():
+            return
+        now = time.monotonic()
+        names = self.executor.joint_names
+        if run.goal_handle.is_cancel_requested:
+            self._finish(run, False, 'canceled')
+            return
+        if run.action_outcome is not None and not run.action_outcome[0]:
+            self._finish(run, False, run.action_outcome[1])
+            return
+        positions = self.states.positions(names)
+        status = run.tracker.step(now, positions, self.states.ages(names, now))
+        if status.state == FAULT:
+            self._finish(run, False, status.message)
+        elif status.state == ARRIVED:
+            if not self.params.use_action:
+                self._finish(run, True, status.message, hold=False)
+            elif run.action_outcome is not None:
+                self._finish(run, True, f'{status.message}; {run.action_outcome[1]}',
+                             hold=False)
+            elif now > run.tracker.deadline:
+                self._finish(run, False, 'arrived, but no follow_joint_trajectory result '
+                                         'by the deadline')
+        else:
+            run.ticks += 1
+            if run.ticks % FEEDBACK_EVERY == 0:
+                fb = self.executor.feedback(run.prepared, status.elapsed, positions)
+                if fb is not None:
+                    self.publish_feedback(run.goal_handle, *fb)
+
+    def _finish(self, run: _Run, ok: bool, message: str, hold: bool = True) -> None:
+        """End a run once; a failed or canceled one first commands a hold."""
+        with self._run_lock:
+            if run.outcome is not None:
+                return
+            run.outcome = (ok, message if ok or not hold else f'{message}; hold sent')
+        if hold:
+            self.traj_pub.publish(conversions.trajectory_msg_from_controller(
+                self.executor.hold(self.states)))
+            if run.action_handle is not None:
+                run.action_handle.cancel_goal_async()
+        run.done.set()
+
+    # --------------------------------------------------------------- action
+    def _send_goal(self, run: _Run, msg: JointTrajectory) -> None:
+        goal = self._follow_type.Goal()
+        goal.trajectory = msg
+        goal.goal_time_tolerance = conversions.duration_msg(self.params.goal_time_slack)
+        future = self._action_client.send_goal_async(goal)
+        future.add_done_callback(lambda f: self._on_goal_response(run, f))
+
+    def _on_goal_response(self, run: _Run, future) -> None:
+        handle = future.result()
+        if not handle.accepted:
+            run.action_outcome = outcome_from_action_result(False)
+            return
+        run.action_handle = handle
+        handle.get_result_async().add_done_callback(
+            lambda f: self._on_action_result(run, f))
+
+    @staticmethod
+    def _on_action_result(run: _Run, future) -> None:
+        answer = future.result()
+        run.action_outcome = outcome_from_action_result(
+            True, answer.status, answer.result.error_code, answer.result.error_string)
+
+    def destroy_node(self):
+        if hasattr(self, '_kin_client') and pybullet.isConnected(self._kin_client):
+            pybullet.disconnect(self._kin_client)
+        super().destroy_node()
+
+
+__all__ = ['RealDriverNode']

@@ -1,0 +1,104 @@
+"""The simulated cell behind driver_node ``mode:=sim`` (no rclpy).
+
+:class:`SimExecutor` owns a :class:`~yumi_driver_sim.sim_cell.SimCell` and does what
+the node's callbacks need, under one lock: load a heap by seed, render a frame (or
+give the last one again while the heap has not moved, so a client re-capturing a
+lost best-effort cloud gets the same numbers), execute a push, report the heap.
+"""
+
+from dataclasses import dataclass
+import threading
+from typing import Callable, Optional
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+from push_core.frames import matrix_from_pose, transform_points
+from yumi_driver_sim.sim_cell import PushResult, SimCell, SimConfig
+
+
+@dataclass(frozen=True)
+class SimFrame:
+    """One render and the ground truth of the same instant.
+
+    Attributes
+    ----------
+    points : (h, w, 3) float32
+        Sensor frame, metres, NaN for no return.
+    ids : (h, w) int
+        Object id per pixel (-1 none).
+    rgb : (h, w, 3) uint8
+    truth : list of GroundTruthObject
+    visible : dict
+        Object id -> (k, 3) float64 visible surface points, bin frame.
+    """
+
+    points: NDArray[np.float32]
+    ids: NDArray
+    rgb: NDArray[np.uint8]
+    truth: list
+    visible: dict
+
+
+class SimExecutor:
+    """Heap loading, rendering and pushing on one simulated cell (thread-safe)."""
+
+    def __init__(self, config: SimConfig):
+        self.cell = SimCell(config)
+        self.lock = threading.Lock()
+        self._last_frame: Optional[SimFrame] = None
+
+    @property
+    def has_heap(self) -> bool:
+        return self.cell.has_heap
+
+    @property
+    def camera(self):
+        return self.cell.config.camera
+
+    def load_heap(self, seed: int, n_objects: int) -> tuple[str, str]:
+        """Drop and settle heap ``seed``; returns (message, heap state JSON).
+
+        Raises
+        ------
+        ValueError
+            On a bad seed or object count.
+        """
+        with self.lock:
+            self._last_frame = None
+            state = self.cell.load_heap(seed, n_objects)
+        return f'heap seed {seed}: {len(state.objects)} objects settled', state.to_json()
+
+    def state_json(self) -> str:
+        with self.lock:
+            return self.cell.state().to_json()
+
+    def frame(self, reuse: bool = False) -> Optional[SimFrame]:
+        """A new render, or with ``reuse`` the last one since the heap last changed.
+
+        None when no heap is loaded.
+        """
+        with self.lock:
+            if not self.cell.has_heap:
+                return None
+            if reuse and self._last_frame is not None:
+                return self._last_frame
+            points, ids = self.cell.render()
+            truth = self.cell.ground_truth()
+            bin_T_sensor = matrix_from_pose(self.camera.sensor_to_bin)
+            visible = {o.id: transform_points(bin_T_sensor,
+                                              points[ids == o.id].astype(np.float64))
+                       for o in truth}
+            self._last_frame = SimFrame(points, ids, self.cell.last_rgb, truth, visible)
+            return self._last_frame
+
+    def execute_push(self, start: ArrayLike, end: ArrayLike,
+                     feedback: Optional[Callable] = None,
+                     should_cancel: Optional[Callable[[], bool]] = None) -> PushResult:
+        """Execute one push (bin frame); see :meth:`SimCell.execute_push`."""
+        with self.lock:
+            self._last_frame = None
+            return self.cell.execute_push(start, end, feedback=feedback,
+                                          should_cancel=should_cancel)
+
+    def close(self) -> None:
+        self.cell.close()

@@ -1,0 +1,114 @@
+"""driver_node ``mode:=sim``: a thin shell over :class:`.sim_executor.SimExecutor`.
+
+Serves ``/execute_push`` in pybullet, publishes the simulated ``/camera/points`` and the
+colour ``/camera/image`` of the same view (on ``/capture``, after every heap load and
+push, and at ``publish_rate`` if > 0), loads heaps on ``/load_heap`` (seed and size
+from ``heap_seed`` and ``n_objects``, which may change at run time), and publishes
+the ground truth on ``/sim/ground_truth`` and the heap JSON on ``/sim/heap_state``
+(both latched).
+"""
+
+from push_core.params import declare_from_defaults, replace_known
+from push_interfaces.msg import SegmentedScene
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
+from rclpy.qos import DurabilityPolicy, QoSProfile
+from sensor_msgs.msg import Image, PointCloud2
+from std_msgs.msg import String
+from std_srvs.srv import Trigger
+from yumi_driver_sim import conversions
+from yumi_driver_sim.camera import CameraParams
+from yumi_driver_sim.driver_params import (CAMERA_PARAM_NAMES, SIM_PARAM_NAMES,
+                                           sim_params_from_values, SimParams)
+from yumi_driver_sim.node_base import DriverNodeBase
+from yumi_driver_sim.sim_cell import SimConfig
+from yumi_driver_sim.sim_executor import SimExecutor
+
+LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+class SimDriverNode(DriverNodeBase):
+    """The simulated cell's driver (see the module docstring)."""
+
+    def __init__(self, **node_kwargs):
+        super().__init__(**node_kwargs)
+        camera = replace_known(CameraParams(), declare_from_defaults(
+            self, CameraParams(), CAMERA_PARAM_NAMES), CAMERA_PARAM_NAMES)
+        self.params = sim_params_from_values(
+            declare_from_defaults(self, SimParams(), SIM_PARAM_NAMES), SimParams())
+        p = self.params
+        self.sim = SimExecutor(SimConfig(camera=camera, layout=self.layout, noise=p.noise,
+                                         cache_dir=self.common.cache_dir))
+        self.cloud_pub = self.create_publisher(PointCloud2, p.cloud_topic, 2)
+        self.image_pub = self.create_publisher(Image, p.image_topic, 2) \
+            if p.publish_image else None
+        self.truth_pub = self.create_publisher(SegmentedScene, '/sim/ground_truth', LATCHED)
+        self.state_pub = self.create_publisher(String, '/sim/heap_state', LATCHED)
+        services = MutuallyExclusiveCallbackGroup()
+        self.create_service(Trigger, '/capture', self._on_capture, callback_group=services)
+        self.create_service(Trigger, '/load_heap', self._on_load_heap, callback_group=services)
+        if p.publish_rate > 0:
+            self.create_timer(1.0 / p.publish_rate, self._publish_frame,
+                              callback_group=services)
+        if p.load_heap_on_start:
+            self._load_heap()
+        self.get_logger().info(
+            f'driver_node up in sim mode: jaws modelled closed for every push, pushes in '
+            f"frame '{self.bin_frame}', clouds on {p.cloud_topic} in "
+            f"'{camera.frame_id}'")
+
+    def apply_runtime_params(self, values: dict) -> None:
+        self.params = sim_params_from_values(values, self.params)
+
+    def _load_heap(self) -> str:
+        message, state = self.sim.load_heap(self.params.heap_seed, self.params.n_objects)
+        self.state_pub.publish(String(data=state))
+        self._publish_frame()
+        return message
+
+    def _on_load_heap(self, _request, response):
+        try:
+            response.message = self._load_heap()
+            response.success = True
+        except ValueError as exc:
+            response.success, response.message = False, f'load_heap failed: {exc}'
+        return response
+
+    def _on_capture(self, _request, response):
+        response.success = self.sim.has_heap
+        if response.success:
+            # The heap has not moved since the last render: publish that frame again, so
+            # a client that lost a best-effort cloud gets the same one (same numbers).
+            response.message = self._publish_frame(reuse=True)
+        else:
+            response.message = 'no heap loaded; call /load_heap first'
+        return response
+
+    def _publish_frame(self, reuse: bool = False) -> str:
+        """Publish the cloud, the image and the ground truth of one frame, one stamp."""
+        frame = self.sim.frame(reuse=reuse)
+        if frame is None:
+            return 'no heap'
+        stamp = self.get_clock().now().to_msg()
+        frame_id = self.sim.camera.frame_id
+        self.cloud_pub.publish(conversions.cloud_msg_from_organised(frame.points, frame_id,
+                                                                    stamp))
+        if self.image_pub is not None:
+            self.image_pub.publish(conversions.image_msg_from_rgb(frame.rgb, frame_id, stamp))
+        self.truth_pub.publish(conversions.scene_msg_from_ground_truth(
+            frame.truth, frame.visible, self.bin_frame, stamp))
+        return f'published a {frame.points.shape[1]}x{frame.points.shape[0]} cloud'
+
+    def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
+        outcome = self.sim.execute_push(
+            start, end,
+            feedback=lambda progress, tcp: self.publish_feedback(goal_handle, progress, tcp),
+            should_cancel=lambda: goal_handle.is_cancel_requested)
+        if outcome.arm:
+            self.state_pub.publish(String(data=self.sim.state_json()))
+            self._publish_frame()
+        return outcome.success, outcome.message
+
+    def destroy_node(self):
+        if hasattr(self, 'sim'):
+            self.sim.close()
+        super().destroy_node()
