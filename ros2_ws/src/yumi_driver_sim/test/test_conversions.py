@@ -6,8 +6,10 @@ import pytest
 
 from yumi_driver_sim import conversions
 from yumi_driver_sim.cell_layout import CellLayout
+from yumi_driver_sim.driver_params import default_controller_joints
 from yumi_driver_sim.push_motion import plan_push
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
+from yumi_driver_sim.trajectory import trajectory_from_plan
 from yumi_driver_sim.yumi import YumiKinematics
 
 
@@ -32,7 +34,7 @@ def test_cloud_is_read_by_perception_as_organised():
     np.testing.assert_array_equal(cloud.xyz_from_cloud(msg, organised=True), pts)
 
 
-def test_trajectory_message_names_order_and_times(tmp_path):
+def test_trajectory_message_names_every_controller_joint(tmp_path):
     layout = CellLayout()
     client = pybullet.connect(pybullet.DIRECT)
     try:
@@ -41,15 +43,21 @@ def test_trajectory_message_names_order_and_times(tmp_path):
         plan = plan_push(kin, layout, [0.05, -0.05, 0.015], [0.12, -0.05, 0.015])
     finally:
         pybullet.disconnect(client)
-    msg = conversions.trajectory_msg_from_plan(plan, prefix='cell_', start_delay=0.5)
-    pre = 'cell_robl_' if plan.arm == 'left' else 'cell_robr_'
-    assert msg.joint_names == [f'{pre}joint_{n}' for n in range(1, 8)]
-    assert len(msg.points) == len(plan.q) - 1
-    q, t = conversions.q_from_trajectory_msg(msg)
-    np.testing.assert_allclose(q, plan.q[1:])
+    names = default_controller_joints('cell_')
+    start = np.linspace(-0.5, 0.5, 14)
+    traj = trajectory_from_plan(plan, names, start, prefix='cell_', start_delay=0.5)
+    msg = conversions.trajectory_msg_from_controller(traj)
+    assert msg.joint_names == list(names) and len(msg.points) == len(plan.q) - 1
+    assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (0, 0)
+    got_names, q, t = conversions.positions_from_trajectory_msg(msg)
+    assert got_names == list(names)
+    np.testing.assert_allclose(q, traj.positions)
     np.testing.assert_allclose(t, plan.t[1:] + 0.5, atol=1e-9)
-    # Joint 7 (the elbow) is third along the chain but last in the message.
-    assert msg.points[0].positions[6] == pytest.approx(plan.q[1][2])
+    # Joint 7 (the elbow) is third along the chain but seventh of its arm in the message.
+    offset = 0 if plan.arm == 'left' else 7
+    assert msg.points[0].positions[offset + 6] == pytest.approx(plan.q[1][2])
+    other = slice(7, 14) if plan.arm == 'left' else slice(0, 7)
+    np.testing.assert_array_equal(q[:, other], np.repeat(start[None, other], len(q), 0))
 
 
 def test_ground_truth_scene_message():

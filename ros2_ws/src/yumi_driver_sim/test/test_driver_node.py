@@ -1,19 +1,57 @@
-"""driver_node logic without a graph: runtime parameter policy."""
+"""driver_node's parameters without a graph: defaults, validation, the runtime policy."""
 
 import pytest
 
-rclpy = pytest.importorskip('rclpy')
+from yumi_driver_sim.driver_params import (check_driver_params, default_controller_joints,
+                                           DriverParams, real_params_from_values,
+                                           RealParams, runtime_change_error,
+                                           sim_params_from_values, SimParams)
 
 
-def test_only_heap_parameters_change_at_run_time():
-    from rclpy.parameter import Parameter
-    from yumi_driver_sim.driver_node import DriverNode
-    check = DriverNode._check_params
-    assert check([Parameter('heap_seed', value=3), Parameter('n_objects', value=0)]).successful
-    bad = check([Parameter('n_objects', value=-1)])
-    assert not bad.successful and 'non-negative integer' in bad.reason
-    assert not check([Parameter('heap_seed', value=1.5)]).successful
-    for name, value in (('max_push_speed', 1.0), ('mode', 'real'), ('dry_run', False),
-                        ('workspace_min', [-1.0, -1.0, -1.0])):
-        result = check([Parameter(name, value=value)])
-        assert not result.successful and 'restart the node' in result.reason
+def test_only_the_modes_runtime_parameters_change():
+    assert runtime_change_error(['heap_seed', 'n_objects', 'use_sim_time'], 'sim') == ''
+    assert runtime_change_error(['path_tolerance', 'goal_tolerance', 'goal_time_slack',
+                                 'joint_state_timeout'], 'real') == ''
+    for name, mode in (('max_push_speed', 'sim'), ('mode', 'real'), ('dry_run', 'real'),
+                       ('workspace_min', 'sim'), ('heap_seed', 'real'),
+                       ('controller_joints', 'real'), ('path_tolerance', 'sim')):
+        reason = runtime_change_error([name], mode)
+        assert reason.startswith(f'{name} is read at start-up; restart the node')
+
+
+def test_sim_params_validation():
+    params = sim_params_from_values({'heap_seed': 3, 'n_objects': 0}, SimParams())
+    assert (params.heap_seed, params.n_objects) == (3, 0)
+    with pytest.raises(ValueError, match='expected n_objects a non-negative integer'):
+        sim_params_from_values({'n_objects': -1}, SimParams())
+    with pytest.raises(ValueError, match='heap_seed'):
+        sim_params_from_values({'heap_seed': 1.5}, SimParams())
+
+
+def test_real_params_defaults_and_validation():
+    params = RealParams()
+    assert params.dry_run is True and params.joint_state_timeout <= 0.2
+    assert params.goal_tolerance == 0.01
+    assert params.trajectory_topic == '/joint_trajectory_controller/joint_trajectory'
+    assert params.joints() == tuple([f'robl_joint_{n}' for n in range(1, 8)]
+                                    + [f'robr_joint_{n}' for n in range(1, 8)])
+    assert RealParams(joint_prefix='yumi_').joints()[0] == 'yumi_robl_joint_1'
+    assert default_controller_joints('p_')[-1] == 'p_robr_joint_7'
+    tight = real_params_from_values({'path_tolerance': 0.05}, params)
+    assert tight.path_tolerance == 0.05 and params.path_tolerance == 0.2
+    for values, words in (({'goal_tolerance': 0.0}, 'goal_tolerance > 0'),
+                          ({'path_tolerance': 0.005}, 'goal_tolerance < path_tolerance'),
+                          ({'joint_state_timeout': float('nan')}, 'joint_state_timeout'),
+                          ({'goal_time_slack': -1.0}, 'goal_time_slack >= 0'),
+                          ({'controller_joints': ['a', 'a']}, 'distinct'),
+                          ({'trajectory_topic': ''}, 'non-empty trajectory_topic')):
+        with pytest.raises(ValueError, match=words):
+            real_params_from_values(values, params)
+
+
+def test_driver_params_validation():
+    assert check_driver_params(DriverParams(mode='real')).mode == 'real'
+    with pytest.raises(ValueError, match="expected mode 'sim' or 'real', got 'robot'"):
+        check_driver_params(DriverParams(mode='robot'))
+    with pytest.raises(ValueError, match='non-empty bin_frame'):
+        check_driver_params(DriverParams(bin_frame=''))

@@ -1,0 +1,158 @@
+"""The real YuMi's push without a graph: trajectory of 14 joints, refusals, following."""
+
+from dataclasses import replace
+
+import numpy as np
+from push_core.frames import invert_transform, transform_points
+import pybullet
+import pytest
+
+from yumi_driver_sim.cell_layout import CellLayout
+from yumi_driver_sim.driver_params import default_controller_joints, RealParams
+from yumi_driver_sim.push_motion import PushRefused
+from yumi_driver_sim.real_executor import RealExecutor
+from yumi_driver_sim.tracking import ARRIVED, FAULT, JointStateBuffer, RUNNING
+from yumi_driver_sim.trajectory import check_trajectory_limits, trajectory_from_plan
+from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
+
+START, END = np.array([-0.06, 0.02, 0.015]), np.array([0.06, 0.02, 0.015])
+
+
+@pytest.fixture(scope='module')
+def kin(tmp_path_factory):
+    client = pybullet.connect(pybullet.DIRECT)
+    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')),
+                         world_T_bin=CellLayout().base_T_bin())
+    pybullet.disconnect(client)
+
+
+def states_near_home(offset_deg=5.0, prefix='', now=0.0):
+    states = JointStateBuffer()
+    for arm in ('left', 'right'):
+        q = YumiKinematics.home(arm) + np.radians(offset_deg)
+        states.update([joint_name(arm, n, prefix) for n in CHAIN_ORDER], q, now)
+    return states
+
+
+def test_trajectory_names_all_14_joints_and_holds_the_other_arm(kin):
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    states = states_near_home()
+    prepared = executor.prepare(START, END, states, now=0.1)
+    traj = prepared.trajectory
+    assert traj.joint_names == default_controller_joints()
+    assert traj.joint_names[:2] == ('robl_joint_1', 'robl_joint_2')
+    assert traj.joint_names[7:9] == ('robr_joint_1', 'robr_joint_2')
+    plan = prepared.plan
+    moving = [joint_name(plan.arm, n) for n in range(1, 8)]
+    assert [traj.joint_names[i] for i in np.flatnonzero(traj.moving)] == moving
+    still = ~traj.moving
+    np.testing.assert_array_equal(traj.positions[:, still],
+                                  np.repeat(traj.start[None, still], len(traj.times), 0))
+    np.testing.assert_allclose(traj.start, states.positions(traj.joint_names))
+    # Chain order in the plan, numeric order in the controller: joint 7 of the arm.
+    j7 = traj.joint_names.index(joint_name(plan.arm, 7))
+    np.testing.assert_allclose(traj.positions[:, j7], plan.q[1:, 2])
+    np.testing.assert_allclose(traj.times, plan.t[1:] + 0.5)
+    assert 'from joint states' in prepared.summary and '14 joints' in prepared.summary
+    # The FK of what is sent follows the push line within 2 mm at push height.
+    bin_T_world = invert_transform(kin.world_T_bin)
+    cols = [traj.joint_names.index(joint_name(plan.arm, n)) for n in CHAIN_ORDER]
+    tcp = transform_points(bin_T_world, np.array([kin.fk(plan.arm, q[cols])[0]
+                                                  for q in traj.positions]))
+    on = np.abs(tcp[:, 2] - 0.015) < 0.003
+    d = END - START
+    s = np.clip((tcp[on] - START) @ d / (d @ d), 0, 1)
+    assert on.sum() >= 20 and np.linalg.norm(tcp[on] - (START + s[:, None] * d),
+                                             axis=1).max() < 0.002
+    assert s.min() < 0.02 and s.max() > 0.98
+
+
+def test_prefix_and_custom_joint_order(kin):
+    names = tuple(reversed(default_controller_joints('yumi_')))
+    params = RealParams(dry_run=False, joint_prefix='yumi_', controller_joints=names)
+    prepared = RealExecutor(kin, CellLayout(), params).prepare(
+        START, END, states_near_home(prefix='yumi_'), now=0.0)
+    assert prepared.trajectory.joint_names == names
+
+
+def test_missing_stale_or_out_of_limit_joint_states_are_refused(kin):
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    with pytest.raises(PushRefused, match='robl_joint_1 on /joint_states never received'):
+        executor.prepare(START, END, JointStateBuffer(), now=0.0)
+    with pytest.raises(PushRefused, match='last received 0.50 s ago'):
+        executor.prepare(START, END, states_near_home(now=0.0), now=0.5)
+    bad = states_near_home()
+    bad.update(['robr_joint_2'], [np.radians(60.0)], 0.0)
+    with pytest.raises(PushRefused, match='right arm reports joint positions outside'):
+        executor.prepare(START, END, bad, now=0.0)
+    # dry_run plans from home without joint states (nothing is sent).
+    dry = RealExecutor(kin, CellLayout(), RealParams(dry_run=True))
+    assert 'from home' in dry.prepare(START, END, JointStateBuffer(), now=0.0).summary
+
+
+@pytest.mark.parametrize('start, end, words', [
+    ((-0.3, 0.0, 0.015), (-0.25, 0.0, 0.015), 'outside the workspace'),
+    ((0.0, 0.0, -0.02), (0.05, 0.0, -0.02), 'below the bin floor'),
+    ((np.nan, 0.0, 0.015), (0.05, 0.0, 0.015), 'finite'),
+    ((0.0, 0.0, 0.015), (0.05, 0.0, 0.03), 'same height'),
+])
+def test_pushes_outside_the_limits_are_refused(kin, start, end, words):
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    with pytest.raises(PushRefused, match=words):
+        executor.prepare(start, end, states_near_home(), now=0.0)
+
+
+def test_speed_and_position_limits_of_what_is_sent(kin):
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    prepared = executor.prepare(START, END, states_near_home(), now=0.0)
+    check_trajectory_limits(prepared.trajectory, kin)
+    # The same path in a tenth of the time exceeds a joint speed limit.
+    fast = replace(prepared.trajectory, times=prepared.trajectory.times / 10)
+    with pytest.raises(PushRefused, match=r'would move at .* above its limit'):
+        check_trajectory_limits(fast, kin)
+    far = replace(prepared.trajectory, positions=prepared.trajectory.positions + 4.0)
+    with pytest.raises(PushRefused, match='leaves its position limits'):
+        check_trajectory_limits(far, kin)
+    # A plan for joints the controller does not have cannot be sent.
+    names = [n for n in default_controller_joints() if n != joint_name(prepared.plan.arm, 7)]
+    with pytest.raises(PushRefused, match=f'cannot move the {prepared.plan.arm} arm'):
+        trajectory_from_plan(prepared.plan, names, np.zeros(13))
+
+
+def test_following_the_trajectory_arrives_and_a_stall_holds(kin):
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    states = states_near_home()
+    prepared = executor.prepare(START, END, states, now=0.0)
+    traj = prepared.trajectory
+    tracker = executor.tracker(prepared, t_sent=100.0)
+    names = traj.joint_names
+    progress = []
+    for t in np.arange(0.0, traj.duration + 0.5, 0.02):
+        states.update(names, traj.desired(t), 100.0 + t)
+        status = tracker.step(100.0 + t, states.positions(names), states.ages(names, 100 + t))
+        fb = executor.feedback(prepared, t, states.positions(names))
+        if fb is not None:
+            progress.append(fb)
+        if status.state != RUNNING:
+            break
+    assert status.state == ARRIVED and t >= traj.duration
+    assert progress[0][0] < 0.2 and progress[-1][0] == 1.0
+    assert all(b[0] >= a[0] for a, b in zip(progress, progress[1:]))
+    # The fingertip of the actual joints is on the push line while pushing.
+    tcp = np.array([p[1] for p in progress if p[0] < 1.0])
+    assert np.all(np.abs(tcp[:, 2] - 0.015) < 0.003)
+    # Joint states stop half way: a fault, then a hold at the last positions.
+    tracker = executor.tracker(prepared, t_sent=200.0)
+    for t in np.arange(0.0, traj.duration, 0.02):
+        if t < traj.duration / 2:
+            states.update(names, traj.desired(t), 200.0 + t)
+            last = t
+        status = tracker.step(200.0 + t, states.positions(names),
+                              states.ages(names, 200.0 + t))
+        if status.state != RUNNING:
+            break
+    assert status.state == FAULT and 'stale' in status.message
+    assert last + 0.2 - 1e-9 < t <= last + 0.22 + 1e-9
+    hold = executor.hold(states)
+    assert hold.joint_names == names
+    np.testing.assert_array_equal(hold.positions[0], traj.desired(last))
