@@ -103,19 +103,30 @@ def scene_msg_from_ground_truth(objects, visible: dict, frame_id: str,
     return msg
 
 
+def time_msg(seconds: float) -> Time:
+    """builtin_interfaces/Time of seconds since the epoch (ROS time)."""
+    ns = int(round(seconds * 1e9))
+    return Time(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
+
+
+def seconds_from_stamp(stamp: Time) -> float:
+    return stamp.sec + 1e-9 * stamp.nanosec
+
+
 def duration_msg(seconds: float) -> Duration:
     """builtin_interfaces/Duration of a non-negative time."""
     ns = int(round(seconds * 1e9))
     return Duration(sec=ns // 1_000_000_000, nanosec=ns % 1_000_000_000)
 
 
-def trajectory_msg_from_controller(traj: ControllerTrajectory,
+def trajectory_msg_from_controller(traj: ControllerTrajectory, stamp: Time | None = None,
                                    frame_id: str = '') -> JointTrajectory:
     """JointTrajectory naming every controller joint, in the controller's order.
 
-    The header stamp stays zero: the controller starts it on receipt.
+    ``stamp`` is when the trajectory starts (JTC starts a zero stamp on receipt).
     """
-    msg = JointTrajectory(header=Header(frame_id=frame_id), joint_names=list(traj.joint_names))
+    msg = JointTrajectory(header=Header(frame_id=frame_id, stamp=stamp or Time()),
+                          joint_names=list(traj.joint_names))
     for q, t in zip(traj.positions, traj.times):
         msg.points.append(JointTrajectoryPoint(positions=[float(v) for v in q],
                                                time_from_start=duration_msg(t)))

@@ -44,6 +44,9 @@ class DriverNodeBase(Node):
             self, ExecutePush, '/execute_push', self._execute,
             callback_group=ReentrantCallbackGroup(), goal_callback=self._on_goal,
             cancel_callback=lambda _: CancelResponse.ACCEPT)
+
+    def watch_parameters(self) -> None:
+        """Validate runtime changes from now on (after the subclass declared its own)."""
         self.add_on_set_parameters_callback(self._on_set_parameters)
 
     # ------------------------------------------------------------ parameters

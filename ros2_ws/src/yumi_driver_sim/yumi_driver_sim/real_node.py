@@ -14,7 +14,6 @@ reason. With ``dry_run`` (the default) the trajectory is only logged.
 from dataclasses import dataclass
 import importlib
 import threading
-import time
 from typing import Optional
 
 from push_core.params import declare_from_defaults
@@ -66,7 +65,7 @@ class RealDriverNode(DriverNodeBase):
         kin = YumiKinematics(self._kin_client, (0, 0, 0, 0, 0, 0, 1),
                              self.common.cache_dir or default_cache_dir(),
                              world_T_bin=self.layout.base_T_bin())
-        self.executor = RealExecutor(kin, self.layout, p)
+        self.real = RealExecutor(kin, self.layout, p)
         self.states = JointStateBuffer()
         self._run: Optional[_Run] = None
         self._run_lock = threading.Lock()
@@ -78,6 +77,7 @@ class RealDriverNode(DriverNodeBase):
         self._follow_type, self._action_error, self._action_client = None, '', None
         if p.use_action:
             self._init_action(MutuallyExclusiveCallbackGroup())
+        self.watch_parameters()
         self._log_assumptions()
 
     def _declare_real_params(self) -> RealParams:
@@ -109,38 +109,47 @@ class RealDriverNode(DriverNodeBase):
         via = f'action {p.action_name}' if p.use_action else f'topic {p.trajectory_topic}'
         self.get_logger().info(
             f"driver_node up in real mode ({'dry_run: nothing is sent' if p.dry_run else 'LIVE'}"
-            f'): trajectories of {len(self.executor.joint_names)} joints '
-            f'{list(self.executor.joint_names)} on {via}; arrival on {p.joint_states_topic} '
+            f'): trajectories of {len(self.real.joint_names)} joints '
+            f'{list(self.real.joint_names)} on {via}; arrival on {p.joint_states_topic} '
             f'(goal_tolerance {p.goal_tolerance} rad, path_tolerance {p.path_tolerance} rad, '
             f'goal_time_slack {p.goal_time_slack} s, joint_state_timeout '
             f'{p.joint_state_timeout} s). Assumes: ' + '; '.join(ASSUMPTIONS))
 
     def apply_runtime_params(self, values: dict) -> None:
         self.params = real_params_from_values(values, self.params)
-        self.executor.params = self.params
+        self.real.params = self.params
 
     # ----------------------------------------------------------- callbacks
+    def _now(self) -> float:
+        """ROS time in seconds: the clock of joint state stamps and trajectory starts."""
+        return self.get_clock().now().nanoseconds * 1e-9
+
     def _on_joint_states(self, msg: JointState) -> None:
-        self.states.update(msg.name, msg.position, time.monotonic())
+        self.states.update(msg.name, msg.position, self._now(),
+                           conversions.seconds_from_stamp(msg.header.stamp))
 
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
         p = self.params
         if self._action_error:
             raise PushRefused(self._action_error)
-        prepared = self.executor.prepare(start, end, self.states, time.monotonic())
-        msg = conversions.trajectory_msg_from_controller(prepared.trajectory)
+        prepared = self.real.prepare(start, end, self.states, self._now())
+        # Stamped with the send time: the controller starts it then, whatever the
+        # transport delay, and the tracker compares against the same start.
+        t_sent = self._now()
+        msg = conversions.trajectory_msg_from_controller(prepared.trajectory,
+                                                         conversions.time_msg(t_sent))
         where = f'action {p.action_name}' if p.use_action else p.trajectory_topic
         summary = f'{prepared.summary} on {where}'
         if p.dry_run or not p.wait_for_execution:
             # Nothing to follow in time: report the planned path at once.
-            for progress, tcp in self.executor.planned_feedback(prepared):
+            for progress, tcp in self.real.planned_feedback(prepared):
                 self.publish_feedback(goal_handle, progress, tcp)
         if p.dry_run:
             self.get_logger().info(f'dry_run: trajectory NOT sent ({summary})')
             return True, f'dry_run: trajectory logged, nothing sent ({summary})'
         if p.use_action and not self._action_client.server_is_ready():
             raise PushRefused(f'no FollowJointTrajectory server at {p.action_name}')
-        run = _Run(goal_handle, prepared, self.executor.tracker(prepared, time.monotonic()),
+        run = _Run(goal_handle, prepared, self.real.tracker(prepared, t_sent),
                    threading.Event())
         if p.use_action:
             self._send_goal(run, msg)
@@ -151,7 +160,7 @@ class RealDriverNode(DriverNodeBase):
         with self._run_lock:
             self._run = run
         # The monitor timer ends the run; the bound only matters if it stopped running.
-        if not run.done.wait(run.tracker.deadline - time.monotonic() + WATCHDOG_MARGIN):
+        if not run.done.wait(run.tracker.deadline - self._now() + WATCHDOG_MARGIN):
             self._finish(run, False, 'monitor did not finish in time')
         with self._run_lock:
             self._run = None
@@ -165,8 +174,8 @@ class RealDriverNode(DriverNodeBase):
             run = self._run
         if run is None or run.done.is_set():
             return
-        now = time.monotonic()
-        names = self.executor.joint_names
+        now = self._now()
+        names = self.real.joint_names
         if run.goal_handle.is_cancel_requested:
             self._finish(run, False, 'canceled')
             return
@@ -174,7 +183,8 @@ class RealDriverNode(DriverNodeBase):
             self._finish(run, False, run.action_outcome[1])
             return
         positions = self.states.positions(names)
-        status = run.tracker.step(now, positions, self.states.ages(names, now))
+        status = run.tracker.step(now, positions, self.states.ages(names, now),
+                                  self.states.sample_times(names))
         if status.state == FAULT:
             self._finish(run, False, status.message)
         elif status.state == ARRIVED:
@@ -189,7 +199,7 @@ class RealDriverNode(DriverNodeBase):
         else:
             run.ticks += 1
             if run.ticks % FEEDBACK_EVERY == 0:
-                fb = self.executor.feedback(run.prepared, status.elapsed, positions)
+                fb = self.real.feedback(run.prepared, status.elapsed, positions)
                 if fb is not None:
                     self.publish_feedback(run.goal_handle, *fb)
 
@@ -201,7 +211,7 @@ class RealDriverNode(DriverNodeBase):
             run.outcome = (ok, message if ok or not hold else f'{message}; hold sent')
         if hold:
             self.traj_pub.publish(conversions.trajectory_msg_from_controller(
-                self.executor.hold(self.states)))
+                self.real.hold(self.states)))
             if run.action_handle is not None:
                 run.action_handle.cancel_goal_async()
         run.done.set()

@@ -51,6 +51,7 @@ class SimDriverNode(DriverNodeBase):
                               callback_group=services)
         if p.load_heap_on_start:
             self._load_heap()
+        self.watch_parameters()
         self.get_logger().info(
             f'driver_node up in sim mode: jaws modelled closed for every push, pushes in '
             f"frame '{self.bin_frame}', clouds on {p.cloud_topic} in "

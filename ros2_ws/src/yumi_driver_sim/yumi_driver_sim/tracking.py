@@ -7,7 +7,8 @@ check and says ``running``, ``arrived`` or ``fault`` (with the joint and the rea
 - arrived: every joint of the moving arm within ``goal`` of the final point, at or
   after the trajectory's duration and at most ``goal_time_slack`` later;
 - fault: a joint state older than ``state_timeout``; during the motion a joint more
-  than ``path`` from where the trajectory says it should be; or no arrival in time.
+  than ``path`` from where the trajectory says it should have been when that state
+  was received; or no arrival in time.
 
 :func:`outcome_from_action_result` reads a control_msgs FollowJointTrajectory result.
 """
@@ -23,17 +24,28 @@ RUNNING, ARRIVED, FAULT = 'running', 'arrived', 'fault'
 
 
 class JointStateBuffer:
-    """Latest position and receipt time (seconds, any monotonic clock) per joint name."""
+    """Latest position, receipt time and sample time (seconds) per joint name.
+
+    The sample time is the message's header stamp (the broadcaster's clock, the same
+    ROS time as the driver's on one cell PC) or, when the stamp is zero, the receipt.
+    """
 
     def __init__(self):
         self._position = {}
         self._time = {}
+        self._sampled = {}
 
-    def update(self, names, positions, now: float) -> None:
+    def update(self, names, positions, now: float, stamp: Optional[float] = None) -> None:
         """Record one JointState message (names and positions of equal length)."""
+        sampled = float(stamp) if stamp else float(now)
         for name, position in zip(names, positions):
             self._position[name] = float(position)
             self._time[name] = float(now)
+            self._sampled[name] = sampled
+
+    def sample_times(self, names) -> NDArray[np.float64]:
+        """(m,) when each joint's latest position was sampled, NaN if never received."""
+        return np.array([self._sampled.get(n, np.nan) for n in names], dtype=np.float64)
 
     def positions(self, names) -> NDArray[np.float64]:
         """(m,) latest positions, NaN for a joint never received."""
@@ -106,8 +118,14 @@ class TrajectoryTracker:
         """Latest time (same clock as ``t_sent``) the arm may arrive."""
         return self.t_sent + self.trajectory.duration + self.tolerances.goal_time_slack
 
-    def step(self, now: float, positions: NDArray, ages: NDArray) -> TrackStatus:
-        """Check the latest joint states (positions and ages of every controller joint)."""
+    def step(self, now: float, positions: NDArray, ages: NDArray,
+             sample_times: Optional[NDArray] = None) -> TrackStatus:
+        """Check the latest joint states of every controller joint.
+
+        ``ages`` (seconds since received) decide staleness; ``sample_times`` (when the
+        positions were measured, default ``now - ages``) where on the trajectory each
+        joint should have been.
+        """
         traj, tol = self.trajectory, self.tolerances
         names = traj.joint_names
         elapsed = float(now - self.t_sent)
@@ -121,7 +139,10 @@ class TrajectoryTracker:
                                names[j], elapsed)
         positions = np.asarray(positions, dtype=np.float64)
         if elapsed <= traj.duration:
-            error = np.abs(positions - traj.desired(elapsed))
+            # Each joint against where it should have been when it was measured, so
+            # transport and the delay of this check do not count as tracking error.
+            sampled = now - ages if sample_times is None else np.asarray(sample_times)
+            error = np.abs(positions - traj.desired_per_joint(sampled - self.t_sent))
             self.max_error = max(self.max_error, float(np.max(error)))
             j = int(np.argmax(error))
             if error[j] > tol.path:

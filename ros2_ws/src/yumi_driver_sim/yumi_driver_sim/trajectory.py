@@ -70,6 +70,13 @@ class ControllerTrajectory:
         s = 0.0 if span <= 0 else (t - times[k]) / span
         return path[k] + min(max(s, 0.0), 1.0) * (path[k + 1] - path[k])
 
+    def desired_per_joint(self, t: ArrayLike) -> NDArray[np.float64]:
+        """(m,) joint j's desired position at ``t[j]`` seconds after sending."""
+        t = np.asarray(t, dtype=np.float64).reshape(len(self.joint_names))
+        times = np.concatenate([[0.0], self.times])
+        path = np.vstack([self.start[None], self.positions])
+        return np.array([np.interp(t[j], times, path[:, j]) for j in range(len(t))])
+
 
 def controller_columns(joint_names, arm: str, prefix: str = '') -> list:
     """Columns of ``joint_names`` holding ``arm``'s joints in chain order.

@@ -1,0 +1,256 @@
+"""driver_node mode real against the 14-joint controller STAND-IN, whole graph.
+
+A real driver_node process (``dry_run:=false``) sends its trajectories to
+``tests/standins/yumi_controller_standin.py``, a separate process behaving as abb_ros2's
+joint_trajectory_controller and joint_state_broadcaster (partial trajectories
+rejected, full ones interpolated, /joint_states at 125 Hz), which is told to stall,
+stick or lag. A push succeeds only when /joint_states arrived; each fault ends it with
+``success=false`` within 1 s of the fault, measured here: from the stamps the driver
+and the stand-in put on their messages (ROS time, this machine's clock) to the moment
+the result reached the test (which only adds the test's own delay).
+"""
+
+import pathlib
+import subprocess
+import sys
+import time
+
+from graph_utils import call_service, spin_until
+import numpy as np
+
+STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'yumi_controller_standin.py'
+TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
+START, END = (-0.06, 0.02, 0.015), (0.06, 0.02, 0.015)
+#: Fast motions keep the tests short: the whole push lasts about 3 s.
+DRIVER = {'mode': 'real', 'dry_run': False, 'joint_speed_scale': 1.0, 'push_speed': 0.15,
+          'approach_speed': 0.25, 'start_delay': 0.2, 'goal_time_slack': 0.5}
+#: The bound on "within 1 s of the fault", test side (includes two DDS hops).
+FAULT_BOUND = 1.0
+
+
+def yumi_home():
+    """The 14 controller joints (robl 1..7, robr 1..7) at the driver's home pose."""
+    from yumi_driver_sim.yumi import CHAIN_ORDER, YumiKinematics
+    return [float(YumiKinematics.home(arm)[CHAIN_ORDER.index(n)])
+            for arm in ('left', 'right') for n in range(1, 8)]
+
+
+def start_standin(ros_env, **params):
+    """Start the controller stand-in process (stopped with the graph at teardown)."""
+    from graph_launch import param_text
+    args = [sys.executable, str(STANDIN), '--ros-args',
+            '-p', f'initial_positions:={param_text(yumi_home())}']
+    for name, value in params.items():
+        args += ['-p', f'{name}:={param_text(value)}']
+    log = open(ros_env.log_dir / f'standin-{len(ros_env.processes)}.log', 'w')
+    proc = subprocess.Popen(args, env=ros_env.env, stdout=log, stderr=subprocess.STDOUT,
+                            start_new_session=True)
+    proc.log_file, proc.log_path = log, log.name
+    ros_env.processes.append(proc)
+    return proc
+
+
+def push_goal(start=START, end=END):
+    from geometry_msgs.msg import Point
+    from push_interfaces.action import ExecutePush
+    goal = ExecutePush.Goal()
+    goal.push.header.frame_id = 'bin'
+    goal.push.start = Point(x=start[0], y=start[1], z=start[2])
+    goal.push.end = Point(x=end[0], y=end[1], z=end[2])
+    return goal
+
+
+class Cell:
+    """The test's view of the graph: joint states and trajectories with arrival times."""
+
+    def __init__(self, node, ros_env):
+        from push_interfaces.action import ExecutePush
+        from rclpy.action import ActionClient
+        from sensor_msgs.msg import JointState
+        from trajectory_msgs.msg import JointTrajectory
+        self.node = node
+        self.states, self.trajectories = [], []
+        node.create_subscription(JointState, '/joint_states',
+                                 lambda m: self.states.append((stamp(m), m)), 10)
+        node.create_subscription(JointTrajectory, TRAJECTORY_TOPIC,
+                                 lambda m: self.trajectories.append((stamp(m), m)), 10)
+        self.client = ActionClient(node, ExecutePush, '/execute_push')
+        # check_alive raises at once if a node process died.
+        assert spin_until(node, lambda: ros_env.check_alive() or (
+            self.states and self.client.server_is_ready()), 60.0)
+        self.wait_until_driver_has_joint_states()
+
+    def send(self, start=START, end=END):
+        sent = self.client.send_goal_async(push_goal(start, end))
+        assert spin_until(self.node, sent.done, 30.0) and sent.result().accepted
+        return sent.result()
+
+    def result(self, handle, timeout=30.0):
+        """(status, result, ROS time in seconds when the result arrived here)."""
+        done = handle.get_result_async()
+        assert spin_until(self.node, done.done, timeout)
+        return done.result().status, done.result().result, time.time()
+
+    def push(self, **kwargs):
+        n = len(self.trajectories)
+        handle = self.send(**kwargs)
+        status, result, t_result = self.result(handle)
+        assert spin_until(self.node, lambda: len(self.trajectories) > n, 5.0), result.message
+        return status, result, t_result, self.trajectories[n]
+
+    def wait_until_driver_has_joint_states(self, timeout=30.0):
+        """Dry pushes are not possible on a live driver: retry while it has none yet."""
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline:
+            _, result, _ = self.result(self.send(start=(0.0, 0.0, 0.5), end=(0.05, 0.0, 0.5)))
+            if 'never received' not in result.message:
+                # Refused for its height, after the joint states were found fresh.
+                assert 'push height' in result.message, result.message
+                return
+            spin_until(self.node, lambda: False, 0.2)
+        raise AssertionError('driver_node got no /joint_states')
+
+    def set_params(self, node_name, **values):
+        from rclpy.parameter import Parameter
+        from rcl_interfaces.srv import SetParameters
+        req = SetParameters.Request(parameters=[Parameter(k, value=v).to_parameter_msg()
+                                                for k, v in values.items()])
+        reply = call_service(self.node, SetParameters, f'/{node_name}/set_parameters', req)
+        assert all(r.successful for r in reply.results), reply
+
+    def reset(self):
+        from std_srvs.srv import Trigger
+        self.set_params('joint_trajectory_controller', fault='none')
+        assert call_service(self.node, Trigger, '/joint_trajectory_controller/reset',
+                            Trigger.Request()).success
+        n = len(self.states)
+        assert spin_until(self.node, lambda: len(self.states) > n + 5, 10.0)
+
+
+def stamp(msg):
+    """Header stamp in seconds (ROS time: the system clock here)."""
+    return msg.header.stamp.sec + 1e-9 * msg.header.stamp.nanosec
+
+
+def trajectory(msg, start):
+    """(names, desired(t) over a 1 ms grid, grid, duration) of a received trajectory."""
+    from yumi_driver_sim.conversions import positions_from_trajectory_msg
+    names, q, t = positions_from_trajectory_msg(msg)
+    grid = np.arange(0.0, t[-1] + 1e-3, 1e-3)
+    times, path = np.concatenate([[0.0], t]), np.vstack([np.asarray(start)[None], q])
+    desired = np.stack([np.interp(grid, times, path[:, j]) for j in range(len(names))], 1)
+    return names, desired, grid, float(t[-1])
+
+
+def first_time_above(error, grid, tolerance):
+    return float(grid[np.flatnonzero(np.max(error, axis=1) > tolerance)[0]])
+
+
+def positions(state_msg, names):
+    return np.array([state_msg.position[list(state_msg.name).index(n)] for n in names])
+
+
+def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
+    from action_msgs.msg import GoalStatus
+    start_standin(ros_env)
+    start_node('yumi_driver_sim', 'driver_node', params=DRIVER)
+    cell = Cell(rclpy_node, ros_env)
+    status, result, t_result, (t_traj, msg) = cell.push()
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
+    assert 'trajectory executed' in result.message and 'arrived' in result.message
+    names, _, _, duration = trajectory(msg, yumi_home())
+    assert names == [f'rob{s}_joint_{n}' for s in 'lr' for n in range(1, 8)]
+    # Not before the trajectory's end; arrival seen soon after it.
+    assert duration - 0.05 <= t_result - t_traj <= duration + FAULT_BOUND
+    final = np.array(msg.points[-1].positions)
+    last = [m for t, m in cell.states if t <= t_result][-1]
+    assert np.max(np.abs(positions(last, names)[:7] - final[:7])) <= 0.01
+    assert len(cell.trajectories) == 1  # no hold after a success
+    # The arm lags 0.4 s (tolerated: path_tolerance raised): success only after arrival.
+    cell.set_params('driver_node', path_tolerance=5.0, goal_time_slack=1.0)
+    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.4)
+    status, result, t_result, (t_traj, msg) = cell.push()
+    assert result.success, result.message
+    assert duration + 0.4 - 0.05 <= t_result - t_traj <= duration + 0.4 + FAULT_BOUND, \
+        result.message
+    # Lagging beyond the slack is not arrival: it fails, naming the joint.
+    cell.reset()
+    cell.set_params('driver_node', goal_time_slack=0.1)
+    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.6)
+    status, result, t_result, (t_traj, msg) = cell.push()
+    assert status == GoalStatus.STATUS_ABORTED and not result.success
+    assert 'did not arrive: robl_joint_' in result.message and 'hold sent' in result.message
+    assert duration + 0.1 <= t_result - t_traj <= duration + 0.1 + FAULT_BOUND
+
+
+def test_real_faults_fail_within_a_second_and_hold(start_node, ros_env, rclpy_node):
+    from action_msgs.msg import GoalStatus
+    start_standin(ros_env)
+    start_node('yumi_driver_sim', 'driver_node', params=DRIVER)
+    cell = Cell(rclpy_node, ros_env)
+    home = yumi_home()
+    tolerance = 0.2  # path_tolerance, the default
+    # Stall: /joint_states stop 1 s into the motion.
+    cell.set_params('joint_trajectory_controller', fault='stall', fault_after=1.0)
+    status, result, t_result, (t_traj, msg) = cell.push()
+    t_last = cell.states[-1][0]
+    assert not result.success and 'joint states stale' in result.message
+    assert 'hold sent' in result.message
+    assert 0.9 <= t_last - t_traj <= 1.3 and 0.2 <= t_result - t_last <= FAULT_BOUND
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories) == 2, 5.0)
+    hold = cell.trajectories[1][1]
+    assert hold.joint_names == msg.joint_names and len(hold.points) == 1
+    np.testing.assert_allclose(hold.points[0].positions,
+                               positions(cell.states[-1][1], hold.joint_names), atol=1e-9)
+    # Stick and lag: the fault is when the desired path leaves the tolerance.
+    for fault, lag, words in (('stick', 0.0, 'tracking error'), ('lag', 0.5, 'tracking error')):
+        cell.reset()
+        cell.set_params('joint_trajectory_controller', fault=fault, fault_after=0.0, lag=lag)
+        status, result, t_result, (t_traj, msg) = cell.push()
+        assert status == GoalStatus.STATUS_ABORTED and not result.success
+        assert words in result.message and 'robl_joint_' in result.message, result.message
+        names, desired, grid, _ = trajectory(msg, home)
+        actual = np.repeat(np.array(home)[None], len(grid), 0) if fault == 'stick' else \
+            np.stack([np.interp(grid - lag, grid, desired[:, j]) for j in range(14)], 1)
+        t_fault = first_time_above(np.abs(desired - actual), grid, tolerance)
+        assert -0.1 <= t_result - t_traj - t_fault <= FAULT_BOUND, (fault, t_fault)
+        assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
+    # Cancel 1 s into the motion: canceled within 1 s, a hold, the arm stays there.
+    cell.reset()
+    n = len(cell.trajectories)
+    handle = cell.send()
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n, 10.0)
+    spin_until(rclpy_node, lambda: time.time() > cell.trajectories[n][0] + 1.0, 5.0)
+    second = cell.client.send_goal_async(push_goal())
+    assert spin_until(rclpy_node, second.done, 10.0) and not second.result().accepted
+    t_cancel = time.time()
+    cancel = handle.cancel_goal_async()
+    status, result, t_result = cell.result(handle)
+    assert spin_until(rclpy_node, cancel.done, 5.0)
+    assert status == GoalStatus.STATUS_CANCELED and not result.success
+    assert result.message.endswith('canceled; hold sent')
+    assert t_result - t_cancel <= FAULT_BOUND
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories) == n + 2, 5.0)
+    hold = cell.trajectories[n + 1][1]
+    assert hold.joint_names == cell.trajectories[n][1].joint_names and len(hold.points) == 1
+    spin_until(rclpy_node, lambda: time.time() > t_result + 0.5, 2.0)
+    still = positions(cell.states[-1][1], hold.joint_names)
+    np.testing.assert_allclose(still, hold.points[0].positions, atol=1e-9)
+
+
+def test_partial_trajectory_is_rejected_by_the_controller(start_node, ros_env, rclpy_node):
+    """controller_joints misses a joint: the controller rejects it, the arm never moves."""
+    standin = start_standin(ros_env)
+    joints = [f'rob{s}_joint_{n}' for s in 'lr' for n in range(1, 8)][:13]
+    start_node('yumi_driver_sim', 'driver_node',
+               params={**DRIVER, 'arm': 'left', 'controller_joints': joints})
+    cell = Cell(rclpy_node, ros_env)
+    status, result, t_result, (t_traj, msg) = cell.push()
+    assert not result.success and 'tracking error' in result.message
+    assert len(msg.joint_names) == 13
+    assert "Joints on incoming trajectory don't match the controller joints." in \
+        ros_env.log_text(standin)
+    home = yumi_home()[:13]
+    _, desired, grid, _ = trajectory(msg, home)
+    t_fault = first_time_above(np.abs(desired - np.array(home)), grid, 0.2)
+    assert -0.1 <= t_result - t_traj - t_fault <= FAULT_BOUND
