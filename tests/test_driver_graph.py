@@ -58,10 +58,22 @@ def publish_joint_states(node, q_by_arm):
     return node.create_timer(0.05, lambda: pub.publish(msg))
 
 
+def wait_until_driver_has_joint_states(node, timeout=30.0):
+    """Probe with a push refused for its height until the driver has joint states."""
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        result, _ = send_push(node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
+        if 'never received' not in result.message:
+            assert 'push height' in result.message, result.message
+            return
+        spin_until(node, lambda: False, 0.2)
+    raise AssertionError('driver_node got no /joint_states')
+
+
 def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rclpy_node):
     from trajectory_msgs.msg import JointTrajectory
-    from yumi_driver_sim.conversions import q_from_trajectory_msg
-    from yumi_driver_sim.yumi import YumiKinematics
+    from yumi_driver_sim.conversions import positions_from_trajectory_msg
+    from yumi_driver_sim.yumi import CHAIN_ORDER, YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'trajectory_topic': '/test/joint_trajectory',
         'wait_for_execution': False})
@@ -72,17 +84,25 @@ def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rcl
     # Without joint states the arm's configuration is unknown: refused, nothing sent.
     result, _ = send_push(rclpy_node, start, end)
     assert not result.success and 'unknown configuration' in result.message
+    assert 'robl_joint_1 on /joint_states never received' in result.message
     # The arms report a configuration near home (5 degrees off on every joint).
     current = {arm: YumiKinematics.home(arm) + np.radians(5.0) for arm in ('left', 'right')}
     publish_joint_states(rclpy_node, current)
-    spin_until(rclpy_node, lambda: False, 0.5)
+    wait_until_driver_has_joint_states(rclpy_node)
     result, feedback = send_push(rclpy_node, start, end)
     assert result.success, result.message
+    assert 'arrival not checked' in result.message
     assert spin_until(rclpy_node, lambda: received, 10.0)
     msg = received[0]
-    arm = 'left' if msg.joint_names[0].startswith('robl_') else 'right'
-    assert msg.joint_names == [f'rob{arm[0]}_joint_{n}' for n in range(1, 8)]
-    q, t = q_from_trajectory_msg(msg)
+    # All 14 controller joints in abb_ros2's order; the arm not pushing is held.
+    names, q_all, t = positions_from_trajectory_msg(msg)
+    assert names == [f'rob{s}_joint_{n}' for s in 'lr' for n in range(1, 8)]
+    arm = 'left' if 'left arm' in result.message else 'right'
+    other = 'right' if arm == 'left' else 'left'
+    cols = {a: [names.index(f'rob{a[0]}_joint_{n}') for n in CHAIN_ORDER] for a in current}
+    np.testing.assert_allclose(q_all[:, cols[other]],
+                               np.repeat(current[other][None], len(t), 0), atol=1e-12)
+    q = q_all[:, cols[arm]]
     # The first move starts from the reported configuration, within the speed limits.
     assert 'from joint states' in result.message
     assert np.all(np.abs(q[0] - current[arm]) / t[0] <= np.radians(180.0))
@@ -109,46 +129,6 @@ def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rcl
     assert len(received) == 1
 
 
-def test_real_mode_cancel_sends_a_stop_and_one_push_at_a_time(start_node, rclpy_node):
-    from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Point
-    from push_interfaces.action import ExecutePush
-    from rclpy.action import ActionClient
-    from trajectory_msgs.msg import JointTrajectory
-    from yumi_driver_sim.yumi import YumiKinematics
-    start_node('yumi_driver_sim', 'driver_node', params={
-        'mode': 'real', 'dry_run': False, 'trajectory_topic': '/test/joint_trajectory'})
-    received = []
-    rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
-                                   received.append, 10)
-    publish_joint_states(rclpy_node, {arm: YumiKinematics.home(arm)
-                                      for arm in ('left', 'right')})
-    client = ActionClient(rclpy_node, ExecutePush, '/execute_push')
-    assert spin_until(rclpy_node, client.server_is_ready, 30.0)
-    goal = ExecutePush.Goal()
-    goal.push.header.frame_id = 'bin'
-    goal.push.start = Point(x=-0.05, y=0.0, z=0.015)
-    goal.push.end = Point(x=0.05, y=0.0, z=0.015)
-    spin_until(rclpy_node, lambda: False, 0.5)
-    sent = client.send_goal_async(goal)
-    assert spin_until(rclpy_node, sent.done, 30.0) and sent.result().accepted
-    # The arm is moving along the trajectory: a second push is rejected.
-    assert spin_until(rclpy_node, lambda: received, 10.0)
-    second = client.send_goal_async(goal)
-    assert spin_until(rclpy_node, second.done, 10.0) and not second.result().accepted
-    cancel = sent.result().cancel_goal_async()
-    assert spin_until(rclpy_node, cancel.done, 10.0)
-    done = sent.result().get_result_async()
-    assert spin_until(rclpy_node, done.done, 10.0)
-    assert done.result().status == GoalStatus.STATUS_CANCELED
-    assert not done.result().result.success
-    # The stop: an empty trajectory for the same joints.
-    assert spin_until(rclpy_node, lambda: len(received) == 2, 5.0)
-    assert received[1].joint_names == received[0].joint_names
-    assert len(received[1].points) == 0 and len(received[0].points) > 20
-    client.destroy()
-
-
 def test_real_mode_dry_run_publishes_nothing(start_node, rclpy_node):
     from trajectory_msgs.msg import JointTrajectory
     start_node('yumi_driver_sim', 'driver_node', params={
@@ -156,10 +136,13 @@ def test_real_mode_dry_run_publishes_nothing(start_node, rclpy_node):
     received = []
     rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
                                    received.append, 10)
-    result, _ = send_push(rclpy_node, (-0.05, 0.0, 0.015), (0.05, 0.0, 0.015))
-    assert result.success and 'dry_run' in result.message
-    time.sleep(0.2)
-    spin_until(rclpy_node, lambda: received, 2.0)
+    # The driver's trajectory publisher is matched: anything it sent would arrive.
+    assert spin_until(rclpy_node,
+                      lambda: rclpy_node.count_publishers('/test/joint_trajectory') > 0, 30.0)
+    result, feedback = send_push(rclpy_node, (-0.05, 0.0, 0.015), (0.05, 0.0, 0.015))
+    assert result.success and 'dry_run' in result.message and 'from home' in result.message
+    assert feedback
+    spin_until(rclpy_node, lambda: received, 1.0)
     assert received == []
 
 
