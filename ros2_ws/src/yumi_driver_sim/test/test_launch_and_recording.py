@@ -71,3 +71,30 @@ def test_recording_round_trips_through_rosbags(tmp_path):
         heights = {o.id: o.height for o in cell.ground_truth()}
     for obj in doc['frames'][0]['objects']:
         assert obj['height'] == pytest.approx(heights[obj['id']], abs=1e-9)
+
+
+def test_cell_launch_matches_the_driver_parameters_and_the_readme():
+    import ast
+    import re
+    from dataclasses import fields
+    from yumi_driver_sim.cell_layout import CellLayout
+    from yumi_driver_sim.driver_params import DRIVER_PARAM_NAMES, REAL_PARAM_NAMES
+    text = (PKG / 'launch' / 'cell.launch.py').read_text()
+    driver = text[text.index('driver = Node('):text.index('segmentation = Node(')]
+    names = set(re.findall(r"'(\w+)': ", driver))
+    known = set(DRIVER_PARAM_NAMES) | set(REAL_PARAM_NAMES) | {f.name for f in
+                                                               fields(CellLayout)}
+    assert names and names <= known, names - known
+    assert {'controller_joints', 'trajectory_topic', 'joint_states_topic', 'dry_run',
+            'use_action', 'goal_tolerance', 'path_tolerance', 'goal_time_slack'} <= names
+    args = {node.args[0].value for node in ast.walk(ast.parse(text))
+            if isinstance(node, ast.Call) and getattr(node.func, 'id', '') in
+            ('arg', 'DeclareLaunchArgument') and isinstance(node.args[0], ast.Constant)}
+    assert {'points_topic', 'sensor_to_bin', 'controller_joints', 'dry_run'} <= args
+    readme = (PKG / 'README.md').read_text()
+    cell = readme[readme.index('### 3. The graph: `cell.launch.py`'):]
+    for name in args:
+        assert f'`{name}`' in cell, name
+    # The default joint list is abb_ros2's 14 YuMi joints, as the driver's default.
+    from yumi_driver_sim.driver_params import default_controller_joints
+    assert "for side in 'lr'" in text and len(default_controller_joints()) == 14
