@@ -3,7 +3,7 @@
 <package format="3">
   <name>yumi_driver_sim</name>
   <version>0.1.0</version>
-  <description>pybullet bin world, heaps, YuMi stand-in, simulated depth camera, the push driver node (sim and real).</description>
+  <description>pybullet bin world, heaps, YuMi stand-in, simulated depth camera, and the push driver node: sim, or real against abb_ros2's YuMi joint_trajectory_controller with success only on arrival.</description>
   <maintainer email="maintainers@push-policies.org">Push policies maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -22,6 +22,8 @@
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <!-- Only for use_action:=true (FollowJointTrajectory); imported lazily. -->
+  <exec_depend>control_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>

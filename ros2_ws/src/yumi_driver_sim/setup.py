@@ -20,7 +20,7 @@ setup(
     maintainer_email='maintainers@push-policies.org',
     description=(
         'pybullet bin world, heaps, YuMi stand-in, simulated depth camera and the push '
-        'driver node (sim and real).'
+        'driver node (sim, or real against abb_ros2 with success only on arrival).'
     ),
     license='Apache-2.0',
     entry_points={

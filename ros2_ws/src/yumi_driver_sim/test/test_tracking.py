@@ -4,7 +4,7 @@ import numpy as np
 import pytest
 
 from yumi_driver_sim.push_motion import PushRefused
-from yumi_driver_sim.tracking import (ARRIVED, FAULT, JointStateBuffer,
+from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, RUNNING, Tolerances,
                                       TrajectoryTracker)
 from yumi_driver_sim.trajectory import (arm_positions, controller_columns,
@@ -137,3 +137,9 @@ def test_controller_columns_and_arm_positions():
 def test_follow_joint_trajectory_results(accepted, status, code, text, ok, words):
     got_ok, message = outcome_from_action_result(accepted, status, code, text)
     assert got_ok is ok and words in message
+
+
+def test_action_goal_tolerances_match_the_tracker():
+    path, goal = goal_tolerances(ramp(), Tolerances(goal=0.02, path=0.3))
+    assert path == [('a', 0.3), ('b', 0.3), ('c', 0.3)]
+    assert goal == [('a', 0.02)]

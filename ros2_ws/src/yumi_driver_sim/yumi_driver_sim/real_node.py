@@ -29,7 +29,7 @@ from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.push_motion import PushRefused
 from yumi_driver_sim.real_executor import ASSUMPTIONS, PreparedPush, RealExecutor
 from yumi_driver_sim.sim_cell import default_cache_dir
-from yumi_driver_sim.tracking import (ARRIVED, FAULT, JointStateBuffer,
+from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.yumi import YumiKinematics
 
@@ -74,7 +74,8 @@ class RealDriverNode(DriverNodeBase):
         self.create_subscription(JointState, p.joint_states_topic, self._on_joint_states, 10,
                                  callback_group=monitor)
         self.create_timer(1.0 / p.monitor_rate, self._tick, callback_group=monitor)
-        self._follow_type, self._action_error, self._action_client = None, '', None
+        self._follow_type, self._joint_tolerance = None, None
+        self._action_error, self._action_client = '', None
         if p.use_action:
             self._init_action(MutuallyExclusiveCallbackGroup())
         self.watch_parameters()
@@ -93,6 +94,7 @@ class RealDriverNode(DriverNodeBase):
         """control_msgs is imported only here: it is on the cell (apt), not on PyPI."""
         try:
             module = importlib.import_module('control_msgs.action')
+            self._joint_tolerance = importlib.import_module('control_msgs.msg').JointTolerance
         except ImportError:
             self._action_error = ('use_action:=true needs control_msgs (apt install '
                                   'ros-jazzy-control-msgs), which is not importable here; '
@@ -220,6 +222,9 @@ class RealDriverNode(DriverNodeBase):
     def _send_goal(self, run: _Run, msg: JointTrajectory) -> None:
         goal = self._follow_type.Goal()
         goal.trajectory = msg
+        path, final = goal_tolerances(run.prepared.trajectory, run.tracker.tolerances)
+        goal.path_tolerance = [self._joint_tolerance(name=n, position=v) for n, v in path]
+        goal.goal_tolerance = [self._joint_tolerance(name=n, position=v) for n, v in final]
         goal.goal_time_tolerance = conversions.duration_msg(self.params.goal_time_slack)
         future = self._action_client.send_goal_async(goal)
         future.add_done_callback(lambda f: self._on_goal_response(run, f))

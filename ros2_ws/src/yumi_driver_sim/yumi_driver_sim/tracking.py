@@ -177,6 +177,19 @@ GOAL_STATUS = {0: 'UNKNOWN', 1: 'ACCEPTED', 2: 'EXECUTING', 3: 'CANCELING', 4: '
 STATUS_SUCCEEDED = 4
 
 
+def goal_tolerances(trajectory: ControllerTrajectory,
+                    tolerances: Tolerances) -> tuple[list, list]:
+    """(path, goal) [(joint name, position tolerance)] for a FollowJointTrajectory goal.
+
+    The controller checks the same bounds as :class:`TrajectoryTracker`: the path
+    tolerance on every controller joint, the goal tolerance on the moving arm's.
+    """
+    names = trajectory.joint_names
+    path = [(n, float(tolerances.path)) for n in names]
+    goal = [(n, float(tolerances.goal)) for n, m in zip(names, trajectory.moving) if m]
+    return path, goal
+
+
 def outcome_from_action_result(accepted: bool, status: Optional[int] = None,
                                error_code: Optional[int] = None,
                                error_string: str = '') -> tuple[bool, str]:
