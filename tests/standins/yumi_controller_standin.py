@@ -2,7 +2,8 @@
 
 Not the real driver: a test process that behaves, on the interfaces driver_node uses,
 as ros2_controllers' JointTrajectoryController (Jazzy) and JointStateBroadcaster do
-with abb_ros2's YuMi (see /work/wt/driver_facts.md, section 2):
+with abb_ros2's YuMi (read from ros2_controllers branch jazzy,
+joint_trajectory_controller.cpp, and abb_ros2's bring-up):
 
 - node ``joint_trajectory_controller``, subscribing ``~/joint_trajectory``
   (``/joint_trajectory_controller/joint_trajectory``), 14 joints by default

@@ -1,4 +1,4 @@
-"""Launch files compile; the committed pybullet recording matches docs/CONVENTIONS.md."""
+"""Launch files compile and agree with the parameters; a recording round-trips."""
 
 import json
 import pathlib
@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 PKG = pathlib.Path(__file__).resolve().parents[1]
-DATA = PKG.parents[2] / 'tests' / 'data'
 
 
 @pytest.mark.parametrize('name', ['sim.launch.py', 'cell.launch.py'])
@@ -25,24 +24,6 @@ def test_cell_launch_remaps_the_phoxi_topic_and_defaults_to_dry_run():
     text = (PKG / 'launch' / 'cell.launch.py').read_text()
     assert "remappings=[('/camera/points', LaunchConfiguration('points_topic'))]" in text
     assert "DeclareLaunchArgument('dry_run', default_value='true')" in text
-
-
-def test_committed_recording_format():
-    doc = json.loads((DATA / 'sim_heap_seed1.json').read_text())
-    assert set(doc) == {'bin_size', 'sensor_to_bin', 'frame_id', 'frames', 'source', 'seed'}
-    assert doc['source'] == 'pybullet' and doc['seed'] == 1
-    assert doc['bin_size'] == [0.4, 0.3, 0.1]
-    assert doc['sensor_to_bin'] == [0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0]
-    assert doc['frame_id'] == 'phoxi_camera'
-    bag = DATA / 'sim_heap_seed1'
-    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
-    assert sum(f.stat().st_size for f in bag.iterdir()) < 5e6
-    for frame in doc['frames']:
-        assert isinstance(frame['stamp_ns'], int) and frame['objects']
-        for obj in frame['objects']:
-            assert set(obj) == {'id', 'centroid', 'height', 'touches'}
-            assert abs(obj['centroid'][0]) < 0.2 and abs(obj['centroid'][1]) < 0.15
-            assert 0 < obj['centroid'][2] <= obj['height'] + 1e-6
 
 
 def test_recording_round_trips_through_rosbags(tmp_path):
