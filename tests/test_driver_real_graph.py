@@ -171,6 +171,7 @@ def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     cell.set_params('joint_trajectory_controller', fault='lag', lag=0.4)
     status, result, t_result, (t_traj, msg) = cell.push()
     assert result.success, result.message
+    duration = trajectory(msg, yumi_home())[3]
     assert duration + 0.4 - 0.05 <= t_result - t_traj <= duration + 0.4 + FAULT_BOUND, \
         result.message
     # Lagging beyond the slack is not arrival: it fails, naming the joint.
@@ -178,6 +179,7 @@ def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     cell.set_params('driver_node', goal_time_slack=0.1)
     cell.set_params('joint_trajectory_controller', fault='lag', lag=0.6)
     status, result, t_result, (t_traj, msg) = cell.push()
+    duration = trajectory(msg, yumi_home())[3]
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert 'did not arrive: robl_joint_' in result.message and 'hold sent' in result.message
     assert duration + 0.1 <= t_result - t_traj <= duration + 0.1 + FAULT_BOUND

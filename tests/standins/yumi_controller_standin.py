@@ -21,7 +21,8 @@ joint_trajectory_controller.cpp, and abb_ros2's bring-up):
 Faults, set by parameter (also at run time, ``ros2 param set``): ``fault`` is
 ``none``, ``stall`` (stop broadcasting /joint_states), ``stick`` (never move) or
 ``lag`` (follow the trajectory ``lag`` seconds late); it starts ``fault_after``
-seconds after the next accepted trajectory starts. ``~/reset`` (std_srvs/Trigger)
+seconds after the next accepted trajectory starts and lasts until ``fault`` changes
+or ``~/reset`` (a hold sent after the fault does not end it). ``~/reset`` (std_srvs/Trigger)
 puts the joints back at ``initial_positions`` and forgets the trajectory.
 
     python tests/standins/yumi_controller_standin.py --ros-args \\
@@ -65,6 +66,8 @@ class ControllerStandin(Node):
         self.current = self.initial.copy()
         self.traj = None          # (t0, start (m,), times (n,), positions (n, m))
         self.stuck = None
+        self.fault_start = None   # when the fault set by parameter begins (monotonic)
+        self._last = time.monotonic()
         self.accepted = self.rejected = 0
         self.pub = self.create_publisher(JointState, '/joint_states', 10)
         self.create_subscription(JointTrajectory, '~/joint_trajectory', self._on_trajectory,
@@ -81,7 +84,7 @@ class ControllerStandin(Node):
         with self.lock:
             for p in params:
                 if p.name == 'fault':
-                    self.fault, self.stuck = p.value, None
+                    self.fault, self.stuck, self.fault_start = p.value, None, None
                 elif p.name == 'fault_after':
                     self.fault_after = float(p.value)
                 elif p.name == 'lag':
@@ -117,13 +120,15 @@ class ControllerStandin(Node):
         with self.lock:
             self.current = self._state(now)
             self.traj = (t0, self.current.copy(), times, positions)
+            if self.fault != 'none' and self.fault_start is None:
+                self.fault_start = t0 + self.fault_after
             self.accepted += 1
         self.get_logger().info(f'accepted a trajectory of {len(times)} points, '
                                f'{times[-1]:.2f} s')
 
     def _fault_active(self, now: float) -> bool:
-        return (self.fault != 'none' and self.traj is not None
-                and now >= self.traj[0] + self.fault_after)
+        return (self.fault != 'none' and self.fault_start is not None
+                and now >= self.fault_start)
 
     def _state(self, now: float) -> np.ndarray:
         """Joint positions at ``now`` (the lock is held)."""
@@ -146,7 +151,7 @@ class ControllerStandin(Node):
             before = self.current
             self.current = self._state(now)
             stalled = self._fault_active(now) and self.fault == 'stall'
-            dt = now - getattr(self, '_last', now)
+            dt = now - self._last
             self._last = now
         if stalled:
             return
@@ -159,6 +164,7 @@ class ControllerStandin(Node):
     def _on_reset(self, _request, response):
         with self.lock:
             self.current, self.traj, self.stuck = self.initial.copy(), None, None
+            self.fault_start = None
         response.success, response.message = True, 'joints at initial_positions'
         return response
 
