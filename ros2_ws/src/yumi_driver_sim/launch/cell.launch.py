@@ -63,10 +63,11 @@ def generate_launch_description():
         parameters=config('yumi_driver_sim', 'cell.yaml') + [{
             'mode': 'real',
             'dry_run': ParameterValue(value('dry_run'), value_type=bool),
-            'trajectory_topic': value('trajectory_topic'),
-            'joint_states_topic': value('joint_states_topic'),
-            'joint_prefix': value('joint_prefix'),
-            'controller_joints': ParameterValue(value('controller_joints')),
+            'trajectory_topic': ParameterValue(value('trajectory_topic'), value_type=str),
+            'joint_states_topic': ParameterValue(value('joint_states_topic'), value_type=str),
+            'joint_prefix': ParameterValue(value('joint_prefix'), value_type=str),
+            # A plain substitution is read as YAML: '[a, b]' becomes a string array.
+            'controller_joints': value('controller_joints'),
             'use_action': ParameterValue(value('use_action'), value_type=bool),
             'goal_tolerance': ParameterValue(value('goal_tolerance'), value_type=float),
             'path_tolerance': ParameterValue(value('path_tolerance'), value_type=float),
@@ -75,8 +76,8 @@ def generate_launch_description():
     segmentation = Node(
         package='push_perception', executable='segmentation_node', name='segmentation_node',
         output='screen', parameters=config('push_perception', 'segmentation.yaml') + [{
-            'sensor_frame': value('sensor_frame'),
-            'sensor_to_bin': ParameterValue(value('sensor_to_bin')),
+            'sensor_frame': ParameterValue(value('sensor_frame'), value_type=str),
+            'sensor_to_bin': value('sensor_to_bin'),
         }],
         remappings=[('/camera/points', LaunchConfiguration('points_topic'))])
     grasp = Node(
