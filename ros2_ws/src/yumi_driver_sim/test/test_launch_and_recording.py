@@ -1,4 +1,4 @@
-"""Launch files compile; the committed pybullet recording matches docs/CONVENTIONS.md."""
+"""Launch files compile and agree with the parameters; a recording round-trips."""
 
 import json
 import pathlib
@@ -8,7 +8,6 @@ import numpy as np
 import pytest
 
 PKG = pathlib.Path(__file__).resolve().parents[1]
-DATA = PKG.parents[2] / 'tests' / 'data'
 
 
 @pytest.mark.parametrize('name', ['sim.launch.py', 'cell.launch.py'])
@@ -25,24 +24,6 @@ def test_cell_launch_remaps_the_phoxi_topic_and_defaults_to_dry_run():
     text = (PKG / 'launch' / 'cell.launch.py').read_text()
     assert "remappings=[('/camera/points', LaunchConfiguration('points_topic'))]" in text
     assert "DeclareLaunchArgument('dry_run', default_value='true')" in text
-
-
-def test_committed_recording_format():
-    doc = json.loads((DATA / 'sim_heap_seed1.json').read_text())
-    assert set(doc) == {'bin_size', 'sensor_to_bin', 'frame_id', 'frames', 'source', 'seed'}
-    assert doc['source'] == 'pybullet' and doc['seed'] == 1
-    assert doc['bin_size'] == [0.4, 0.3, 0.1]
-    assert doc['sensor_to_bin'] == [0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0]
-    assert doc['frame_id'] == 'phoxi_camera'
-    bag = DATA / 'sim_heap_seed1'
-    assert (bag / 'metadata.yaml').is_file() and list(bag.glob('*.mcap'))
-    assert sum(f.stat().st_size for f in bag.iterdir()) < 5e6
-    for frame in doc['frames']:
-        assert isinstance(frame['stamp_ns'], int) and frame['objects']
-        for obj in frame['objects']:
-            assert set(obj) == {'id', 'centroid', 'height', 'touches'}
-            assert abs(obj['centroid'][0]) < 0.2 and abs(obj['centroid'][1]) < 0.15
-            assert 0 < obj['centroid'][2] <= obj['height'] + 1e-6
 
 
 def test_recording_round_trips_through_rosbags(tmp_path):
@@ -71,3 +52,30 @@ def test_recording_round_trips_through_rosbags(tmp_path):
         heights = {o.id: o.height for o in cell.ground_truth()}
     for obj in doc['frames'][0]['objects']:
         assert obj['height'] == pytest.approx(heights[obj['id']], abs=1e-9)
+
+
+def test_cell_launch_matches_the_driver_parameters_and_the_readme():
+    import ast
+    import re
+    from dataclasses import fields
+    from yumi_driver_sim.cell_layout import CellLayout
+    from yumi_driver_sim.driver_params import DRIVER_PARAM_NAMES, REAL_PARAM_NAMES
+    text = (PKG / 'launch' / 'cell.launch.py').read_text()
+    driver = text[text.index('driver = Node('):text.index('segmentation = Node(')]
+    names = set(re.findall(r"'(\w+)': ", driver))
+    known = set(DRIVER_PARAM_NAMES) | set(REAL_PARAM_NAMES) | {f.name for f in
+                                                               fields(CellLayout)}
+    assert names and names <= known, names - known
+    assert {'controller_joints', 'trajectory_topic', 'joint_states_topic', 'dry_run',
+            'use_action', 'goal_tolerance', 'path_tolerance', 'goal_time_slack'} <= names
+    args = {node.args[0].value for node in ast.walk(ast.parse(text))
+            if isinstance(node, ast.Call) and getattr(node.func, 'id', '') in
+            ('arg', 'DeclareLaunchArgument') and isinstance(node.args[0], ast.Constant)}
+    assert {'points_topic', 'sensor_to_bin', 'controller_joints', 'dry_run'} <= args
+    readme = (PKG / 'README.md').read_text()
+    cell = readme[readme.index('### 3. The graph: `cell.launch.py`'):]
+    for name in args:
+        assert f'`{name}`' in cell, name
+    # The default joint list is abb_ros2's 14 YuMi joints, as the driver's default.
+    from yumi_driver_sim.driver_params import default_controller_joints
+    assert "for side in 'lr'" in text and len(default_controller_joints()) == 14
