@@ -3,7 +3,7 @@
 segmentation_node:
   ros__parameters:
     bin_frame: bin
-    sensor_frame: phoxi_camera        # '' accepts clouds in any frame
+    sensor_frame: phoxi_camera_sensor # the PhoXi ROS 2 driver's frame_id; '' accepts any frame
     # Pose of the sensor frame in the bin frame, [x, y, z, qx, qy, qz, qw]:
     # p_bin = R p_sensor + t. Cell default: 0.80 m above the floor centre, looking
     # down (180 deg about x). Replace with the hand-eye calibration result.
@@ -19,3 +19,5 @@ segmentation_node:
     floor_band: 0.01                  # m around z = 0 used for the refit
     max_points: 4000000               # larger clouds are skipped with a warning
     publish_markers: true
+    min_floor_points: 1000            # an empty scene needs this many points on the bin floor
+    stale_after: 5.0                  # s without a cloud: /diagnostics STALE

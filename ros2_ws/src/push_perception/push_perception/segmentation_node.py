@@ -1,33 +1,42 @@
 """segmentation_node: ``/camera/points`` (PointCloud2) -> ``/perception/objects``.
 
-Subscribes the sensor cloud with sensor-data QoS as serialized bytes (a raw
-subscription: :func:`push_perception.cloud.raw_cloud_from_cdr` views the points in
-the received buffer, where rclpy's deserialization would copy a 25 MB frame twice
-into an ``array.array``), runs
+Subscribes the sensor cloud (reliable, keep last 1: :data:`CLOUD_QOS`, chosen by
+measurement, see the package README) as serialized bytes (a raw subscription:
+:func:`push_perception.cloud.raw_cloud_from_cdr` views the points in the received
+buffer, where rclpy's deserialization would copy a 25 MB frame twice), runs
 :func:`push_perception.pipeline.segment_cloud`, publishes a SegmentedScene in
-``bin_frame`` stamped with the cloud's stamp, and RViz markers on
-``/perception/markers``.
+``bin_frame`` stamped with the cloud's stamp, RViz markers on ``/perception/markers``
+and its state on ``/diagnostics`` (about 1 Hz).
 
-Bad input never stops the node. Each bad frame logs one warning naming the
-problem and then:
+Before ``rclpy.init``, :func:`apply_transport_defaults` points Fast DDS at the
+package's large-cloud profile unless the user chose a profile.
 
-- *skipped* (nothing published: the sensor did not observe the bin, so an empty
-  scene would wrongly claim the bin is empty): more than ``max_points`` points,
-  a frame_id other than ``sensor_frame``, a malformed cloud (missing x/y/z,
-  non-float32 x/y/z such as float64, point_step or row_step too small, data
-  length not ``row_step * height``), an empty cloud, a cloud with no valid point;
-- *empty scene published*: a valid cloud in which no object is found (the bin
-  is empty, or everything is floor and walls).
+Bad input never stops the node, and a frame that does not show the bin is never
+published as an empty bin. Each cause of a skipped frame is logged once (until the
+cause changes or a frame is published again) and the frame is *skipped* (nothing
+published): more than ``max_points`` points, a frame_id other than
+``sensor_frame``, a malformed cloud (missing x/y/z, non-float32 x/y/z, point_step
+or row_step too small, data length not ``row_step * height``), an empty cloud, no
+valid point, implausible coordinates or a wrong ``is_bigendian``, a cloud in
+millimetres, and, when no object is found, fewer than ``min_floor_points`` points on
+the bin floor. An *empty scene* is published only for a valid cloud that shows the
+bin floor and no object.
 """
 
 from dataclasses import dataclass, fields, replace
+import math
+import os
+import sys
 import time
 from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
+from push_core.constants import DEFAULT_BIN_FRAME, DEFAULT_SENSOR_FRAME
 from push_interfaces.msg import SegmentedScene
-from push_perception import cloud, conversions
+from push_perception import cloud, conversions, sanity
+from push_perception.health import CauseLatch, InputHealth
 from push_perception.objects import SegmentedObject
 from push_perception.pipeline import segment_cloud, SegmentationConfig
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -35,7 +44,7 @@ import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
 from sensor_msgs.msg import PointCloud2
 from std_msgs.msg import Header
@@ -44,25 +53,92 @@ from visualization_msgs.msg import MarkerArray
 CONFIG_PARAMS = ('bin_size', 'sensor_to_bin', 'voxel_size', 'cluster_tolerance',
                  'min_cluster_size', 'max_cluster_size', 'floor_margin', 'wall_margin',
                  'refit_floor', 'floor_band', 'max_points')
+NODE_PARAMS = ('bin_frame', 'sensor_frame', 'publish_markers', 'min_floor_points',
+               'stale_after')
+
+#: The cloud subscription: reliable (a reliable publisher such as the PhoXi driver
+#: repairs a lost fragment instead of losing the whole sample), keep last 1 (never
+#: queue old frames behind a slow callback), volatile. Decided by
+#: benchmarks/bench_cloud_transport.py (package README, "Transport").
+CLOUD_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.VOLATILE)
+
+#: Accepted range of every numeric parameter, inclusive (docs: package README).
+RANGES = {
+    'voxel_size': (0.0, 0.05),  # and 0 (off) or at least MIN_VOXEL_SIZE
+    'cluster_tolerance': (0.001, 0.1),
+    'min_cluster_size': (1, 10_000_000),
+    'max_cluster_size': (1, 100_000_000),
+    'floor_margin': (0.0, 0.05),
+    'wall_margin': (0.0, 0.1),
+    'floor_band': (0.001, 0.1),
+    'max_points': (1, 20_000_000),
+    'min_floor_points': (1, 10_000_000),
+    'stale_after': (0.1, 3600.0),
+}
+MIN_VOXEL_SIZE = 0.0005
+#: cluster_tolerance at most this many voxel sizes (bounds the clustering's neighbour box).
+MAX_TOLERANCE_VOXELS = 10.0
+BIN_SIZE_RANGE = (0.01, 5.0)
+MAX_SENSOR_DISTANCE = 10.0
+
+
+def large_clouds_profile() -> str:
+    """Path of the installed Fast DDS profile config/fastdds_large_clouds.xml."""
+    from ament_index_python.packages import get_package_share_directory
+    return os.path.join(get_package_share_directory('push_perception'), 'config',
+                        'fastdds_large_clouds.xml')
+
+
+def apply_transport_defaults(environ: dict | None = None) -> str | None:
+    """Use the large-cloud Fast DDS profile in this process unless one is chosen.
+
+    Sets ``FASTRTPS_DEFAULT_PROFILES_FILE`` (read by Fast DDS 2.x when rclpy creates
+    the participant, so call this before ``rclpy.init``) when the RMW is Fast DDS and
+    neither it nor ``FASTDDS_DEFAULT_PROFILES_FILE`` is set. The profile enlarges the
+    shared-memory port queue of this process, the receiving side of a full frame; the
+    publisher needs nothing. Returns the path set, or None.
+    """
+    env = os.environ if environ is None else environ
+    if env.get('RMW_IMPLEMENTATION', 'rmw_fastrtps_cpp') not in ('rmw_fastrtps_cpp', ''):
+        return None
+    if env.get('FASTRTPS_DEFAULT_PROFILES_FILE') or env.get('FASTDDS_DEFAULT_PROFILES_FILE'):
+        return None
+    try:
+        path = large_clouds_profile()
+    except Exception:  # not installed (a source checkout): keep Fast DDS defaults
+        return None
+    if not os.path.isfile(path):
+        return None
+    env['FASTRTPS_DEFAULT_PROFILES_FILE'] = path
+    return path
 
 
 @dataclass(frozen=True)
 class SegmentationNodeParams:
     """The node's parameters, read once (and on every accepted change)."""
 
-    bin_frame: str = 'bin'
-    sensor_frame: str = 'phoxi_camera'  # '' accepts a cloud in any frame
+    bin_frame: str = DEFAULT_BIN_FRAME
+    sensor_frame: str = DEFAULT_SENSOR_FRAME  # '' accepts a cloud in any frame
     publish_markers: bool = True
+    min_floor_points: int = 1000  # an empty scene needs this many bin-floor points
+    stale_after: float = 5.0  # s without a cloud: /diagnostics STALE
     config: SegmentationConfig = SegmentationConfig()
 
 
 @dataclass(frozen=True)
 class Outcome:
-    """What one cloud gave: a scene to publish (or None = skip) and a warning."""
+    """What one cloud gave: a scene to publish (or None = skip) and a warning.
+
+    ``cause`` names why a frame was skipped (one warning per cause, see
+    :class:`push_perception.health.CauseLatch`); None when a scene is published.
+    """
 
     scene: SegmentedScene | None
     objects: list[SegmentedObject]
     warning: str | None
+    cause: str | None = None
 
 
 @dataclass(frozen=True)
@@ -96,11 +172,15 @@ def cloud_from_serialized(data: bytes) -> CloudView | PointCloud2:
     except ValueError as err:
         try:
             return deserialize_message(data, PointCloud2)
-        except RuntimeError:  # rclpy's RMWError
+        except Exception:  # rclpy's RMWError and friends
             raise ValueError(f'malformed serialized PointCloud2: {err}') from None
     header = Header(frame_id=head.frame_id, stamp=Time(sec=head.sec, nanosec=head.nanosec))
     return CloudView(header, raw.fields, raw.data, raw.width, raw.height, raw.point_step,
                      raw.row_step, raw.is_bigendian, raw.is_dense)
+
+
+def _skip(cause: str, message: str) -> Outcome:
+    return Outcome(None, [], f'{message}; frame skipped', cause)
 
 
 def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) -> Outcome:
@@ -109,25 +189,39 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
     n = int(msg.width) * int(msg.height)
     frame = msg.header.frame_id
     if n > cfg.max_points:
-        return Outcome(None, [], f'cloud of {n} points exceeds max_points = '
-                       f'{cfg.max_points}; frame skipped')
+        return _skip('max_points', f'cloud of {n} points exceeds max_points = '
+                     f'{cfg.max_points}')
     if params.sensor_frame and frame != params.sensor_frame:
-        return Outcome(None, [], f'cloud in unknown frame {frame!r}, expected '
-                       f'sensor_frame {params.sensor_frame!r}; frame skipped')
+        return _skip(f'frame:{frame}', f'cloud in unknown frame {frame!r}, expected '
+                     f'sensor_frame {params.sensor_frame!r} (set sensor_frame to the '
+                     "camera driver's frame_id, or '' to accept any frame)")
     if n == 0:
-        return Outcome(None, [], 'empty cloud (width x height = 0); frame skipped')
+        return _skip('empty', 'empty cloud (width x height = 0)')
     try:
         columns = cloud.xyz_columns(msg)  # zero-copy views; validates the layout
     except ValueError as err:
-        return Outcome(None, [], f'malformed cloud: {err}; frame skipped')
+        return _skip('malformed', f'malformed cloud: {err}')
+    problem = sanity.scale_problem(sanity.sample_points(columns), cfg.sensor_to_bin,
+                                   msg.is_bigendian)
+    if problem is not None:
+        return _skip(*problem)
     objects = segment_cloud(columns, cfg)
-    if not objects and not cloud.valid_mask(np.stack(columns, axis=-1)).any():
-        return Outcome(None, [], f'no valid point in the cloud ({n} points, all NaN or '
-                       '(0, 0, 0)); frame skipped')
-    scene = conversions.scene_msg_from_objects(objects, params.bin_frame, msg.header.stamp)
-    warning = None if objects else ('no object found in the bin (only floor and walls); '
-                                    'empty scene published')
-    return Outcome(scene, objects, warning)
+    if objects:
+        return Outcome(conversions.scene_msg_from_objects(objects, params.bin_frame,
+                                                          msg.header.stamp), objects, None)
+    if not cloud.valid_mask(np.stack(columns, axis=-1)).any():
+        return _skip('no_valid', f'no valid point in the cloud ({n} points, all NaN or '
+                     '(0, 0, 0))')
+    floor = sanity.floor_point_count(columns, cfg.sensor_to_bin, cfg.bin_size,
+                                     cfg.floor_band, cfg.wall_margin)
+    if floor < params.min_floor_points:
+        return _skip('out_of_view', f'no object and only {floor} points on the bin floor '
+                     f'(min_floor_points = {params.min_floor_points}): the sensor did not '
+                     'see the bin (check sensor_to_bin and the camera view); no scene '
+                     'published, an empty scene would claim the bin is clear')
+    scene = conversions.scene_msg_from_objects([], params.bin_frame, msg.header.stamp)
+    return Outcome(scene, [], f'no object found in the bin ({floor} floor points, only '
+                   'floor and walls); empty scene published')
 
 
 def _coerce(name: str, value, default):
@@ -149,11 +243,38 @@ def _coerce(name: str, value, default):
     return float(value)
 
 
+def check_params(params: SegmentationNodeParams) -> None:
+    """Raise ValueError naming the first parameter outside its documented range."""
+    cfg = params.config
+    for name, (lo, hi) in RANGES.items():
+        value = getattr(params, name) if name in NODE_PARAMS else getattr(cfg, name)
+        if not lo <= value <= hi:  # False for NaN
+            raise ValueError(f'expected {name} in [{lo:g}, {hi:g}], got {value!r}')
+    if 0 < cfg.voxel_size < MIN_VOXEL_SIZE:
+        raise ValueError(f'expected voxel_size 0 (off) or >= {MIN_VOXEL_SIZE:g} m, got '
+                         f'{cfg.voxel_size!r}')
+    if cfg.voxel_size > 0 and cfg.cluster_tolerance > MAX_TOLERANCE_VOXELS * cfg.voxel_size:
+        raise ValueError(f'expected cluster_tolerance <= {MAX_TOLERANCE_VOXELS:g} * voxel_size'
+                         f' = {MAX_TOLERANCE_VOXELS * cfg.voxel_size:g} m, got '
+                         f'{cfg.cluster_tolerance!r} (set both in one call to change both)')
+    if cfg.max_cluster_size < cfg.min_cluster_size:
+        raise ValueError(f'expected max_cluster_size >= min_cluster_size = '
+                         f'{cfg.min_cluster_size}, got {cfg.max_cluster_size}')
+    lo, hi = BIN_SIZE_RANGE
+    if not all(lo <= v <= hi for v in cfg.bin_size):
+        raise ValueError(f'expected every bin_size entry in [{lo:g}, {hi:g}] m, got '
+                         f'{list(cfg.bin_size)}')
+    if not math.dist(cfg.sensor_to_bin[:3], (0, 0, 0)) <= MAX_SENSOR_DISTANCE:
+        raise ValueError(f'expected the sensor_to_bin translation within '
+                         f'{MAX_SENSOR_DISTANCE:g} m of the bin, got {list(cfg.sensor_to_bin)}')
+
+
 def params_from_values(values: dict, base: SegmentationNodeParams) -> SegmentationNodeParams:
     """New params from a name -> value dict; ValueError if the result is invalid.
 
     Numbers are coerced to the type of the default (an integer-valued YAML list for
-    ``sensor_to_bin`` or ``-p voxel_size:=0`` are accepted).
+    ``sensor_to_bin`` or ``-p voxel_size:=0`` are accepted); the result is checked
+    against :data:`RANGES` (:func:`check_params`).
     """
     node_fields = {f.name for f in fields(SegmentationNodeParams)} - {'config'}
     unknown = set(values) - node_fields - set(CONFIG_PARAMS)
@@ -164,9 +285,11 @@ def params_from_values(values: dict, base: SegmentationNodeParams) -> Segmentati
                       for k, v in values.items() if k in CONFIG_PARAMS}
         node_values = {k: _coerce(k, v, getattr(base, k))
                        for k, v in values.items() if k in node_fields}
-    except TypeError as err:
+        new = replace(base, config=replace(base.config, **cfg_values), **node_values)
+    except (TypeError, OverflowError) as err:
         raise ValueError(f'expected parameter values of the documented types: {err}') from err
-    return replace(base, config=replace(base.config, **cfg_values), **node_values)
+    check_params(new)
+    return new
 
 
 class SegmentationNode(Node):
@@ -180,62 +303,114 @@ class SegmentationNode(Node):
         loose = ParameterDescriptor(dynamic_typing=True)
         for name in ('bin_frame', 'sensor_frame', 'publish_markers'):
             self.declare_parameter(name, getattr(defaults, name))
+        for name in NODE_PARAMS[3:]:
+            self.declare_parameter(name, getattr(defaults, name), loose)
         for name in CONFIG_PARAMS:
             value = getattr(defaults.config, name)
             self.declare_parameter(name, list(value) if isinstance(value, tuple) else value,
                                    loose)
-        names = ('bin_frame', 'sensor_frame', 'publish_markers') + CONFIG_PARAMS
         self.params = params_from_values(
-            {n: self.get_parameter(n).value for n in names}, defaults)
+            {n: self.get_parameter(n).value for n in NODE_PARAMS + CONFIG_PARAMS}, defaults)
         self.add_on_set_parameters_callback(self._on_set_parameters)
+        self.latch = CauseLatch()
+        self.health = InputHealth(stale_after=self.params.stale_after)
+        self.health.start(time.monotonic())
         self.scene_pub = self.create_publisher(SegmentedScene, '/perception/objects', 10)
         self.marker_pub = self.create_publisher(MarkerArray, '/perception/markers', 10)
+        self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         sub = self.create_subscription(PointCloud2, '/camera/points', self.on_cloud,
-                                       qos_profile_sensor_data, raw=True)
-        self.get_logger().info(f'segmenting {sub.topic_name} into {self.params.bin_frame!r}: '
-                               f'{self.params.config}')
+                                       CLOUD_QOS, raw=True)
+        self.create_timer(1.0, self.publish_diagnostics)
+        profile = os.environ.get('FASTRTPS_DEFAULT_PROFILES_FILE') or os.environ.get(
+            'FASTDDS_DEFAULT_PROFILES_FILE') or 'none'
+        self.get_logger().info(
+            f'segmenting {sub.topic_name} (reliable, keep last 1; Fast DDS profile '
+            f'{profile}) from frame {self.params.sensor_frame or "<any>"!r} into '
+            f'{self.params.bin_frame!r}: {self.params.config}')
 
     def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
         try:
             new = params_from_values({p.name: p.value for p in changes}, self.params)
-        except (ValueError, TypeError) as err:
-            return SetParametersResult(successful=False, reason=str(err))
+        except Exception as err:  # any refusal is a reason, never a crash
+            reason = f'refused: {err}'
+            self.get_logger().warning(f'parameter change {[p.name for p in changes]} {reason}')
+            self.health.last_reason = reason
+            return SetParametersResult(successful=False, reason=reason)
         self.params = new  # all-or-nothing: validated as a whole before it is used
+        self.health.stale_after = new.stale_after
         return SetParametersResult(successful=True)
 
     def on_cloud(self, msg: PointCloud2 | bytes) -> None:
         start = time.perf_counter()
+        self.health.on_input(time.monotonic())
         try:
             if isinstance(msg, bytes):  # the raw subscription
                 msg = cloud_from_serialized(msg)
+            self.health.last_age = (self.get_clock().now().nanoseconds
+                                    - _stamp_ns(msg.header.stamp)) * 1e-9
             outcome = process_cloud(msg, self.params)
         except ValueError as err:  # a core check this shell did not anticipate
-            outcome = Outcome(None, [], f'cloud rejected: {err}; frame skipped')
-        if outcome.warning:
-            self.get_logger().warning(outcome.warning)
+            outcome = _skip('rejected', f'cloud rejected: {err}')
+        except Exception as err:  # noqa: B902 - no input may end the process
+            outcome = _skip(f'error:{type(err).__name__}',
+                            f'cloud processing failed ({type(err).__name__}: {err})')
+        seconds = time.perf_counter() - start
         if outcome.scene is None:
+            self.health.on_skipped(outcome.warning, seconds)
+            if self.latch.report(outcome.cause):
+                self.get_logger().warning(outcome.warning + ' (said once until the cause '
+                                          'changes)')
             return
-        self.scene_pub.publish(outcome.scene)
+        if self.latch.clear():
+            self.get_logger().info('clouds are segmented again')
+        try:
+            self.scene_pub.publish(outcome.scene)
+            if self.params.publish_markers:
+                self.marker_pub.publish(conversions.marker_array_from_objects(
+                    outcome.objects, self.params.bin_frame, msg.header.stamp))
+        except Exception as err:  # noqa: B902
+            self.get_logger().error(f'publishing the scene failed: {err}')
+        seconds = time.perf_counter() - start
+        self.health.on_processed(seconds)
+        if outcome.warning:
+            self.get_logger().info(outcome.warning)
         self.get_logger().debug(f'{msg.width * msg.height} points -> '
                                 f'{len(outcome.objects)} objects published in '
-                                f'{1e3 * (time.perf_counter() - start):.1f} ms')
-        if self.params.publish_markers:
-            self.marker_pub.publish(conversions.marker_array_from_objects(
-                outcome.objects, self.params.bin_frame, msg.header.stamp))
+                                f'{1e3 * seconds:.1f} ms')
+
+    def publish_diagnostics(self) -> None:
+        status = self.health.status(time.monotonic())
+        msg = DiagnosticArray()
+        msg.header.stamp = self.get_clock().now().to_msg()
+        msg.status = [DiagnosticStatus(
+            level=bytes([status.level]), name=f'{self.get_name()}: /camera/points',
+            message=status.message, hardware_id=self.params.sensor_frame,
+            values=[KeyValue(key=k, value=v) for k, v in status.values.items()])]
+        self.diag_pub.publish(msg)
+
+
+def _stamp_ns(stamp: Time) -> int:
+    return int(stamp.sec) * 10**9 + int(stamp.nanosec)
 
 
 def main(args: list[str] | None = None) -> None:
+    apply_transport_defaults()  # before rclpy.init: Fast DDS reads it for the participant
     rclpy.init(args=args)
     node = None
+    status = 0
     try:
         node = SegmentationNode()
         rclpy.spin(node)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except ValueError as err:  # parameters out of range at start
+        print(f'segmentation_node: cannot start: {err}', file=sys.stderr)
+        status = 2
     finally:
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+    sys.exit(status)
 
 
 if __name__ == '__main__':

@@ -10,14 +10,15 @@ from push_core.frames import matrix_from_pose, transform_points
 from push_perception import conversions
 from push_perception.bag import read_messages
 from push_perception.segmentation_node import (cloud_from_serialized, CloudView, CONFIG_PARAMS,
-                                               params_from_values, process_cloud,
-                                               SegmentationNodeParams)
+                                               NODE_PARAMS, params_from_values,
+                                               process_cloud, SegmentationNodeParams)
 import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
 DATA = pathlib.Path(__file__).resolve().parents[4] / 'tests' / 'data'
-PARAMS = SegmentationNodeParams()
+DEFAULTS = SegmentationNodeParams()
+PARAMS = SegmentationNodeParams(sensor_frame='phoxi_camera')  # the recordings' frame
 CELL = (0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0)
 
 
@@ -101,6 +102,7 @@ def test_unknown_frame_and_any_frame():
     msg.header.frame_id = 'kinect'
     _assert_skipped(msg, "cloud in unknown frame 'kinect', expected sensor_frame "
                          "'phoxi_camera'")
+    assert process_cloud(msg, PARAMS).cause == 'frame:kinect'
     anyframe = params_from_values({'sensor_frame': ''}, PARAMS)
     assert process_cloud(msg, anyframe).scene is not None
 
@@ -151,11 +153,13 @@ class _Recorder:
 def test_node_survives_bad_cloud_and_serves_the_next():
     """The real node object: a bad cloud publishes nothing, the next good one a scene."""
     import rclpy
+    from rclpy.parameter import Parameter
     from push_perception.segmentation_node import SegmentationNode
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
     try:
-        node = SegmentationNode(context=context)
+        node = SegmentationNode(context=context, parameter_overrides=[
+            Parameter('sensor_frame', value='phoxi_camera')])
         node.scene_pub, node.marker_pub = _Recorder(), _Recorder()
         good, _ = _recorded()
         bad, _ = _recorded()
@@ -170,7 +174,6 @@ def test_node_survives_bad_cloud_and_serves_the_next():
         assert node.scene_pub.messages[1] == node.scene_pub.messages[0]
         assert len(node.marker_pub.messages) == 2
         # A runtime parameter change is validated as a whole.
-        from rclpy.parameter import Parameter
         res = node.set_parameters([Parameter('voxel_size', value=-1.0)])
         assert not res[0].successful and 'voxel_size' in res[0].reason
         res = node.set_parameters([Parameter('bin_frame', value='tray')])
@@ -206,8 +209,9 @@ def test_config_yaml_matches_the_defaults():
     import yaml
     path = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'segmentation.yaml'
     values = yaml.safe_load(path.read_text())['segmentation_node']['ros__parameters']
-    assert params_from_values(values, PARAMS) == PARAMS
-    assert set(values) == {'bin_frame', 'sensor_frame', 'publish_markers', *CONFIG_PARAMS}
+    assert params_from_values(values, DEFAULTS) == DEFAULTS
+    assert DEFAULTS.sensor_frame == 'phoxi_camera_sensor'  # the PhoXi ROS 2 driver's
+    assert set(values) == {*NODE_PARAMS, *CONFIG_PARAMS}
 
 
 def test_params_coerce_yaml_numbers_and_reject_wrong_types():
@@ -241,6 +245,138 @@ def test_node_accepts_integer_typed_overrides():
             Parameter('voxel_size', value=0)])
         assert node.params.config.sensor_to_bin == (0, 0, 1, 0, 0, 0, 1)
         assert node.params.config.voxel_size == 0.0
+        node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
+def test_cloud_in_millimetres_is_skipped_with_the_reason():
+    msg, _ = _recorded()
+    xyz = np.asarray(conversions.points_from_cloud_msg(msg)) * 1000.0
+    mm = conversions.cloud_msg_from_points(xyz, 'phoxi_camera', Time(sec=3))
+    out = process_cloud(mm, PARAMS)
+    assert out.scene is None and out.objects == [] and out.cause == 'units'
+    assert 'the cloud is evidently in millimetres; expected metres' in out.warning
+
+
+def test_wrong_is_bigendian_is_skipped_with_the_reason():
+    msg, _ = _recorded('touching_pair')
+    msg.is_bigendian = True  # the data is little-endian
+    out = process_cloud(msg, PARAMS)
+    assert out.scene is None and out.cause == 'byte_order'
+    assert out.warning.endswith('is_bigendian = True is probably wrong; frame skipped')
+
+
+def test_a_frame_without_the_bin_floor_is_not_an_empty_bin():
+    rng = np.random.default_rng(3)
+    # A wall 2 m away (camera turned away from the bin): metric, valid, no bin floor.
+    far = np.column_stack([rng.uniform(-0.5, 0.5, (5000, 2)), np.full(5000, 2.0)])
+    out = process_cloud(conversions.cloud_msg_from_points(far, 'phoxi_camera'), PARAMS)
+    assert out.scene is None and out.cause == 'out_of_view'
+    assert out.warning.startswith('no object and only 0 points on the bin floor '
+                                  '(min_floor_points = 1000)')
+    # A sparse floor below the threshold is not enough either; at the threshold it is.
+    floor = np.column_stack([rng.uniform(-0.14, 0.14, (999, 2)), np.zeros(999)])
+    assert process_cloud(_cloud(floor), PARAMS).cause == 'out_of_view'
+    out = process_cloud(_cloud(np.vstack([floor, [[0.0, 0.0, 0.001]]])), PARAMS)
+    assert out.scene is not None and out.scene.objects == []
+    assert out.warning.startswith('no object found in the bin (1000 floor points')
+
+
+@pytest.mark.parametrize('name,value,match', [
+    ('voxel_size', 1e-12, r'expected voxel_size 0 \(off\) or >= 0.0005 m, got 1e-12'),
+    ('voxel_size', 0.2, r'expected voxel_size in \[0, 0.05\], got 0.2'),
+    ('voxel_size', float('nan'), r'expected a valid voxel_size .*, got nan'),
+    ('cluster_tolerance', 0.05, r'expected cluster_tolerance <= 10 \* voxel_size = 0.03 m'),
+    ('max_points', 10**9, r'expected max_points in \[1, 2e\+07\], got 1000000000'),
+    ('min_floor_points', 0, r'expected min_floor_points in \[1, 1e\+07\], got 0'),
+    ('stale_after', 0.0, r'expected stale_after in \[0.1, 3600\], got 0.0'),
+    ('floor_margin', 1.0, r'expected floor_margin in \[0, 0.05\], got 1.0'),
+    ('bin_size', [0.4, 0.3, 50.0], r'expected every bin_size entry in \[0.01, 5\] m'),
+    ('sensor_to_bin', [0, 0, 800.0, 1, 0, 0, 0], 'expected the sensor_to_bin translation '
+                                                 'within 10 m of the bin'),
+    ('min_cluster_size', 1e300, 'expected'),
+])
+def test_parameters_out_of_range_are_refused(name, value, match):
+    with pytest.raises(ValueError, match=match):
+        params_from_values({name: value}, PARAMS)
+
+
+def test_transport_defaults_are_applied_only_when_the_user_chose_none():
+    from push_perception.segmentation_node import apply_transport_defaults
+    env = {}
+    path = apply_transport_defaults(env)
+    assert path is not None and path.endswith('share/push_perception/config/'
+                                              'fastdds_large_clouds.xml')
+    assert env == {'FASTRTPS_DEFAULT_PROFILES_FILE': path} and os.path.isfile(path)
+    for mine in ({'FASTRTPS_DEFAULT_PROFILES_FILE': '/my.xml'},
+                 {'FASTDDS_DEFAULT_PROFILES_FILE': '/my.xml'},
+                 {'RMW_IMPLEMENTATION': 'rmw_cyclonedds_cpp'}):
+        env = dict(mine)
+        assert apply_transport_defaults(env) is None and env == mine
+
+
+class _Logger:
+    def __init__(self):
+        self.lines = []
+
+    def __getattr__(self, level):
+        return lambda text: self.lines.append((level, text))
+
+
+def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(monkeypatch):
+    import rclpy
+    from rclpy.parameter import Parameter
+    from push_perception import segmentation_node as sn
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    try:
+        node = sn.SegmentationNode(context=context)
+        assert node.params.sensor_frame == 'phoxi_camera_sensor'
+        log = _Logger()
+        node.get_logger = lambda: log
+        node.scene_pub, node.marker_pub, node.diag_pub = _Recorder(), _Recorder(), _Recorder()
+        msg, _ = _recorded()  # frame 'phoxi_camera'
+        for _ in range(3):
+            node.on_cloud(msg)
+        frame_warnings = [t for lvl, t in log.lines if lvl == 'warning']
+        assert frame_warnings == [
+            "cloud in unknown frame 'phoxi_camera', expected sensor_frame "
+            "'phoxi_camera_sensor' (set sensor_frame to the camera driver's frame_id, or '' "
+            'to accept any frame); frame skipped (said once until the cause changes)']
+        node.publish_diagnostics()
+        status = node.diag_pub.messages[-1].status[0]
+        assert status.level == bytes([1]) and status.name == 'segmentation_node: /camera/points'
+        assert status.message.startswith('last input skipped: cloud in unknown frame')
+        values = {kv.key: kv.value for kv in status.values}
+        assert values['inputs received'] == '3' and values['inputs skipped'] == '3'
+        # Any exception in the core is logged and the cloud skipped; the node lives on.
+        res = node.set_parameters([Parameter('sensor_frame', value='phoxi_camera')])
+        assert res[0].successful
+
+        def boom(*args):
+            raise OverflowError('cannot convert float infinity to integer')
+        monkeypatch.setattr(sn, 'process_cloud', boom)
+        node.on_cloud(msg)
+        node.on_cloud(msg)
+        errors = [t for lvl, t in log.lines if 'OverflowError' in t]
+        assert errors == ['cloud processing failed (OverflowError: cannot convert float '
+                          'infinity to integer); frame skipped (said once until the cause '
+                          'changes)']
+        monkeypatch.undo()
+        node.on_cloud(msg)
+        assert len(node.scene_pub.messages) == 1 and ('info', 'clouds are segmented again') \
+            in log.lines
+        node.publish_diagnostics()
+        status = node.diag_pub.messages[-1].status[0]
+        assert status.level == bytes([0]) and status.message == 'inputs processed'
+        # voxel_size 1e-12 (issue 13) is refused with the reason; the node keeps its value.
+        res = node.set_parameters([Parameter('voxel_size', value=1e-12)])
+        assert not res[0].successful
+        assert res[0].reason == 'refused: expected voxel_size 0 (off) or >= 0.0005 m, got 1e-12'
+        assert node.params.config.voxel_size == 0.003
+        node.on_cloud(msg)
+        assert len(node.scene_pub.messages) == 2
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
