@@ -3,9 +3,18 @@
 Messages stay raw CDR bytes: the replay node deserialises them with
 ``rclpy.serialization.deserialize_message`` (C speed), the recorder serialises
 with the rosbags Jazzy typestore.
+
+A recording is a rosbag2 folder (metadata.yaml + .mcap or .db3) or a storage file
+alone (a .mcap or .db3 without metadata.yaml, or a folder holding exactly one).
+Every failure to read one (missing, truncated, corrupted, not a recording) is a
+:class:`BagError` with one line naming the file and the problem. MCAP chunk CRCs are
+checked where the file carries them (rosbags checks a non-zero chunk CRC when it
+reads the chunk; its writer writes 0, so :class:`CloudBagWriter` fills them in).
 """
 
+from binascii import crc32
 from pathlib import Path
+import struct
 from typing import Any, Iterator, NamedTuple
 
 import numpy as np
@@ -14,6 +23,12 @@ from rosbags.rosbag2 import Reader, StoragePlugin, Writer
 from rosbags.typesys import get_typestore, Stores
 
 POINTCLOUD2 = 'sensor_msgs/msg/PointCloud2'
+MCAP_MAGIC = b'\x89MCAP0\r\n'
+STORAGE_SUFFIXES = ('.mcap', '.db3')
+
+
+class BagError(ValueError):
+    """A recording that cannot be read; ``str()`` is one line naming file and problem."""
 
 
 class BagMessage(NamedTuple):
@@ -40,9 +55,15 @@ def bag_topics(path: str | Path) -> dict[str, str]:
     ------
     FileNotFoundError
         No rosbag2 recording at ``path``.
+    BagError
+        The recording cannot be opened (truncated, corrupted, not a recording).
     """
-    with Reader(_bag_dir(path)) as reader:
-        return {c.topic: c.msgtype for c in reader.connections}
+    source = _bag_source(path)
+    try:
+        with Reader(source) as reader:
+            return {c.topic: c.msgtype for c in reader.connections}
+    except Exception as err:  # rosbags raises ReaderError, OSError, yaml and struct errors
+        raise _bag_error(source, err) from None
 
 
 def read_messages(path: str | Path, topic: str | None = None) -> Iterator[BagMessage]:
@@ -61,25 +82,81 @@ def read_messages(path: str | Path, topic: str | None = None) -> Iterator[BagMes
         No recording at ``path``.
     ValueError
         ``topic`` is not in the recording (the message lists the topics there).
+    BagError
+        The recording cannot be read (truncated, corrupted: chunk CRC mismatch, ...);
+        raised when the reader reaches the bad part.
     """
-    with Reader(_bag_dir(path)) as reader:
-        conns = list(reader.connections)
-        if topic is not None:
-            conns = [c for c in conns if c.topic == topic]
-            if not conns:
-                topics = sorted({c.topic for c in reader.connections})
-                raise ValueError(f'expected topic {topic!r} in {path}, got topics {topics}')
-        for conn, timestamp, raw in reader.messages(connections=conns):
-            yield BagMessage(conn.topic, int(timestamp), bytes(raw), conn.msgtype)
+    source = _bag_source(path)
+    try:
+        with Reader(source) as reader:
+            conns = list(reader.connections)
+            if topic is not None:
+                conns = [c for c in conns if c.topic == topic]
+                if not conns:
+                    topics = sorted({c.topic for c in reader.connections})
+                    raise BagError(f'expected topic {topic!r} in {path}, got topics '
+                                   f'{topics}')
+            for conn, timestamp, raw in reader.messages(connections=conns):
+                yield BagMessage(conn.topic, int(timestamp), bytes(raw), conn.msgtype)
+    except BagError:
+        raise
+    except Exception as err:  # rosbags raises ReaderError, OSError, sqlite3, struct errors
+        raise _bag_error(source, err) from None
 
 
-def _bag_dir(path: str | Path) -> Path:
+def _bag_source(path: str | Path) -> Path:
+    """The folder or storage file rosbags should open for ``path``."""
     p = Path(path)
-    if p.is_file() and p.suffix in ('.mcap', '.db3'):
-        p = p.parent
-    if not (p / 'metadata.yaml').is_file():
-        raise FileNotFoundError(f'expected a rosbag2 folder with metadata.yaml, got {path}')
-    return p
+    if p.is_file() and p.suffix in STORAGE_SUFFIXES:
+        return p  # a storage file alone (rosbags reads its own summary)
+    if p.is_dir():
+        if (p / 'metadata.yaml').is_file():
+            return p
+        files = [f for f in sorted(p.iterdir()) if f.suffix in STORAGE_SUFFIXES]
+        if len(files) == 1:
+            return files[0]
+    raise FileNotFoundError(f'expected a rosbag2 folder (metadata.yaml + .mcap or .db3) or a '
+                            f'.mcap or .db3 storage file, got {path}')
+
+
+def _bag_error(source: Path, err: Exception) -> BagError:
+    text = ' '.join(str(err).split()) or type(err).__name__
+    return BagError(f'cannot read recording {source}: {text} ({type(err).__name__})')
+
+
+def write_mcap_chunk_crcs(path: str | Path) -> int:
+    """Fill in the CRC32 of every uncompressed MCAP chunk that has none; returns how many.
+
+    The MCAP chunk record: opcode 0x06, u64 length, then message start and end time
+    (u64), uncompressed size (u64), uncompressed CRC32 (u32, 0 = none), compression
+    (u32-prefixed string), records (u64-prefixed bytes). Compressed chunks are left as
+    they are.
+    """
+    count = 0
+    with open(path, 'r+b') as f:
+        if f.read(8) != MCAP_MAGIC:
+            raise BagError(f'cannot read recording {path}: not an MCAP file (bad magic)')
+        pos = 8
+        while True:
+            f.seek(pos)
+            head = f.read(9)
+            if len(head) < 9:
+                break
+            op, length = struct.unpack('<BQ', head)
+            if op == 0x0F:  # DataEnd: the summary follows
+                break
+            if op == 0x06:
+                body = f.read(length)
+                crc, = struct.unpack_from('<I', body, 24)
+                n_comp, = struct.unpack_from('<I', body, 28)
+                compression = body[32:32 + n_comp]
+                data = body[32 + n_comp + 8:]
+                if crc == 0 and compression == b'':
+                    f.seek(pos + 9 + 24)
+                    f.write(struct.pack('<I', crc32(data)))
+                    count += 1
+            pos += 9 + length
+    return count
 
 
 class CloudBagWriter:
@@ -104,7 +181,8 @@ class CloudBagWriter:
         if storage not in plugins:
             raise ValueError(f'expected storage mcap or sqlite3, got {storage!r}')
         self._store = typestore()
-        self._writer = Writer(Path(path), version=9, storage_plugin=plugins[storage])
+        self._path = Path(path)
+        self._writer = Writer(self._path, version=9, storage_plugin=plugins[storage])
         self._topic = topic
         self._conn = None
 
@@ -116,6 +194,8 @@ class CloudBagWriter:
 
     def __exit__(self, *exc: object) -> None:
         self._writer.close()
+        for storage in Path(self._path).glob('*.mcap'):
+            write_mcap_chunk_crcs(storage)  # rosbags writes 0: no check possible
 
     def write_cloud(self, raw: RawCloud, frame_id: str, stamp_ns: int) -> None:
         """Append one cloud, stamped (header and bag time) with ``stamp_ns``."""

@@ -18,9 +18,14 @@ restamp : bool, default false
 wait_for_subscribers : bool, default true
     Hold the first message until someone subscribes.
 
-A missing bag, a topic not in the bag or a topic that is not PointCloud2 logs
-one error and exits with status 1. The raw CDR bytes are deserialised with
-``rclpy.serialization.deserialize_message`` (C speed).
+``bag`` may be a rosbag2 folder, or a ``.mcap``/``.db3`` storage file alone (no
+metadata.yaml needed). Before the first message is published the whole topic is read
+once: every message must be readable (MCAP chunk CRCs are checked where the file
+carries them) and parse as a PointCloud2 (:func:`push_perception.cloud.raw_cloud_from_cdr`,
+layout checked). A missing, unreadable, truncated or corrupted bag, a topic not in the
+bag or not PointCloud2 logs ONE error line ``cannot replay: ...`` and exits with status 1
+(no traceback); so does a read error during the replay itself. The raw CDR bytes are
+deserialised with ``rclpy.serialization.deserialize_message`` (C speed).
 """
 
 from dataclasses import dataclass
@@ -28,7 +33,8 @@ import sys
 import time
 from typing import Iterator
 
-from push_perception.bag import bag_topics, BagMessage, POINTCLOUD2, read_messages
+from push_perception import cloud
+from push_perception.bag import bag_topics, BagError, BagMessage, POINTCLOUD2, read_messages
 from rcl_interfaces.msg import ParameterDescriptor
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -58,12 +64,29 @@ def check_bag(params: ReplayParams) -> str | None:
         return f'expected rate >= 0 Hz, got {params.rate}'
     try:
         topics = bag_topics(params.bag)
-    except FileNotFoundError as err:
+    except (FileNotFoundError, BagError) as err:
         return str(err)
     if params.topic not in topics:
         return f'topic {params.topic!r} not in {params.bag}; topics: {sorted(topics)}'
     if topics[params.topic] != POINTCLOUD2:
         return f'topic {params.topic!r} is {topics[params.topic]}, expected {POINTCLOUD2}'
+    return verify_messages(params.bag, params.topic)
+
+
+def verify_messages(bag: str, topic: str) -> str | None:
+    """None if every message of ``topic`` reads and parses as a PointCloud2, else why not."""
+    count = 0
+    try:
+        for count, msg in enumerate(read_messages(bag, topic), start=1):
+            raw, _ = cloud.raw_cloud_from_cdr(msg.data)
+            cloud.xyz_columns(raw)  # layout: fields, steps, data length
+    except BagError as err:
+        return f'{err} (after {count} good messages)'
+    except ValueError as err:
+        return (f'message {count} of {topic!r} in {bag} (recorded at {msg.timestamp_ns} ns) '
+                f'is not a valid PointCloud2: {err}')
+    if count == 0:
+        return f'no message on {topic!r} in {bag}'
     return None
 
 
@@ -102,6 +125,13 @@ class CloudReplayNode(Node):
                                f'(rate {self.params.rate} Hz, loop {self.params.loop})')
 
     def _advance(self) -> None:
+        try:
+            self._read_next()
+        except (BagError, ValueError) as err:  # the file changed after the check
+            self.error = str(err)
+            self._next = None
+
+    def _read_next(self) -> None:
         if self._messages is None:
             self._messages = read_messages(self.params.bag, self.params.topic)
         self._next = next(self._messages, None)
@@ -120,6 +150,8 @@ class CloudReplayNode(Node):
 
     def _tick(self) -> None:
         now = time.monotonic()
+        if self.error:
+            return
         if self.params.wait_for_subscribers and self.pub.get_subscription_count() == 0:
             return
         if self._finished_at is not None:
@@ -127,13 +159,19 @@ class CloudReplayNode(Node):
             return
         if self._next is None:
             self._advance()
+            if self.error:
+                return
             if self._next is None:
                 self._finished_at = now
                 self.get_logger().info(f'replay finished after {self.published} messages')
                 return
         if not self._due(now):
             return
-        msg = deserialize_message(self._next.data, PointCloud2)
+        try:
+            msg = deserialize_message(self._next.data, PointCloud2)
+        except Exception as err:  # rclpy's RMWError on bytes that are not a PointCloud2
+            self.error = f'message at {self._next.timestamp_ns} ns is not a PointCloud2: {err}'
+            return
         if self.params.restamp:
             msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
@@ -153,8 +191,15 @@ def main(args: list[str] | None = None) -> None:
             status = 1
         while status == 0 and rclpy.ok() and not node.done:
             rclpy.spin_once(node, timeout_sec=0.1)
+            if node.error:
+                node.get_logger().error(f'cannot replay: {node.error}')
+                status = 1
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception as err:  # noqa: B902 - one line, never a traceback
+        print(f'cloud_replay_node: cannot replay: {type(err).__name__}: {err}',
+              file=sys.stderr)
+        status = 1
     finally:
         if node is not None:
             node.destroy_node()

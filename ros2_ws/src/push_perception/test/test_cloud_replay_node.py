@@ -50,3 +50,42 @@ def test_node_integer_rate_and_missing_bag():
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def _recording(tmp_path):
+    import numpy as np
+    from push_perception.bag import CloudBagWriter
+    from push_perception.cloud import pack_xyz
+    with CloudBagWriter(tmp_path / 'rec') as w:
+        for k in range(3):
+            w.write_cloud(pack_xyz(np.ones((20, 30, 3), np.float32)), 'phoxi_camera_sensor',
+                          10**9 + k)
+    return tmp_path / 'rec'
+
+
+def test_check_bag_reads_every_message_before_the_replay(tmp_path):
+    rec = _recording(tmp_path)
+    assert check_bag(ReplayParams(bag=str(rec))) is None
+    mcap = next(rec.glob('*.mcap'))
+    assert check_bag(ReplayParams(bag=str(mcap))) is None  # the storage file alone
+    (rec / 'metadata.yaml').unlink()
+    assert check_bag(ReplayParams(bag=str(rec))) is None  # one storage file, no yaml
+    data = bytearray(mcap.read_bytes())
+    data[300:300 + 4096] = bytes(4096)
+    mcap.write_bytes(bytes(data))
+    msg = check_bag(ReplayParams(bag=str(rec)))
+    assert msg.startswith(f'cannot read recording {mcap}: Chunk checksum mismatch.')
+    mcap.write_bytes(bytes(data[:len(data) // 3]))
+    assert check_bag(ReplayParams(bag=str(mcap))).startswith(f'cannot read recording {mcap}')
+
+
+def test_a_message_that_is_not_a_cloud_is_refused_before_the_replay(tmp_path):
+    from rosbags.rosbag2 import StoragePlugin, Writer
+    from push_perception.bag import typestore
+    with Writer(tmp_path / 'rec', version=9, storage_plugin=StoragePlugin.MCAP) as w:
+        conn = w.add_connection('/camera/points', 'sensor_msgs/msg/PointCloud2',
+                                typestore=typestore())
+        w.write(conn, 5, b'\x00\x01\x00\x00' + bytes(40))  # CDR of nothing sensible
+    msg = check_bag(ReplayParams(bag=str(tmp_path / 'rec')))
+    assert msg.startswith("message 1 of '/camera/points' in ") and 'recorded at 5 ns' in msg
+    assert 'is not a valid PointCloud2' in msg
