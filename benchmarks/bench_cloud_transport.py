@@ -99,10 +99,16 @@ class Standin:
         self.proc = subprocess.Popen(cmd, env=env, stdout=self.log, stderr=subprocess.STDOUT,
                                      start_new_session=True)
 
-    def stamps(self):
+    def lines(self):
         self.log.flush()
         self.log.seek(0)
-        return [int(line.split()[2]) for line in self.log if line.startswith('published ')]
+        return [line.split() for line in self.log if line.startswith('published ')]
+
+    def stamps(self):
+        return [int(words[2]) for words in self.lines()]
+
+    def publish_ms(self):
+        return [float(words[3]) for words in self.lines()]
 
     def stop(self):
         self.proc.terminate()
@@ -172,6 +178,7 @@ def run_node(args, log_dir):
             executor.spin_once(timeout_sec=0.1)
     finally:
         published = pub.stamps()
+        publish_ms = pub.publish_ms()
         pub.stop()
         node_proc.terminate()
         node_proc.wait(timeout=10)
@@ -180,6 +187,8 @@ def run_node(args, log_dir):
         rclpy.try_shutdown(context=context)
     return {'scenes': len(lat), 'published': len(published),
             'objects_per_scene': sorted(set(objects)),
+            'publisher_publish_call_median_ms': round(statistics.median(publish_ms), 1)
+            if publish_ms else None,
             'median_ms': round(statistics.median(lat), 1) if lat else None,
             'p95_ms': round(percentile(lat, 95), 1) if lat else None}
 

@@ -19,7 +19,7 @@ The scene (``--objects`` boxes and cylinders, seeded) is rendered once with the
 project's synthetic renderer; each frame is the same points with a new stamp.
 ``--stop-after N`` stops publishing after N frames but keeps the process (and its
 publisher) alive: a frozen camera. Every publish prints one line
-``published <k> <stamp_ns>`` on stdout.
+``published <k> <stamp_ns> <milliseconds in publish()>`` on stdout.
 
     python tests/standins/phoxi_standin.py --width 1032 --height 772 --rate 1
 """
@@ -32,14 +32,24 @@ import numpy as np
 
 
 def render_frame(width, height, objects, seed, units='m', fields='xyz', empty=False):
-    """One organised PhoXi-like frame as a push_perception.cloud.RawCloud."""
+    """One organised PhoXi-like frame as a push_perception.cloud.RawCloud.
+
+    Frames over a megapixel (2064 x 1544) are rendered at half resolution and each
+    pixel repeated 2 x 2 (the ray cast of 3.2 M rays takes ~20 s here; the frame
+    keeps its size, layout and bytes per point, its points are in duplicate).
+    """
     from push_perception import record_synthetic as rs
     from push_perception.cloud import pack_fields
-    cam = rs.Camera(width=width, height=height, f=427.0 * width / 256)
+    scale = 2 if width * height > 1_000_000 and width % 2 == 0 and height % 2 == 0 else 1
+    cam = rs.Camera(width=width // scale, height=height // scale,
+                    f=427.0 * width / scale / 256)
     rng = np.random.default_rng(seed)
     shapes = [] if empty else rs.random_scene(rng, objects, 0)
     depth, hit = rs.render(shapes, cam)
     xyz, valid = rs.noisy_frame(depth, cam, rng)
+    if scale > 1:
+        xyz, valid, hit = (np.repeat(np.repeat(a, scale, axis=0), scale, axis=1)
+                           for a in (xyz, valid, hit))
     xyz[~valid] = 0.0  # the driver's invalid pixel: (0, 0, 0), not NaN
     if units == 'mm':
         xyz = xyz * np.float32(1000.0)
@@ -104,9 +114,11 @@ def main(argv=None):
                 continue  # frozen: alive, publisher up, nothing sent
             now = node.get_clock().now()
             msg.header.stamp = now.to_msg()
+            t0 = time.perf_counter()
             pub.publish(msg)
             k += 1
-            print(f'published {k} {now.nanoseconds}', flush=True)
+            print(f'published {k} {now.nanoseconds} {1e3 * (time.perf_counter() - t0):.1f}',
+                  flush=True)
     except KeyboardInterrupt:
         pass
     finally:
