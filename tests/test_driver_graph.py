@@ -283,8 +283,11 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     start_node('yumi_driver_sim', 'driver_node', '-p', 'mode:=sim', '-p', 'width:=320',
                '-p', 'height:=240', '-p', 'n_objects:=6', '-p', 'heap_seed:=2',
                '-p', 'push_speed:=0.1')
+    # The simulated camera stamps 'phoxi_camera'; the installed config expects the PhoXi
+    # ROS 2 driver's 'phoxi_camera_sensor'.
     start_node('push_perception', 'segmentation_node',
-               *params_file('push_perception', 'segmentation.yaml'))
+               *params_file('push_perception', 'segmentation.yaml'),
+               '-p', 'sensor_frame:=phoxi_camera')
     start_node('push_planner', 'planner_node', *params_file('push_planner', 'planner.yaml'))
     scenes = []
     rclpy_node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
@@ -295,26 +298,36 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     assert scenes and len(scenes[-1].objects) >= 2, 'no segmented scene from the sim cloud'
     before = scenes[-1]
     plan = None
-    for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
-        reply = call_service(rclpy_node, PlanPush, '/plan_push', PlanPush.Request(policy=policy))
-        if reply.success:
-            plan = reply.push
-            break
+    deadline = time.monotonic() + 30.0  # the planner may not have its first scene yet
+    while plan is None and time.monotonic() < deadline:
+        for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
+            reply = call_service(rclpy_node, PlanPush, '/plan_push',
+                                 PlanPush.Request(policy=policy))
+            if reply.success:
+                plan = reply.push
+                break
+            if 'no /perception/objects yet' in reply.message:
+                spin_until(rclpy_node, lambda: False, 0.5)
+                break
     assert plan is not None, 'planner found no push for the simulated heap'
     assert plan.header.frame_id == 'bin'
     start = (plan.start.x, plan.start.y, plan.start.z)
     end = (plan.end.x, plan.end.y, plan.end.z)
-    n_scenes = len(scenes)
     result, _ = send_push(rclpy_node, start, end, timeout=90.0)
     assert result.success, result.message
-    # The driver publishes the cloud after the push; perception segments it. Clouds go
-    # best effort (sensor-data QoS), so one can be lost: ask for another until seen.
+    # Only a cloud captured after the push shows the pushed heap (scenes of captures made
+    # before it may still arrive). One can be lost: ask for another until seen.
+    pushed_ns = rclpy_node.get_clock().now().nanoseconds
+
+    def fresh():
+        return [s for s in scenes
+                if s.header.stamp.sec * 10**9 + s.header.stamp.nanosec > pushed_ns]
     deadline = time.monotonic() + 40.0
-    while len(scenes) <= n_scenes and time.monotonic() < deadline:
-        if not spin_until(rclpy_node, lambda: len(scenes) > n_scenes, 3.0):
+    while not fresh() and time.monotonic() < deadline:
+        if not spin_until(rclpy_node, fresh, 3.0):
             call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
-    assert len(scenes) > n_scenes, 'no scene of the heap after the push'
-    after = scenes[-1]
+    assert fresh(), 'no scene of the heap after the push'
+    after = fresh()[-1]
     stamp = lambda s: s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec  # noqa: E731
     assert stamp(after) > stamp(before)
     # The pushed heap looks different: some object is not where any object was.

@@ -190,7 +190,7 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
     start_node('push_planner', 'planner_node', params={'bin_size': truth['bin_size']})
     start_node('push_perception', 'segmentation_node',
                params={'sensor_to_bin': truth['sensor_to_bin'],
-                       'bin_size': truth['bin_size']})
+                       'bin_size': truth['bin_size'], 'sensor_frame': truth['frame_id']})
     scenes = []
     _collect_latest(rclpy_node, scenes)
     start_node('push_perception', 'cloud_replay_node',
