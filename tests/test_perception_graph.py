@@ -314,3 +314,11 @@ def test_replay_of_a_corrupted_bag_is_one_error_line_and_exit_1(
         lines = [ln for ln in ros_env.log_text(proc).splitlines() if ln.strip()]
         assert len(lines) == 1, lines  # one line, no traceback
         assert 'cannot replay: ' in lines[0] and problem in lines[0]
+
+
+def test_a_parameter_out_of_range_at_start_is_one_line_and_exit_2(start_node, ros_env):
+    proc = start_node('push_perception', 'segmentation_node', params={'voxel_size': 1e-12})
+    assert proc.wait(timeout=30) == 2
+    lines = [ln for ln in ros_env.log_text(proc).splitlines() if ln.strip()]
+    assert lines == ['segmentation_node: cannot start: expected voxel_size 0 (off) or '
+                     '>= 0.0005 m, got 1e-12'], lines
