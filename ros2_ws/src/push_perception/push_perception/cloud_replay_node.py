@@ -18,6 +18,8 @@ restamp : bool, default false
 wait_for_subscribers : bool, default true
     Hold the first message until someone subscribes.
 
+Parameters are read once at start; a change at run time is refused with that reason.
+
 ``bag`` may be a rosbag2 folder, or a ``.mcap``/``.db3`` storage file alone (no
 metadata.yaml needed). Before the first message is published the whole topic is read
 once: every message must be readable (MCAP chunk CRCs are checked where the file
@@ -35,7 +37,7 @@ from typing import Iterator
 
 from push_perception import cloud
 from push_perception.bag import bag_topics, BagError, BagMessage, POINTCLOUD2, read_messages
-from rcl_interfaces.msg import ParameterDescriptor
+from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -109,6 +111,7 @@ class CloudReplayNode(Node):
             values['rate'] = 0.0
         self.params = ReplayParams(**values)
         self.error = self.error or check_bag(self.params)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
         self.done = False
         self.published = 0
         if self.error:
@@ -120,9 +123,21 @@ class CloudReplayNode(Node):
         self._t0_wall = self._t0_bag = 0.0
         self._last_wall = -float('inf')
         self._finished_at: float | None = None
-        self.create_timer(0.005, self._tick)
+        self.create_timer(0.005, self._guarded_tick)
         self.get_logger().info(f'replaying {self.params.topic} from {self.params.bag} '
                                f'(rate {self.params.rate} Hz, loop {self.params.loop})')
+
+    def _on_set_parameters(self, changes) -> SetParametersResult:
+        names = [p.name for p in changes]
+        return SetParametersResult(successful=False, reason=(
+            f'refused: cloud_replay_node reads {names} once at start; restart it with the '
+            'new values'))
+
+    def _guarded_tick(self) -> None:
+        try:
+            self._tick()
+        except Exception as err:  # noqa: B902 - no input may end the process uncleanly
+            self.error = f'replay failed ({type(err).__name__}: {err})'
 
     def _advance(self) -> None:
         try:

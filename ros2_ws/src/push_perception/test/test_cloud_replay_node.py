@@ -43,6 +43,10 @@ def test_node_integer_rate_and_missing_bag():
         node = CloudReplayNode(context=context, parameter_overrides=[
             Parameter('bag', value=str(DATA / 'clutter_6')), Parameter('rate', value=5)])
         assert node.error is None and node.params.rate == 5.0
+        res = node.set_parameters([Parameter('rate', value=-3.0)])
+        assert not res[0].successful and res[0].reason.startswith(
+            "refused: cloud_replay_node reads ['rate'] once at start")
+        assert node.params.rate == 5.0
         node.destroy_node()
         node = CloudReplayNode(context=context, parameter_overrides=[
             Parameter('bag', value='/nonexistent')])
