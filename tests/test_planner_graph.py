@@ -9,6 +9,7 @@
 import json
 import math
 import pathlib
+import time
 
 from graph_utils import call_service, spin_until
 import numpy as np
@@ -196,6 +197,11 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
     start_node('push_perception', 'cloud_replay_node',
                params={'bag': str(DATA / name), 'rate': 5.0, 'loop': True})
     assert spin_until(rclpy_node, lambda: len(scenes) >= 2, 60.0), 'no /perception/objects'
+    # This client may see scenes before the planner's own subscription has matched.
+    deadline = time.monotonic() + 30.0
+    while 'no /perception/objects yet' in _plan(rclpy_node, 'quasi_random').message:
+        assert time.monotonic() < deadline, 'the planner got no /perception/objects'
+        spin_until(rclpy_node, lambda: False, 0.2)
     answered = {}
     for policy in POLICIES:
         response = _plan(rclpy_node, policy)
