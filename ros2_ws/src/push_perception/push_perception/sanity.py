@@ -112,11 +112,26 @@ def floor_point_count(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin,
     half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
     cols = [np.asarray(c).reshape(-1) for c in columns]
     count = 0
-    for s in range(0, cols[0].shape[0], chunk):  # chunks of points, not points
-        p = np.stack([c[s:s + chunk] for c in cols], axis=1).astype(np.float64)
-        with np.errstate(invalid='ignore', over='ignore'):
-            b = p @ rot.T + t
-            ok = ((np.abs(b[:, 2]) <= floor_band) & (np.abs(b[:, 0]) <= half[0])
-                  & (np.abs(b[:, 1]) <= half[1]) & (p != 0).any(axis=1))
-        count += int(ok.sum())
+    with np.errstate(invalid='ignore', over='ignore'):
+        for s in range(0, cols[0].shape[0], chunk):  # chunks of points, not points
+            part = [c[s:s + chunk] for c in cols]
+            # Bin z first (one row of R, zero coefficients skipped), then x, y and the
+            # (0, 0, 0) test of the few points near the floor only.
+            near = np.flatnonzero(np.abs(_row(part, rot[2], t[2])) <= floor_band)
+            if near.shape[0] == 0:
+                continue
+            sub = [c[near] for c in part]
+            ok = ((np.abs(_row(sub, rot[0], t[0])) <= half[0])
+                  & (np.abs(_row(sub, rot[1], t[1])) <= half[1])
+                  & ((sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)))
+            count += int(np.count_nonzero(ok))
     return count
+
+
+def _row(cols: list[NDArray], row: NDArray, t: float) -> NDArray[np.float64]:
+    """``row . p + t`` per point, leaving out exactly zero coefficients."""
+    out = np.full(cols[0].shape, t, dtype=np.float64)
+    for k in range(3):
+        if row[k] != 0:
+            out += row[k] * cols[k]
+    return out

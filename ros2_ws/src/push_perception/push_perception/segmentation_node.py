@@ -209,12 +209,12 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
     if objects:
         return Outcome(conversions.scene_msg_from_objects(objects, params.bin_frame,
                                                           msg.header.stamp), objects, None)
-    if not cloud.valid_mask(np.stack(columns, axis=-1)).any():
-        return _skip('no_valid', f'no valid point in the cloud ({n} points, all NaN or '
-                     '(0, 0, 0))')
     floor = sanity.floor_point_count(columns, cfg.sensor_to_bin, cfg.bin_size,
                                      cfg.floor_band, cfg.wall_margin)
     if floor < params.min_floor_points:
+        if not cloud.valid_mask(np.stack(columns, axis=-1)).any():
+            return _skip('no_valid', f'no valid point in the cloud ({n} points, all NaN or '
+                         '(0, 0, 0))')
         return _skip('out_of_view', f'no object and only {floor} points on the bin floor '
                      f'(min_floor_points = {params.min_floor_points}): the sensor did not '
                      'see the bin (check sensor_to_bin and the camera view); no scene '
