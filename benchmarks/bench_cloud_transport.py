@@ -16,7 +16,9 @@ points, stamped at publish time. Latency = receive time - header stamp (one cloc
 
 Usage: ``python benchmarks/bench_cloud_transport.py [--frames 30] [--rate 2]
 [--matrix] [--load 2] [--fields combined] [--width 1032 --height 772]``.
-The last line printed is one JSON object with the figures.
+The last line printed is one JSON object with the figures (with ``--matrix``,
+``delivered_ratio_shipped_vs_best_effort``: frames delivered with the shipped settings
+over frames delivered to the old best-effort subscription, same run).
 """
 
 import argparse
@@ -132,6 +134,8 @@ def run_subscriber(args, reliability, profile, log_dir):
             h.wait()
         published = pub.stamps()
         pub.stop()
+    if out.returncode != 0 or not out.stdout.strip():
+        raise RuntimeError(f'subscriber process failed ({out.returncode}): {out.stderr[-2000:]}')
     res = json.loads(out.stdout.strip().splitlines()[-1])
     got = res['stamps']
     if got:
@@ -222,6 +226,12 @@ def main():
             res = run_subscriber(args, reliability, profile, log_dir)
             print(f'callback  qos={reliability:<11} profile={profile:<7} {res}', flush=True)
             figures[f'callback_{reliability}_profile_{profile}'] = res
+        if args.matrix:  # the baseline: the node's old best-effort subscription, no profile
+            old = 1 - figures['callback_best_effort_profile_off']['lost_fraction']
+            new = 1 - figures['callback_shipped_profile_shipped']['lost_fraction']
+            figures['delivered_ratio_shipped_vs_best_effort'] = round(new / max(old, 1e-3), 1)
+            print(f'delivered: shipped {new:.2f} vs old best effort {old:.2f} of frames',
+                  flush=True)
         res = run_node(args, log_dir)
         print(f'scene     segmentation_node (installed config, plain env) {res}', flush=True)
         figures['publish_to_scene'] = res
