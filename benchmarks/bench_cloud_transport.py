@@ -118,10 +118,19 @@ class Standin:
         self.log.close()
 
 
+def publisher_env(env, args):
+    """The stand-in's environment: plain, or with our profile (--publisher-profile)."""
+    if not args.publisher_profile:
+        return env
+    share = executable('push_perception', 'segmentation_node').parents[2] / 'share'
+    return dict(env, FASTRTPS_DEFAULT_PROFILES_FILE=str(
+        share / 'push_perception' / 'config' / 'fastdds_large_clouds.xml'))
+
+
 def run_subscriber(args, reliability, profile, log_dir):
     domain = random.SystemRandom().randint(101, 200)
     env = plain_env(domain)
-    pub = Standin(env, args, log_dir)
+    pub = Standin(publisher_env(env, args), args, log_dir)
     hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in
             range(args.load)]
     try:
@@ -162,7 +171,7 @@ def run_node(args, log_dir):
     node_proc = subprocess.Popen([str(executable('push_perception', 'segmentation_node')),
                                   '--ros-args', '--params-file', str(config)], env=env,
                                  stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
-    pub = Standin(env, args, log_dir)
+    pub = Standin(publisher_env(env, args), args, log_dir)
     context = rclpy.context.Context()
     rclpy.init(context=context, domain_id=domain)
     node = rclpy.create_node('bench_scene_subscriber', context=context)
@@ -210,13 +219,16 @@ def main():
     parser.add_argument('--matrix', action='store_true',
                         help='also reliable/best-effort x profile on/off')
     parser.add_argument('--timeout', type=float, default=120.0)
+    parser.add_argument('--publisher-profile', action='store_true',
+                        help='give the stand-in our profile too (the real driver has none)')
     args = parser.parse_args()
     if args.subscriber:
         subscriber(*args.subscriber, args.frames, args.timeout, '/camera/points')
         return
     import tempfile
     figures = {'width': args.width, 'height': args.height, 'fields': args.fields,
-               'rate_hz': args.rate, 'load_processes': args.load}
+               'rate_hz': args.rate, 'load_processes': args.load,
+               'publisher_profile': args.publisher_profile}
     with tempfile.TemporaryDirectory() as tmp:
         log_dir = pathlib.Path(tmp)
         configs = [('shipped', 'shipped')]
