@@ -269,8 +269,9 @@ def test_frozen_camera_goes_stale_and_a_bad_parameter_is_refused(
     from graph_utils import call_service
     _plain(ros_env)
     seg = _start_installed_segmentation(start_node, '-p', 'stale_after:=1.5')
+    # 20 frames (5 s) counted from the node's subscription, whatever discovery takes.
     standin = _start_standin(ros_env, '--width', '256', '--height', '192', '--rate', '4',
-                             '--stop-after', '12')
+                             '--stop-after', '20', '--wait-for-subscriber')
     scenes, diags = [], []
     _scenes(rclpy_node, scenes)
     _diagnostics(rclpy_node, diags)

@@ -79,6 +79,8 @@ def main(argv=None):
     parser.add_argument('--frames', type=int, default=0, help='exit after N; 0 = never')
     parser.add_argument('--stop-after', type=int, default=0,
                         help='stop publishing after N frames, stay alive (frozen camera)')
+    parser.add_argument('--wait-for-subscriber', action='store_true',
+                        help='publish (and count frames) only once a subscriber matched')
     args = parser.parse_args(argv)
 
     import rclpy
@@ -110,6 +112,8 @@ def main(argv=None):
             if time.monotonic() < next_t:
                 continue
             next_t += period
+            if args.wait_for_subscriber and k == 0 and pub.get_subscription_count() == 0:
+                continue
             if args.stop_after and k >= args.stop_after:
                 continue  # frozen: alive, publisher up, nothing sent
             now = node.get_clock().now()
