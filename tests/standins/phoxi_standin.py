@@ -18,7 +18,8 @@ cell sends:
 The scene (``--objects`` boxes and cylinders, seeded) is rendered once with the
 project's synthetic renderer; each frame is the same points with a new stamp.
 ``--stop-after N`` stops publishing after N frames but keeps the process (and its
-publisher) alive: a frozen camera. Every publish prints one line
+publisher) alive: a frozen camera (``--wait-for-subscriber``: publish and count only
+once a subscriber matched). Every publish prints one line
 ``published <k> <stamp_ns> <milliseconds in publish()>`` on stdout.
 
     python tests/standins/phoxi_standin.py --width 1032 --height 772 --rate 1
