@@ -298,7 +298,7 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     assert scenes and len(scenes[-1].objects) >= 2, 'no segmented scene from the sim cloud'
     before = scenes[-1]
     plan = None
-    deadline = time.monotonic() + 30.0  # the planner may not have its first scene yet
+    deadline = time.monotonic() + 40.0  # the planner may not have its first scene yet
     while plan is None and time.monotonic() < deadline:
         for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
             reply = call_service(rclpy_node, PlanPush, '/plan_push',
@@ -307,7 +307,9 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
                 plan = reply.push
                 break
             if 'no /perception/objects yet' in reply.message:
-                spin_until(rclpy_node, lambda: False, 0.5)
+                # The planner's subscription matched after the last scene: capture again.
+                call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
+                spin_until(rclpy_node, lambda: False, 1.0)
                 break
     assert plan is not None, 'planner found no push for the simulated heap'
     assert plan.header.frame_id == 'bin'
