@@ -14,8 +14,13 @@
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_core</exec_depend>
   <exec_depend>push_perception</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <!-- pip keys of rosdep/python.yaml: python-fcl (import fcl) needs libfcl-dev. -->
+  <exec_depend>python-fcl-pip</exec_depend>
+  <exec_depend>python3-trimesh-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

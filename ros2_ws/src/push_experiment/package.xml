@@ -19,9 +19,9 @@
   <exec_depend>python3-pandas</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-pybullet-pip</exec_depend>
-  <!-- statsmodels (analysis: RM-ANOVA) and ray (only for the option that runs heaps on a ray cluster) have no
-       rosdep key in ros/rosdistro rosdep/python.yaml: install them with pip
-       (requirements.txt pins both; ray is optional and checked at run time). -->
+  <!-- No rosdep key in rosdep/python.yaml, install with pip:
+       pip: statsmodels (analysis: RM-ANOVA; requirements-cell.txt),
+       optional pip: ray (only to run heaps on a ray cluster; checked at run time). -->
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-trimesh-pip</test_depend>
 

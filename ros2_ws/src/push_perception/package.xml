@@ -20,7 +20,8 @@
   <exec_depend>push_core</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- record_synthetic_scenes; rosbags (bag.py) has no rosdep key: pip install rosbags -->
+  <!-- rosbags (bag.py, record_synthetic_scenes) has no rosdep key:
+       pip: rosbags (requirements-cell.txt) -->
   <exec_depend>python3-shapely</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>

@@ -28,7 +28,9 @@
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
-  <!-- pybullet, trimesh and rosbags come from PyPI (the project's venv / image). -->
+  <!-- pip keys of rosdep/python.yaml -->
+  <exec_depend>python3-pybullet-pip</exec_depend>
+  <exec_depend>python3-trimesh-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
