@@ -9,7 +9,16 @@ def test_private_domain_and_node(ros_env, rclpy_node):
     assert 1 <= ros_env.domain_id <= 100
     assert ros_env.env['ROS_AUTOMATIC_DISCOVERY_RANGE'] == 'LOCALHOST'
     assert rclpy_node.context.get_domain_id() == ros_env.domain_id
-    assert spin_until(rclpy_node, lambda: True, 0.1)
+    # The node talks in its domain: a message it publishes reaches its own subscription
+    # through DDS (spin_until returns False unless the predicate becomes true in time).
+    from std_msgs.msg import String
+    received = []
+    rclpy_node.create_subscription(String, '/fixture_check', received.append, 10)
+    pub = rclpy_node.create_publisher(String, '/fixture_check', 10)
+    assert not spin_until(rclpy_node, lambda: received, 0.2)  # nothing before publishing
+    assert spin_until(rclpy_node, lambda: pub.publish(String(data='hello')) or received,
+                      30.0)
+    assert received[0].data == 'hello'
 
 
 def test_processes_are_stopped(ros_env):

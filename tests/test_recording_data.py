@@ -1,7 +1,8 @@
-"""The committed pybullet recording (tests/data/sim_heap_seed1) matches docs/CONVENTIONS.md.
+"""The committed recordings (tests/data) match docs/CONVENTIONS.md and segment right.
 
-It lives in the repository's tests/data (the perception and planner tests replay it),
-so it is checked here rather than from inside yumi_driver_sim's package tests.
+They live in the repository's tests/data (the whole-graph tests replay them), so they
+are checked here rather than from inside a package's tests, which use data their
+package holds or generates.
 """
 
 import json
@@ -25,3 +26,33 @@ def test_committed_recording_format():
             assert set(obj) == {'id', 'centroid', 'height', 'touches'}
             assert abs(obj['centroid'][0]) < 0.2 and abs(obj['centroid'][1]) < 0.15
             assert 0 < obj['centroid'][2] <= obj['height'] + 1e-6
+
+
+def test_every_committed_recording_separated_objects_within_5mm():
+    """Ours and the simulator's recordings (same format): one cluster per separated object."""
+    import numpy as np
+    from push_perception.bag import read_messages, typestore
+    from push_perception.cloud import xyz_columns
+    from push_perception.pipeline import segment_cloud, SegmentationConfig
+    data = DATA
+    names = sorted(p.stem for p in data.glob('*.json') if (data / p.stem).is_dir())
+    assert {'separated_3', 'touching_pair', 'clutter_6'} <= set(names)
+    store = typestore()
+    checked = 0
+    for name in names:
+        truth = json.loads((data / f'{name}.json').read_text())
+        cfg = SegmentationConfig(sensor_to_bin=truth['sensor_to_bin'],
+                                 bin_size=truth['bin_size'])
+        msgs = read_messages(data / name, '/camera/points')
+        for msg, frame in zip(msgs, truth['frames']):
+            assert msg.timestamp_ns == frame['stamp_ns']
+            cloud_msg = store.deserialize_cdr(msg.data, msg.msgtype)
+            got = np.array([o.centroid for o in segment_cloud(xyz_columns(cloud_msg), cfg)])
+            assert len(got) <= len(frame['objects'])
+            for obj in frame['objects']:
+                if obj['touches']:
+                    continue
+                dist = np.linalg.norm(got - obj['centroid'], axis=1)
+                assert (dist < 0.02).sum() == 1 and dist.min() < 0.005, (name, obj['id'])
+                checked += 1
+    assert checked >= 9

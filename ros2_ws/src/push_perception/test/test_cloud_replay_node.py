@@ -1,20 +1,17 @@
 """cloud_replay_node: bag checks (the publishing itself is in tests/test_perception_graph.py)."""
 
-import pathlib
-
 from push_perception.cloud_replay_node import check_bag, ReplayParams
 
-DATA = pathlib.Path(__file__).resolve().parents[4] / 'tests' / 'data'
 
-
-def test_check_bag():
-    assert check_bag(ReplayParams(bag=str(DATA / 'clutter_6'))) is None
-    assert check_bag(ReplayParams(bag=str(next((DATA / 'clutter_6').glob('*.mcap'))))) is None
+def test_check_bag(recordings):
+    assert check_bag(ReplayParams(bag=str(recordings / 'clutter_6'))) is None
+    mcap = next((recordings / 'clutter_6').glob('*.mcap'))
+    assert check_bag(ReplayParams(bag=str(mcap))) is None
     assert 'parameter bag is empty' in check_bag(ReplayParams())
     assert 'expected a rosbag2 folder' in check_bag(ReplayParams(bag='/nonexistent'))
-    msg = check_bag(ReplayParams(bag=str(DATA / 'clutter_6'), topic='/points'))
+    msg = check_bag(ReplayParams(bag=str(recordings / 'clutter_6'), topic='/points'))
     assert "topic '/points' not in" in msg and "['/camera/points']" in msg
-    assert 'expected rate >= 0 Hz' in check_bag(ReplayParams(bag=str(DATA / 'clutter_6'),
+    assert 'expected rate >= 0 Hz' in check_bag(ReplayParams(bag=str(recordings / 'clutter_6'),
                                                              rate=-1.0))
 
 
@@ -31,7 +28,7 @@ def test_check_bag_rejects_a_topic_that_is_not_pointcloud2(tmp_path):
                    'sensor_msgs/msg/PointCloud2')
 
 
-def test_node_integer_rate_and_missing_bag():
+def test_node_integer_rate_and_missing_bag(recordings):
     import os
 
     import rclpy
@@ -41,7 +38,7 @@ def test_node_integer_rate_and_missing_bag():
     rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
     try:
         node = CloudReplayNode(context=context, parameter_overrides=[
-            Parameter('bag', value=str(DATA / 'clutter_6')), Parameter('rate', value=5)])
+            Parameter('bag', value=str(recordings / 'clutter_6')), Parameter('rate', value=5)])
         assert node.error is None and node.params.rate == 5.0
         res = node.set_parameters([Parameter('rate', value=-3.0)])
         assert not res[0].successful and res[0].reason.startswith(

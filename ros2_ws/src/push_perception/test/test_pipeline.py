@@ -116,14 +116,13 @@ def test_zero_points_masked_when_the_sensor_origin_is_inside_the_bin():
         segment_cloud((pts[:, 0], pts[:, 1], pts[:5, 2]), SegmentationConfig())
 
 
-def test_every_committed_recording_separated_objects_within_5mm():
-    """Ours and the simulator's recordings (same format): one cluster per separated object."""
+def test_every_generated_recording_separated_objects_within_5mm(recordings):
+    """The package's own recordings: one cluster per separated object."""
     import json
-    import pathlib
 
     from push_perception.bag import read_messages, typestore
     from push_perception.cloud import xyz_columns
-    data = pathlib.Path(__file__).resolve().parents[4] / 'tests' / 'data'
+    data = recordings
     names = sorted(p.stem for p in data.glob('*.json') if (data / p.stem).is_dir())
     assert {'separated_3', 'touching_pair', 'clutter_6'} <= set(names)
     store = typestore()
@@ -144,7 +143,7 @@ def test_every_committed_recording_separated_objects_within_5mm():
                 dist = np.linalg.norm(got - obj['centroid'], axis=1)
                 assert (dist < 0.02).sum() == 1 and dist.min() < 0.005, (name, obj['id'])
                 checked += 1
-    assert checked >= 9
+    assert checked >= 6
 
 
 def _column_transform(a_T_b, points):

@@ -16,15 +16,14 @@ import pytest
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import PointCloud2, PointField
 
-DATA = pathlib.Path(__file__).resolve().parents[4] / 'tests' / 'data'
 DEFAULTS = SegmentationNodeParams()
 PARAMS = SegmentationNodeParams(sensor_frame='phoxi_camera')  # the recordings' frame
 CELL = (0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0)
 
 
-def _recorded(name='separated_3', index=0):
-    msgs = list(read_messages(DATA / name, '/camera/points'))
-    truth = json.loads((DATA / f'{name}.json').read_text())
+def _recorded(data, name='separated_3', index=0):
+    msgs = list(read_messages(data / name, '/camera/points'))
+    truth = json.loads((data / f'{name}.json').read_text())
     return deserialize_message(msgs[index].data, PointCloud2), truth['frames'][index]
 
 
@@ -34,8 +33,8 @@ def _cloud(points_bin, frame='phoxi_camera'):
     return conversions.cloud_msg_from_points(pts, frame, Time(sec=5))
 
 
-def test_recorded_frame_gives_ground_truth():
-    msg, frame = _recorded()
+def test_recorded_frame_gives_ground_truth(recordings):
+    msg, frame = _recorded(recordings)
     out = process_cloud(msg, PARAMS)
     assert out.warning is None
     assert out.scene.header.frame_id == 'bin' and out.scene.header.stamp == msg.header.stamp
@@ -65,8 +64,8 @@ def test_all_invalid():
                     'no valid point in the cloud (100 points')
 
 
-def test_missing_field():
-    msg, _ = _recorded()
+def test_missing_field(recordings):
+    msg, _ = _recorded(recordings)
     msg.fields = [f for f in msg.fields if f.name != 'y']
     _assert_skipped(msg, 'malformed cloud: expected fields x, y, z')
 
@@ -82,8 +81,8 @@ def test_float64_fields():
                          'got FLOAT64')
 
 
-def test_wrong_point_step():
-    msg, _ = _recorded('touching_pair')
+def test_wrong_point_step(recordings):
+    msg, _ = _recorded(recordings, 'touching_pair')
     msg.point_step = 8
     _assert_skipped(msg, "malformed cloud: expected field 'z' (offset 8, 4 bytes) inside "
                          'point_step 8')
@@ -91,14 +90,14 @@ def test_wrong_point_step():
     _assert_skipped(msg, 'malformed cloud: expected row_step >= width * point_step')
 
 
-def test_truncated_data():
-    msg, _ = _recorded()
+def test_truncated_data(recordings):
+    msg, _ = _recorded(recordings)
     msg.data = bytes(msg.data)[:-1]
     _assert_skipped(msg, 'malformed cloud: expected len(data) == row_step * height')
 
 
-def test_unknown_frame_and_any_frame():
-    msg, _ = _recorded()
+def test_unknown_frame_and_any_frame(recordings):
+    msg, _ = _recorded(recordings)
     msg.header.frame_id = 'kinect'
     _assert_skipped(msg, "cloud in unknown frame 'kinect', expected sensor_frame "
                          "'phoxi_camera'")
@@ -150,7 +149,7 @@ class _Recorder:
         self.messages.append(msg)
 
 
-def test_node_survives_bad_cloud_and_serves_the_next():
+def test_node_survives_bad_cloud_and_serves_the_next(recordings):
     """The real node object: a bad cloud publishes nothing, the next good one a scene."""
     import rclpy
     from rclpy.parameter import Parameter
@@ -161,8 +160,8 @@ def test_node_survives_bad_cloud_and_serves_the_next():
         node = SegmentationNode(context=context, parameter_overrides=[
             Parameter('sensor_frame', value='phoxi_camera')])
         node.scene_pub, node.marker_pub = _Recorder(), _Recorder()
-        good, _ = _recorded()
-        bad, _ = _recorded()
+        good, _ = _recorded(recordings)
+        bad, _ = _recorded(recordings)
         bad.data = bytes(bad.data)[:100]
         node.on_cloud(bad)
         node.on_cloud(serialize_message(good)[:300])  # what the raw subscription gives
@@ -183,9 +182,9 @@ def test_node_survives_bad_cloud_and_serves_the_next():
         rclpy.try_shutdown(context=context)
 
 
-def test_serialized_cloud_gives_the_same_scene_as_the_message():
+def test_serialized_cloud_gives_the_same_scene_as_the_message(recordings):
     """The raw subscription's path: CDR bytes -> zero-copy view -> the same outcome."""
-    msg, _ = _recorded()
+    msg, _ = _recorded(recordings)
     msg.header.stamp = Time(sec=12, nanosec=345)
     view = cloud_from_serialized(serialize_message(msg))
     assert isinstance(view, CloudView) and view.header == msg.header
@@ -250,8 +249,8 @@ def test_node_accepts_integer_typed_overrides():
         rclpy.try_shutdown(context=context)
 
 
-def test_cloud_in_millimetres_is_skipped_with_the_reason():
-    msg, _ = _recorded()
+def test_cloud_in_millimetres_is_skipped_with_the_reason(recordings):
+    msg, _ = _recorded(recordings)
     xyz = np.asarray(conversions.points_from_cloud_msg(msg)) * 1000.0
     mm = conversions.cloud_msg_from_points(xyz, 'phoxi_camera', Time(sec=3))
     out = process_cloud(mm, PARAMS)
@@ -259,8 +258,8 @@ def test_cloud_in_millimetres_is_skipped_with_the_reason():
     assert 'the cloud is evidently in millimetres; expected metres' in out.warning
 
 
-def test_wrong_is_bigendian_is_skipped_with_the_reason():
-    msg, _ = _recorded('touching_pair')
+def test_wrong_is_bigendian_is_skipped_with_the_reason(recordings):
+    msg, _ = _recorded(recordings, 'touching_pair')
     msg.is_bigendian = True  # the data is little-endian
     out = process_cloud(msg, PARAMS)
     assert out.scene is None and out.cause == 'byte_order'
@@ -324,7 +323,8 @@ class _Logger:
         return lambda text: self.lines.append((level, text))
 
 
-def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(monkeypatch):
+def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
+        recordings, monkeypatch):
     import rclpy
     from rclpy.parameter import Parameter
     from push_perception import segmentation_node as sn
@@ -336,7 +336,7 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(mo
         log = _Logger()
         node.get_logger = lambda: log
         node.scene_pub, node.marker_pub, node.diag_pub = _Recorder(), _Recorder(), _Recorder()
-        msg, _ = _recorded()  # frame 'phoxi_camera'
+        msg, _ = _recorded(recordings)  # frame 'phoxi_camera'
         for _ in range(3):
             node.on_cloud(msg)
         frame_warnings = [t for lvl, t in log.lines if lvl == 'warning']
