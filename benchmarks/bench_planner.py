@@ -264,7 +264,8 @@ def main(argv=None):
             if not args.no_cloud:
                 graph.start('push_perception', 'segmentation_node', {
                     'sensor_to_bin': [0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0],
-                    'bin_size': [0.40, 0.30, 0.10], 'publish_markers': 'false'})
+                    'bin_size': [0.40, 0.30, 0.10], 'publish_markers': 'false',
+                    'sensor_frame': 'phoxi_camera'})  # record_synthetic's FRAME_ID
             graph.client()
             results = bench_round_trip(graph, args.repeats, args.seed)
             for size in SIZES:

@@ -167,7 +167,7 @@ def test_sim_mode_load_push_observe(start_node, rclpy_node):
     assert spin_until(rclpy_node, lambda: clouds and truths, 20.0)
     cloud = clouds[-1]
     assert (cloud.height, cloud.width, cloud.is_dense) == (120, 160, False)
-    assert cloud.header.frame_id == 'phoxi_camera' and cloud.point_step == 12
+    assert cloud.header.frame_id == 'phoxi_camera_sensor' and cloud.point_step == 12
     assert spin_until(rclpy_node, lambda: images, 5.0)
     assert (images[-1].height, images[-1].width, images[-1].encoding) == (120, 160, 'rgb8')
     assert images[-1].header.stamp == cloud.header.stamp

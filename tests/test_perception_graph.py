@@ -56,7 +56,7 @@ def test_replay_segments_against_ground_truth(name, start_node, rclpy_node):
     truth = _truth(name)
     start_node('push_perception', 'segmentation_node',
                params={'sensor_to_bin': truth['sensor_to_bin'],
-                       'bin_size': truth['bin_size']})
+                       'bin_size': truth['bin_size'], 'sensor_frame': truth['frame_id']})
     start_node('push_perception', 'cloud_replay_node',
                params={'bag': str(DATA / name), 'rate': 5.0, 'loop': True})
     frames = {f['stamp_ns']: f for f in truth['frames']}
@@ -75,7 +75,8 @@ def test_replay_sqlite3_recording(start_node, rclpy_node, tmp_path):
     bag = rs.record_scene(tmp_path, 'sep', 3, 0, 'xyz', frames=2, seed=11, storage='sqlite3')
     assert list(bag.glob('*.db3'))
     truth = json.loads((tmp_path / 'sep.json').read_text())
-    start_node('push_perception', 'segmentation_node')
+    start_node('push_perception', 'segmentation_node',
+               params={'sensor_frame': truth['frame_id']})
     # rate 0: the recorded timing (frames 0.5 s apart).
     start_node('push_perception', 'cloud_replay_node',
                params={'bag': str(bag), 'rate': 0.0, 'loop': True})
@@ -92,8 +93,9 @@ def test_segmentation_node_survives_bad_cloud(start_node, rclpy_node, ros_env):
     from push_perception.bag import read_messages
     from rclpy.serialization import deserialize_message
     from sensor_msgs.msg import PointCloud2
-    seg = start_node('push_perception', 'segmentation_node')
     truth = _truth('separated_3')
+    seg = start_node('push_perception', 'segmentation_node',
+                     params={'sensor_frame': truth['frame_id']})
     good = deserialize_message(next(read_messages(DATA / 'separated_3')).data, PointCloud2)
     truncated = deserialize_message(next(read_messages(DATA / 'separated_3')).data,
                                     PointCloud2)

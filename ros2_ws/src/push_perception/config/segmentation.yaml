@@ -3,7 +3,7 @@
 segmentation_node:
   ros__parameters:
     bin_frame: bin
-    sensor_frame: phoxi_camera        # '' accepts clouds in any frame
+    sensor_frame: phoxi_camera_sensor # the PhoXi driver's frame_id; '' accepts any frame
     # Pose of the sensor frame in the bin frame, [x, y, z, qx, qy, qz, qw]:
     # p_bin = R p_sensor + t. Cell default: 0.80 m above the floor centre, looking
     # down (180 deg about x). Replace with the hand-eye calibration result.

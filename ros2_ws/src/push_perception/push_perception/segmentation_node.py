@@ -51,7 +51,7 @@ class SegmentationNodeParams:
     """The node's parameters, read once (and on every accepted change)."""
 
     bin_frame: str = 'bin'
-    sensor_frame: str = 'phoxi_camera'  # '' accepts a cloud in any frame
+    sensor_frame: str = 'phoxi_camera_sensor'  # the PhoXi driver's; '' accepts any frame
     publish_markers: bool = True
     config: SegmentationConfig = SegmentationConfig()
 

@@ -24,10 +24,14 @@ CELL = (0.0, 0.0, 0.8, 1.0, 0.0, 0.0, 0.0)
 def _recorded(name='separated_3', index=0):
     msgs = list(read_messages(DATA / name, '/camera/points'))
     truth = json.loads((DATA / f'{name}.json').read_text())
-    return deserialize_message(msgs[index].data, PointCloud2), truth['frames'][index]
+    msg = deserialize_message(msgs[index].data, PointCloud2)
+    # The committed recordings keep the frame they were made in ('phoxi_camera'); here
+    # they stand for clouds of today's driver, in the default sensor frame.
+    msg.header.frame_id = PARAMS.sensor_frame
+    return msg, truth['frames'][index]
 
 
-def _cloud(points_bin, frame='phoxi_camera'):
+def _cloud(points_bin, frame='phoxi_camera_sensor'):
     pts = transform_points(matrix_from_pose(CELL),  # self-inverse
                            np.asarray(points_bin, dtype=np.float64))
     return conversions.cloud_msg_from_points(pts, frame, Time(sec=5))
@@ -53,14 +57,14 @@ def _assert_skipped(msg, match):
 
 
 def test_empty_cloud():
-    _assert_skipped(conversions.cloud_msg_from_points(np.zeros((0, 3)), 'phoxi_camera'),
+    _assert_skipped(conversions.cloud_msg_from_points(np.zeros((0, 3)), 'phoxi_camera_sensor'),
                     'empty cloud')
 
 
 def test_all_invalid():
     pts = np.full((100, 3), np.nan)
     pts[50:] = 0.0
-    _assert_skipped(conversions.cloud_msg_from_points(pts, 'phoxi_camera'),
+    _assert_skipped(conversions.cloud_msg_from_points(pts, 'phoxi_camera_sensor'),
                     'no valid point in the cloud (100 points')
 
 
@@ -72,7 +76,7 @@ def test_missing_field():
 
 def test_float64_fields():
     pts = np.random.default_rng(0).normal(size=(10, 3))
-    msg = conversions.cloud_msg_from_points(pts, 'phoxi_camera')
+    msg = conversions.cloud_msg_from_points(pts, 'phoxi_camera_sensor')
     msg.fields = [PointField(name=n, offset=8 * i, datatype=PointField.FLOAT64, count=1)
                   for i, n in enumerate('xyz')]
     msg.point_step, msg.row_step = 24, 240
@@ -100,14 +104,14 @@ def test_unknown_frame_and_any_frame():
     msg, _ = _recorded()
     msg.header.frame_id = 'kinect'
     _assert_skipped(msg, "cloud in unknown frame 'kinect', expected sensor_frame "
-                         "'phoxi_camera'")
+                         "'phoxi_camera_sensor'")
     anyframe = params_from_values({'sensor_frame': ''}, PARAMS)
     assert process_cloud(msg, anyframe).scene is not None
 
 
 def test_five_million_points_skipped_before_parsing():
     msg = PointCloud2()
-    msg.header.frame_id = 'phoxi_camera'
+    msg.header.frame_id = 'phoxi_camera_sensor'
     msg.height, msg.width = 2000, 2500  # data never looked at
     _assert_skipped(msg, 'cloud of 5000000 points exceeds max_points = 4000000')
 
@@ -189,7 +193,7 @@ def test_serialized_cloud_gives_the_same_scene_as_the_message():
     a, b = process_cloud(msg, PARAMS), process_cloud(view, PARAMS)
     assert a.warning is None and b.scene == a.scene
     # Bad input through the same path: the same warnings.
-    bad = conversions.cloud_msg_from_points(np.full((10, 3), np.nan), 'phoxi_camera')
+    bad = conversions.cloud_msg_from_points(np.full((10, 3), np.nan), 'phoxi_camera_sensor')
     assert (process_cloud(cloud_from_serialized(serialize_message(bad)), PARAMS).warning
             == process_cloud(bad, PARAMS).warning)
     # An encoding our parser does not read goes through rclpy; garbage is a ValueError.

@@ -53,3 +53,51 @@ def test_push_refused_canceled_and_executed(sim):
                                 should_cancel=lambda: len(progress) >= 3)
     assert canceled.canceled and not canceled.success and canceled.message == 'canceled'
     assert 3 <= len(progress) and max(progress) < 0.5
+
+
+def _box_state():
+    from yumi_driver_sim.heap import HeapObject, HeapState
+    from yumi_driver_sim.objects import ObjectSpec
+    box = ObjectSpec('box', 0.05, dims=(0.04, 0.03, 0.05))
+    return HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+        HeapObject(3, box, np.array([0.0, 0.0, 0.025, 0, 0, 0, 1.0]))])
+
+
+def test_heap_file_bare_or_under_state_and_bad_files(sim, tmp_path):
+    state = _box_state()
+    bare, wrapped = tmp_path / 'bare.json', tmp_path / 'wrapped.json'
+    bare.write_text(state.to_json())
+    wrapped.write_text(json.dumps({'source': 'test', 'state': state.to_dict()}))
+    for path in (bare, wrapped):
+        message, text = sim.load_heap_file(str(path))
+        assert message == f'heap file {path}: 1 objects'
+        loaded = json.loads(text)['objects']
+        assert [o['id'] for o in loaded] == [3]
+        np.testing.assert_allclose(loaded[0]['pose'], state.objects[0].pose, atol=1e-6)
+    (tmp_path / 'junk.json').write_text('{"objects": 3}')
+    for path, match in ((tmp_path / 'missing.json', 'readable heap JSON'),
+                        (tmp_path / 'junk.json', 'expected a HeapState')):
+        with pytest.raises(ValueError, match=match):
+            sim.load_heap_file(str(path))
+
+
+def test_grasp_picks_any_object_and_drops_the_frame_cache(sim, tmp_path):
+    path = tmp_path / 'box.json'
+    path.write_text(_box_state().to_json())
+    sim.load_heap_file(str(path))
+    before = sim.frame()
+    with pytest.raises(ValueError, match='grasp kind'):
+        sim.execute_grasp('magnet', (0, 0, 0.025), (0, 0, 0, 1), 0.03)
+    assert sim.frame(reuse=True) is not before    # as a refused push: the cache is dropped
+    before = sim.frame(reuse=True)
+    down_y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])   # jaw axis y
+    phases = []
+    out = sim.execute_grasp('parallel_jaw', (0.0, 0.0, 0.025), down_y, 0.03,
+                            feedback=lambda p, phase: phases.append(phase))
+    assert out.success and out.object_id == 3, out.message
+    assert {'approach', 'close', 'lift', 'hold'} <= set(phases)
+    assert json.loads(sim.state_json())['objects'] == []
+    after = sim.frame(reuse=True)
+    assert after is not before and not np.any(after.ids == 3)
+    missed = sim.execute_grasp('parallel_jaw', (0.0, 0.0, 0.025), down_y, 0.03)
+    assert not missed.success and missed.object_id is None

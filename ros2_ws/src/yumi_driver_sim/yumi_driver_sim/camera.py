@@ -64,7 +64,7 @@ class CameraParams:
     near: float = 0.3
     far: float = 1.5
     sensor_to_bin: tuple = DEFAULT_SENSOR_TO_BIN
-    frame_id: str = 'phoxi_camera'
+    frame_id: str = constants.DEFAULT_SENSOR_FRAME
     noise_std_per_m: float = 0.001
     edge_threshold: float = 0.01
     edge_dropout: float = 0.5

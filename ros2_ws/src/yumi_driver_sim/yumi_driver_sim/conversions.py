@@ -63,6 +63,18 @@ def push_from_msg(push) -> tuple[str, NDArray[np.float64], NDArray[np.float64]]:
     return push.header.frame_id, start, end
 
 
+def grasp_from_msg(grasp) -> tuple[str, NDArray[np.float64], NDArray[np.float64], float]:
+    """(kind, position (3,), quaternion (4,) x, y, z, w, width) of a push_interfaces/Grasp.
+
+    The pose is the bin frame (``grasp_quality`` answers in the scene's frame, the bin):
+    position = jaw centre or suction contact, orientation columns x = jaw axis,
+    z = approach. Nothing is validated here (the executors do).
+    """
+    p, q = grasp.pose.position, grasp.pose.orientation
+    return (str(grasp.kind), np.array([p.x, p.y, p.z], dtype=np.float64),
+            np.array([q.x, q.y, q.z, q.w], dtype=np.float64), float(grasp.width))
+
+
 def point_msg(xyz: ArrayLike) -> Point:
     """geometry_msgs/Point of a (3,) array."""
     x, y, z = (float(v) for v in np.asarray(xyz, dtype=np.float64).reshape(3))

@@ -51,11 +51,14 @@ class DriverParams:
 class SimParams:
     """``mode:=sim``: the heap, the camera topics and when clouds are published.
 
-    ``publish_rate`` in Hz (0: only on /capture, heap load and push).
+    ``publish_rate`` in Hz (0: only on /capture, heap load, push and grasp).
+    ``heap_file``: a HeapState JSON (bare or under a ``'state'`` key) that /load_heap
+    rebuilds; '' = the seeded heap of ``heap_seed`` and ``n_objects``.
     """
 
     n_objects: int = HeapParams.n_objects
     heap_seed: int = 0
+    heap_file: str = ''
     noise: bool = SimConfig.noise
     cloud_topic: str = '/camera/points'
     image_topic: str = '/camera/image'
@@ -129,7 +132,7 @@ REAL_PARAM_NAMES = tuple(f.name for f in fields(RealParams))
 #: Real-mode parameters that may change on a running node (they apply to the next push).
 REAL_RUNTIME_NAMES = ('goal_tolerance', 'goal_time_slack', 'path_tolerance',
                       'joint_state_timeout')
-SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects')
+SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects', 'heap_file')
 
 
 def check_driver_params(params: DriverParams) -> DriverParams:
@@ -142,13 +145,16 @@ def check_driver_params(params: DriverParams) -> DriverParams:
 
 
 def check_sim_params(params: SimParams) -> SimParams:
-    """Raise ValueError on a negative seed or object count, or a negative rate."""
-    for name in SIM_RUNTIME_NAMES:
+    """Raise ValueError on a negative seed or object count, a negative rate, or a
+    heap_file that is not a string."""
+    for name in ('heap_seed', 'n_objects'):
         value = getattr(params, name)
         if isinstance(value, bool) or not isinstance(value, int) or value < 0:
             raise ValueError(f'expected {name} a non-negative integer, got {value!r}')
     if not params.publish_rate >= 0:
         raise ValueError(f'expected publish_rate >= 0 Hz, got {params.publish_rate!r}')
+    if not isinstance(params.heap_file, str):
+        raise ValueError(f'expected heap_file a path string, got {params.heap_file!r}')
     return params
 
 

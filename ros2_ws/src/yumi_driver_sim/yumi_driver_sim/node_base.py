@@ -1,15 +1,15 @@
 """What driver_node's two node classes share (see :mod:`yumi_driver_sim.driver_node`).
 
-The mode-independent parameters and the cell layout, the /execute_push action server
-(one push at a time, the frame check, bad goals answered with ``success=false``) and
-the runtime parameter policy.
+The mode-independent parameters and the cell layout, the /execute_push and
+/execute_grasp action servers (one motion at a time, push or grasp; the push's frame
+check; bad goals answered with ``success=false``) and the runtime parameter policy.
 """
 
 from dataclasses import fields
 import threading
 
 from push_core.params import declare_from_defaults, replace_known
-from push_interfaces.action import ExecutePush
+from push_interfaces.action import ExecuteGrasp, ExecutePush
 import pybullet
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
@@ -44,6 +44,10 @@ class DriverNodeBase(Node):
             self, ExecutePush, '/execute_push', self._execute,
             callback_group=ReentrantCallbackGroup(), goal_callback=self._on_goal,
             cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self.grasp_action = ActionServer(
+            self, ExecuteGrasp, '/execute_grasp', self._execute_grasp,
+            callback_group=ReentrantCallbackGroup(), goal_callback=self._on_goal,
+            cancel_callback=lambda _: CancelResponse.ACCEPT)
 
     def watch_parameters(self) -> None:
         """Validate runtime changes from now on (after the subclass declared its own)."""
@@ -67,10 +71,10 @@ class DriverNodeBase(Node):
 
     # ---------------------------------------------------------------- action
     def _on_goal(self, _goal):
-        """One push at a time: a goal arriving while another runs is rejected."""
+        """One motion at a time: a push or grasp arriving while another runs is rejected."""
         with self._busy_lock:
             if self._busy:
-                self.get_logger().warning('push rejected: another push is executing')
+                self.get_logger().warning('goal rejected: another motion is executing')
                 return GoalResponse.REJECT
             self._busy = True
             return GoalResponse.ACCEPT
@@ -93,6 +97,9 @@ class DriverNodeBase(Node):
         except (ValueError, pybullet.error) as exc:
             # Bad goals (and a simulator error on one goal) end that goal, not the node.
             result.success, result.message = False, f'push refused: {exc}'
+        return self._end_goal(goal_handle, result)
+
+    def _end_goal(self, goal_handle, result):
         if not result.success:
             self.get_logger().warning(result.message)
         if goal_handle.is_cancel_requested:
@@ -103,9 +110,31 @@ class DriverNodeBase(Node):
             goal_handle.abort()
         return result
 
+    def _execute_grasp(self, goal_handle):
+        try:
+            result = ExecuteGrasp.Result()
+            kind, position, quat, width = conversions.grasp_from_msg(goal_handle.request.grasp)
+            try:
+                result.success, result.message = self.run_grasp(goal_handle, kind, position,
+                                                                quat, width)
+            except (ValueError, pybullet.error) as exc:
+                result.success, result.message = False, f'grasp refused: {exc}'
+            return self._end_goal(goal_handle, result)
+        finally:
+            with self._busy_lock:
+                self._busy = False
+
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
         """Execute one checked-frame push; (success, message)."""
         raise NotImplementedError
+
+    def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        """Execute one grasp (bin frame); (success, message)."""
+        raise NotImplementedError
+
+    def publish_grasp_feedback(self, goal_handle, progress: float, phase: str) -> None:
+        goal_handle.publish_feedback(ExecuteGrasp.Feedback(progress=float(progress),
+                                                           phase=str(phase)))
 
     def publish_feedback(self, goal_handle, progress: float, tcp) -> None:
         goal_handle.publish_feedback(ExecutePush.Feedback(

@@ -1,18 +1,23 @@
 """The simulated cell behind driver_node ``mode:=sim`` (no rclpy).
 
 :class:`SimExecutor` owns a :class:`~yumi_driver_sim.sim_cell.SimCell` and does what
-the node's callbacks need, under one lock: load a heap by seed, render a frame (or
-give the last one again while the heap has not moved, so a client re-capturing a
-lost best-effort cloud gets the same numbers), execute a push, report the heap.
+the node's callbacks need, under one lock: load a heap by seed or from a HeapState
+file, render a frame (or give the last one again while the heap has not moved, so a
+client re-capturing a lost best-effort cloud gets the same numbers), execute a push or
+a grasp, report the heap.
 """
 
 from dataclasses import dataclass
+import json
+import pathlib
 import threading
 from typing import Callable, Optional
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.frames import matrix_from_pose, transform_points
+from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams, GraspOutcome
+from yumi_driver_sim.heap import HeapState
 from yumi_driver_sim.sim_cell import PushResult, SimCell, SimConfig
 
 
@@ -68,6 +73,25 @@ class SimExecutor:
             state = self.cell.load_heap(seed, n_objects)
         return f'heap seed {seed}: {len(state.objects)} objects settled', state.to_json()
 
+    def load_heap_file(self, path: str) -> tuple[str, str]:
+        """Rebuild the heap saved in ``path``; returns (message, heap state JSON).
+
+        ``path`` holds a :class:`~yumi_driver_sim.heap.HeapState` JSON, or a document
+        with it under ``'state'`` (as ``scripts/demo_heaps/heap_*.json``). The objects are
+        placed exactly at the saved poses (no settling: the file is a settled heap).
+
+        Raises
+        ------
+        ValueError
+            On a missing or unreadable file, or a state that does not fit this bin.
+        """
+        state = read_heap_file(path)
+        with self.lock:
+            self._last_frame = None
+            self.cell.restore(state)
+            text = self.cell.state().to_json()
+        return f'heap file {path}: {len(state.objects)} objects', text
+
     def state_json(self) -> str:
         with self.lock:
             return self.cell.state().to_json()
@@ -100,5 +124,48 @@ class SimExecutor:
             return self.cell.execute_push(start, end, feedback=feedback,
                                           should_cancel=should_cancel)
 
+    def execute_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
+                      width: float, params: Optional[GraspExecParams] = None,
+                      feedback: Optional[Callable] = None,
+                      should_cancel: Optional[Callable[[], bool]] = None) -> GraspOutcome:
+        """Execute one grasp (bin frame) on whatever object the gripper meets.
+
+        The grasp's object id is not used: grasps planned on an observed cloud carry
+        segmentation cluster ids, not the simulator's. The heap counts as changed after
+        every grasp (the next frame is a new render). See
+        :func:`~yumi_driver_sim.grasp_execution.execute_grasp`.
+
+        Raises
+        ------
+        ValueError
+            A bad grasp or no heap loaded; nothing moved.
+        """
+        with self.lock:
+            self._last_frame = None
+            return execute_grasp(self.cell, kind, position, orientation, width, None,
+                                 params=params, feedback=feedback,
+                                 should_cancel=should_cancel)
+
     def close(self) -> None:
         self.cell.close()
+
+
+def read_heap_file(path: str) -> HeapState:
+    """The HeapState in ``path`` (bare, or under a ``'state'`` key).
+
+    Raises
+    ------
+    ValueError
+        Naming the file and what is wrong with it.
+    """
+    try:
+        data = json.loads(pathlib.Path(path).read_text())
+    except (OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f'expected a readable heap JSON file, got {path!r}: {exc}') from None
+    if isinstance(data, dict) and isinstance(data.get('state'), dict):
+        data = data['state']
+    try:
+        return HeapState.from_dict(data)
+    except (KeyError, TypeError, ValueError) as exc:
+        raise ValueError(f'expected a HeapState in {path!r}, got {type(exc).__name__}: '
+                         f'{exc}') from None

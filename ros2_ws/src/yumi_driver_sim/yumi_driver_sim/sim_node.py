@@ -1,11 +1,12 @@
 """driver_node ``mode:=sim``: a thin shell over :class:`.sim_executor.SimExecutor`.
 
-Serves ``/execute_push`` in pybullet, publishes the simulated ``/camera/points`` and the
-colour ``/camera/image`` of the same view (on ``/capture``, after every heap load and
-push, and at ``publish_rate`` if > 0), loads heaps on ``/load_heap`` (seed and size
-from ``heap_seed`` and ``n_objects``, which may change at run time), and publishes
-the ground truth on ``/sim/ground_truth`` and the heap JSON on ``/sim/heap_state``
-(both latched).
+Serves ``/execute_push`` and ``/execute_grasp`` in pybullet (one motion at a time, under
+the executor's lock), publishes the simulated ``/camera/points`` and the colour
+``/camera/image`` of the same view (on ``/capture``, after every heap load, push and
+grasp, and at ``publish_rate`` if > 0), loads heaps on ``/load_heap`` (the HeapState
+file ``heap_file`` if set, else the seeded heap of ``heap_seed`` and ``n_objects``; all
+three may change at run time), and publishes the ground truth on ``/sim/ground_truth``
+and the heap JSON on ``/sim/heap_state`` (both latched).
 """
 
 from push_core.params import declare_from_defaults, replace_known
@@ -50,7 +51,10 @@ class SimDriverNode(DriverNodeBase):
             self.create_timer(1.0 / p.publish_rate, self._publish_frame,
                               callback_group=services)
         if p.load_heap_on_start:
-            self._load_heap()
+            try:
+                self._load_heap()
+            except ValueError as exc:
+                self.get_logger().error(f'no heap loaded at start: {exc}')
         self.watch_parameters()
         self.get_logger().info(
             f'driver_node up in sim mode: jaws modelled closed for every push, pushes in '
@@ -61,7 +65,11 @@ class SimDriverNode(DriverNodeBase):
         self.params = sim_params_from_values(values, self.params)
 
     def _load_heap(self) -> str:
-        message, state = self.sim.load_heap(self.params.heap_seed, self.params.n_objects)
+        p = self.params
+        if p.heap_file:
+            message, state = self.sim.load_heap_file(p.heap_file)
+        else:
+            message, state = self.sim.load_heap(p.heap_seed, p.n_objects)
         self.state_pub.publish(String(data=state))
         self._publish_frame()
         return message
@@ -108,6 +116,21 @@ class SimDriverNode(DriverNodeBase):
             self.state_pub.publish(String(data=self.sim.state_json()))
             self._publish_frame()
         return outcome.success, outcome.message
+
+    def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        # object_id None: a grasp from grasp_quality_node names a perception cluster,
+        # not a simulator body; the outcome says which body the gripper closed on.
+        outcome = self.sim.execute_grasp(
+            kind, position, quat, width,
+            feedback=lambda progress, phase: self.publish_grasp_feedback(
+                goal_handle, progress, phase),
+            should_cancel=lambda: goal_handle.is_cancel_requested)
+        # Whatever happened, the heap may have moved: new state, new frame.
+        self.state_pub.publish(String(data=self.sim.state_json()))
+        self._publish_frame()
+        what = 'nothing' if outcome.object_id is None else f'object {outcome.object_id}'
+        return outcome.success, (f'{kind} grasp on {what}: {outcome.message} (phase '
+                                 f'{outcome.phase}, rise {outcome.rise:.3f} m)')
 
     def destroy_node(self):
         if hasattr(self, 'sim'):
