@@ -142,6 +142,13 @@ def test_real_mode_dry_run_publishes_nothing(start_node, rclpy_node):
     result, feedback = send_push(rclpy_node, (-0.05, 0.0, 0.015), (0.05, 0.0, 0.015))
     assert result.success and 'dry_run' in result.message and 'from home' in result.message
     assert feedback
+    # A dry-run grasp is planned and checked, nothing is sent, and nothing was picked.
+    result, feedback = send_grasp(rclpy_node, 'parallel_jaw', (0.05, 0.03, 0.04),
+                                  DOWN_Y_QUAT, 0.03)
+    assert not result.success and 'dry_run: grasp planned and checked' in result.message
+    assert 'parallel_jaw with the left arm from home' in result.message
+    # Feedback is a topic: it may arrive after the result.
+    assert spin_until(rclpy_node, lambda: feedback, 10.0) and feedback[-1].phase == 'lift'
     spin_until(rclpy_node, lambda: received, 1.0)
     assert received == []
 
@@ -305,3 +312,59 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     ca = np.array([[o.centroid.x, o.centroid.y, o.centroid.z] for o in after.objects])
     moved = np.linalg.norm(ca[:, None] - cb[None], axis=2).min(axis=1)
     assert moved.max() > 0.005
+
+
+def send_grasp(node, kind, position, quat, width, timeout=60.0):
+    from push_interfaces.action import ExecuteGrasp
+    from rclpy.action import ActionClient
+    client = ActionClient(node, ExecuteGrasp, '/execute_grasp')
+    try:
+        assert spin_until(node, client.server_is_ready, 30.0), 'no /execute_grasp server'
+        goal = ExecuteGrasp.Goal()
+        goal.grasp.kind = kind
+        p, q = goal.grasp.pose.position, goal.grasp.pose.orientation
+        p.x, p.y, p.z = (float(v) for v in position)
+        q.x, q.y, q.z, q.w = (float(v) for v in quat)
+        goal.grasp.width = float(width)
+        feedback = []
+        sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+            m.feedback))
+        assert spin_until(node, sent.done, timeout)
+        handle = sent.result()
+        assert handle.accepted
+        done = handle.get_result_async()
+        assert spin_until(node, done.done, timeout)
+        return done.result().result, feedback
+    finally:
+        client.destroy()
+
+
+# Jaw axis along bin y, approach straight down (x, y, z, w).
+DOWN_Y_QUAT = (0.7071067811865476, 0.7071067811865475, 0.0, 0.0)
+
+
+def test_real_mode_grasp_dry_run_plans_and_refuses_without_a_gripper(start_node, rclpy_node):
+    from trajectory_msgs.msg import JointTrajectory
+    from yumi_driver_sim.yumi import YumiKinematics
+    start_node('yumi_driver_sim', 'driver_node', params={
+        'mode': 'real', 'dry_run': False, 'gripper': 'rws_smart_gripper',
+        'trajectory_topic': '/test/joint_trajectory'})
+    received = []
+    rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
+                                   received.append, 10)
+    publish_joint_states(rclpy_node, {arm: YumiKinematics.home(arm) for arm in
+                                      ('left', 'right')})
+    wait_until_driver_has_joint_states(rclpy_node)
+    # Planned and checked, then refused: abb_ros2's gripper messages are not installed
+    # here, and a grasp the driver cannot close the gripper for is never executed.
+    result, _ = send_grasp(rclpy_node, 'parallel_jaw', (0.05, 0.03, 0.04), DOWN_Y_QUAT, 0.03)
+    assert not result.success
+    assert 'grasp refused' in result.message and 'abb_rapid_sm_addin_msgs' in result.message
+    # Limits first: a tilted or out-of-reach grasp names its problem.
+    tilted = (0.6408563820557885, 0.6408563820557884, -0.2988362387301198, -0.2988362387301199)
+    result, _ = send_grasp(rclpy_node, 'parallel_jaw', (0.0, 0.0, 0.04), tilted, 0.03)
+    assert not result.success and 'approach 50.0 deg from vertical' in result.message
+    result, _ = send_grasp(rclpy_node, 'suction', (0.3, 0.0, 0.04), DOWN_Y_QUAT, 0.0)
+    assert not result.success and 'outside the workspace' in result.message
+    spin_until(rclpy_node, lambda: received, 1.0)
+    assert received == []

@@ -21,6 +21,8 @@ from yumi_driver_sim.sim_cell import SimConfig
 from yumi_driver_sim.yumi import ARMS, joint_name
 
 MODES = ('sim', 'real')
+#: Gripper interfaces of the real mode.
+GRIPPERS = ('none', 'rws_smart_gripper')
 #: The CameraParams fields that are node parameters (the rest keep their defaults).
 CAMERA_PARAM_NAMES = ('width', 'height', 'hfov_deg', 'sensor_to_bin', 'frame_id')
 #: abb_ros2's joint_trajectory_controller (ros2_controllers, Jazzy): '~/joint_trajectory'
@@ -104,6 +106,18 @@ class RealParams:
         Send the trajectory as a control_msgs FollowJointTrajectory goal to
         ``action_name`` and take its result into account (needs control_msgs).
     action_name : str
+    gripper : str
+        'none' (grasps are refused unless dry_run) or 'rws_smart_gripper' (the YuMi
+        SmartGripper over abb_ros2's RWS client; needs abb_ros2's message packages).
+    rws_namespace : str
+        Where abb_rws_client serves set_sg_command and run_sg_routine.
+    sg_task_left, sg_task_right : str
+        The RAPID tasks of the arms' grippers (YuMi: T_ROB_L, T_ROB_R; check
+        get_robot_controller_description on the cell).
+    gripper_timeout : float
+        Longest wait for each RWS answer, s.
+    gripper_time : float
+        Seconds given to the gripper after GRIP_IN / VACUUM_ON before the lift.
     """
 
     trajectory_topic: str = DEFAULT_TRAJECTORY_TOPIC
@@ -120,6 +134,12 @@ class RealParams:
     monitor_rate: float = 50.0
     use_action: bool = False
     action_name: str = DEFAULT_ACTION_NAME
+    gripper: str = 'none'
+    rws_namespace: str = '/rws_client'
+    sg_task_left: str = 'T_ROB_L'
+    sg_task_right: str = 'T_ROB_R'
+    gripper_timeout: float = 5.0
+    gripper_time: float = 1.0
 
     def joints(self) -> tuple:
         """The controller joints (the default 14 with ``joint_prefix`` if unset)."""
@@ -160,12 +180,13 @@ def check_sim_params(params: SimParams) -> SimParams:
 
 def check_real_params(params: RealParams) -> RealParams:
     """Raise ValueError on non-positive tolerances or times, or bad joint lists."""
-    for name in ('goal_tolerance', 'path_tolerance', 'joint_state_timeout', 'monitor_rate'):
+    for name in ('goal_tolerance', 'path_tolerance', 'joint_state_timeout', 'monitor_rate',
+                 'gripper_timeout'):
         value = getattr(params, name)
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value > 0):
             raise ValueError(f'expected {name} > 0, got {value!r}')
-    for name in ('goal_time_slack', 'start_delay'):
+    for name in ('goal_time_slack', 'start_delay', 'gripper_time'):
         value = getattr(params, name)
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value >= 0):
@@ -177,9 +198,12 @@ def check_real_params(params: RealParams) -> RealParams:
     if not all(isinstance(j, str) and j for j in joints) or len(set(joints)) != len(joints):
         raise ValueError(f'expected controller_joints as distinct non-empty names, got '
                          f'{list(joints)}')
-    for name in ('trajectory_topic', 'joint_states_topic', 'action_name'):
+    for name in ('trajectory_topic', 'joint_states_topic', 'action_name', 'rws_namespace',
+                 'sg_task_left', 'sg_task_right'):
         if not getattr(params, name):
             raise ValueError(f'expected a non-empty {name}')
+    if params.gripper not in GRIPPERS:
+        raise ValueError(f'expected gripper in {GRIPPERS}, got {params.gripper!r}')
     return params
 
 

@@ -17,6 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 from push_core.frames import invert_transform, transform_points
 from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import RealParams
+from yumi_driver_sim.grasp_motion import GraspPlan, plan_grasp
 from yumi_driver_sim.push_motion import plan_push, PushPlan, PushRefused
 from yumi_driver_sim.tracking import JointStateBuffer, Tolerances, TrajectoryTracker
 from yumi_driver_sim.trajectory import (arm_positions, check_trajectory_limits,
@@ -40,6 +41,29 @@ class PreparedPush:
 
     plan: PushPlan
     trajectory: ControllerTrajectory
+    summary: str
+
+
+@dataclass(frozen=True)
+class _Path:
+    """One arm's timed path, as :func:`trajectory_from_plan` reads a plan."""
+
+    arm: str
+    q: NDArray[np.float64]
+    t: NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class PreparedGrasp:
+    """A checked grasp: the plan, the two trajectories sent, and a one-line summary.
+
+    ``lift`` is built from the planned grasp configuration; the node rebuilds it from
+    the joint states at the grasp before sending it (:meth:`RealExecutor.lift_from`).
+    """
+
+    plan: GraspPlan
+    approach: ControllerTrajectory
+    lift: ControllerTrajectory
     summary: str
 
 
@@ -110,8 +134,55 @@ class RealExecutor:
                    f'{len(self.joint_names)} joints, {traj.duration:.2f} s')
         return PreparedPush(plan, traj, summary)
 
-    def tracker(self, prepared: PreparedPush, t_sent: float) -> TrajectoryTracker:
-        return TrajectoryTracker(prepared.trajectory, self.tolerances(), t_sent)
+    def prepare_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
+                      width: float, states: JointStateBuffer, now: float) -> PreparedGrasp:
+        """Plan and check a grasp (see :mod:`yumi_driver_sim.grasp_motion`).
+
+        Raises
+        ------
+        ValueError
+            (GraspRefused or PushRefused) Missing or stale joint states (unless
+            dry_run), an arm outside its limits, an unreachable grasp, or a trajectory
+            outside any limit.
+        """
+        q_now, start_from = self._start_positions(states, now)
+        current = arm_positions(self.joint_names, q_now, self.params.joint_prefix)
+        for arm, q in current.items():
+            if not self.kin.within_limits(q):
+                raise PushRefused(f'{arm} arm reports joint positions outside the limits')
+        with self.lock:
+            plan = plan_grasp(self.kin, self.layout, kind, position, orientation, width,
+                              q_start=current)
+        approach = trajectory_from_plan(_Path(plan.arm, plan.approach_q, plan.approach_t),
+                                        self.joint_names, q_now, self.params.joint_prefix,
+                                        self.params.start_delay)
+        check_trajectory_limits(approach, self.kin, self.params.joint_prefix)
+        lift = self.lift_from(plan, approach.final)
+        summary = (f'{plan.kind} with the {plan.arm} arm from {start_from}: approach '
+                   f'{len(approach.times)} points {approach.duration:.2f} s, lift '
+                   f'{len(lift.times)} points {lift.duration:.2f} s, x '
+                   f'{len(self.joint_names)} joints')
+        return PreparedGrasp(plan, approach, lift, summary)
+
+    def lift_from(self, plan: GraspPlan, q_controller: ArrayLike) -> ControllerTrajectory:
+        """The lift from the controller joints at ``q_controller`` (the other arm held).
+
+        Raises
+        ------
+        PushRefused
+            If the lift leaves a limit from there.
+        """
+        q_controller = np.asarray(q_controller, dtype=np.float64)
+        lift = trajectory_from_plan(_Path(plan.arm, plan.lift_q, plan.lift_t),
+                                    self.joint_names, q_controller,
+                                    self.params.joint_prefix, self.params.start_delay)
+        check_trajectory_limits(lift, self.kin, self.params.joint_prefix)
+        return lift
+
+    def tracker(self, prepared, t_sent: float) -> TrajectoryTracker:
+        """A tracker of ``prepared`` (a PreparedPush, or a ControllerTrajectory)."""
+        traj = getattr(prepared, 'trajectory', prepared)
+        return TrajectoryTracker(traj, self.tolerances(), t_sent)
 
     def hold(self, states: JointStateBuffer) -> ControllerTrajectory:
         """Every controller joint where /joint_states last put it."""

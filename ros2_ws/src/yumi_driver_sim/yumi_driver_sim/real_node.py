@@ -14,7 +14,8 @@ reason. With ``dry_run`` (the default) the trajectory is only logged.
 from dataclasses import dataclass
 import importlib
 import threading
-from typing import Optional
+import time
+from typing import Callable, Optional
 
 from push_core.params import declare_from_defaults
 import pybullet
@@ -27,10 +28,12 @@ from yumi_driver_sim.driver_params import (default_controller_joints, REAL_PARAM
                                            real_params_from_values, RealParams)
 from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.push_motion import PushRefused
-from yumi_driver_sim.real_executor import ASSUMPTIONS, PreparedPush, RealExecutor
+from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.sim_cell import default_cache_dir
+from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
+from yumi_driver_sim.trajectory import ControllerTrajectory
 from yumi_driver_sim.yumi import YumiKinematics
 
 #: Feedback every this many monitor ticks.
@@ -42,10 +45,11 @@ WATCHDOG_MARGIN = 2.0
 
 @dataclass
 class _Run:
-    """One push being followed (shared by the execute callback and the monitor timer)."""
+    """One trajectory being followed (shared by the execute callback and the monitor)."""
 
     goal_handle: object
-    prepared: PreparedPush
+    trajectory: ControllerTrajectory
+    on_progress: Callable
     tracker: TrajectoryTracker
     done: threading.Event
     outcome: Optional[tuple] = None
@@ -78,6 +82,8 @@ class RealDriverNode(DriverNodeBase):
         self._action_error, self._action_client = '', None
         if p.use_action:
             self._init_action(MutuallyExclusiveCallbackGroup())
+        self._gripper, self._gripper_error = None, ''
+        self._init_gripper()
         self.watch_parameters()
         self._log_assumptions()
 
@@ -105,6 +111,20 @@ class RealDriverNode(DriverNodeBase):
         self._follow_type = module.FollowJointTrajectory
         self._action_client = ActionClient(self, self._follow_type, self.params.action_name,
                                            callback_group=group)
+
+    def _init_gripper(self) -> None:
+        """The SmartGripper interface (abb_ros2's RWS client), imported only if asked for."""
+        p = self.params
+        if p.gripper == 'none':
+            self._gripper_error = ('no gripper interface (gripper:=none): a grasp needs the '
+                                   'SmartGripper, gripper:=rws_smart_gripper')
+            return
+        try:
+            self._gripper = RwsSmartGripper(self, p.rws_namespace,
+                                            MutuallyExclusiveCallbackGroup())
+        except GripperUnavailable as exc:
+            self._gripper_error = str(exc)
+            self.get_logger().error(f'{exc}; every grasp with dry_run:=false is refused')
 
     def _log_assumptions(self) -> None:
         p = self.params
@@ -135,13 +155,7 @@ class RealDriverNode(DriverNodeBase):
         if self._action_error:
             raise PushRefused(self._action_error)
         prepared = self.real.prepare(start, end, self.states, self._now())
-        # Stamped with the send time: the controller starts it then, whatever the
-        # transport delay, and the tracker compares against the same start.
-        t_sent = self._now()
-        msg = conversions.trajectory_msg_from_controller(prepared.trajectory,
-                                                         conversions.time_msg(t_sent))
-        where = f'action {p.action_name}' if p.use_action else p.trajectory_topic
-        summary = f'{prepared.summary} on {where}'
+        summary = f'{prepared.summary} on {self._where()}'
         if p.dry_run or not p.wait_for_execution:
             # Nothing to follow in time: report the planned path at once.
             for progress, tcp in self.real.planned_feedback(prepared):
@@ -149,16 +163,93 @@ class RealDriverNode(DriverNodeBase):
         if p.dry_run:
             self.get_logger().info(f'dry_run: trajectory NOT sent ({summary})')
             return True, f'dry_run: trajectory logged, nothing sent ({summary})'
+
+        def on_progress(elapsed, positions):
+            fb = self.real.feedback(prepared, elapsed, positions)
+            if fb is not None:
+                self.publish_feedback(goal_handle, *fb)
+        ok, message = self._send_and_follow(goal_handle, prepared.trajectory, on_progress)
+        return ok, (f'trajectory executed ({summary}): {message}' if ok
+                    else f'push failed ({summary}): {message}')
+
+    def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        """Plan, then (live) open, approach, close, lift; see the package README.
+
+        A dry run plans and checks both trajectories and answers success=false: nothing
+        was picked. Live, success means every step was executed and arrived; the driver
+        does not sense whether the object is held.
+        """
+        p = self.params
+        if self._action_error:
+            raise PushRefused(self._action_error)
+        prepared = self.real.prepare_grasp(kind, position, quat, width, self.states,
+                                           self._now())
+        summary = f'{prepared.summary} on {self._where()}'
+        if p.dry_run:
+            self.publish_grasp_feedback(goal_handle, 1.0, 'lift')
+            self.get_logger().info(f'dry_run: grasp trajectories NOT sent ({summary})')
+            return False, (f'dry_run: grasp planned and checked, nothing sent, nothing '
+                           f'picked ({summary})')
+        if self._gripper is None:
+            raise PushRefused(self._gripper_error)
+        if not p.wait_for_execution:
+            raise PushRefused('a grasp needs wait_for_execution:=true (the gripper closes '
+                              'only after the approach arrived)')
+        task = p.sg_task_left if prepared.plan.arm == 'left' else p.sg_task_right
+        open_steps, close_steps = gripper_steps(kind, width)
+        total = prepared.approach.duration + prepared.lift.duration
+
+        def follow(traj, phase, t0):
+            def on_progress(elapsed, _positions):
+                self.publish_grasp_feedback(
+                    goal_handle, min(1.0, (t0 + min(elapsed, traj.duration)) / total), phase)
+            return self._send_and_follow(goal_handle, traj, on_progress)
+
+        self.publish_grasp_feedback(goal_handle, 0.0, 'approach')
+        ok, message = self._gripper.run(task, open_steps, p.gripper_timeout)
+        if not ok:
+            return False, f'grasp failed opening the gripper ({summary}): {message}'
+        ok, message = follow(prepared.approach, 'approach', 0.0)
+        if not ok:
+            return False, f'grasp failed during the approach ({summary}): {message}'
+        if goal_handle.is_cancel_requested:
+            return False, f'grasp canceled at the grasp pose, gripper not closed ({summary})'
+        phase = 'close' if kind == 'parallel_jaw' else 'seal'
+        self.publish_grasp_feedback(goal_handle, prepared.approach.duration / total, phase)
+        ok, message = self._gripper.run(task, close_steps, p.gripper_timeout)
+        if not ok:
+            return False, (f'grasp failed closing the gripper ({summary}): {message}; the '
+                           'arm stays at the grasp pose')
+        time.sleep(p.gripper_time)   # the fingers close / the cup seals
+        lift = self.real.lift_from(prepared.plan, self.states.positions(self.real.joint_names))
+        ok, message = follow(lift, 'lift', prepared.approach.duration)
+        if not ok:
+            return False, f'grasp failed during the lift ({summary}): {message}'
+        return True, (f'grasp executed ({summary}): approach arrived, gripper closed, lift '
+                      'arrived; whether the object is held is not sensed by this driver')
+
+    def _where(self) -> str:
+        p = self.params
+        return f'action {p.action_name}' if p.use_action else p.trajectory_topic
+
+    def _send_and_follow(self, goal_handle, traj: ControllerTrajectory,
+                         on_progress: Callable) -> tuple[bool, str]:
+        """Send one trajectory and follow it on /joint_states; (arrived, message)."""
+        p = self.params
         if p.use_action and not self._action_client.server_is_ready():
             raise PushRefused(f'no FollowJointTrajectory server at {p.action_name}')
-        run = _Run(goal_handle, prepared, self.real.tracker(prepared, t_sent),
+        # Stamped with the send time: the controller starts it then, whatever the
+        # transport delay, and the tracker compares against the same start.
+        t_sent = self._now()
+        msg = conversions.trajectory_msg_from_controller(traj, conversions.time_msg(t_sent))
+        run = _Run(goal_handle, traj, on_progress, self.real.tracker(traj, t_sent),
                    threading.Event())
         if p.use_action:
             self._send_goal(run, msg)
         else:
             self.traj_pub.publish(msg)
         if not p.wait_for_execution:
-            return True, f'trajectory sent, arrival not checked ({summary})'
+            return True, 'trajectory sent, arrival not checked'
         with self._run_lock:
             self._run = run
         # The monitor timer ends the run; the bound only matters if it stopped running.
@@ -166,9 +257,7 @@ class RealDriverNode(DriverNodeBase):
             self._finish(run, False, 'monitor did not finish in time')
         with self._run_lock:
             self._run = None
-        ok, message = run.outcome
-        return ok, (f'trajectory executed ({summary}): {message}' if ok
-                    else f'push failed ({summary}): {message}')
+        return run.outcome
 
     def _tick(self) -> None:
         """Check the running push against /joint_states (monitor_rate)."""
@@ -201,9 +290,7 @@ class RealDriverNode(DriverNodeBase):
         else:
             run.ticks += 1
             if run.ticks % FEEDBACK_EVERY == 0:
-                fb = self.real.feedback(run.prepared, status.elapsed, positions)
-                if fb is not None:
-                    self.publish_feedback(run.goal_handle, *fb)
+                run.on_progress(status.elapsed, positions)
 
     def _finish(self, run: _Run, ok: bool, message: str, hold: bool = True) -> None:
         """End a run once; a failed or canceled one first commands a hold."""
@@ -222,7 +309,7 @@ class RealDriverNode(DriverNodeBase):
     def _send_goal(self, run: _Run, msg: JointTrajectory) -> None:
         goal = self._follow_type.Goal()
         goal.trajectory = msg
-        path, final = goal_tolerances(run.prepared.trajectory, run.tracker.tolerances)
+        path, final = goal_tolerances(run.trajectory, run.tracker.tolerances)
         goal.path_tolerance = [self._joint_tolerance(name=n, position=v) for n, v in path]
         goal.goal_tolerance = [self._joint_tolerance(name=n, position=v) for n, v in final]
         goal.goal_time_tolerance = conversions.duration_msg(self.params.goal_time_slack)

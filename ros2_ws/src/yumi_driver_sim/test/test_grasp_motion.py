@@ -1,0 +1,148 @@
+"""The real YuMi's grasp planned without a graph: pre-grasp, approach, lift; refusals."""
+
+import math
+
+import numpy as np
+from push_core.frames import invert_transform, transform_points
+import pybullet
+import pytest
+from scipy.spatial.transform import Rotation
+
+from yumi_driver_sim.cell_layout import CellLayout
+from yumi_driver_sim.driver_params import default_controller_joints, RealParams
+from yumi_driver_sim.grasp_motion import GraspRefused, LIFT_HEIGHT, plan_grasp
+from yumi_driver_sim.push_motion import PushRefused
+from yumi_driver_sim.real_executor import RealExecutor
+from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
+from yumi_driver_sim.tracking import JointStateBuffer
+from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
+
+DOWN_Y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])    # jaw axis bin y
+LAYOUT = CellLayout()
+
+
+@pytest.fixture(scope='module')
+def kin(tmp_path_factory):
+    client = pybullet.connect(pybullet.DIRECT)
+    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')),
+                         world_T_bin=LAYOUT.base_T_bin())
+    pybullet.disconnect(client)
+
+
+def fk_bin(kin, arm, qs):
+    bin_T_world = invert_transform(kin.world_T_bin)
+    out = [kin.fk(arm, q) for q in qs]
+    pos = transform_points(bin_T_world, np.array([p for p, _ in out]))
+    rot = [bin_T_world[:3, :3] @ r for _, r in out]
+    return pos, rot
+
+
+def test_jaw_grasp_path_pre_grasp_approach_lift(kin):
+    position = np.array([0.05, 0.03, 0.04])
+    plan = plan_grasp(kin, LAYOUT, 'parallel_jaw', position, DOWN_Y, 0.03)
+    assert plan.kind == 'parallel_jaw' and plan.width == pytest.approx(0.03)
+    # The fingertip goes half a finger (20 mm) past the jaw centre along the approach.
+    np.testing.assert_allclose(plan.tcp_grasp, position + [0, 0, -0.02], atol=1e-9)
+    pos, rot = fk_bin(kin, plan.arm, plan.approach_q)
+    # The approach ends at the grasp; its Cartesian part is the vertical line from the
+    # pre-grasp at approach_height, within 2 mm; the joint move before stays above.
+    np.testing.assert_allclose(pos[-1], plan.tcp_grasp, atol=0.002)
+    line = pos[plan.line_start:]
+    assert len(line) >= 10
+    assert pos[1:plan.line_start, 2].min() >= LAYOUT.min_transit_height - 1e-3
+    np.testing.assert_allclose(line[:, :2], np.repeat(plan.tcp_grasp[None, :2], len(line), 0),
+                               atol=0.002)
+    assert line[0, 2] == pytest.approx(LAYOUT.approach_height, abs=0.002)
+    assert np.all(np.diff(line[:, 2]) < 0)
+    # The fingers open along the jaw axis (the tool x axis is +-bin y) pointing down.
+    for r in rot[plan.line_start:]:
+        assert abs(r[:, 0] @ [0, 1, 0]) > math.cos(math.radians(2))
+        assert r[:, 2] @ [0, 0, -1] > math.cos(math.radians(2))
+    # The lift: 0.10 m straight up from the grasp, at most approach_speed.
+    lpos, _ = fk_bin(kin, plan.arm, plan.lift_q)
+    np.testing.assert_allclose(lpos[0], plan.tcp_grasp, atol=0.002)
+    np.testing.assert_allclose(lpos[-1], plan.tcp_grasp + [0, 0, LIFT_HEIGHT], atol=0.002)
+    np.testing.assert_allclose(lpos[:, :2], np.repeat(lpos[:1, :2], len(lpos), 0), atol=0.002)
+    speed = np.linalg.norm(np.diff(lpos, axis=0), axis=1) / np.diff(plan.lift_t)
+    assert speed.max() <= LAYOUT.approach_speed * 1.05
+    for t in (plan.approach_t, plan.lift_t):
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    assert kin.within_limits(plan.approach_q) and kin.within_limits(plan.lift_q)
+
+
+def test_low_jaw_grasp_stops_at_min_height_and_suction_uses_the_contact(kin):
+    low = plan_grasp(kin, LAYOUT, 'parallel_jaw', [0.0, -0.04, 0.012], DOWN_Y, 0.02)
+    np.testing.assert_allclose(low.tcp_grasp, [0.0, -0.04, LAYOUT.min_push_height],
+                               atol=1e-9)
+    cup = plan_grasp(kin, LAYOUT, 'suction', [-0.05, 0.02, 0.03], DOWN_Y, 0.0)
+    np.testing.assert_allclose(cup.tcp_grasp, [-0.05, 0.02, 0.03], atol=1e-9)
+    assert cup.width == 0.0
+
+
+def tilted(deg):
+    return Rotation.from_euler('y', deg, degrees=True).as_matrix() @ DOWN_Y
+
+
+@pytest.mark.parametrize('kind, position, rotation, width, match', [
+    ('parallel_jaw', [0.0, 0.0, 0.03], tilted(20.0), 0.03, 'approach 20.0 deg from vertical'),
+    ('parallel_jaw', [0.0, 0.0, 0.002], DOWN_Y, 0.03, 'below min_push_height'),
+    ('parallel_jaw', [0.195, 0.0, 0.03], DOWN_Y, 0.03, 'outside the workspace'),
+    ('parallel_jaw', [0.0, 0.0, 0.03], DOWN_Y, 0.08, 'jaw width in'),
+    ('magnet', [0.0, 0.0, 0.03], DOWN_Y, 0.03, 'grasp kind'),
+    ('suction', [float('nan'), 0.0, 0.03], DOWN_Y, 0.0, 'finite'),
+])
+def test_refused_grasps_name_the_problem(kin, kind, position, rotation, width, match):
+    with pytest.raises(GraspRefused, match=match):
+        plan_grasp(kin, LAYOUT, kind, position, rotation, width)
+
+
+def test_tilt_within_the_limit_is_planned(kin):
+    plan = plan_grasp(kin, LAYOUT, 'parallel_jaw', [0.0, 0.0, 0.04], tilted(8.0), 0.03)
+    pos, _ = fk_bin(kin, plan.arm, plan.approach_q[-1:])
+    np.testing.assert_allclose(pos[-1], plan.tcp_grasp, atol=0.002)
+
+
+def states_near_home(offset_deg=5.0):
+    states = JointStateBuffer()
+    for arm in ('left', 'right'):
+        q = YumiKinematics.home(arm) + np.radians(offset_deg)
+        states.update([joint_name(arm, n) for n in CHAIN_ORDER], q, 0.0)
+    return states
+
+
+def test_executor_grasp_trajectories_hold_the_other_arm_and_chain(kin):
+    executor = RealExecutor(kin, LAYOUT, RealParams(dry_run=False))
+    states = states_near_home()
+    prepared = executor.prepare_grasp('parallel_jaw', [0.05, 0.03, 0.04],
+                                      Rotation.from_matrix(DOWN_Y).as_quat(), 0.03, states,
+                                      now=0.1)
+    approach, lift = prepared.approach, prepared.lift
+    assert approach.joint_names == lift.joint_names == default_controller_joints()
+    q_now = states.positions(approach.joint_names)
+    np.testing.assert_allclose(approach.start, q_now)
+    # The other arm is held at its joint states in both trajectories.
+    held = ~approach.moving
+    assert held.sum() == 7 and np.array_equal(approach.moving, lift.moving)
+    np.testing.assert_allclose(approach.positions[:, held],
+                               np.repeat(q_now[None, held], len(approach.times), 0))
+    np.testing.assert_allclose(lift.positions[:, held],
+                               np.repeat(q_now[None, held], len(lift.times), 0))
+    # The lift starts where the approach ends.
+    np.testing.assert_allclose(lift.start, approach.final)
+    assert approach.times[0] >= RealParams().start_delay
+    assert 'parallel_jaw with the' in prepared.summary and 'from joint states' in prepared.summary
+    # Stale joint states are refused live, as for a push.
+    with pytest.raises(PushRefused, match='never received|last received'):
+        executor.prepare_grasp('parallel_jaw', [0.05, 0.03, 0.04], [0, 0, 0, 1.0], 0.03,
+                               JointStateBuffer(), now=0.1)
+
+
+def test_gripper_steps_and_missing_interface():
+    assert gripper_steps('parallel_jaw', 0.03) == ([('MOVE_TO', 40.0)], [('GRIP_IN', 0.0)])
+    assert gripper_steps('parallel_jaw', 0.048) == ([('MOVE_TO', 50.0)], [('GRIP_IN', 0.0)])
+    assert gripper_steps('suction', 0.0) == ([], [('VACUUM_ON_1', 0.0)])
+    with pytest.raises(ValueError, match='grasp kind'):
+        gripper_steps('magnet', 0.0)
+    # abb_ros2's message packages are not installable here: the interface says so.
+    with pytest.raises(GripperUnavailable, match='abb_rapid_sm_addin_msgs'):
+        RwsSmartGripper(node=None)

@@ -1,0 +1,106 @@
+"""The YuMi SmartGripper over abb_ros2's RWS client (``gripper:=rws_smart_gripper``).
+
+abb_ros2's ``abb_rws_client`` (launched as ``rws_client``) offers, when the controller
+runs the RobotWare StateMachine Add-In with the SmartGripper option:
+
+- ``/rws_client/set_sg_command`` (``abb_rapid_sm_addin_msgs/srv/SetSGCommand``: request
+  ``task``, ``command``, ``target_position`` in mm; response ``result_code``,
+  ``message``): writes the command into the RAPID task's SmartGripper symbols;
+- ``/rws_client/run_sg_routine`` (``abb_robot_msgs/srv/TriggerWithResultCode``):
+  runs the commanded routine (RAPID must be running).
+
+One gripper step is one ``set_sg_command`` per command, then ``run_sg_routine``. The
+message packages come with abb_ros2 (``gbartyzel/abb_ros2_msgs``), not from PyPI or apt
+here: they are imported only when this interface is built, and a missing package raises
+:class:`GripperUnavailable` with what to install (the node then refuses every live grasp;
+it never reports a grasp it could not command). ``result_code`` 1 is RC_SUCCESS in
+abb_robot_msgs/msg/ServiceResponses; anything else fails the step with the controller's
+message.
+"""
+
+import importlib
+import threading
+
+#: abb_rapid_sm_addin_msgs/srv/SetSGCommand enumeration.
+SG_COMMANDS = {'INITIALIZE': 3, 'CALIBRATE': 4, 'MOVE_TO': 5, 'GRIP_IN': 6, 'GRIP_OUT': 7,
+               'BLOW_ON_1': 8, 'BLOW_OFF_1': 10, 'VACUUM_ON_1': 12, 'VACUUM_OFF_1': 14}
+#: abb_robot_msgs/msg/ServiceResponses RC_SUCCESS (gbartyzel/abb_ros2_msgs).
+RESULT_SUCCESS = 1
+#: Jaw opening before a parallel-jaw approach: the grasp width plus this, mm.
+OPEN_MARGIN_MM = 10.0
+MAX_OPENING_MM = 50.0
+
+
+class GripperUnavailable(RuntimeError):
+    """The SmartGripper interface cannot be used here (message says why)."""
+
+
+def gripper_steps(kind: str, width: float) -> tuple[list, list]:
+    """([(command, target mm)] before the approach, [...] at the grasp) for a grasp.
+
+    Parallel jaw: open to the grasp width plus :data:`OPEN_MARGIN_MM` (MOVE_TO), then
+    GRIP_IN (the SmartGripper closes until it holds with its force limit). Suction:
+    nothing before (the cup is passive), VACUUM_ON_1 at the contact.
+    """
+    if kind == 'parallel_jaw':
+        opening = min(1000.0 * float(width) + OPEN_MARGIN_MM, MAX_OPENING_MM)
+        return [('MOVE_TO', opening)], [('GRIP_IN', 0.0)]
+    if kind == 'suction':
+        return [], [('VACUUM_ON_1', 0.0)]
+    raise ValueError(f"expected grasp kind 'parallel_jaw' or 'suction', got {kind!r}")
+
+
+class RwsSmartGripper:
+    """Clients of ``<namespace>/set_sg_command`` and ``<namespace>/run_sg_routine``.
+
+    Raises
+    ------
+    GripperUnavailable
+        When abb_rapid_sm_addin_msgs or abb_robot_msgs cannot be imported.
+    """
+
+    def __init__(self, node, namespace: str = '/rws_client', callback_group=None):
+        try:
+            self._set_type = importlib.import_module(
+                'abb_rapid_sm_addin_msgs.srv').SetSGCommand
+            self._run_type = importlib.import_module(
+                'abb_robot_msgs.srv').TriggerWithResultCode
+        except ImportError as exc:
+            raise GripperUnavailable(
+                'gripper:=rws_smart_gripper needs abb_rapid_sm_addin_msgs and abb_robot_msgs '
+                '(abb_ros2_msgs, built with abb_ros2 on the cell), which are not importable '
+                f'here ({exc})') from None
+        ns = namespace.rstrip('/')
+        self.names = (f'{ns}/set_sg_command', f'{ns}/run_sg_routine')
+        self._set = node.create_client(self._set_type, self.names[0],
+                                       callback_group=callback_group)
+        self._run = node.create_client(self._run_type, self.names[1],
+                                       callback_group=callback_group)
+
+    def run(self, task: str, steps: list, timeout: float) -> tuple[bool, str]:
+        """Command each (command, target mm) of ``steps`` on ``task``, then run them."""
+        if not steps:
+            return True, 'no gripper step'
+        for client, name in ((self._set, self.names[0]), (self._run, self.names[1])):
+            if not client.service_is_ready():
+                return False, f'no service {name} (is abb_rws_client running?)'
+        for command, target in steps:
+            request = self._set_type.Request(task=task, command=SG_COMMANDS[command],
+                                             target_position=float(target))
+            ok, message = self._call(self._set, request, timeout, f'{command} on {task}')
+            if not ok:
+                return False, message
+        return self._call(self._run, self._run_type.Request(), timeout, 'run_sg_routine')
+
+    @staticmethod
+    def _call(client, request, timeout: float, what: str) -> tuple[bool, str]:
+        done = threading.Event()
+        future = client.call_async(request)
+        future.add_done_callback(lambda _: done.set())
+        if not done.wait(timeout) or future.result() is None:
+            client.remove_pending_request(future)
+            return False, f'{what}: no answer within {timeout} s'
+        answer = future.result()
+        if answer.result_code != RESULT_SUCCESS:
+            return False, f'{what}: result_code {answer.result_code} ({answer.message})'
+        return True, f'{what}: ok'
