@@ -1,13 +1,17 @@
-"""make demo: the simulated cell graph on seeded heaps.
+"""make demo: the cell cycle on hard heaps, through the simulated cell's node graph.
 
-Starts, as separate processes in a private ROS domain, the same nodes the cell runs:
-``driver_node`` (mode sim: the pybullet world and its simulated PhoXi cloud),
-``segmentation_node``, ``grasp_quality_node`` and ``planner_node``. For each heap it
-loads the heap by seed, waits for the segmented scene of the new cloud, asks
-``/evaluate_grasps`` for Q_o* before, ``/plan_push`` for a push (the policies in turn),
-executes it through the ``/execute_push`` action, and evaluates the scene of the cloud
-taken after the push. Before/after top-down images with the push arrow (like the
-paper's Figs. 4 and 5) go to the output folder.
+Starts, as separate processes in a private ROS domain, the nodes a cell runs, each with
+its installed YAML config: ``driver_node`` (mode sim: the pybullet world, the YuMi
+stand-in, its simulated PhoXi cloud, ``/execute_push`` and ``/execute_grasp``),
+``segmentation_node``, ``grasp_quality_node``, ``planner_node`` and ``cell_cycle_node``.
+For each hard heap of ``scripts/demo_heaps`` (drawn as the study's Algorithm 1 draws
+them: heaps left when grasping failed; see make_demo_heaps.py) it loads the heap into the
+driver (``heap_file`` + ``/load_heap``), starts the cycle (``/cell_cycle/start``) and
+prints one line per action from ``/cell_cycle/status`` (grasp or push, Q_o* or the
+policy, why, the outcome), then per heap and over all heaps picks, pushes, failures and
+picks per action. Before/after top-down images and summary.json go to the output folder.
+
+    python scripts/demo.py [--decision threshold|value] [--policy NAME] [--heaps N]
 
 ``--replay`` instead replays the committed recordings (tests/data) through
 ``cloud_replay_node`` -> ``segmentation_node`` and prints the objects of every frame.
@@ -25,8 +29,10 @@ sys.path.insert(0, str(pathlib.Path(__file__).resolve().parent))
 
 from graph_launch import Graph, ROOT  # noqa: E402, I100
 
-POLICIES = ['boundary_shear', 'free_space', 'max_clearance', 'cluster_diffusion',
-            'quasi_random']
+HEAPS = ROOT / 'scripts' / 'demo_heaps'
+# The cell's defaults (segmentation.yaml, the sim camera): for the images only.
+SENSOR_TO_BIN = [0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0]
+BIN_SIZE = [0.40, 0.30, 0.10]
 SHARE = ROOT / 'ros2_ws' / 'install'
 
 
@@ -42,8 +48,8 @@ class Client:
 
     def __init__(self, domain_id):
         import rclpy
-        from rclpy.qos import qos_profile_sensor_data
-        from push_interfaces.msg import SegmentedScene
+        from rclpy.qos import DurabilityPolicy, qos_profile_sensor_data, QoSProfile
+        from push_interfaces.msg import CycleStatus, SegmentedScene
         from sensor_msgs.msg import PointCloud2
         self.rclpy = rclpy
         self.context = rclpy.context.Context()
@@ -57,6 +63,10 @@ class Client:
                                       self.scenes.append, 10)
         self.node.create_subscription(PointCloud2, '/camera/points', self.clouds.append,
                                       qos_profile_sensor_data)
+        self.statuses = []
+        self.node.create_subscription(
+            CycleStatus, '/cell_cycle/status', self.statuses.append,
+            QoSProfile(depth=50, durability=DurabilityPolicy.TRANSIENT_LOCAL))
 
     def spin_until(self, predicate, timeout, what):
         deadline = time.monotonic() + timeout
@@ -90,52 +100,40 @@ class Client:
             self.node.destroy_client(client)
 
     def set_params(self, node_name, **values):
+        """Set integer or string parameters of ``node_name`` (all accepted, or raise)."""
         from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
         from rcl_interfaces.srv import SetParameters
         request = SetParameters.Request()
         for name, value in values.items():
-            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=int(value))
+            if isinstance(value, str):
+                pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+            else:
+                pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER,
+                                    integer_value=int(value))
             request.parameters.append(Parameter(name=name, value=pv))
         result = self.call(SetParameters, f'/{node_name}/set_parameters', request)
         bad = [r.reason for r in result.results if not r.successful]
         if bad:
             raise RuntimeError(f'{node_name} refused parameters: {bad}')
 
-    def execute_push(self, push, timeout=120.0):
-        from rclpy.action import ActionClient
-        from push_interfaces.action import ExecutePush
-        client = ActionClient(self.node, ExecutePush, '/execute_push')
-        try:
-            self.spin_until(client.server_is_ready, timeout, 'action /execute_push')
-            goal = ExecutePush.Goal(push=push)
-            sent = client.send_goal_async(goal)
-            self.spin_until(sent.done, timeout, 'goal acceptance')
-            handle = sent.result()
-            if not handle.accepted:
-                return False, 'goal rejected'
-            done = handle.get_result_async()
-            self.spin_until(done.done, timeout, 'push result')
-            result = done.result().result
-            return result.success, result.message
-        finally:
-            client.destroy()
-
-    def next_scene(self, after_count, timeout=60.0):
-        """The first scene after ``after_count``; re-captures if a cloud was lost.
+    def new_cloud(self, after_count, capture=False, timeout=60.0):
+        """The first cloud after ``after_count``; re-captures while none arrives.
 
         Clouds travel best effort (sensor-data QoS), as from the real camera, so a
-        frame can be dropped; the sim driver's /capture publishes the current view again.
+        frame can be dropped; the sim driver's /capture publishes the same view again.
         """
         from std_srvs.srv import Trigger
         deadline = time.monotonic() + timeout
-        while len(self.scenes) <= after_count and time.monotonic() < deadline:
+        if capture:
+            self.call(Trigger, '/capture', Trigger.Request())
+        while len(self.clouds) <= after_count and time.monotonic() < deadline:
             try:
-                self.spin_until(lambda: len(self.scenes) > after_count, 5.0, 'a scene')
+                self.spin_until(lambda: len(self.clouds) > after_count, 3.0, 'a cloud')
             except TimeoutError:
                 self.call(Trigger, '/capture', Trigger.Request())
-        if len(self.scenes) <= after_count:
-            raise TimeoutError(f'no new /perception/objects scene within {timeout:.0f} s')
-        return self.scenes[-1]
+        if len(self.clouds) <= after_count:
+            raise TimeoutError(f'no new /camera/points cloud within {timeout:.0f} s')
+        return self.clouds[-1]
 
     def close(self):
         self.node.destroy_node()
@@ -176,109 +174,134 @@ def save_figure(path, before, after, push, bin_size, title):
 
 
 def run_sim(args):
-    from push_interfaces.srv import EvaluateGrasps, PlanPush
-    from std_srvs.srv import Trigger
     out = pathlib.Path(args.out).resolve()
     out.mkdir(parents=True, exist_ok=True)
-    sensor_to_bin = [0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0]
-    bin_size = [0.40, 0.30, 0.10]
+    heaps = sorted(HEAPS.glob('heap_*.json'), key=lambda p: int(p.stem.split('_')[1]))
+    heaps = heaps[:args.heaps] if args.heaps else heaps
+    if not heaps:
+        raise FileNotFoundError(f'no heap_*.json in {HEAPS}; run scripts/make_demo_heaps.py')
+    policy = args.policy or ('sim_lookahead' if args.decision == 'value' else 'boundary_shear')
     with Graph(out / 'logs') as graph:
         graph.start('yumi_driver_sim', 'driver_node', params={
-            'mode': 'sim', 'n_objects': args.objects, 'heap_seed': args.seed,
-            'publish_rate': 0.0, 'width': args.width, 'height': args.height},
+            'mode': 'sim', 'heap_file': str(heaps[0]), 'publish_rate': 0.0,
+            'width': args.width, 'height': args.height},
             ros_args=['--params-file', config_file('yumi_driver_sim', 'cell.yaml')])
         graph.start('push_perception', 'segmentation_node',
                     ros_args=['--params-file', config_file('push_perception',
                                                            'segmentation.yaml')])
-        graph.start('grasp_quality', 'grasp_quality_node')
+        graph.start('grasp_quality', 'grasp_quality_node',
+                    ros_args=['--params-file', config_file('grasp_quality',
+                                                           'grasp_quality.yaml')])
         graph.start('push_planner', 'planner_node', params={'seed': args.seed},
                     ros_args=['--params-file', config_file('push_planner', 'planner.yaml')])
+        graph.start('push_cell', 'cell_cycle_node', params={
+            'decision': args.decision, 'policy': policy, 'max_actions': args.max_actions,
+            'capture_retry': 1.0},
+            ros_args=['--params-file', config_file('push_cell', 'cell_cycle.yaml')])
         graph.use_in_this_process()
         client = Client(graph.domain_id)
         rows = []
         try:
-            print(f'[demo] graph up in ROS_DOMAIN_ID={graph.domain_id}; '
-                  f'{args.heaps} heap(s) of {args.objects} objects, seeds from {args.seed}')
-            for k in range(args.heaps):
+            print(f'[demo] graph up in ROS_DOMAIN_ID={graph.domain_id}; {len(heaps)} hard '
+                  f'heap(s) from {HEAPS.name}/, decision {args.decision}, policy {policy}',
+                  flush=True)
+            for index, path in enumerate(heaps):
                 graph.check_alive()
-                rows.append(run_heap(client, k, args, sensor_to_bin, bin_size, out,
-                                     Trigger, EvaluateGrasps, PlanPush))
+                rows.append(run_heap(client, index, path, policy, out, args.cycle_timeout))
         finally:
             client.close()
-    summary = out / 'summary.json'
-    summary.write_text(json.dumps(rows, indent=2))
-    gains = [r['q_after'] - r['q_before'] for r in rows if r['executed']]
-    print(f'[demo] {len(gains)}/{len(rows)} pushes executed; mean Q_o* gain '
-          f'{np.mean(gains) if gains else float("nan"):+.3f}')
-    print(f'[demo] images and summary.json in {out}')
+    totals = totals_of(rows)
+    (out / 'summary.json').write_text(json.dumps(
+        {'decision': args.decision, 'policy': policy, 'max_actions': args.max_actions,
+         'totals': totals, 'heaps': rows}, indent=2) + '\n')
+    print(totals_line(totals), flush=True)
+    print(f'[demo] images and summary.json in {out}', flush=True)
 
 
-def evaluate(client, EvaluateGrasps, scene):
-    response = client.call(EvaluateGrasps, '/evaluate_grasps',
-                           EvaluateGrasps.Request(scene=scene))
-    if not response.success:
-        raise RuntimeError(f'/evaluate_grasps failed: {response.message}')
-    return response
+def outcome(before, after) -> str:
+    """What the last action did, from two consecutive CycleStatus messages."""
+    if after.picks > before.picks:
+        return 'picked'
+    if after.grasp_failures > before.grasp_failures:
+        return 'missed'
+    if after.pushes > before.pushes:
+        moved = after.pushes_without_motion == before.pushes_without_motion
+        return 'executed' if moved else 'executed, moved nothing'
+    return 'refused or failed'
 
 
-def run_heap(client, k, args, sensor_to_bin, bin_size, out, Trigger, EvaluateGrasps,
-             PlanPush):
-    seed = args.seed + k
-    policy = POLICIES[k % len(POLICIES)] if args.policy == 'all' else args.policy
-    t0 = time.monotonic()
-    client.set_params('driver_node', heap_seed=seed)
-    n_scenes, n_clouds = len(client.scenes), len(client.clouds)
+def action_line(heap, status, previous, policy) -> str:
+    what = status.last_decision
+    detail = f'Q_o* {status.last_quality:.3f}'
+    if what == 'push':
+        detail = f'{policy}, {detail}'
+    return (f'[demo] heap {heap} action {status.actions}: {what} ({detail}; '
+            f'{status.last_reason}): {outcome(previous, status)}')
+
+
+def run_heap(client, index, path, policy, out, timeout):
+    """Load one hard heap, run the cycle on it until it stops; a summary row."""
+    from push_interfaces.msg import CycleStatus
+    from std_srvs.srv import Trigger
+    heap = json.loads(path.read_text())
+    n_objects = len(heap['state']['objects'])
+    client.set_params('driver_node', heap_file=str(path))
+    n_clouds = len(client.clouds)
     loaded = client.call(Trigger, '/load_heap', Trigger.Request(), timeout=120.0)
     if not loaded.success:
         raise RuntimeError(f'/load_heap failed: {loaded.message}')
-    scene = client.next_scene(n_scenes)
-    client.spin_until(lambda: len(client.clouds) > n_clouds, 30.0, 'the heap cloud')
-    cloud_before = client.clouds[-1]
-    before = evaluate(client, EvaluateGrasps, scene)
-    plan = client.call(PlanPush, '/plan_push', PlanPush.Request(policy=policy, scene=scene))
-    row = {'heap': k, 'seed': seed, 'policy': policy, 'objects_seen': len(scene.objects),
-           'q_before': before.overall_quality, 'qj_before': before.parallel_jaw_quality,
-           'qs_before': before.suction_quality, 'executed': False}
-    push = plan.push if plan.success else None
-    if plan.success:
-        n_scenes, n_clouds = len(client.scenes), len(client.clouds)
-        ok, message = client.execute_push(plan.push)
-        row['executed'] = ok
-        row['push_message'] = message
-        if ok:
-            scene_after = client.next_scene(n_scenes)
-            client.spin_until(lambda: len(client.clouds) > n_clouds, 30.0, 'the new cloud')
-        else:
-            scene_after = scene
-    else:
-        row['push_message'] = plan.message
-        scene_after = scene
-    after = evaluate(client, EvaluateGrasps, scene_after) if row['executed'] else before
-    row.update(q_after=after.overall_quality, qj_after=after.parallel_jaw_quality,
-               qs_after=after.suction_quality)
-    image = out / f'heap_{k:02d}_{policy}.png'
-    save_figure(image, bin_points(cloud_before, sensor_to_bin),
-                bin_points(client.clouds[-1], sensor_to_bin), push, bin_size,
-                f'heap {k} (seed {seed}), {policy}: Q_o* {row["q_before"]:.2f} -> '
-                f'{row["q_after"]:.2f}')
-    row['image'] = str(image)
-    describe(row, push, time.monotonic() - t0, args.heaps)
+    cloud_before = client.new_cloud(n_clouds)
+    print(f'[demo] heap {index} ({path.name}, {heap["source"]}): {n_objects} objects, '
+          f'Q_o* {heap["q_overall"]:.3f} on ground truth when Algorithm 1 stopped', flush=True)
+    n_status = len(client.statuses)
+    started = client.call(Trigger, '/cell_cycle/start', Trigger.Request(), retries=0)
+    if not started.success:
+        raise RuntimeError(f'/cell_cycle/start refused: {started.message}')
+    t0 = time.monotonic()
+    previous = status = CycleStatus()
+    while status.state != 'stopped':
+        left = t0 + timeout - time.monotonic()
+        client.spin_until(lambda: len(client.statuses) > n_status, max(left, 0.1),
+                          'the cycle status')
+        status = client.statuses[n_status]
+        n_status += 1
+        if status.actions > previous.actions:
+            print(action_line(index, status, previous, policy), flush=True)
+            previous = status
+    cloud_after = client.new_cloud(len(client.clouds), capture=True)
+    image = out / f'heap_{index:02d}.png'
+    save_figure(image, bin_points(cloud_before, SENSOR_TO_BIN),
+                bin_points(cloud_after, SENSOR_TO_BIN), None, BIN_SIZE,
+                f'heap {index}: {n_objects} objects, {status.picks} picked in '
+                f'{status.actions} actions ({status.last_reason})')
+    row = {'heap': index, 'file': path.name, 'objects': n_objects,
+           'q_overall_ground_truth': heap['q_overall'], 'actions': status.actions,
+           'picks': status.picks, 'grasp_failures': status.grasp_failures,
+           'pushes': status.pushes, 'failures': status.failures,
+           'pushes_without_motion': status.pushes_without_motion,
+           'stop': status.last_reason, 'image': image.name}
+    print(f'[demo] heap {index}: {row["picks"]}/{n_objects} objects picked in '
+          f'{row["actions"]} actions ({row["pushes"]} pushes, {row["failures"]} failures); '
+          f'{status.last_reason} [{time.monotonic() - t0:.0f} s]', flush=True)
     return row
 
 
-def describe(row, push, seconds, total):
-    if push is not None:
-        what = (f'push ({push.start.x:+.3f}, {push.start.y:+.3f}) -> '
-                f'({push.end.x:+.3f}, {push.end.y:+.3f}) on object {push.object_id}')
-    else:
-        what = 'no push'
-    status = 'executed' if row['executed'] else f'not executed: {row["push_message"]}'
-    print(f'[demo] heap {row["heap"] + 1}/{total} seed {row["seed"]} '
-          f'({row["objects_seen"]} objects seen) {row["policy"]}: {what}, {status}; '
-          f'Q_o* {row["q_before"]:.3f} -> {row["q_after"]:.3f} '
-          f'(Q_j* {row["qj_before"]:.3f} -> {row["qj_after"]:.3f}, '
-          f'Q_s* {row["qs_before"]:.3f} -> {row["qs_after"]:.3f}) [{seconds:.1f} s]',
-          flush=True)
+def totals_of(rows) -> dict:
+    keys = ('objects', 'actions', 'picks', 'grasp_failures', 'pushes', 'failures',
+            'pushes_without_motion')
+    totals = {k: sum(r[k] for r in rows) for k in keys}
+    totals['heaps'] = len(rows)
+    totals['picks_per_action'] = (round(totals['picks'] / totals['actions'], 4)
+                                  if totals['actions'] else 0.0)
+    totals['cleared_fraction'] = (round(totals['picks'] / totals['objects'], 4)
+                                  if totals['objects'] else 0.0)
+    return totals
+
+
+def totals_line(t) -> str:
+    return (f'[demo] {t["heaps"]} heaps: {t["picks"]} picks of {t["objects"]} objects, '
+            f'{t["pushes"]} pushes, {t["failures"]} failures, {t["actions"]} actions: '
+            f'{t["picks_per_action"]:.3f} picks per action')
 
 
 def run_replay(args):
@@ -320,11 +343,17 @@ def stamps(scenes):
 
 def main():
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
-    parser.add_argument('--heaps', type=int, default=5, help='number of seeded heaps')
-    parser.add_argument('--seed', type=int, default=1, help='seed of the first heap')
-    parser.add_argument('--objects', type=int, default=8, help='objects per heap')
-    parser.add_argument('--policy', default='all',
-                        help="a policy name, or 'all' to take the five in turn")
+    parser.add_argument('--heaps', type=int, default=0,
+                        help='run the first N hard heaps (0: all of scripts/demo_heaps)')
+    parser.add_argument('--decision', default='threshold', choices=('threshold', 'value'),
+                        help="the cycle's decision mode (value: Psi_p > Psi_g, Section III)")
+    parser.add_argument('--policy', default='',
+                        help='push policy (default boundary_shear; sim_lookahead with '
+                             '--decision value)')
+    parser.add_argument('--max-actions', type=int, default=10, help='actions per heap')
+    parser.add_argument('--seed', type=int, default=0, help="the planner's seed")
+    parser.add_argument('--cycle-timeout', type=float, default=600.0,
+                        help='longest wait for one heap, s')
     parser.add_argument('--width', type=int, default=640, help='camera width, pixels')
     parser.add_argument('--height', type=int, default=480, help='camera height, pixels')
     parser.add_argument('--out', default='demo_out', help='output folder')

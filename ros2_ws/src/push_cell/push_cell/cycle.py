@@ -37,8 +37,10 @@ class CycleCounters:
     def record_push(self, executed: bool, moved: bool | None = None) -> None:
         """A push was sent; ``moved`` (if known): some object moved (see :func:`scene_moved`).
 
-        A push does not pick, so it neither resets nor (when executed) adds to the
-        consecutive failures; a push that was refused or failed does.
+        A push does not pick, so it never resets the consecutive failures; a push that
+        was refused or failed adds to them and to the failures. An executed push that
+        moved nothing adds to the consecutive failures only: the scene is unchanged, so
+        the same push would be planned again, and the cycle must not repeat it for ever.
         """
         self.actions += 1
         if not executed:
@@ -47,6 +49,7 @@ class CycleCounters:
         self.pushes += 1
         if moved is False:
             self.pushes_without_motion += 1
+            self.consecutive_failures += 1
 
     def _fail(self) -> None:
         self.failures += 1

@@ -19,7 +19,8 @@ class CycleParams:
     policy : str
         /plan_push policy; value mode needs one of ``PREDICTIVE_POLICIES``.
     max_actions, max_consecutive_failures : int
-        Stop after that many actions, or that many failed actions in a row.
+        Stop after that many actions, or that many failed actions in a row (an
+        executed push that moved nothing counts towards the run, not the failures).
     grasps_per_object : int
         /evaluate_grasps request field (0 = the node's default).
     capture_service : str

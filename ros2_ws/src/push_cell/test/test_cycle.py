@@ -11,9 +11,10 @@ def test_counters_picks_per_action_and_consecutive_failures():
     c.record_grasp(False)
     c.record_push(True, moved=True)
     assert c.consecutive_failures == 1  # an executed push neither fails nor resets
-    c.record_push(True, moved=False)
+    c.record_push(True, moved=False)    # moved nothing: the same push would come again
+    assert (c.failures, c.consecutive_failures) == (1, 2)
     c.record_push(False)
-    assert (c.pushes, c.pushes_without_motion, c.failures, c.consecutive_failures) == (2, 1, 2, 2)
+    assert (c.pushes, c.pushes_without_motion, c.failures, c.consecutive_failures) == (2, 1, 2, 3)
     c.record_grasp(True)
     assert (c.actions, c.picks, c.grasp_failures, c.consecutive_failures) == (5, 1, 1, 0)
     assert c.picks_per_action == pytest.approx(0.2)
