@@ -279,10 +279,12 @@ def run_heap(client, index, path, policy, out, timeout):
            'picks': status.picks, 'grasp_failures': status.grasp_failures,
            'pushes': status.pushes, 'failures': status.failures,
            'pushes_without_motion': status.pushes_without_motion,
-           'stop': status.last_reason, 'image': image.name}
+           'stop': status.last_reason, 'image': image.name,
+           'seconds': round(time.monotonic() - t0, 1)}
+    # No timing in the printed lines: two runs print the same lines (summary.json has it).
     print(f'[demo] heap {index}: {row["picks"]}/{n_objects} objects picked in '
           f'{row["actions"]} actions ({row["pushes"]} pushes, {row["failures"]} failures); '
-          f'{status.last_reason} [{time.monotonic() - t0:.0f} s]', flush=True)
+          f'{status.last_reason}', flush=True)
     return row
 
 
