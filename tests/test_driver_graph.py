@@ -273,11 +273,10 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     start_node('yumi_driver_sim', 'driver_node', '-p', 'mode:=sim', '-p', 'width:=320',
                '-p', 'height:=240', '-p', 'n_objects:=6', '-p', 'heap_seed:=2',
                '-p', 'push_speed:=0.1')
-    # The simulated camera stamps 'phoxi_camera'; the installed config expects the PhoXi
-    # ROS 2 driver's 'phoxi_camera_sensor'.
+    # The simulated camera stamps the PhoXi ROS 2 driver's 'phoxi_camera_sensor', as the
+    # installed config expects.
     start_node('push_perception', 'segmentation_node',
-               *params_file('push_perception', 'segmentation.yaml'),
-               '-p', 'sensor_frame:=phoxi_camera')
+               *params_file('push_perception', 'segmentation.yaml'))
     start_node('push_planner', 'planner_node', *params_file('push_planner', 'planner.yaml'))
     scenes = []
     rclpy_node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
