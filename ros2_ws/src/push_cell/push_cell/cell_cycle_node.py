@@ -39,6 +39,10 @@ class StepError(RuntimeError):
     """A step of the cycle could not be done (no answer, refused input); the message says."""
 
 
+class NothingToDo(Exception):
+    """The heap offers no grasp and no push: the cycle ends (a result, not an error)."""
+
+
 def stamp_ns(msg) -> int:
     """Nanoseconds of a builtin_interfaces/Time."""
     return int(msg.sec) * 1_000_000_000 + int(msg.nanosec)
@@ -149,6 +153,8 @@ class CellCycleNode(Node):
                 self._step(scene)
                 motion_end = self.get_clock().now().nanoseconds
                 self._publish_status()
+        except NothingToDo as done:
+            reason = str(done)
         except StepError as err:
             reason = f'stopped: {err}'
         except Exception as err:  # noqa: B902 - the node must survive; the log says why
@@ -187,7 +193,8 @@ class CellCycleNode(Node):
 
     def _grasp(self, quality) -> None:
         if not quality.best_grasps:
-            raise StepError('/evaluate_grasps returned no grasp')
+            raise NothingToDo(f'nothing to do: no grasp found and no push available '
+                              f'({self.last.reason})')
         grasp = quality.best_grasps[best_grasp_index([g.quality for g in quality.best_grasps])]
         ok, message = self._execute(self.grasp_action, ExecuteGrasp.Goal(grasp=grasp),
                                     '/execute_grasp')
