@@ -12,8 +12,9 @@ Parameters, topics and the bring-up on the cell: this package's README.md.
 """
 
 import rclpy
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
+from rclpy.executors import ExternalShutdownException
 from yumi_driver_sim.driver_params import DriverParams
+from yumi_driver_sim.executor import SteadyMultiThreadedExecutor
 from yumi_driver_sim.node_base import DriverNodeBase, NODE_NAME
 from yumi_driver_sim.real_node import RealDriverNode
 from yumi_driver_sim.sim_node import SimDriverNode
@@ -42,7 +43,8 @@ def main(args=None):
     node = None
     try:
         node = make_driver_node(read_mode())
-        executor = MultiThreadedExecutor(num_threads=4)
+        # Not rclpy's MultiThreadedExecutor: its busy loop starves /joint_states.
+        executor = SteadyMultiThreadedExecutor(num_threads=4)
         executor.add_node(node)
         executor.spin()
     except (KeyboardInterrupt, ExternalShutdownException):

@@ -67,6 +67,9 @@ class RealDriverNode(DriverNodeBase):
                              world_T_bin=self.layout.base_T_bin())
         self.real = RealExecutor(kin, self.layout, p)
         self.states = JointStateBuffer()
+        # Receipt time of the latest /joint_states message, notified to run_push.
+        self._state_received = threading.Condition()
+        self._last_receipt = float('-inf')
         self._run: Optional[_Run] = None
         self._run_lock = threading.Lock()
         monitor = MutuallyExclusiveCallbackGroup()
@@ -127,14 +130,41 @@ class RealDriverNode(DriverNodeBase):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_joint_states(self, msg: JointState) -> None:
-        self.states.update(msg.name, msg.position, self._now(),
+        now = self._now()
+        self.states.update(msg.name, msg.position, now,
                            conversions.seconds_from_stamp(msg.header.stamp))
+        with self._state_received:
+            self._last_receipt = now
+            self._state_received.notify_all()
+
+    def _check_fresh_after(self, since: float) -> None:
+        """Fresh joint states received after ``since`` (planning's end), or PushRefused.
+
+        Planning holds the GIL for a few tenths of a second (pybullet), so the
+        subscription may not have run meanwhile: the states checked before planning
+        may be older than ``joint_state_timeout`` by now although the controller kept
+        publishing. Wait up to ``joint_state_timeout`` for a message received after
+        planning, then check every joint again, so a trajectory is sent only from
+        states fresh at the send time and the first monitor tick does not judge the
+        driver's own backlog as the controller's silence.
+        """
+        p = self.params
+        with self._state_received:
+            self._state_received.wait_for(lambda: self._last_receipt > since,
+                                          p.joint_state_timeout)
+        try:
+            self.states.check_fresh(self.real.joint_names, self._now(), p.joint_state_timeout,
+                                    p.joint_states_topic)
+        except ValueError as exc:
+            raise PushRefused(f'after planning: {exc}') from None
 
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
         p = self.params
         if self._action_error:
             raise PushRefused(self._action_error)
         prepared = self.real.prepare(start, end, self.states, self._now())
+        if not p.dry_run:
+            self._check_fresh_after(self._now())
         # Stamped with the send time: the controller starts it then, whatever the
         # transport delay, and the tracker compares against the same start.
         t_sent = self._now()
