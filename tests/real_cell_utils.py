@@ -21,6 +21,9 @@ DRIVER = {'mode': 'real', 'dry_run': False, 'joint_speed_scale': 1.0, 'push_spee
           'approach_speed': 0.25, 'start_delay': 0.2, 'goal_time_slack': 0.5}
 #: The bound on "within 1 s of the fault", test side (includes two DDS hops).
 FAULT_BOUND = 1.0
+#: Subscription depth of the test's view: 4 s of 125 Hz joint states, so none is lost
+#: while this process is busy (it handles them later, in order).
+DEPTH = 500
 
 
 def yumi_home():
@@ -66,9 +69,9 @@ class Cell:
         self.node = node
         self.states, self.trajectories = [], []
         node.create_subscription(JointState, '/joint_states',
-                                 lambda m: self.states.append((stamp(m), m)), 10)
+                                 lambda m: self.states.append((stamp(m), m)), DEPTH)
         node.create_subscription(JointTrajectory, TRAJECTORY_TOPIC,
-                                 lambda m: self.trajectories.append((stamp(m), m)), 10)
+                                 lambda m: self.trajectories.append((stamp(m), m)), DEPTH)
         self.client = ActionClient(node, ExecutePush, '/execute_push')
         # check_alive raises at once if a node process died.
         assert spin_until(node, lambda: ros_env.check_alive() or (
@@ -92,6 +95,15 @@ class Cell:
         status, result, t_result = self.result(handle)
         assert spin_until(self.node, lambda: len(self.trajectories) > n, 5.0), result.message
         return status, result, t_result, self.trajectories[n]
+
+    def state_at(self, t: float, timeout: float = 5.0):
+        """The latest joint state stamped at or before ``t`` (ROS time, seconds).
+
+        Spins until one stamped after ``t`` arrived first: when a result arrives, the
+        states published before it may still wait in this process's queue.
+        """
+        assert spin_until(self.node, lambda: self.states and self.states[-1][0] > t, timeout)
+        return [m for s, m in self.states if s <= t][-1]
 
     def wait_until_driver_has_joint_states(self, timeout=30.0):
         """Dry pushes are not possible on a live driver: retry while it has none yet."""

@@ -31,7 +31,7 @@ def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     # Not before the trajectory's end; arrival seen soon after it.
     assert duration - 0.05 <= t_result - t_traj <= duration + FAULT_BOUND
     final = np.array(msg.points[-1].positions)
-    last = [m for t, m in cell.states if t <= t_result][-1]
+    last = cell.state_at(t_result)
     assert np.max(np.abs(positions(last, names)[:7] - final[:7])) <= 0.01
     assert len(cell.trajectories) == 1  # no hold after a success
     # The arm lags 0.4 s (tolerated: path_tolerance raised): success only after arrival.
