@@ -296,7 +296,7 @@ def test_frozen_camera_goes_stale_and_a_bad_parameter_is_refused(
                                        'got 1e-12')
     spin_until(rclpy_node, lambda: False, 1.5)
     assert seg.poll() is None
-    assert 'refused: expected voxel_size' in _values(diags[-1])['last skip reason']
+    assert 'refused: expected voxel_size' in _values(diags[-1])['last refusal']
 
 
 def test_replay_of_a_corrupted_bag_is_one_error_line_and_exit_1(

@@ -13,9 +13,17 @@ Levels, first match wins:
 - ``ERROR``: a callback raised an unexpected exception in the last ``recent`` seconds
   (the node answered ``success=false`` and kept running, but it has a bug to report);
 - ``STALE``: no input yet, or the latest input is older than ``stale_after`` seconds
-  (by its stamp; the input stopped);
-- ``WARN``: a request or input was refused in the last ``recent`` seconds;
+  (by its stamp; the input stopped). With ``stale_from='arrival'`` the silence since
+  the latest input *arrived* counts instead, and after :meth:`~HealthMonitor.start`
+  the node is ``OK`` (waiting for its first input) for ``stale_after`` seconds;
+- ``ERROR``: with ``error_after`` set, the last ``error_after`` inputs in a row were
+  all refused;
+- ``WARN``: a request or input was refused in the last ``recent`` seconds (with
+  ``recent=None``: the last one was refused, until one is processed again);
 - ``OK``.
+
+:class:`CauseLatch` says whether a cause is new, so that a node warns once per cause
+(until the cause changes or clears) instead of once per input.
 
 All times are nanoseconds of the node's clock (``now_ns``), passed in, so the monitor
 is deterministic under test.
@@ -50,17 +58,35 @@ class HealthMonitor:
     stale_after : float
         Seconds after the latest input's stamp at which the input counts as stopped.
     recent : float
-        Seconds a refusal (WARN) or a failure (ERROR) stays in the level.
+        Seconds a refusal (WARN) or a failure (ERROR) stays in the level;
+        None: a refusal stays until the next input is processed.
     window : float
         Seconds of arrivals the input rate is computed over.
+    error_after : int, optional
+        This many refusals in a row: ``ERROR`` (None: never for refusals).
+    stale_from : str
+        ``'stamp'`` (the latest input's stamp) or ``'arrival'`` (when it arrived).
     """
 
-    def __init__(self, input_name: str, stale_after: float, recent: float = 10.0,
-                 window: float = 5.0) -> None:
+    def __init__(self, input_name: str, stale_after: float, recent: Optional[float] = 10.0,
+                 window: float = 5.0, error_after: Optional[int] = None,
+                 stale_from: str = 'stamp') -> None:
+        if not stale_after > 0:
+            raise ValueError(f'expected stale_after > 0 s, got {stale_after}')
+        if error_after is not None and error_after < 1:
+            raise ValueError(f'expected error_after >= 1, got {error_after}')
+        if not window > 0:
+            raise ValueError(f'expected window > 0 s, got {window}')
+        if stale_from not in ('stamp', 'arrival'):
+            raise ValueError(f"expected stale_from 'stamp' or 'arrival', got {stale_from!r}")
         self.input_name = input_name
         self.stale_after = float(stale_after)
-        self.recent = float(recent)
+        self.recent = None if recent is None else float(recent)
         self.window = float(window)
+        self.error_after = error_after
+        self.stale_from = stale_from
+        self.started_ns: Optional[int] = None
+        self.refused_in_row = 0
         self._arrivals = deque(maxlen=200)
         self.inputs = 0
         self.last_stamp_ns: Optional[int] = None
@@ -75,6 +101,11 @@ class HealthMonitor:
         # Callbacks of a multi-threaded executor report while the timer reads.
         self._lock = threading.Lock()
 
+    def start(self, now_ns: int) -> None:
+        """The node is up at ``now_ns`` (with ``stale_from='arrival'``: OK while it waits
+        up to ``stale_after`` for a first input)."""
+        self.started_ns = int(now_ns)
+
     def input(self, stamp_ns: int, now_ns: int) -> None:
         """An input stamped ``stamp_ns`` arrived at ``now_ns``."""
         with self._lock:
@@ -88,8 +119,13 @@ class HealthMonitor:
         with self._lock:
             self.processed_count += 1
             self.last_duration = float(duration)
-            if refusal:
+            if not refusal:
+                self.refused_in_row = 0
+                if self.recent is None:
+                    self.last_refusal = ''
+            else:
                 self.refused_count += 1
+                self.refused_in_row += 1
                 self.last_refusal = refusal
                 self._refused_at = int(now_ns)
 
@@ -119,16 +155,20 @@ class HealthMonitor:
         """The current level, message and values; see the module docstring."""
         rate = self.rate(now_ns)
         age = self.input_age(now_ns)
-        level, message = OK, f'{self.input_name} input fresh'
-        if self.last_refusal and self._is_recent(self._refused_at, now_ns):
+        level, message = OK, (f'{self.input_name}s processed' if self.stale_from == 'arrival'
+                              else f'{self.input_name} input fresh')
+        if self.recent is None:
+            if self.refused_in_row:
+                level, message = WARN, f'last {self.input_name} skipped: {self.last_refusal}'
+        elif self.last_refusal and self._is_recent(self._refused_at, now_ns):
             level, message = WARN, f'last refusal: {self.last_refusal}'
-        if self.inputs == 0:
-            level, message = STALE, f'no {self.input_name} received yet'
-        elif age is None:
-            level, message = STALE, f'latest {self.input_name} has no stamp'
-        elif age > self.stale_after:
-            level, message = STALE, (f'latest {self.input_name} is {age:.1f} s old '
-                                     f'(stale after {self.stale_after:g} s)')
+        if self.error_after is not None and self.refused_in_row >= self.error_after:
+            level, message = ERROR, (f'last {self.refused_in_row} {self.input_name}s '
+                                     f'skipped: {self.last_refusal}')
+        stale = (self._stale_by_arrival(now_ns) if self.stale_from == 'arrival'
+                 else self._stale_by_stamp(age))
+        if stale is not None:
+            level, message = stale
         if self._is_recent(self._failed_at, now_ns):
             level, message = ERROR, f'callback failed: {self.last_failure}'
         values = (
@@ -146,5 +186,53 @@ class HealthMonitor:
         )
         return HealthReport(level, message, values)
 
+    def _stale_by_stamp(self, age: Optional[float]) -> Optional[tuple]:
+        if self.inputs == 0:
+            return STALE, f'no {self.input_name} received yet'
+        if age is None:
+            return STALE, f'latest {self.input_name} has no stamp'
+        if age > self.stale_after:
+            return STALE, (f'latest {self.input_name} is {age:.1f} s old '
+                           f'(stale after {self.stale_after:g} s)')
+        return None
+
+    def _stale_by_arrival(self, now_ns: int) -> Optional[tuple]:
+        with self._lock:
+            last = self._arrivals[-1] if self._arrivals else None
+        since = last if last is not None else self.started_ns
+        silent = None if since is None else (now_ns - since) * 1e-9
+        if silent is not None and silent <= self.stale_after:
+            return None if last is not None else (OK, f'waiting for the first '
+                                                      f'{self.input_name}')
+        what = (f'no {self.input_name} yet' if last is None
+                else f'no {self.input_name} for {silent:.1f} s')
+        return STALE, f'{what} (stale after {self.stale_after:g} s)'
+
     def _is_recent(self, at_ns: Optional[int], now_ns: int) -> bool:
         return at_ns is not None and (now_ns - at_ns) * 1e-9 <= self.recent
+
+
+class CauseLatch:
+    """Report a cause once, until it changes or clears.
+
+    >>> latch = CauseLatch()
+    >>> latch.report('units'), latch.report('units'), latch.report('frame')
+    (True, False, True)
+    >>> latch.clear(); latch.report('frame')
+    True
+    """
+
+    def __init__(self) -> None:
+        self.cause: Optional[str] = None
+
+    def report(self, cause: str) -> bool:
+        """True when ``cause`` differs from the current one (then it becomes current)."""
+        if cause == self.cause:
+            return False
+        self.cause = cause
+        return True
+
+    def clear(self) -> bool:
+        """The input is fine again; True if a cause was active."""
+        was, self.cause = self.cause, None
+        return was is not None

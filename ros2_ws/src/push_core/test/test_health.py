@@ -1,6 +1,7 @@
 """/diagnostics content: levels, rate, age, last processing time and refusal."""
 
-from push_core.health import ERROR, HealthMonitor, OK, STALE, WARN
+from push_core.health import CauseLatch, ERROR, HealthMonitor, OK, STALE, WARN
+import pytest
 
 S = 10**9
 
@@ -47,3 +48,66 @@ def test_unstamped_input_is_stale_and_success_clears_nothing_else():
     report = health.report(5 * S)
     assert report.level == OK and _values(report)['last refusal'] == 'none'
     assert _values(report)['processed'] == '1'
+
+
+def _segmentation_monitor(stale_after=2.0, error_after=5):
+    """The rules segmentation_node uses: silence since arrival, refusals until a success."""
+    health = HealthMonitor('input', stale_after, recent=None, window=10.0,
+                           error_after=error_after, stale_from='arrival')
+    health.start(100 * S)
+    return health
+
+
+def test_by_arrival_ok_while_waiting_then_stale_before_and_after_inputs():
+    health = _segmentation_monitor()
+    assert (health.report(101 * S).level, health.report(101 * S).message) == \
+        (OK, 'waiting for the first input')
+    assert health.report(102 * S + S // 2).level == STALE
+    assert health.report(102 * S + S // 2).message == 'no input yet (stale after 2 s)'
+    health.input(103 * S - S // 20, 103 * S)          # stamped 0.05 s before arrival
+    health.processed(0.12, 103 * S)
+    report = health.report(103 * S + S // 2)
+    assert report.level == OK and report.message == 'inputs processed'
+    assert _values(report)['input age (s)'] == '0.550'
+    assert _values(report)['last processing time (ms)'] == '120.0'
+    report = health.report(105 * S + S // 2)
+    assert report.level == STALE and report.message == 'no input for 2.5 s (stale after 2 s)'
+
+
+def test_refusals_in_a_row_warn_then_error_and_a_success_clears_them():
+    health = _segmentation_monitor(stale_after=5.0, error_after=3)
+    for k in range(2):
+        health.input(0, (101 + k) * S)
+        health.processed(0.001, (101 + k) * S, 'cloud in millimetres')
+    report = health.report(102 * S + S // 2)
+    assert report.level == WARN and report.message == 'last input skipped: cloud in millimetres'
+    health.input(0, 103 * S)
+    health.processed(0.001, 103 * S, 'cloud in millimetres')
+    report = health.report(103 * S + S // 2)
+    assert (report.level, report.message) == (ERROR,
+                                              'last 3 inputs skipped: cloud in millimetres')
+    assert _values(report)['refused'] == '3' and _values(report)['inputs received'] == '3'
+    health.input(0, 104 * S)
+    health.processed(0.01, 104 * S)
+    report = health.report(104 * S + S // 2)
+    assert report.level == OK and _values(report)['last refusal'] == 'none'
+    assert health.report(200 * S).level == STALE  # stale outranks the refusal rules
+
+
+def test_invalid_settings():
+    with pytest.raises(ValueError, match='expected stale_after > 0 s, got 0'):
+        HealthMonitor('input', 0)
+    with pytest.raises(ValueError, match='expected error_after >= 1, got 0'):
+        HealthMonitor('input', 1.0, error_after=0)
+    with pytest.raises(ValueError, match='expected window > 0 s, got -1'):
+        HealthMonitor('input', 1.0, window=-1)
+    with pytest.raises(ValueError, match="expected stale_from 'stamp' or 'arrival'"):
+        HealthMonitor('input', 1.0, stale_from='clock')
+
+
+def test_cause_latch_reports_each_cause_once_until_it_changes_or_clears():
+    latch = CauseLatch()
+    assert [latch.report(c) for c in ('units', 'units', 'frame', 'frame', 'units')] == \
+        [True, False, True, False, True]
+    assert latch.clear() is True and latch.clear() is False
+    assert latch.report('units') is True

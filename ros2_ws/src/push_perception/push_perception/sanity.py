@@ -2,7 +2,7 @@
 
 A frame in which no object is found is an *empty bin* only if the sensor saw the bin
 floor. These checks tell the other cases apart, each with a cause name the node logs
-once (see :class:`push_perception.health.CauseLatch`):
+once (see :class:`push_core.health.CauseLatch`):
 
 - ``byte_order``: the coordinates are implausible as read but plausible byte-swapped
   (``is_bigendian`` is wrong);

@@ -34,9 +34,9 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 import numpy as np
 from push_core.constants import DEFAULT_BIN_FRAME, DEFAULT_SENSOR_FRAME
+from push_core.health import CauseLatch, HealthMonitor
 from push_interfaces.msg import SegmentedScene
 from push_perception import cloud, conversions, sanity
-from push_perception.health import CauseLatch, InputHealth
 from push_perception.objects import SegmentedObject
 from push_perception.pipeline import segment_cloud, SegmentationConfig
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
@@ -132,7 +132,7 @@ class Outcome:
     """What one cloud gave: a scene to publish (or None = skip) and a warning.
 
     ``cause`` names why a frame was skipped (one warning per cause, see
-    :class:`push_perception.health.CauseLatch`); None when a scene is published.
+    :class:`push_core.health.CauseLatch`); None when a scene is published.
     """
 
     scene: SegmentedScene | None
@@ -313,8 +313,9 @@ class SegmentationNode(Node):
             {n: self.get_parameter(n).value for n in NODE_PARAMS + CONFIG_PARAMS}, defaults)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.latch = CauseLatch()
-        self.health = InputHealth(stale_after=self.params.stale_after)
-        self.health.start(time.monotonic())
+        self.health = HealthMonitor('input', self.params.stale_after, recent=None,
+                                    window=10.0, error_after=5, stale_from='arrival')
+        self.health.start(self.get_clock().now().nanoseconds)
         self.scene_pub = self.create_publisher(SegmentedScene, '/perception/objects', 10)
         self.marker_pub = self.create_publisher(MarkerArray, '/perception/markers', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
@@ -334,7 +335,7 @@ class SegmentationNode(Node):
         except Exception as err:  # any refusal is a reason, never a crash
             reason = f'refused: {err}'
             self.get_logger().warning(f'parameter change {[p.name for p in changes]} {reason}')
-            self.health.last_reason = reason
+            self.health.last_refusal = reason
             return SetParametersResult(successful=False, reason=reason)
         self.params = new  # all-or-nothing: validated as a whole before it is used
         self.health.stale_after = new.stale_after
@@ -342,12 +343,12 @@ class SegmentationNode(Node):
 
     def on_cloud(self, msg: PointCloud2 | bytes) -> None:
         start = time.perf_counter()
-        self.health.on_input(time.monotonic())
+        now_ns = self.get_clock().now().nanoseconds
+        self.health.input(0, now_ns)
         try:
             if isinstance(msg, bytes):  # the raw subscription
                 msg = cloud_from_serialized(msg)
-            self.health.last_age = (self.get_clock().now().nanoseconds
-                                    - _stamp_ns(msg.header.stamp)) * 1e-9
+            self.health.last_stamp_ns = _stamp_ns(msg.header.stamp)
             outcome = process_cloud(msg, self.params)
         except ValueError as err:  # a core check this shell did not anticipate
             outcome = _skip('rejected', f'cloud rejected: {err}')
@@ -356,7 +357,7 @@ class SegmentationNode(Node):
                             f'cloud processing failed ({type(err).__name__}: {err})')
         seconds = time.perf_counter() - start
         if outcome.scene is None:
-            self.health.on_skipped(outcome.warning, seconds)
+            self.health.processed(seconds, now_ns, outcome.warning)
             if self.latch.report(outcome.cause):
                 self.get_logger().warning(outcome.warning + ' (said once until the cause '
                                           'changes)')
@@ -371,7 +372,7 @@ class SegmentationNode(Node):
         except Exception as err:  # noqa: B902
             self.get_logger().error(f'publishing the scene failed: {err}')
         seconds = time.perf_counter() - start
-        self.health.on_processed(seconds)
+        self.health.processed(seconds, now_ns)
         if outcome.warning:
             self.get_logger().info(outcome.warning)
         self.get_logger().debug(f'{msg.width * msg.height} points -> '
@@ -379,13 +380,13 @@ class SegmentationNode(Node):
                                 f'{1e3 * seconds:.1f} ms')
 
     def publish_diagnostics(self) -> None:
-        status = self.health.status(time.monotonic())
+        status = self.health.report(self.get_clock().now().nanoseconds)
         msg = DiagnosticArray()
         msg.header.stamp = self.get_clock().now().to_msg()
         msg.status = [DiagnosticStatus(
             level=bytes([status.level]), name=f'{self.get_name()}: /camera/points',
             message=status.message, hardware_id=self.params.sensor_frame,
-            values=[KeyValue(key=k, value=v) for k, v in status.values.items()])]
+            values=[KeyValue(key=k, value=v) for k, v in status.values])]
         self.diag_pub.publish(msg)
 
 

@@ -349,7 +349,7 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         assert status.level == bytes([1]) and status.name == 'segmentation_node: /camera/points'
         assert status.message.startswith('last input skipped: cloud in unknown frame')
         values = {kv.key: kv.value for kv in status.values}
-        assert values['inputs received'] == '3' and values['inputs skipped'] == '3'
+        assert values['inputs received'] == '3' and values['refused'] == '3'
         # Any exception in the core is logged and the cloud skipped; the node lives on.
         res = node.set_parameters([Parameter('sensor_frame', value='phoxi_camera')])
         assert res[0].successful
