@@ -153,22 +153,9 @@ def test_real_mode_dry_run_publishes_nothing(start_node, rclpy_node):
     assert received == []
 
 
-def test_sim_mode_load_push_observe(start_node, rclpy_node):
-    from push_interfaces.msg import SegmentedScene
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-    from sensor_msgs.msg import PointCloud2
+def _check_first_frame_and_recapture(rclpy_node, clouds, images, truths):
+    """/load_heap publishes a cloud, an image and the truth; /capture repeats the frame."""
     from std_srvs.srv import Trigger
-    start_node('yumi_driver_sim', 'driver_node', params={
-        'mode': 'sim', 'width': 160, 'height': 120, 'n_objects': 4, 'heap_seed': 3,
-        'load_heap_on_start': False, 'push_speed': 0.1})
-    from sensor_msgs.msg import Image
-    clouds, truths, images = [], [], []
-    rclpy_node.create_subscription(PointCloud2, '/camera/points', clouds.append, 10)
-    rclpy_node.create_subscription(Image, '/camera/image', images.append, 10)
-    rclpy_node.create_subscription(SegmentedScene, '/sim/ground_truth', truths.append,
-                                   QoSProfile(depth=1,
-                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    assert not call_service(rclpy_node, Trigger, '/capture', Trigger.Request()).success
     reply = call_service(rclpy_node, Trigger, '/load_heap', Trigger.Request())
     assert reply.success and 'objects settled' in reply.message
     assert spin_until(rclpy_node, lambda: clouds and truths, 20.0)
@@ -184,26 +171,13 @@ def test_sim_mode_load_push_observe(start_node, rclpy_node):
     assert call_service(rclpy_node, Trigger, '/capture', Trigger.Request()).success
     assert spin_until(rclpy_node, lambda: len(clouds) > n_clouds, 10.0)
     assert bytes(clouds[-1].data) == bytes(cloud.data)
-    before = {o.id: o for o in truths[-1].objects}
-    target = min(before.values(), key=lambda o: o.centroid.x ** 2 + o.centroid.y ** 2)
-    end = np.array([target.centroid.x, target.centroid.y, 0.015])
-    start = end - np.array([0.1, 0.0, 0.0])
-    start[0] = max(start[0], -0.18)
-    n_clouds, n_truths = len(clouds), len(truths)
-    result, feedback = send_push(rclpy_node, start, end, timeout=90.0)
-    assert result.success, result.message
-    assert len(feedback) > 5
-    assert all(b.progress >= a.progress for a, b in zip(feedback, feedback[1:]))
-    assert spin_until(rclpy_node, lambda: len(clouds) > n_clouds and len(truths) > n_truths,
-                      20.0)
-    after = {o.id: o for o in truths[-1].objects}
-    assert after[target.id].centroid.x > target.centroid.x + 0.005
-    assert truths[-1].header.stamp == clouds[-1].header.stamp
-    result, _ = send_push(rclpy_node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
-    assert not result.success and 'push height' in result.message
-    # Another heap by seed: set the parameters over the graph, then /load_heap.
+
+
+def _check_parameters_then_another_heap(rclpy_node, truths):
+    """Another heap by seed: set the parameters over the graph, then /load_heap."""
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
     from rcl_interfaces.srv import SetParameters
+    from std_srvs.srv import Trigger
 
     def int_param(name, value):
         return Parameter(name=name, value=ParameterValue(type=ParameterType.PARAMETER_INTEGER,
@@ -224,6 +198,43 @@ def test_sim_mode_load_push_observe(start_node, rclpy_node):
     reply = call_service(rclpy_node, Trigger, '/load_heap', Trigger.Request())
     assert reply.success and reply.message.startswith('heap seed 5:')
     assert spin_until(rclpy_node, lambda: len(truths[-1].objects) <= 2, 20.0)
+
+
+def test_sim_mode_load_push_observe(start_node, rclpy_node):
+    from push_interfaces.msg import SegmentedScene
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    from sensor_msgs.msg import PointCloud2
+    from std_srvs.srv import Trigger
+    start_node('yumi_driver_sim', 'driver_node', params={
+        'mode': 'sim', 'width': 160, 'height': 120, 'n_objects': 4, 'heap_seed': 3,
+        'load_heap_on_start': False, 'push_speed': 0.1})
+    from sensor_msgs.msg import Image
+    clouds, truths, images = [], [], []
+    rclpy_node.create_subscription(PointCloud2, '/camera/points', clouds.append, 10)
+    rclpy_node.create_subscription(Image, '/camera/image', images.append, 10)
+    rclpy_node.create_subscription(SegmentedScene, '/sim/ground_truth', truths.append,
+                                   QoSProfile(depth=1,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert not call_service(rclpy_node, Trigger, '/capture', Trigger.Request()).success
+    _check_first_frame_and_recapture(rclpy_node, clouds, images, truths)
+    before = {o.id: o for o in truths[-1].objects}
+    target = min(before.values(), key=lambda o: o.centroid.x ** 2 + o.centroid.y ** 2)
+    end = np.array([target.centroid.x, target.centroid.y, 0.015])
+    start = end - np.array([0.1, 0.0, 0.0])
+    start[0] = max(start[0], -0.18)
+    n_clouds, n_truths = len(clouds), len(truths)
+    result, feedback = send_push(rclpy_node, start, end, timeout=90.0)
+    assert result.success, result.message
+    assert len(feedback) > 5
+    assert all(b.progress >= a.progress for a, b in zip(feedback, feedback[1:]))
+    assert spin_until(rclpy_node, lambda: len(clouds) > n_clouds and len(truths) > n_truths,
+                      20.0)
+    after = {o.id: o for o in truths[-1].objects}
+    assert after[target.id].centroid.x > target.centroid.x + 0.005
+    assert truths[-1].header.stamp == clouds[-1].header.stamp
+    result, _ = send_push(rclpy_node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
+    assert not result.success and 'push height' in result.message
+    _check_parameters_then_another_heap(rclpy_node, truths)
 
 
 def test_sim_mode_cancel_is_honoured(start_node, rclpy_node):
@@ -260,11 +271,43 @@ def test_sim_mode_cancel_is_honoured(start_node, rclpy_node):
     assert max(f.feedback.progress for f in feedback) < 0.9
 
 
+def _first_plan(rclpy_node):
+    """The first push a policy plans (the planner may not have its first scene yet)."""
+    from push_interfaces.srv import PlanPush
+    from std_srvs.srv import Trigger
+    deadline = time.monotonic() + 40.0
+    while time.monotonic() < deadline:
+        for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
+            reply = call_service(rclpy_node, PlanPush, '/plan_push',
+                                 PlanPush.Request(policy=policy))
+            if reply.success:
+                return reply.push
+            if 'no /perception/objects yet' in reply.message:
+                # The planner's subscription matched after the last scene: capture again.
+                call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
+                spin_until(rclpy_node, lambda: False, 1.0)
+                break
+    return None
+
+
+def _scenes_after(rclpy_node, scenes, pushed_ns):
+    """Scenes of clouds captured after ``pushed_ns``; capture until one is seen (40 s)."""
+    from std_srvs.srv import Trigger
+
+    def fresh():
+        return [s for s in scenes
+                if s.header.stamp.sec * 10**9 + s.header.stamp.nanosec > pushed_ns]
+    deadline = time.monotonic() + 40.0
+    while not fresh() and time.monotonic() < deadline:
+        if not spin_until(rclpy_node, fresh, 3.0):
+            call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
+    return fresh()
+
+
 def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     """driver (sim) -> segmentation -> planner -> /execute_push -> a new cloud and scene."""
     from conftest import INSTALL
     from push_interfaces.msg import SegmentedScene
-    from push_interfaces.srv import PlanPush
     from std_srvs.srv import Trigger
 
     def params_file(pkg, name):
@@ -286,20 +329,7 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
         spin_until(rclpy_node, lambda: scenes, 3.0)
     assert scenes and len(scenes[-1].objects) >= 2, 'no segmented scene from the sim cloud'
     before = scenes[-1]
-    plan = None
-    deadline = time.monotonic() + 40.0  # the planner may not have its first scene yet
-    while plan is None and time.monotonic() < deadline:
-        for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
-            reply = call_service(rclpy_node, PlanPush, '/plan_push',
-                                 PlanPush.Request(policy=policy))
-            if reply.success:
-                plan = reply.push
-                break
-            if 'no /perception/objects yet' in reply.message:
-                # The planner's subscription matched after the last scene: capture again.
-                call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
-                spin_until(rclpy_node, lambda: False, 1.0)
-                break
+    plan = _first_plan(rclpy_node)
     assert plan is not None, 'planner found no push for the simulated heap'
     assert plan.header.frame_id == 'bin'
     start = (plan.start.x, plan.start.y, plan.start.z)
@@ -309,16 +339,9 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
     # Only a cloud captured after the push shows the pushed heap (scenes of captures made
     # before it may still arrive). One can be lost: ask for another until seen.
     pushed_ns = rclpy_node.get_clock().now().nanoseconds
-
-    def fresh():
-        return [s for s in scenes
-                if s.header.stamp.sec * 10**9 + s.header.stamp.nanosec > pushed_ns]
-    deadline = time.monotonic() + 40.0
-    while not fresh() and time.monotonic() < deadline:
-        if not spin_until(rclpy_node, fresh, 3.0):
-            call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
-    assert fresh(), 'no scene of the heap after the push'
-    after = fresh()[-1]
+    fresh = _scenes_after(rclpy_node, scenes, pushed_ns)
+    assert fresh, 'no scene of the heap after the push'
+    after = fresh[-1]
     stamp = lambda s: s.header.stamp.sec + 1e-9 * s.header.stamp.nanosec  # noqa: E731
     assert stamp(after) > stamp(before)
     # The pushed heap looks different: some object is not where any object was.
