@@ -186,6 +186,46 @@ def median_ms(runs, key):
     return round(1000 * statistics.median(r[key] for r in runs), 2)
 
 
+def _bench_case(n, k, config, repeats):
+    """One frame of ``n`` points and ``k`` objects: timings of ours and open3d's,
+    and whether they partition alike; printed."""
+    msg = make_frame(n, k, seed=n + k)
+    n_points = msg.width * msg.height
+    ours_runs, o3d_runs, literal_runs = [], [], []
+    for _ in range(repeats):  # interleaved so that load hits both alike
+        t = {}
+        scene = ours(msg, config, t)
+        ours_runs.append(t)
+        t = {}
+        *_, n_o3d = open3d_pipeline(msg, config, t)
+        o3d_runs.append(t)
+        t = {}
+        open3d_pipeline(msg, config, t, crop=False)
+        literal_runs.append(t)
+    case = {'points': n_points, 'objects': k, 'found_ours': len(scene.objects),
+            'found_open3d': n_o3d,
+            'ours_ms': {s: median_ms(ours_runs, s) for s in ours_runs[0]},
+            'open3d_ms': {s: median_ms(o3d_runs, s) for s in o3d_runs[0]},
+            'open3d_uncropped_ms': {s: median_ms(literal_runs, s)
+                                    for s in literal_runs[0]}}
+    case['speedup'] = round(case['open3d_ms']['total'] / case['ours_ms']['total'], 2)
+    case['speedup_uncropped'] = round(
+        case['open3d_uncropped_ms']['total'] / case['ours_ms']['total'], 2)
+    case.update(check(msg, config))
+    case['same_partition_uncropped'] = check(msg, config, crop=False)[
+        'same_partition_end_to_end']
+    print(f"{n_points:>7} points {k:>2} objects: ours {case['ours_ms']['total']:7.1f} ms "
+          f"{case['ours_ms']}\n{'':26}open3d {case['open3d_ms']['total']:7.1f} ms "
+          f"{case['open3d_ms']}\n{'':26}speedup {case['speedup']}x, found "
+          f"{case['found_ours']}/{case['found_open3d']}, same partition "
+          f"end-to-end {case['same_partition_end_to_end']} "
+          f"({case['points_compared']} points), clustering "
+          f"{case['same_partition_clustering']}; open3d uncropped "
+          f"{case['open3d_uncropped_ms']['total']:.1f} ms ({case['speedup_uncropped']}x, "
+          f"same partition {case['same_partition_uncropped']})", file=sys.stderr)
+    return case
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--repeats', type=int, default=7)
@@ -199,41 +239,7 @@ def main(argv=None):
                'cases': []}
     cases = [(800_000, 10)] if args.quick else [(n, k) for n in SIZES for k in OBJECTS]
     for n, k in cases:
-        msg = make_frame(n, k, seed=n + k)
-        n_points = msg.width * msg.height
-        ours_runs, o3d_runs, literal_runs = [], [], []
-        for _ in range(args.repeats):  # interleaved so that load hits both alike
-            t = {}
-            scene = ours(msg, config, t)
-            ours_runs.append(t)
-            t = {}
-            *_, n_o3d = open3d_pipeline(msg, config, t)
-            o3d_runs.append(t)
-            t = {}
-            open3d_pipeline(msg, config, t, crop=False)
-            literal_runs.append(t)
-        case = {'points': n_points, 'objects': k, 'found_ours': len(scene.objects),
-                'found_open3d': n_o3d,
-                'ours_ms': {s: median_ms(ours_runs, s) for s in ours_runs[0]},
-                'open3d_ms': {s: median_ms(o3d_runs, s) for s in o3d_runs[0]},
-                'open3d_uncropped_ms': {s: median_ms(literal_runs, s)
-                                        for s in literal_runs[0]}}
-        case['speedup'] = round(case['open3d_ms']['total'] / case['ours_ms']['total'], 2)
-        case['speedup_uncropped'] = round(
-            case['open3d_uncropped_ms']['total'] / case['ours_ms']['total'], 2)
-        case.update(check(msg, config))
-        case['same_partition_uncropped'] = check(msg, config, crop=False)[
-            'same_partition_end_to_end']
-        results['cases'].append(case)
-        print(f"{n_points:>7} points {k:>2} objects: ours {case['ours_ms']['total']:7.1f} ms "
-              f"{case['ours_ms']}\n{'':26}open3d {case['open3d_ms']['total']:7.1f} ms "
-              f"{case['open3d_ms']}\n{'':26}speedup {case['speedup']}x, found "
-              f"{case['found_ours']}/{case['found_open3d']}, same partition "
-              f"end-to-end {case['same_partition_end_to_end']} "
-              f"({case['points_compared']} points), clustering "
-              f"{case['same_partition_clustering']}; open3d uncropped "
-              f"{case['open3d_uncropped_ms']['total']:.1f} ms ({case['speedup_uncropped']}x, "
-              f"same partition {case['same_partition_uncropped']})", file=sys.stderr)
+        results['cases'].append(_bench_case(n, k, config, args.repeats))
     big = [c for c in results['cases'] if c['points'] > 700_000]
     results['median_ms_800k'] = round(statistics.median(c['ours_ms']['total'] for c in big), 2)
     results['open3d_median_ms_800k'] = round(
