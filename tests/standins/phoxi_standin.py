@@ -65,7 +65,7 @@ def render_frame(width, height, objects, seed, units='m', fields='xyz', empty=Fa
     return pack_fields(cols)
 
 
-def main(argv=None):
+def _parse_args(argv):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--topic', default='/camera/points')
     parser.add_argument('--frame-id', default='phoxi_camera_sensor')
@@ -82,19 +82,14 @@ def main(argv=None):
                         help='stop publishing after N frames, stay alive (frozen camera)')
     parser.add_argument('--wait-for-subscriber', action='store_true',
                         help='publish (and count frames) only once a subscriber matched')
-    args = parser.parse_args(argv)
+    return parser.parse_args(argv)
 
-    import rclpy
-    from rclpy.qos import qos_profile_system_default
+
+def _cloud_msg(raw, frame_id):
+    """The PointCloud2 of a rendered frame (stamped at each publication)."""
     from sensor_msgs.msg import PointCloud2, PointField
-
-    raw = render_frame(args.width, args.height, args.objects, args.seed, args.units,
-                       args.fields, args.empty)
-    rclpy.init()
-    node = rclpy.create_node('phoxi_camera')
-    pub = node.create_publisher(PointCloud2, args.topic, qos_profile_system_default)
     msg = PointCloud2()
-    msg.header.frame_id = args.frame_id
+    msg.header.frame_id = frame_id
     msg.height, msg.width = raw.height, raw.width
     msg.fields = [PointField(name=f.name, offset=f.offset, datatype=f.datatype, count=1)
                   for f in raw.fields]
@@ -102,6 +97,22 @@ def main(argv=None):
     msg.point_step, msg.row_step = raw.point_step, raw.row_step
     msg.data = raw.data
     msg.is_dense = False
+    return msg
+
+
+def main(argv=None):
+    args = _parse_args(argv)
+
+    import rclpy
+    from rclpy.qos import qos_profile_system_default
+    from sensor_msgs.msg import PointCloud2
+
+    raw = render_frame(args.width, args.height, args.objects, args.seed, args.units,
+                       args.fields, args.empty)
+    rclpy.init()
+    node = rclpy.create_node('phoxi_camera')
+    pub = node.create_publisher(PointCloud2, args.topic, qos_profile_system_default)
+    msg = _cloud_msg(raw, args.frame_id)
     print(f'standin: {args.width}x{args.height} point_step {raw.point_step} '
           f'({len(raw.data) / 1e6:.1f} MB) on {args.topic} in {args.frame_id!r}', flush=True)
     period = 1.0 / args.rate
