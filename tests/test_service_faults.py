@@ -173,50 +173,25 @@ def _bad_scenes():
     return cases
 
 
-def test_bad_scenes_and_parameters_are_refused_by_both(start_node, rclpy_node):
+def _set_param(rclpy_node, node, name, value):
     from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
-    from rcl_interfaces.srv import GetParameters, SetParameters
-    params = {'max_objects': 3}
-    planner = start_node('push_planner', 'planner_node', params=params)
-    grasps = start_node('grasp_quality', 'grasp_quality_node', params=params)
-    for name, scene, match in _bad_scenes():
-        plan, quality = _plan(rclpy_node, scene), _evaluate(rclpy_node, scene)
-        assert not plan.success and not quality.success, name
-        assert re.search(match, plan.message), (name, plan.message)
-        assert plan.message == quality.message, name       # one validation, one message
-        assert quality.best_grasps == []
-        last_refusal = quality.message
-    assert planner.poll() is None and grasps.poll() is None
-    good = _observed_scene()
-    assert _plan(rclpy_node, good).success and _evaluate(rclpy_node, good).success
+    from rcl_interfaces.srv import SetParameters
+    if isinstance(value, str):
+        pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    elif isinstance(value, int):
+        pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    else:
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    request = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
+    return call_service(rclpy_node, SetParameters, f'/{node}/set_parameters',
+                        request).results[0]
 
-    def set_param(node, name, value):
-        if isinstance(value, str):
-            pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
-        elif isinstance(value, int):
-            pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
-        else:
-            pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
-        request = SetParameters.Request(parameters=[Parameter(name=name, value=pv)])
-        return call_service(rclpy_node, SetParameters, f'/{node}/set_parameters',
-                            request).results[0]
 
-    for node, name, value, reason in [
-            ('planner_node', 'n_directions', 100000, r'n_directions an integer in \[1, 64\]'),
-            ('planner_node', 'resolution', 1e-9, r'resolution a number in \[0.001, 0.05\]'),
-            ('planner_node', 'max_scene_age', -1.0, 'max_scene_age a number'),
-            ('planner_node', 'max_objects', 'many', 'type'),
-            ('grasp_quality_node', 'samples', 10**6, r'samples an integer in \[1, 1024\]'),
-            ('grasp_quality_node', 'max_scene_age', float('nan'), 'max_scene_age a number'),
-            ('grasp_quality_node', 'grasps_per_object', 5000, 'max_grasps_per_object = 1000')]:
-        result = set_param(node, name, value)
-        assert not result.successful, (node, name)
-        assert re.search(reason, result.reason), result.reason
-    assert set_param('grasp_quality_node', 'max_objects', 50).successful
-
-    # A slow request (24 nearly touching boxes x 1000 grasps) does not hold up the
-    # node's parameter service: the parameters answer while the evaluation still runs.
+def _check_parameters_answer_during_a_slow_request(rclpy_node):
+    """A slow request (24 nearly touching boxes x 1000 grasps) does not hold up the
+    node's parameter service: the parameters answer while the evaluation still runs."""
     from push_interfaces.srv import EvaluateGrasps
+    from rcl_interfaces.srv import GetParameters
     slow_client = rclpy_node.create_client(EvaluateGrasps, '/evaluate_grasps')
     params_client = rclpy_node.create_client(GetParameters,
                                              '/grasp_quality_node/get_parameters')
@@ -232,6 +207,35 @@ def test_bad_scenes_and_parameters_are_refused_by_both(start_node, rclpy_node):
     assert spin_until(rclpy_node, slow.done, 120.0)
     assert slow.result().success, slow.result().message
     assert '24 objects, 1000 grasps per object' in slow.result().message
+
+
+def test_bad_scenes_and_parameters_are_refused_by_both(start_node, rclpy_node):
+    params = {'max_objects': 3}
+    planner = start_node('push_planner', 'planner_node', params=params)
+    grasps = start_node('grasp_quality', 'grasp_quality_node', params=params)
+    for name, scene, match in _bad_scenes():
+        plan, quality = _plan(rclpy_node, scene), _evaluate(rclpy_node, scene)
+        assert not plan.success and not quality.success, name
+        assert re.search(match, plan.message), (name, plan.message)
+        assert plan.message == quality.message, name       # one validation, one message
+        assert quality.best_grasps == []
+        last_refusal = quality.message
+    assert planner.poll() is None and grasps.poll() is None
+    good = _observed_scene()
+    assert _plan(rclpy_node, good).success and _evaluate(rclpy_node, good).success
+    for node, name, value, reason in [
+            ('planner_node', 'n_directions', 100000, r'n_directions an integer in \[1, 64\]'),
+            ('planner_node', 'resolution', 1e-9, r'resolution a number in \[0.001, 0.05\]'),
+            ('planner_node', 'max_scene_age', -1.0, 'max_scene_age a number'),
+            ('planner_node', 'max_objects', 'many', 'type'),
+            ('grasp_quality_node', 'samples', 10**6, r'samples an integer in \[1, 1024\]'),
+            ('grasp_quality_node', 'max_scene_age', float('nan'), 'max_scene_age a number'),
+            ('grasp_quality_node', 'grasps_per_object', 5000, 'max_grasps_per_object = 1000')]:
+        result = _set_param(rclpy_node, node, name, value)
+        assert not result.successful, (node, name)
+        assert re.search(reason, result.reason), result.reason
+    assert _set_param(rclpy_node, 'grasp_quality_node', 'max_objects', 50).successful
+    _check_parameters_answer_during_a_slow_request(rclpy_node)
     status = _diagnostics(rclpy_node, 'grasp_quality_node: /evaluate_grasps',
                           lambda s: s.message == 'no scene received yet')
     assert status is not None and status.level == b'\x03'
