@@ -248,6 +248,46 @@ def bench_cloud_to_push(graph, clouds, seed):
     return totals, scene_times, publish_times, objects, dropped
 
 
+def _round_trip_figures(graph, figures, repeats, seed):
+    """/plan_push round trips per size and policy into ``figures``, printed per size."""
+    results = bench_round_trip(graph, repeats, seed)
+    for size in SIZES:
+        pooled = sum((results[(size, p)][0] for p in POLICIES), [])
+        core = sum((results[(size, p)][1] for p in POLICIES), [])
+        figures[f'plan_push_p50_ms_{size}_objects'] = percentile_ms(pooled, 50)
+        figures[f'plan_push_p99_ms_{size}_objects'] = percentile_ms(pooled, 99)
+        figures[f'planner_core_p50_ms_{size}_objects'] = percentile_ms(core, 50)
+        for policy in POLICIES:
+            times, _, ok = results[(size, policy)]
+            figures[f'{policy}_p50_ms_{size}_objects'] = percentile_ms(times, 50)
+            figures[f'{policy}_success_{size}_objects'] = f'{ok}/{len(times)}'
+        print(f'{size:2d} objects: /plan_push p50 '
+              f'{figures[f"plan_push_p50_ms_{size}_objects"]:.2f} ms, p99 '
+              f'{figures[f"plan_push_p99_ms_{size}_objects"]:.2f} ms (core p50 '
+              f'{figures[f"planner_core_p50_ms_{size}_objects"]:.2f} ms); '
+              + ', '.join(f'{p} {figures[f"{p}_p50_ms_{size}_objects"]:.1f}'
+                          for p in POLICIES), flush=True)
+
+
+def _cloud_figures(graph, figures, clouds, seed):
+    """Cloud -> scene -> push timings into ``figures``, printed."""
+    totals, scene_times, publish_times, objects, dropped = bench_cloud_to_push(
+        graph, clouds, seed)
+    figures['cloud_points'] = CLOUD_SHAPE[0] * CLOUD_SHAPE[1]
+    figures['cloud_clouds_timed'] = len(totals)
+    figures['cloud_clouds_dropped'] = dropped
+    figures['cloud_objects_segmented'] = int(np.median(objects)) if objects else 0
+    figures['cloud_publish_call_p50_ms'] = percentile_ms(publish_times, 50)
+    figures['cloud_to_scene_p50_ms'] = percentile_ms(scene_times, 50)
+    figures['cloud_to_push_p50_ms'] = percentile_ms(totals, 50)
+    figures['cloud_to_push_p99_ms'] = percentile_ms(totals, 99)
+    print(f'cloud ({figures["cloud_points"]} points) -> push: p50 '
+          f'{figures["cloud_to_push_p50_ms"]:.1f} ms (publish call '
+          f'{figures["cloud_publish_call_p50_ms"]:.1f} ms, to scene '
+          f'{figures["cloud_to_scene_p50_ms"]:.1f} ms), {len(totals)} timed, '
+          f'{dropped} dropped', flush=True)
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
     parser.add_argument('--repeats', type=int, default=40,
@@ -267,39 +307,9 @@ def main(argv=None):
                     'bin_size': [0.40, 0.30, 0.10], 'publish_markers': 'false',
                     'sensor_frame': 'phoxi_camera'})  # record_synthetic's FRAME_ID
             graph.client()
-            results = bench_round_trip(graph, args.repeats, args.seed)
-            for size in SIZES:
-                pooled = sum((results[(size, p)][0] for p in POLICIES), [])
-                core = sum((results[(size, p)][1] for p in POLICIES), [])
-                figures[f'plan_push_p50_ms_{size}_objects'] = percentile_ms(pooled, 50)
-                figures[f'plan_push_p99_ms_{size}_objects'] = percentile_ms(pooled, 99)
-                figures[f'planner_core_p50_ms_{size}_objects'] = percentile_ms(core, 50)
-                for policy in POLICIES:
-                    times, _, ok = results[(size, policy)]
-                    figures[f'{policy}_p50_ms_{size}_objects'] = percentile_ms(times, 50)
-                    figures[f'{policy}_success_{size}_objects'] = f'{ok}/{len(times)}'
-                print(f'{size:2d} objects: /plan_push p50 '
-                      f'{figures[f"plan_push_p50_ms_{size}_objects"]:.2f} ms, p99 '
-                      f'{figures[f"plan_push_p99_ms_{size}_objects"]:.2f} ms (core p50 '
-                      f'{figures[f"planner_core_p50_ms_{size}_objects"]:.2f} ms); '
-                      + ', '.join(f'{p} {figures[f"{p}_p50_ms_{size}_objects"]:.1f}'
-                                  for p in POLICIES), flush=True)
+            _round_trip_figures(graph, figures, args.repeats, args.seed)
             if not args.no_cloud:
-                totals, scene_times, publish_times, objects, dropped = bench_cloud_to_push(
-                    graph, args.clouds, args.seed)
-                figures['cloud_points'] = CLOUD_SHAPE[0] * CLOUD_SHAPE[1]
-                figures['cloud_clouds_timed'] = len(totals)
-                figures['cloud_clouds_dropped'] = dropped
-                figures['cloud_objects_segmented'] = int(np.median(objects)) if objects else 0
-                figures['cloud_publish_call_p50_ms'] = percentile_ms(publish_times, 50)
-                figures['cloud_to_scene_p50_ms'] = percentile_ms(scene_times, 50)
-                figures['cloud_to_push_p50_ms'] = percentile_ms(totals, 50)
-                figures['cloud_to_push_p99_ms'] = percentile_ms(totals, 99)
-                print(f'cloud ({figures["cloud_points"]} points) -> push: p50 '
-                      f'{figures["cloud_to_push_p50_ms"]:.1f} ms (publish call '
-                      f'{figures["cloud_publish_call_p50_ms"]:.1f} ms, to scene '
-                      f'{figures["cloud_to_scene_p50_ms"]:.1f} ms), {len(totals)} timed, '
-                      f'{dropped} dropped', flush=True)
+                _cloud_figures(graph, figures, args.clouds, args.seed)
             else:
                 figures['cloud_to_push_p50_ms'] = None
         finally:
