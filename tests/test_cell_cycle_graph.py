@@ -86,6 +86,20 @@ def check_counts(status):
     assert status.pushes_without_motion <= status.pushes
 
 
+def check_driver_results_logged(log, last):
+    """The grasps and pushes went through the driver: the cycle logs, per action, the
+    driver's own result message (the sim driver names the body it closed on)."""
+    grasps = last.picks + last.grasp_failures
+    assert len(re.findall(r': grasp (parallel_jaw|suction) on object \d+ .* - '
+                          r'(parallel_jaw|suction) grasp on ', log)) == grasps
+    assert len(re.findall(r': picked - \w+ grasp on object \d+: picked object', log)) \
+        == last.picks
+    assert len(re.findall(r': push \w+ on object \d+ .*: executed.* - push executed', log)) \
+        == last.pushes
+    assert len(re.findall(r': push \w+ on object \d+ .*: failed - ', log)) == failed(last)
+    assert 'cycle ended' in log
+
+
 def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
         start_node, rclpy_node, ros_env):
     from push_interfaces.msg import CycleStatus
@@ -119,18 +133,7 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
     assert [s.actions for s in during] == list(range(1, last.actions + 1))
     assert all(s.last_decision in ('grasp', 'push') and s.last_reason for s in during)
     assert all(0.0 <= s.last_quality <= 1.0 for s in during)
-    # The grasps and pushes went through the driver: the cycle logs, per action, the
-    # driver's own result message (the sim driver names the body it closed on).
-    log = ros_env.log_text(cycle)
-    grasps = last.picks + last.grasp_failures
-    assert len(re.findall(r': grasp (parallel_jaw|suction) on object \d+ .* - '
-                          r'(parallel_jaw|suction) grasp on ', log)) == grasps
-    assert len(re.findall(r': picked - \w+ grasp on object \d+: picked object', log)) \
-        == last.picks
-    assert len(re.findall(r': push \w+ on object \d+ .*: executed.* - push executed', log)) \
-        == last.pushes
-    assert len(re.findall(r': push \w+ on object \d+ .*: failed - ', log)) == failed(last)
-    assert 'cycle ended' in log
+    check_driver_results_logged(ros_env.log_text(cycle), last)
 
     # A second start runs again from zero; stopping it mid-way works.
     second, _ = run_cycle(rclpy_node, statuses)
