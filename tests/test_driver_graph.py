@@ -7,17 +7,12 @@ import numpy as np
 import pybullet
 
 
-def send_push(node, start, end, timeout=60.0, frame='bin'):
-    from geometry_msgs.msg import Point
-    from push_interfaces.action import ExecutePush
+def send_goal(node, action_type, name, goal, timeout=60.0):
+    """Send ``goal`` to action ``name``; (result, feedback list) once it is done."""
     from rclpy.action import ActionClient
-    client = ActionClient(node, ExecutePush, '/execute_push')
+    client = ActionClient(node, action_type, name)
     try:
-        assert spin_until(node, client.server_is_ready, 30.0), 'no /execute_push server'
-        goal = ExecutePush.Goal()
-        goal.push.header.frame_id = frame
-        goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
-        goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
+        assert spin_until(node, client.server_is_ready, 30.0), f'no {name} server'
         feedback = []
         sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
             m.feedback))
@@ -29,6 +24,16 @@ def send_push(node, start, end, timeout=60.0, frame='bin'):
         return done.result().result, feedback
     finally:
         client.destroy()
+
+
+def send_push(node, start, end, timeout=60.0, frame='bin'):
+    from geometry_msgs.msg import Point
+    from push_interfaces.action import ExecutePush
+    goal = ExecutePush.Goal()
+    goal.push.header.frame_id = frame
+    goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
+    goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
+    return send_goal(node, ExecutePush, '/execute_push', goal, timeout)
 
 
 def fk_in_bin(q_chain, arm):
@@ -353,27 +358,13 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
 
 def send_grasp(node, kind, position, quat, width, timeout=60.0):
     from push_interfaces.action import ExecuteGrasp
-    from rclpy.action import ActionClient
-    client = ActionClient(node, ExecuteGrasp, '/execute_grasp')
-    try:
-        assert spin_until(node, client.server_is_ready, 30.0), 'no /execute_grasp server'
-        goal = ExecuteGrasp.Goal()
-        goal.grasp.kind = kind
-        p, q = goal.grasp.pose.position, goal.grasp.pose.orientation
-        p.x, p.y, p.z = (float(v) for v in position)
-        q.x, q.y, q.z, q.w = (float(v) for v in quat)
-        goal.grasp.width = float(width)
-        feedback = []
-        sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
-            m.feedback))
-        assert spin_until(node, sent.done, timeout)
-        handle = sent.result()
-        assert handle.accepted
-        done = handle.get_result_async()
-        assert spin_until(node, done.done, timeout)
-        return done.result().result, feedback
-    finally:
-        client.destroy()
+    goal = ExecuteGrasp.Goal()
+    goal.grasp.kind = kind
+    p, q = goal.grasp.pose.position, goal.grasp.pose.orientation
+    p.x, p.y, p.z = (float(v) for v in position)
+    q.x, q.y, q.z, q.w = (float(v) for v in quat)
+    goal.grasp.width = float(width)
+    return send_goal(node, ExecuteGrasp, '/execute_grasp', goal, timeout)
 
 
 # Jaw axis along bin y, approach straight down (x, y, z, w).
