@@ -133,6 +133,8 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
     assert [s.actions for s in during] == list(range(1, last.actions + 1))
     assert all(s.last_decision in ('grasp', 'push') and s.last_reason for s in during)
     assert all(0.0 <= s.last_quality <= 1.0 for s in during)
+    # The node logs 'cycle ended' before its final status; allow the file a moment.
+    assert spin_until(rclpy_node, lambda: 'cycle ended' in ros_env.log_text(cycle), 5.0)
     check_driver_results_logged(ros_env.log_text(cycle), last)
 
     # A second start runs again from zero; stopping it mid-way works.

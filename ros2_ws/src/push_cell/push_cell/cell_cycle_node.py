@@ -159,13 +159,14 @@ class CellCycleNode(Node):
             reason = f'stopped: {err}'
         except Exception as err:  # noqa: B902 - the node must survive; the log says why
             reason = f'stopped by an unexpected error: {err!r}'
-        self.last = dec.Decision('stop', reason)
-        self.state = 'stopped'
-        self._publish_status()
         c = self.counters
+        # Logged before the final status goes out: whoever sees 'stopped' finds the log.
         self.get_logger().info(
             f'cycle ended ({reason}): {c.picks} picks, {c.pushes} pushes, {c.failures} '
             f'failures, {c.actions} actions, {c.picks_per_action:.3f} picks per action')
+        self.last = dec.Decision('stop', reason)
+        self.state = 'stopped'
+        self._publish_status()
 
     def _step(self, scene) -> None:
         quality = self._call(self.evaluate, EvaluateGrasps.Request(
