@@ -8,20 +8,19 @@ perception package's shared entry point ``push_perception.conversions.
 points_from_cloud_msg`` (docs/CONVENTIONS.md), which drops NaN and (0, 0, 0) points.
 """
 
-from typing import Optional
-
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Point32, Polygon, Pose, Quaternion
 from grasp_quality.evaluate import GraspResult, QualityResult
 from grasp_quality.scene import ObservedObject
 import numpy as np
 from numpy.typing import NDArray
-from push_core.health import HealthReport
 from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import Grasp, ObjectCluster, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
-from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
+# diagnostic_array_from_report: the one HealthReport conversion, shared by every package.
+from push_perception.conversions import (cloud_msg_from_points,  # noqa: F401
+                                         diagnostic_array_from_report,
+                                         points_from_cloud_msg)
 from std_msgs.msg import Header
 
 
@@ -79,16 +78,6 @@ def observed_objects_from_scene_msg(msg: SegmentedScene, bin_frame: str = 'bin'
     """All clusters of a SegmentedScene (``bin_frame`` checked, objects not validated)."""
     check_frame(msg.header.frame_id, bin_frame)
     return [observed_object_from_cluster_msg(c) for c in msg.objects]
-
-
-def diagnostic_array_from_report(report: HealthReport, name: str, hardware_id: str,
-                                 stamp: Optional[Time] = None) -> DiagnosticArray:
-    """A DiagnosticArray of one status (the ROS /diagnostics convention)."""
-    status = DiagnosticStatus(level=bytes([report.level]), name=name,
-                              message=report.message, hardware_id=hardware_id,
-                              values=[KeyValue(key=k, value=v) for k, v in report.values])
-    return DiagnosticArray(header=Header(stamp=Time() if stamp is None else stamp),
-                           status=[status])
 
 
 def quaternion_from_matrix(rotation: NDArray) -> Quaternion:

@@ -31,7 +31,7 @@ import time
 from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from push_core.constants import DEFAULT_BIN_FRAME, DEFAULT_SENSOR_FRAME
 from push_core.health import CauseLatch, HealthMonitor
@@ -381,13 +381,9 @@ class SegmentationNode(Node):
 
     def publish_diagnostics(self) -> None:
         status = self.health.report(self.get_clock().now().nanoseconds)
-        msg = DiagnosticArray()
-        msg.header.stamp = self.get_clock().now().to_msg()
-        msg.status = [DiagnosticStatus(
-            level=bytes([status.level]), name=f'{self.get_name()}: /camera/points',
-            message=status.message, hardware_id=self.params.sensor_frame,
-            values=[KeyValue(key=k, value=v) for k, v in status.values])]
-        self.diag_pub.publish(msg)
+        self.diag_pub.publish(conversions.diagnostic_array_from_report(
+            status, f'{self.get_name()}: /camera/points', self.params.sensor_frame,
+            self.get_clock().now().to_msg()))
 
 
 def _stamp_ns(stamp: Time) -> int:

@@ -9,14 +9,15 @@ a ``diagnostic_msgs/DiagnosticArray``.
 from typing import Optional
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Point32, Polygon
 import numpy as np
-from push_core.health import HealthReport
 from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import ObjectCluster, PushAction, SegmentedScene
 # Shared entry points of the perception package (docs/CONVENTIONS.md).
-from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
+# diagnostic_array_from_report: the one HealthReport conversion, shared by every package.
+from push_perception.conversions import (cloud_msg_from_points,  # noqa: F401
+                                         diagnostic_array_from_report,
+                                         points_from_cloud_msg)
 from push_planner.candidates import PushPlan
 from push_planner.scene import BinGeometry, Scene, SceneObject
 from std_msgs.msg import ColorRGBA, Header
@@ -86,16 +87,6 @@ def scene_data_from_msg(msg: SegmentedScene) -> SceneData:
                    num_points=int(c.points.width) * int(c.points.height))
         for c in msg.objects)
     return SceneData(objects, msg.header.frame_id, stamp_ns_from_msg(msg.header.stamp))
-
-
-def diagnostic_array_from_report(report: HealthReport, name: str, hardware_id: str,
-                                 stamp: Optional[Time] = None) -> DiagnosticArray:
-    """A DiagnosticArray of one status (the ROS /diagnostics convention)."""
-    status = DiagnosticStatus(level=bytes([report.level]), name=name,
-                              message=report.message, hardware_id=hardware_id,
-                              values=[KeyValue(key=k, value=v) for k, v in report.values])
-    return DiagnosticArray(header=Header(stamp=Time() if stamp is None else stamp),
-                           status=[status])
 
 
 def cluster_msg_from_object(obj: SceneObject, frame_id: str = 'bin') -> ObjectCluster:
