@@ -55,3 +55,29 @@ def test_driver_params_validation():
         check_driver_params(DriverParams(mode='robot'))
     with pytest.raises(ValueError, match='non-empty bin_frame'):
         check_driver_params(DriverParams(bin_frame=''))
+
+
+def test_diagnostics_levels_of_both_modes():
+    """Real: STALE after max(2 s, joint_state_timeout) without /joint_states. Sim: the
+    goals are the input and an idle driver is never STALE."""
+    from push_core.health import HealthMonitor, OK, STALE, WARN
+    from yumi_driver_sim.real_node import diagnostics_stale_after, JOINT_STATES_STALE_AFTER
+    assert diagnostics_stale_after(RealParams()) == JOINT_STATES_STALE_AFTER == 2.0
+    assert diagnostics_stale_after(RealParams(joint_state_timeout=3.5)) == 3.5
+    real = HealthMonitor('joint state', 2.0, stale_from='arrival')
+    real.start(0)
+    for k in range(125):
+        real.input(k * 8_000_000, k * 8_000_000)
+    assert real.report(1_000_000_000).level == OK
+    assert dict(real.report(1_000_000_000).values)['joint state rate (Hz)'] == '125.00'
+    assert real.report(3_000_000_000).level == STALE
+    sim = HealthMonitor('goal', float('inf'), stale_from='arrival')
+    sim.start(0)
+    assert sim.report(10**15).level == OK
+    sim.input(1, 1)
+    sim.processed(2.5, 2, 'push refused: push height 0.5 m above the bin floor')
+    report = sim.report(3)
+    assert report.level == WARN and 'push height' in report.message
+    values = dict(report.values)
+    assert values['last processing time (ms)'] == '2500.0' and values['refused'] == '1'
+    assert sim.report(10**15).level == OK

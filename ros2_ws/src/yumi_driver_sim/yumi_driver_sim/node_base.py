@@ -2,18 +2,30 @@
 
 The mode-independent parameters and the cell layout, the /execute_push and
 /execute_grasp action servers (one motion at a time, push or grasp; the push's frame
-check; bad goals answered with ``success=false``) and the runtime parameter policy.
+check; bad goals answered with ``success=false``), the runtime parameter policy and
+``/diagnostics`` (about 1 Hz, one ``DiagnosticStatus`` named ``driver_node: <input>``
+from a :class:`push_core.health.HealthMonitor`): every goal is counted as processed or
+refused (its refusal or failure message is the last refusal, WARN for 10 s), its
+duration (the motion's) is the last processing time; an unexpected exception in a goal
+is ERROR. The input depends on the mode: ``/joint_states`` in real mode (fed by
+:class:`~yumi_driver_sim.real_node.RealDriverNode`), the goals in sim mode.
 """
 
 from dataclasses import fields
 import threading
+import time
+from typing import Optional
+
+from diagnostic_msgs.msg import DiagnosticArray
+from push_core.health import HealthMonitor
 
 from push_core.params import declare_from_defaults, replace_known
 from push_interfaces.action import ExecuteGrasp, ExecutePush
+from push_perception.conversions import diagnostic_array_from_report
 import pybullet
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from yumi_driver_sim import conversions
 from yumi_driver_sim.cell_layout import CellLayout, layout_from_dict
@@ -23,6 +35,7 @@ from yumi_driver_sim.push_motion import PushRefused
 
 NODE_NAME = 'driver_node'
 LAYOUT_PARAM_NAMES = tuple(f.name for f in fields(CellLayout))
+DIAGNOSTICS_PERIOD = 1.0  # s between /diagnostics messages
 
 
 class DriverNodeBase(Node):
@@ -48,6 +61,34 @@ class DriverNodeBase(Node):
             self, ExecuteGrasp, '/execute_grasp', self._execute_grasp,
             callback_group=ReentrantCallbackGroup(), goal_callback=self._on_goal,
             cancel_callback=lambda _: CancelResponse.ACCEPT)
+        self.health: Optional[HealthMonitor] = None
+        self._diag_input = ''
+
+    def start_diagnostics(self, health: HealthMonitor, input_name: str) -> None:
+        """Publish ``health`` on /diagnostics at about 1 Hz from now on, as
+        ``driver_node: <input_name>``. The timer has its own callback group (it never
+        waits behind a goal or the joint state monitor) and only formats the report."""
+        self.health = health
+        self._diag_input = input_name
+        health.start(self._now_ns())
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(DIAGNOSTICS_PERIOD, self._publish_diagnostics,
+                          callback_group=MutuallyExclusiveCallbackGroup())
+
+    def _now_ns(self) -> int:
+        return self.get_clock().now().nanoseconds
+
+    def _publish_diagnostics(self) -> None:
+        try:
+            now = self.get_clock().now()
+            self.diagnostics_pub.publish(diagnostic_array_from_report(
+                self.health.report(now.nanoseconds), f'{self.get_name()}: {self._diag_input}',
+                f'yumi ({self.mode})', now.to_msg()))
+        except Exception as err:  # noqa: B902 - diagnostics must not end the process
+            self.get_logger().error(f'/diagnostics failed: {err!r}')
+
+    def goal_arrived(self) -> None:
+        """A goal was accepted (sim mode counts goals as its input)."""
 
     def watch_parameters(self) -> None:
         """Validate runtime changes from now on (after the subclass declared its own)."""
@@ -74,14 +115,31 @@ class DriverNodeBase(Node):
         """One motion at a time: a push or grasp arriving while another runs is rejected."""
         with self._busy_lock:
             if self._busy:
-                self.get_logger().warning('goal rejected: another motion is executing')
+                reason = 'goal rejected: another motion is executing'
+                self.get_logger().warning(reason)
+                if self.health is not None:
+                    self.health.processed(0.0, self._now_ns(), reason)
                 return GoalResponse.REJECT
             self._busy = True
             return GoalResponse.ACCEPT
 
     def _execute(self, goal_handle):
+        return self._run_goal(self._execute_goal, goal_handle)
+
+    def _run_goal(self, execute, goal_handle):
+        """Run one accepted goal, free the driver for the next and tell the monitor."""
+        start = time.perf_counter()
         try:
-            return self._execute_goal(goal_handle)
+            self.goal_arrived()
+            result = execute(goal_handle)
+            if self.health is not None:
+                self.health.processed(time.perf_counter() - start, self._now_ns(),
+                                      '' if result.success else result.message)
+            return result
+        except Exception as err:  # noqa: B902 - reported, then rclpy aborts the goal
+            if self.health is not None:
+                self.health.failed(repr(err), self._now_ns())
+            raise
         finally:
             with self._busy_lock:
                 self._busy = False
@@ -111,18 +169,17 @@ class DriverNodeBase(Node):
         return result
 
     def _execute_grasp(self, goal_handle):
+        return self._run_goal(self._execute_grasp_goal, goal_handle)
+
+    def _execute_grasp_goal(self, goal_handle):
+        result = ExecuteGrasp.Result()
+        kind, position, quat, width = conversions.grasp_from_msg(goal_handle.request.grasp)
         try:
-            result = ExecuteGrasp.Result()
-            kind, position, quat, width = conversions.grasp_from_msg(goal_handle.request.grasp)
-            try:
-                result.success, result.message = self.run_grasp(goal_handle, kind, position,
-                                                                quat, width)
-            except (ValueError, pybullet.error) as exc:
-                result.success, result.message = False, f'grasp refused: {exc}'
-            return self._end_goal(goal_handle, result)
-        finally:
-            with self._busy_lock:
-                self._busy = False
+            result.success, result.message = self.run_grasp(goal_handle, kind, position,
+                                                            quat, width)
+        except (ValueError, pybullet.error) as exc:
+            result.success, result.message = False, f'grasp refused: {exc}'
+        return self._end_goal(goal_handle, result)
 
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
         """Execute one checked-frame push; (success, message)."""

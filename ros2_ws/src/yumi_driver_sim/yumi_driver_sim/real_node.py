@@ -17,6 +17,7 @@ import threading
 import time
 from typing import Callable, Optional
 
+from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 import pybullet
 from rclpy.action import ActionClient
@@ -41,6 +42,8 @@ FEEDBACK_EVERY = 5
 #: Seconds the execute callback waits beyond the tracker's deadline before it ends the
 #: goal itself (only if the monitor timer stopped running).
 WATCHDOG_MARGIN = 2.0
+#: Least seconds without /joint_states before /diagnostics says STALE.
+JOINT_STATES_STALE_AFTER = 2.0
 
 
 @dataclass
@@ -56,6 +59,14 @@ class _Run:
     action_outcome: Optional[tuple] = None
     action_handle: object = None
     ticks: int = 0
+
+
+def diagnostics_stale_after(p: RealParams) -> float:
+    """Seconds without /joint_states after which /diagnostics says STALE: the
+    controller's silence a motion would refuse (``joint_state_timeout``), but at least
+    :data:`JOINT_STATES_STALE_AFTER` so that a 1 Hz report does not flicker on one late
+    message."""
+    return max(JOINT_STATES_STALE_AFTER, float(p.joint_state_timeout))
 
 
 class RealDriverNode(DriverNodeBase):
@@ -88,6 +99,8 @@ class RealDriverNode(DriverNodeBase):
         self._gripper, self._gripper_error = None, ''
         self._init_gripper()
         self.watch_parameters()
+        self.start_diagnostics(HealthMonitor('joint state', diagnostics_stale_after(p),
+                                             stale_from='arrival'), p.joint_states_topic)
         self._log_assumptions()
 
     def _declare_real_params(self) -> RealParams:
@@ -143,6 +156,7 @@ class RealDriverNode(DriverNodeBase):
     def apply_runtime_params(self, values: dict) -> None:
         self.params = real_params_from_values(values, self.params)
         self.real.params = self.params
+        self.health.stale_after = diagnostics_stale_after(self.params)
 
     # ----------------------------------------------------------- callbacks
     def _now(self) -> float:
@@ -150,7 +164,10 @@ class RealDriverNode(DriverNodeBase):
         return self.get_clock().now().nanoseconds * 1e-9
 
     def _on_joint_states(self, msg: JointState) -> None:
-        now = self._now()
+        now_ns = self._now_ns()
+        now = now_ns * 1e-9
+        self.health.input(int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec),
+                          now_ns)
         self.states.update(msg.name, msg.position, now,
                            conversions.seconds_from_stamp(msg.header.stamp))
         with self._state_received:

@@ -9,6 +9,7 @@ three may change at run time), and publishes the ground truth on ``/sim/ground_t
 and the heap JSON on ``/sim/heap_state`` (both latched).
 """
 
+from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults, replace_known
 from push_interfaces.msg import SegmentedScene
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -56,10 +57,17 @@ class SimDriverNode(DriverNodeBase):
             except ValueError as exc:
                 self.get_logger().error(f'no heap loaded at start: {exc}')
         self.watch_parameters()
+        # Goals come on demand: an idle driver is not a stopped input, so never STALE.
+        self.start_diagnostics(HealthMonitor('goal', float('inf'), stale_from='arrival'),
+                               'goals')
         self.get_logger().info(
             f'driver_node up in sim mode: jaws modelled closed for every push, pushes in '
             f"frame '{self.bin_frame}', clouds on {p.cloud_topic} in "
             f"'{camera.frame_id}'")
+
+    def goal_arrived(self) -> None:
+        now = self._now_ns()
+        self.health.input(now, now)
 
     def apply_runtime_params(self, values: dict) -> None:
         self.params = sim_params_from_values(values, self.params)
