@@ -85,3 +85,45 @@ def _push(node, client, start, end):
     done = sent.result().get_result_async()
     assert spin_until(node, done.done, 30.0)
     return done.result().result
+
+
+def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
+    """Idle: OK at about 1 Hz. Running without scenes: STALE after 5 s of waiting.
+    Scenes at 5 Hz, but no /evaluate_grasps: the step fails, WARN with that reason and
+    the scene rate. (The scenes are published by the test, as segmentation_node would.)"""
+    from geometry_msgs.msg import Point, Point32, Polygon
+    from push_interfaces.msg import ObjectCluster, SegmentedScene
+    from std_srvs.srv import Trigger
+    diags = Diagnostics(rclpy_node, 'cell_cycle_node: /perception/objects')
+    start_node('push_cell', 'cell_cycle_node',
+               params={'capture_service': '/no_capture_here', 'scene_timeout': 20.0,
+                       'service_timeout': 2.0, 'retries': 0})
+    status = diags.wait(lambda s: s.level == OK, 60.0)
+    assert status is not None and status.message == 'cycle idle', diags.seen[-1:]
+    assert 0.7 <= diags.period() <= 1.4
+    assert call_service(rclpy_node, Trigger, '/cell_cycle/start', Trigger.Request()).success
+    status = diags.wait(lambda s: s.level == STALE, 9.0)
+    assert status is not None, diags.seen[-1:]
+    assert 'while the cycle waits' in status.message and values(status)['state'] == 'running'
+    pub = rclpy_node.create_publisher(SegmentedScene, '/perception/objects', 10)
+    square = [Point32(x=x, y=y) for x, y in ((0.0, 0.0), (0.03, 0.0), (0.03, 0.03),
+                                             (0.0, 0.03))]
+
+    def publish():
+        scene = SegmentedScene()
+        scene.header.frame_id = 'bin'
+        scene.header.stamp = rclpy_node.get_clock().now().to_msg()
+        scene.objects = [ObjectCluster(id=1, centroid=Point(x=0.015, y=0.015, z=0.01),
+                                       height=0.02, footprint=Polygon(points=square))]
+        pub.publish(scene)
+    timer = rclpy_node.create_timer(0.2, publish)
+    try:
+        status = diags.wait(lambda s: s.level == WARN, 15.0)
+    finally:
+        rclpy_node.destroy_timer(timer)
+    assert status is not None, diags.seen[-1:]
+    assert status.message == ('last action failed: stopped: service /evaluate_grasps not '
+                              'available after 2 s')
+    assert values(status)['state'] == 'stopped' and values(status)['refused'] == '1'
+    assert float(values(status)['scene rate (Hz)']) > 2.0
+    assert float(values(status)['scene age (s)']) < 1.0

@@ -7,6 +7,10 @@ until the bin is seen empty, ``max_consecutive_failures`` failed actions in a ro
 ``max_actions``. ``/cell_cycle/start`` and ``/cell_cycle/stop`` (std_srvs/Trigger) start
 and stop it; ``/cell_cycle/status`` (push_interfaces/CycleStatus) reports progress.
 The same node drives the sim driver and the real one: it only uses their interfaces.
+``/diagnostics`` (about 1 Hz, ``cell_cycle_node: /perception/objects``): scene rate and
+age, actions processed and failed, the last failure, WARN after a failed action, STALE
+while the running cycle waits for a scene longer than 5 s (:func:`push_cell.cycle.
+cycle_health`).
 
 Threads: the executor (two threads, one reentrant group) runs callbacks; the cycle runs in
 a worker thread of its own and waits on futures with timeouts, so a lost answer is
@@ -16,17 +20,20 @@ reported, never waited on for ever.
 import threading
 import time
 
+from diagnostic_msgs.msg import DiagnosticArray
 from push_cell import decision as dec
-from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved, stop_reason
+from push_cell.cycle import (best_grasp_index, cycle_health, cycle_monitor, CycleCounters,
+                             scene_moved, SCENE_STALE_AFTER, stop_reason)
 from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
 from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
 from push_interfaces.msg import CycleStatus, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps, PlanPush
+from push_perception.conversions import diagnostic_array_from_report
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.action import ActionClient
-from rclpy.callback_groups import ReentrantCallbackGroup
+from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -87,6 +94,12 @@ class CellCycleNode(Node):
         self._stop = threading.Event()
         self._worker = None
         self._goal = None
+        self.health = cycle_monitor()
+        self.health.start(self.get_clock().now().nanoseconds)
+        self._waiting_since = None  # monotonic s since the cycle waits for a scene
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self._publish_diagnostics,
+                          callback_group=MutuallyExclusiveCallbackGroup())
         self._publish_status()
         self.get_logger().info(
             f'cell cycle ready: decision {self.params.decision}, policy {self.params.policy}, '
@@ -106,6 +119,7 @@ class CellCycleNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:
+        self.health.input(stamp_ns(msg.header.stamp), self.get_clock().now().nanoseconds)
         with self._scene_ready:
             self._scene = msg
             self._scene_ready.notify_all()
@@ -157,8 +171,10 @@ class CellCycleNode(Node):
             reason = str(done)
         except StepError as err:
             reason = f'stopped: {err}'
+            self._failed(reason)
         except Exception as err:  # noqa: B902 - the node must survive; the log says why
             reason = f'stopped by an unexpected error: {err!r}'
+            self._failed(reason)
         c = self.counters
         # Logged before the final status goes out: whoever sees 'stopped' finds the log.
         self.get_logger().info(
@@ -197,16 +213,22 @@ class CellCycleNode(Node):
             raise NothingToDo(f'nothing to do: no grasp found and no push available '
                               f'({self.last.reason})')
         grasp = quality.best_grasps[best_grasp_index([g.quality for g in quality.best_grasps])]
+        start = time.perf_counter()
         ok, message = self._execute(self.grasp_action, ExecuteGrasp.Goal(grasp=grasp),
                                     '/execute_grasp')
+        self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
+                              '' if ok else f'grasp missed: {message}')
         self.counters.record_grasp(ok)
         self.get_logger().info(
             f'grasp {grasp.kind} on object {grasp.object_id} (q {grasp.quality:.3f}; '
             f'{self.last.reason}): {"picked" if ok else "missed"} - {message}')
 
     def _push(self, scene, push) -> None:
+        start = time.perf_counter()
         ok, message = self._execute(self.push_action, ExecutePush.Goal(push=push),
                                     '/execute_push')
+        self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
+                              '' if ok else f'push failed: {message}')
         moved = None
         if ok:
             after = self._fresh_scene(self.get_clock().now().nanoseconds)
@@ -217,6 +239,22 @@ class CellCycleNode(Node):
             f'push {push.policy} on object {push.object_id} ({self.last.reason}): '
             f'{"executed" if ok else "failed"}{"" if moved is not False else ", moved nothing"}'
             f' - {message}')
+
+    def _failed(self, reason: str) -> None:
+        """A step that ended the cycle counts as a failed action on /diagnostics."""
+        self.health.processed(0.0, self.get_clock().now().nanoseconds, reason)
+
+    def _publish_diagnostics(self) -> None:
+        try:
+            now = self.get_clock().now()
+            since = self._waiting_since
+            waiting = None if since is None else time.monotonic() - since
+            status = cycle_health(self.health.report(now.nanoseconds), self.state, waiting,
+                                  min(SCENE_STALE_AFTER, self.params.scene_timeout))
+            self.diagnostics_pub.publish(diagnostic_array_from_report(
+                status, f'{self.get_name()}: /perception/objects', 'cell', now.to_msg()))
+        except Exception as err:  # noqa: B902 - diagnostics must not end the process
+            self.get_logger().error(f'/diagnostics failed: {err!r}')
 
     # ------------------------------------------------------------------ waiting
     def _wait(self, future, timeout: float, what: str):
@@ -268,6 +306,13 @@ class CellCycleNode(Node):
         Calls the capture service (if any) first and again every ``capture_retry``
         seconds without such a scene (a lost cloud); waits on the scene callback.
         """
+        self._waiting_since = time.monotonic()
+        try:
+            return self._wait_for_scene(after_ns)
+        finally:
+            self._waiting_since = None
+
+    def _wait_for_scene(self, after_ns: int):
         deadline = time.monotonic() + self.params.scene_timeout
         retry = self.params.capture_retry or float('inf')
         next_capture = time.monotonic() if self.capture is not None else float('inf')

@@ -1,13 +1,16 @@
 """Bookkeeping of the cell cycle: counters, stop rules, grasp choice, did a push move?
+And what the cycle reports on /diagnostics (:func:`cycle_health`).
 
 rclpy-free; the node (:mod:`push_cell.cell_cycle_node`) calls these between its service
 and action calls.
 """
 
 from dataclasses import dataclass
+from typing import Optional
 
 import numpy as np
 from numpy.typing import ArrayLike
+from push_core.health import HealthMonitor, HealthReport, OK, STALE, WARN
 from push_core.validation import check_points
 from scipy.spatial import cKDTree
 
@@ -108,3 +111,37 @@ def scene_moved(before: ArrayLike, after: ArrayLike, tolerance: float = 0.005) -
     forward = cKDTree(b).query(a)[0]
     backward = cKDTree(a).query(b)[0]
     return bool(max(forward.max(), backward.max()) > tolerance)
+
+
+#: Seconds the running cycle may wait for a scene before /diagnostics says STALE (at
+#: most ``scene_timeout``, after which the cycle stops).
+SCENE_STALE_AFTER = 5.0
+
+
+def cycle_monitor() -> HealthMonitor:
+    """The cycle's monitor: scenes are its input (rate, age, count); actions are what
+    it processes, a failed action a refusal (WARN until an action succeeds). Never
+    STALE by itself: :func:`cycle_health` decides that from the cycle's wait."""
+    return HealthMonitor('scene', float('inf'), recent=None, stale_from='arrival')
+
+
+def cycle_health(report: HealthReport, state: str, waiting: Optional[float],
+                 stale_after: float) -> HealthReport:
+    """The cycle's /diagnostics status from its monitor's ``report``.
+
+    STALE while ``state`` is 'running' and the cycle has waited ``waiting`` seconds
+    (> ``stale_after``) for a scene (scenes stopped); WARN after a failed action
+    (``last refusal`` = its message) until one succeeds; otherwise OK. An idle or
+    stopped cycle, or one executing a motion, needs no scene and is not STALE.
+    """
+    values = tuple((k, f'{stale_after:g}' if k == 'stale after (s)' else v)
+                   for k, v in report.values) + (('state', state),)
+    if state == 'running' and waiting is not None and waiting > stale_after:
+        return HealthReport(STALE, f'no scene for {waiting:.1f} s while the cycle waits for '
+                                   f'one (stale after {stale_after:g} s)', values)
+    if report.level == WARN:
+        return HealthReport(WARN, f'last action failed: {dict(values)["last refusal"]}',
+                            values)
+    if report.level == OK:
+        return HealthReport(OK, f'cycle {state}', values)
+    return HealthReport(report.level, report.message, values)

@@ -49,3 +49,31 @@ def test_scene_moved():
     assert not scene_moved(np.zeros((0, 3)), np.zeros((0, 3)))
     with pytest.raises(ValueError, match=r'expected centroids after of shape \(n, 3\)'):
         scene_moved(before, np.zeros((3, 2)))
+
+
+def test_cycle_health_levels():
+    """OK while idle or fed, WARN after a failed action until one succeeds, STALE only
+    while the running cycle waits for a scene longer than stale_after."""
+    from push_cell.cycle import cycle_health, cycle_monitor
+    from push_core.health import OK, STALE, WARN
+    health = cycle_monitor()
+    health.start(0)
+    idle = cycle_health(health.report(10**12), 'idle', None, 5.0)
+    assert (idle.level, idle.message) == (OK, 'cycle idle')
+    assert dict(idle.values)['stale after (s)'] == '5' and dict(idle.values)['state'] == 'idle'
+    assert cycle_health(health.report(10**12), 'running', 4.9, 5.0).level == OK
+    assert cycle_health(health.report(10**12), 'running', None, 5.0).level == OK
+    stale = cycle_health(health.report(10**12), 'running', 5.5, 5.0)
+    assert stale.level == STALE and 'no scene for 5.5 s' in stale.message
+    assert cycle_health(health.report(10**12), 'stopped', 50.0, 5.0).level == OK
+    for k in range(5):
+        health.input(k * 200_000_000, k * 200_000_000)
+    health.processed(3.0, 10**9, 'push failed: joint states stale')
+    warn = cycle_health(health.report(10**9), 'running', None, 5.0)
+    assert warn.level == WARN and warn.message == 'last action failed: push failed: joint ' \
+        'states stale'
+    values = dict(warn.values)
+    assert values['scene rate (Hz)'] == '5.00' and values['scenes received'] == '5'
+    assert values['refused'] == '1' and values['last processing time (ms)'] == '3000.0'
+    health.processed(2.0, 2 * 10**9)
+    assert cycle_health(health.report(2 * 10**9), 'running', None, 5.0).level == OK
