@@ -9,7 +9,7 @@ import time
 from graph_utils import call_service, spin_until
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
-OK, WARN, ERROR, STALE = b'\x00', b'\x01', b'\x02', b'\x03'
+OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
 
 
 class Diagnostics:
@@ -127,3 +127,22 @@ def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
     assert values(status)['state'] == 'stopped' and values(status)['refused'] == '1'
     assert float(values(status)['scene rate (Hz)']) > 2.0
     assert float(values(status)['scene age (s)']) < 1.0
+
+
+def test_cloud_replay_diagnostics_ok(start_node, rclpy_node):
+    """Replaying at 5 Hz: OK at about 1 Hz with the count and the rate. (The ERROR a
+    failing replay sends as it exits is best effort; it is unit-tested.)"""
+    import pathlib
+    from sensor_msgs.msg import PointCloud2
+    data = pathlib.Path(__file__).resolve().parent / 'data'
+    rclpy_node.create_subscription(PointCloud2, '/camera/points', lambda _: None, 2)
+    diags = Diagnostics(rclpy_node, 'cloud_replay_node: /camera/points')
+    start_node('push_perception', 'cloud_replay_node',
+               params={'bag': str(data / 'separated_3'), 'rate': 5.0, 'loop': True})
+    status = diags.wait(lambda s: s.level == OK and s.message == 'replaying'
+                        and int(values(s)['published']) >= 10, 60.0)
+    assert status is not None, diags.seen[-1:]
+    assert 4.0 <= float(values(status)['cloud rate (Hz)']) <= 6.0
+    assert values(status)['last error'] == 'none'
+    assert status.hardware_id == str(data / 'separated_3')
+    assert 0.7 <= diags.period() <= 1.4

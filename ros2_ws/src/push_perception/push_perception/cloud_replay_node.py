@@ -28,15 +28,25 @@ layout checked). A missing, unreadable, truncated or corrupted bag, a topic not 
 bag or not PointCloud2 logs ONE error line ``cannot replay: ...`` and exits with status 1
 (no traceback); so does a read error during the replay itself. The raw CDR bytes are
 deserialised with ``rclpy.serialization.deserialize_message`` (C speed).
+
+``/diagnostics`` (about 1 Hz, ``cloud_replay_node: <topic>``, hardware id the bag): clouds
+published, publish rate (Hz), the latest published stamp's age, the state (waiting for
+a subscriber, replaying, finished) and the last error; OK, or ERROR with the error
+(sent once more, best effort, just before the node exits with status 1: only a
+subscriber that already discovered the node gets it). A replay has no STALE: the
+recording, not a live source, sets the timing.
 """
 
 from dataclasses import dataclass
 import sys
 import time
-from typing import Iterator
+from typing import Iterator, Optional
 
+from diagnostic_msgs.msg import DiagnosticArray
+from push_core.health import ERROR, HealthMonitor, HealthReport, OK
 from push_perception import cloud
 from push_perception.bag import bag_topics, BagError, BagMessage, POINTCLOUD2, read_messages
+from push_perception.conversions import diagnostic_array_from_report
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
 from rclpy.executors import ExternalShutdownException
@@ -92,6 +102,17 @@ def verify_messages(bag: str, topic: str) -> str | None:
     return None
 
 
+def replay_health(report: HealthReport, state: str, published: int,
+                  error: Optional[str]) -> HealthReport:
+    """The replay's /diagnostics status from its monitor's ``report`` (published clouds
+    are its input): ERROR with ``error``, else OK with ``state``."""
+    values = report.values + (('published', str(published)), ('state', state),
+                              ('last error', error or 'none'))
+    if error:
+        return HealthReport(ERROR, f'cannot replay: {error}', values)
+    return HealthReport(OK, state, values)
+
+
 class CloudReplayNode(Node):
     """Publishes the recording on a polling timer (recorded or fixed timing)."""
 
@@ -114,6 +135,10 @@ class CloudReplayNode(Node):
         self.add_on_set_parameters_callback(self._on_set_parameters)
         self.done = False
         self.published = 0
+        self.health = HealthMonitor('cloud', float('inf'), stale_from='arrival')
+        self.health.start(self.get_clock().now().nanoseconds)
+        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
+        self.create_timer(1.0, self.publish_diagnostics)
         if self.error:
             return
         qos = QoSProfile(depth=5, reliability=ReliabilityPolicy.RELIABLE)
@@ -126,6 +151,26 @@ class CloudReplayNode(Node):
         self.create_timer(0.005, self._guarded_tick)
         self.get_logger().info(f'replaying {self.params.topic} from {self.params.bag} '
                                f'(rate {self.params.rate} Hz, loop {self.params.loop})')
+
+    def state(self) -> str:
+        if self.error:
+            return 'failed'
+        if getattr(self, '_finished_at', None) is not None:
+            return f'finished after {self.published} clouds'
+        if self.published == 0 and self.params.wait_for_subscribers:
+            return 'waiting for a subscriber'
+        return 'replaying'
+
+    def publish_diagnostics(self) -> None:
+        try:
+            now = self.get_clock().now()
+            status = replay_health(self.health.report(now.nanoseconds), self.state(),
+                                   self.published, self.error)
+            self.diagnostics_pub.publish(diagnostic_array_from_report(
+                status, f'{self.get_name()}: {self.params.topic}', self.params.bag,
+                now.to_msg()))
+        except Exception as err:  # noqa: B902 - diagnostics must not end the process
+            self.get_logger().error(f'/diagnostics failed: {err!r}')
 
     def _on_set_parameters(self, changes) -> SetParametersResult:
         names = [p.name for p in changes]
@@ -191,6 +236,8 @@ class CloudReplayNode(Node):
             msg.header.stamp = self.get_clock().now().to_msg()
         self.pub.publish(msg)
         self.published += 1
+        self.health.input(int(msg.header.stamp.sec) * 10**9 + int(msg.header.stamp.nanosec),
+                          self.get_clock().now().nanoseconds)
         self._last_wall = now
         self._next = None
 
@@ -209,6 +256,8 @@ def main(args: list[str] | None = None) -> None:
             if node.error:
                 node.get_logger().error(f'cannot replay: {node.error}')
                 status = 1
+        if status:
+            node.publish_diagnostics()  # the ERROR, once, for whoever listens already
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     except Exception as err:  # noqa: B902 - one line, never a traceback

@@ -48,9 +48,28 @@ def test_node_integer_rate_and_missing_bag(recordings):
         node = CloudReplayNode(context=context, parameter_overrides=[
             Parameter('bag', value='/nonexistent')])
         assert 'expected a rosbag2 folder' in node.error
+        assert node.state() == 'failed'
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def test_replay_health():
+    """OK with the state while it replays; ERROR with the error; published count."""
+    from push_core.health import ERROR, HealthMonitor, OK
+    from push_perception.cloud_replay_node import replay_health
+    health = HealthMonitor('cloud', float('inf'), stale_from='arrival')
+    health.start(0)
+    for k in range(6):
+        health.input(k * 200_000_000, k * 200_000_000)
+    ok = replay_health(health.report(10**9), 'replaying', 6, None)
+    values = dict(ok.values)
+    assert (ok.level, ok.message) == (OK, 'replaying')
+    assert values['cloud rate (Hz)'] == '5.00' and values['published'] == '6'
+    assert values['last error'] == 'none' and values['state'] == 'replaying'
+    failed = replay_health(health.report(10**9), 'failed', 6, 'no message on /x')
+    assert (failed.level, failed.message) == (ERROR, 'cannot replay: no message on /x')
+    assert dict(failed.values)['last error'] == 'no message on /x'
 
 
 def _recording(tmp_path):
