@@ -92,6 +92,21 @@ class RealExecutor:
                           goal_time_slack=p.goal_time_slack,
                           state_timeout=p.joint_state_timeout)
 
+    def _start_state(self, states: JointStateBuffer, now: float) -> tuple[NDArray, str, dict]:
+        """Controller-ordered start positions, where they came from, and per arm.
+
+        Raises
+        ------
+        PushRefused
+            Missing or stale joint states (unless dry_run), or an arm outside its limits.
+        """
+        q_now, start_from = self._start_positions(states, now)
+        current = arm_positions(self.joint_names, q_now, self.params.joint_prefix)
+        for arm, q in current.items():
+            if not self.kin.within_limits(q):
+                raise PushRefused(f'{arm} arm reports joint positions outside the limits')
+        return q_now, start_from, current
+
     def _start_positions(self, states: JointStateBuffer, now: float) -> tuple[NDArray, str]:
         p = self.params
         try:
@@ -120,11 +135,7 @@ class RealExecutor:
             Missing or stale joint states (unless dry_run), an arm outside its
             limits, an unreachable push, or a trajectory outside any limit.
         """
-        q_now, start_from = self._start_positions(states, now)
-        current = arm_positions(self.joint_names, q_now, self.params.joint_prefix)
-        for arm, q in current.items():
-            if not self.kin.within_limits(q):
-                raise PushRefused(f'{arm} arm reports joint positions outside the limits')
+        q_now, start_from, current = self._start_state(states, now)
         with self.lock:
             plan = plan_push(self.kin, self.layout, start, end, speed, q_start=current)
         traj = trajectory_from_plan(plan, self.joint_names, q_now, self.params.joint_prefix,
@@ -145,11 +156,7 @@ class RealExecutor:
             dry_run), an arm outside its limits, an unreachable grasp, or a trajectory
             outside any limit.
         """
-        q_now, start_from = self._start_positions(states, now)
-        current = arm_positions(self.joint_names, q_now, self.params.joint_prefix)
-        for arm, q in current.items():
-            if not self.kin.within_limits(q):
-                raise PushRefused(f'{arm} arm reports joint positions outside the limits')
+        q_now, start_from, current = self._start_state(states, now)
         with self.lock:
             plan = plan_grasp(self.kin, self.layout, kind, position, orientation, width,
                               q_start=current)
