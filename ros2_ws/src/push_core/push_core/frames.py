@@ -13,6 +13,7 @@ the bin frame in the robot base frame, ``base_T_bin`` (docs/CONVENTIONS.md).
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.validation import check_vector
 from scipy.spatial.transform import Rotation
 
 
@@ -46,19 +47,14 @@ def check_pose(pose: ArrayLike, name: str = 'pose') -> NDArray[np.float64]:
 
 
 def check_point(point: ArrayLike, name: str = 'point') -> NDArray[np.float64]:
-    """Return ``point`` as a finite (3,) float64 array.
+    """Return ``point`` as a new finite (3,) float64 array (``check_vector`` of size 3).
 
     Raises
     ------
     ValueError
         If the shape is not (3,) or a value is not finite.
     """
-    arr = np.array(point, dtype=np.float64)
-    if arr.shape != (3,):
-        raise ValueError(f'expected {name} of shape (3,), got shape {arr.shape}')
-    if not np.all(np.isfinite(arr)):
-        raise ValueError(f'expected finite {name}, got {arr.tolist()}')
-    return arr
+    return check_vector(point, 3, name)
 
 
 def check_transform(a_T_b: ArrayLike, name: str = 'transform') -> NDArray[np.float64]:
