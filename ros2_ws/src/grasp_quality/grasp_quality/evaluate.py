@@ -237,13 +237,9 @@ def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SI
     rng = np.random.default_rng() if rng is None else rng
     size = check_bin_size(bin_size)
     timings = {} if timings is None else timings
-    points = None if rest_points is None else check_points(rest_points, 'rest_points')
-    walls = wall_obstacles(size)
-    obstacles = [obstacle_from_body(b) for b in bodies]
     best, summaries = [], []
-    for index, (body, stream) in enumerate(zip(bodies, rng.spawn(len(bodies)))):
-        obs = Obstacles(obstacles[:index] + obstacles[index + 1:], obstacles[index],
-                        walls, points)
+    scene = scene_obstacles(bodies, size, rest_points)
+    for body, obs, stream in zip(bodies, scene, rng.spawn(len(bodies))):
         jaw_rng, cup_rng = stream.spawn(2)
         jaw, q_jaw, free_jaw = _jaw(body, obs, params, jaw_rng, timings)
         cup, q_cup, free_cup = _suction(body, obs, params, cup_rng, timings)
@@ -258,6 +254,50 @@ def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SI
     q_cup = max((s.q_suction for s in summaries), default=0.0)
     return QualityResult(q_jaw, q_cup, max(q_jaw, q_cup),
                          tuple(best[:params.max_best_grasps]), tuple(summaries), timings)
+
+
+def scene_obstacles(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SIZE,
+                    rest_points: ArrayLike | None = None) -> list:
+    """Per body, the :class:`~grasp_quality.collision.Obstacles` its grasps are checked
+    against: the other bodies, its own body, the bin's walls and ``rest_points``."""
+    size = check_bin_size(bin_size)
+    points = None if rest_points is None else check_points(rest_points, 'rest_points')
+    walls = wall_obstacles(size)
+    obstacles = [obstacle_from_body(b) for b in bodies]
+    return [Obstacles(obstacles[:i] + obstacles[i + 1:], obstacles[i], walls, points)
+            for i in range(len(bodies))]
+
+
+def grasp_qualities(body: Body, obstacles: Obstacles, kind: str, positions: ArrayLike,
+                    frames: ArrayLike, widths: ArrayLike, params: QualityParams,
+                    rng: np.random.Generator) -> NDArray[np.float64]:
+    """Robust quality of given grasps on ``body`` with all ``params.num_samples``
+    perturbations (no screening), as :func:`evaluate_bodies` computes it for the grasps
+    it refines; plain Monte Carlo normals from ``rng`` (so the same ``rng`` state gives
+    every ``params`` the same standard normals: common random numbers).
+
+    Parameters
+    ----------
+    kind : 'parallel_jaw' or 'suction'
+    positions : (n, 3) jaw centres or contact points; frames : (n, 3, 3), as in
+        :class:`GraspResult`; widths : (n,) (ignored for suction)
+    """
+    positions = np.asarray(positions, dtype=np.float64).reshape(-1, 3)
+    frames = np.asarray(frames, dtype=np.float64).reshape(-1, 3, 3)
+    obs = obstacles if params.uncertain_collisions else None
+    n, s = len(positions), params.num_samples
+    if kind == 'parallel_jaw':
+        grasps = parallel_jaw.JawGrasps(positions, frames,
+                                        np.asarray(widths, dtype=np.float64).reshape(-1))
+        noise = parallel_jaw.standard_normals(rng, n * s, parallel_jaw.POSE_NOISE_COLUMNS)
+        return parallel_jaw.robust_jaw_quality(body, grasps, params.jaw, params.friction,
+                                               params.uncertainty, s, rng, obs, noise=noise)
+    if kind == 'suction':
+        grasps = suction.SuctionGrasps(positions, frames)
+        noise = parallel_jaw.standard_normals(rng, n * s, suction.SUCTION_NOISE_COLUMNS)
+        return suction.robust_suction_quality(body, grasps, params.suction, params.friction,
+                                              params.uncertainty, s, rng, obs, noise=noise)
+    raise ValueError(f"expected kind 'parallel_jaw' or 'suction', got {kind!r}")
 
 
 def _max(values):

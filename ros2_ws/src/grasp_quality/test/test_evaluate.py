@@ -1,7 +1,10 @@
 """Known answers of issue 3 on both inputs: meshes and their top-down observation."""
 
+from dataclasses import replace
+
 from grasp_quality import evaluate as ev
-from grasp_quality.scene import ObservedObject
+from grasp_quality.grippers import Uncertainty
+from grasp_quality.scene import body_from_mesh_object, ObservedObject
 from grasp_quality.synthetic import box_object as box
 import numpy as np
 import pytest
@@ -104,3 +107,47 @@ def test_bad_parameters():
         ev.QualityParams(friction=0.0)
     with pytest.raises(ValueError, match='expected num_samples >= 1'):
         ev.QualityParams(num_samples=0)
+
+
+def _best_of(result, kind):
+    return next(g for g in result.best_grasps if g.kind == kind)
+
+
+@pytest.mark.parametrize('gripper', ['parallel_jaw', 'suction'])
+def test_grasp_qualities_rescores_a_grasp_under_other_noise(gripper):
+    """The executed grasp's quality under any noise setting (the calibration fit): the
+    same rng state gives the same normals; no noise on an isolated cube is a sure
+    grasp, ten times the default noise makes it worse, and the default noise gives a
+    value within sampling error of what evaluation reported."""
+    cube = box(0.03, (0.0, 0.0, 0.015))
+    result = ev.evaluate_mesh_scene([cube], rng=np.random.default_rng(0))
+    g = _best_of(result, gripper)
+    bodies = [body_from_mesh_object(cube, 0)]
+    obstacles = ev.scene_obstacles(bodies)
+    base = ev.QualityParams(num_samples=256)
+
+    def rescore(uncertainty):
+        params = replace(base, uncertainty=uncertainty)
+        return ev.grasp_qualities(bodies[0], obstacles[0], gripper, g.position[None],
+                                  g.rotation[None], [g.width], params,
+                                  np.random.default_rng(5))[0]
+
+    zero = Uncertainty(0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+    assert rescore(zero) == 1.0
+    default = rescore(Uncertainty())
+    assert default == rescore(Uncertainty())
+    assert abs(default - g.quality) < 0.15
+    u = Uncertainty()
+    large = Uncertainty(10 * u.grasp_translation, 10 * u.grasp_rotation,
+                        10 * u.object_translation, 10 * u.object_rotation, u.friction_sd,
+                        10 * u.com_translation)
+    assert rescore(large) < default - 0.2
+
+
+def test_grasp_qualities_refuses_an_unknown_gripper():
+    cube = box(0.03, (0.0, 0.0, 0.015))
+    bodies = [body_from_mesh_object(cube, 0)]
+    with pytest.raises(ValueError, match="got 'vacuum'"):
+        ev.grasp_qualities(bodies[0], ev.scene_obstacles(bodies)[0], 'vacuum',
+                           np.zeros((1, 3)), np.eye(3)[None], [0.0], ev.QualityParams(),
+                           np.random.default_rng(0))

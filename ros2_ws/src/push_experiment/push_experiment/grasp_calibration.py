@@ -1,0 +1,403 @@
+"""Calibration of robust grasp quality against grasps executed in the simulated cell.
+
+A robust quality is a predicted probability of success (issue 12). Here it is compared
+with outcomes: on heaps drawn as Algorithm 1 draws them (``push_experiment.dataset.
+generate_scenario``, the study's ``StudyConfig``: random_urdfs 000..799 and the
+generated shapes, never 800..999), each heap as first dropped ('start') and as saved
+after Algorithm 1's grasps ('saved') is evaluated twice:
+
+- ``mesh``: on its ground-truth meshes (``grasp_quality.evaluate``, the study's grasps
+  per object and samples), as the study measures quality;
+- ``observed``: on the segmented cloud the cell decides on: the sim PhoXi's default
+  view, ``SCAN_MULTIPLIER`` noisy frames fused per pixel (median), segmented with
+  ``push_perception.pipeline`` and evaluated as ``grasp_quality_node`` does, with the
+  node's default parameters.
+
+Every object's (cluster's) best parallel-jaw and best suction grasp is then executed
+with ``yumi_driver_sim.grasp_execution.execute_grasp`` on the heap restored exactly,
+with the cell's execution error ``EXECUTION_ERROR`` (seeded per grasp); an observed
+grasp names no object (whatever rises with the gripper counts).
+
+Two phases, on disjoint heaps of one master seed:
+
+``fit``
+    Grasps chosen with the current defaults; each executed grasp is also re-scored
+    (``grasp_quality.evaluate.grasp_qualities``, ``RESCORE_SAMPLES`` samples, the same
+    standard normals for every setting) under every noise setting of
+    ``noise_grid()``: the pose noise of ``grasp_quality.grippers.Uncertainty`` scaled
+    by one factor, and the friction standard deviation. :func:`fit` picks, per source,
+    the setting with the lowest expected calibration error over both grippers.
+``heldout``
+    With the fitted values made the defaults, new heaps: grasps chosen and predicted by
+    the code as it is, executed; per gripper and source the reliability bins, ECE and
+    Brier score (``grasp_quality.calibration``) go into ``summary.json``.
+
+::
+
+    python -m push_experiment.grasp_calibration fit --heaps 40 --out DIR
+    python -m push_experiment.grasp_calibration heldout --heaps 40 --first 40 --out DIR
+"""
+
+import argparse
+import csv
+from dataclasses import replace
+import json
+import multiprocessing
+import pathlib
+import sys
+import time
+import warnings
+
+import numpy as np
+
+#: Execution error of the cell (per axis, m; rotation vector, rad): hand-eye and robot
+#: errors of a PhoXi + YuMi cell, of the order of 1-3 mm [ours].
+EXECUTION_ERROR = (0.002, 0.02)
+#: Noisy frames fused per observed capture (the cell's PhoXi ScanMultiplier).
+SCAN_MULTIPLIER = 3
+#: Samples of the re-scoring of an executed grasp.
+RESCORE_SAMPLES = 64
+#: Scale factors of the pose noise and friction standard deviations of the fit grid.
+POSE_SCALES = (0.0, 0.1, 0.2, 0.3, 0.45, 0.6, 0.8, 1.0, 1.5)
+FRICTION_SDS = (0.0, 0.05, 0.1, 0.2, 0.3, 0.4)
+SOURCES = ('mesh', 'observed')
+GRASP_KINDS = ('parallel_jaw', 'suction')
+
+COLUMNS = ('phase', 'source', 'gripper', 'predicted_quality', 'outcome', 'heap_id',
+           'heap_seed', 'attempt', 'stage', 'object_id', 'picked_id', 'n_objects',
+           'n_clusters', 'phase_reached', 'rise', 'message', 'exec_wall_s')
+
+
+def noise_grid() -> list[tuple[float, float]]:
+    """(pose scale, friction sd) of every fit setting, scale-major."""
+    return [(s, f) for s in POSE_SCALES for f in FRICTION_SDS]
+
+
+def grid_column(scale: float, friction_sd: float) -> str:
+    """CSV column of the re-scored quality under one setting."""
+    return f'q_s{scale:g}_f{friction_sd:g}'
+
+
+def scaled_uncertainty(scale: float, friction_sd: float, base=None):
+    """``base`` (default ``Uncertainty()``) with every pose standard deviation times
+    ``scale`` and the friction standard deviation ``friction_sd``."""
+    from grasp_quality.grippers import Uncertainty
+    base = Uncertainty() if base is None else base
+    return replace(base, grasp_translation=scale * base.grasp_translation,
+                   grasp_rotation=scale * base.grasp_rotation,
+                   object_translation=scale * base.object_translation,
+                   object_rotation=scale * base.object_rotation,
+                   com_translation=scale * base.com_translation, friction_sd=friction_sd)
+
+
+def observed_params():
+    """grasp_quality_node's default evaluation settings (what the cell decides with)."""
+    from grasp_quality.grasp_quality_node import GraspQualityNodeParams
+    return GraspQualityNodeParams().quality_params()
+
+
+def fused_points(cell, k: int, seed) -> np.ndarray:
+    """Per-pixel median of ``k`` noisy frames of the cell's camera (NaN where fewer
+    than half are valid); one frame when ``k`` is 1."""
+    frames = np.stack([cell.render(seed=[*np.atleast_1d(seed).tolist(), j])[0]
+                       for j in range(k)])
+    if k == 1:
+        return frames[0]
+    valid = np.isfinite(frames[..., 2])
+    with warnings.catch_warnings():         # pixels invalid in every frame stay NaN
+        warnings.simplefilter('ignore', RuntimeWarning)
+        out = np.nanmedian(np.where(valid[..., None], frames, np.nan), axis=0)
+    out[valid.sum(axis=0) < (k + 1) // 2] = np.nan
+    return out.astype(np.float32)
+
+
+def observed_bodies(cell, seed, params) -> tuple[list, int]:
+    """Bodies of the segmented clusters of the cell's heap as the cell sees it."""
+    from grasp_quality.scene import body_from_observed, ObservedObject
+    from push_perception.pipeline import segment_cloud, SegmentationConfig
+    config = SegmentationConfig(sensor_to_bin=tuple(cell.sensor_to_bin),
+                                bin_size=tuple(cell.config.bin.size))
+    segments = segment_cloud(fused_points(cell, SCAN_MULTIPLIER, seed), config)
+    bodies = []
+    for seg in segments:
+        obj = ObservedObject(np.asarray(seg.points, dtype=np.float64), int(seg.id),
+                             footprint=seg.footprint,
+                             height=seg.height if seg.height > 0.0 else None)
+        try:
+            bodies.append(body_from_observed(obj, params.density,
+                                             params.suction.hole_tolerance))
+        except ValueError:
+            continue            # too few points or a degenerate footprint: not graspable
+    return bodies, len(segments)
+
+
+def mesh_bodies(cell) -> list:
+    """Bodies of the cell's objects (ground-truth meshes, masses, centres of mass)."""
+    from grasp_quality.scene import body_from_mesh_object, MeshObject
+    objects = cell.ground_truth(with_touches=False)
+    return [body_from_mesh_object(MeshObject(mesh=o.mesh, pose=np.eye(4), mass=float(o.mass),
+                                             center_of_mass=np.asarray(o.com, dtype=float),
+                                             object_id=int(o.id)), i)
+            for i, o in enumerate(objects)]
+
+
+def rescored(body, obstacles, grasp, params, key) -> dict:
+    """Quality of ``grasp`` under every setting of :func:`noise_grid` (common normals)."""
+    from grasp_quality.evaluate import grasp_qualities
+    out = {}
+    for scale, fsd in noise_grid():
+        p = replace(params, num_samples=RESCORE_SAMPLES,
+                    uncertainty=scaled_uncertainty(scale, fsd))
+        q = grasp_qualities(body, obstacles, grasp.kind, grasp.position[None],
+                            grasp.rotation[None], [grasp.width], p,
+                            np.random.default_rng(key))
+        out[grid_column(scale, fsd)] = round(float(q[0]), 6)
+    return out
+
+
+def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> list[dict]:
+    """Evaluate the heap ``state`` from ``source``, execute every best grasp on the heap
+    restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
+    from grasp_quality.evaluate import evaluate_bodies, scene_obstacles
+    from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams
+    cell.restore(state)
+    size = tuple(cell.config.bin.size)
+    if source == 'mesh':
+        params = replace(context['mesh_params'])
+        bodies, clusters = mesh_bodies(cell), len(state.objects)
+    else:
+        params = context['observed_params']
+        bodies, clusters = observed_bodies(cell, [*key, 7], params)
+    params = replace(params, max_best_grasps=2 * len(bodies) + 1)
+    result = evaluate_bodies(bodies, size, params, np.random.default_rng(key))
+    obstacles = scene_obstacles(bodies, size) if grid else None
+    index = {b.object_id: i for i, b in enumerate(bodies)}
+    exec_params = GraspExecParams(position_noise=EXECUTION_ERROR[0],
+                                  rotation_noise=EXECUTION_ERROR[1])
+    rows = []
+    for g_no, g in enumerate(result.best_grasps):
+        cell.restore(state)
+        start = time.perf_counter()
+        target = g.object_id if source == 'mesh' else None
+        out = execute_grasp(cell, g.kind, g.position, g.rotation, g.width, target,
+                            exec_params, settle=False,
+                            rng=np.random.default_rng([*key, SOURCES.index(source), g_no]))
+        row = dict(context['row'], source=source, gripper=g.kind,
+                   predicted_quality=round(float(g.quality), 6), outcome=int(out.success),
+                   object_id=g.object_id,
+                   picked_id=-1 if out.object_id is None else int(out.object_id),
+                   n_objects=len(state.objects), n_clusters=clusters,
+                   phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
+                   exec_wall_s=round(time.perf_counter() - start, 4))
+        if grid:
+            i = index[g.object_id]
+            row.update(rescored(bodies[i], obstacles[i], g, params,
+                                [*key, SOURCES.index(source), g_no, 1]))
+        rows.append(row)
+    return rows
+
+
+_WORLD = {}
+
+
+def _world():
+    if not _WORLD:
+        from push_experiment.config import StudyConfig
+        from push_experiment.rollout import StudyWorld
+        from yumi_driver_sim.sim_cell import SimCell, SimConfig
+        _WORLD['config'] = StudyConfig()
+        _WORLD['world'] = StudyWorld(_WORLD['config'])
+        # Execution (and the observed camera) on a cell of its own: the study's cell
+        # stays as Algorithm 1 left it.
+        _WORLD['cell'] = SimCell(SimConfig(with_robot=False,
+                                           objects=_WORLD['world'].cell.config.objects))
+    return _WORLD['config'], _WORLD['world'], _WORLD['cell']
+
+
+def start_state(scenario, cell, config):
+    """The heap of the scenario's attempt as dropped, before Algorithm 1's first grasp
+    (line 1 of Algorithm 1 redrawn from the attempt's seed as ``generate_scenario``
+    draws it), loaded on ``cell``; returns its state."""
+    from push_experiment.dataset import attempt_seed, sample_camera_pose
+    rng = np.random.default_rng(attempt_seed(scenario.seed, scenario.attempt))
+    lo, hi = config.n_objects_range
+    n_objects = int(rng.integers(lo, hi + 1))
+    sample_camera_pose(rng, config.camera_jitter)
+    sim_seed = int(rng.integers(0, 2**31 - 1))
+    return cell.load_heap(sim_seed, n_objects)
+
+
+def heap_task(index: int, master_seed: int, phase: str) -> dict:
+    """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
+    stages and sources. Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
+    from push_experiment.dataset import attempt_seed, generate_scenario
+    from push_experiment.quality import quality_params
+    from push_experiment.runner import heap_seed
+    config, world, cell = _world()
+    t0 = time.perf_counter()
+    scenario, _ = generate_scenario(index, heap_seed(master_seed, index), config, world.cell)
+    if scenario is None:
+        return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
+                'reason': 'every attempt was discarded'}
+    context = {'mesh_params': quality_params(config), 'observed_params': observed_params()}
+    stages = (('start', start_state(scenario, world.cell, config),
+               [attempt_seed(scenario.seed, scenario.attempt), 0]),
+              ('saved', scenario.state, list(scenario.quality_key)))
+    rows = []
+    for stage, state, key in stages:
+        context['row'] = {'phase': phase, 'heap_id': scenario.heap_id,
+                          'heap_seed': scenario.seed, 'attempt': scenario.attempt,
+                          'stage': stage}
+        for source in SOURCES:
+            rows += source_rows(cell, state, source, [int(k) for k in key], context,
+                                phase == 'fit')
+    return {'index': index, 'rows': rows, 'seconds': time.perf_counter() - t0, 'reason': ''}
+
+
+def _task(args):
+    return heap_task(*args)
+
+
+def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
+        out_csv: pathlib.Path, stream=sys.stderr) -> list[dict]:
+    """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
+    are appended to ``out_csv`` as heaps finish."""
+    columns = list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if phase == 'fit'
+                               else [])
+    tasks = [(i, master_seed, phase) for i in range(first, first + n_heaps)]
+    rows, start = [], time.perf_counter()
+    pool = multiprocessing.Pool(workers) if workers > 1 else None
+    results = pool.imap(_task, tasks) if pool else map(_task, tasks)
+    try:
+        with open(out_csv, 'w', newline='') as f:
+            writer = csv.DictWriter(f, columns)
+            writer.writeheader()
+            for res in results:
+                writer.writerows(res['rows'])
+                f.flush()
+                rows += res['rows']
+                ok = sum(r['outcome'] for r in res['rows'])
+                print(f"heap {res['index']}: {len(res['rows'])} grasps, {ok} picked, "
+                      f"{res['seconds']:.1f} s ({len(rows)} in all, "
+                      f"{time.perf_counter() - start:.0f} s) {res['reason']}", file=stream)
+    finally:
+        if pool:
+            pool.terminate()
+    return rows
+
+
+def read_rows(path) -> list[dict]:
+    """Rows of a trials CSV with numbers parsed."""
+    with open(path, newline='') as f:
+        rows = list(csv.DictReader(f))
+    for r in rows:
+        for k, v in r.items():
+            if k in ('predicted_quality', 'rise') or k.startswith('q_s'):
+                r[k] = float(v)
+            elif k in ('outcome', 'heap_id', 'heap_seed', 'object_id', 'picked_id'):
+                r[k] = int(v)
+    return rows
+
+
+def fit(rows: list[dict]) -> dict:
+    """Per source: the ECE of every grid setting (per gripper and pooled) and the
+    setting with the lowest pooled ECE (both grippers' grasps together)."""
+    from grasp_quality.calibration import expected_calibration_error
+    out = {}
+    for source in SOURCES:
+        mine = [r for r in rows if r['source'] == source]
+        if not mine:
+            continue
+        table = []
+        for scale, fsd in noise_grid():
+            col = grid_column(scale, fsd)
+            entry = {'pose_scale': scale, 'friction_sd': fsd}
+            for kind in GRASP_KINDS:
+                sub = [r for r in mine if r['gripper'] == kind]
+                entry[kind] = (expected_calibration_error([r[col] for r in sub],
+                                                          [r['outcome'] for r in sub])
+                               if sub else None)
+            entry['pooled'] = expected_calibration_error([r[col] for r in mine],
+                                                         [r['outcome'] for r in mine])
+            table.append(entry)
+        best = min(table, key=lambda e: (e['pooled'], -e['pose_scale']))
+        default = next(e for e in table if e['pose_scale'] == 1.0 and e['friction_sd'] == 0.1)
+        out[source] = {'n': len(mine), 'best': best, 'default': default, 'grid': table}
+    return out
+
+
+def summarise(rows: list[dict]) -> dict:
+    """``calibration_summary`` per gripper: mesh grasps under ``parallel_jaw`` and
+    ``suction``, observed ones under ``observed_parallel_jaw``, ``observed_suction``."""
+    from grasp_quality.calibration import calibration_summary
+    out = {}
+    for source in SOURCES:
+        for kind in GRASP_KINDS:
+            mine = [r for r in rows if r['source'] == source and r['gripper'] == kind]
+            if mine:
+                name = kind if source == 'mesh' else f'observed_{kind}'
+                out[name] = calibration_summary([r['predicted_quality'] for r in mine],
+                                                [r['outcome'] for r in mine])
+    return out
+
+
+def reliability_figure(summary: dict, path) -> None:
+    """Reliability diagrams of the summary's grippers (success rate against mean
+    predicted quality per bin, marker area ~ grasps in the bin; the diagonal is a
+    calibrated model)."""
+    import matplotlib
+    matplotlib.use('Agg')
+    from matplotlib import pyplot as plt
+    names = [n for n in ('parallel_jaw', 'suction', 'observed_parallel_jaw',
+                         'observed_suction') if n in summary]
+    fig, axes = plt.subplots(1, len(names), figsize=(3.2 * len(names), 3.4), sharey=True)
+    for ax, name in zip(np.atleast_1d(axes), names):
+        s = summary[name]
+        bins = [b for b in s['bins'] if b['n']]
+        ax.plot([0, 1], [0, 1], color='0.6', lw=1)
+        ax.scatter([b['mean_predicted'] for b in bins], [b['success_rate'] for b in bins],
+                   s=[8 + 400 * b['n'] / s['n'] for b in bins], color='C0')
+        ax.plot([b['mean_predicted'] for b in bins], [b['success_rate'] for b in bins],
+                color='C0', lw=1)
+        ax.set_title(f"{name}\nn {s['n']}, ECE {s['ece']:.3f}, Brier {s['brier']:.3f}",
+                     fontsize=8)
+        ax.set_xlim(0, 1)
+        ax.set_ylim(0, 1.02)
+        ax.set_xlabel('predicted quality', fontsize=8)
+    np.atleast_1d(axes)[0].set_ylabel('success rate (executed)', fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('phase', choices=('fit', 'heldout'))
+    parser.add_argument('--heaps', type=int, default=40)
+    parser.add_argument('--first', type=int, default=0, help='index of the first heap')
+    parser.add_argument('--seed', type=int, default=2026, help='master seed of the heaps')
+    parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--out', required=True, help='results folder')
+    args = parser.parse_args(argv)
+    out = pathlib.Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    start = time.perf_counter()
+    rows = run(args.phase, args.heaps, args.seed, args.first, args.workers,
+               out / f'{args.phase}_grasps.csv')
+    result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
+              'master_seed': args.seed, 'grasps': len(rows),
+              'seconds': round(time.perf_counter() - start, 1),
+              'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER}
+    if args.phase == 'fit':
+        result['fit'] = fit(rows)
+    else:
+        result.update(summarise(rows))
+        reliability_figure(result, out / 'reliability.png')
+    name = 'fit.json' if args.phase == 'fit' else 'summary.json'
+    (out / name).write_text(json.dumps(result, indent=1) + '\n')
+    print(json.dumps({k: v for k, v in result.items() if k not in ('fit',)}, indent=1)[:2000])
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,77 @@
+"""The calibration harness: grid fit and summary on known rows, and one real heap."""
+
+from grasp_quality.calibration import expected_calibration_error
+import numpy as np
+from push_experiment import grasp_calibration as gc
+import pytest
+
+
+def _rows(source, kind, predicted_by_column, outcomes):
+    rows = []
+    for i, outcome in enumerate(outcomes):
+        row = {'source': source, 'gripper': kind, 'outcome': int(outcome),
+               'predicted_quality': predicted_by_column['q_s1_f0.1'][i]}
+        row.update({c: v[i] for c, v in predicted_by_column.items()})
+        rows.append(row)
+    return rows
+
+
+def test_fit_picks_the_setting_with_the_lowest_pooled_ece():
+    """Grasps that succeed 80 % of the time: the setting whose re-scored quality is 0.8
+    for all of them is calibrated (ECE 0) and must be chosen; the default's 0.4 is off
+    by 0.4."""
+    outcomes = [1, 1, 1, 1, 0] * 4
+    columns = {gc.grid_column(*s): [0.4] * 20 for s in gc.noise_grid()}
+    columns[gc.grid_column(0.3, 0.05)] = [0.8] * 20
+    rows = (_rows('mesh', 'parallel_jaw', columns, outcomes[:10])
+            + _rows('mesh', 'suction', {c: v[10:] for c, v in columns.items()},
+                    outcomes[10:]))
+    fitted = gc.fit(rows)
+    assert set(fitted) == {'mesh'}
+    best = fitted['mesh']['best']
+    assert (best['pose_scale'], best['friction_sd']) == (0.3, 0.05)
+    assert best['pooled'] == pytest.approx(0.0)
+    assert fitted['mesh']['default']['pooled'] == pytest.approx(0.4)
+    assert fitted['mesh']['n'] == 20
+    assert len(fitted['mesh']['grid']) == len(gc.POSE_SCALES) * len(gc.FRICTION_SDS)
+
+
+def test_summary_names_the_observed_grippers_apart():
+    rows = [{'source': s, 'gripper': k, 'predicted_quality': q, 'outcome': o}
+            for s in gc.SOURCES for k in gc.GRASP_KINDS
+            for q, o in ((0.95, 1), (0.05, 0), (0.55, 1))]
+    summary = gc.summarise(rows)
+    assert set(summary) == {'parallel_jaw', 'suction', 'observed_parallel_jaw',
+                            'observed_suction'}
+    s = summary['observed_suction']
+    assert s['n'] == 3
+    assert s['ece'] == pytest.approx(expected_calibration_error([0.95, 0.05, 0.55], [1, 0, 1]))
+    assert [b['n'] for b in s['bins']] == [1, 0, 0, 0, 0, 1, 0, 0, 0, 1]
+    assert set(s['bins'][0]) == {'lo', 'hi', 'n', 'mean_predicted', 'success_rate'}
+
+
+def test_scaled_uncertainty_scales_every_pose_term():
+    from grasp_quality.grippers import Uncertainty
+    u, half = Uncertainty(), gc.scaled_uncertainty(0.5, 0.02)
+    assert half.grasp_translation == 0.5 * u.grasp_translation
+    assert half.object_rotation == 0.5 * u.object_rotation
+    assert half.com_translation == 0.5 * u.com_translation
+    assert half.friction_sd == 0.02
+
+
+def test_one_heap_executes_every_best_grasp_the_same_way_twice():
+    """A real Algorithm-1 heap: both stages and sources, grasps executed in pybullet;
+    a picked mesh grasp lifted the object it was aimed at; same seed, same rows."""
+    first = gc.heap_task(3, 2026, 'heldout')
+    assert first['reason'] == '' and first['rows']
+    rows = first['rows']
+    assert {r['source'] for r in rows} == set(gc.SOURCES)
+    assert {r['stage'] for r in rows} == {'start', 'saved'}
+    for r in rows:
+        assert r['outcome'] in (0, 1) and 0.0 < r['predicted_quality'] <= 1.0
+        if r['source'] == 'mesh' and r['outcome']:
+            assert r['picked_id'] == r['object_id']
+    assert 0 < np.mean([r['outcome'] for r in rows]) < 1
+    again = gc.heap_task(3, 2026, 'heldout')['rows']
+    strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
+    assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
