@@ -2,7 +2,8 @@
 
 Starts, as separate processes in a private ROS domain, the nodes a cell runs, each with
 its installed YAML config: ``driver_node`` (mode sim: the pybullet world, the YuMi
-stand-in, its simulated PhoXi cloud, ``/execute_push`` and ``/execute_grasp``),
+stand-in, its simulated PhoXi cloud fusing 3 scans (``scan_multiplier``), ``/execute_push``
+and ``/execute_grasp``),
 ``segmentation_node``, ``grasp_quality_node``, ``planner_node`` and ``cell_cycle_node``.
 For each hard heap of ``scripts/demo_heaps`` (drawn as the study's Algorithm 1 draws
 them: heaps left when grasping failed; see make_demo_heaps.py) it loads the heap into the
@@ -34,6 +35,10 @@ HEAPS = ROOT / 'scripts' / 'demo_heaps'
 SENSOR_TO_BIN = [0.0, 0.0, 0.80, 1.0, 0.0, 0.0, 0.0]
 BIN_SIZE = [0.40, 0.30, 0.10]
 SHARE = ROOT / 'ros2_ws' / 'install'
+#: Scans fused into each simulated cloud (driver_node's scan_multiplier, the PhoXi's
+#: CapturingSettings.ScanMultiplier): 3 lowers the frame-to-frame noise of Q_o*
+#: (docs/results/quality_noise/summary.json).
+SCAN_MULTIPLIER = 3
 
 
 def config_file(pkg, name):
@@ -184,7 +189,7 @@ def run_sim(args):
     with Graph(out / 'logs') as graph:
         graph.start('yumi_driver_sim', 'driver_node', params={
             'mode': 'sim', 'heap_file': str(heaps[0]), 'publish_rate': 0.0,
-            'width': args.width, 'height': args.height},
+            'width': args.width, 'height': args.height, 'scan_multiplier': SCAN_MULTIPLIER},
             ros_args=['--params-file', config_file('yumi_driver_sim', 'cell.yaml')])
         graph.start('push_perception', 'segmentation_node',
                     ros_args=['--params-file', config_file('push_perception',

@@ -5,8 +5,9 @@ noisy clouds of the simulated PhoXi, segments each (push_perception.pipeline, th
 defaults) and evaluates Q_o* of the observed clusters (grasp_quality.evaluate_observed_scene
 with a fixed evaluation seed, as grasp_quality_node does). The spread of Q_o* over the
 frames of one heap is the noise floor: the part of a before/after difference that is only
-camera noise. Variants (``--fuse K``: the per-pixel median of K frames is segmented;
-``--samples``/``--grasps``: the quality model's sample counts) show what brings it down.
+camera noise. Variants (``--fuse K``: one frame fusing K scans, the sim camera's
+``scan_multiplier``, i.e. their per-pixel median, is segmented; ``--samples``/
+``--grasps``: the quality model's sample counts) show what brings it down.
 
     python scripts/quality_noise_floor.py --heaps 50 --frames 10 [--fuse 1] [--out FILE]
 
@@ -35,12 +36,10 @@ def observed(points, config):
 
 
 def fused(cell, k: int, seed: int):
-    """Per-pixel median of ``k`` noisy frames (NaN where fewer than half are valid)."""
-    frames = np.stack([cell.render(seed=[seed, j])[0] for j in range(k)])
-    valid = np.isfinite(frames[..., 2])
-    out = np.nanmedian(np.where(valid[..., None], frames, np.nan), axis=0)
-    out[valid.sum(axis=0) < (k + 1) // 2] = np.nan
-    return out.astype(np.float32)
+    """One frame of ``k`` fused scans (the sim camera's ``scan_multiplier``, scan j seeded
+    ``[seed, j]``): yumi_driver_sim.camera.fuse_scans, the per-pixel median, NaN where
+    fewer than half of the scans are valid."""
+    return cell.render(seed=seed, scan_multiplier=k)[0]
 
 
 def measure(heaps: int, frames: int, fuse: int, samples: int, grasps: int) -> dict:

@@ -16,9 +16,11 @@ def params_file(pkg, name):
 
 
 def start_graph(start_node):
+    # scan_multiplier 3: each cloud fuses 3 scans (the PhoXi's ScanMultiplier), as the
+    # demo; it lowers the frame-to-frame noise of Q_o* (docs/results/quality_noise).
     start_node('yumi_driver_sim', 'driver_node', *params_file('yumi_driver_sim', 'cell.yaml'),
                params={'mode': 'sim', 'width': 320, 'height': 240, 'heap_file': str(HEAP),
-                       'push_speed': 0.1})
+                       'push_speed': 0.1, 'scan_multiplier': 3})
     start_node('push_perception', 'segmentation_node',
                *params_file('push_perception', 'segmentation.yaml'))
     start_node('grasp_quality', 'grasp_quality_node',

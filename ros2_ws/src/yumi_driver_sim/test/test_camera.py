@@ -158,3 +158,54 @@ def test_pixels_from_points_inverts_the_back_projection():
     # The floor centre is the image centre; a point above the camera is not projected.
     np.testing.assert_allclose(camera.pixels_from_points([[0, 0, 0]], params), [[79.5, 59.5]])
     assert np.isnan(camera.pixels_from_points([[0, 0, 1.0]], params)).all()
+
+
+def test_fuse_scans_is_the_per_pixel_median_of_the_valid_scans():
+    nan = np.nan
+    # One row of 5 pixels, 3 scans; pixel 2 is (0, 0, 0) (the PhoXi's invalid point) in
+    # one scan, pixel 3 is valid in one scan only, pixel 4 in none.
+    z = np.array([[1.0, 2.0, 0.0, nan, nan],
+                  [3.0, 5.0, 4.0, nan, nan],
+                  [2.0, 9.0, 6.0, 7.0, nan]])
+    scans = np.stack([z, 2 * z, 3 * z], axis=-1)[:, None].astype(np.float32)
+    fused = camera.fuse_scans(scans)
+    assert fused.shape == (1, 5, 3) and fused.dtype == np.float32
+    # median of 3 valid; of 2 valid (the mean of both: 4 and 6 -> 5); 1 of 3 < half: NaN.
+    np.testing.assert_array_equal(fused[0, :, 0], [2.0, 5.0, 5.0, nan, nan])
+    np.testing.assert_array_equal(fused[0, :, 2], [6.0, 15.0, 15.0, nan, nan])
+    # k = 4: exactly half valid (2 of 4) is kept, 1 of 4 is not.
+    four = np.full((4, 1, 2, 3), np.nan, dtype=np.float32)
+    four[:2, 0, 0] = [[1, 1, 1], [3, 3, 3]]
+    four[0, 0, 1] = [1, 1, 1]
+    np.testing.assert_array_equal(camera.fuse_scans(four)[0], [[2, 2, 2], [nan, nan, nan]])
+    # One scan: itself, with (0, 0, 0) turned into NaN.
+    np.testing.assert_array_equal(camera.fuse_scans(scans[:1])[0, :, 0],
+                                  [1.0, 2.0, nan, nan, nan])
+    with pytest.raises(ValueError, match=r'expected scans of shape \(k >= 1, h, w, 3\)'):
+        camera.fuse_scans(scans[0])
+
+
+def test_scan_multiplier_fuses_seeded_scans_deterministically():
+    with SimCell(SimConfig(with_robot=False, camera=SMALL)) as cell:
+        cell.load_heap(2, 6)
+        single = [cell.render(seed=[7, j])[0] for j in range(3)]
+        fused = cell.render(seed=7, scan_multiplier=3)[0]
+        # Scan j of frame key 7 is the single scan seeded [7, j]: one implementation.
+        np.testing.assert_array_equal(fused, camera.fuse_scans(np.stack(single)))
+        np.testing.assert_array_equal(fused, cell.render(seed=7, scan_multiplier=3)[0])
+        # Fusing lowers the depth noise: the fused frame is closer to the noise-free one.
+        quiet = camera.render_cloud(cell.client, cell.config.camera)[0][..., 2]
+        both = np.isfinite(quiet) & np.isfinite(fused[..., 2]) & np.isfinite(single[0][..., 2])
+        assert (np.std(fused[..., 2][both] - quiet[both])
+                < 0.8 * np.std(single[0][..., 2][both] - quiet[both]))
+        # The camera's own setting, and the frame sequence: frame k of heap 2 fuses
+        # scans seeded [2, k, j].
+        with SimCell(SimConfig(with_robot=False, camera=replace(SMALL, scan_multiplier=3))
+                     ) as three:
+            three.load_heap(2, 6)
+            first, ids = three.render()
+            np.testing.assert_array_equal(first, camera.fuse_scans(np.stack(
+                [cell.render(seed=[2, 0, j])[0] for j in range(3)])))
+            assert np.all(ids[~np.isfinite(first[..., 2])] == -1)
+    with pytest.raises(ValueError, match='expected scan_multiplier an integer >= 1, got 0'):
+        camera.scan_generators(1, 0)

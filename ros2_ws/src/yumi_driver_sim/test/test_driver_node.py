@@ -2,10 +2,12 @@
 
 import pytest
 
-from yumi_driver_sim.driver_params import (check_driver_params, default_controller_joints,
-                                           DriverParams, real_params_from_values,
-                                           RealParams, runtime_change_error,
-                                           sim_params_from_values, SimParams)
+from yumi_driver_sim.camera import CameraParams
+from yumi_driver_sim.driver_params import (camera_params_from_values, check_driver_params,
+                                           default_controller_joints, DriverParams,
+                                           real_params_from_values, RealParams,
+                                           runtime_change_error, sim_params_from_values,
+                                           SimParams)
 
 
 def test_only_the_modes_runtime_parameters_change():
@@ -26,6 +28,40 @@ def test_sim_params_validation():
         sim_params_from_values({'n_objects': -1}, SimParams())
     with pytest.raises(ValueError, match='heap_seed'):
         sim_params_from_values({'heap_seed': 1.5}, SimParams())
+
+
+def test_scan_multiplier_defaults_to_one_and_is_range_checked():
+    assert CameraParams().scan_multiplier == 1
+    assert camera_params_from_values({'scan_multiplier': 3}).scan_multiplier == 3
+    for value in (0, -1, 65, 2.5, True):
+        with pytest.raises(ValueError, match=r'expected scan_multiplier an integer in '
+                                             r'\[1, 64\], got'):
+            camera_params_from_values({'scan_multiplier': value})
+
+
+def test_sim_driver_node_refuses_scan_multiplier_0():
+    """The real node object: a bad scan_multiplier ends the start-up with the reason,
+    before a simulated cell is built."""
+    import os
+    import rclpy
+    from rclpy.parameter import Parameter
+    from yumi_driver_sim.sim_node import SimDriverNode
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    try:
+        with pytest.raises(ValueError, match=r'expected scan_multiplier an integer in '
+                                             r'\[1, 64\], got 0'):
+            SimDriverNode(context=context, parameter_overrides=[
+                Parameter('scan_multiplier', value=0)])
+        node = SimDriverNode(context=context, parameter_overrides=[
+            Parameter('scan_multiplier', value=3), Parameter('width', value=64),
+            Parameter('height', value=48), Parameter('load_heap_on_start', value=False)])
+        try:
+            assert node.sim.camera.scan_multiplier == 3
+        finally:
+            node.destroy_node()
+    finally:
+        rclpy.try_shutdown(context=context)
 
 
 def test_real_params_defaults_and_validation():

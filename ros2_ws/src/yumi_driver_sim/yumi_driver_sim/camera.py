@@ -18,10 +18,19 @@ Noise model (applied in :func:`add_noise`, seeded):
 3. random dropout of any pixel with probability ``random_dropout``.
 Pixels with no surface closer than ``far`` (or nearer than ``near``) are invalid.
 Invalid pixels are NaN in x, y and z, as the PhoXi driver's organised clouds.
+
+Scan fusion (``scan_multiplier`` k > 1, the PhoXi's device setting
+``CapturingSettings.ScanMultiplier``, which merges several scans into one frame): the
+view is rendered once and k independently noised scans of it are fused per pixel by
+:func:`fuse_scans` (median of the valid scans; invalid where fewer than half are valid).
+Scan j of a frame whose noise key is ``key`` is seeded by ``[*key, j]``
+(:func:`scan_generators`).
 """
 
 from dataclasses import dataclass
 import math
+from typing import Sequence
+import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -52,6 +61,9 @@ class CameraParams:
         Frame of the published cloud.
     noise_std_per_m, edge_threshold, edge_dropout, random_dropout : float
         The noise model of the module docstring; all zero disables noise.
+    scan_multiplier : int
+        Scans fused into one frame (>= 1; 1 = a single scan, the PhoXi's default), see
+        :func:`fuse_scans`.
     """
 
     width: int = 640
@@ -69,6 +81,7 @@ class CameraParams:
     edge_threshold: float = 0.01
     edge_dropout: float = 0.5
     random_dropout: float = 0.002
+    scan_multiplier: int = 1
 
 
 def intrinsics(params: CameraParams) -> tuple[float, float, float, float]:
@@ -186,6 +199,54 @@ def add_noise(depth: ArrayLike, params: CameraParams,
     return z
 
 
+def check_scan_multiplier(value) -> int:
+    """``value`` as an int >= 1; ValueError otherwise."""
+    if isinstance(value, bool) or not isinstance(value, (int, np.integer)) or value < 1:
+        raise ValueError(f'expected scan_multiplier an integer >= 1, got {value!r}')
+    return int(value)
+
+
+def fuse_scans(scans: ArrayLike) -> NDArray[np.float32]:
+    """Per-pixel median of ``k`` organised scans of one view (one frame of a multi-scan).
+
+    Parameters
+    ----------
+    scans : (k, h, w, 3) float
+        Organised clouds of the same view, sensor frame, metres; a pixel is invalid in
+        a scan when its z is not finite or it is the PhoXi's (0, 0, 0).
+
+    Returns
+    -------
+    (h, w, 3) float32
+        Each coordinate is the median over the scans where the pixel is valid; the
+        pixel is NaN (the sim camera's invalid point) where fewer than half of the
+        scans (fewer than ``ceil(k / 2)``) are valid.
+    """
+    frames = np.asarray(scans)
+    if frames.ndim != 4 or frames.shape[-1] != 3 or frames.shape[0] < 1:
+        raise ValueError(f'expected scans of shape (k >= 1, h, w, 3), got {frames.shape}')
+    k = frames.shape[0]
+    valid = np.isfinite(frames[..., 2]) & np.any(frames != 0, axis=-1)
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN pixels: NaN, as wanted
+        out = np.nanmedian(np.where(valid[..., None], frames, np.nan), axis=0)
+    out[valid.sum(axis=0) < (k + 1) // 2] = np.nan
+    return out.astype(np.float32)
+
+
+def scan_generators(key, k: int) -> list:
+    """The noise generators of the ``k`` scans of one frame whose noise key is ``key``.
+
+    ``k == 1``: ``[default_rng(key)]`` (a single scan, seeded as before fusion existed);
+    else scan j is ``default_rng([*key, j])`` (``key`` an int or a sequence of ints).
+    """
+    k = check_scan_multiplier(k)
+    if k == 1:
+        return [np.random.default_rng(key)]
+    base = list(np.atleast_1d(np.asarray(key, dtype=np.int64)).tolist())
+    return [np.random.default_rng(base + [j]) for j in range(k)]
+
+
 def render(client: int, params: CameraParams) -> tuple[NDArray, NDArray]:
     """Render metric depth (h, w) float64 and the body-id mask (h, w) int (-1 = none)."""
     z, body, _ = render_rgbd(client, params)
@@ -207,9 +268,15 @@ def render_rgbd(client: int, params: CameraParams) -> tuple[NDArray, NDArray, ND
     return z, body, np.ascontiguousarray(rgb)
 
 
-def render_cloud(client: int, params: CameraParams, rng: np.random.Generator | None = None
+def render_cloud(client: int, params: CameraParams,
+                 rng: np.random.Generator | Sequence[np.random.Generator] | None = None
                  ) -> tuple[NDArray[np.float32], NDArray]:
     """Render, add noise (when ``rng`` is given) and back-project.
+
+    ``rng`` is one generator, or one per scan (``params.scan_multiplier`` of them, see
+    :func:`scan_generators`): the scans are noised independently and fused with
+    :func:`fuse_scans`. One generator with ``scan_multiplier`` k > 1 is split with
+    ``Generator.spawn(k)``.
 
     Returns
     -------
@@ -222,10 +289,19 @@ def render_cloud(client: int, params: CameraParams, rng: np.random.Generator | N
     return points, body
 
 
-def render_cloud_rgb(client: int, params: CameraParams, rng: np.random.Generator | None = None
+def render_cloud_rgb(client: int, params: CameraParams,
+                     rng: np.random.Generator | Sequence[np.random.Generator] | None = None
                      ) -> tuple[NDArray[np.float32], NDArray, NDArray[np.uint8]]:
     """As :func:`render_cloud`, plus the colour image (h, w, 3) uint8 (no noise)."""
+    k = check_scan_multiplier(params.scan_multiplier)
     z, body, rgb = render_rgbd(client, params)
-    if rng is not None:
-        z = add_noise(z, params, rng)
-    return points_from_depth(z, params), body, rgb
+    if rng is None:
+        return points_from_depth(z, params), body, rgb
+    rngs = rng.spawn(k) if isinstance(rng, np.random.Generator) and k > 1 else (
+        [rng] if isinstance(rng, np.random.Generator) else list(rng))
+    if len(rngs) != k:
+        raise ValueError(f'expected {k} scan generators (scan_multiplier), got {len(rngs)}')
+    if k == 1:
+        return points_from_depth(add_noise(z, params, rngs[0]), params), body, rgb
+    scans = np.stack([points_from_depth(add_noise(z, params, g), params) for g in rngs])
+    return fuse_scans(scans), body, rgb

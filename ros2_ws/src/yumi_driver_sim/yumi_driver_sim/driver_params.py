@@ -15,7 +15,8 @@ from dataclasses import dataclass, fields
 import math
 
 from push_core.constants import DEFAULT_BIN_FRAME
-from push_core.params import replace_known
+from push_core.params import check_ranges, replace_known
+from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.heap import HeapParams
 from yumi_driver_sim.sim_cell import SimConfig
 from yumi_driver_sim.yumi import ARMS, joint_name
@@ -24,7 +25,12 @@ MODES = ('sim', 'real')
 #: Gripper interfaces of the real mode.
 GRIPPERS = ('none', 'rws_smart_gripper')
 #: The CameraParams fields that are node parameters (the rest keep their defaults).
-CAMERA_PARAM_NAMES = ('width', 'height', 'hfov_deg', 'sensor_to_bin', 'frame_id')
+CAMERA_PARAM_NAMES = ('width', 'height', 'hfov_deg', 'sensor_to_bin', 'frame_id',
+                      'scan_multiplier')
+#: Accepted ranges (inclusive) of the numeric camera parameters. ``scan_multiplier``: scans
+#: fused into one frame (the PhoXi's CapturingSettings.ScanMultiplier; 1 = one scan); the
+#: upper bound keeps a frame's k scans (k x 4 bytes x 3 per pixel) in memory.
+CAMERA_RANGES = {'scan_multiplier': (1, 64)}
 #: abb_ros2's joint_trajectory_controller (ros2_controllers, Jazzy): '~/joint_trajectory'
 #: and '<name>/follow_joint_trajectory' of the controller named in abb_control.launch.py.
 DEFAULT_TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
@@ -176,6 +182,20 @@ def check_sim_params(params: SimParams) -> SimParams:
     if not isinstance(params.heap_file, str):
         raise ValueError(f'expected heap_file a path string, got {params.heap_file!r}')
     return params
+
+
+def check_camera_params(params: CameraParams) -> CameraParams:
+    """Raise ValueError on a camera parameter outside :data:`CAMERA_RANGES`, e.g.
+    ``expected scan_multiplier an integer in [1, 64], got 0``."""
+    check_ranges(params, CAMERA_RANGES)
+    return params
+
+
+def camera_params_from_values(values: dict, base: CameraParams = CameraParams()
+                              ) -> CameraParams:
+    """``base`` with the camera entries of ``values`` (:data:`CAMERA_PARAM_NAMES`),
+    validated."""
+    return check_camera_params(replace_known(base, values, CAMERA_PARAM_NAMES))
 
 
 def check_real_params(params: RealParams) -> RealParams:

@@ -229,31 +229,39 @@ class SimCell:
         """Pose of the camera's optical frame in the bin frame (perception parameter)."""
         return tuple(self.config.camera.sensor_to_bin)
 
-    def render(self, seed: int | None = None) -> tuple[NDArray[np.float32], NDArray]:
+    def render(self, seed: int | None = None, scan_multiplier: int | None = None
+               ) -> tuple[NDArray[np.float32], NDArray]:
         """Organised cloud (h, w, 3) float32 in the sensor frame and object-id mask.
 
         The noise of frame k of a heap is seeded by (heap seed, k) unless ``seed`` is
-        given, so a sequence of frames is reproducible. Mask values are object ids,
-        -1 for the bin, table, robot or nothing. The colour image of the same view
+        given, so a sequence of frames is reproducible. ``scan_multiplier`` (default
+        the camera's) > 1 fuses that many scans into the frame
+        (:func:`~yumi_driver_sim.camera.fuse_scans`; scan j seeded by ``[*key, j]``).
+        Mask values are object ids, -1 for the bin, table, robot, nothing, or a pixel
+        the frame has no valid point for. The colour image of the same view
         (h, w, 3) uint8 is kept in :attr:`last_rgb` (for figures).
         """
-        rng = None
+        params = self.config.camera
+        if scan_multiplier is not None:
+            params = replace(params, scan_multiplier=camera.check_scan_multiplier(
+                scan_multiplier))
+        rngs = None
         if self.config.noise:
             key = seed if seed is not None else (
                 [self._state.seed if self._state else 0, self._frame])
-            rng = np.random.default_rng(key)
+            rngs = camera.scan_generators(key, params.scan_multiplier)
             self._frame += 1
-        points, bodies, self.last_rgb = camera.render_cloud_rgb(self.client, self.config.camera,
-                                                                rng)
+        points, bodies, self.last_rgb = camera.render_cloud_rgb(self.client, params, rngs)
         ids = np.full(bodies.shape, -1, dtype=np.int64)
         for obj_id, body in self.bodies.items():
             ids[bodies == body] = obj_id
         ids[~np.isfinite(points[..., 2])] = -1
         return points, ids
 
-    def render_cloud(self, seed: int | None = None) -> NDArray[np.float32]:
+    def render_cloud(self, seed: int | None = None, scan_multiplier: int | None = None
+                     ) -> NDArray[np.float32]:
         """Organised cloud (h, w, 3) float32, sensor frame, NaN where invalid."""
-        return self.render(seed)[0]
+        return self.render(seed, scan_multiplier)[0]
 
     # ------------------------------------------------------------------ push
     def plan_push(self, start: ArrayLike, end: ArrayLike,

@@ -3,14 +3,15 @@
 Serves ``/execute_push`` and ``/execute_grasp`` in pybullet (one motion at a time, under
 the executor's lock), publishes the simulated ``/camera/points`` and the colour
 ``/camera/image`` of the same view (on ``/capture``, after every heap load, push and
-grasp, and at ``publish_rate`` if > 0), loads heaps on ``/load_heap`` (the HeapState
+grasp, and at ``publish_rate`` if > 0; each cloud fuses ``scan_multiplier`` scans, the
+PhoXi's ``CapturingSettings.ScanMultiplier``), loads heaps on ``/load_heap`` (the HeapState
 file ``heap_file`` if set, else the seeded heap of ``heap_seed`` and ``n_objects``; all
 three may change at run time), and publishes the ground truth on ``/sim/ground_truth``
 and the heap JSON on ``/sim/heap_state`` (both latched).
 """
 
 from push_core.health import HealthMonitor
-from push_core.params import declare_from_defaults, replace_known
+from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -19,8 +20,9 @@ from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from yumi_driver_sim import conversions
 from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.driver_params import (CAMERA_PARAM_NAMES, SIM_PARAM_NAMES,
-                                           sim_params_from_values, SimParams)
+from yumi_driver_sim.driver_params import (CAMERA_PARAM_NAMES, camera_params_from_values,
+                                           SIM_PARAM_NAMES, sim_params_from_values,
+                                           SimParams)
 from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.sim_cell import SimConfig
 from yumi_driver_sim.sim_executor import SimExecutor
@@ -33,8 +35,8 @@ class SimDriverNode(DriverNodeBase):
 
     def __init__(self, **node_kwargs):
         super().__init__(**node_kwargs)
-        camera = replace_known(CameraParams(), declare_from_defaults(
-            self, CameraParams(), CAMERA_PARAM_NAMES), CAMERA_PARAM_NAMES)
+        camera = camera_params_from_values(declare_from_defaults(
+            self, CameraParams(), CAMERA_PARAM_NAMES))
         self.params = sim_params_from_values(
             declare_from_defaults(self, SimParams(), SIM_PARAM_NAMES), SimParams())
         p = self.params
