@@ -2,7 +2,8 @@
 
 One cycle step: capture -> a ``/perception/objects`` scene captured after the last motion
 ended -> ``/evaluate_grasps`` on that scene -> decide (:mod:`push_cell.decision`) ->
-``/execute_grasp`` with the best grasp, or ``/plan_push`` + ``/execute_push`` -> repeat,
+``/execute_grasp`` with the best grasp, or ``/plan_push`` + ``/execute_push`` -> repeat
+(the step is :func:`push_cell.step.cycle_step`, with this node as its IO),
 until the bin is seen empty, ``max_consecutive_failures`` failed actions in a row, or
 ``max_actions``. ``/cell_cycle/start`` and ``/cell_cycle/stop`` (std_srvs/Trigger) start
 and stop it; ``/cell_cycle/status`` (push_interfaces/CycleStatus) reports progress.
@@ -22,9 +23,10 @@ import time
 
 from diagnostic_msgs.msg import DiagnosticArray
 from push_cell import decision as dec
-from push_cell.cycle import (best_grasp_index, cycle_health, cycle_monitor, CycleCounters,
-                             scene_moved, SCENE_STALE_AFTER, stop_reason)
+from push_cell.cycle import (cycle_health, cycle_monitor, CycleCounters, SCENE_STALE_AFTER,
+                             stop_reason)
 from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
+from push_cell.step import (clip_quality, cycle_step, Evaluation, NothingToDo, PlanAnswer)
 from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
 from push_interfaces.msg import CycleStatus, SegmentedScene
@@ -46,10 +48,6 @@ class StepError(RuntimeError):
     """A step of the cycle could not be done (no answer, refused input); the message says."""
 
 
-class NothingToDo(Exception):
-    """The heap offers no grasp and no push: the cycle ends (a result, not an error)."""
-
-
 def stamp_ns(msg) -> int:
     """Nanoseconds of a builtin_interfaces/Time."""
     return int(msg.sec) * 1_000_000_000 + int(msg.nanosec)
@@ -61,7 +59,8 @@ def centroids(scene) -> list:
 
 
 class CellCycleNode(Node):
-    """The ROS shell around :mod:`push_cell.decision` and :mod:`push_cell.cycle`."""
+    """The ROS shell around :func:`push_cell.step.cycle_step` (its :class:`~push_cell.step.
+    CycleIO`: the service and action calls) and :mod:`push_cell.cycle`."""
 
     def __init__(self):
         super().__init__('cell_cycle_node')
@@ -74,9 +73,9 @@ class CellCycleNode(Node):
         self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene, 10,
                                  callback_group=group)
         self.status_pub = self.create_publisher(CycleStatus, '/cell_cycle/status', LATCHED)
-        self.evaluate = self.create_client(EvaluateGrasps, '/evaluate_grasps',
-                                           callback_group=group)
-        self.plan = self.create_client(PlanPush, '/plan_push', callback_group=group)
+        self.evaluate_client = self.create_client(EvaluateGrasps, '/evaluate_grasps',
+                                                  callback_group=group)
+        self.plan_client = self.create_client(PlanPush, '/plan_push', callback_group=group)
         self.capture = None
         if self.params.capture_service:
             self.capture = self.create_client(Trigger, self.params.capture_service,
@@ -185,60 +184,65 @@ class CellCycleNode(Node):
         self._publish_status()
 
     def _step(self, scene) -> None:
-        quality = self._call(self.evaluate, EvaluateGrasps.Request(
+        """One :func:`push_cell.step.cycle_step` with this node as its IO; log it."""
+        step = cycle_step(self, scene, self.params, self.counters)
+        self.last = step.decision
+        if step.action == 'grasp':
+            g = step.target
+            self.get_logger().info(
+                f'grasp {g.kind} on object {g.object_id} (q {g.quality:.3f}; '
+                f'{step.decision.reason}): {"picked" if step.success else "missed"} - '
+                f'{step.message}')
+            return
+        push = step.target
+        self.get_logger().info(
+            f'push {push.policy} on object {push.object_id} ({step.decision.reason}): '
+            f'{"executed" if step.success else "failed"}'
+            f'{"" if step.moved is not False else ", moved nothing"} - {step.message}')
+
+    # ------------------------------------------------------------------ CycleIO
+    def evaluate(self, scene) -> Evaluation:
+        """/evaluate_grasps on ``scene``; StepError when refused."""
+        quality = self._call(self.evaluate_client, EvaluateGrasps.Request(
             scene=scene, grasps_per_object=self.params.grasps_per_object), '/evaluate_grasps')
         if not quality.success:
             raise StepError(f'/evaluate_grasps refused the scene: {quality.message}')
-        q = min(max(float(quality.overall_quality), 0.0), 1.0)
-        self.last_quality = q
-        choice = dec.before_planning(q, self.params.decision, self.params.quality_threshold)
-        push = None
-        if choice.action == 'consider_push':
-            plan = self._call(self.plan, PlanPush.Request(policy=self.params.policy,
-                                                          scene=scene), '/plan_push')
-            predicted = None
-            if plan.success and self.params.decision == 'value':
-                predicted = min(max(float(plan.push.score), 0.0), 1.0)
-            choice = dec.after_planning(q, self.params.decision, plan.success, predicted,
-                                        plan.message)
-            push = plan.push if plan.success else None
-        self.last = choice
-        if choice.action == 'push':
-            self._push(scene, push)
-        else:
-            self._grasp(quality)
+        self.last_quality = clip_quality(quality.overall_quality)
+        return Evaluation(float(quality.overall_quality), tuple(quality.best_grasps),
+                          tuple(g.quality for g in quality.best_grasps))
 
-    def _grasp(self, quality) -> None:
-        if not quality.best_grasps:
-            raise NothingToDo(f'nothing to do: no grasp found and no push available '
-                              f'({self.last.reason})')
-        grasp = quality.best_grasps[best_grasp_index([g.quality for g in quality.best_grasps])]
+    def plan(self, scene, policy: str) -> PlanAnswer:
+        """/plan_push of ``policy`` on ``scene``."""
+        plan = self._call(self.plan_client, PlanPush.Request(policy=policy, scene=scene),
+                          '/plan_push')
+        return PlanAnswer(bool(plan.success), plan.push if plan.success else None,
+                          float(plan.push.score), plan.message)
+
+    def grasp(self, grasp) -> tuple[bool, str]:
+        """/execute_grasp; counted on /diagnostics."""
         start = time.perf_counter()
         ok, message = self._execute(self.grasp_action, ExecuteGrasp.Goal(grasp=grasp),
                                     '/execute_grasp')
         self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
                               '' if ok else f'grasp missed: {message}')
-        self.counters.record_grasp(ok)
-        self.get_logger().info(
-            f'grasp {grasp.kind} on object {grasp.object_id} (q {grasp.quality:.3f}; '
-            f'{self.last.reason}): {"picked" if ok else "missed"} - {message}')
+        return ok, message
 
-    def _push(self, scene, push) -> None:
+    def push(self, push) -> tuple[bool, str]:
+        """/execute_push; counted on /diagnostics."""
         start = time.perf_counter()
         ok, message = self._execute(self.push_action, ExecutePush.Goal(push=push),
                                     '/execute_push')
         self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
                               '' if ok else f'push failed: {message}')
-        moved = None
-        if ok:
-            after = self._fresh_scene(self.get_clock().now().nanoseconds)
-            moved = scene_moved(centroids(scene), centroids(after),
-                                self.params.moved_tolerance)
-        self.counters.record_push(ok, moved)
-        self.get_logger().info(
-            f'push {push.policy} on object {push.object_id} ({self.last.reason}): '
-            f'{"executed" if ok else "failed"}{"" if moved is not False else ", moved nothing"}'
-            f' - {message}')
+        return ok, message
+
+    def scene_after_push(self):
+        """The first scene captured after the push ended."""
+        return self._fresh_scene(self.get_clock().now().nanoseconds)
+
+    @staticmethod
+    def centroids(scene) -> list:
+        return centroids(scene)
 
     def _failed(self, reason: str) -> None:
         """A step that ended the cycle counts as a failed action on /diagnostics."""

@@ -1,7 +1,8 @@
 """Grasp or push: the paper's rules (Section III and Algorithm 1), rclpy-free.
 
 Two decision modes, both over the best robust grasp quality of the current scene,
-``Q_o* = max(Q_j*, Q_s*)``:
+``Q_o* = max(Q_j*, Q_s*)`` (and ``grasp_only``, the baseline without pushing: always
+grasp):
 
 - ``threshold`` (Algorithm 1): grasp when ``Q_o* > quality_threshold``, otherwise push
   (when a push is available; a heap without one is grasped anyway).
@@ -18,7 +19,7 @@ Two decision modes, both over the best robust grasp quality of the current scene
 from dataclasses import dataclass
 
 #: Decision modes of the cell cycle.
-DECISION_MODES = ('threshold', 'value')
+DECISION_MODES = ('threshold', 'value', 'grasp_only')
 
 #: Policies whose ``PushAction.score`` is the Q_o* they predict after their push.
 PREDICTIVE_POLICIES = ('sim_lookahead', 'quality_lookahead')
@@ -52,6 +53,8 @@ def before_planning(q_overall: float, mode: str, quality_threshold: float) -> De
     ``Decision('consider_push', ...)`` (plan one, then :func:`after_planning`).
     """
     q = check_quality(q_overall)
+    if mode == 'grasp_only':
+        return Decision('grasp', f'grasp_only: Q_o* {q:.3f}, never push')
     if mode == 'threshold':
         threshold = check_quality(quality_threshold, 'quality_threshold')
         if q > threshold:

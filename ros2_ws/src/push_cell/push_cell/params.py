@@ -13,7 +13,8 @@ class CycleParams:
     Attributes
     ----------
     decision : str
-        'threshold' (Algorithm 1) or 'value' (Section III's Psi_p > Psi_g).
+        'threshold' (Algorithm 1), 'value' (Section III's Psi_p > Psi_g) or
+        'grasp_only' (never push: the baseline).
     quality_threshold : float
         Threshold mode: grasp when Q_o* is above it.
     policy : str

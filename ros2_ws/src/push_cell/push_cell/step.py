@@ -1,0 +1,143 @@
+"""One step of the cell cycle (rclpy-free): evaluate -> decide -> grasp or push -> count.
+
+:func:`cycle_step` is the step both drivers of the cycle run: ``cell_cycle_node`` (its
+:class:`CycleIO` calls ``/evaluate_grasps``, ``/plan_push``, ``/execute_grasp``,
+``/execute_push`` and waits for the scene after a push) and the in-process study
+``push_experiment.cell_cycle_study`` (its IO calls the same library functions the nodes
+call). The decision is :mod:`push_cell.decision`'s, the bookkeeping
+:class:`push_cell.cycle.CycleCounters`; the caller checks
+:func:`push_cell.cycle.stop_reason` before each step.
+"""
+
+from dataclasses import dataclass
+from typing import Any, Optional, Protocol, Sequence
+
+from push_cell import decision as dec
+from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved
+from push_cell.params import CycleParams
+
+
+class NothingToDo(Exception):
+    """The heap offers no grasp and no push: the cycle ends (a result, not an error)."""
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """What /evaluate_grasps answered: Q_o* and the best grasps (any type), their qualities."""
+
+    q_overall: float
+    grasps: Sequence[Any] = ()
+    qualities: Sequence[float] = ()
+
+
+@dataclass(frozen=True)
+class PlanAnswer:
+    """What /plan_push answered: ``push`` (any type) and its ``score`` when ``success``."""
+
+    success: bool
+    push: Any = None
+    score: float = 0.0
+    message: str = ''
+
+
+@dataclass(frozen=True)
+class StepResult:
+    """One executed action.
+
+    Attributes
+    ----------
+    action : str
+        'grasp' or 'push'.
+    decision : push_cell.decision.Decision
+        Why (``decision.action`` == ``action``).
+    quality : float
+        Q_o* of the scene the decision was made on, clipped to [0, 1].
+    target : Any
+        The grasp or the push that was executed.
+    success : bool
+        Grasp: the object was picked; push: it was executed.
+    moved : bool or None
+        Push: whether some object moved (None when it was not executed or for a grasp).
+    message : str
+        The executor's message.
+    """
+
+    action: str
+    decision: dec.Decision
+    quality: float
+    target: Any
+    success: bool
+    moved: Optional[bool]
+    message: str
+
+
+class CycleIO(Protocol):
+    """What a step needs from the cell; every call may raise to end the cycle."""
+
+    def evaluate(self, scene) -> Evaluation:
+        """Grasp quality of ``scene`` (raise when it was refused: the cycle cannot go on)."""
+
+    def plan(self, scene, policy: str) -> PlanAnswer:
+        """A push of ``policy`` on ``scene`` (success false when none is available)."""
+
+    def grasp(self, grasp) -> tuple[bool, str]:
+        """Execute a grasp; (picked, message)."""
+
+    def push(self, push) -> tuple[bool, str]:
+        """Execute a push; (executed, message)."""
+
+    def scene_after_push(self):
+        """The scene captured after the push ended."""
+
+    def centroids(self, scene) -> list:
+        """(n, 3) object centroids of a scene, bin frame."""
+
+
+def clip_quality(value: float) -> float:
+    """A service's quality or score clipped to [0, 1] (the decision rules' domain)."""
+    return min(max(float(value), 0.0), 1.0)
+
+
+def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams
+           ) -> tuple[dec.Decision, float, Any]:
+    """(decision, Q_o*, the push to execute or None): plan a push only when it can pay."""
+    q = clip_quality(evaluation.q_overall)
+    choice = dec.before_planning(q, params.decision, params.quality_threshold)
+    push = None
+    if choice.action == 'consider_push':
+        plan = io.plan(scene, params.policy)
+        predicted = None
+        if plan.success and params.decision == 'value':
+            predicted = clip_quality(plan.score)
+        choice = dec.after_planning(q, params.decision, plan.success, predicted,
+                                    plan.message)
+        push = plan.push if plan.success else None
+    return choice, q, push
+
+
+def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters
+               ) -> StepResult:
+    """Evaluate ``scene``, decide, execute the grasp or the push, count it in ``counters``.
+
+    Raises
+    ------
+    NothingToDo
+        The decision is to grasp but the evaluation found no grasp.
+    """
+    evaluation = io.evaluate(scene)
+    choice, q, push = decide(io, scene, evaluation, params)
+    if choice.action == 'push':
+        ok, message = io.push(push)
+        moved = None
+        if ok:
+            moved = scene_moved(io.centroids(scene), io.centroids(io.scene_after_push()),
+                                params.moved_tolerance)
+        counters.record_push(ok, moved)
+        return StepResult('push', choice, q, push, ok, moved, message)
+    if not evaluation.grasps:
+        raise NothingToDo(f'nothing to do: no grasp found and no push available '
+                          f'({choice.reason})')
+    grasp = evaluation.grasps[best_grasp_index(evaluation.qualities)]
+    ok, message = io.grasp(grasp)
+    counters.record_grasp(ok)
+    return StepResult('grasp', choice, q, grasp, ok, None, message)

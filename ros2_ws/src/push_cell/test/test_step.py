@@ -1,0 +1,96 @@
+"""push_cell.step: one cycle step over a hand-made CycleIO (the node and the study's IOs
+are tested through the graph and the study)."""
+
+from push_cell.cycle import CycleCounters
+from push_cell.params import CycleParams
+from push_cell.step import cycle_step, Evaluation, NothingToDo, PlanAnswer
+import pytest
+
+
+class Cell:
+    """A CycleIO whose answers are given; records what the step asked for."""
+
+    def __init__(self, q, grasps=(), plan=PlanAnswer(False, message='none'), picked=True,
+                 executed=True, after=((0.0, 0.0, 0.0),)):
+        self.q, self.grasps, self.answer = q, list(grasps), plan
+        self.picked, self.executed, self.after = picked, executed, after
+        self.calls = []
+
+    def evaluate(self, scene):
+        self.calls.append('evaluate')
+        return Evaluation(self.q, [g for g, _ in self.grasps], [q for _, q in self.grasps])
+
+    def plan(self, scene, policy):
+        self.calls.append(f'plan {policy}')
+        return self.answer
+
+    def grasp(self, grasp):
+        self.calls.append(f'grasp {grasp}')
+        return self.picked, 'g'
+
+    def push(self, push):
+        self.calls.append(f'push {push}')
+        return self.executed, 'p'
+
+    def scene_after_push(self):
+        self.calls.append('after')
+        return self.after
+
+    def centroids(self, scene):
+        return [list(c) for c in scene]
+
+
+SCENE = ((0.0, 0.0, 0.0),)
+
+
+def test_threshold_grasps_the_best_grasp_above_the_threshold():
+    cell, counters = Cell(0.7, [('a', 0.2), ('b', 0.7), ('c', 0.7)]), CycleCounters()
+    step = cycle_step(cell, SCENE, CycleParams(), counters)
+    assert cell.calls == ['evaluate', 'grasp b']      # first of equals, no planning
+    assert (step.action, step.target, step.success, step.quality) == ('grasp', 'b', True, 0.7)
+    assert step.decision.reason == 'Q_o* 0.700 > threshold 0.500'
+    assert (counters.picks, counters.actions) == (1, 1)
+
+
+def test_threshold_pushes_below_it_and_counts_a_push_that_moved_nothing():
+    cell = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.1, 'ok'), after=SCENE)
+    counters = CycleCounters()
+    step = cycle_step(cell, SCENE, CycleParams(policy='free_space'), counters)
+    assert cell.calls == ['evaluate', 'plan free_space', 'push P', 'after']
+    assert (step.action, step.success, step.moved) == ('push', True, False)
+    assert (counters.pushes, counters.pushes_without_motion, counters.consecutive_failures,
+            counters.failures) == (1, 1, 1, 0)
+    moved = Cell(0.3, plan=PlanAnswer(True, 'P'), after=((0.0, 0.01, 0.0),))
+    assert cycle_step(moved, SCENE, CycleParams(), CycleCounters()).moved is True
+    refused = Cell(0.3, plan=PlanAnswer(True, 'P'), executed=False)
+    counters = CycleCounters()
+    step = cycle_step(refused, SCENE, CycleParams(), counters)
+    assert refused.calls[-1] == 'push P' and step.moved is None and counters.failures == 1
+
+
+def test_no_push_available_grasps_and_no_grasp_either_ends_the_cycle():
+    cell, counters = Cell(0.2, [('a', 0.2)]), CycleCounters()
+    step = cycle_step(cell, SCENE, CycleParams(), counters)
+    assert step.action == 'grasp' and step.decision.reason.startswith('no push available (none)')
+    with pytest.raises(NothingToDo, match='no grasp found and no push available'):
+        cycle_step(Cell(0.0), SCENE, CycleParams(), CycleCounters())
+
+
+def test_value_mode_pushes_only_when_the_predicted_quality_beats_two_q():
+    params = CycleParams(decision='value', policy='sim_lookahead')
+    high = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.65))
+    assert cycle_step(high, SCENE, params, CycleCounters()).action == 'push'
+    low = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.55))
+    step = cycle_step(low, SCENE, params, CycleCounters())
+    assert step.action == 'grasp' and step.decision.reason == 'Psi_p 0.550 <= Psi_g 0.600'
+    # Q_o* >= 1/2: no push can predict more than 2 Q_o*, nothing is planned.
+    sure = Cell(0.5, [('a', 0.5)], PlanAnswer(True, 'P', 1.0))
+    assert cycle_step(sure, SCENE, params, CycleCounters()).action == 'grasp'
+    assert sure.calls == ['evaluate', 'grasp a']
+
+
+def test_grasp_only_never_plans():
+    cell, counters = Cell(0.0, [('a', 0.0)], PlanAnswer(True, 'P', 1.0)), CycleCounters()
+    step = cycle_step(cell, SCENE, CycleParams(decision='grasp_only'), counters)
+    assert cell.calls == ['evaluate', 'grasp a'] and step.action == 'grasp'
+    assert step.decision.reason == 'grasp_only: Q_o* 0.000, never push'
