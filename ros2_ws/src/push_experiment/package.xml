@@ -9,6 +9,7 @@
 
   <!-- Keys: ROS packages, and rosdep keys of ros/rosdistro rosdep/python.yaml. -->
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_cell</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_planner</exec_depend>
   <exec_depend>push_lookahead</exec_depend>
