@@ -318,8 +318,11 @@ def _pool_call(args: tuple) -> list:
 
 
 def write_outputs(records: list, modes: list, out: str, argv: list, seed: int,
-                  overrides: dict = None) -> dict:
-    """heaps.csv, summary.json and config.json in ``out``; returns the summary."""
+                  overrides: dict = None, source: dict = None) -> dict:
+    """heaps.csv, summary.json and config.json in ``out``; returns the summary.
+
+    ``source``: ``cli.source_version()`` taken when the run started (default: now).
+    """
     from push_experiment.cli import source_version
     from push_experiment.cycle_summary import BOOTSTRAP_SEED, RESAMPLES, summarize
     os.makedirs(out, exist_ok=True)
@@ -333,7 +336,7 @@ def write_outputs(records: list, modes: list, out: str, argv: list, seed: int,
         json.dump(summary, f, indent=1)
         f.write('\n')
     config = {'command': ' '.join(['python -m push_experiment.cell_cycle_study'] + argv),
-              'source': source_version(),
+              'source': source or source_version(),
               'seeds': {'master': seed, 'heap': 'SeedSequence(master, spawn_key=(i,))',
                         'bootstrap': BOOTSTRAP_SEED, 'quality': QUALITY_SEED,
                         'streams': {'camera': CAMERA_STREAM, 'planner': PLANNER_STREAM,
@@ -384,9 +387,11 @@ def main(argv=None) -> int:
             print(json.dumps({k: r.get(k) for k in RECORD_COLUMNS}), file=sys.stderr,
                   flush=True)
 
+    from push_experiment.cli import source_version
+    source = source_version()       # the code that runs, not what is checked out at the end
     records = run_study(args.heaps, args.seed, modes, args.workers, args.first, progress,
                         overrides)
-    summary = write_outputs(records, modes, args.out, argv, args.seed, overrides)
+    summary = write_outputs(records, modes, args.out, argv, args.seed, overrides, source)
     print(json.dumps(summary, indent=1))
     return 0
 
