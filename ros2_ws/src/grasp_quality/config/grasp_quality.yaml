@@ -6,7 +6,7 @@ grasp_quality_node:
     bin_size: [0.40, 0.30, 0.10]      # inner length (x), width (y), wall height
     seed: 0                           # every request uses this seed: same scene, same answer
     friction: 0.5                     # mean Coulomb friction (Dex-Net 2.0)
-    friction_sd: 0.1                  # its standard deviation (Dex-Net 2.0)
+    friction_sd: 0.4                  # its sd, calibrated (README, Calibration)
     samples: 32                       # perturbation samples of the refined grasps
     screen_samples: 4                 # samples of the screening pass over all grasps
     refine_count: 5                   # best screened grasps per object and gripper refined
@@ -20,7 +20,7 @@ grasp_quality_node:
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
     suction_max_approach_angle: 0.5235987755982988
-    grasp_translation_sd: 0.005       # m (Dex-Net style gripper pose noise)
-    grasp_rotation_sd: 0.001          # rad
-    object_translation_sd: 0.001      # m (see README: 10 mm contradicts the 30 mm box answer)
-    object_rotation_sd: 0.01          # rad
+    grasp_translation_sd: 0.0015      # m, calibrated on observed clouds (README)
+    grasp_rotation_sd: 0.0003         # rad
+    object_translation_sd: 0.0003     # m
+    object_rotation_sd: 0.003         # rad

@@ -25,7 +25,7 @@ from typing import Optional
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
-from grasp_quality.grippers import ParallelJawGripper, SuctionGripper, Uncertainty
+from grasp_quality.grippers import OBSERVED_UNCERTAINTY, ParallelJawGripper, SuctionGripper
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.health import HealthMonitor
@@ -44,7 +44,9 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy
 
 #: Default of the parameter max_grasps_per_object (the request's grasps_per_object).
 MAX_GRASPS_PER_OBJECT = 1000
-_JAW, _CUP, _UNC, _Q = ParallelJawGripper(), SuctionGripper(), Uncertainty(), QualityParams()
+_JAW, _CUP, _Q = ParallelJawGripper(), SuctionGripper(), QualityParams()
+#: The node evaluates observed clouds: their calibrated noise.
+_UNC = OBSERVED_UNCERTAINTY
 
 
 @dataclass(frozen=True)

@@ -128,30 +128,47 @@ class SuctionGripper:
 class Uncertainty:
     """Gaussian perturbations of robust quality [DN2 Sec. III; DN3 Sec. IV-D].
 
+    The defaults are calibrated against grasps executed in the simulated cell (issue 12;
+    ``push_experiment.grasp_calibration``, docs/results/grasp_calibration): the
+    Dex-Net-style values the project started from (``PRE_CALIBRATION`` there: grasp 5 mm
+    and 0.001 rad, object 1 mm and 0.01 rad, centre of mass 2.5 mm, friction sd 0.1)
+    were strongly underconfident (executed success 0.82 against a mean prediction of
+    0.41 for the jaws); on 1,022 executed mesh-quality grasps the lowest expected
+    calibration error (0.099, from 0.259) is at 0.2 times those pose deviations with a
+    friction sd of 0.4, which are the defaults below. That friction sd lies at the edge
+    of the fit's grid and above the simulated cell's spread of friction (U(0.4, 0.8),
+    sd 0.12): it widens the predictions where the model is too sure, it does not
+    measure friction. Quality on observed clouds has its own fit
+    (:data:`OBSERVED_UNCERTAINTY`).
+
     Attributes
     ----------
     grasp_translation, grasp_rotation : float
-        Standard deviation of the gripper pose, m and rad [DN2-style: 5 mm, 0.001 rad].
+        Standard deviation of the gripper pose, m and rad [calibrated: 1 mm, 0.0002 rad].
     object_translation, object_rotation : float
         Standard deviation of the object pose (rotation about its centre of mass), m, rad
-        [rotation DN2-style 0.01 rad; translation ours 1 mm, not the 10 mm of issue 3:
-        with the jaws opened to 50 mm a 30 mm box tolerates only +-10 mm of relative
-        error along the jaw axis before a finger lands on it. With the issue's 5 mm
-        grasp noise that alone caps the box at 2 Phi(2) - 1 = 0.954; adding 10 mm of
-        object noise gives 0.58 and 2.5 mm 0.93, against the issue's own known answer
-        Q_j* > 0.9 (which a 32-sample estimate must resolve); 1 mm gives 0.950].
+        [calibrated: 0.2 mm, 0.002 rad].
     friction_sd : float
-        Standard deviation of the friction coefficient [DN2: 0.1].
+        Standard deviation of the friction coefficient [calibrated: 0.4; DN2: 0.1].
     com_translation : float
-        Standard deviation of the centre of mass (suction), m [ours: 2.5 mm].
+        Standard deviation of the centre of mass (suction), m [calibrated: 0.5 mm].
     """
 
-    grasp_translation: float = 0.005
-    grasp_rotation: float = 0.001
-    object_translation: float = 0.001
-    object_rotation: float = 0.01
-    friction_sd: float = 0.1
-    com_translation: float = 0.0025
+    grasp_translation: float = 0.001
+    grasp_rotation: float = 0.0002
+    object_translation: float = 0.0002
+    object_rotation: float = 0.002
+    friction_sd: float = 0.4
+    com_translation: float = 0.0005
 
     def __post_init__(self):
         _check_fields(self, allow_zero=tuple(f.name for f in fields(self)))
+
+
+#: The noise of quality on observed (segmented) clouds, what grasp_quality_node
+#: evaluates with: calibrated like :class:`Uncertainty`'s defaults, on 658 grasps chosen
+#: on segmented sim clouds (3 fused scans) and executed: 0.3 times the pre-calibration
+#: pose deviations, friction sd 0.4 (ECE 0.125, from 0.218; docs/results/grasp_calibration).
+OBSERVED_UNCERTAINTY = Uncertainty(grasp_translation=0.0015, grasp_rotation=0.0003,
+                                   object_translation=0.0003, object_rotation=0.003,
+                                   friction_sd=0.4, com_translation=0.00075)

@@ -9,6 +9,8 @@ from scipy.stats import norm
 import trimesh
 
 GRIPPER = ParallelJawGripper()
+#: The Dex-Net-style noise of the known answer below (the pre-calibration defaults).
+DEX_NET_STYLE = Uncertainty(0.005, 0.001, 0.001, 0.01, 0.1, 0.0025)
 
 
 def _cube(size=0.03):
@@ -58,7 +60,7 @@ def test_too_wide_object_has_no_grasp():
 def test_robust_quality_converges_and_is_seeded():
     body = _cube()
     g = _grasp((0.0, 0.0, 0.02))
-    q = [pj.robust_jaw_quality(body, g, GRIPPER, 0.5, Uncertainty(), n,
+    q = [pj.robust_jaw_quality(body, g, GRIPPER, 0.5, DEX_NET_STYLE, n,
                                np.random.default_rng(n))[0] for n in (250, 1000, 4000)]
     # Known answer: with the jaws open to 50 mm a finger lands on the 30 mm cube once the
     # relative error along the jaw axis exceeds 10 mm; that error is N(0, s^2) with
@@ -68,7 +70,7 @@ def test_robust_quality_converges_and_is_seeded():
     assert upper - 0.02 < q[2] < upper + 0.01
     # Standard error sqrt(q (1 - q) / n): 0.016 at 250, 0.008 at 1000 samples.
     assert abs(q[0] - q[2]) < 0.05 and abs(q[1] - q[2]) < 0.025
-    again = [pj.robust_jaw_quality(body, g, GRIPPER, 0.5, Uncertainty(), 250,
+    again = [pj.robust_jaw_quality(body, g, GRIPPER, 0.5, DEX_NET_STYLE, 250,
                                    np.random.default_rng(250))[0] for _ in range(2)]
     assert again == [q[0], q[0]]
     # No uncertainty: a centred box grasp always closes.

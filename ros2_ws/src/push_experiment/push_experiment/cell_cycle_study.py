@@ -11,15 +11,16 @@ stopping by :func:`push_cell.cycle.stop_reason` with ``CycleParams`` defaults, o
 (:class:`StudyIO`) that calls in-process what the nodes call:
 
 - capture: the sim camera's frame fusing ``SCAN_MULTIPLIER`` scans
-  (``yumi_driver_sim.camera``, the driver's ``scan_multiplier``), rendered from the
-  heap's sampled camera pose at ``StudyConfig.render_size``; a new frame after every
-  motion (a grasp, or a push the arm started), as the sim driver publishes;
+  (``yumi_driver_sim.camera``, the driver's ``scan_multiplier``), the sim driver's
+  camera (its default pose and 640 x 480 image, what the graph decides on); a new frame
+  after every motion (a grasp, or a push the arm started), as the sim driver publishes;
 - segmentation: ``push_perception.pipeline.segment_cloud`` (segmentation_node's
   defaults, the pose as ``sensor_to_bin``); no object and at least ``MIN_FLOOR_POINTS``
   floor points = the bin seen empty;
 - /evaluate_grasps: ``push_core.scene_check.check_scene`` then
   ``grasp_quality.evaluate_observed_scene`` with grasp_quality_node's defaults
-  (``QualityParams()``) and its seed 0 per request; points, footprints and heights
+  (``GraspQualityNodeParams().quality_params()``: the noise calibrated on observed
+  clouds) and its seed 0 per request; points, footprints and heights
   rounded to float32 as the messages carry them;
 - /plan_push: ``push_planner.policies.plan_push`` (the registry) on the segments'
   footprints (no points, as planner_node), ``PlannerConfig()``, one generator per heap
@@ -100,11 +101,10 @@ class StudyIO:
         from push_perception.pipeline import SegmentationConfig
         self.cell, self.scenario, self.config = cell, scenario, config
         self.bin_size = tuple(scenario.state.bin_size)
-        width, height = config.render_size
-        self.camera = replace(cell.config.camera, sensor_to_bin=tuple(scenario.camera_pose),
-                              width=width, height=height, scan_multiplier=SCAN_MULTIPLIER)
+        self.camera = replace(cell.config.camera, scan_multiplier=SCAN_MULTIPLIER)
         self.segmentation = SegmentationConfig(bin_size=self.bin_size,
-                                               sensor_to_bin=tuple(scenario.camera_pose))
+                                               sensor_to_bin=tuple(cell.sensor_to_bin))
+        self.quality = quality_node_params()
         self.planner_rng = np.random.default_rng([scenario.seed, PLANNER_STREAM])
         self.frames = self.grasps = 0
         self.scene = None          # the latest frame's scene (None: no frame since a motion)
@@ -136,7 +136,7 @@ class StudyIO:
 
     # ---------------------------------------------------------------- CycleIO
     def evaluate(self, scene):
-        from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
+        from grasp_quality.evaluate import evaluate_observed_scene
         from grasp_quality.scene import ObservedObject
         from push_cell.step import Evaluation
         from push_core.scene_check import check_scene
@@ -146,7 +146,7 @@ class StudyIO:
             objects = [ObservedObject(d.points, d.id, footprint=d.footprint,
                                       height=d.height if d.height > 0.0 else None)
                        for d in data]
-            result = evaluate_observed_scene(objects, None, self.bin_size, QualityParams(),
+            result = evaluate_observed_scene(objects, None, self.bin_size, self.quality,
                                              np.random.default_rng(QUALITY_SEED))
         except ValueError as err:
             raise StudyStepError(f'/evaluate_grasps refused the scene: bad request: '
@@ -207,6 +207,12 @@ class StudyIO:
     @staticmethod
     def centroids(scene) -> list:
         return [[float(v) for v in o.centroid] for o in scene]
+
+
+def quality_node_params():
+    """grasp_quality_node's default evaluation settings."""
+    from grasp_quality.grasp_quality_node import GraspQualityNodeParams
+    return GraspQualityNodeParams().quality_params()
 
 
 def object_data(obj, with_points: bool = True):

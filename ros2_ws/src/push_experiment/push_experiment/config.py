@@ -68,6 +68,12 @@ class StudyConfig:
         only non-convex kind, excluded when grasp_quality's non-convex ray casts still
         needed rtree; kept so the committed studies' heaps stay the same (grasp_quality
         now casts rays on non-convex meshes itself).
+    quality_uncertainty : tuple of 6 float
+        The quality model's noise (``grasp_quality.grippers.Uncertainty`` fields in
+        order: grasp translation, grasp rotation, object translation, object rotation,
+        friction sd, centre-of-mass translation); empty (the default): grasp_quality's
+        defaults. Set by the calibration's fit phase (the pre-calibration values) and
+        for sensitivity analyses.
     """
 
     policies: tuple = PAPER_POLICIES
@@ -87,6 +93,7 @@ class StudyConfig:
     approach_speed: float = 0.2
     joint_speed_scale: float = 1.0
     excluded_kinds: tuple = ('bottle',)
+    quality_uncertainty: tuple = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'policies', tuple(str(p) for p in self.policies))
@@ -94,6 +101,11 @@ class StudyConfig:
         object.__setattr__(self, 'camera_jitter', tuple(float(v) for v in self.camera_jitter))
         object.__setattr__(self, 'render_size', tuple(int(v) for v in self.render_size))
         object.__setattr__(self, 'excluded_kinds', tuple(str(k) for k in self.excluded_kinds))
+        object.__setattr__(self, 'quality_uncertainty',
+                           tuple(float(v) for v in self.quality_uncertainty))
+        if len(self.quality_uncertainty) not in (0, 6):
+            raise ValueError(f'expected quality_uncertainty empty or 6 floats, got '
+                             f'{list(self.quality_uncertainty)}')
         if not self.policies or len(set(self.policies)) != len(self.policies):
             raise ValueError(f'expected a non-empty list of distinct policies, '
                              f'got {list(self.policies)}')

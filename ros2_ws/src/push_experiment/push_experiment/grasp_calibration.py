@@ -21,12 +21,15 @@ grasp names no object (whatever rises with the gripper counts).
 Two phases, on disjoint heaps of one master seed:
 
 ``fit``
-    Grasps chosen with the current defaults; each executed grasp is also re-scored
+    Heaps drawn and grasps chosen with the pre-calibration noise
+    (``PRE_CALIBRATION``, the Dex-Net-style values the project started from, so the fit
+    reruns the same at any later commit); each executed grasp is also re-scored
     (``grasp_quality.evaluate.grasp_qualities``, ``RESCORE_SAMPLES`` samples, the same
     standard normals for every setting) under every noise setting of
-    ``noise_grid()``: the pose noise of ``grasp_quality.grippers.Uncertainty`` scaled
-    by one factor, and the friction standard deviation. :func:`fit` picks, per source,
-    the setting with the lowest expected calibration error over both grippers.
+    ``noise_grid()``: the pose noise of ``grasp_quality.grippers.Uncertainty``
+    (``PRE_CALIBRATION``) scaled by one factor, and the friction standard deviation.
+    :func:`fit` picks, per source, the setting with the lowest expected calibration
+    error over both grippers' grasps.
 ``heldout``
     With the fitted values made the defaults, new heaps: grasps chosen and predicted by
     the code as it is, executed; per gripper and source the reliability bins, ECE and
@@ -34,8 +37,8 @@ Two phases, on disjoint heaps of one master seed:
 
 ::
 
-    python -m push_experiment.grasp_calibration fit --heaps 40 --out DIR
-    python -m push_experiment.grasp_calibration heldout --heaps 40 --first 40 --out DIR
+    python -m push_experiment.grasp_calibration fit --heaps 90 --out DIR
+    python -m push_experiment.grasp_calibration heldout --heaps 90 --first 90 --out DIR
 """
 
 import argparse
@@ -53,6 +56,10 @@ import numpy as np
 #: Execution error of the cell (per axis, m; rotation vector, rad): hand-eye and robot
 #: errors of a PhoXi + YuMi cell, of the order of 1-3 mm [ours].
 EXECUTION_ERROR = (0.002, 0.02)
+#: The quality model's noise before calibration (``grasp_quality.grippers.Uncertainty``
+#: fields: grasp translation m, grasp rotation rad, object translation m, object rotation
+#: rad, friction sd, centre-of-mass translation m): Dex-Net-style values (issue 3).
+PRE_CALIBRATION = (0.005, 0.001, 0.001, 0.01, 0.1, 0.0025)
 #: Noisy frames fused per observed capture (the cell's PhoXi ScanMultiplier).
 SCAN_MULTIPLIER = 3
 #: Samples of the re-scoring of an executed grasp.
@@ -79,10 +86,10 @@ def grid_column(scale: float, friction_sd: float) -> str:
 
 
 def scaled_uncertainty(scale: float, friction_sd: float, base=None):
-    """``base`` (default ``Uncertainty()``) with every pose standard deviation times
+    """``base`` (default ``PRE_CALIBRATION``) with every pose standard deviation times
     ``scale`` and the friction standard deviation ``friction_sd``."""
     from grasp_quality.grippers import Uncertainty
-    base = Uncertainty() if base is None else base
+    base = Uncertainty(*PRE_CALIBRATION) if base is None else base
     return replace(base, grasp_translation=scale * base.grasp_translation,
                    grasp_rotation=scale * base.grasp_rotation,
                    object_translation=scale * base.object_translation,
@@ -90,10 +97,20 @@ def scaled_uncertainty(scale: float, friction_sd: float, base=None):
                    com_translation=scale * base.com_translation, friction_sd=friction_sd)
 
 
-def observed_params():
-    """grasp_quality_node's default evaluation settings (what the cell decides with)."""
+def phase_settings(phase: str) -> tuple:
+    """(StudyConfig, observed QualityParams) of a phase: ``heldout`` the defaults as they
+    are (the study's, and grasp_quality_node's: what the cell decides with), ``fit``
+    the same with the noise ``PRE_CALIBRATION``."""
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
-    return GraspQualityNodeParams().quality_params()
+    from grasp_quality.grippers import Uncertainty
+    from push_experiment.config import StudyConfig
+    observed = GraspQualityNodeParams().quality_params()
+    if phase == 'heldout':
+        return StudyConfig(), observed
+    if phase == 'fit':
+        return (StudyConfig(quality_uncertainty=PRE_CALIBRATION),
+                replace(observed, uncertainty=Uncertainty(*PRE_CALIBRATION)))
+    raise ValueError(f"expected phase 'fit' or 'heldout', got {phase!r}")
 
 
 def fused_points(cell, k: int, seed) -> np.ndarray:
@@ -163,7 +180,7 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
     cell.restore(state)
     size = tuple(cell.config.bin.size)
     if source == 'mesh':
-        params = replace(context['mesh_params'])
+        params = context['mesh_params']
         bodies, clusters = mesh_bodies(cell), len(state.objects)
     else:
         params = context['observed_params']
@@ -202,16 +219,14 @@ _WORLD = {}
 
 def _world():
     if not _WORLD:
-        from push_experiment.config import StudyConfig
         from push_experiment.rollout import StudyWorld
         from yumi_driver_sim.sim_cell import SimCell, SimConfig
-        _WORLD['config'] = StudyConfig()
-        _WORLD['world'] = StudyWorld(_WORLD['config'])
+        _WORLD['world'] = StudyWorld()
         # Execution (and the observed camera) on a cell of its own: the study's cell
         # stays as Algorithm 1 left it.
         _WORLD['cell'] = SimCell(SimConfig(with_robot=False,
                                            objects=_WORLD['world'].cell.config.objects))
-    return _WORLD['config'], _WORLD['world'], _WORLD['cell']
+    return _WORLD['world'], _WORLD['cell']
 
 
 def start_state(scenario, cell, config):
@@ -233,13 +248,14 @@ def heap_task(index: int, master_seed: int, phase: str) -> dict:
     from push_experiment.dataset import attempt_seed, generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
-    config, world, cell = _world()
+    world, cell = _world()
+    config, observed = phase_settings(phase)
     t0 = time.perf_counter()
     scenario, _ = generate_scenario(index, heap_seed(master_seed, index), config, world.cell)
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
-    context = {'mesh_params': quality_params(config), 'observed_params': observed_params()}
+    context = {'mesh_params': quality_params(config), 'observed_params': observed}
     stages = (('start', start_state(scenario, world.cell, config),
                [attempt_seed(scenario.seed, scenario.attempt), 0]),
               ('saved', scenario.state, list(scenario.quality_key)))

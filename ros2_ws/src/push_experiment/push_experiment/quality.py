@@ -64,10 +64,14 @@ def evaluate_state_quality(cell, config, key) -> GraspQuality:
 
 
 def quality_params(config):
-    """grasp_quality settings of the study (grasps per object, perturbation samples)."""
+    """grasp_quality settings of the study (grasps per object, perturbation samples, and
+    ``quality_uncertainty`` when set)."""
     from grasp_quality.evaluate import QualityParams
+    from grasp_quality.grippers import Uncertainty
+    extra = ({'uncertainty': Uncertainty(*config.quality_uncertainty)}
+             if config.quality_uncertainty else {})
     return QualityParams(grasps_per_object=int(config.grasps_per_object),
-                         num_samples=int(config.quality_samples))
+                         num_samples=int(config.quality_samples), **extra)
 
 
 def evaluate_objects(objects: list, bin_size, config, key) -> GraspQuality:

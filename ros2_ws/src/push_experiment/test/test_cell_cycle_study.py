@@ -78,13 +78,14 @@ def test_modes_are_the_node_decisions_and_bad_ones_are_refused():
 
 def test_the_study_uses_the_nodes_defaults():
     """What the study calls in-process is what the nodes compute with by default."""
-    from grasp_quality.evaluate import QualityParams
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_perception.pipeline import SegmentationConfig
     from push_perception.segmentation_node import SegmentationNodeParams
     from push_planner.planner_node import PlannerNodeParams
     from push_planner.scene import PlannerConfig
-    assert QualityParams() == GraspQualityNodeParams().quality_params()
+    assert study.quality_node_params() == GraspQualityNodeParams().quality_params()
+    from grasp_quality.grippers import OBSERVED_UNCERTAINTY
+    assert study.quality_node_params().uncertainty == OBSERVED_UNCERTAINTY
     assert study.QUALITY_SEED == GraspQualityNodeParams().seed
     assert PlannerConfig() == PlannerNodeParams().planner_config()
     assert SegmentationConfig() == SegmentationNodeParams().config

@@ -50,13 +50,18 @@ def test_summary_names_the_observed_grippers_apart():
     assert set(s['bins'][0]) == {'lo', 'hi', 'n', 'mean_predicted', 'success_rate'}
 
 
-def test_scaled_uncertainty_scales_every_pose_term():
+def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise():
     from grasp_quality.grippers import Uncertainty
-    u, half = Uncertainty(), gc.scaled_uncertainty(0.5, 0.02)
+    u, half = Uncertainty(*gc.PRE_CALIBRATION), gc.scaled_uncertainty(0.5, 0.02)
     assert half.grasp_translation == 0.5 * u.grasp_translation
     assert half.object_rotation == 0.5 * u.object_rotation
     assert half.com_translation == 0.5 * u.com_translation
     assert half.friction_sd == 0.02
+    config, observed = gc.phase_settings('fit')
+    assert config.quality_uncertainty == gc.PRE_CALIBRATION
+    assert observed.uncertainty == u
+    with pytest.raises(ValueError, match="got 'tune'"):
+        gc.phase_settings('tune')
 
 
 def test_one_heap_executes_every_best_grasp_the_same_way_twice():
