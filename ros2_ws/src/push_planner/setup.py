@@ -36,6 +36,12 @@ setup(
             'max_clearance = push_planner.policies:max_clearance',
             'cluster_diffusion = push_planner.policies:cluster_diffusion',
             'finger_clearance = push_planner.clearance:finger_clearance',
+            # Section V as the paper's text states it (push_planner.paper_policies).
+            'quasi_random_paper = push_planner.paper_policies:quasi_random_paper',
+            'boundary_shear_paper = push_planner.paper_policies:boundary_shear_paper',
+            'free_space_paper = push_planner.paper_policies:free_space_paper',
+            'max_clearance_paper = push_planner.paper_policies:max_clearance_paper',
+            'cluster_diffusion_paper = push_planner.paper_policies:cluster_diffusion_paper',
         ],
     },
 )

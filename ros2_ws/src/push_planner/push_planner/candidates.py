@@ -101,15 +101,25 @@ class PlanContext:
             self._checker = make_checker(self.scene, self.config, self.grid)
         return self._checker
 
-    def free_space(self, row: int) -> FreeSpacePoint:
-        """Free-space point of object ``row`` (Section V), cached."""
-        if row not in self._free:
+    def free_space(self, row: int, penalty: str = 'linear') -> FreeSpacePoint:
+        """Free-space point of object ``row`` (Section V), cached.
+
+        ``penalty='linear'`` (the five policies of ``policies.py``): weight
+        ``free_space_weight``. ``'squared'`` (the paper-literal policies): the squared
+        L2 penalty with weight ``free_space_weight / push_length`` (1/m), which equals
+        the linear penalty at one push length from the centroid.
+        """
+        key = (row, penalty)
+        if key not in self._free:
             if self._masks is None:
                 self._masks = object_masks(self.free_grid, self.footprints)
-            self._free[row] = free_space_point(
+            weight = self.config.free_space_weight
+            if penalty == 'squared':
+                weight = weight / self.config.push_length
+            self._free[key] = free_space_point(
                 self.free_grid, self._masks, row, self.footprints[row], self.centroids[row],
-                self.config.free_space_weight)
-        return self._free[row]
+                weight, penalty)
+        return self._free[key]
 
 
 @dataclass(frozen=True, eq=False)

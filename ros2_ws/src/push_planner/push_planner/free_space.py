@@ -10,10 +10,12 @@ image of the floor at the planner's resolution:
 where ``d_min(p)`` is the smallest distance from object i's footprint translated so
 its centroid is at ``p`` to any other footprint or wall, ``c_i`` the current centroid
 and ``lambda`` (``PlannerConfig.free_space_weight``, dimensionless) the penalty
-weight. ``d_min`` over all ``p`` at once is a distance transform of the free pixels
-(cv2.distanceTransform) followed by a grey-scale erosion with the footprint as the
-structuring element (a min filter over the footprint), so the whole map costs two
-image operations.
+weight. The paper-literal policies (``push_planner.paper_policies``) use the squared
+L2 penalty the text names, ``J(p) = d_min(p) - lambda_2 * ||p - c_i||^2``
+(``penalty='squared'``, ``lambda_2`` in 1/m). ``d_min`` over all ``p`` at once is a
+distance transform of the free pixels (cv2.distanceTransform) followed by a grey-scale
+erosion with the footprint as the structuring element (a min filter over the
+footprint), so the whole map costs two image operations.
 """
 
 from dataclasses import dataclass
@@ -23,6 +25,9 @@ import numpy as np
 
 from push_planner.raster import fill_polygon, FloorGrid
 from push_planner.scene import BoolArray, FloatArray
+
+#: Forms of the L2 penalty of the free-space objective.
+PENALTIES = ('linear', 'squared')
 
 
 @dataclass(frozen=True, eq=False)
@@ -95,7 +100,8 @@ def footprint_kernel(grid: FloorGrid, footprint: FloatArray, centroid: FloatArra
 
 
 def free_space_point(grid: FloorGrid, masks: BoolArray, index: int, footprint: FloatArray,
-                     centroid: FloatArray, weight: float) -> FreeSpacePoint:
+                     centroid: FloatArray, weight: float,
+                     penalty: str = 'linear') -> FreeSpacePoint:
     """Free-space point of object ``index`` (Section V).
 
     Parameters
@@ -111,12 +117,23 @@ def free_space_point(grid: FloorGrid, masks: BoolArray, index: int, footprint: F
     centroid : (2,) float64
         The object's centroid on the floor, metres.
     weight : float
-        lambda, the weight of the L2 penalty ``lambda * ||p - c_i||`` (>= 0).
+        lambda, the weight of the L2 penalty (>= 0): dimensionless for
+        ``penalty='linear'`` (``lambda * ||p - c_i||``), 1/m for ``'squared'``
+        (``lambda * ||p - c_i||^2``).
+    penalty : {'linear', 'squared'}
+        The form of the penalty on the distance from the current centroid.
 
     Returns
     -------
     FreeSpacePoint
+
+    Raises
+    ------
+    ValueError
+        ``penalty`` is neither 'linear' nor 'squared'.
     """
+    if penalty not in PENALTIES:
+        raise ValueError(f'expected penalty one of {list(PENALTIES)}, got {penalty!r}')
     counts = masks.sum(axis=0, dtype=np.int16)
     others = (counts - masks[index]) > 0
     distance = clearance_map(grid, others)
@@ -126,7 +143,7 @@ def free_space_point(grid: FloorGrid, masks: BoolArray, index: int, footprint: F
                       borderValue=0.0)
     xs, ys = _pixel_centres(grid)
     offset = np.hypot(xs[None, :] - centroid[0], ys[:, None] - centroid[1])
-    objective = d_min - weight * offset
+    objective = d_min - weight * (offset if penalty == 'linear' else offset * offset)
     best = np.unravel_index(int(np.argmax(objective)), grid.shape)
     point = np.array([xs[best[1]], ys[best[0]]])
     delta = point - centroid

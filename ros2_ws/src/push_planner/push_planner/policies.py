@@ -36,7 +36,7 @@ from push_planner.scene import PlannerConfig, Scene, simplify_convex
 __all__ = ['boundary_shear', 'candidate_pushes', 'Candidates', 'check_policy_name',
            'cluster_diffusion', 'first_collision_free', 'free_space', 'max_clearance',
            'plan_from_candidate', 'plan_push', 'PlanContext', 'PlanFailure', 'PlanResult',
-           'PushPlan', 'quasi_random', 'rank_order', 'unit_directions']
+           'PushPlan', 'quasi_random', 'rank_order', 'shear_pair', 'unit_directions']
 
 
 def quasi_random(context: PlanContext, rng: np.random.Generator) -> PlanResult:
@@ -68,20 +68,32 @@ def boundary_shear(context: PlanContext, rng: np.random.Generator) -> PlanResult
         return PlanFailure('boundary_shear needs at least two objects, got 1',
                            'boundary_shear')
     first, second = closest_pair(context.footprints, context.centroids)
+    return shear_pair(context, first, second, 'linear', 'boundary_shear')
+
+
+def shear_pair(context: PlanContext, first: int, second: int, penalty: str,
+               policy: str) -> PlanResult:
+    """Steps 2 to 4 of Section V boundary shear for the pair of rows (first, second).
+
+    The four pushes along the perpendicular of the line joining the two centroids
+    (on the floor), both ways, through each centroid; the collision-free one most
+    aligned with its target's direction of free space (free-space point with
+    ``penalty``, see ``PlanContext.free_space``) wins; score = that cosine.
+    """
     line = context.centroids[second] - context.centroids[first]
     if np.linalg.norm(line) < 1e-9:
-        return PlanFailure(f'boundary_shear: objects {context.scene.ids[first]} and '
-                           f'{context.scene.ids[second]} have the same centroid',
-                           'boundary_shear')
+        return PlanFailure(f'{policy}: objects {context.scene.ids[first]} and '
+                           f'{context.scene.ids[second]} have the same centroid', policy)
     perpendicular = np.array([-line[1], line[0]]) / np.linalg.norm(line)
     rows = np.array([first, first, second, second])
     directions = np.array([perpendicular, -perpendicular, perpendicular, -perpendicular])
-    scores = np.array([d @ context.free_space(r).direction for r, d in zip(rows, directions)])
+    scores = np.array([d @ context.free_space(r, penalty).direction
+                       for r, d in zip(rows, directions)])
     candidates = candidate_pushes(context, rows, directions)
     found = first_collision_free(context, candidates, rank_order(scores))
     if isinstance(found, str):
-        return PlanFailure(f'boundary_shear: {found}', 'boundary_shear')
-    return plan_from_candidate(context, candidates, found, 'boundary_shear', scores[found])
+        return PlanFailure(f'{policy}: {found}', policy)
+    return plan_from_candidate(context, candidates, found, policy, scores[found])
 
 
 def free_space(context: PlanContext, rng: np.random.Generator) -> PlanResult:
