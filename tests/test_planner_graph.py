@@ -1,11 +1,13 @@
 """Whole graph: the installed planner_node over real DDS, with and without perception.
 
 1. Scenes in the request: every policy answers with a safe push, the plugins of other
-   packages (sim_lookahead) and finger_clearance included from a plain start; bad
+   packages (sim_lookahead), finger_clearance and the paper-literal ``<policy>_paper``
+   five (the same pushes as in-process) included from a plain start; bad
    requests get ``success=false`` with a message naming the problem (an unknown
    policy: the installed ones) and the node keeps serving.
 2. replay -> segmentation_node -> planner_node: requests with an empty scene are
-   planned on the latest ``/perception/objects`` of the recordings in tests/data.
+   planned on the latest ``/perception/objects`` of the recordings in tests/data, by
+   the paper's five, ours and the paper-literal five.
 """
 
 import json
@@ -109,6 +111,43 @@ def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(start_
     names = [n.strip(" '") for n in listed.group(1).split(',')]
     assert set(POLICIES + PROJECT_POLICIES + ['quality_lookahead']) <= set(names)
     assert names == sorted(names)
+    assert proc.poll() is None
+
+
+# Section V as the paper states it (push_planner.paper_policies); quasi_random_paper is
+# clipped to the bin but not collision-checked, so only its bounds are checked here.
+PAPER_POLICIES = ['quasi_random_paper', 'boundary_shear_paper', 'free_space_paper',
+                  'max_clearance_paper', 'cluster_diffusion_paper']
+
+
+def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
+    from push_planner.planner_node import intake, PlannerNodeParams
+    from push_planner.policies import plan_push
+    proc = start_node('push_planner', 'planner_node', params={'seed': 5})
+    scene = _heap_msg(seed=4, n=8)
+    params = PlannerNodeParams(seed=5)
+    expected_rng = np.random.default_rng(5)         # the node's generator, in step
+    for policy in PAPER_POLICIES:
+        response = _plan(rclpy_node, policy, scene)
+        assert response.success, f'{policy}: {response.message}'
+        push = response.push
+        assert push.policy == policy and push.header.frame_id == 'bin'
+        # The node's push is the in-process plan on the same message's scene.
+        plan = plan_push(intake(scene, params), policy, params.planner_config(), expected_rng)
+        assert plan.object_id == push.object_id
+        assert [push.start.x, push.start.y, push.start.z] == plan.start.tolist()
+        assert [push.end.x, push.end.y, push.end.z] == plan.end.tolist()
+        assert push.score == plan.score
+        if policy == 'quasi_random_paper':
+            interior = shapely.box(-HALF[0], -HALF[1], HALF[0], HALF[1]).buffer(1e-6)
+            assert interior.contains(_sweep(push))
+        else:
+            _check_safe(push, scene)
+    one = _heap_msg(seed=4, n=1)
+    for policy in ('boundary_shear_paper', 'free_space_paper'):
+        response = _plan(rclpy_node, policy, one)
+        assert not response.success
+        assert response.message == f'{policy} needs at least two objects, got 1'
     assert proc.poll() is None
 
 
@@ -239,7 +278,7 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
         assert time.monotonic() < deadline, 'the planner got no /perception/objects'
         spin_until(rclpy_node, lambda: False, 0.2)
     answered = {}
-    for policy in POLICIES:
+    for policy in POLICIES + PAPER_POLICIES:
         response = _plan(rclpy_node, policy)
         if policy in MAY_FAIL[name] and not response.success:
             assert 'no collision-free push among' in response.message, response.message
@@ -253,9 +292,13 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
         used = [s for s in scenes if s.header.stamp == stamp]
         assert used, 'push stamp is not the stamp of a published scene'
         assert response.push.object_id in [o.id for o in used[-1].objects]
-        _check_safe(response.push, used[-1])
+        if policy == 'quasi_random_paper':     # clipped to the bin, not collision-checked
+            interior = shapely.box(-HALF[0], -HALF[1], HALF[0], HALF[1]).buffer(1e-6)
+            assert interior.contains(_sweep(response.push))
+        else:
+            _check_safe(response.push, used[-1])
         answered[policy] = response.push
-    assert set(POLICIES) - MAY_FAIL[name] <= set(answered)
+    assert set(POLICIES + PAPER_POLICIES) - MAY_FAIL[name] <= set(answered)
 
 
 def test_installed_params_file_starts_the_node(start_node, rclpy_node):
