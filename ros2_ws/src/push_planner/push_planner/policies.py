@@ -14,7 +14,8 @@ closest") and ``max_clearance`` plan normally; ``boundary_shear`` and
 
 ``plan_push`` finds a policy by name in the registry (``push_planner.registry``):
 every Python entry point of group ``push_planner.policies``. This package declares
-these five and ``finger_clearance`` (``push_planner.clearance``) in its setup.py;
+these five, their paper-literal versions (``push_planner.paper_policies``) and
+``finger_clearance`` (``push_planner.clearance``) in its setup.py;
 other packages add theirs the same way (README "Adding a policy"). The building
 blocks of a policy (PlanContext, candidate_pushes, first_collision_free,
 plan_from_candidate, PushPlan, PlanFailure) are in ``push_planner.candidates`` and

@@ -9,7 +9,8 @@ policy's name::
         'my_policy = my_package.my_module:my_policy',
     ]}
 
-push_planner declares the five of Section V and ``finger_clearance``; push_lookahead
+push_planner declares the five of Section V, the same five as the text states them
+(``<policy>_paper``) and ``finger_clearance``; push_lookahead
 declares ``sim_lookahead`` and ``quality_lookahead``. Nothing registers by being
 imported: what ``plan_push`` and planner_node accept is what is installed (colcon
 puts each package's egg-info, which lists its entry points, on the Python path),

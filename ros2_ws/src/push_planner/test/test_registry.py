@@ -24,7 +24,10 @@ OWN = {'quasi_random': 'push_planner.policies:quasi_random',
        'free_space': 'push_planner.policies:free_space',
        'max_clearance': 'push_planner.policies:max_clearance',
        'cluster_diffusion': 'push_planner.policies:cluster_diffusion',
-       'finger_clearance': 'push_planner.clearance:finger_clearance'}
+       'finger_clearance': 'push_planner.clearance:finger_clearance',
+       **{f'{name}_paper': f'push_planner.paper_policies:{name}_paper'
+          for name in ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
+                       'cluster_diffusion')}}
 
 PLUGIN = textwrap.dedent("""
     import numpy as np
@@ -68,7 +71,7 @@ def _scene():
                   box_object(1, [0.0, 0.08], [0.02, 0.02], 0.04)))
 
 
-def test_push_planner_declares_the_five_and_finger_clearance():
+def test_push_planner_declares_the_five_their_paper_versions_and_finger_clearance():
     entries = {e.name: e.value for e in registry.metadata.entry_points(group=GROUP)
                if e.dist.name.replace('-', '_') == 'push_planner'}
     assert entries == OWN
