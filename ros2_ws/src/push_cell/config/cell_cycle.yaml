@@ -1,11 +1,12 @@
 # cell_cycle_node (push_cell): grasp when a grasp is good, push when it pays.
 cell_cycle_node:
   ros__parameters:
-    decision: threshold            # threshold (Algorithm 1) | value (Psi_p > Psi_g, Section III)
+    decision: threshold            # threshold (Algorithm 1) | value (Psi_p > Psi_g, Section III) | grasp_only
     quality_threshold: 0.5         # threshold mode: grasp when Q_o* > this
     policy: boundary_shear         # value mode needs sim_lookahead or quality_lookahead
     max_actions: 50
     max_consecutive_failures: 3    # failed actions in a row; a push that moved nothing counts
+    max_pushes_between_picks: 3    # then grasp the best there is (or stop) until a pick
     grasps_per_object: 0           # 0 = grasp_quality_node's default
     capture_service: /capture      # '' with a free-running camera
     scene_timeout: 30.0            # s

@@ -26,6 +26,7 @@ class CycleCounters:
     pushes_without_motion: int = 0
     failures: int = 0
     consecutive_failures: int = 0
+    pushes_since_pick: int = 0
 
     def record_grasp(self, picked: bool) -> None:
         """A grasp was executed (``picked``: the object left the bin with the gripper)."""
@@ -33,6 +34,7 @@ class CycleCounters:
         if picked:
             self.picks += 1
             self.consecutive_failures = 0
+            self.pushes_since_pick = 0
         else:
             self.grasp_failures += 1
             self._fail()
@@ -50,6 +52,7 @@ class CycleCounters:
             self._fail()
             return
         self.pushes += 1
+        self.pushes_since_pick += 1
         if moved is False:
             self.pushes_without_motion += 1
             self.consecutive_failures += 1

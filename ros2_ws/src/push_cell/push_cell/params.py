@@ -38,6 +38,10 @@ class CycleParams:
         Extra attempts of an idempotent service call whose answer did not arrive.
     moved_tolerance : float
         Metres a centroid must move for a push to count as having moved something.
+    max_pushes_between_picks : int
+        Executed pushes after which the cycle stops pushing until the next pick (it
+        grasps the best grasp there is, or ends with nothing to do): a heap that no
+        push makes graspable is not pushed for ever.
     autostart : bool
         Start the cycle as soon as the node is up.
     """
@@ -55,6 +59,7 @@ class CycleParams:
     motion_timeout: float = 120.0
     retries: int = 2
     moved_tolerance: float = 0.005
+    max_pushes_between_picks: int = 3
     autostart: bool = False
 
 
@@ -73,7 +78,7 @@ def check_params(params: CycleParams) -> CycleParams:
     if not 0.0 <= params.quality_threshold <= 1.0:
         raise ValueError(f'expected quality_threshold in [0, 1], '
                          f'got {params.quality_threshold}')
-    for name in ('max_actions', 'max_consecutive_failures'):
+    for name in ('max_actions', 'max_consecutive_failures', 'max_pushes_between_picks'):
         if int(getattr(params, name)) < 1:
             raise ValueError(f'expected {name} >= 1, got {getattr(params, name)}')
     for name in ('grasps_per_object', 'retries'):

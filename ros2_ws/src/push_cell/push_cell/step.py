@@ -98,11 +98,17 @@ def clip_quality(value: float) -> float:
     return min(max(float(value), 0.0), 1.0)
 
 
-def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams
-           ) -> tuple[dec.Decision, float, Any]:
-    """(decision, Q_o*, the push to execute or None): plan a push only when it can pay."""
+def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
+           counters: CycleCounters | None = None) -> tuple[dec.Decision, float, Any]:
+    """(decision, Q_o*, the push to execute or None): plan a push only when it can pay,
+    and not after ``params.max_pushes_between_picks`` pushes since the last pick."""
     q = clip_quality(evaluation.q_overall)
     choice = dec.before_planning(q, params.decision, params.quality_threshold)
+    pushed = counters.pushes_since_pick if counters is not None else 0
+    if choice.action == 'consider_push' and pushed >= params.max_pushes_between_picks:
+        return dec.Decision('grasp', f'{pushed} pushes since the last pick '
+                            f'(max_pushes_between_picks {params.max_pushes_between_picks}); '
+                            f'grasping at Q_o* {q:.3f}'), q, None
     push = None
     if choice.action == 'consider_push':
         plan = io.plan(scene, params.policy)
@@ -125,7 +131,7 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters
         The decision is to grasp but the evaluation found no grasp.
     """
     evaluation = io.evaluate(scene)
-    choice, q, push = decide(io, scene, evaluation, params)
+    choice, q, push = decide(io, scene, evaluation, params, counters)
     if choice.action == 'push':
         ok, message = io.push(push)
         moved = None

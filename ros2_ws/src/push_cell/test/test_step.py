@@ -94,3 +94,30 @@ def test_grasp_only_never_plans():
     step = cycle_step(cell, SCENE, CycleParams(decision='grasp_only'), counters)
     assert cell.calls == ['evaluate', 'grasp a'] and step.action == 'grasp'
     assert step.decision.reason == 'grasp_only: Q_o* 0.000, never push'
+
+
+def test_pushing_stops_after_max_pushes_between_picks_until_a_pick():
+    """Pushes that move objects but never make a grasp good: after
+    max_pushes_between_picks of them the cycle grasps the best there is (no planning);
+    a pick opens pushing again; with no grasp at all the cycle ends."""
+    params, counters = CycleParams(max_pushes_between_picks=2), CycleCounters()
+    cell = Cell(0.2, [('a', 0.2)], PlanAnswer(True, 'P', 0.1), picked=True,
+                after=((0.0, 0.01, 0.0),))
+    assert [cycle_step(cell, SCENE, params, counters).action for _ in range(2)] == \
+        ['push', 'push']
+    assert counters.pushes_since_pick == 2 and counters.consecutive_failures == 0
+    step = cycle_step(cell, SCENE, params, counters)
+    assert step.action == 'grasp' and cell.calls[-2:] == ['evaluate', 'grasp a']
+    assert step.decision.reason == ('2 pushes since the last pick '
+                                    '(max_pushes_between_picks 2); grasping at Q_o* 0.200')
+    assert counters.pushes_since_pick == 0
+    assert cycle_step(cell, SCENE, params, counters).action == 'push'
+    empty = Cell(0.0, plan=PlanAnswer(True, 'P', 0.1), after=((0.0, 0.01, 0.0),))
+    counters = CycleCounters()
+    cycle_step(empty, SCENE, params, counters)
+    cycle_step(empty, SCENE, params, counters)
+    with pytest.raises(NothingToDo, match='2 pushes since the last pick'):
+        cycle_step(empty, SCENE, params, counters)
+    with pytest.raises(ValueError, match='max_pushes_between_picks >= 1'):
+        from push_cell.params import check_params
+        check_params(CycleParams(max_pushes_between_picks=0))
