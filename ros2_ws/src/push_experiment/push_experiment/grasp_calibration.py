@@ -39,6 +39,8 @@ Two phases, on disjoint heaps of one master seed:
 
     python -m push_experiment.grasp_calibration fit --heaps 90 --out DIR
     python -m push_experiment.grasp_calibration heldout --heaps 90 --first 90 --out DIR
+    python -m push_experiment.grasp_calibration report --csv DIR/heldout_grasps_*.csv \
+        --out DIR
 """
 
 import argparse
@@ -386,32 +388,60 @@ def reliability_figure(summary: dict, path) -> None:
     plt.close(fig)
 
 
+def report(csv_paths: list, out: pathlib.Path) -> dict:
+    """``summary.json`` and ``reliability.png`` in ``out`` from held-out trial CSVs
+    (several runs over disjoint heaps are pooled); returns the summary."""
+    rows = [r for path in csv_paths for r in read_rows(path)]
+    if any(r['phase'] != 'heldout' for r in rows):
+        raise ValueError('expected held-out rows only (phase heldout)')
+    keys = [(r['heap_id'], r['stage'], r['source'], r['gripper'], r['object_id']) for r in rows]
+    if len(set(keys)) != len(keys):
+        raise ValueError('expected disjoint runs, got a heap in two of them')
+    heaps = sorted({r['heap_id'] for r in rows})
+    summary = {'phase': 'heldout', 'grasps': len(rows), 'heaps': len(heaps),
+               'heap_ids': [heaps[0], heaps[-1]] if heaps else [],
+               'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER,
+               'csv': [pathlib.Path(p).name for p in csv_paths]}
+    summary.update(summarise(rows))
+    out.mkdir(parents=True, exist_ok=True)
+    (out / 'summary.json').write_text(json.dumps(summary, indent=1) + '\n')
+    reliability_figure(summary, out / 'reliability.png')
+    return summary
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('phase', choices=('fit', 'heldout'))
-    parser.add_argument('--heaps', type=int, default=40)
+    parser.add_argument('phase', choices=('fit', 'heldout', 'report'))
+    parser.add_argument('--heaps', type=int, default=90)
     parser.add_argument('--first', type=int, default=0, help='index of the first heap')
     parser.add_argument('--seed', type=int, default=2026, help='master seed of the heaps')
     parser.add_argument('--workers', type=int, default=2)
+    parser.add_argument('--csv', nargs='+', default=[], help='report: held-out trial CSVs')
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.phase == 'report':
+        summary = report(args.csv or [out / 'heldout_grasps.csv'], out)
+        print(json.dumps({k: (v['ece'] if isinstance(v, dict) else v)
+                          for k, v in summary.items()}, indent=1))
+        return 0
     start = time.perf_counter()
-    rows = run(args.phase, args.heaps, args.seed, args.first, args.workers,
-               out / f'{args.phase}_grasps.csv')
+    name = (f'{args.phase}_grasps.csv' if args.phase == 'fit'
+            else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}.csv')
+    rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),
               'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER}
     if args.phase == 'fit':
         result['fit'] = fit(rows)
+        (out / 'fit.json').write_text(json.dumps(result, indent=1) + '\n')
     else:
         result.update(summarise(rows))
-        reliability_figure(result, out / 'reliability.png')
-    name = 'fit.json' if args.phase == 'fit' else 'summary.json'
-    (out / name).write_text(json.dumps(result, indent=1) + '\n')
-    print(json.dumps({k: v for k, v in result.items() if k not in ('fit',)}, indent=1)[:2000])
+        (out / f'heldout_{args.first}_{args.first + args.heaps - 1}.json').write_text(
+            json.dumps(result, indent=1) + '\n')
+    print(json.dumps({k: v for k, v in result.items() if k != 'fit'}, indent=1)[:2000])
     return 0
 
 

@@ -80,3 +80,32 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     again = gc.heap_task(3, 2026, 'heldout')['rows']
     strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
+
+
+def _write(path, rows):
+    import csv
+    with open(path, 'w', newline='') as f:
+        writer = csv.DictWriter(f, gc.COLUMNS)
+        writer.writeheader()
+        for r in rows:
+            writer.writerow({c: r.get(c, 0) for c in gc.COLUMNS})
+
+
+def test_report_pools_disjoint_held_out_runs(tmp_path):
+    def row(heap, kind, q, o, phase='heldout'):
+        return {'phase': phase, 'source': 'mesh', 'gripper': kind, 'predicted_quality': q,
+                'outcome': o, 'heap_id': heap, 'stage': 'saved', 'object_id': 1,
+                'picked_id': 1 if o else -1, 'message': 'm'}
+    _write(tmp_path / 'a.csv', [row(0, 'suction', 0.9, 1), row(0, 'parallel_jaw', 0.2, 0)])
+    _write(tmp_path / 'b.csv', [row(5, 'suction', 0.3, 1)])
+    summary = gc.report([tmp_path / 'a.csv', tmp_path / 'b.csv'], tmp_path / 'out')
+    assert (summary['grasps'], summary['heaps'], summary['heap_ids']) == (3, 2, [0, 5])
+    assert summary['suction']['n'] == 2 and summary['parallel_jaw']['n'] == 1
+    assert summary['suction']['ece'] == pytest.approx(0.4)      # (0.1 + 0.7) / 2
+    assert (tmp_path / 'out' / 'summary.json').exists()
+    assert (tmp_path / 'out' / 'reliability.png').stat().st_size > 1000
+    with pytest.raises(ValueError, match='disjoint'):
+        gc.report([tmp_path / 'a.csv', tmp_path / 'a.csv'], tmp_path / 'out')
+    _write(tmp_path / 'c.csv', [row(9, 'suction', 0.3, 1, phase='fit')])
+    with pytest.raises(ValueError, match='held-out rows only'):
+        gc.report([tmp_path / 'c.csv'], tmp_path / 'out')
