@@ -33,9 +33,6 @@ ROLLOUT_COLUMNS = (
     'plan_time_ms', 'planned', 'executed', 'target_id', 'n_segmented', 'n_objects_after',
     'attempt', 'stop_reason', 'message')
 
-#: Half the closed-jaw pusher's width (docs/CONVENTIONS.md: 0.02 m), metres.
-PUSHER_HALF_WIDTH = 0.01
-
 
 class StudyWorld:
     """One simulated cell per process (its own pybullet DIRECT clients).
@@ -47,20 +44,14 @@ class StudyWorld:
     """
 
     def __init__(self, config: StudyConfig | None = None) -> None:
-        from yumi_driver_sim.bin_world import BinParams
         from yumi_driver_sim.cell_layout import CellLayout
         from yumi_driver_sim.objects import ObjectParams
         from yumi_driver_sim.sim_cell import SimCell, SimConfig
         config = config or StudyConfig()
-        length, width, _ = BinParams().size
-        # push_planner keeps the pusher's centre PUSHER_HALF_WIDTH inside the walls; the
-        # driver's default workspace is 5 mm tighter and would refuse those pushes.
-        reach = (length / 2 - PUSHER_HALF_WIDTH + 1e-4, width / 2 - PUSHER_HALF_WIDTH + 1e-4)
+        # The driver's default workspace is the planner's bound (CellLayout): speeds only.
         layout = replace(CellLayout(), push_speed=config.push_speed,
                          approach_speed=config.approach_speed,
-                         joint_speed_scale=config.joint_speed_scale,
-                         workspace_min=(-reach[0], -reach[1], 0.0),
-                         workspace_max=(reach[0], reach[1], 0.25))
+                         joint_speed_scale=config.joint_speed_scale)
         weights = dict(ObjectParams().kind_weights)
         for kind in config.excluded_kinds:
             weights.pop(kind, None)

@@ -27,10 +27,13 @@ def sphere(obj_id, x, y, radius=0.015):
 
 
 def touching_three():
-    """Three 30 mm balls in an L, 0.5 mm apart: no suction grasp on a ball this small,
-    and the jaws fit between them badly (predicted Q_o* 0.5; one ball alone, 0.69), so
-    the candidate pushes predict different qualities."""
-    return Scene((sphere(0, 0.0, 0.0), sphere(1, 0.0305, 0.0), sphere(2, 0.0, 0.0305)), BIN)
+    """Three 48 mm balls in an L, 0.5 mm apart: no suction seal on a ball's curve, and
+    the 50 mm jaws barely fit around one, worse next to a neighbour (predicted Q_o* 0.75
+    with the calibrated noise; 30 mm balls are graspable among neighbours, 0.875, and
+    every push would predict the same), so the candidate pushes predict different
+    qualities (0.75 or 0.8125)."""
+    r, gap = 0.024, 0.0485
+    return Scene((sphere(0, 0.0, 0.0, r), sphere(1, gap, 0.0, r), sphere(2, 0.0, gap, r)), BIN)
 
 
 def _best_first(values):

@@ -4,8 +4,9 @@ A linear push of object i along unit direction d passes through the object's cen
 mass: the closed jaws (a box ``depth`` along d, ``width`` across, ``height`` up from the
 tips) start behind the object, ``approach_clearance`` from its footprint, and travel
 ``push_length`` along d at ``push_height``. The segment is clipped so that the box never
-leaves the bin interior shrunk by the box's half extents along x and y, which keeps the
-pusher off the walls by construction.
+leaves the bin interior shrunk by the box's half extents along x and y plus
+``wall_clearance`` (:func:`pusher_bounds`), which keeps the pusher off the walls by
+construction.
 
 Section V keeps only collision-free pushes: the pusher swept from start to end may touch
 the target only. The swept volume of a box translated along its own axis is again a
@@ -55,6 +56,14 @@ class PushSegments:
     valid: BoolArray
 
 
+def pusher_bounds(bin_geometry, directions: FloatArray, config) -> FloatArray:
+    """(m, 2) largest |x|, |y| of the pusher's centre for each direction: the bin's half
+    extents less the box's half extents and ``config.wall_clearance``."""
+    pusher = config.pusher
+    return (bin_geometry.half_extents - config.wall_clearance
+            - pusher_half_extents(directions, pusher.depth, pusher.width))
+
+
 def pusher_half_extents(directions: FloatArray, depth: float, width: float) -> FloatArray:
     """(m, 2) half extents along x and y of the pusher box oriented along each direction."""
     ax, ay = np.abs(directions[:, 0]), np.abs(directions[:, 1])
@@ -94,8 +103,7 @@ def push_segments(footprint: FloatArray, centroid: FloatArray, directions: Float
         back = ((footprint - centroid) @ -directions.T).max(axis=0)
     starts = centroid - (back + 0.5 * pusher.depth + config.approach_clearance)[:, None] * (
         directions)
-    bounds = bin_geometry.half_extents - pusher_half_extents(directions, pusher.depth,
-                                                             pusher.width)
+    bounds = pusher_bounds(bin_geometry, directions, config)
     start_inside = np.all(np.abs(starts) <= bounds + 1e-12, axis=1)
     with np.errstate(divide='ignore', invalid='ignore'):
         room = np.where(directions > 0.0, (bounds - starts) / directions,

@@ -34,7 +34,7 @@ from push_planner.candidates import (candidate_pushes, first_collision_free,
                                      plan_from_candidate, PlanContext, PlanFailure, PlanResult,
                                      PushPlan, rank_order, unit_directions)
 from push_planner.clearance import clearance_table
-from push_planner.collision import pusher_half_extents
+from push_planner.collision import pusher_bounds
 from push_planner.grouping import cluster_objects
 from push_planner.policies import shear_pair
 from push_planner.scene import FloatArray
@@ -120,7 +120,8 @@ def quasi_random_paper(context: PlanContext, rng: np.random.Generator) -> PlanRe
     One object (uniform over all objects, ``rng.integers``) and then one direction
     (uniform angle in [0, 2 pi), ``rng.uniform``) are drawn; the push of length
     ``push_length`` along that direction passes through the object's centre of mass,
-    and the segment is clipped to the bin interior shrunk by the jaws' half extents.
+    and the segment is clipped to the bin interior shrunk by the jaws' half extents and
+    ``wall_clearance``.
     It is not collision-checked and not redrawn (ours: collision-checked, up to
     ``random_tries`` draws). Score 0.
 
@@ -142,9 +143,7 @@ def quasi_random_paper(context: PlanContext, rng: np.random.Generator) -> PlanRe
     direction = np.array([[math.cos(angle), math.sin(angle)]])
     start = candidate_pushes(context, np.array([row]), direction).starts[0]
     end = start + context.config.push_length * direction[0]
-    pusher = context.config.pusher
-    bounds = context.scene.bin.half_extents - pusher_half_extents(
-        direction, pusher.depth, pusher.width)[0]
+    bounds = pusher_bounds(context.scene.bin, direction, context.config)[0]
     clipped = clip_segment_to_box(start, end, bounds)
     object_id = context.scene.ids[row]
     if clipped is None or np.linalg.norm(clipped[1] - clipped[0]) < _MIN_SEGMENT:

@@ -67,6 +67,7 @@ class PlannerNodeParams:
     resolution: float = _DEFAULT_CONFIG.resolution
     free_space_resolution: float = _DEFAULT_CONFIG.free_space_resolution
     approach_clearance: float = _DEFAULT_CONFIG.approach_clearance
+    wall_clearance: float = _DEFAULT_CONFIG.wall_clearance
     min_travel: float = _DEFAULT_CONFIG.min_travel
     cluster_distance: float = _DEFAULT_CONFIG.cluster_distance
     collision_backend: str = _DEFAULT_CONFIG.collision_backend
@@ -89,7 +90,8 @@ class PlannerNodeParams:
             free_space_weight=self.free_space_weight, n_directions=self.n_directions,
             seed=self.seed, resolution=self.resolution,
             free_space_resolution=self.free_space_resolution,
-            approach_clearance=self.approach_clearance, min_travel=self.min_travel,
+            approach_clearance=self.approach_clearance,
+            wall_clearance=self.wall_clearance, min_travel=self.min_travel,
             cluster_distance=self.cluster_distance,
             collision_backend=self.collision_backend,
             pusher=PusherGeometry(*pusher_size))
@@ -114,6 +116,7 @@ PARAM_RANGES = {
     'resolution': (0.001, 0.05),
     'free_space_resolution': (0.001, 0.05),
     'approach_clearance': (0.0, 0.2),
+    'wall_clearance': (0.0, 0.1),
     'min_travel': (0.0, 2.0),
     'cluster_distance': (0.001, 5.0),
     'max_scene_age': (0.01, 3600.0),

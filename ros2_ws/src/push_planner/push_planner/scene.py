@@ -252,6 +252,14 @@ class PlannerConfig:
         Pixel size of the free-space images (coarser: the objective is smooth).
     approach_clearance : float
         Gap between the pusher's front face and the target at the start point.
+    wall_clearance : float
+        Gap kept between the pusher box and the walls: pushes (start and end) are
+        clipped to the bin interior shrunk by the box's half extents plus this. Default
+        0: the box may reach the wall plane, and yumi_driver_sim's default workspace
+        (``CellLayout``) is exactly that bound (the tool centre 10 mm, the jaws' half
+        width, inside the walls), so the driver executes every push the planner plans.
+        On a cell with a safety margin m, set this to m and the driver's workspace to
+        the bin's half size less 0.01 + m (one margin, written in both).
     min_travel : float
         Smallest useful displacement of the target; shorter (clipped) pushes are
         rejected.
@@ -280,6 +288,7 @@ class PlannerConfig:
     resolution: float = 0.002
     free_space_resolution: float = 0.004
     approach_clearance: float = 0.005
+    wall_clearance: float = 0.0
     min_travel: float = 0.01
     cluster_distance: float = 0.10
     max_cluster_size: int = 3
@@ -294,7 +303,7 @@ class PlannerConfig:
                      'clearance_eps'):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
         for name in ('push_height', 'free_space_weight', 'approach_clearance', 'min_travel',
-                     'footprint_tolerance'):
+                     'footprint_tolerance', 'wall_clearance'):
             object.__setattr__(self, name, check_non_negative(getattr(self, name), name))
         for name, low in (('n_directions', 1), ('max_cluster_size', 1), ('random_tries', 1)):
             value = getattr(self, name)

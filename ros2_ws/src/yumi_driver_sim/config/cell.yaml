@@ -5,8 +5,11 @@ driver_node:
     # Pose of the bin frame (floor centre, x along the bin length) in the YuMi base
     # frame [x, y, z, qx, qy, qz, qw]: 0.33 m in front of the robot, bin length across.
     base_to_bin: [0.33, 0.0, 0.01, 0.0, 0.0, 0.70710678, 0.70710678]
-    workspace_min: [-0.185, -0.135, 0.0]
-    workspace_max: [0.185, 0.135, 0.25]
+    # The planner's bound (pusher centre 10 mm inside the walls, wall_clearance 0); with a
+    # safety margin m set both: this to the bin half size - 0.01 - m, the planner's
+    # wall_clearance to m.
+    workspace_min: [-0.19, -0.14, 0.0]
+    workspace_max: [0.19, 0.14, 0.25]
     min_push_height: 0.005
     max_push_height: 0.08
     max_push_speed: 0.25

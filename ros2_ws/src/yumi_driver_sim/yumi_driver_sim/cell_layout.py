@@ -27,8 +27,10 @@ class CellLayout:
     base_to_bin : tuple of 7 float
         Pose of the bin frame in the YuMi base frame [x, y, z, qx, qy, qz, qw].
     workspace_min, workspace_max : tuple of 3 float
-        Box (bin frame) every push point must lie in; the default is the bin interior
-        shrunk by the tool's half width (1 cm) plus 5 mm.
+        Box (bin frame) every push point must lie in (to within 1 micrometre); the
+        default is the bin interior shrunk by the tool's half width (1 cm): the bound
+        push_planner plans to with its default ``wall_clearance`` 0 (one margin for
+        both; on a cell with a safety margin set both, see push_planner's README).
     min_push_height, max_push_height : float
         Allowed push heights above the bin floor, metres (tool bottom = TCP).
     max_push_speed : float
@@ -51,8 +53,8 @@ class CellLayout:
     """
 
     base_to_bin: tuple = DEFAULT_BASE_TO_BIN
-    workspace_min: tuple = (-0.185, -0.135, 0.0)
-    workspace_max: tuple = (0.185, 0.135, 0.25)
+    workspace_min: tuple = (-0.19, -0.14, 0.0)
+    workspace_max: tuple = (0.19, 0.14, 0.25)
     min_push_height: float = 0.005
     max_push_height: float = 0.08
     max_push_speed: float = 0.25

@@ -19,6 +19,9 @@ from yumi_driver_sim.yumi import IkError, YumiKinematics
 
 PHASES = ('move', 'descend', 'push', 'retract', 'home')
 HEIGHT_TOL = 1e-4
+#: Slack of the workspace test (m): a push planned exactly to the bound may land a few
+#: ulps past it.
+WORKSPACE_TOLERANCE = 1e-6
 
 
 class PushRefused(ValueError):
@@ -90,7 +93,8 @@ def check_push(start: ArrayLike, end: ArrayLike, layout: CellLayout,
     if not layout.min_push_height <= z <= layout.max_push_height:
         raise PushRefused(f'expected push height in [{layout.min_push_height}, '
                           f'{layout.max_push_height}] m, got {z:.4f}')
-    lo, hi = np.asarray(layout.workspace_min), np.asarray(layout.workspace_max)
+    lo = np.asarray(layout.workspace_min) - WORKSPACE_TOLERANCE
+    hi = np.asarray(layout.workspace_max) + WORKSPACE_TOLERANCE
     for name, point in (('start', start), ('end', end)):
         if np.any(point < lo) or np.any(point > hi):
             raise PushRefused(f'push {name} {np.round(point, 4).tolist()} is outside the '
