@@ -168,26 +168,60 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
     return _best(plans, quality, 'quality_lookahead')
 
 
+def sim_lookahead_candidates(context: PlanContext, rng: np.random.Generator) -> list:
+    """sim_lookahead's candidate pool: distinct collision-free PushPlans, in its order.
+
+    The SIM_LOOKAHEAD_TOP best finger_clearance pushes, then the pushes of
+    SIM_LOOKAHEAD_POLICIES planned in order with ``rng`` (:func:`lookahead_candidates`).
+    """
+    return lookahead_candidates(context, rng, SIM_LOOKAHEAD_POLICIES, SIM_LOOKAHEAD_TOP)
+
+
+def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | None = None
+                         ) -> list:
+    """sim_lookahead's score of each plan: mean predicted Q_o* over SIM_LOOKAHEAD_FRICTIONS.
+
+    ``model`` defaults to :func:`shared_forward_model`; it is loaded with ``scene`` and
+    ``pusher`` (push_planner ``PusherGeometry``) here.
+
+    Raises
+    ------
+    ValueError
+        If an object of ``scene`` has no geometry to simulate.
+    """
+    model = model or shared_forward_model()
+    model.load(scene, pusher)
+    return [float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
+                           for mu in SIM_LOOKAHEAD_FRICTIONS])) for plan in plans]
+
+
+def best_index(scores) -> int:
+    """Index of the first highest score (how the lookahead policies break ties)."""
+    best, best_q = 0, -1.0
+    for i, q in enumerate(scores):
+        if q > best_q + 1e-12:
+            best, best_q = i, q
+    return best
+
+
 def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Simulate every candidate push in a forward model; keep the best predicted Q_o*.
 
-    Candidates: the pushes of SIM_LOOKAHEAD_POLICIES and the SIM_LOOKAHEAD_TOP best
-    finger_clearance pushes. Prediction: :class:`PushForwardModel` (a box pusher,
-    each of SIM_LOOKAHEAD_FRICTIONS), then grasp_quality on the moved meshes; the
-    score is the mean over the frictions.
+    Candidates: :func:`sim_lookahead_candidates` (the pushes of SIM_LOOKAHEAD_POLICIES
+    and the SIM_LOOKAHEAD_TOP best finger_clearance pushes). Prediction:
+    :class:`PushForwardModel` (a box pusher, each of SIM_LOOKAHEAD_FRICTIONS), then
+    grasp_quality on the moved meshes; the score is the mean over the frictions
+    (:func:`sim_lookahead_scores`).
     """
     scene, cfg = context.scene, context.config
-    plans = lookahead_candidates(context, rng, SIM_LOOKAHEAD_POLICIES, SIM_LOOKAHEAD_TOP)
+    plans = sim_lookahead_candidates(context, rng)
     if not plans:
         return PlanFailure('sim_lookahead: no collision-free candidate push', 'sim_lookahead')
-    model = shared_forward_model()
     try:
-        model.load(scene, cfg.pusher)
+        scores = sim_lookahead_scores(scene, cfg.pusher, plans)
     except ValueError as err:
         return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
-
-    def quality(plan: PushPlan) -> float:
-        return float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
-                              for mu in SIM_LOOKAHEAD_FRICTIONS]))
-
-    return _best(plans, quality, 'sim_lookahead')
+    index = best_index(scores)
+    best = plans[index]
+    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
+                    policy='sim_lookahead', score=scores[index])
