@@ -270,6 +270,14 @@ def summarize(rows: list, seed: int, resamples: int = BOOTSTRAP_RESAMPLES) -> di
         entry['sim_lookahead_minus_random_candidate'] = float(
             (gains[POLICY] - gains['random_candidate']).mean())
         entry['oracle_minus_sim_lookahead'] = float((gains['oracle'] - gains[POLICY]).mean())
+        # Secondary, descriptive: the heaps some candidate improved (oracle gain > 0).
+        keep = gains['oracle'] > 0
+        sub = {'n': int(keep.sum())}
+        sub.update({f'mean_gain_{arm}': float(gains[arm][keep].mean()) if keep.any()
+                    else math.nan for arm in ARMS})
+        sub['sim_lookahead_minus_boundary_shear_ci95'] = list(
+            paired_bootstrap_ci(diff[keep], [int(seed), k, 1], resamples))
+        entry['oracle_improvable'] = sub
         out['inputs'][input_] = entry
     present = [out['inputs'][i]['sim_lookahead_minus_boundary_shear']['significant']
                for i in INPUTS if i in out['inputs']]
@@ -308,11 +316,11 @@ def _heap_file(out: str, heap_id: int) -> str:
     return os.path.join(out, 'heaps', f'heap_{int(heap_id):06d}.json')
 
 
-def _write_json(path: str, data) -> None:
+def _write_json(path: str, data, indent: int | None = 1) -> None:
     os.makedirs(os.path.dirname(path) or '.', exist_ok=True)
     tmp = f'{path}.{os.getpid()}.tmp'
     with open(tmp, 'w') as f:
-        json.dump(data, f, indent=1, allow_nan=True)
+        json.dump(data, f, indent=indent, allow_nan=True)
     os.replace(tmp, path)
 
 
@@ -362,7 +370,7 @@ def run(heaps: int, seed: int, inputs, out: str, workers: int = 1, tiny: bool = 
 
     def keep(result: dict) -> None:
         result['settings'] = settings
-        _write_json(_heap_file(out, result['heap_id']), result)
+        _write_json(_heap_file(out, result['heap_id']), result, indent=None)
         results[result['heap_id']] = result
         print(f"heap {result['heap_id']}: ok={result['ok']} {result['seconds']:.1f} s"
               if 'seconds' in result else f"heap {result['heap_id']}: {result['reason']}",

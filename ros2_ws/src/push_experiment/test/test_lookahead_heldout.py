@@ -190,6 +190,11 @@ def test_summary_known_answers():
     assert 0.0 <= lo < 0.175 < hi <= 0.375                 # inside the range of the diffs
     assert state['oracle_minus_sim_lookahead'] == pytest.approx(0.25)
     assert state['sim_lookahead_minus_random_candidate'] == pytest.approx(0.25)
+    sub = cloud['oracle_improvable']
+    assert sub['n'] == 4 and sub['mean_gain_oracle'] == pytest.approx(0.2)
+    assert sub['sim_lookahead_minus_boundary_shear_ci95'] == pytest.approx([0.1, 0.1])
+    none = lh.summarize(_rows('state', [0.0], [0.0], [0.0], [0.0]) * 2, seed=1, resamples=10)
+    assert none['inputs']['state']['oracle_improvable']['n'] == 0
     # a constant difference: CI is that constant, p = 0 (one-sided, positive)
     c = cloud['sim_lookahead_minus_boundary_shear']
     assert c['mean'] == pytest.approx(0.1) and c['ci95'] == pytest.approx([0.1, 0.1])
