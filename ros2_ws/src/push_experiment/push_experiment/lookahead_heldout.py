@@ -291,9 +291,13 @@ _WORLD = None
 
 
 def _world(tiny: bool, seed: int):
+    """This process's held-out world for (tiny, seed), rebuilt when either changes."""
     global _WORLD
-    if _WORLD is None:
+    if _WORLD is None or _WORLD.run_key != (tiny, seed):
+        if _WORLD is not None:
+            _WORLD.close()
         _WORLD = HeldoutStudyWorld(study_config('state', tiny), HeldoutDynamics(seed=seed))
+        _WORLD.run_key = (tiny, seed)
     return _WORLD
 
 

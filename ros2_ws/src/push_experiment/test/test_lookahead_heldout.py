@@ -122,7 +122,10 @@ def test_two_tiny_heaps_rerun_identically_and_the_arms_are_the_pool_s(tmp_path):
     from push_planner.policies import plan_push
     a, b = str(tmp_path / 'a'), str(tmp_path / 'b')
     summary = lh.run(2, 4, ('cloud', 'state'), a, tiny=True)
+    lh.run(1, 7, ('state',), str(tmp_path / 'other'), tiny=True)   # another seed between
+    assert lh._WORLD.cell.dynamics.seed == 7
     lh.run(2, 4, ('state', 'cloud'), b, tiny=True)
+    assert lh._WORLD.cell.dynamics.seed == 4
     rows_a, rows_b = _read(f'{a}/rows.csv'), _read(f'{b}/rows.csv')
     assert len(rows_a) == 4 and _strip(rows_a) == _strip(rows_b)
     assert _read(f'{a}/candidates.csv') == _read(f'{b}/candidates.csv')
