@@ -122,6 +122,7 @@ class HeldoutCell(SimCell):
         sim_heap.settle(self.client, list(self.bodies.values()), self.config.heap,
                         self.config.bin.time_step)
         self._remove_escaped()
+        self.drawn = {k: v for k, v in self.drawn.items() if k in self.bodies}
         self._state = self.state()
         return self._state
 
