@@ -3,11 +3,12 @@
 For each of ``--heaps`` unchanged sim heaps (8 objects, seeds 0..), renders ``--frames``
 noisy clouds of the simulated PhoXi, segments each (push_perception.pipeline, the node's
 defaults) and evaluates Q_o* of the observed clusters (grasp_quality.evaluate_observed_scene
-with a fixed evaluation seed, as grasp_quality_node does). The spread of Q_o* over the
-frames of one heap is the noise floor: the part of a before/after difference that is only
-camera noise. Variants (``--fuse K``: one frame fusing K scans, the sim camera's
-``scan_multiplier``, i.e. their per-pixel median, is segmented; ``--samples``/
-``--grasps``: the quality model's sample counts) show what brings it down.
+with grasp_quality_node's default parameters and a fixed evaluation seed, as the node
+does). The spread of Q_o* over the frames of one heap is the noise floor: the part of a
+before/after difference that is only camera noise. Variants (``--fuse K``: one frame
+fusing K scans, the sim camera's ``scan_multiplier``, i.e. their per-pixel median, is
+segmented; ``--samples``/``--grasps``: the quality model's sample counts) show what
+brings it down.
 
     python scripts/quality_noise_floor.py --heaps 50 --frames 10 [--fuse 1] [--out FILE]
 
@@ -43,10 +44,15 @@ def fused(cell, k: int, seed: int):
 
 
 def measure(heaps: int, frames: int, fuse: int, samples: int, grasps: int) -> dict:
-    from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
+    from dataclasses import replace
+    from grasp_quality.evaluate import evaluate_observed_scene
+    from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_perception.pipeline import SegmentationConfig
     from yumi_driver_sim.sim_cell import SimCell, SimConfig
-    params = QualityParams(num_samples=samples, grasps_per_object=grasps)
+    # grasp_quality_node's defaults (its calibrated observed-cloud noise), as the cell
+    # evaluates; until issue 12's calibration these were QualityParams()'s.
+    params = replace(GraspQualityNodeParams().quality_params(), num_samples=samples,
+                     grasps_per_object=grasps)
     per_heap = []
     with SimCell(SimConfig(with_robot=False)) as cell:
         config = SegmentationConfig(sensor_to_bin=tuple(cell.sensor_to_bin),
