@@ -35,6 +35,8 @@ BASELINE = 'quasi_random'
 PAPER_POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
                   'cluster_diffusion')
 SUMMARY_COLUMNS = ('policy', 'metric', 'subset', 'mean', 'sem', 'n')
+#: The heap-bootstrap interval columns ``summary.csv`` adds (:func:`summary_intervals`).
+CI_COLUMNS = ('ci95_low', 'ci95_high')
 QUALITY_THRESHOLDS = (0.25, 0.5)
 INITIAL_QUALITY_COLUMN = 'q_overall_before'
 
@@ -414,6 +416,251 @@ def analyse(rollouts: pd.DataFrame, baseline: str = BASELINE) -> dict:
                 continue
             stats['anova'][subset][metric] = rm_anova(part, metric)
             if baseline in set(part['policy']):
-                stats['regression'][subset][metric] = robust_regression(part, metric, baseline)
+                reg = robust_regression(part, metric, baseline)
+                # Holm over the coefficients of this model: the family is every policy
+                # against the baseline on this subset and metric.
+                coefs = reg['coefficients']
+                for name, p_holm in zip(coefs, holm([c['p'] for c in coefs.values()])):
+                    coefs[name]['p_holm'] = _finite_or_none(p_holm)
+                reg['holm_family'] = ('the coefficients of this model (each policy against '
+                                      f'{baseline!r}), two-sided z p-values')
+                stats['regression'][subset][metric] = reg
     stats['initial_quality_split'] = quality_split(df)
     return stats
+
+
+# ---------------------------------------------------------------- reviewer statistics
+#: Heap-bootstrap settings: resamples, seed and level of every interval of the summary.
+BOOTSTRAP_RESAMPLES, BOOTSTRAP_SEED, CI_LEVEL = 10_000, 2018, 0.95
+#: Family-wise error rate of the Holm-corrected policy comparisons.
+HOLM_ALPHA = 0.05
+_BOOTSTRAP_CHUNK = 500
+
+
+def bootstrap_means(values, n_resamples: int = BOOTSTRAP_RESAMPLES,
+                    seed: int = BOOTSTRAP_SEED) -> np.ndarray:
+    """Means of heap-bootstrap resamples of the rows (heaps) of ``values``.
+
+    Every resample draws n heaps with replacement (the same draws for every column, so
+    columns stay paired by heap); NaN entries (a policy missing on a heap) are left out
+    of that column's mean.
+
+    Parameters
+    ----------
+    values : (n, k) float
+        One row per heap, one column per quantity (e.g. policy x metric).
+    n_resamples : int
+    seed : int
+        Seed of ``numpy.random.default_rng``; same seed, same resamples.
+
+    Returns
+    -------
+    (n_resamples, k) float
+    """
+    v = np.asarray(values, dtype=np.float64)
+    v = v.reshape(len(v), -1)
+    n = len(v)
+    if n < 1 or int(n_resamples) < 1:
+        raise ValueError(f'expected at least one heap and one resample, got {n} heaps and '
+                         f'{n_resamples} resamples')
+    mask = np.isfinite(v)
+    filled = np.where(mask, v, 0.0)
+    rng = np.random.default_rng(seed)
+    out = np.empty((int(n_resamples), v.shape[1]))
+    for lo in range(0, int(n_resamples), _BOOTSTRAP_CHUNK):
+        b = min(_BOOTSTRAP_CHUNK, int(n_resamples) - lo)
+        idx = rng.integers(0, n, size=(b, n))
+        counts = np.bincount((np.arange(b)[:, None] * n + idx).ravel(),
+                             minlength=b * n).reshape(b, n).astype(np.float64)
+        with np.errstate(invalid='ignore', divide='ignore'):
+            out[lo:lo + b] = (counts @ filled) / (counts @ mask)
+    return out
+
+
+def percentile_ci(samples: np.ndarray, level: float = CI_LEVEL) -> np.ndarray:
+    """(k, 2) percentile interval of each column of bootstrap ``samples`` (n_b, k)."""
+    tail = (1.0 - float(level)) / 2.0 * 100.0
+    with warnings.catch_warnings():
+        warnings.simplefilter('ignore', RuntimeWarning)
+        return np.nanpercentile(samples, [tail, 100.0 - tail], axis=0).T
+
+
+def bootstrap_ci(values, n_resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED,
+                 level: float = CI_LEVEL) -> np.ndarray:
+    """(k, 2) heap-bootstrap percentile interval of the mean of each column of ``values``."""
+    return percentile_ci(bootstrap_means(values, n_resamples, seed), level)
+
+
+def holm(pvalues) -> np.ndarray:
+    """Holm's step-down adjusted p-values (family-wise error control).
+
+    Sorted ascending, p_(i) becomes max over j <= i of min(1, (m - j + 1) p_(j));
+    rejecting where the adjusted p is below alpha is Holm's procedure at level alpha.
+    None or NaN entries are not tests: they stay NaN and do not count in m.
+    """
+    p = np.array([np.nan if v is None else float(v) for v in pvalues], dtype=np.float64)
+    out = np.full(p.shape, np.nan)
+    ok = np.flatnonzero(np.isfinite(p))
+    if ok.size == 0:
+        return out
+    if np.any((p[ok] < 0) | (p[ok] > 1)):
+        raise ValueError(f'expected p-values in [0, 1], got {p[ok].tolist()}')
+    order = ok[np.argsort(p[ok], kind='stable')]
+    m = order.size
+    adjusted = np.minimum(1.0, (m - np.arange(m)) * p[order])
+    out[order] = np.maximum.accumulate(adjusted)
+    return out
+
+
+def wide_table(rollouts: pd.DataFrame, metric: str, heaps=None) -> pd.DataFrame:
+    """heap_id x policy table of ``metric`` (policies in :func:`policy_order`)."""
+    df = check_rollouts(rollouts)
+    if heaps is not None:
+        df = df[df['heap_id'].isin(np.asarray(heaps))]
+    wide = df.pivot(index='heap_id', columns='policy', values=metric)
+    return wide[policy_order(wide.columns)]
+
+
+def summary_intervals(rollouts: pd.DataFrame, n_resamples: int = BOOTSTRAP_RESAMPLES,
+                      seed: int = BOOTSTRAP_SEED) -> pd.DataFrame:
+    """:func:`summarize` with the heap-bootstrap 95 % interval of every mean.
+
+    Columns :data:`SUMMARY_COLUMNS` + ``ci95_low``, ``ci95_high``. One set of resamples
+    per subset (seed ``seed``), shared by all policies and metrics, so intervals of
+    one table come from the same resampled heaps.
+    """
+    df = check_rollouts(rollouts)
+    summary = summarize(df)
+    summary['ci95_low'], summary['ci95_high'] = np.nan, np.nan
+    subsets = {'all': None, 'improvable': improvable_heaps(df)}
+    for subset, heaps in subsets.items():
+        if heaps is not None and len(heaps) == 0:
+            continue
+        tables = {m: wide_table(df, m, heaps) for m in METRICS}
+        columns = [(p, m) for m in METRICS for p in tables[m].columns]
+        block = np.column_stack([tables[m][p].to_numpy(float) for p, m in columns])
+        ci = bootstrap_ci(block, n_resamples, seed)
+        for (policy, metric), (lo, hi) in zip(columns, ci):
+            sel = ((summary['subset'] == subset) & (summary['policy'] == policy)
+                   & (summary['metric'] == metric))
+            summary.loc[sel, ['ci95_low', 'ci95_high']] = [lo, hi]
+    return summary
+
+
+def pairwise_comparisons(rollouts: pd.DataFrame, metric: str = 'overall_gain', heaps=None,
+                         n_resamples: int = BOOTSTRAP_RESAMPLES, seed: int = BOOTSTRAP_SEED,
+                         alpha: float = HOLM_ALPHA) -> dict:
+    """Every pair of policies, paired by heap, Holm-corrected as one family.
+
+    The family is all k (k - 1) / 2 two-sided paired t-tests of ``metric`` between the
+    policies of the table on ``heaps`` (default all); each pair has its mean difference
+    (first minus second, in :func:`policy_order`), the heap-bootstrap 95 % interval of
+    it (one set of resamples for the family), the raw and Holm-adjusted p-values and
+    whether Holm's procedure at ``alpha`` rejects equality.
+    """
+    from scipy import stats as sps
+    wide = wide_table(rollouts, metric, heaps).dropna()
+    policies = list(wide.columns)
+    pairs = [(a, b) for i, a in enumerate(policies) for b in policies[i + 1:]]
+    out = {'metric': metric, 'n_heaps': int(len(wide)), 'alpha': alpha,
+           'family': f'all {len(pairs)} pairs of the {len(policies)} policies, two-sided '
+                     f'paired t-tests of {metric} by heap',
+           'correction': 'Holm (step-down), family-wise error rate alpha', 'pairs': []}
+    if not pairs or len(wide) < 2:
+        return out
+    diffs = np.column_stack([(wide[a] - wide[b]).to_numpy() for a, b in pairs])
+    ci = bootstrap_ci(diffs, n_resamples, seed)
+    raw = []
+    for j in range(len(pairs)):
+        d = diffs[:, j]
+        raw.append(float(sps.ttest_1samp(d, 0.0).pvalue) if np.std(d) > 0 else None)
+    adjusted = holm(raw)
+    for j, (a, b) in enumerate(pairs):
+        p_holm = _finite_or_none(adjusted[j])
+        out['pairs'].append({
+            'policy': a, 'reference': b, 'mean_difference': float(diffs[:, j].mean()),
+            'ci95': [_finite_or_none(ci[j, 0]), _finite_or_none(ci[j, 1])],
+            'p': raw[j], 'p_holm': p_holm,
+            'reject_holm': bool(p_holm is not None and p_holm < alpha)})
+    return out
+
+
+def noise_floor(qualities: dict, heaps=None) -> dict:
+    """sd of Q_o* of the same unchanged heap evaluated with independent samples.
+
+    Parameters
+    ----------
+    qualities : {heap_id: list of float}
+        Per heap, two or more Q_o* of the unchanged heap with independent keys
+        (``states.noise_floor_qualities``).
+    heaps : array of int, optional
+        Restrict to these heaps (e.g. the improvable ones).
+
+    Returns
+    -------
+    dict
+        ``n_heaps``, ``repeats`` (evaluations per heap), ``pooled_sd`` (square root of
+        the mean within-heap variance, ddof 1), ``mean_sd`` and ``max_sd`` of the
+        per-heap sds, ``fraction_changed`` (heaps whose evaluations differ) and
+        ``sd_of_difference`` (pooled sd times sqrt 2: the sd of the gain a push that
+        changed nothing would show without common random numbers).
+    """
+    keep = None if heaps is None else set(int(h) for h in np.asarray(heaps))
+    rows = [np.asarray(v, dtype=np.float64) for h, v in sorted(qualities.items())
+            if (keep is None or int(h) in keep) and len(v) >= 2]
+    out = {'n_heaps': len(rows), 'repeats': sorted({len(r) for r in rows}),
+           'pooled_sd': None, 'mean_sd': None, 'max_sd': None, 'fraction_changed': None,
+           'sd_of_difference': None}
+    if not rows:
+        return out
+    var = np.array([np.var(r, ddof=1) for r in rows])
+    sd = np.sqrt(var)
+    pooled = float(np.sqrt(var.mean()))
+    out.update(pooled_sd=pooled, mean_sd=float(sd.mean()), max_sd=float(sd.max()),
+               fraction_changed=float(np.mean(sd > 0)),
+               sd_of_difference=pooled * math.sqrt(2.0))
+    return out
+
+
+def reviewer_statistics(rollouts: pd.DataFrame, noise: dict | None = None,
+                        n_resamples: int = BOOTSTRAP_RESAMPLES,
+                        seed: int = BOOTSTRAP_SEED) -> dict:
+    """The intervals, Holm-corrected comparisons and noise floor of ``stats.json``.
+
+    Returns
+    -------
+    dict
+        ``bootstrap`` (settings), ``pairwise`` {subset: :func:`pairwise_comparisons` of
+        the overall gain}, ``initial_quality_split_ci`` {split: {policy: [lo, hi]}}
+        and ``noise_floor`` {subset: :func:`noise_floor`} (empty without ``noise``).
+    """
+    df = check_rollouts(rollouts)
+    improvable = improvable_heaps(df)
+    subsets = {'all': None, 'improvable': improvable}
+    out = {'bootstrap': {'resamples': int(n_resamples), 'seed': int(seed), 'level': CI_LEVEL,
+                         'unit': 'heap (every policy of a resample on the same heaps)',
+                         'interval': 'percentile'},
+           'pairwise': {}, 'initial_quality_split_ci': {}, 'noise_floor': {}}
+    for subset, heaps in subsets.items():
+        if heaps is not None and len(heaps) == 0:
+            continue
+        out['pairwise'][subset] = pairwise_comparisons(df, 'overall_gain', heaps,
+                                                       n_resamples, seed)
+    if INITIAL_QUALITY_COLUMN in df.columns:
+        for t in QUALITY_THRESHOLDS:
+            heaps = df.loc[df[INITIAL_QUALITY_COLUMN].astype(float) < t, 'heap_id'].unique()
+            if len(heaps) == 0:
+                continue
+            wide = wide_table(df, 'overall_gain', heaps)
+            ci = bootstrap_ci(wide.to_numpy(float), n_resamples, seed)
+            out['initial_quality_split_ci'][f'Q_o<{t:g}'] = {
+                p: [_finite_or_none(lo), _finite_or_none(hi)]
+                for p, (lo, hi) in zip(wide.columns, ci)}
+    if noise:
+        out['noise_floor'] = {'all': noise_floor(noise),
+                              'improvable': noise_floor(noise, improvable)}
+        out['noise_floor']['what'] = (
+            'sd of Q_o* of the same unchanged heap evaluated with independent quality '
+            'samples (states.noise_floor_qualities: the study evaluation and '
+            'independent re-evaluations)')
+    return out

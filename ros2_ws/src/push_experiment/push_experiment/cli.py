@@ -7,7 +7,9 @@
 
 Extras: ``--n-objects LO HI``, ``--quality-threshold Q``, ``--grasps-per-object K``,
 ``--quality-samples K``, ``--push-length M``, ``--no-images``, ``--no-progress``,
-``--analyse-only`` (recompute the table, statistics and figures from DIR/heaps).
+``--analyse-only`` (recompute the table, statistics and figures from DIR/heaps),
+``--heaps-file FILE`` (the saved heaps of a study's ``heaps.jsonl.gz`` instead of
+Algorithm 1).
 See the README, section push_experiment, for the outputs and their columns.
 """
 
@@ -56,6 +58,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument('--no-progress', action='store_true', help='no progress bar')
     p.add_argument('--analyse-only', action='store_true',
                    help='only rebuild outputs from DIR/heaps (no simulation)')
+    p.add_argument('--heaps-file', metavar='FILE', default=None,
+                   help='run the rollouts on the saved heaps of FILE (heaps.jsonl.gz of a '
+                        'study) instead of simulating Algorithm 1 again')
     return p
 
 
@@ -72,13 +77,23 @@ def config_from_args(args: argparse.Namespace) -> StudyConfig:
                        quality_samples=args.quality_samples, push_length=args.push_length)
 
 
+#: Outputs, not source: changes below it do not make a checkout dirty (``make study``
+#: rewrites them as it goes, every stage still runs the same code).
+RESULTS_PATHSPEC = ':(exclude,top)docs/results'
+
+
 def source_version() -> dict:
-    """Git commit of the package's checkout and whether it had local changes."""
+    """Git commit of the package's checkout and whether its source had local changes.
+
+    ``dirty`` is true when a tracked file outside ``docs/results`` differs from the
+    commit (the results folders are what a study writes).
+    """
     here = os.path.dirname(os.path.realpath(__file__))
     try:
         commit = subprocess.run(['git', 'rev-parse', 'HEAD'], cwd=here, capture_output=True,
                                 text=True, timeout=10).stdout.strip()
-        dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'],
+        dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no',
+                                '--', ':(top)', RESULTS_PATHSPEC],
                                cwd=here, capture_output=True, text=True, timeout=10).stdout
     except (OSError, subprocess.SubprocessError):
         return {'commit': '', 'dirty': None}
@@ -101,6 +116,9 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
         raise ValueError(f'expected --heaps >= 1, got {args.heaps}')
     os.makedirs(args.out, exist_ok=True)
     tasks = runner.heap_tasks(args.heaps, args.seed, args.first)
+    stored = None
+    if args.heaps_file and not args.analyse_only:
+        stored = load_heaps_file(args.heaps_file, tasks, config)
     if not args.analyse_only:
         # The study's provenance: --analyse-only keeps the record of the run that made the
         # heaps. The git status is read before config.json (maybe tracked) is rewritten.
@@ -109,7 +127,7 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
             json.dump({'command': ' '.join(['push_experiment'] + sys.argv[1:]),
                        'heaps': args.heaps, 'seed': args.seed, 'first': args.first,
                        'config': config.to_dict(), 'config_digest': config.digest(),
-                       'source': source}, f, indent=2)
+                       'heaps_file': args.heaps_file, 'source': source}, f, indent=2)
     start = time.perf_counter()
     if args.analyse_only:
         results = [runner.read_heap_result(args.out, t, config.digest()) for t in tasks]
@@ -117,10 +135,13 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
     else:
         results = runner.run_tasks(tasks, config, args.out, workers=args.workers,
                                    ray_address=args.ray, resume=args.resume,
-                                   progress=not args.no_progress)
+                                   progress=not args.no_progress, stored=stored)
     elapsed = time.perf_counter() - start
     rows = runner.rows_from_results(results)
     df = write_rollouts(rows, os.path.join(args.out, ROLLOUTS_CSV))
+    from push_experiment import states
+    states.write_heaps_file(args.out, results, config, args.seed)
+    states.write_after_states(args.out, results, config)
     failed = [r['task']['heap_id'] for r in results if not r.get('ok')]
     errors = [r for r in results if r.get('reason', '').startswith('error')]
     print(f'{len(results)} heaps in {elapsed:.1f} s, {len(failed)} without a scenario '
@@ -138,7 +159,7 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
 def write_outputs(df: pd.DataFrame, results: list, args, stdout) -> None:
     """summary.csv, stats.json, Figs. 2 and 3 and (unless disabled) Figs. 4 and 5."""
     from push_experiment import analysis, report
-    stats = report.write_analysis(df, args.out)
+    stats = report.write_analysis(df, args.out, noise_floor=noise_floor_of(results))
     summary = analysis.summarize(df)
     table = summary[summary['subset'] == 'improvable'].pivot(
         index='policy', columns='metric', values='mean')
@@ -160,6 +181,20 @@ def write_outputs(df: pd.DataFrame, results: list, args, stdout) -> None:
         finally:
             world.close()
         print(f'{len(paths)} before/after images in {args.out}/images', file=stdout)
+
+
+def load_heaps_file(path: str, tasks: list, config: StudyConfig) -> dict:
+    """{heap_id: line} of ``path`` for ``tasks`` (checked against ``config``)."""
+    from push_experiment import states
+    header, stored = states.read_heaps_file(path)
+    states.check_heaps_file(header, stored, tasks, config, path)
+    return {t.heap_id: {**stored[t.heap_id], 'quality': header['quality']} for t in tasks}
+
+
+def noise_floor_of(results: list) -> dict:
+    """{heap_id: Q_o* re-evaluations of the unchanged heap} of the successful heaps."""
+    return {int(r['task']['heap_id']): list(r['noise_floor']) for r in results
+            if r.get('ok') and len(r.get('noise_floor') or []) >= 2}
 
 
 def main(argv=None) -> int:

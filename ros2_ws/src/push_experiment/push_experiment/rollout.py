@@ -146,8 +146,15 @@ def _quality_columns(before, after) -> dict:
 
 
 def rollout_policy(cell, scenario: Scenario, policy: str, config: StudyConfig,
-                   planning_scene, n_segmented: int, before_objects: list) -> dict:
+                   planning_scene, n_segmented: int, before_objects: list,
+                   after_states: dict | None = None) -> dict:
     """Restore the scenario, plan and execute one push of ``policy``, measure it.
+
+    Parameters
+    ----------
+    after_states : dict, optional
+        When given, ``after_states[policy]`` is set to the heap after an executed push
+        (:func:`push_experiment.states.compact_after`), or None when nothing moved.
 
     Returns
     -------
@@ -163,6 +170,9 @@ def rollout_policy(cell, scenario: Scenario, policy: str, config: StudyConfig,
     if push is not None:
         outcome = cell.execute_push(push.start, push.end)
         executed, message = bool(outcome.success), str(outcome.message)
+    if after_states is not None:
+        from push_experiment.states import compact_after
+        after_states[policy] = compact_after(scenario.state, cell.state()) if executed else None
     if executed:
         after_objects = cell.ground_truth(with_touches=False)
         after = evaluate_state_quality(cell, config, scenario.quality_key)
@@ -208,24 +218,46 @@ def planning_scene_of(cell, scenario: Scenario, config: StudyConfig, before_obje
     return scene_from_cloud(points, scenario.camera_pose, bin_size)
 
 
-def run_heap(task, config: StudyConfig, world: StudyWorld) -> dict:
+def run_heap(task, config: StudyConfig, world: StudyWorld, stored: dict | None = None
+             ) -> dict:
     """Algorithm 1 then every policy on the saved heap (``runner.run_task``'s core).
+
+    Parameters
+    ----------
+    stored : dict, optional
+        A line of a heaps file (:mod:`push_experiment.states`): its ``scenario`` (None
+        for a heap Algorithm 1 discarded) and ``attempts`` replace Algorithm 1, so the
+        drops are not simulated again. When the file's quality settings differ from
+        ``config``'s (``states.quality_settings``) the saved heap's Q is re-evaluated
+        with ``config`` and the same key (a re-scoring); else the saved Q is used.
 
     Returns
     -------
     dict
         ``ok``, ``reason``, ``rows`` (one per policy, in ``config.policies`` order),
-        ``scenario`` (``Scenario.to_dict()`` or None) and ``attempts``.
+        ``scenario`` (``Scenario.to_dict()`` or None), ``attempts``,
+        ``after_states`` ({policy: compact after state or None}) and ``noise_floor``
+        (``states.noise_floor_qualities``: Q_o* of the unchanged heap, the study's
+        evaluation then independent re-evaluations; evaluated after the rollouts, so
+        the rows are what they were without it).
     """
     cell = world.cell
-    scenario, attempts = generate_scenario(task.heap_id, task.seed, config, cell)
+    if stored is None:
+        scenario, attempts = generate_scenario(task.heap_id, task.seed, config, cell)
+    else:
+        from push_experiment.states import scenario_of
+        scenario, attempts = scenario_of(stored, config, cell)
     if scenario is None:
         return {'ok': False, 'reason': 'every attempt was discarded (heap cleared or too '
-                'many grasps)', 'rows': [], 'scenario': None, 'attempts': attempts}
+                'many grasps)', 'rows': [], 'scenario': None, 'attempts': attempts,
+                'after_states': {}}
     cell.restore(scenario.state)
     before_objects = cell.ground_truth(with_touches=False)
     scene, n_seen = planning_scene_of(cell, scenario, config, before_objects)
-    rows = [rollout_policy(cell, scenario, p, config, scene, n_seen, before_objects)
-            for p in config.policies]
+    after_states = {}
+    rows = [rollout_policy(cell, scenario, p, config, scene, n_seen, before_objects,
+                           after_states) for p in config.policies]
+    from push_experiment.states import noise_floor_qualities
     return {'ok': True, 'reason': '', 'rows': rows, 'scenario': scenario.to_dict(),
-            'attempts': attempts}
+            'attempts': attempts, 'after_states': after_states,
+            'noise_floor': noise_floor_qualities(cell, scenario, config)}

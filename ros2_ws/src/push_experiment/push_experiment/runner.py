@@ -90,7 +90,7 @@ def _process_world(config: StudyConfig):
     return _WORLD
 
 
-def run_task(task: dict, config: dict) -> dict:
+def run_task(task: dict, config: dict, stored: dict | None = None) -> dict:
     """Generate heap ``task`` and run every policy on it; pure function of its inputs.
 
     Parameters
@@ -99,6 +99,9 @@ def run_task(task: dict, config: dict) -> dict:
         ``HeapTask.to_dict()``.
     config : dict
         ``StudyConfig.to_dict()``.
+    stored : dict, optional
+        The heap's line of a heaps file (``states``): its saved scenario replaces
+        Algorithm 1 (``rollout.run_heap``).
 
     Returns
     -------
@@ -111,7 +114,7 @@ def run_task(task: dict, config: dict) -> dict:
     start = time.perf_counter()
     study = StudyConfig.from_dict(config)
     try:
-        result = run_heap(HeapTask(**task), study, _process_world(study))
+        result = run_heap(HeapTask(**task), study, _process_world(study), stored)
     except Exception as err:  # noqa: B902 - one bad heap must not end a long study
         # Reported (stats count it, the CLI lists it) rather than raised; the world is
         # rebuilt so the next heap starts clean.
@@ -209,7 +212,7 @@ def read_heap_result(out_dir: str, task: HeapTask, digest: str) -> dict | None:
 
 def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers: int = 1,
               ray_address: str | None = None, resume: bool = False,
-              progress: bool = True) -> list[dict]:
+              progress: bool = True, stored: dict | None = None) -> list[dict]:
     """Run (or, with ``resume``, reuse) every task; results sorted by heap id.
 
     Parameters
@@ -228,6 +231,9 @@ def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers:
         Skip heaps whose result file exists (and was made with the same config).
     progress : bool
         Progress bar on stderr.
+    stored : dict, optional
+        {heap_id: heaps-file line}: run the rollouts on these saved heaps instead of
+        Algorithm 1 (:func:`run_task`).
 
     Raises
     ------
@@ -257,13 +263,14 @@ def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers:
             bar.update()
 
     cfg = config.to_dict()
+    jobs = [(t.to_dict(), cfg, None if stored is None else stored[t.heap_id]) for t in todo]
     if ray_address:
-        _run_ray(todo, cfg, ray_address, int(workers), collect)
+        _run_ray(jobs, ray_address, int(workers), collect)
     elif workers == 1 or len(todo) <= 1:
-        for task in todo:
-            collect(run_task(task.to_dict(), cfg))
+        for job in jobs:
+            collect(run_task(*job))
     else:
-        _run_pool(todo, cfg, int(workers), collect)
+        _run_pool(jobs, int(workers), collect)
     return [done[h] for h in sorted(done)]
 
 
@@ -271,13 +278,12 @@ def _pool_call(args: tuple) -> dict:
     return run_task(*args)
 
 
-def _run_pool(tasks: list[HeapTask], cfg: dict, workers: int,
-              collect: Callable[[dict], None]) -> None:
+def _run_pool(jobs: list[tuple], workers: int, collect: Callable[[dict], None]) -> None:
     # spawn: a fresh interpreter per worker, so no pybullet client or OpenGL state is
     # inherited through fork; each worker opens its own DIRECT client on first use.
     ctx = multiprocessing.get_context('spawn')
-    with ctx.Pool(min(workers, len(tasks))) as pool:
-        for result in pool.imap_unordered(_pool_call, [(t.to_dict(), cfg) for t in tasks]):
+    with ctx.Pool(min(workers, len(jobs))) as pool:
+        for result in pool.imap_unordered(_pool_call, jobs):
             collect(result)
 
 
@@ -290,7 +296,7 @@ def ray_available() -> bool:
     return True
 
 
-def _run_ray(tasks: list[HeapTask], cfg: dict, address: str, workers: int,
+def _run_ray(jobs: list[tuple], address: str, workers: int,
              collect: Callable[[dict], None]) -> None:
     try:
         import ray
@@ -307,7 +313,7 @@ def _run_ray(tasks: list[HeapTask], cfg: dict, address: str, workers: int,
                  **kwargs)
     try:
         remote = ray.remote(num_cpus=1, max_retries=2)(run_task)
-        pending = [remote.remote(t.to_dict(), cfg) for t in tasks]
+        pending = [remote.remote(*job) for job in jobs]
         while pending:
             ready, pending = ray.wait(pending, num_returns=1)
             for ref in ready:
