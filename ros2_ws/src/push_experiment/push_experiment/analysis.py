@@ -573,7 +573,8 @@ def pairwise_comparisons(rollouts: pd.DataFrame, metric: str = 'overall_gain', h
     raw = []
     for j in range(len(pairs)):
         d = diffs[:, j]
-        raw.append(float(sps.ttest_1samp(d, 0.0).pvalue) if np.std(d) > 0 else None)
+        # a constant difference (to rounding) has no test
+        raw.append(float(sps.ttest_1samp(d, 0.0).pvalue) if np.ptp(d) > 1e-12 else None)
     adjusted = holm(raw)
     for j, (a, b) in enumerate(pairs):
         p_holm = _finite_or_none(adjusted[j])

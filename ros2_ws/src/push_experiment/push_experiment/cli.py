@@ -135,7 +135,7 @@ def run(args: argparse.Namespace, stdout=sys.stdout) -> int:
     else:
         results = runner.run_tasks(tasks, config, args.out, workers=args.workers,
                                    ray_address=args.ray, resume=args.resume,
-                                   progress=not args.no_progress, stored=stored)
+                                   progress=not args.no_progress, saved=stored)
     elapsed = time.perf_counter() - start
     rows = runner.rows_from_results(results)
     df = write_rollouts(rows, os.path.join(args.out, ROLLOUTS_CSV))

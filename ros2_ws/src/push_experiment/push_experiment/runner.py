@@ -212,7 +212,7 @@ def read_heap_result(out_dir: str, task: HeapTask, digest: str) -> dict | None:
 
 def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers: int = 1,
               ray_address: str | None = None, resume: bool = False,
-              progress: bool = True, stored: dict | None = None) -> list[dict]:
+              progress: bool = True, saved: dict | None = None) -> list[dict]:
     """Run (or, with ``resume``, reuse) every task; results sorted by heap id.
 
     Parameters
@@ -231,7 +231,7 @@ def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers:
         Skip heaps whose result file exists (and was made with the same config).
     progress : bool
         Progress bar on stderr.
-    stored : dict, optional
+    saved : dict, optional
         {heap_id: heaps-file line}: run the rollouts on these saved heaps instead of
         Algorithm 1 (:func:`run_task`).
 
@@ -263,7 +263,7 @@ def run_tasks(tasks: list[HeapTask], config: StudyConfig, out_dir: str, workers:
             bar.update()
 
     cfg = config.to_dict()
-    jobs = [(t.to_dict(), cfg, None if stored is None else stored[t.heap_id]) for t in todo]
+    jobs = [(t.to_dict(), cfg, None if saved is None else saved[t.heap_id]) for t in todo]
     if ray_address:
         _run_ray(jobs, ray_address, int(workers), collect)
     elif workers == 1 or len(todo) <= 1:

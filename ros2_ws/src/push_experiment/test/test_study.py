@@ -45,7 +45,7 @@ def test_outputs_exist_with_the_documented_columns(serial):
     assert list(df[['heap_id', 'policy']].itertuples(index=False, name=None)) == sorted(
         df[['heap_id', 'policy']].itertuples(index=False, name=None))
     summary = pd.read_csv(serial / 'summary.csv')
-    assert list(summary.columns) == list(analysis.SUMMARY_COLUMNS)
+    assert list(summary.columns) == list(analysis.SUMMARY_COLUMNS + analysis.CI_COLUMNS)
     assert set(summary['metric']) == set(analysis.METRICS)
     assert set(summary['subset']) <= {'all', 'improvable'}
     stats = json.loads((serial / 'stats.json').read_text())
