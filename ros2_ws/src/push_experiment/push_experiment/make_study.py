@@ -1,0 +1,393 @@
+"""``make study``: regenerate every committed study result from one clean commit.
+
+::
+
+    make study [STUDY_ARGS='--stages study_s2018 sensitivity --workers 2']
+    python -m push_experiment.make_study [--stages S ...] [--workers W] [--list]
+                                         [--dry-run] [--resume] [--from-committed-heaps]
+
+Refuses to start on a checkout with local changes (``git status --porcelain`` not empty:
+a modified, staged or untracked file), naming them, because the results would not come
+from the commit they record. Then runs the stages of :data:`STAGES` in order (or those
+of ``--stages``, in :data:`STAGES` order): each removes its output folders, runs its
+commands from the repository root and checks that every results folder it wrote has a
+``config.json`` whose ``source`` is ``{'commit': <HEAD>, 'dirty': false}`` (folders
+whose tool records no source get one written here, with the commands). Before every
+stage it checks that HEAD and the source (everything outside ``docs/results``) are still
+those of the start. ``docs/results/make_study.json`` records the commit, per stage the
+commands, outputs, seconds and status; the loose result files (``compare_*.json``,
+``clearing_*.json``) are covered by it.
+
+``--resume`` continues an interrupted run: changes under ``docs/results`` are allowed,
+stages the record marks done at the same commit are skipped, and the studies reuse
+their finished per-heap files (``push_experiment --resume``). ``--from-committed-heaps``
+runs the push_experiment stages on their committed ``heaps.jsonl.gz`` (``--heaps-file``:
+no Algorithm 1; the heaps are those of the commit).
+"""
+
+import argparse
+from dataclasses import dataclass, field
+import datetime
+import json
+import os
+import shutil
+import subprocess
+import sys
+import tempfile
+import time
+
+RESULTS = 'docs/results'
+RECORD = f'{RESULTS}/make_study.json'
+PY = 'python'
+OURS = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance', 'cluster_diffusion')
+PAPER_LITERAL = tuple(f'{p}_paper' for p in OURS)
+MAIN_POLICIES = OURS + ('finger_clearance',) + PAPER_LITERAL
+NOISE_SETTINGS = (('base', 1, 32), ('fuse3', 3, 32), ('s128', 1, 128), ('fuse3_s128', 3, 128))
+
+
+@dataclass
+class Stage:
+    """One step of ``make study``.
+
+    Attributes
+    ----------
+    name : str
+    outputs : tuple of str
+        Results folders or files (repository-relative) the stage rewrites; every
+        command's ``--out`` not inside one of them is added.
+    commands : list of list of str
+        Command lines, run in order from the repository root; ``{workers}`` is replaced.
+    studies : tuple of str
+        The push_experiment folders among the outputs (``--resume`` and
+        ``--from-committed-heaps`` apply to them).
+    post : str
+        Name of a function of this module run after the commands ('' for none).
+    note : str
+    stamp : tuple of str
+        Output folders whose tool records no source: :func:`write_stamp` writes their
+        ``config.json``.
+    """
+
+    name: str
+    outputs: tuple
+    commands: list
+    studies: tuple = ()
+    post: str = ''
+    note: str = ''
+    stamp: tuple = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        outputs = list(self.outputs)
+        for command in self.commands:
+            out = command[command.index('--out') + 1]
+            if not any(out == o or out.startswith(o + '/') for o in outputs):
+                outputs.append(out)
+        self.outputs = tuple(outputs)
+
+
+def _study(out: str, heaps: int, seed: int, *extra: str) -> list:
+    return [PY, '-m', 'push_experiment.cli', '--heaps', str(heaps), '--seed', str(seed),
+            '--workers', '{workers}', '--no-progress', *extra, '--out', out]
+
+
+def _compare(policy: str, reference: str, studies: list, name: str, *extra: str) -> list:
+    return [PY, '-m', 'push_experiment.compare', '--studies', *studies, '--policy', policy,
+            '--reference', reference, *extra, '--out', f'{RESULTS}/{name}']
+
+
+S2018 = f'{RESULTS}/study_s2018'
+SIM = f'{RESULTS}/study_s2018_sim_lookahead'
+S31 = f'{RESULTS}/study_s31_heldout'
+
+STAGES = [
+    Stage('study_s2018', (S2018,),
+          [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
+          post='paper_subsets',
+          note='the main study: our five, finger_clearance and the paper-literal five on '
+               'the same 1,000 heaps; paper_five/ and paper_literal/ analyse each family '
+               'alone'),
+    Stage('sensitivity', (f'{RESULTS}/sensitivity',),
+          [[PY, '-m', 'push_experiment.sensitivity', '--study', S2018, '--workers',
+            '{workers}', '--no-progress', '--out', f'{RESULTS}/sensitivity']],
+          note='study_s2018 re-scored: object translation 1, 2.5, 5, 10 mm x 32, 128 samples'),
+    Stage('compare_finger_clearance', (f'{RESULTS}/compare_finger_clearance_vs_boundary_'
+                                       'shear.json',),
+          [_compare('finger_clearance', 'boundary_shear', [S2018],
+                    'compare_finger_clearance_vs_boundary_shear.json')]),
+    Stage('study_s2018_sim_lookahead', (SIM,),
+          [_study(SIM, 1000, 2018, '--no-images', '--policies', 'sim_lookahead'),
+           *[_compare('sim_lookahead', ref, [SIM, S2018],
+                      f'compare_sim_lookahead_vs_{ref}.json')
+             for ref in ('boundary_shear', 'free_space', 'max_clearance')]],
+          studies=(SIM,)),
+    Stage('study_s2018_lookahead', (f'{RESULTS}/study_s2018_lookahead',),
+          [_study(f'{RESULTS}/study_s2018_lookahead', 150, 2018, '--no-images', '--policies',
+                  'boundary_shear', 'quality_lookahead'),
+           _compare('quality_lookahead', 'boundary_shear',
+                    [f'{RESULTS}/study_s2018_lookahead', S2018],
+                    'compare_quality_lookahead_vs_boundary_shear.json')],
+          studies=(f'{RESULTS}/study_s2018_lookahead',)),
+    Stage('study_s2018_cloud', (f'{RESULTS}/study_s2018_cloud',
+                                f'{RESULTS}/study_s2018_cloud_sim_lookahead'),
+          [_study(f'{RESULTS}/study_s2018_cloud', 60, 2018, '--input', 'cloud'),
+           _study(f'{RESULTS}/study_s2018_cloud_sim_lookahead', 60, 2018, '--input', 'cloud',
+                  '--no-images', '--policies', 'boundary_shear', 'sim_lookahead')],
+          studies=(f'{RESULTS}/study_s2018_cloud', f'{RESULTS}/study_s2018_cloud_sim_lookahead')),
+    Stage('study_s31_heldout', (S31,),
+          [_study(S31, 400, 31, '--policies', 'quasi_random', 'boundary_shear',
+                  'max_clearance', 'sim_lookahead'),
+           *[_compare('sim_lookahead', ref, [S31], f'compare_sim_lookahead_vs_{ref}_s31.json',
+                      '--improvable-policies', 'quasi_random', 'boundary_shear',
+                      'max_clearance') for ref in ('boundary_shear', 'max_clearance')]],
+          studies=(S31,)),
+    Stage('clearing', tuple(f'{RESULTS}/clearing_s7_h8{s}.json'
+                            for s in ('', '_sim_lookahead', '_sim_lookahead_f2')),
+          [[PY, '-m', 'push_experiment.clearing', '--study', S2018, '--heaps', '8', '--seed',
+            '7', '--policies', 'quasi_random', 'boundary_shear', 'max_clearance', '--out',
+            f'{RESULTS}/clearing_s7_h8.json'],
+           [PY, '-m', 'push_experiment.clearing', '--study', SIM, '--heaps', '8', '--seed',
+            '7', '--policies', 'sim_lookahead', '--psi', 'predicted', '--out',
+            f'{RESULTS}/clearing_s7_h8_sim_lookahead.json'],
+           [PY, '-m', 'push_experiment.clearing', '--study', SIM, '--heaps', '8', '--seed',
+            '7', '--policies', 'sim_lookahead', '--psi', 'predicted', '--push-factor', '2',
+            '--out', f'{RESULTS}/clearing_s7_h8_sim_lookahead_f2.json']]),
+    Stage('grasp_calibration', (f'{RESULTS}/grasp_calibration',),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '90',
+            '--workers', '{workers}', '--out', f'{RESULTS}/grasp_calibration'],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '90',
+            '--first', '90', '--workers', '{workers}', '--out',
+            f'{RESULTS}/grasp_calibration']],
+          stamp=(f'{RESULTS}/grasp_calibration',)),
+    Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
+          [[PY, '-m', 'push_experiment.cell_cycle_study', '--heaps', '200', '--seed', '12',
+            '--workers', '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
+            '--out', f'{RESULTS}/cell_cycle']]),
+    Stage('quality_noise', (f'{RESULTS}/quality_noise',),
+          [[PY, 'scripts/quality_noise_floor.py', '--heaps', '50', '--frames', '10', '--fuse',
+            str(fuse), '--samples', str(samples), '--out',
+            f'{RESULTS}/quality_noise/{name}.json'] for name, fuse, samples in NOISE_SETTINGS],
+          post='quality_noise_summary', stamp=(f'{RESULTS}/quality_noise',)),
+]
+
+
+def stage_names() -> list:
+    """Names of every stage, in order."""
+    return [s.name for s in STAGES]
+
+
+def git(root: str, *args: str) -> str:
+    """Output of ``git args`` in ``root`` (raises CalledProcessError on failure)."""
+    return subprocess.run(['git', *args], cwd=root, capture_output=True, text=True,
+                          check=True).stdout
+
+
+def local_changes(root: str, allow_results: bool = False) -> list:
+    """Lines of ``git status --porcelain`` (untracked files included, ignored ones not);
+    with ``allow_results``, changes under ``docs/results`` are not counted."""
+    spec = ['--', ':(top)', f':(exclude,top){RESULTS}'] if allow_results else []
+    return [line for line in git(root, 'status', '--porcelain', *spec).splitlines() if line]
+
+
+def check_clean(root: str, allow_results: bool = False) -> str:
+    """HEAD of a checkout without local changes.
+
+    Raises
+    ------
+    RuntimeError
+        Naming the changed files: results made from them would not be the commit's.
+    """
+    changes = local_changes(root, allow_results)
+    if changes:
+        shown = '\n  '.join(changes[:20]) + ('\n  ...' if len(changes) > 20 else '')
+        raise RuntimeError(
+            'refusing to run: the checkout has local changes, so the results would not '
+            'come from the commit they record (config.json: commit, dirty: false). Commit '
+            f'or stash them first (git status --porcelain):\n  {shown}')
+    return git(root, 'rev-parse', 'HEAD').strip()
+
+
+def expand(command: list, workers: int) -> list:
+    """``command`` with ``{workers}`` replaced and ``python`` as this interpreter."""
+    return [sys.executable if c == PY else c.replace('{workers}', str(workers))
+            for c in command]
+
+
+def paper_subsets(root: str) -> None:
+    """study_s2018's paper_five/ and paper_literal/: each family of five analysed alone."""
+    import pandas as pd
+    from push_experiment import report
+    from push_experiment.states import HEAPS_FILE, read_heaps_file
+    folder = os.path.join(root, S2018)
+    df = pd.read_csv(os.path.join(folder, 'rollouts.csv'))
+    _, lines = read_heaps_file(os.path.join(folder, HEAPS_FILE))
+    noise = {h: line['noise_floor'] for h, line in lines.items()
+             if line.get('ok') and len(line.get('noise_floor') or []) >= 2}
+    for sub, policies, baseline in (('paper_five', OURS, 'quasi_random'),
+                                    ('paper_literal', PAPER_LITERAL, 'quasi_random_paper')):
+        report.write_analysis(df[df['policy'].isin(policies)], os.path.join(folder, sub),
+                              baseline=baseline, noise_floor=noise)
+
+
+def quality_noise_summary(root: str) -> None:
+    """docs/results/quality_noise/summary.json from the four settings' files."""
+    folder = os.path.join(root, RESULTS, 'quality_noise')
+    settings = []
+    for name, fuse, samples in NOISE_SETTINGS:
+        with open(os.path.join(folder, f'{name}.json')) as f:
+            data = json.load(f)
+        settings.append({'name': name, 'flags': f'--fuse {fuse} --samples {samples}',
+                         'fuse': fuse, 'num_samples': samples,
+                         **{k: round(float(data[k]), 4) for k in ('mean_std', 'median_std',
+                                                                  'max_std')},
+                         'seconds': data.get('seconds'), 'file': f'{name}.json'})
+    summary = {'what': 'standard deviation of observed Q_o* over 10 noisy frames of each of '
+                       '50 unchanged sim heaps (8 objects, heap seeds 0..49)',
+               'command': 'python scripts/quality_noise_floor.py --heaps 50 --frames 10 FLAGS '
+                          '--out docs/results/quality_noise/NAME.json',
+               'code': 'made by make study (docs/results/make_study.json, config.json: the '
+                       'commit)',
+               'target': 'mean standard deviation <= 0.05 (issue 12)', 'settings': settings}
+    with open(os.path.join(folder, 'summary.json'), 'w') as f:
+        f.write(json.dumps(summary, indent=1) + '\n')
+
+
+def check_provenance(root: str, folder: str, commit: str) -> None:
+    """Raise RuntimeError unless ``folder``'s config.json records ``commit``, not dirty."""
+    path = os.path.join(root, folder, 'config.json')
+    try:
+        with open(path) as f:
+            source = json.load(f).get('source', {})
+    except (OSError, ValueError) as err:
+        raise RuntimeError(f'expected {path} with the source commit, got {err}') from err
+    if source.get('commit') != commit or source.get('dirty') is not False:
+        raise RuntimeError(f'expected {path} to record commit {commit} and dirty false, got '
+                           f'{source}')
+
+
+def write_stamp(root: str, folder: str, commit: str, commands: list) -> None:
+    """config.json of a folder whose tool records no source."""
+    with open(os.path.join(root, folder, 'config.json'), 'w') as f:
+        json.dump({'command': [' '.join(c) for c in commands], 'made_by': 'make study',
+                   'source': {'commit': commit, 'dirty': False}}, f, indent=2)
+
+
+def _record(root: str) -> dict:
+    try:
+        with open(os.path.join(root, RECORD)) as f:
+            return json.load(f)
+    except (OSError, ValueError):
+        return {}
+
+
+def _save_record(root: str, record: dict) -> None:
+    with open(os.path.join(root, RECORD), 'w') as f:
+        json.dump(record, f, indent=2)
+
+
+def _now() -> str:
+    return datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
+
+
+def run_stage(root: str, stage: Stage, commit: str, workers: int, resume: bool,
+              from_heaps: bool, dry_run: bool, stream) -> dict:
+    """Run one stage; returns its record entry."""
+    commands = [expand(c, workers) for c in stage.commands]
+    saved = {}
+    if from_heaps or resume:
+        for i, c in enumerate(commands):
+            out = c[c.index('--out') + 1] if '--out' in c else ''
+            if c[1:3] != ['-m', 'push_experiment.cli'] or out not in stage.studies:
+                continue
+            if resume:
+                commands[i] = c + ['--resume']
+            heaps = os.path.join(root, out, 'heaps.jsonl.gz')
+            if from_heaps and os.path.exists(heaps):
+                saved[out] = heaps
+    for c in commands:
+        print('$ ' + ' '.join(c), file=stream, flush=True)
+    if dry_run:
+        return {'commands': [' '.join(c) for c in commands], 'status': 'dry run'}
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory() as tmp:
+        for out, path in list(saved.items()):
+            saved[out] = shutil.copy(path, os.path.join(tmp, f'{len(os.listdir(tmp))}.jsonl.gz'))
+        if not resume:
+            for out in stage.outputs:
+                path = os.path.join(root, out)
+                if os.path.isdir(path):
+                    shutil.rmtree(path)
+                elif os.path.exists(path):
+                    os.remove(path)
+        for c in commands:
+            out = c[c.index('--out') + 1] if '--out' in c else ''
+            if out in saved:
+                c = c + ['--heaps-file', saved[out]]
+            subprocess.run(c, cwd=root, check=True)
+    if stage.post:
+        globals()[stage.post](root)
+    for folder in stage.stamp:
+        write_stamp(root, folder, commit, commands)
+    for out in stage.outputs:
+        if os.path.isdir(os.path.join(root, out)):
+            check_provenance(root, out, commit)
+    return {'commands': [' '.join(c) for c in commands], 'outputs': list(stage.outputs),
+            'seconds': round(time.perf_counter() - start, 1), 'finished': _now(),
+            'status': 'done', 'note': stage.note}
+
+
+def main(argv=None) -> int:
+    """Command line (``make study``)."""
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument('--stages', nargs='+', default=None, choices=stage_names(),
+                   help='only these stages (default: all, in order)')
+    p.add_argument('--workers', type=int, default=2)
+    p.add_argument('--list', action='store_true', help='list the stages and exit')
+    p.add_argument('--dry-run', action='store_true', help='print the commands only')
+    p.add_argument('--resume', action='store_true', help='continue an interrupted run')
+    p.add_argument('--from-committed-heaps', action='store_true',
+                   help='studies re-run on their committed heaps.jsonl.gz (no Algorithm 1)')
+    p.add_argument('--root', default=None, help='repository root (default: this checkout)')
+    args = p.parse_args(argv)
+    root = args.root or git(os.path.dirname(os.path.realpath(__file__)),
+                            'rev-parse', '--show-toplevel').strip()
+    selected = [s for s in STAGES if args.stages is None or s.name in args.stages]
+    if args.list:
+        for s in STAGES:
+            print(f'{s.name}: {", ".join(s.outputs)}' + (f' ({s.note})' if s.note else ''))
+        return 0
+    try:
+        commit = check_clean(root, allow_results=args.resume)
+    except RuntimeError as err:
+        print(f'make study: {err}', file=sys.stderr)
+        return 2
+    record = _record(root) if args.resume else {}
+    if record.get('commit') not in (None, commit):
+        record = {}
+    record.update({'commit': commit, 'dirty': False, 'workers': args.workers})
+    record.setdefault('started', _now())
+    record.setdefault('stages', {})
+    for stage in selected:
+        done = record['stages'].get(stage.name, {})
+        if args.resume and done.get('status') == 'done':
+            print(f'== {stage.name}: done at {commit[:8]}, skipped', flush=True)
+            continue
+        try:
+            if check_clean(root, allow_results=True) != commit:
+                raise RuntimeError(f'expected HEAD {commit}: the checkout moved during the run')
+            print(f'== {stage.name}', flush=True)
+            record['stages'][stage.name] = run_stage(
+                root, stage, commit, args.workers, args.resume, args.from_committed_heaps,
+                args.dry_run, sys.stdout)
+        except (RuntimeError, subprocess.CalledProcessError) as err:
+            record['stages'][stage.name] = {'status': f'failed: {err}', 'finished': _now()}
+            if not args.dry_run:
+                _save_record(root, record)
+            print(f'make study: stage {stage.name} failed: {err}', file=sys.stderr)
+            return 1
+        if not args.dry_run:
+            _save_record(root, record)
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,126 @@
+"""make study: the clean-checkout refusal, the stages' commands, the provenance check."""
+
+import json
+import os
+import subprocess
+
+from push_experiment import cli, make_study
+from push_experiment.config import registered_policies
+import pytest
+
+
+def _repo(tmp_path):
+    root = tmp_path / 'repo'
+    (root / 'docs' / 'results').mkdir(parents=True)
+    (root / 'src.py').write_text('x = 1\n')
+    (root / 'docs' / 'results' / 'a.json').write_text('{}\n')
+    env = {**os.environ, 'GIT_AUTHOR_NAME': 't', 'GIT_AUTHOR_EMAIL': 't@t',
+           'GIT_COMMITTER_NAME': 't', 'GIT_COMMITTER_EMAIL': 't@t'}
+    for cmd in (['init', '-q'], ['add', '.'], ['commit', '-qm', 'init']):
+        subprocess.run(['git', *cmd], cwd=root, check=True, env=env)
+    return root
+
+
+def test_a_clean_checkout_gives_its_commit_and_a_dirty_one_is_refused(tmp_path):
+    root = _repo(tmp_path)
+    head = make_study.git(str(root), 'rev-parse', 'HEAD').strip()
+    assert make_study.check_clean(str(root)) == head
+    (root / 'src.py').write_text('x = 2\n')
+    with pytest.raises(RuntimeError, match=r'refusing to run(.|\n)*src\.py'):
+        make_study.check_clean(str(root))
+    (root / 'src.py').write_text('x = 1\n')
+    (root / 'new.py').write_text('')                       # untracked counts too
+    with pytest.raises(RuntimeError, match='new.py'):
+        make_study.check_clean(str(root))
+    os.remove(root / 'new.py')
+    (root / 'docs' / 'results' / 'a.json').write_text('{"changed": 1}\n')
+    with pytest.raises(RuntimeError, match='a.json'):
+        make_study.check_clean(str(root))
+    # a resumed run may find its own results changed, never the source
+    assert make_study.check_clean(str(root), allow_results=True) == head
+    assert make_study.main(['--root', str(root), '--dry-run']) == 2
+
+
+def test_the_command_line_refuses_a_dirty_checkout(tmp_path, capsys):
+    root = _repo(tmp_path)
+    (root / 'src.py').write_text('x = 3\n')
+    assert make_study.main(['--root', str(root), '--stages', 'sensitivity']) == 2
+    assert 'refusing to run' in capsys.readouterr().err
+
+
+def test_a_dry_run_on_a_clean_checkout_prints_every_command(tmp_path, capsys):
+    root = _repo(tmp_path)
+    assert make_study.main(['--root', str(root), '--dry-run', '--workers', '3']) == 0
+    out = capsys.readouterr().out
+    for stage in make_study.STAGES:
+        assert f'== {stage.name}' in out
+    assert '--workers 3' in out and '{workers}' not in out
+    assert not (root / make_study.RECORD).exists()
+
+
+def test_every_study_command_is_valid_and_writes_under_docs_results():
+    known = set(registered_policies())
+    assert set(make_study.MAIN_POLICIES) <= known and len(make_study.MAIN_POLICIES) == 11
+    names = make_study.stage_names()
+    assert len(names) == len(set(names))
+    for stage in make_study.STAGES:
+        assert all(o.startswith('docs/results/') for o in stage.outputs), stage.name
+        assert set(stage.studies) <= set(stage.outputs)
+        for command in stage.commands:
+            assert command[0] == make_study.PY
+            out = command[command.index('--out') + 1]
+            assert any(out == o or out.startswith(o + '/') for o in stage.outputs), out
+            if command[1:3] == ['-m', 'push_experiment.cli']:
+                args = cli.build_parser().parse_args(make_study.expand(command, 2)[3:])
+                cli.config_from_args(args)             # every policy is installed
+                assert args.heaps >= 60 and args.out in stage.studies
+    main = make_study.STAGES[0]
+    args = cli.build_parser().parse_args(make_study.expand(main.commands[0], 2)[3:])
+    assert main.name == 'study_s2018' and args.heaps >= 1000
+    assert tuple(args.policies) == make_study.MAIN_POLICIES
+
+
+def test_provenance_is_checked(tmp_path):
+    folder = tmp_path / 'docs' / 'results' / 'x'
+    folder.mkdir(parents=True)
+    with pytest.raises(RuntimeError, match='config.json'):
+        make_study.check_provenance(str(tmp_path), 'docs/results/x', 'abc')
+    make_study.write_stamp(str(tmp_path), 'docs/results/x', 'abc', [['python', 'x.py']])
+    make_study.check_provenance(str(tmp_path), 'docs/results/x', 'abc')
+    data = json.loads((folder / 'config.json').read_text())
+    assert data['source'] == {'commit': 'abc', 'dirty': False}
+    with pytest.raises(RuntimeError, match='record commit def'):
+        make_study.check_provenance(str(tmp_path), 'docs/results/x', 'def')
+    (folder / 'config.json').write_text(json.dumps({'source': {'commit': 'abc',
+                                                               'dirty': True}}))
+    with pytest.raises(RuntimeError, match='dirty false'):
+        make_study.check_provenance(str(tmp_path), 'docs/results/x', 'abc')
+
+
+def test_source_version_ignores_results_but_not_source():
+    source = cli.source_version()
+    assert len(source['commit']) == 40 and isinstance(source['dirty'], bool)
+    assert cli.RESULTS_PATHSPEC.endswith('docs/results')
+
+
+def test_a_stage_replaces_its_outputs_and_stamps_them(tmp_path):
+    root = _repo(tmp_path)
+    old = root / 'docs' / 'results' / 't'
+    old.mkdir()
+    (old / 'stale.txt').write_text('from an older run')
+    script = ('import os; os.makedirs("docs/results/t", exist_ok=True); '
+              'open("docs/results/t/out.txt", "w").write("new")')
+    stage = make_study.Stage('t', ('docs/results/t',),
+                             [[make_study.PY, '-c', script, '--out', 'docs/results/t']],
+                             stamp=('docs/results/t',))
+    entry = make_study.run_stage(str(root), stage, 'c0ffee', 1, False, False, False,
+                                 open(os.devnull, 'w'))
+    assert entry['status'] == 'done' and entry['outputs'] == ['docs/results/t']
+    assert sorted(os.listdir(old)) == ['config.json', 'out.txt']
+    make_study.check_provenance(str(root), 'docs/results/t', 'c0ffee')
+    failing = make_study.Stage('f', ('docs/results/f',),
+                               [[make_study.PY, '-c', 'raise SystemExit(3)', '--out',
+                                 'docs/results/f']])
+    with pytest.raises(subprocess.CalledProcessError):
+        make_study.run_stage(str(root), failing, 'c0ffee', 1, False, False, False,
+                             open(os.devnull, 'w'))
