@@ -87,6 +87,10 @@ def rescore_heap(line: dict, after: dict, policies: list, settings: dict, cell) 
     from push_experiment.quality import evaluate_state_quality
     from push_experiment.states import expand_after, noise_floor_keys
     scenario = Scenario.from_dict(line['scenario'])
+    missing = [p for p in policies if p not in after]
+    if missing:
+        raise ValueError(f'expected an after state of {", ".join(missing)} on heap '
+                         f'{scenario.heap_id}, the after-states file has {sorted(after)}')
     key = scenario.quality_key
     rows = []
     for name, cfg in settings.items():
@@ -95,7 +99,7 @@ def rescore_heap(line: dict, after: dict, policies: list, settings: dict, cell) 
         noise = evaluate_state_quality(cell, cfg, noise_floor_keys(scenario)[0]).overall
         cache = {}
         for policy in policies:
-            compact = after.get(policy)
+            compact = after[policy]
             if compact is None:
                 q_after = before
             else:

@@ -147,9 +147,13 @@ def write_after_states(out_dir: str, results: list, config: StudyConfig) -> str:
     """Write ``after_states.jsonl.gz`` of the per-heap ``results``."""
     header = {'kind': 'push_experiment after states', 'version': VERSION,
               'policies': list(config.policies), 'quality': quality_settings(config)}
+    # A heap computed before after states were saved (an older per-heap file read by
+    # --analyse-only or --resume) has none: it is left out rather than written as
+    # 'nothing moved'.
     lines = [{'heap_id': r['task']['heap_id'], 'seed': r['task']['seed'],
-              'after': r.get('after_states', {})}
-             for r in sorted(results, key=lambda r: r['task']['heap_id']) if r.get('ok')]
+              'after': r['after_states']}
+             for r in sorted(results, key=lambda r: r['task']['heap_id'])
+             if r.get('ok') and 'after_states' in r]
     return _write_jsonl_gz(os.path.join(out_dir, AFTER_STATES_FILE), [header] + lines)
 
 

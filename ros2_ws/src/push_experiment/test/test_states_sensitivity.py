@@ -226,3 +226,19 @@ def test_the_paper_policies_are_accepted():
     args = cli.build_parser().parse_args(['--heaps', '1', '--seed', '0', '--out', 'x',
                                           '--policies', *names])
     assert cli.config_from_args(args).policies == tuple(names)
+
+
+def test_sensitivity_refuses_a_heap_without_after_states(first):
+    _, lines = states.read_heaps_file(str(first / states.HEAPS_FILE))
+    _, afters = states.read_after_states(str(first / states.AFTER_STATES_FILE))
+    incomplete = {p: v for p, v in afters[0].items() if p != 'free_space'}
+    config = StudyConfig(policies=tuple(POLICIES))
+    with pytest.raises(ValueError, match='after state of free_space'):
+        sensitivity.rescore_heap(lines[0], incomplete, POLICIES, {'s': config}, None)
+    # heaps computed before after states were saved are left out of the file
+    old = [{'task': {'heap_id': 0, 'seed': 1}, 'ok': True}]
+    path = states.write_after_states(str(first / '..'), old, config)
+    try:
+        assert states.read_after_states(path)[1] == {}
+    finally:
+        os.remove(path)
