@@ -288,21 +288,32 @@ def _now() -> str:
     return datetime.datetime.now(datetime.timezone.utc).strftime('%Y-%m-%dT%H:%M:%SZ')
 
 
+def prepare_commands(root: str, stage: Stage, workers: int, resume: bool,
+                     from_heaps: bool) -> tuple:
+    """The stage's command lines and {study folder: its committed heaps file}.
+
+    ``resume`` appends ``--resume`` to the study commands; ``from_heaps`` maps every
+    study folder that holds a ``heaps.jsonl.gz`` to it (run_stage copies it away before
+    the folder is replaced and passes ``--heaps-file``).
+    """
+    commands = [expand(c, workers) for c in stage.commands]
+    saved = {}
+    for i, c in enumerate(commands):
+        out = c[c.index('--out') + 1]
+        if c[1:3] != ['-m', 'push_experiment.cli'] or out not in stage.studies:
+            continue
+        if resume:
+            commands[i] = c + ['--resume']
+        heaps = os.path.join(root, out, 'heaps.jsonl.gz')
+        if from_heaps and os.path.exists(heaps):
+            saved[out] = heaps
+    return commands, saved
+
+
 def run_stage(root: str, stage: Stage, commit: str, workers: int, resume: bool,
               from_heaps: bool, dry_run: bool, stream) -> dict:
     """Run one stage; returns its record entry."""
-    commands = [expand(c, workers) for c in stage.commands]
-    saved = {}
-    if from_heaps or resume:
-        for i, c in enumerate(commands):
-            out = c[c.index('--out') + 1] if '--out' in c else ''
-            if c[1:3] != ['-m', 'push_experiment.cli'] or out not in stage.studies:
-                continue
-            if resume:
-                commands[i] = c + ['--resume']
-            heaps = os.path.join(root, out, 'heaps.jsonl.gz')
-            if from_heaps and os.path.exists(heaps):
-                saved[out] = heaps
+    commands, saved = prepare_commands(root, stage, workers, resume, from_heaps)
     for c in commands:
         print('$ ' + ' '.join(c), file=stream, flush=True)
     if dry_run:

@@ -124,3 +124,17 @@ def test_a_stage_replaces_its_outputs_and_stamps_them(tmp_path):
     with pytest.raises(subprocess.CalledProcessError):
         make_study.run_stage(str(root), failing, 'c0ffee', 1, False, False, False,
                              open(os.devnull, 'w'))
+
+
+def test_resume_and_committed_heaps_reach_the_study_commands(tmp_path):
+    stage = next(s for s in make_study.STAGES if s.name == 'study_s2018_cloud')
+    (tmp_path / stage.studies[0]).mkdir(parents=True)
+    (tmp_path / stage.studies[0] / 'heaps.jsonl.gz').write_bytes(b'')
+    commands, saved = make_study.prepare_commands(str(tmp_path), stage, 2, False, False)
+    assert saved == {} and all('--resume' not in c for c in commands)
+    commands, saved = make_study.prepare_commands(str(tmp_path), stage, 2, True, True)
+    assert all(c[-1] == '--resume' for c in commands)
+    assert saved == {stage.studies[0]: str(tmp_path / stage.studies[0] / 'heaps.jsonl.gz')}
+    compare = next(s for s in make_study.STAGES if s.name == 'compare_finger_clearance')
+    commands, _ = make_study.prepare_commands(str(tmp_path), compare, 2, True, True)
+    assert '--resume' not in commands[0]
