@@ -264,10 +264,15 @@ def check_provenance(root: str, folder: str, commit: str) -> None:
                            f'{source}')
 
 
+def shown(command: list) -> str:
+    """A command line as recorded: this interpreter written as ``python``."""
+    return ' '.join(PY if c == sys.executable else c for c in command)
+
+
 def write_stamp(root: str, folder: str, commit: str, commands: list) -> None:
     """config.json of a folder whose tool records no source."""
     with open(os.path.join(root, folder, 'config.json'), 'w') as f:
-        json.dump({'command': [' '.join(c) for c in commands], 'made_by': 'make study',
+        json.dump({'command': [shown(c) for c in commands], 'made_by': 'make study',
                    'source': {'commit': commit, 'dirty': False}}, f, indent=2)
 
 
@@ -317,7 +322,7 @@ def run_stage(root: str, stage: Stage, commit: str, workers: int, resume: bool,
     for c in commands:
         print('$ ' + ' '.join(c), file=stream, flush=True)
     if dry_run:
-        return {'commands': [' '.join(c) for c in commands], 'status': 'dry run'}
+        return {'commands': [shown(c) for c in commands], 'status': 'dry run'}
     start = time.perf_counter()
     with tempfile.TemporaryDirectory() as tmp:
         for out, path in list(saved.items()):
@@ -341,7 +346,7 @@ def run_stage(root: str, stage: Stage, commit: str, workers: int, resume: bool,
     for out in stage.outputs:
         if os.path.isdir(os.path.join(root, out)):
             check_provenance(root, out, commit)
-    return {'commands': [' '.join(c) for c in commands], 'outputs': list(stage.outputs),
+    return {'commands': [shown(c) for c in commands], 'outputs': list(stage.outputs),
             'seconds': round(time.perf_counter() - start, 1), 'finished': _now(),
             'status': 'done', 'note': stage.note}
 
