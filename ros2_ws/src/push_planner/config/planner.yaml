@@ -15,6 +15,7 @@ planner_node:
     resolution: 0.002               # image-space collision check pixel
     free_space_resolution: 0.004    # free-space point image pixel
     approach_clearance: 0.005       # jaws start this far behind the target
+    wall_clearance: 0.0             # pusher box to walls; with a margin, narrow the driver's workspace too
     min_travel: 0.01                # shorter (clipped) pushes are rejected
     cluster_distance: 0.10          # cluster_diffusion: largest centroid distance in a cluster
     collision_backend: auto         # auto | fcl | image (auto: image for segmented scenes)
