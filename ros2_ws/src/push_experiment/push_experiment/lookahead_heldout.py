@@ -82,16 +82,11 @@ def execute_measured(cell, scenario, push, config: StudyConfig, before_objects) 
         ``executed``, ``message`` and the four gains of ``quality.push_metrics``
         (all 0 when the arm refused the push: the heap did not change).
     """
-    from push_experiment.quality import evaluate_state_quality, push_metrics
+    from push_experiment.rollout import measure_after
     cell.restore(scenario.state)
     outcome = cell.execute_push(push.start, push.end)
-    if outcome.success:
-        after_objects = cell.ground_truth(with_touches=False)
-        after = evaluate_state_quality(cell, config, scenario.quality_key)
-    else:
-        after_objects, after = before_objects, scenario.quality
-    gains = push_metrics(before_objects, after_objects, scenario.quality, after,
-                         scenario.state.bin_size)
+    _, _, gains = measure_after(cell, scenario, config, before_objects,
+                                bool(outcome.success))
     return {'executed': bool(outcome.success), 'message': str(outcome.message), **gains}
 
 

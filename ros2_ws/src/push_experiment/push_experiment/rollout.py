@@ -164,13 +164,8 @@ def rollout_policy(cell, scenario: Scenario, policy: str, config: StudyConfig,
     if after_states is not None:
         from push_experiment.states import compact_after
         after_states[policy] = compact_after(scenario.state, cell.state()) if executed else None
-    if executed:
-        after_objects = cell.ground_truth(with_touches=False)
-        after = evaluate_state_quality(cell, config, scenario.quality_key)
-    else:
-        after_objects, after = before_objects, scenario.quality
-    gains = push_metrics(before_objects, after_objects, scenario.quality, after,
-                         scenario.state.bin_size)
+    after_objects, after, gains = measure_after(cell, scenario, config, before_objects,
+                                                executed)
     nan3 = [np.nan] * 3
     start = push.start.tolist() if push is not None else nan3
     end = push.end.tolist() if push is not None else nan3
@@ -187,6 +182,20 @@ def rollout_policy(cell, scenario: Scenario, policy: str, config: StudyConfig,
            'attempt': scenario.attempt, 'stop_reason': scenario.stop_reason,
            'message': message}
     return {k: _plain(row[k]) for k in ROLLOUT_COLUMNS}
+
+
+def measure_after(cell, scenario: Scenario, config: StudyConfig, before_objects: list,
+                  executed: bool) -> tuple:
+    """(after objects, after GraspQuality, the four gains of ``push_metrics``) of the
+    cell's heap after a push; an unexecuted push left the heap as it was (gains 0)."""
+    if executed:
+        after_objects = cell.ground_truth(with_touches=False)
+        after = evaluate_state_quality(cell, config, scenario.quality_key)
+    else:
+        after_objects, after = before_objects, scenario.quality
+    gains = push_metrics(before_objects, after_objects, scenario.quality, after,
+                         scenario.state.bin_size)
+    return after_objects, after, gains
 
 
 def _plain(value):
