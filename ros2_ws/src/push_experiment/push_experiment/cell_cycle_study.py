@@ -47,13 +47,13 @@ import time
 
 import numpy as np
 
-from push_experiment.config import StudyConfig
+from push_experiment.config import CELL_GRASP_ERROR, CELL_SCAN_MULTIPLIER, StudyConfig
 
 MODES_DEFAULT = ('grasp_only', 'threshold:boundary_shear', 'value:sim_lookahead')
 #: Scans fused per frame (the sim driver's scan_multiplier; issue 12's noise floor).
-SCAN_MULTIPLIER = 3
+SCAN_MULTIPLIER = CELL_SCAN_MULTIPLIER
 #: Execution error of every grasp (m per axis, rad rotation vector).
-GRASP_POSITION_NOISE, GRASP_ROTATION_NOISE = 0.002, 0.02
+GRASP_POSITION_NOISE, GRASP_ROTATION_NOISE = CELL_GRASP_ERROR
 #: grasp_quality_node's ``seed`` default: every request evaluated with this generator.
 QUALITY_SEED = 0
 #: segmentation_node's ``min_floor_points``: an empty scene needs this many floor points.

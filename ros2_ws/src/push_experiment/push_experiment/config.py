@@ -14,6 +14,13 @@ from push_planner.registry import installed_policies
 PAPER_POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
                   'cluster_diffusion')
 INPUTS = ('state', 'cloud')
+#: How the simulated cell sees and grasps in the grasp calibration and the cell-cycle
+#: study: scans fused per frame (the PhoXi's ScanMultiplier, the sim driver's
+#: ``scan_multiplier``), and the grasp execution error, m per axis and rad (rotation
+#: vector): hand-eye and robot errors of a PhoXi + YuMi cell, of the order of 1-3 mm
+#: [ours].
+CELL_SCAN_MULTIPLIER = 3
+CELL_GRASP_ERROR = (0.002, 0.02)
 
 
 def registered_policies() -> list[str]:

@@ -169,6 +169,16 @@ def _grasp_until_stuck(cell, config: StudyConfig, rng: np.random.Generator,
                 return quality, grasps, removed, 'failures', log
 
 
+def draw_heap(rng: np.random.Generator, config: StudyConfig) -> tuple:
+    """Line 1 of Algorithm 1 from an attempt's generator: (heap size N, camera pose,
+    sim seed of the drop), drawn in that order."""
+    lo, hi = config.n_objects_range
+    n_objects = int(rng.integers(lo, hi + 1))
+    camera_pose = sample_camera_pose(rng, config.camera_jitter)
+    sim_seed = int(rng.integers(0, 2**31 - 1))
+    return n_objects, camera_pose, sim_seed
+
+
 def generate_scenario(heap_id: int, heap_seed: int, config: StudyConfig, cell
                       ) -> tuple:
     """Run Algorithm 1 for one heap, redrawing discarded attempts.
@@ -192,10 +202,7 @@ def generate_scenario(heap_id: int, heap_seed: int, config: StudyConfig, cell
     for attempt in range(config.max_attempts):
         seed = attempt_seed(heap_seed, attempt)
         rng = np.random.default_rng(seed)
-        lo, hi = config.n_objects_range
-        n_objects = int(rng.integers(lo, hi + 1))
-        camera_pose = sample_camera_pose(rng, config.camera_jitter)
-        sim_seed = int(rng.integers(0, 2**31 - 1))
+        n_objects, camera_pose, sim_seed = draw_heap(rng, config)
         try:
             cell.load_heap(sim_seed, n_objects)
         except ValueError as err:

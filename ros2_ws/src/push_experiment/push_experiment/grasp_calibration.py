@@ -51,19 +51,19 @@ import multiprocessing
 import pathlib
 import sys
 import time
-import warnings
 
 import numpy as np
+from push_experiment.config import CELL_GRASP_ERROR, CELL_SCAN_MULTIPLIER
 
-#: Execution error of the cell (per axis, m; rotation vector, rad): hand-eye and robot
-#: errors of a PhoXi + YuMi cell, of the order of 1-3 mm [ours].
-EXECUTION_ERROR = (0.002, 0.02)
+#: Execution error of the cell (per axis, m; rotation vector, rad; see
+#: ``config.CELL_GRASP_ERROR``).
+EXECUTION_ERROR = CELL_GRASP_ERROR
 #: The quality model's noise before calibration (``grasp_quality.grippers.Uncertainty``
 #: fields: grasp translation m, grasp rotation rad, object translation m, object rotation
 #: rad, friction sd, centre-of-mass translation m): Dex-Net-style values (issue 3).
 PRE_CALIBRATION = (0.005, 0.001, 0.001, 0.01, 0.1, 0.0025)
 #: Noisy frames fused per observed capture (the cell's PhoXi ScanMultiplier).
-SCAN_MULTIPLIER = 3
+SCAN_MULTIPLIER = CELL_SCAN_MULTIPLIER
 #: Samples of the re-scoring of an executed grasp.
 RESCORE_SAMPLES = 64
 #: Scale factors of the pose noise and friction standard deviations of the fit grid.
@@ -115,28 +115,14 @@ def phase_settings(phase: str) -> tuple:
     raise ValueError(f"expected phase 'fit' or 'heldout', got {phase!r}")
 
 
-def fused_points(cell, k: int, seed) -> np.ndarray:
-    """Per-pixel median of ``k`` noisy frames of the cell's camera (NaN where fewer
-    than half are valid); one frame when ``k`` is 1."""
-    frames = np.stack([cell.render(seed=[*np.atleast_1d(seed).tolist(), j])[0]
-                       for j in range(k)])
-    if k == 1:
-        return frames[0]
-    valid = np.isfinite(frames[..., 2])
-    with warnings.catch_warnings():         # pixels invalid in every frame stay NaN
-        warnings.simplefilter('ignore', RuntimeWarning)
-        out = np.nanmedian(np.where(valid[..., None], frames, np.nan), axis=0)
-    out[valid.sum(axis=0) < (k + 1) // 2] = np.nan
-    return out.astype(np.float32)
-
-
 def observed_bodies(cell, seed, params) -> tuple[list, int]:
     """Bodies of the segmented clusters of the cell's heap as the cell sees it."""
     from grasp_quality.scene import body_from_observed, ObservedObject
     from push_perception.pipeline import segment_cloud, SegmentationConfig
     config = SegmentationConfig(sensor_to_bin=tuple(cell.sensor_to_bin),
                                 bin_size=tuple(cell.config.bin.size))
-    segments = segment_cloud(fused_points(cell, SCAN_MULTIPLIER, seed), config)
+    # One frame of SCAN_MULTIPLIER fused scans (camera.fuse_scans), scan j seeded [*seed, j].
+    segments = segment_cloud(cell.render_cloud(seed, SCAN_MULTIPLIER), config)
     bodies = []
     for seg in segments:
         obj = ObservedObject(np.asarray(seg.points, dtype=np.float64), int(seg.id),
@@ -151,13 +137,12 @@ def observed_bodies(cell, seed, params) -> tuple[list, int]:
 
 
 def mesh_bodies(cell) -> list:
-    """Bodies of the cell's objects (ground-truth meshes, masses, centres of mass)."""
-    from grasp_quality.scene import body_from_mesh_object, MeshObject
-    objects = cell.ground_truth(with_touches=False)
-    return [body_from_mesh_object(MeshObject(mesh=o.mesh, pose=np.eye(4), mass=float(o.mass),
-                                             center_of_mass=np.asarray(o.com, dtype=float),
-                                             object_id=int(o.id)), i)
-            for i, o in enumerate(objects)]
+    """Bodies of the cell's objects (ground-truth meshes, masses, centres of mass), as
+    the study evaluates them (``quality.mesh_objects``)."""
+    from grasp_quality.scene import body_from_mesh_object
+    from push_experiment.quality import mesh_objects
+    return [body_from_mesh_object(o, i)
+            for i, o in enumerate(mesh_objects(cell.ground_truth(with_touches=False)))]
 
 
 def rescored(body, obstacles, grasp, params, key) -> dict:
@@ -235,12 +220,9 @@ def start_state(scenario, cell, config):
     """The heap of the scenario's attempt as dropped, before Algorithm 1's first grasp
     (line 1 of Algorithm 1 redrawn from the attempt's seed as ``generate_scenario``
     draws it), loaded on ``cell``; returns its state."""
-    from push_experiment.dataset import attempt_seed, sample_camera_pose
+    from push_experiment.dataset import attempt_seed, draw_heap
     rng = np.random.default_rng(attempt_seed(scenario.seed, scenario.attempt))
-    lo, hi = config.n_objects_range
-    n_objects = int(rng.integers(lo, hi + 1))
-    sample_camera_pose(rng, config.camera_jitter)
-    sim_seed = int(rng.integers(0, 2**31 - 1))
+    n_objects, _, sim_seed = draw_heap(rng, config)
     return cell.load_heap(sim_seed, n_objects)
 
 

@@ -74,6 +74,15 @@ def quality_params(config):
                          num_samples=int(config.quality_samples), **extra)
 
 
+def mesh_objects(objects: list) -> list:
+    """``grasp_quality.scene.MeshObject`` of each ground-truth object: its bin-frame mesh,
+    an identity pose, its simulated mass and centre of mass."""
+    from grasp_quality.scene import MeshObject
+    return [MeshObject(mesh=o.mesh, pose=np.eye(4), mass=float(o.mass),
+                       center_of_mass=np.asarray(o.com, dtype=np.float64),
+                       object_id=int(o.id)) for o in objects]
+
+
 def evaluate_objects(objects: list, bin_size, config, key) -> GraspQuality:
     """Ground-truth grasp quality of ``objects`` (``heap.GroundTruthObject`` list).
 
@@ -83,11 +92,7 @@ def evaluate_objects(objects: list, bin_size, config, key) -> GraspQuality:
     wrench.
     """
     from grasp_quality.evaluate import evaluate_mesh_scene
-    from grasp_quality.scene import MeshObject
-    items = [MeshObject(mesh=o.mesh, pose=np.eye(4), mass=float(o.mass),
-                        center_of_mass=np.asarray(o.com, dtype=np.float64),
-                        object_id=int(o.id)) for o in objects]
-    result = evaluate_mesh_scene(items, tuple(bin_size), quality_params(config),
+    result = evaluate_mesh_scene(mesh_objects(objects), tuple(bin_size), quality_params(config),
                                  np.random.default_rng(key))
     best = result.best_grasps[0] if result.best_grasps else None
     return GraspQuality(_finite(result.q_jaw), _finite(result.q_suction),
