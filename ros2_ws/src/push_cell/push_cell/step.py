@@ -99,12 +99,12 @@ def clip_quality(value: float) -> float:
 
 
 def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
-           counters: CycleCounters | None = None) -> tuple[dec.Decision, float, Any]:
+           counters: CycleCounters) -> tuple[dec.Decision, float, Any]:
     """(decision, Q_o*, the push to execute or None): plan a push only when it can pay,
     and not after ``params.max_pushes_between_picks`` pushes since the last pick."""
     q = clip_quality(evaluation.q_overall)
     choice = dec.before_planning(q, params.decision, params.quality_threshold)
-    pushed = counters.pushes_since_pick if counters is not None else 0
+    pushed = counters.pushes_since_pick
     if choice.action == 'consider_push' and pushed >= params.max_pushes_between_picks:
         return dec.Decision('grasp', f'{pushed} pushes since the last pick '
                             f'(max_pushes_between_picks {params.max_pushes_between_picks}); '
