@@ -235,10 +235,9 @@ def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SI
     """
     params = QualityParams() if params is None else params
     rng = np.random.default_rng() if rng is None else rng
-    size = check_bin_size(bin_size)
     timings = {} if timings is None else timings
     best, summaries = [], []
-    scene = scene_obstacles(bodies, size, rest_points)
+    scene = scene_obstacles(bodies, bin_size, rest_points)   # validates both
     for body, obs, stream in zip(bodies, scene, rng.spawn(len(bodies))):
         jaw_rng, cup_rng = stream.spawn(2)
         jaw, q_jaw, free_jaw = _jaw(body, obs, params, jaw_rng, timings)
