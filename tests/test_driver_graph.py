@@ -276,23 +276,31 @@ def test_sim_mode_cancel_is_honoured(start_node, rclpy_node):
     assert max(f.feedback.progress for f in feedback) < 0.9
 
 
-def _first_plan(rclpy_node):
-    """The first push a policy plans (the planner may not have its first scene yet)."""
+def _first_plan(rclpy_node, scenes):
+    """The first push a policy plans on a fresh latest scene, and that scene.
+
+    The planner refuses a latest scene it has not got yet or one older than its
+    ``max_scene_age`` (a loaded machine can take seconds from capture to plan): then a
+    new cloud is captured, and the policies are tried again in order on its scene.
+    Returns (push, the scene of ``scenes`` it was planned on) or (None, None).
+    """
     from push_interfaces.srv import PlanPush
     from std_srvs.srv import Trigger
-    deadline = time.monotonic() + 40.0
+    deadline = time.monotonic() + 60.0
     while time.monotonic() < deadline:
         for policy in ('boundary_shear', 'free_space', 'max_clearance', 'quasi_random'):
             reply = call_service(rclpy_node, PlanPush, '/plan_push',
                                  PlanPush.Request(policy=policy))
             if reply.success:
-                return reply.push
-            if 'no /perception/objects yet' in reply.message:
-                # The planner's subscription matched after the last scene: capture again.
+                stamp = reply.push.header.stamp
+                planned_on = [s for s in scenes if s.header.stamp == stamp]
+                return reply.push, (planned_on[-1] if planned_on else None)
+            if 'no /perception/objects yet' in reply.message or 's old' in reply.message:
+                count = len(scenes)
                 call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
-                spin_until(rclpy_node, lambda: False, 1.0)
+                spin_until(rclpy_node, lambda: len(scenes) > count, 5.0)
                 break
-    return None
+    return None, None
 
 
 def _scenes_after(rclpy_node, scenes, pushed_ns):
@@ -333,9 +341,9 @@ def test_whole_graph_sim_load_plan_execute_observe(start_node, rclpy_node):
         call_service(rclpy_node, Trigger, '/capture', Trigger.Request())
         spin_until(rclpy_node, lambda: scenes, 3.0)
     assert scenes and len(scenes[-1].objects) >= 2, 'no segmented scene from the sim cloud'
-    before = scenes[-1]
-    plan = _first_plan(rclpy_node)
+    plan, before = _first_plan(rclpy_node, scenes)
     assert plan is not None, 'planner found no push for the simulated heap'
+    assert before is not None, 'the planned push is stamped with no scene this test saw'
     assert plan.header.frame_id == 'bin'
     start = (plan.start.x, plan.start.y, plan.start.z)
     end = (plan.end.x, plan.end.y, plan.end.z)
