@@ -284,6 +284,7 @@ def run_heap(client, index, path, policy, out, timeout):
            'picks': status.picks, 'grasp_failures': status.grasp_failures,
            'pushes': status.pushes, 'failures': status.failures,
            'pushes_without_motion': status.pushes_without_motion,
+           'pushes_without_contact': status.pushes_without_contact,
            'stop': status.last_reason, 'image': image.name,
            'seconds': round(time.monotonic() - t0, 1)}
     # No timing in the printed lines: two runs print the same lines (summary.json has it).
@@ -295,7 +296,7 @@ def run_heap(client, index, path, policy, out, timeout):
 
 def totals_of(rows) -> dict:
     keys = ('objects', 'actions', 'picks', 'grasp_failures', 'pushes', 'failures',
-            'pushes_without_motion')
+            'pushes_without_motion', 'pushes_without_contact')
     totals = {k: sum(r[k] for r in rows) for k in keys}
     totals['heaps'] = len(rows)
     totals['picks_per_action'] = (round(totals['picks'] / totals['actions'], 4)

@@ -15,4 +15,6 @@ cell_cycle_node:
     motion_timeout: 120.0          # s
     retries: 2
     moved_tolerance: 0.005         # m
+    pusher_size: [0.02, 0.02, 0.05]  # m, depth, width, height: planner_node's pusher_size
+    min_contact_points: 3          # send a push only if the swept pusher meets this many target points; 0 = no check
     autostart: false

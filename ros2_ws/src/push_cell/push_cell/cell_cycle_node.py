@@ -22,6 +22,7 @@ import threading
 import time
 
 from diagnostic_msgs.msg import DiagnosticArray
+import numpy as np
 from push_cell import decision as dec
 from push_cell.cycle import (cycle_health, cycle_monitor, CycleCounters, SCENE_STALE_AFTER,
                              stop_reason)
@@ -31,7 +32,7 @@ from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
 from push_interfaces.msg import CycleStatus, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps, PlanPush
-from push_perception.conversions import diagnostic_array_from_report
+from push_perception.conversions import diagnostic_array_from_report, points_from_cloud_msg
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.action import ActionClient
@@ -56,6 +57,22 @@ def stamp_ns(msg) -> int:
 def centroids(scene) -> list:
     """(n, 3) list of the scene's object centroids."""
     return [[o.centroid.x, o.centroid.y, o.centroid.z] for o in scene.objects]
+
+
+def target_points(scene, object_id: int) -> np.ndarray:
+    """(n, 3) points of the scene's object ``object_id`` (every object's when none has it).
+
+    Raises ValueError when a cloud cannot be decoded (the step refuses the scene).
+    """
+    objects = [o for o in scene.objects if o.id == object_id] or list(scene.objects)
+    clouds = [points_from_cloud_msg(o.points) for o in objects]
+    return np.concatenate(clouds) if clouds else np.zeros((0, 3))
+
+
+def push_ends(push) -> tuple:
+    """(start, end, object_id) of a PushAction."""
+    return ((push.start.x, push.start.y, push.start.z), (push.end.x, push.end.y, push.end.z),
+            int(push.object_id))
 
 
 class CellCycleNode(Node):
@@ -244,6 +261,17 @@ class CellCycleNode(Node):
     def centroids(scene) -> list:
         return centroids(scene)
 
+    @staticmethod
+    def target_points(scene, object_id: int):
+        try:
+            return target_points(scene, object_id)
+        except ValueError as err:
+            raise StepError(f'the points of object {object_id} cannot be read: {err}') from None
+
+    @staticmethod
+    def push_ends(push) -> tuple:
+        return push_ends(push)
+
     def _failed(self, reason: str) -> None:
         """A step that ended the cycle counts as a failed action on /diagnostics."""
         self.health.processed(0.0, self.get_clock().now().nanoseconds, reason)
@@ -341,7 +369,8 @@ class CellCycleNode(Node):
         c = self.counters
         msg = CycleStatus(state=self.state, actions=c.actions, picks=c.picks,
                           grasp_failures=c.grasp_failures, pushes=c.pushes,
-                          pushes_without_motion=c.pushes_without_motion, failures=c.failures,
+                          pushes_without_motion=c.pushes_without_motion,
+                          pushes_without_contact=c.pushes_without_contact, failures=c.failures,
                           consecutive_failures=c.consecutive_failures,
                           last_decision=self.last.action, last_reason=self.last.reason,
                           last_quality=float(self.last_quality))

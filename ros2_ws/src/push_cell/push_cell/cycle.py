@@ -1,4 +1,5 @@
-"""Bookkeeping of the cell cycle: counters, stop rules, grasp choice, did a push move?
+"""Bookkeeping of the cell cycle: counters, stop rules, grasp choice, will a push touch
+its target (:func:`push_contact_points`), did it move anything (:func:`scene_moved`)?
 And what the cycle reports on /diagnostics (:func:`cycle_health`).
 
 rclpy-free; the node (:mod:`push_cell.cell_cycle_node`) calls these between its service
@@ -24,6 +25,7 @@ class CycleCounters:
     grasp_failures: int = 0
     pushes: int = 0
     pushes_without_motion: int = 0
+    pushes_without_contact: int = 0
     failures: int = 0
     consecutive_failures: int = 0
     pushes_since_pick: int = 0
@@ -56,6 +58,11 @@ class CycleCounters:
         if moved is False:
             self.pushes_without_motion += 1
             self.consecutive_failures += 1
+
+    def record_push_without_contact(self) -> None:
+        """A planned push whose swept pusher met none of its target's points was not sent
+        (not an action: the cycle grasps instead, or ends with nothing to do)."""
+        self.pushes_without_contact += 1
 
     def _fail(self) -> None:
         self.failures += 1
@@ -114,6 +121,53 @@ def scene_moved(before: ArrayLike, after: ArrayLike, tolerance: float = 0.005) -
     forward = cKDTree(b).query(a)[0]
     backward = cKDTree(a).query(b)[0]
     return bool(max(forward.max(), backward.max()) > tolerance)
+
+
+def push_contact_points(points: ArrayLike, start: ArrayLike, end: ArrayLike,
+                        pusher_size: ArrayLike) -> int:
+    """How many of an object's observed points the pusher meets on its way start -> end.
+
+    The pusher is the planner's box (``pusher_size`` = depth along the push, width
+    across, height up from the tips; planner_node's ``pusher_size``) swept at the
+    push's height: a point is met when, on the floor plane, it lies within the swept
+    rectangle (from ``depth / 2`` behind ``start`` to ``depth / 2`` past ``end``,
+    ``width / 2`` either side) and it is higher than the jaw tips (``start[2]``).
+    Points above the pusher's top count too: a camera above the bin sees an object's
+    top, and the object under it is what the jaws hit.
+
+    Parameters
+    ----------
+    points : (n, 3) float, metres, bin frame
+        The target's observed points (an ObjectCluster's ``points``).
+    start, end : (3,) float, metres, bin frame
+        The push (PushAction ``start``, ``end``; same z).
+    pusher_size : (3,) float, metres
+
+    Raises
+    ------
+    ValueError
+        Points not (n, 3) finite, a start or end not finite 3-vectors, a non-positive
+        pusher size.
+    """
+    p = check_points(points, 'target points')
+    a = np.asarray(start, dtype=np.float64).reshape(-1)
+    b = np.asarray(end, dtype=np.float64).reshape(-1)
+    size = np.asarray(pusher_size, dtype=np.float64).reshape(-1)
+    if a.shape != (3,) or b.shape != (3,) or not np.all(np.isfinite(np.r_[a, b])):
+        raise ValueError(f'expected finite 3-vectors start and end, got {a.tolist()} and '
+                         f'{b.tolist()}')
+    if size.shape != (3,) or not np.all(np.isfinite(size)) or np.any(size <= 0.0):
+        raise ValueError(f'expected pusher_size [depth, width, height] > 0, got '
+                         f'{size.tolist()}')
+    axis = b[:2] - a[:2]
+    length = float(np.hypot(axis[0], axis[1]))
+    direction = axis / length if length > 0.0 else np.array([1.0, 0.0])
+    rel = p[:, :2] - a[:2]
+    along = rel @ direction
+    across = rel @ np.array([-direction[1], direction[0]])
+    inside = ((along >= -0.5 * size[0]) & (along <= length + 0.5 * size[0])
+              & (np.abs(across) <= 0.5 * size[1]) & (p[:, 2] > a[2]))
+    return int(np.count_nonzero(inside))
 
 
 #: Seconds the running cycle may wait for a scene before /diagnostics says STALE (at

@@ -42,6 +42,15 @@ class CycleParams:
         Executed pushes after which the cycle stops pushing until the next pick (it
         grasps the best grasp there is, or ends with nothing to do): a heap that no
         push makes graspable is not pushed for ever.
+    pusher_size : tuple of 3 float, metres
+        The closed jaws as the planner models them (planner_node's ``pusher_size``:
+        depth along the push, width across, height up from the tips).
+    min_contact_points : int
+        A planned push is sent only when the pusher, swept from its start to its end,
+        meets at least this many of its target's observed points
+        (:func:`push_cell.cycle.push_contact_points`); otherwise the cycle grasps the
+        best grasp there is (a push that would touch nothing is counted in
+        ``pushes_without_contact``). 0 = no check.
     autostart : bool
         Start the cycle as soon as the node is up.
     """
@@ -60,6 +69,8 @@ class CycleParams:
     retries: int = 2
     moved_tolerance: float = 0.005
     max_pushes_between_picks: int = 3
+    pusher_size: tuple = (0.02, 0.02, 0.05)
+    min_contact_points: int = 3
     autostart: bool = False
 
 
@@ -81,13 +92,17 @@ def check_params(params: CycleParams) -> CycleParams:
     for name in ('max_actions', 'max_consecutive_failures', 'max_pushes_between_picks'):
         if int(getattr(params, name)) < 1:
             raise ValueError(f'expected {name} >= 1, got {getattr(params, name)}')
-    for name in ('grasps_per_object', 'retries'):
+    for name in ('grasps_per_object', 'retries', 'min_contact_points'):
         if int(getattr(params, name)) < 0:
             raise ValueError(f'expected {name} >= 0, got {getattr(params, name)}')
     for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance'):
         value = float(getattr(params, name))
         if not math.isfinite(value) or value <= 0.0:
             raise ValueError(f'expected {name} > 0, got {getattr(params, name)}')
+    size = tuple(params.pusher_size)
+    if len(size) != 3 or not all(math.isfinite(float(v)) and float(v) > 0.0 for v in size):
+        raise ValueError(f'expected pusher_size [depth, width, height], each > 0, got '
+                         f'{list(size)}')
     if not math.isfinite(params.capture_retry) or params.capture_retry < 0.0:
         raise ValueError(f'expected capture_retry >= 0, got {params.capture_retry}')
     return params

@@ -13,7 +13,8 @@ from dataclasses import dataclass
 from typing import Any, Optional, Protocol, Sequence
 
 from push_cell import decision as dec
-from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved
+from push_cell.cycle import (best_grasp_index, CycleCounters, push_contact_points,
+                             scene_moved)
 from push_cell.params import CycleParams
 
 
@@ -92,6 +93,13 @@ class CycleIO(Protocol):
     def centroids(self, scene) -> list:
         """(n, 3) object centroids of a scene, bin frame."""
 
+    def target_points(self, scene, object_id: int):
+        """(n, 3) observed points of object ``object_id`` of ``scene`` (bin frame); all
+        objects' points when no object has that id (a push with no target, id -1)."""
+
+    def push_ends(self, push) -> tuple:
+        """(start, end, object_id) of a planned push: two (3,) points, bin frame."""
+
 
 def clip_quality(value: float) -> float:
     """A service's quality or score clipped to [0, 1] (the decision rules' domain)."""
@@ -101,7 +109,9 @@ def clip_quality(value: float) -> float:
 def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
            counters: CycleCounters) -> tuple[dec.Decision, float, Any]:
     """(decision, Q_o*, the push to execute or None): plan a push only when it can pay,
-    and not after ``params.max_pushes_between_picks`` pushes since the last pick."""
+    and not after ``params.max_pushes_between_picks`` pushes since the last pick; send
+    it only when the pusher will meet at least ``params.min_contact_points`` of its
+    target's points (else grasp, counted in ``counters.pushes_without_contact``)."""
     q = clip_quality(evaluation.q_overall)
     choice = dec.before_planning(q, params.decision, params.quality_threshold)
     pushed = counters.pushes_since_pick
@@ -118,6 +128,16 @@ def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
         choice = dec.after_planning(q, params.decision, plan.success, predicted,
                                     plan.message)
         push = plan.push if plan.success else None
+    if push is not None and choice.action == 'push' and params.min_contact_points > 0:
+        start, end, target = io.push_ends(push)
+        met = push_contact_points(io.target_points(scene, target), start, end,
+                                  params.pusher_size)
+        if met < params.min_contact_points:
+            counters.record_push_without_contact()
+            return dec.Decision('grasp', f'the planned push on object {target} meets {met} '
+                                f'of its points (min_contact_points '
+                                f'{params.min_contact_points}): not sent; grasping at Q_o* '
+                                f'{q:.3f}'), q, None
     return choice, q, push
 
 

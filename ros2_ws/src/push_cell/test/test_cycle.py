@@ -1,7 +1,8 @@
 """push_cell.cycle: counters, stop rules, grasp choice, did the push move anything."""
 
 import numpy as np
-from push_cell.cycle import best_grasp_index, CycleCounters, scene_moved, stop_reason
+from push_cell.cycle import (best_grasp_index, CycleCounters, push_contact_points,
+                             scene_moved, stop_reason)
 import pytest
 
 
@@ -77,3 +78,28 @@ def test_cycle_health_levels():
     assert values['refused'] == '1' and values['last processing time (ms)'] == '3000.0'
     health.processed(2.0, 2 * 10**9)
     assert cycle_health(health.report(2 * 10**9), 'running', None, 5.0).level == OK
+
+
+def test_push_contact_points_counts_the_points_in_the_swept_pusher():
+    """A 20 x 20 x 50 mm pusher at 15 mm from (0, 0) to (0.1, 0) sweeps x in
+    [-0.01, 0.11], |y| <= 0.01, above z 0.015; the direction does not matter."""
+    size = (0.02, 0.02, 0.05)
+    points = np.array([
+        [0.05, 0.0, 0.03],     # on the path
+        [0.105, 0.009, 0.02],  # inside, near the far corner
+        [-0.009, 0.0, 0.1],    # behind the start by less than half the depth; above the top
+        [0.05, 0.011, 0.03],   # beside the path
+        [0.05, 0.0, 0.01],     # below the jaw tips: passed over
+        [0.12, 0.0, 0.03],     # past the end
+    ])
+    start, end = (0.0, 0.0, 0.015), (0.1, 0.0, 0.015)
+    assert push_contact_points(points, start, end, size) == 3
+    turned = points[:, [1, 0, 2]] * [-1.0, 1.0, 1.0]    # the same, rotated by 90 degrees
+    assert push_contact_points(turned, (0.0, 0.0, 0.015), (0.0, 0.1, 0.015), size) == 3
+    assert push_contact_points(np.zeros((0, 3)), start, end, size) == 0
+    with pytest.raises(ValueError, match='expected finite target points'):
+        push_contact_points([[np.nan, 0.0, 0.0]], start, end, size)
+    with pytest.raises(ValueError, match='expected finite 3-vectors start and end'):
+        push_contact_points(points, (0.0, 0.0), end, size)
+    with pytest.raises(ValueError, match='expected pusher_size'):
+        push_contact_points(points, start, end, (0.02, 0.0, 0.05))

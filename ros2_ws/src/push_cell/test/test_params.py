@@ -22,6 +22,9 @@ def test_defaults_are_valid_and_known_values_apply():
     ({'motion_timeout': float('nan')}, 'expected motion_timeout > 0'),
     ({'capture_retry': -1.0}, 'expected capture_retry >= 0'),
     ({'policy': ''}, 'expected a non-empty policy'),
+    ({'min_contact_points': -1}, 'expected min_contact_points >= 0'),
+    ({'pusher_size': (0.02, 0.02)}, r'expected pusher_size \[depth, width, height\]'),
+    ({'pusher_size': (0.02, -0.02, 0.05)}, 'expected pusher_size'),
 ])
 def test_out_of_range_values_are_refused(values, message):
     with pytest.raises(ValueError, match=message):

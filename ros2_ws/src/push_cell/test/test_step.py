@@ -1,19 +1,28 @@
 """push_cell.step: one cycle step over a hand-made CycleIO (the node and the study's IOs
 are tested through the graph and the study)."""
 
+import numpy as np
 from push_cell.cycle import CycleCounters
 from push_cell.params import CycleParams
 from push_cell.step import cycle_step, Evaluation, NothingToDo, PlanAnswer
 import pytest
 
 
+#: Every planned push of :class:`Cell`: x 0 -> 0.1 m at 15 mm, on object 1.
+PUSH_ENDS = ((0.0, 0.0, 0.015), (0.1, 0.0, 0.015), 1)
+#: Object 1: 5 x 5 points 30 mm high around (0.06, 0), in the pusher's way.
+IN_THE_WAY = np.array([[0.05 + 0.005 * i, -0.01 + 0.005 * j, 0.03]
+                       for i in range(5) for j in range(5)])
+
+
 class Cell:
     """A CycleIO whose answers are given; records what the step asked for."""
 
     def __init__(self, q, grasps=(), plan=PlanAnswer(False, message='none'), picked=True,
-                 executed=True, after=((0.0, 0.0, 0.0),)):
+                 executed=True, after=((0.0, 0.0, 0.0),), target=IN_THE_WAY):
         self.q, self.grasps, self.answer = q, list(grasps), plan
         self.picked, self.executed, self.after = picked, executed, after
+        self.target = target
         self.calls = []
 
     def evaluate(self, scene):
@@ -39,6 +48,13 @@ class Cell:
     def centroids(self, scene):
         return [list(c) for c in scene]
 
+    def target_points(self, scene, object_id):
+        self.calls.append(f'points of {object_id}')
+        return self.target
+
+    def push_ends(self, push):
+        return PUSH_ENDS
+
 
 SCENE = ((0.0, 0.0, 0.0),)
 
@@ -56,7 +72,7 @@ def test_threshold_pushes_below_it_and_counts_a_push_that_moved_nothing():
     cell = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.1, 'ok'), after=SCENE)
     counters = CycleCounters()
     step = cycle_step(cell, SCENE, CycleParams(policy='free_space'), counters)
-    assert cell.calls == ['evaluate', 'plan free_space', 'push P', 'after']
+    assert cell.calls == ['evaluate', 'plan free_space', 'points of 1', 'push P', 'after']
     assert (step.action, step.success, step.moved) == ('push', True, False)
     assert (counters.pushes, counters.pushes_without_motion, counters.consecutive_failures,
             counters.failures) == (1, 1, 1, 0)
@@ -121,3 +137,31 @@ def test_pushing_stops_after_max_pushes_between_picks_until_a_pick():
     with pytest.raises(ValueError, match='max_pushes_between_picks >= 1'):
         from push_cell.params import check_params
         check_params(CycleParams(max_pushes_between_picks=0))
+
+
+def test_a_push_that_would_touch_nothing_is_not_sent_and_is_counted():
+    """The known weak case: the push passes beside the target's points (the empty
+    centroid of merged objects, a push cut short by a wall): grasp instead, counted."""
+    beside = IN_THE_WAY + [0.0, 0.05, 0.0]
+    cell, counters = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.1), target=beside), \
+        CycleCounters()
+    step = cycle_step(cell, SCENE, CycleParams(), counters)
+    assert cell.calls == ['evaluate', 'plan boundary_shear', 'points of 1', 'grasp a']
+    assert step.action == 'grasp'
+    assert step.decision.reason == ('the planned push on object 1 meets 0 of its points '
+                                    '(min_contact_points 3): not sent; grasping at Q_o* 0.300')
+    assert (counters.pushes_without_contact, counters.pushes, counters.actions) == (1, 0, 1)
+    # Two points in the way are not enough for 3, enough for 2; 0 switches the check off.
+    two = np.vstack([beside, IN_THE_WAY[:2]])
+    assert cycle_step(Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P'), target=two), SCENE,
+                      CycleParams(), CycleCounters()).action == 'grasp'
+    assert cycle_step(Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P'), target=two), SCENE,
+                      CycleParams(min_contact_points=2), CycleCounters()).action == 'push'
+    off = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P'), target=beside)
+    assert cycle_step(off, SCENE, CycleParams(min_contact_points=0),
+                      CycleCounters()).action == 'push'
+    assert 'points of 1' not in off.calls
+    # No grasp either: nothing to do.
+    with pytest.raises(NothingToDo, match='meets 0 of its points'):
+        cycle_step(Cell(0.3, plan=PlanAnswer(True, 'P'), target=beside), SCENE, CycleParams(),
+                   CycleCounters())

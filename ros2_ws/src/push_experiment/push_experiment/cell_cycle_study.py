@@ -61,8 +61,9 @@ MIN_FLOOR_POINTS = 1000
 #: Seed streams below a heap's seed (camera frames, planner, grasp execution error).
 CAMERA_STREAM, PLANNER_STREAM, GRASP_STREAM = 1, 2, 3
 RECORD_COLUMNS = ('heap_id', 'seed', 'mode', 'objects_start', 'picks', 'pushes',
-                  'pushes_without_motion', 'grasp_failures', 'failures', 'actions',
-                  'objects_left', 'stop_reason', 'q_overall_start', 'seconds', 'error')
+                  'pushes_without_motion', 'pushes_without_contact', 'grasp_failures',
+                  'failures', 'actions', 'objects_left', 'stop_reason', 'q_overall_start',
+                  'seconds', 'error')
 
 
 class StudyStepError(RuntimeError):
@@ -208,6 +209,17 @@ class StudyIO:
     def centroids(scene) -> list:
         return [[float(v) for v in o.centroid] for o in scene]
 
+    @staticmethod
+    def target_points(scene, object_id: int):
+        """The object's points as the ObjectCluster carries them (float32)."""
+        objects = [o for o in scene if int(o.id) == object_id] or list(scene)
+        return np.concatenate([np.asarray(o.points, dtype=np.float32).astype(np.float64)
+                               for o in objects]) if objects else np.zeros((0, 3))
+
+    @staticmethod
+    def push_ends(push) -> tuple:
+        return tuple(push.start), tuple(push.end), int(push.object_id)
+
 
 def quality_node_params():
     """grasp_quality_node's default evaluation settings."""
@@ -256,6 +268,7 @@ def run_mode(cell, scenario, mode: str, config: StudyConfig, overrides: dict = N
     return {'heap_id': scenario.heap_id, 'seed': scenario.seed, 'mode': mode,
             'objects_start': len(scenario.state.objects), 'picks': c.picks,
             'pushes': c.pushes, 'pushes_without_motion': c.pushes_without_motion,
+            'pushes_without_contact': c.pushes_without_contact,
             'grasp_failures': c.grasp_failures, 'failures': c.failures,
             'actions': c.actions, 'objects_left': len(cell.bodies), 'stop_reason': why,
             'q_overall_start': float(scenario.quality.overall),

@@ -165,8 +165,7 @@ STAGES = [
             f'{RESULTS}/grasp_calibration/heldout_grasps_180_191.csv', '--out',
             f'{RESULTS}/grasp_calibration']],
           stamp=(f'{RESULTS}/grasp_calibration',)),
-    # Heaps 0..202: the committed result pooled two runs (0..199, then 200..202 to reach
-    # 200 heaps with a scenario); one run of all of them gives the same summary.json.
+    # Heaps 0..202 in one run (203 draws give at least 200 heaps with a scenario).
     Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
           [[PY, '-m', 'push_experiment.cell_cycle_study', '--heaps', '203', '--seed', '12',
             '--workers', '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',

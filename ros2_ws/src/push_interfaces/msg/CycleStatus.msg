@@ -6,6 +6,7 @@ uint32 picks                        # grasps that lifted an object out of the bi
 uint32 grasp_failures               # grasps executed that picked nothing
 uint32 pushes                       # pushes executed
 uint32 pushes_without_motion        # executed pushes after which no object had moved
+uint32 pushes_without_contact       # planned pushes not sent: the pusher would meet too few of the target's points
 uint32 failures                     # actions that failed (grasp missed, push refused or failed)
 uint32 consecutive_failures
 string last_decision                # grasp, push or stop
