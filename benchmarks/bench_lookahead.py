@@ -2,12 +2,15 @@
 
 Scenarios come from Algorithm 1 (``push_experiment``'s dataset, master seed 0, heaps
 0..N-1, ground-truth state). For each, the same process plans with ``boundary_shear``
-(the baseline) and ``sim_lookahead``, then replays sim_lookahead's stages by hand:
-candidate generation (the five policies and the best finger_clearance pushes), the
-forward model's world build, one prediction per candidate and friction, and one
-grasp-quality evaluation per prediction. Prints medians per heap and, as its last
-line, a JSON object with ``median_ms_sim_lookahead``, ``median_ms_boundary_shear`` and
-``ratio``.
+(the baseline), with ``sim_lookahead`` as planner_node serves it (its default
+``lookahead_workers`` 2: this process and one helper) and with ``sim_lookahead`` in
+one process, then replays sim_lookahead's stages by hand: candidate generation (the
+five policies and the best finger_clearance pushes), the forward model's load, one
+prediction per candidate and friction, and one grasp-quality evaluation per
+prediction. Prints medians, one line per heap with the chosen push of both
+sim_lookahead runs (they must be the same push, bit for bit), and, as its last line, a
+JSON object with ``median_ms_sim_lookahead`` (planner_node's), ``median_ms_boundary_shear``,
+``ratio``, ``median_ms_sim_lookahead_one_process`` and ``same_choices``.
 
     python benchmarks/bench_lookahead.py [--heaps N]
 """
@@ -20,7 +23,9 @@ import numpy as np
 from push_experiment import rollout, runner
 from push_experiment.config import StudyConfig
 from push_experiment.dataset import generate_scenario
+from push_lookahead import parallel
 from push_lookahead import policies as ours
+from push_planner.planner_node import PlannerNodeParams
 from push_planner.policies import plan_push, PlanContext
 
 
@@ -30,10 +35,24 @@ def median(values) -> float:
 
 def time_stages(scene, planner, stats: dict) -> None:
     """Plan ``scene`` with both policies, then time sim_lookahead's stages one by one."""
-    for name in ('boundary_shear', 'sim_lookahead'):
+    from dataclasses import replace
+    node = replace(planner, lookahead_workers=PlannerNodeParams().lookahead_workers)
+    one = replace(planner, lookahead_workers=1)
+    chosen = {}
+    for key, name, config in (('boundary_shear', 'boundary_shear', planner),
+                              ('sim_lookahead', 'sim_lookahead', node),
+                              ('sim_lookahead_one_process', 'sim_lookahead', one)):
         start = time.perf_counter()
-        plan_push(scene, name, planner, np.random.default_rng(0))
-        stats[name].append(1e3 * (time.perf_counter() - start))
+        chosen[key] = plan_push(scene, name, config, np.random.default_rng(0))
+        stats[key].append(1e3 * (time.perf_counter() - start))
+    a, b = chosen['sim_lookahead'], chosen['sim_lookahead_one_process']
+    same = (np.array_equal(a.start, b.start) and np.array_equal(a.end, b.end)
+            and a.object_id == b.object_id and a.score == b.score)
+    stats['same'].append(bool(same))
+    print(f'  heap {len(stats["same"]) - 1}: object {a.object_id}, start '
+          f'{np.round(a.start, 4).tolist()}, end {np.round(a.end, 4).tolist()}, predicted '
+          f'Q_o* {a.score:.4f}; one process: {"the same push" if same else "ANOTHER PUSH"}',
+          flush=True)
     start = time.perf_counter()
     context = PlanContext(scene, planner)
     plans = ours.lookahead_candidates(context, np.random.default_rng(0),
@@ -58,17 +77,22 @@ def time_stages(scene, planner, stats: dict) -> None:
 def report(stats: dict) -> None:
     """Print the medians and the JSON summary line."""
     base, look = median(stats['boundary_shear']), median(stats['sim_lookahead'])
+    alone = median(stats['sim_lookahead_one_process'])
     print(f'{len(stats["objects"])} scenarios, median {median(stats["objects"]):.0f} objects, '
           f'median {median(stats["n_candidates"]):.0f} candidates x '
           f'{len(ours.SIM_LOOKAHEAD_FRICTIONS)} frictions')
     print(f'boundary_shear plan: median {base:.1f} ms')
-    print(f'sim_lookahead plan : median {look:.0f} ms ({look / base:.0f}x boundary_shear)')
+    print(f'sim_lookahead plan : median {look:.0f} ms ({look / base:.0f}x boundary_shear), '
+          f'{PlannerNodeParams().lookahead_workers} processes (planner_node)')
+    print(f'  in one process   : median {alone:.0f} ms; the same pushes: {all(stats["same"])}')
     print(f'  candidates {median(stats["candidates"]):.0f} ms, world build '
           f'{median(stats["load"]):.0f} ms, one prediction {median(stats["predict"]):.0f} ms, '
           f'one quality evaluation {median(stats["quality"]):.0f} ms')
     print(json.dumps({'median_ms_sim_lookahead': round(look, 1),
                       'median_ms_boundary_shear': round(base, 2),
                       'ratio': round(look / base, 1),
+                      'median_ms_sim_lookahead_one_process': round(alone, 1),
+                      'same_choices': all(stats['same']),
                       'median_ms_predict': round(median(stats['predict']), 1),
                       'median_ms_quality': round(median(stats['quality']), 1),
                       'median_ms_load': round(median(stats['load']), 1),
@@ -83,8 +107,10 @@ def main() -> None:
     args = parser.parse_args()
     config = StudyConfig(policies=('boundary_shear', 'sim_lookahead'))
     world = rollout.StudyWorld(config)
-    stats = {k: [] for k in ('boundary_shear', 'sim_lookahead', 'candidates', 'load',
-                             'predict', 'quality', 'n_candidates', 'objects')}
+    stats = {k: [] for k in ('boundary_shear', 'sim_lookahead', 'sim_lookahead_one_process',
+                             'candidates', 'load', 'predict', 'quality', 'n_candidates',
+                             'objects', 'same')}
+    parallel.warm_up(PlannerNodeParams().lookahead_workers)  # planner_node's helpers, started
     try:
         for task in runner.heap_tasks(args.heaps, 0):
             scenario, _ = generate_scenario(task.heap_id, task.seed, config, world.cell)
@@ -96,6 +122,7 @@ def main() -> None:
             time_stages(scene, rollout.planner_config(config, 0), stats)
     finally:
         world.close()
+        parallel.shutdown()
     report(stats)
 
 

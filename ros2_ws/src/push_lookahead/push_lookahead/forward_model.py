@@ -87,8 +87,14 @@ class PushForwardModel:
     ----------
     params : ModelParams, optional
 
-    Use :meth:`load` once per scene, then :meth:`predict` per candidate (the scene is
-    restored before each). Call :meth:`close` when done.
+    Use :meth:`load` once per scene, then :meth:`predict` per candidate. Every
+    prediction runs in a world built afresh from the loaded scene, so a prediction does
+    not depend on which ones came before it, nor on the process that makes it (a world
+    restored with pybullet's ``restoreState`` is not: its contact caches keep the
+    previous pushes' history: three balls pushed three ways predicted the last push
+    with transform entries up to 0.48 apart depending on what was predicted before it,
+    ``test/test_forward_model.py``). The convex parts of
+    the scene are computed once per :meth:`load`. Call :meth:`close` when done.
     """
 
     def __init__(self, params: ModelParams | None = None) -> None:
@@ -96,7 +102,8 @@ class PushForwardModel:
         self.client = pybullet.connect(pybullet.DIRECT)
         self.bodies: list = []
         self.start_poses: NDArray | None = None
-        self._saved = None
+        self._parts = None
+        self._fresh = False
 
     def close(self) -> None:
         """Disconnect the model's client (idempotent)."""
@@ -105,36 +112,48 @@ class PushForwardModel:
         self.client = None
 
     def load(self, scene, pusher) -> None:
-        """Build the world of ``scene`` (push_planner Scene) with a ``pusher`` box.
+        """Take ``scene`` (push_planner Scene) and a ``pusher`` box; build its world.
 
         Raises
         ------
         ValueError
             If an object has no usable geometry.
         """
+        p = self.params
+        parts = []
+        for obj in scene.objects:
+            vertices = object_parts(obj)
+            if not vertices:
+                raise ValueError(f'object {obj.id} has no geometry to simulate')
+            centre = np.asarray(obj.centroid, dtype=np.float64)
+            volumes = np.array([trimesh.convex.convex_hull(v).volume for v in vertices])
+            mass = float(np.clip(p.density * volumes.sum(), *p.mass_range))
+            share = mass * volumes / max(volumes.sum(), 1e-12)
+            parts.append((centre, [(v - centre).tolist() for v in vertices], share))
+        self._parts = parts
+        self._bin_size = tuple(float(s) for s in scene.bin.size)
+        self._pusher = pusher
+        self.start_poses = np.array([np.concatenate([centre, [0.0, 0.0, 0.0, 1.0]])
+                                     for centre, _, _ in parts]).reshape(-1, 7)
+        self._from_start = [np.linalg.inv(matrix_from_pose(pose)) for pose in self.start_poses]
+        self._build()
+
+    def _build(self) -> None:
+        """The loaded scene's world, from nothing: bin, objects at rest, pusher parked."""
         p, c = self.params, self.client
         pybullet.resetSimulation(physicsClientId=c)
         pybullet.setGravity(0, 0, -9.81, physicsClientId=c)
         pybullet.setPhysicsEngineParameter(fixedTimeStep=p.time_step, numSolverIterations=50,
                                            physicsClientId=c)
-        size = tuple(float(s) for s in scene.bin.size)
-        self.bin_body = bin_world.create_bin(c, bin_world.BinParams(size=size), p.friction)
+        self.bin_body = bin_world.create_bin(c, bin_world.BinParams(size=self._bin_size),
+                                             p.friction)
         self.bodies = []
-        poses = []
-        for obj in scene.objects:
-            parts = object_parts(obj)
-            if not parts:
-                raise ValueError(f'object {obj.id} has no geometry to simulate')
-            centre = np.asarray(obj.centroid, dtype=np.float64)
-            shapes = [pybullet.createCollisionShape(pybullet.GEOM_MESH,
-                                                    vertices=(v - centre).tolist(),
-                                                    physicsClientId=c) for v in parts]
-            volumes = np.array([trimesh.convex.convex_hull(v).volume for v in parts])
-            mass = float(np.clip(p.density * volumes.sum(), *p.mass_range))
-            share = mass * volumes / max(volumes.sum(), 1e-12)
+        for centre, vertices, share in self._parts:
+            shapes = [pybullet.createCollisionShape(pybullet.GEOM_MESH, vertices=v,
+                                                    physicsClientId=c) for v in vertices]
             # Extra parts as fixed links of one rigid multibody (pybullet's mesh arrays
             # take files only); every frame at the centre, so the parts keep their places.
-            extra = len(parts) - 1
+            extra = len(vertices) - 1
             body = pybullet.createMultiBody(
                 float(share[0]), shapes[0], basePosition=centre.tolist(),
                 linkMasses=share[1:].tolist(), linkCollisionShapeIndices=shapes[1:],
@@ -149,9 +168,7 @@ class PushForwardModel:
                                         rollingFriction=1e-3, spinningFriction=1e-3,
                                         restitution=0.0, physicsClientId=c)
             self.bodies.append(body)
-            poses.append(np.concatenate([centre, [0.0, 0.0, 0.0, 1.0]]))
-        self.start_poses = np.array(poses).reshape(-1, 7)
-        self._from_start = [np.linalg.inv(matrix_from_pose(pose)) for pose in self.start_poses]
+        pusher = self._pusher
         half = [pusher.depth / 2, pusher.width / 2, pusher.height / 2]
         box = pybullet.createCollisionShape(pybullet.GEOM_BOX, halfExtents=half,
                                             physicsClientId=c)
@@ -163,12 +180,11 @@ class PushForwardModel:
         self.constraint = pybullet.createConstraint(
             self.pusher, -1, -1, -1, pybullet.JOINT_FIXED, [0, 0, 0], [0, 0, 0], [0, 0, 1.0],
             physicsClientId=c)
-        # One step first: pybullet's saveState keeps the contact points (solver warm
-        # start) only once they exist, and without them restoreState is not exact.
+        # One step, then the objects at rest: the contacts exist before the push starts.
         pybullet.stepSimulation(physicsClientId=c)
         for body in self.bodies:
             pybullet.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
-        self._saved = pybullet.saveState(physicsClientId=c)
+        self._fresh = True
 
     def _place_pusher(self, xyz, yaw: float) -> tuple[list, list]:
         """Drive the pusher's tip toward ``xyz``; returns its centre and quaternion."""
@@ -191,13 +207,15 @@ class PushForwardModel:
 
         ``start``, ``end``: (3,) pusher tip positions in the bin frame (the planner's
         PushPlan); ``friction`` overrides ``params.friction`` for this prediction. The
-        world is restored to the loaded scene first, so calls are independent and
-        deterministic.
+        world is built afresh from the loaded scene first (unless it is unused since
+        :meth:`load`), so calls are independent and deterministic.
         """
-        if self._saved is None:
+        if self._parts is None:
             raise RuntimeError('PushForwardModel.predict called before load')
+        if not self._fresh:
+            self._build()
+        self._fresh = False
         c, p = self.client, self.params
-        pybullet.restoreState(self._saved, physicsClientId=c)
         self.set_friction(p.friction if friction is None else friction)
         start, end = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
         travel = end[:2] - start[:2]

@@ -177,22 +177,31 @@ def sim_lookahead_candidates(context: PlanContext, rng: np.random.Generator) -> 
     return lookahead_candidates(context, rng, SIM_LOOKAHEAD_POLICIES, SIM_LOOKAHEAD_TOP)
 
 
-def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | None = None
-                         ) -> list:
+def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | None = None,
+                         workers: int = 1) -> list:
     """sim_lookahead's score of each plan: mean predicted Q_o* over SIM_LOOKAHEAD_FRICTIONS.
 
     ``model`` defaults to :func:`shared_forward_model`; it is loaded with ``scene`` and
-    ``pusher`` (push_planner ``PusherGeometry``) here.
+    ``pusher`` (push_planner ``PusherGeometry``) here. ``workers`` > 1 (and no
+    ``model``): the (plan, friction) predictions are split between this process and
+    ``workers - 1`` helpers (:mod:`push_lookahead.parallel`), with the same scores.
 
     Raises
     ------
     ValueError
         If an object of ``scene`` has no geometry to simulate.
     """
+    frictions = SIM_LOOKAHEAD_FRICTIONS
+    if model is None and workers > 1:
+        from push_lookahead.parallel import parallel_scores
+        jobs = [(plan.start, plan.end, mu) for plan in plans for mu in frictions]
+        q = parallel_scores(scene, pusher, jobs, workers)
+        return [float(np.mean(q[i * len(frictions):(i + 1) * len(frictions)]))
+                for i in range(len(plans))]
     model = model or shared_forward_model()
     model.load(scene, pusher)
     return [float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
-                           for mu in SIM_LOOKAHEAD_FRICTIONS])) for plan in plans]
+                           for mu in frictions])) for plan in plans]
 
 
 def best_index(scores) -> int:
@@ -211,14 +220,14 @@ def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     and the SIM_LOOKAHEAD_TOP best finger_clearance pushes). Prediction:
     :class:`PushForwardModel` (a box pusher, each of SIM_LOOKAHEAD_FRICTIONS), then
     grasp_quality on the moved meshes; the score is the mean over the frictions
-    (:func:`sim_lookahead_scores`).
+    (:func:`sim_lookahead_scores`, over ``config.lookahead_workers`` processes).
     """
     scene, cfg = context.scene, context.config
     plans = sim_lookahead_candidates(context, rng)
     if not plans:
         return PlanFailure('sim_lookahead: no collision-free candidate push', 'sim_lookahead')
     try:
-        scores = sim_lookahead_scores(scene, cfg.pusher, plans)
+        scores = sim_lookahead_scores(scene, cfg.pusher, plans, workers=cfg.lookahead_workers)
     except ValueError as err:
         return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
     index = best_index(scores)

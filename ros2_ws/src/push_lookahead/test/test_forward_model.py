@@ -88,3 +88,32 @@ def test_predict_before_load_is_an_error():
             m.predict([0, 0, 0.015], [0.05, 0, 0.015])
     finally:
         m.close()
+
+
+def test_a_prediction_does_not_depend_on_the_ones_before_it_nor_on_the_client(model):
+    """Three balls touching in an L roll (chaotic: tiny differences grow): each push
+    predicts the same whether it comes first or after others, in this model or another
+    one. (A world restored with pybullet's restoreState instead of rebuilt kept the
+    previous pushes' contacts: transform entries up to 0.48 apart.)"""
+    def ball(obj_id, x, y, r=0.024):
+        mesh = trimesh.creation.icosphere(subdivisions=3, radius=r)
+        mesh.apply_translation([x, y, r])
+        return SceneObject(id=obj_id, centroid=[x, y, r], footprint=mesh.vertices[:, :2],
+                           height=2 * r, mesh=mesh)
+    scene = Scene((ball(0, 0.0, 0.0), ball(1, 0.0485, 0.0), ball(2, 0.0, 0.0485)), BIN)
+    pushes = [([-0.04, 0.0, 0.015], [0.06, 0.0, 0.015], 0.45),
+              ([0.0, -0.04, 0.015], [0.0, 0.06, 0.015], 0.6),
+              ([0.09, 0.0, 0.015], [-0.01, 0.0, 0.015], 0.75)]
+    model.load(scene, PusherGeometry())
+    in_order = [model.predict(*push) for push in pushes]
+    backwards = [model.predict(*push) for push in pushes[::-1]][::-1]
+    other = PushForwardModel()
+    try:
+        other.load(scene, PusherGeometry())
+        alone = [other.predict(*pushes[2])]
+    finally:
+        other.close()
+    for a, b in zip(in_order, backwards):
+        np.testing.assert_array_equal(a, b)
+    np.testing.assert_array_equal(alone[0], in_order[2])
+    assert np.abs(in_order[0][:, :3, 3]).max() > 0.01     # the balls did move

@@ -18,4 +18,5 @@ planner_node:
     wall_clearance: 0.0             # pusher box to walls; with a margin, narrow the driver's workspace too
     min_travel: 0.01                # shorter (clipped) pushes are rejected
     cluster_distance: 0.10          # cluster_diffusion: largest centroid distance in a cluster
+    lookahead_workers: 2            # sim_lookahead: processes simulating its candidates (this one + helpers)
     collision_backend: auto         # auto | fcl | image (auto: image for segmented scenes)

@@ -71,6 +71,7 @@ class PlannerNodeParams:
     min_travel: float = _DEFAULT_CONFIG.min_travel
     cluster_distance: float = _DEFAULT_CONFIG.cluster_distance
     collision_backend: str = _DEFAULT_CONFIG.collision_backend
+    lookahead_workers: int = 2
     max_scene_age: float = 2.0
     max_objects: int = 50
     max_points: int = 1_000_000
@@ -94,6 +95,7 @@ class PlannerNodeParams:
             wall_clearance=self.wall_clearance, min_travel=self.min_travel,
             cluster_distance=self.cluster_distance,
             collision_backend=self.collision_backend,
+            lookahead_workers=self.lookahead_workers,
             pusher=PusherGeometry(*pusher_size))
 
     def bin_geometry(self) -> BinGeometry:
@@ -119,6 +121,7 @@ PARAM_RANGES = {
     'wall_clearance': (0.0, 0.1),
     'min_travel': (0.0, 2.0),
     'cluster_distance': (0.001, 5.0),
+    'lookahead_workers': (1, 64),
     'max_scene_age': (0.01, 3600.0),
     'max_objects': (1, 500),
     'max_points': (0, 10_000_000),

@@ -277,6 +277,10 @@ class PlannerConfig:
     collision_backend : str
         'fcl' (python-fcl, meshes or extruded footprints), 'image' (rasterised
         footprints) or 'auto' (fcl when any object has a mesh, else image).
+    lookahead_workers : int
+        Processes a policy that simulates its candidates may use (sim_lookahead: this
+        one and ``lookahead_workers - 1`` helpers); 1 = this process alone. The push
+        chosen does not depend on it.
     pusher : PusherGeometry
     """
 
@@ -296,6 +300,7 @@ class PlannerConfig:
     footprint_tolerance: float = 0.001
     random_tries: int = 64
     collision_backend: str = 'auto'
+    lookahead_workers: int = 1
     pusher: PusherGeometry = field(default_factory=PusherGeometry)
 
     def __post_init__(self) -> None:
@@ -305,7 +310,8 @@ class PlannerConfig:
         for name in ('push_height', 'free_space_weight', 'approach_clearance', 'min_travel',
                      'footprint_tolerance', 'wall_clearance'):
             object.__setattr__(self, name, check_non_negative(getattr(self, name), name))
-        for name, low in (('n_directions', 1), ('max_cluster_size', 1), ('random_tries', 1)):
+        for name, low in (('n_directions', 1), ('max_cluster_size', 1), ('random_tries', 1),
+                          ('lookahead_workers', 1)):
             value = getattr(self, name)
             if int(value) != value or int(value) < low:
                 raise ValueError(f'expected integer {name} >= {low}, got {value}')

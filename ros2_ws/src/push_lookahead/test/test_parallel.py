@@ -1,0 +1,80 @@
+"""sim_lookahead over several processes (push_lookahead.parallel): the same scores and
+the same push as in one process, bit for bit; helpers that die are replaced."""
+
+from dataclasses import replace
+
+import numpy as np
+from push_lookahead import parallel, policies
+from push_planner.candidates import PlanContext
+from push_planner.policies import plan_push, PushPlan
+from push_planner.scene import BinGeometry, object_from_mesh, PlannerConfig, Scene
+import pytest
+import trimesh
+
+CONFIG = PlannerConfig()
+BIN = BinGeometry((0.40, 0.30, 0.10))
+
+
+def placed(obj_id, mesh, x, y):
+    """``mesh`` resting on the floor at (x, y)."""
+    mesh.apply_translation([x, y, -mesh.bounds[0, 2]])
+    return object_from_mesh(obj_id, mesh)
+
+
+@pytest.fixture(scope='module', autouse=True)
+def helpers():
+    yield
+    parallel.shutdown()
+
+
+def scenes():
+    """Three rolling cylinders on their sides, nearly touching (chaotic under a push), and
+    two boxes with a ball; the meshes' footprints only (segmented) for the second."""
+    def lying(obj_id, x, y):
+        mesh = trimesh.creation.cylinder(radius=0.02, height=0.06, sections=24)
+        mesh.apply_transform(trimesh.transformations.rotation_matrix(np.pi / 2, [1, 0, 0]))
+        return placed(obj_id, mesh, x, y)
+    rolling = Scene((lying(0, 0.0, 0.0), lying(1, 0.041, 0.0), lying(2, 0.0, 0.062)), BIN)
+    mixed = [placed(0, trimesh.creation.box(extents=(0.04, 0.03, 0.05)), -0.03, 0.0),
+             placed(1, trimesh.creation.box(extents=(0.03, 0.05, 0.03)), 0.006, 0.0),
+             placed(2, trimesh.creation.icosphere(subdivisions=2, radius=0.02), 0.0, 0.045)]
+    flat = Scene(tuple(replace(o, mesh=None) for o in mixed), BIN)
+    return [rolling, flat]
+
+
+def test_split_covers_the_jobs_in_order_with_near_equal_shares():
+    assert parallel.split(7, 3) == [(0, 2), (2, 5), (5, 7)]
+    assert parallel.split(24, 2) == [(0, 12), (12, 24)]
+    assert parallel.split(2, 2) == [(0, 1), (1, 2)]
+
+
+@pytest.mark.parametrize('workers', [2, 3])
+def test_parallel_scores_and_choice_equal_one_process(workers):
+    for scene in scenes():
+        pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),
+                                                 np.random.default_rng(0))
+        assert len(pool) >= 2
+        alone = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool)
+        split = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool, workers=workers)
+        assert split == alone                        # exact, not approximately
+        one = plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0))
+        many = plan_push(scene, 'sim_lookahead', replace(CONFIG, lookahead_workers=workers),
+                         np.random.default_rng(0))
+        assert isinstance(one, PushPlan) and isinstance(many, PushPlan)
+        np.testing.assert_array_equal(many.start, one.start)
+        np.testing.assert_array_equal(many.end, one.end)
+        assert (many.object_id, many.score) == (one.object_id, one.score)
+
+
+def test_a_dead_helper_is_replaced_and_a_bad_worker_count_is_refused():
+    scene = scenes()[0]
+    pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),
+                                             np.random.default_rng(0))
+    expected = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool)
+    parallel.warm_up(2)
+    for process in list(parallel._pool(1)._processes.values()):
+        process.kill()
+        process.join()
+    assert policies.sim_lookahead_scores(scene, CONFIG.pusher, pool, workers=2) == expected
+    with pytest.raises(ValueError, match='expected integer lookahead_workers >= 1'):
+        PlannerConfig(lookahead_workers=0)
