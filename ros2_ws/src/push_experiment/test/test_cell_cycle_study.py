@@ -87,7 +87,12 @@ def test_the_study_uses_the_nodes_defaults():
     from grasp_quality.grippers import OBSERVED_UNCERTAINTY
     assert study.quality_node_params().uncertainty == OBSERVED_UNCERTAINTY
     assert study.QUALITY_SEED == GraspQualityNodeParams().seed
-    assert PlannerConfig() == PlannerNodeParams().planner_config()
+    # The node plans sim_lookahead in two processes, the study's workers in one each:
+    # the same pushes (push_lookahead test_parallel.py); everything else is equal.
+    from dataclasses import replace
+    node = PlannerNodeParams().planner_config()
+    assert node.lookahead_workers == 2
+    assert PlannerConfig() == replace(node, lookahead_workers=1)
     assert SegmentationConfig() == SegmentationNodeParams().config
     assert study.MIN_FLOOR_POINTS == SegmentationNodeParams().min_floor_points
 
