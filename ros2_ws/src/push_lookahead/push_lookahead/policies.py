@@ -16,8 +16,10 @@ SIM_LOOKAHEAD_FRICTIONS 0.45, 0.6 and 0.75) and keeps the push whose predicted s
 gets the highest mean Q_o* from grasp_quality (:func:`simulated_quality`: cheaper
 settings than the study's measurement, a fixed seed so candidates differ only by
 geometry). It optimises the objective the study measures, so it can only lose where
-the model errs. Cost: about 1 to 4 s of planning per push on the project's machine
-(about 10 candidates x 3 frictions; benchmarks/bench_lookahead.py).
+the model errs. Cost: about 25 predictions per push (about 8 candidates x 3
+frictions), median 1.3 s in one process and 0.9 s split over two
+(``PlannerConfig.lookahead_workers``, planner_node's default 2) on the project's
+2-core machine (benchmarks/bench_lookahead.py).
 
 ``quality_lookahead`` (ours, ground-truth meshes only): the same choice with a cheaper
 prediction, the target translated by the distance it can travel before contact (no
