@@ -25,6 +25,8 @@ stopping by :func:`push_cell.cycle.stop_reason` with ``CycleParams`` defaults, o
 - /plan_push: ``push_planner.policies.plan_push`` (the registry) on the segments'
   footprints (no points, as planner_node), ``PlannerConfig()``, one generator per heap
   and mode (planner_node keeps one per process);
+- the contact check before a push (``CycleParams.min_contact_points``): the target
+  segment's points rounded to float32, as its ObjectCluster carries them;
 - /execute_push: ``SimCell.execute_push`` on ``rollout.StudyWorld``'s cell (the study's
   speeds and workspace);
 - /execute_grasp: ``yumi_driver_sim.grasp_execution.execute_grasp`` with
