@@ -9,7 +9,8 @@
 Refuses to start on a checkout with local changes (``git status --porcelain`` not empty:
 a modified, staged or untracked file), naming them, because the results would not come
 from the commit they record. Then runs the stages of :data:`STAGES` in order (or those
-of ``--stages``, in :data:`STAGES` order): each removes its output folders, runs its
+of ``--stages``, in :data:`STAGES` order): each removes its output folders (keeping
+their hand-written :data:`KEPT_FILES`), runs its
 commands from the repository root and checks that every results folder it wrote has a
 ``config.json`` whose ``source`` is ``{'commit': <HEAD>, 'dirty': false}`` (folders
 whose tool records no source get one written here, with the commands). Before every
@@ -19,8 +20,9 @@ commands, outputs, seconds and status; the loose result files (``compare_*.json`
 ``clearing_*.json``) are covered by it.
 
 ``--resume`` continues an interrupted run: changes under ``docs/results`` are allowed,
-stages the record marks done at the same commit are skipped, and the studies reuse
-their finished per-heap files (``push_experiment --resume``). ``--from-committed-heaps``
+stages the record marks done at the same commit are skipped, and the studies and the
+held-out lookahead reuse their finished per-heap files (``--resume`` of the
+:data:`RESUMABLE` modules). ``--from-committed-heaps``
 runs the push_experiment stages on their committed ``heaps.jsonl.gz`` (``--heaps-file``:
 no Algorithm 1; the heaps are those of the commit).
 """
@@ -42,6 +44,11 @@ PY = 'python'
 OURS = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance', 'cluster_diffusion')
 PAPER_LITERAL = tuple(f'{p}_paper' for p in OURS)
 MAIN_POLICIES = OURS + ('finger_clearance',) + PAPER_LITERAL
+# Hand-written files inside results folders (a result's README, a pre-registration):
+# documentation of a result, not its output, so a stage replacing the folder keeps them.
+KEPT_FILES = ('README.md', 'PLAN.md')
+# Modules whose command line continues an interrupted run with ``--resume``.
+RESUMABLE = ('push_experiment.cli', 'push_experiment.lookahead_heldout')
 NOISE_SETTINGS = (('base', 1, 32), ('fuse3', 3, 32), ('s128', 1, 128), ('fuse3_s128', 3, 128))
 
 
@@ -312,7 +319,8 @@ def prepare_commands(root: str, stage: Stage, workers: int, resume: bool,
                      from_heaps: bool) -> tuple:
     """The stage's command lines and {study folder: its committed heaps file}.
 
-    ``resume`` appends ``--resume`` to the study commands; ``from_heaps`` maps every
+    ``resume`` appends ``--resume`` to the commands of :data:`RESUMABLE` modules (the
+    studies of ``stage.studies``, the held-out lookahead); ``from_heaps`` maps every
     study folder that holds a ``heaps.jsonl.gz`` to it (run_stage copies it away before
     the folder is replaced and passes ``--heaps-file``).
     """
@@ -320,10 +328,12 @@ def prepare_commands(root: str, stage: Stage, workers: int, resume: bool,
     saved = {}
     for i, c in enumerate(commands):
         out = c[c.index('--out') + 1]
-        if c[1:3] != ['-m', 'push_experiment.cli'] or out not in stage.studies:
-            continue
-        if resume:
+        module = c[2] if c[1:2] == ['-m'] else ''
+        if resume and module in RESUMABLE and (module != 'push_experiment.cli'
+                                               or out in stage.studies):
             commands[i] = c + ['--resume']
+        if module != 'push_experiment.cli' or out not in stage.studies:
+            continue
         heaps = os.path.join(root, out, 'heaps.jsonl.gz')
         if from_heaps and os.path.exists(heaps):
             saved[out] = heaps
@@ -346,7 +356,14 @@ def run_stage(root: str, stage: Stage, commit: str, workers: int, resume: bool,
             for out in stage.outputs:
                 path = os.path.join(root, out)
                 if os.path.isdir(path):
+                    kept = {name: open(os.path.join(path, name), 'rb').read()
+                            for name in KEPT_FILES if os.path.isfile(os.path.join(path, name))}
                     shutil.rmtree(path)
+                    if kept:
+                        os.makedirs(path)
+                    for name, data in kept.items():
+                        with open(os.path.join(path, name), 'wb') as f:
+                            f.write(data)
                 elif os.path.exists(path):
                     os.remove(path)
         for c in commands:

@@ -138,3 +138,34 @@ def test_resume_and_committed_heaps_reach_the_study_commands(tmp_path):
     compare = next(s for s in make_study.STAGES if s.name == 'compare_finger_clearance')
     commands, _ = make_study.prepare_commands(str(tmp_path), compare, 2, True, True)
     assert '--resume' not in commands[0]
+
+
+def test_a_stage_keeps_the_hand_written_files_of_its_folders(tmp_path):
+    root = _repo(tmp_path)
+    folder = root / 'docs' / 'results' / 'k'
+    folder.mkdir()
+    (folder / 'PLAN.md').write_text('the pre-registration')
+    (folder / 'README.md').write_text('what the result means')
+    (folder / 'rows.csv').write_text('from an older run')
+    script = 'open("docs/results/k/rows.csv", "w").write("new")'
+    stage = make_study.Stage('k', ('docs/results/k',),
+                             [[make_study.PY, '-c', script, '--out', 'docs/results/k']],
+                             stamp=('docs/results/k',))
+    make_study.run_stage(str(root), stage, 'c0ffee', 1, False, False, False,
+                         open(os.devnull, 'w'))
+    assert sorted(os.listdir(folder)) == ['PLAN.md', 'README.md', 'config.json', 'rows.csv']
+    assert (folder / 'PLAN.md').read_text() == 'the pre-registration'
+    assert (folder / 'README.md').read_text() == 'what the result means'
+    assert (folder / 'rows.csv').read_text() == 'new'
+
+
+def test_resume_reaches_the_held_out_lookahead_and_not_the_others(tmp_path):
+    heldout = next(s for s in make_study.STAGES if s.name == 'lookahead_heldout')
+    commands, _ = make_study.prepare_commands(str(tmp_path), heldout, 2, True, False)
+    assert commands[0][-1] == '--resume'
+    commands, _ = make_study.prepare_commands(str(tmp_path), heldout, 2, False, False)
+    assert '--resume' not in commands[0]
+    for name in ('sensitivity', 'grasp_calibration', 'cell_cycle', 'quality_noise'):
+        stage = next(s for s in make_study.STAGES if s.name == name)
+        commands, _ = make_study.prepare_commands(str(tmp_path), stage, 2, True, False)
+        assert all('--resume' not in c for c in commands), name
