@@ -1,7 +1,7 @@
 """sim_lookahead's candidates simulated in parallel: the same scores, sooner.
 
-Each prediction is independent of the others: :meth:`PushForwardModel.predict` restores
-the loaded world before it simulates, and every grasp evaluation uses the same seed. So
+Each prediction is independent of the others: :meth:`PushForwardModel.predict` runs in a
+world rebuilt from the loaded scene, and every grasp evaluation uses the same seed. So
 the (candidate, friction) jobs can be split between processes, each with its own
 forward model loaded with the same scene, and give the scores one process would give,
 bit for bit (``test/test_parallel.py``). The planner's process runs the first share
@@ -60,12 +60,9 @@ def _noop() -> None:
 
 
 def score_jobs(scene, pusher, jobs: list) -> list:
-    """Predicted Q_o* of each (start, end, friction) job on a model loaded with ``scene``."""
+    """Predicted Q_o* of each (start, end, friction) job (``policies.predicted_qualities``)."""
     from push_lookahead import policies
-    model = policies.shared_forward_model()
-    model.load(scene, pusher)
-    return [policies.simulated_quality(scene, model.predict(start, end, mu))
-            for start, end, mu in jobs]
+    return policies.predicted_qualities(scene, pusher, jobs)
 
 
 def split(n_jobs: int, parts: int) -> list:
@@ -85,16 +82,10 @@ def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
         return score_jobs(scene, pusher, jobs)
     ranges = split(len(jobs), parts)
     for attempt in (0, 1):
-        pool = _pool(parts - 1)
         try:
+            pool = _pool(parts - 1)
             futures = [pool.submit(score_jobs, scene, pusher, jobs[a:b]) for a, b in ranges[1:]]
-        except BrokenProcessPool:
-            shutdown()
-            if attempt:
-                raise
-            continue
-        first = score_jobs(scene, pusher, jobs[ranges[0][0]:ranges[0][1]])
-        try:
+            first = score_jobs(scene, pusher, jobs[ranges[0][0]:ranges[0][1]])
             rest = [f.result() for f in futures]
         except BrokenProcessPool:
             shutdown()

@@ -194,16 +194,27 @@ def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | N
         If an object of ``scene`` has no geometry to simulate.
     """
     frictions = SIM_LOOKAHEAD_FRICTIONS
+    jobs = [(plan.start, plan.end, mu) for plan in plans for mu in frictions]
     if model is None and workers > 1:
         from push_lookahead.parallel import parallel_scores
-        jobs = [(plan.start, plan.end, mu) for plan in plans for mu in frictions]
         q = parallel_scores(scene, pusher, jobs, workers)
-        return [float(np.mean(q[i * len(frictions):(i + 1) * len(frictions)]))
-                for i in range(len(plans))]
+    else:
+        q = predicted_qualities(scene, pusher, jobs, model)
+    return [float(np.mean(q[i * len(frictions):(i + 1) * len(frictions)]))
+            for i in range(len(plans))]
+
+
+def predicted_qualities(scene, pusher, jobs: list, model: PushForwardModel | None = None
+                        ) -> list:
+    """Predicted Q_o* of each (start, end, friction) job, ``model`` loaded with ``scene``.
+
+    The one prediction loop of :func:`sim_lookahead_scores`, in this process or in a
+    helper of :mod:`push_lookahead.parallel`; ``model`` defaults to
+    :func:`shared_forward_model`.
+    """
     model = model or shared_forward_model()
     model.load(scene, pusher)
-    return [float(np.mean([simulated_quality(scene, model.predict(plan.start, plan.end, mu))
-                           for mu in frictions])) for plan in plans]
+    return [simulated_quality(scene, model.predict(start, end, mu)) for start, end, mu in jobs]
 
 
 def best_index(scores) -> int:
