@@ -59,12 +59,6 @@ def _noop() -> None:
     return None
 
 
-def score_jobs(scene, pusher, jobs: list) -> list:
-    """Predicted Q_o* of each (start, end, friction) job (``policies.predicted_qualities``)."""
-    from push_lookahead import policies
-    return policies.predicted_qualities(scene, pusher, jobs)
-
-
 def split(n_jobs: int, parts: int) -> list:
     """``parts`` contiguous (start, stop) ranges covering ``range(n_jobs)``, sizes within 1."""
     bounds = np.linspace(0, n_jobs, parts + 1).round().astype(int)
@@ -72,20 +66,23 @@ def split(n_jobs: int, parts: int) -> list:
 
 
 def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
-    """:func:`score_jobs` of ``jobs`` over ``workers`` processes (this one included).
+    """``policies.predicted_qualities`` of ``jobs`` over ``workers`` processes (this one
+    included).
 
     ``workers`` <= 1 or a single job: this process alone. A helper pool that broke (a
     helper died) is remade once; a second failure raises.
     """
+    from push_lookahead.policies import predicted_qualities
     parts = min(int(workers), len(jobs))
     if parts <= 1:
-        return score_jobs(scene, pusher, jobs)
+        return predicted_qualities(scene, pusher, jobs)
     ranges = split(len(jobs), parts)
     for attempt in (0, 1):
         try:
             pool = _pool(parts - 1)
-            futures = [pool.submit(score_jobs, scene, pusher, jobs[a:b]) for a, b in ranges[1:]]
-            first = score_jobs(scene, pusher, jobs[ranges[0][0]:ranges[0][1]])
+            futures = [pool.submit(predicted_qualities, scene, pusher, jobs[a:b])
+                       for a, b in ranges[1:]]
+            first = predicted_qualities(scene, pusher, jobs[ranges[0][0]:ranges[0][1]])
             rest = [f.result() for f in futures]
         except BrokenProcessPool:
             shutdown()
