@@ -21,8 +21,8 @@ commands, outputs, seconds and status; the loose result files (``compare_*.json`
 
 ``--resume`` continues an interrupted run: changes under ``docs/results`` are allowed,
 stages the record marks done at the same commit are skipped, and the studies and the
-held-out lookahead reuse their finished per-heap files (``--resume`` of the
-:data:`RESUMABLE` modules). ``--from-committed-heaps``
+held-out lookahead reuse their finished per-heap files (``--resume`` of the studies
+and of the :data:`RESUMABLE` modules). ``--from-committed-heaps``
 runs the push_experiment stages on their committed ``heaps.jsonl.gz`` (``--heaps-file``:
 no Algorithm 1; the heaps are those of the commit).
 """
@@ -47,8 +47,9 @@ MAIN_POLICIES = OURS + ('finger_clearance',) + PAPER_LITERAL
 # Hand-written files inside results folders (a result's README, a pre-registration):
 # documentation of a result, not its output, so a stage replacing the folder keeps them.
 KEPT_FILES = ('README.md', 'PLAN.md')
-# Modules whose command line continues an interrupted run with ``--resume``.
-RESUMABLE = ('push_experiment.cli', 'push_experiment.lookahead_heldout')
+# Modules besides the studies (push_experiment.cli) whose command line continues an
+# interrupted run with ``--resume``.
+RESUMABLE = ('push_experiment.lookahead_heldout',)
 NOISE_SETTINGS = (('base', 1, 32), ('fuse3', 3, 32), ('s128', 1, 128), ('fuse3_s128', 3, 128))
 
 
@@ -319,8 +320,8 @@ def prepare_commands(root: str, stage: Stage, workers: int, resume: bool,
                      from_heaps: bool) -> tuple:
     """The stage's command lines and {study folder: its committed heaps file}.
 
-    ``resume`` appends ``--resume`` to the commands of :data:`RESUMABLE` modules (the
-    studies of ``stage.studies``, the held-out lookahead); ``from_heaps`` maps every
+    ``resume`` appends ``--resume`` to the study commands (``stage.studies``) and those of
+    :data:`RESUMABLE` modules; ``from_heaps`` maps every
     study folder that holds a ``heaps.jsonl.gz`` to it (run_stage copies it away before
     the folder is replaced and passes ``--heaps-file``).
     """
@@ -328,11 +329,10 @@ def prepare_commands(root: str, stage: Stage, workers: int, resume: bool,
     saved = {}
     for i, c in enumerate(commands):
         out = c[c.index('--out') + 1]
-        module = c[2] if c[1:2] == ['-m'] else ''
-        if resume and module in RESUMABLE and (module != 'push_experiment.cli'
-                                               or out in stage.studies):
+        study = c[1:3] == ['-m', 'push_experiment.cli'] and out in stage.studies
+        if resume and (study or c[1] == '-m' and c[2] in RESUMABLE):
             commands[i] = c + ['--resume']
-        if module != 'push_experiment.cli' or out not in stage.studies:
+        if not study:
             continue
         heaps = os.path.join(root, out, 'heaps.jsonl.gz')
         if from_heaps and os.path.exists(heaps):
