@@ -23,34 +23,62 @@ class NoAnswer(TimeoutError):
     """A service was available but gave no answer (lost response, dead or busy server)."""
 
 
-def call_service(node, srv_type, name, request, timeout=30.0, retries=2):
-    """Call service ``name`` and return its response.
+class ServiceClient:
+    """One client of service ``name``, kept for several calls.
 
-    Waits up to ``timeout`` s for the service, then up to ``timeout`` s for each
-    answer. A lost answer (no response in time, or a future done without a result)
-    is retried ``retries`` times with the same request; pass ``retries=0`` for a call
-    that is not idempotent. Raises :class:`NoAnswer` (a TimeoutError) saying how many
-    requests went unanswered, or TimeoutError when the service never appears.
+    A server answers a client only once it has discovered the client's response reader;
+    a fresh client's first answer can be dropped under load (rmw_fastrtps waits the
+    response writer's max_blocking_time, 100 ms, then logs "client will not receive
+    response"). Once one answer arrived, later answers to the same client are not lost
+    that way: warm a kept client up with an idempotent request before calls that must
+    reach the server exactly once (``retries=0``).
     """
-    client = node.create_client(srv_type, name)
-    try:
+
+    def __init__(self, node, srv_type, name):
+        self.node, self.name = node, name
+        self.client = node.create_client(srv_type, name)
+
+    def call(self, request, timeout=30.0, retries=2):
+        """Send ``request`` and return the response (see :func:`call_service`)."""
         for attempt in range(retries + 1):
-            if not spin_until(node, client.service_is_ready, timeout):
-                raise TimeoutError(f'service {name} not available after {timeout} s')
-            future = client.call_async(request)
-            answered = spin_until(node, future.done, timeout)
+            if not spin_until(self.node, self.client.service_is_ready, timeout):
+                raise TimeoutError(f'service {self.name} not available after {timeout} s')
+            future = self.client.call_async(request)
+            answered = spin_until(self.node, future.done, timeout)
             if answered and future.exception() is None and future.result() is not None:
                 return future.result()
             if not answered:
-                client.remove_pending_request(future)
+                self.client.remove_pending_request(future)
             why = 'no answer' if not answered else (
                 f'no result ({future.exception()!r})' if future.exception() else 'no result')
-            node.get_logger().warning(f'{name}: {why} to request {attempt + 1} of '
-                                      f'{retries + 1} within {timeout} s')
-        raise NoAnswer(f'service {name} did not answer: {retries + 1} requests, '
+            self.node.get_logger().warning(f'{self.name}: {why} to request {attempt + 1} of '
+                                           f'{retries + 1} within {timeout} s')
+        raise NoAnswer(f'service {self.name} did not answer: {retries + 1} requests, '
                        f'{timeout} s each, got no response')
-    finally:
-        node.destroy_client(client)
+
+    def close(self):
+        self.node.destroy_client(self.client)
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc):
+        self.close()
+
+
+def call_service(node, srv_type, name, request, timeout=30.0, retries=2):
+    """Call service ``name`` once with a new client and return its response.
+
+    Waits up to ``timeout`` s for the service, then up to ``timeout`` s for each
+    answer. A lost answer (no response in time, or a future done without a result)
+    is retried ``retries`` times with the same request, so use it only for idempotent
+    requests; a call that must reach the server exactly once goes through a warmed-up
+    :class:`ServiceClient` with ``retries=0``. Raises :class:`NoAnswer` (a TimeoutError)
+    saying how many requests went unanswered, or TimeoutError when the service never
+    appears.
+    """
+    with ServiceClient(node, srv_type, name) as client:
+        return client.call(request, timeout, retries)
 
 
 def collect_messages(node, msg_type, topic, count, timeout, qos=10):

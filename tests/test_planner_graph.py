@@ -16,7 +16,7 @@ import pathlib
 import re
 import time
 
-from graph_utils import call_service, spin_until
+from graph_utils import call_service, ServiceClient, spin_until
 import numpy as np
 import pytest
 import shapely
@@ -30,12 +30,34 @@ PUSH_HEIGHT = 0.015
 HALF = (0.20, 0.15)
 
 
-def _plan(node, policy='', scene=None, timeout=30.0):
+def _request(policy='', scene=None):
     from push_interfaces.srv import PlanPush
     request = PlanPush.Request(policy=policy)
     if scene is not None:
         request.scene = scene
-    return call_service(node, PlanPush, '/plan_push', request, timeout=timeout)
+    return request
+
+
+def _plan(node, policy='', scene=None, timeout=30.0):
+    """One request on a new client, retried if its answer is lost: for policies that
+    do not draw from the node's generator (a retry gives the same answer)."""
+    from push_interfaces.srv import PlanPush
+    return call_service(node, PlanPush, '/plan_push', _request(policy, scene),
+                        timeout=timeout)
+
+
+def _drawing_client(node, scene):
+    """A kept /plan_push client for requests that draw from the node's generator.
+
+    Such a request must reach the node exactly once (a retried quasi-random request
+    draws again and shifts the sequence), so the client is warmed up first with a
+    boundary_shear request, which draws nothing and may be retried; its later answers
+    are not lost to discovery (graph_utils.ServiceClient).
+    """
+    from push_interfaces.srv import PlanPush
+    client = ServiceClient(node, PlanPush, '/plan_push')
+    assert client.call(_request('boundary_shear', scene)).success
+    return client
 
 
 def _heap_msg(seed=4, n=10):
@@ -127,8 +149,9 @@ def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
     scene = _heap_msg(seed=4, n=8)
     params = PlannerNodeParams(seed=5)
     expected_rng = np.random.default_rng(5)         # the node's generator, in step
+    client = _drawing_client(rclpy_node, scene)
     for policy in PAPER_POLICIES:
-        response = _plan(rclpy_node, policy, scene)
+        response = client.call(_request(policy, scene), retries=0)
         assert response.success, f'{policy}: {response.message}'
         push = response.push
         assert push.policy == policy and push.header.frame_id == 'bin'
@@ -143,6 +166,7 @@ def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
             assert interior.contains(_sweep(push))
         else:
             _check_safe(push, scene)
+    client.close()
     one = _heap_msg(seed=4, n=1)
     for policy in ('boundary_shear_paper', 'free_space_paper'):
         response = _plan(rclpy_node, policy, one)
@@ -153,13 +177,19 @@ def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
 
 def test_same_seed_same_quasi_random_pushes(start_node, rclpy_node):
     scene = _heap_msg()
+
+    def three_pushes():
+        with _drawing_client(rclpy_node, scene) as client:
+            return [client.call(_request('quasi_random', scene), retries=0).push
+                    for _ in range(3)]
+
     first = start_node('push_planner', 'planner_node', params={'seed': 7})
-    pushes = [_plan(rclpy_node, 'quasi_random', scene).push for _ in range(3)]
+    pushes = three_pushes()
     first.send_signal(2)
     first.wait(timeout=10)
     spin_until(rclpy_node, lambda: False, 1.0)
     start_node('push_planner', 'planner_node', params={'seed': 7})
-    again = [_plan(rclpy_node, 'quasi_random', scene).push for _ in range(3)]
+    again = three_pushes()
     assert [(p.start.x, p.start.y, p.end.x, p.end.y, p.object_id) for p in pushes] == [
         (p.start.x, p.start.y, p.end.x, p.end.y, p.object_id) for p in again]
     assert len({(p.start.x, p.start.y) for p in pushes}) > 1     # a sequence, not a constant
