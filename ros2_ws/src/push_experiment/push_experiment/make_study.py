@@ -20,9 +20,13 @@ commands, outputs, seconds and status; the loose result files (``compare_*.json`
 ``clearing_*.json``) are covered by it.
 
 ``--resume`` continues an interrupted run: changes under ``docs/results`` are allowed,
-stages the record marks done at the same commit are skipped, and the studies and the
-held-out lookahead reuse their finished per-heap files (``--resume`` of the studies
-and of the :data:`RESUMABLE` modules). ``--from-committed-heaps``
+stages the record marks done at the same commit are skipped, a stage it marks started
+(or failed) keeps its outputs and the studies and the held-out lookahead reuse their
+finished per-heap files (``--resume`` of the studies and of the :data:`RESUMABLE`
+modules), and a stage not started at that commit runs as in a fresh run (its old
+outputs removed first, so no stale file survives). Each process saves only its own
+stages' entries into the record as it finds it on disk, so a second ``--resume``
+process running other stages beside the first does not erase them. ``--from-committed-heaps``
 runs the push_experiment stages on their committed ``heaps.jsonl.gz`` (``--heaps-file``:
 no Algorithm 1; the heaps are those of the commit).
 """
@@ -307,7 +311,17 @@ def _record(root: str) -> dict:
         return {}
 
 
-def _save_record(root: str, record: dict) -> None:
+def _save_record(root: str, record: dict, stage: str) -> None:
+    """Write ``record`` with ``stage``'s entry merged into the record on disk.
+
+    Entries of other stages on disk at the same commit (another ``--resume`` process's)
+    are kept; a record of another commit is replaced.
+    """
+    saved = _record(root)
+    if saved.get('commit') == record['commit']:
+        saved['stages'] = {**saved.get('stages', {}),
+                           stage: record['stages'][stage]}
+        record = {**record, 'stages': saved['stages']}
     with open(os.path.join(root, RECORD), 'w') as f:
         json.dump(record, f, indent=2)
 
@@ -419,21 +433,26 @@ def main(argv=None) -> int:
         if args.resume and done.get('status') == 'done':
             print(f'== {stage.name}: done at {commit[:8]}, skipped', flush=True)
             continue
+        # Only a stage started at this commit continues; one never started runs fresh.
+        resumed = args.resume and bool(done)
         try:
             if check_clean(root, allow_results=True) != commit:
                 raise RuntimeError(f'expected HEAD {commit}: the checkout moved during the run')
-            print(f'== {stage.name}', flush=True)
+            print(f'== {stage.name}' + (' (resumed)' if resumed else ''), flush=True)
+            if not args.dry_run:
+                record['stages'][stage.name] = {'status': 'started', 'started': _now()}
+                _save_record(root, record, stage.name)
             record['stages'][stage.name] = run_stage(
-                root, stage, commit, args.workers, args.resume, args.from_committed_heaps,
+                root, stage, commit, args.workers, resumed, args.from_committed_heaps,
                 args.dry_run, sys.stdout)
         except (RuntimeError, subprocess.CalledProcessError) as err:
             record['stages'][stage.name] = {'status': f'failed: {err}', 'finished': _now()}
             if not args.dry_run:
-                _save_record(root, record)
+                _save_record(root, record, stage.name)
             print(f'make study: stage {stage.name} failed: {err}', file=sys.stderr)
             return 1
         if not args.dry_run:
-            _save_record(root, record)
+            _save_record(root, record, stage.name)
     return 0
 
 

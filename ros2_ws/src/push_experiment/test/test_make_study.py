@@ -169,3 +169,44 @@ def test_resume_reaches_the_held_out_lookahead_and_not_the_others(tmp_path):
         stage = next(s for s in make_study.STAGES if s.name == name)
         commands, _ = make_study.prepare_commands(str(tmp_path), stage, 2, True, False)
         assert all('--resume' not in c for c in commands), name
+
+
+def test_resume_runs_a_stage_not_started_fresh_and_keeps_other_processes_entries(
+        tmp_path, monkeypatch):
+    root = _repo(tmp_path)
+    head = make_study.git(str(root), 'rev-parse', 'HEAD').strip()
+
+    def stage(name):
+        script = (f'import os; os.makedirs("docs/results/{name}", exist_ok=True); '
+                  f'open("docs/results/{name}/out.txt", "w").write("new")')
+        return make_study.Stage(name, (f'docs/results/{name}',),
+                                [[make_study.PY, '-c', script, '--out', f'docs/results/{name}']],
+                                stamp=(f'docs/results/{name}',))
+
+    monkeypatch.setattr(make_study, 'STAGES', [stage('a'), stage('b'), stage('c')])
+    for name in 'bc':
+        (root / 'docs' / 'results' / name).mkdir()
+        (root / 'docs' / 'results' / name / 'stale.txt').write_text('an older run')
+    record = {'commit': head, 'dirty': False, 'stages': {
+        'a': {'status': 'done'},                        # skipped
+        'c': {'status': 'started'}}}                    # interrupted: outputs kept
+    (root / make_study.RECORD).write_text(json.dumps(record))
+    assert make_study.main(['--root', str(root), '--resume', '--stages', 'b', 'c']) == 0
+    assert sorted(os.listdir(root / 'docs' / 'results' / 'b')) == ['config.json', 'out.txt']
+    assert 'stale.txt' in os.listdir(root / 'docs' / 'results' / 'c')
+    saved = json.loads((root / make_study.RECORD).read_text())
+    assert [saved['stages'][n]['status'] for n in 'abc'] == ['done', 'done', 'done']
+
+
+def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
+    root = _repo(tmp_path)
+    on_disk = {'commit': 'c0ffee', 'stages': {'x': {'status': 'done'}}}
+    (root / make_study.RECORD).write_text(json.dumps(on_disk))
+    mine = {'commit': 'c0ffee', 'stages': {'y': {'status': 'started'}}}
+    make_study._save_record(str(root), mine, 'y')
+    saved = json.loads((root / make_study.RECORD).read_text())
+    assert saved['stages'] == {'x': {'status': 'done'}, 'y': {'status': 'started'}}
+    other = {'commit': 'beef', 'stages': {'z': {'status': 'done'}}}
+    make_study._save_record(str(root), other, 'z')       # another commit: replaced
+    assert json.loads((root / make_study.RECORD).read_text())['stages'] == {
+        'z': {'status': 'done'}}
