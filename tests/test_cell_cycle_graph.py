@@ -5,7 +5,7 @@ with its installed config, over real DDS; grasps and pushes executed in pybullet
 import re
 
 from conftest import INSTALL, ROOT
-from graph_utils import call_service, spin_until
+from graph_utils import call_service, NoAnswer, spin_until
 
 HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects, Q_o* 0.31 on truth
 MAX_ACTIONS = 4
@@ -69,8 +69,15 @@ def run_cycle(node, statuses, timeout=150.0):
     """Start the cycle and wait until it stopped by itself; its last status."""
     from std_srvs.srv import Trigger
     first = len(statuses)
-    started = call_service(node, Trigger, '/cell_cycle/start', Trigger.Request(), retries=0)
-    assert started.success, started.message
+    try:
+        # Not retried: a second start of a running cycle is refused, not a new start.
+        started = call_service(node, Trigger, '/cell_cycle/start', Trigger.Request(),
+                               retries=0)
+        assert started.success, started.message
+    except NoAnswer:
+        # The answer to a fresh client can be lost under load (graph_utils.ServiceClient);
+        # then the latched status says whether the cycle started.
+        assert any(s.state == 'running' for s in statuses[first:]), 'start: no answer'
     assert spin_until(node, lambda: any(s.state == 'stopped' for s in statuses[first:]),
                       timeout), [(s.state, s.actions, s.last_reason) for s in statuses[first:]]
     return [s for s in statuses[first:] if s.state == 'stopped'][0], statuses[first:]
