@@ -6,7 +6,7 @@ Each node publishes one ``DiagnosticStatus`` named ``<node>: <input>`` at about 
 
 import time
 
-from graph_utils import call_service, spin_until
+from graph_utils import call_service, NoAnswer, spin_until
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
 OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
@@ -101,7 +101,14 @@ def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
     status = diags.wait(lambda s: s.level == OK, 60.0)
     assert status is not None and status.message == 'cycle idle', diags.seen[-1:]
     assert 0.7 <= diags.period() <= 1.4
-    assert call_service(rclpy_node, Trigger, '/cell_cycle/start', Trigger.Request()).success
+    try:
+        # Not retried (a second start of a running cycle is refused); an answer lost to
+        # discovery under load (graph_utils.ServiceClient) is judged by the state below
+        # (5 s, well inside the 20 s scene_timeout).
+        assert call_service(rclpy_node, Trigger, '/cell_cycle/start', Trigger.Request(),
+                            timeout=5.0, retries=0).success
+    except NoAnswer:
+        pass
     status = diags.wait(lambda s: s.level == STALE, 9.0)
     assert status is not None, diags.seen[-1:]
     assert 'while the cycle waits' in status.message and values(status)['state'] == 'running'
