@@ -81,6 +81,21 @@ def call_service(node, srv_type, name, request, timeout=30.0, retries=2):
         return client.call(request, timeout, retries)
 
 
+def start_cycle(node, timeout=30.0):
+    """Send ``/cell_cycle/start`` once; its response, or None when the answer was lost.
+
+    Not retried: a second start of a running cycle is refused, not a new start. An
+    answer lost to discovery under load (:class:`ServiceClient`) is judged by the caller
+    from the cycle's state (its latched status or its diagnostics).
+    """
+    from std_srvs.srv import Trigger
+    try:
+        return call_service(node, Trigger, '/cell_cycle/start', Trigger.Request(),
+                            timeout=timeout, retries=0)
+    except NoAnswer:
+        return None
+
+
 def collect_messages(node, msg_type, topic, count, timeout, qos=10):
     """Subscribe to ``topic`` and return the first ``count`` messages (or fewer on timeout)."""
     received = []

@@ -5,7 +5,7 @@ with its installed config, over real DDS; grasps and pushes executed in pybullet
 import re
 
 from conftest import INSTALL, ROOT
-from graph_utils import call_service, NoAnswer, spin_until
+from graph_utils import call_service, spin_until, start_cycle
 
 HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects, Q_o* 0.31 on truth
 MAX_ACTIONS = 4
@@ -65,19 +65,21 @@ def set_parameter(node, name, value):
                         request).results[0]
 
 
+def start(node, statuses):
+    """Start the cycle (graph_utils.start_cycle); a lost answer is judged by the latched
+    status. Returns the index of the first status after the start."""
+    first = len(statuses)
+    started = start_cycle(node)
+    if started is None:
+        assert any(s.state == 'running' for s in statuses[first:]), 'start: no answer'
+    else:
+        assert started.success, started.message
+    return first
+
+
 def run_cycle(node, statuses, timeout=150.0):
     """Start the cycle and wait until it stopped by itself; its last status."""
-    from std_srvs.srv import Trigger
-    first = len(statuses)
-    try:
-        # Not retried: a second start of a running cycle is refused, not a new start.
-        started = call_service(node, Trigger, '/cell_cycle/start', Trigger.Request(),
-                               retries=0)
-        assert started.success, started.message
-    except NoAnswer:
-        # The answer to a fresh client can be lost under load (graph_utils.ServiceClient);
-        # then the latched status says whether the cycle started.
-        assert any(s.state == 'running' for s in statuses[first:]), 'start: no answer'
+    first = start(node, statuses)
     assert spin_until(node, lambda: any(s.state == 'stopped' for s in statuses[first:]),
                       timeout), [(s.state, s.actions, s.last_reason) for s in statuses[first:]]
     return [s for s in statuses[first:] if s.state == 'stopped'][0], statuses[first:]
@@ -150,17 +152,15 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
     second, _ = run_cycle(rclpy_node, statuses)
     check_counts(second)
     assert 1 <= second.actions <= MAX_ACTIONS
-    first = len(statuses)
-    assert call_service(rclpy_node, Trigger, '/cell_cycle/start', Trigger.Request(),
-                        retries=0).success
+    first = start(rclpy_node, statuses)
     # While it runs, parameters are refused.
     busy = set_parameter(rclpy_node, 'max_actions', 2)
     if any(s.state == 'stopped' for s in statuses[first:]):
         pass    # it already ended (bin clear or failures): nothing was running
     else:
         assert not busy.successful and 'stop the cycle' in busy.reason
-        stop = call_service(rclpy_node, Trigger, '/cell_cycle/stop', Trigger.Request(),
-                            retries=0)
+        # A stop retried after a lost answer finds the cycle stopped: accepted below.
+        stop = call_service(rclpy_node, Trigger, '/cell_cycle/stop', Trigger.Request())
         assert stop.success or 'stopped' in stop.message, stop.message
     assert spin_until(rclpy_node, lambda: any(s.state == 'stopped'
                                               for s in statuses[first:]), 150.0)

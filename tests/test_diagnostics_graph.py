@@ -6,7 +6,7 @@ Each node publishes one ``DiagnosticStatus`` named ``<node>: <input>`` at about 
 
 import time
 
-from graph_utils import call_service, NoAnswer, spin_until
+from graph_utils import call_service, spin_until, start_cycle
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
 OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
@@ -93,7 +93,6 @@ def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
     the scene rate. (The scenes are published by the test, as segmentation_node would.)"""
     from geometry_msgs.msg import Point, Point32, Polygon
     from push_interfaces.msg import ObjectCluster, SegmentedScene
-    from std_srvs.srv import Trigger
     diags = Diagnostics(rclpy_node, 'cell_cycle_node: /perception/objects')
     start_node('push_cell', 'cell_cycle_node',
                params={'capture_service': '/no_capture_here', 'scene_timeout': 20.0,
@@ -101,14 +100,9 @@ def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
     status = diags.wait(lambda s: s.level == OK, 60.0)
     assert status is not None and status.message == 'cycle idle', diags.seen[-1:]
     assert 0.7 <= diags.period() <= 1.4
-    try:
-        # Not retried (a second start of a running cycle is refused); an answer lost to
-        # discovery under load (graph_utils.ServiceClient) is judged by the state below
-        # (5 s, well inside the 20 s scene_timeout).
-        assert call_service(rclpy_node, Trigger, '/cell_cycle/start', Trigger.Request(),
-                            timeout=5.0, retries=0).success
-    except NoAnswer:
-        pass
+    # A lost answer (None) is judged by the state below (5 s, inside the 20 s scene_timeout).
+    started = start_cycle(rclpy_node, timeout=5.0)
+    assert started is None or started.success, started.message
     status = diags.wait(lambda s: s.level == STALE, 9.0)
     assert status is not None, diags.seen[-1:]
     assert 'while the cycle waits' in status.message and values(status)['state'] == 'running'
