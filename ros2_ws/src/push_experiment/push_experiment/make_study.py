@@ -429,12 +429,12 @@ def main(argv=None) -> int:
     record.setdefault('started', _now())
     record.setdefault('stages', {})
     for stage in selected:
-        done = record['stages'].get(stage.name, {})
-        if args.resume and done.get('status') == 'done':
+        entry = record['stages'].get(stage.name, {})
+        if args.resume and entry.get('status') == 'done':
             print(f'== {stage.name}: done at {commit[:8]}, skipped', flush=True)
             continue
         # Only a stage started at this commit continues; one never started runs fresh.
-        resumed = args.resume and bool(done)
+        resumed = args.resume and bool(entry)
         try:
             if check_clean(root, allow_results=True) != commit:
                 raise RuntimeError(f'expected HEAD {commit}: the checkout moved during the run')
