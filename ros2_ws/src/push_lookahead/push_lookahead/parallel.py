@@ -4,7 +4,8 @@ Each prediction is independent of the others: :meth:`PushForwardModel.predict` r
 world rebuilt from the loaded scene, and every grasp evaluation uses the same seed. So
 the (candidate, friction) jobs can be split between processes, each with its own
 forward model loaded with the same scene, and give the scores one process would give,
-bit for bit (``test/test_parallel.py``). The planner's process runs the first share
+bit for bit (``test/test_parallel.py``). The shares are balanced by each job's
+estimated physics steps (:func:`balance`). The planner's process runs the first share
 itself; ``workers - 1`` helper processes (started once, with ``spawn``: a ROS process
 has threads, and ``fork`` would copy their locks) run the rest.
 
@@ -59,10 +60,42 @@ def _noop() -> None:
     return None
 
 
-def split(n_jobs: int, parts: int) -> list:
-    """``parts`` contiguous (start, stop) ranges covering ``range(n_jobs)``, sizes within 1."""
-    bounds = np.linspace(0, n_jobs, parts + 1).round().astype(int)
-    return [(int(a), int(b)) for a, b in zip(bounds[:-1], bounds[1:])]
+def job_costs(jobs: list, params=None) -> list:
+    """Estimated cost of each (start, end, friction) job, in physics steps.
+
+    The push's steps (travel over ``push_speed * time_step``), the settle steps, and
+    QUALITY_STEPS for the world's rebuild and the grasp evaluation, which cost about the
+    same for every job (``benchmarks/bench_lookahead.py`` times both).
+    """
+    from push_lookahead.forward_model import ModelParams
+    p = params or ModelParams()
+    settle = int(round(p.settle_time / p.time_step))
+    return [max(1, int(np.ceil(np.linalg.norm(np.asarray(end, float)[:2]
+                                              - np.asarray(start, float)[:2])
+                               / (p.push_speed * p.time_step)))) + settle + QUALITY_STEPS
+            for start, end, _ in jobs]
+
+
+#: A job's rebuild and grasp evaluation, in physics steps (about 30 ms against 0.1 to 0.2
+#: ms per step on the project's 2-core machine).
+QUALITY_STEPS = 200
+
+
+def balance(costs: list, parts: int) -> list:
+    """``parts`` lists of job indices (each ascending) with near-equal total ``costs``.
+
+    Longest job first to the least loaded part (ties: the lower index), so a part does
+    not wait for another's long pushes as contiguous halves did (one heap's halves: 0.89
+    against 1.60 s of predictions). Deterministic; which process runs a job does not
+    change its result (module docstring).
+    """
+    loads = [0.0] * parts
+    shares = [[] for _ in range(parts)]
+    for index in sorted(range(len(costs)), key=lambda i: (-costs[i], i)):
+        part = min(range(parts), key=lambda k: (loads[k], k))
+        loads[part] += costs[index]
+        shares[part].append(index)
+    return [sorted(share) for share in shares]
 
 
 def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
@@ -76,18 +109,22 @@ def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
     parts = min(int(workers), len(jobs))
     if parts <= 1:
         return predicted_qualities(scene, pusher, jobs)
-    ranges = split(len(jobs), parts)
+    shares = balance(job_costs(jobs), parts)
     for attempt in (0, 1):
         try:
             pool = _pool(parts - 1)
-            futures = [pool.submit(predicted_qualities, scene, pusher, jobs[a:b])
-                       for a, b in ranges[1:]]
-            first = predicted_qualities(scene, pusher, jobs[ranges[0][0]:ranges[0][1]])
+            futures = [pool.submit(predicted_qualities, scene, pusher, [jobs[i] for i in share])
+                       for share in shares[1:]]
+            first = predicted_qualities(scene, pusher, [jobs[i] for i in shares[0]])
             rest = [f.result() for f in futures]
         except BrokenProcessPool:
             shutdown()
             if attempt:
                 raise
             continue
-        return first + [q for chunk in rest for q in chunk]
+        out = [0.0] * len(jobs)
+        for share, qualities in zip(shares, [first] + rest):
+            for i, q in zip(share, qualities):
+                out[i] = q
+        return out
     raise RuntimeError('unreachable')

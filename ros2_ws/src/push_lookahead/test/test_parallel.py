@@ -42,10 +42,16 @@ def scenes():
     return [rolling, flat]
 
 
-def test_split_covers_the_jobs_in_order_with_near_equal_shares():
-    assert parallel.split(7, 3) == [(0, 2), (2, 5), (5, 7)]
-    assert parallel.split(24, 2) == [(0, 12), (12, 24)]
-    assert parallel.split(2, 2) == [(0, 1), (1, 2)]
+def test_balance_gives_every_job_once_with_near_equal_costs():
+    assert parallel.balance([5, 1, 1, 1, 1, 1], 2) == [[0], [1, 2, 3, 4, 5]]
+    assert parallel.balance([1, 1, 1, 1], 2) == [[0, 2], [1, 3]]
+    assert parallel.balance([3, 3, 2, 2, 2], 3) == [[0, 4], [1], [2, 3]]
+    assert parallel.balance([1], 2) == [[0], []]
+    # A longer push costs more steps; the rebuild and grasp evaluation are a constant.
+    short, long = parallel.job_costs([((0, 0, 0), (0.01, 0, 0), 0.6),
+                                      ((0, 0, 0), (0, 0.1, 0), 0.6)])
+    assert long - short == 240 - 24
+    assert short == 24 + 96 + parallel.QUALITY_STEPS
 
 
 @pytest.mark.parametrize('workers', [2, 3])
