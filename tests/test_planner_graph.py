@@ -136,6 +136,21 @@ def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(start_
     assert proc.poll() is None
 
 
+def test_a_sim_lookahead_node_starts_its_helpers_before_the_first_request(
+        ros_env, rclpy_node):
+    # Set-up that would fall on the first plan runs at start (registry.prepare_policy).
+    proc = ros_env.start('push_planner', 'planner_node', params={'policy': 'sim_lookahead'})
+    assert spin_until(rclpy_node, lambda: "policy 'sim_lookahead' prepared" in
+                      ros_env.log_text(proc), 60.0), ros_env.log_text(proc)[-2000:]
+    assert '1 helper process started' in ros_env.log_text(proc)
+    scene = _heap_msg(seed=4, n=3)
+    response = _plan(rclpy_node, '', scene, timeout=180.0)     # '' = the node's policy
+    assert response.success, response.message
+    assert response.push.policy == 'sim_lookahead'
+    _check_safe(response.push, scene)
+    assert proc.poll() is None
+
+
 # Section V as the paper states it (push_planner.paper_policies); quasi_random_paper is
 # clipped to the bin but not collision-checked, so only its bounds are checked here.
 PAPER_POLICIES = ['quasi_random_paper', 'boundary_shear_paper', 'free_space_paper',

@@ -15,45 +15,70 @@ Plain Python, no rclpy; the pool is this process's (:func:`shutdown` ends it).
 from concurrent.futures import ProcessPoolExecutor
 from concurrent.futures.process import BrokenProcessPool
 import multiprocessing
+import os
+import signal
+import threading
+import time
 
 import numpy as np
 
 _POOL = None
 _POOL_SIZE = 0
+#: planner_node warms the pool up in a thread while a plan may already be asking for it.
+_LOCK = threading.RLock()
 
 
 def _pool(helpers: int) -> ProcessPoolExecutor:
     """This process's pool of ``helpers`` processes (made, or remade at another size)."""
     global _POOL, _POOL_SIZE
-    if _POOL is None or _POOL_SIZE != helpers:
-        shutdown()
-        _POOL = ProcessPoolExecutor(max_workers=helpers,
-                                    mp_context=multiprocessing.get_context('spawn'),
-                                    initializer=_warm)
-        _POOL_SIZE = helpers
-    return _POOL
+    with _LOCK:
+        if _POOL is None or _POOL_SIZE != helpers:
+            shutdown()
+            _POOL = ProcessPoolExecutor(max_workers=helpers,
+                                        mp_context=multiprocessing.get_context('spawn'),
+                                        initializer=_warm)
+            _POOL_SIZE = helpers
+        return _POOL
 
 
 def shutdown() -> None:
     """End this process's helper processes (idempotent)."""
     global _POOL, _POOL_SIZE
-    if _POOL is not None:
-        _POOL.shutdown(wait=True, cancel_futures=True)
-    _POOL, _POOL_SIZE = None, 0
+    with _LOCK:
+        if _POOL is not None:
+            _POOL.shutdown(wait=True, cancel_futures=True)
+        _POOL, _POOL_SIZE = None, 0
 
 
 def _warm() -> None:
-    """A helper's start: import what it will run and make its forward model."""
+    """A helper's start: ignore Ctrl-C (it reaches the terminal's whole process group;
+    the planner's process ends its helpers), end itself if that process dies without
+    ending it (killed: the pool's queue would wait forever, its pipe's both ends are the
+    helper's too), import what it will run, make its forward model."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    parent = os.getppid()
+    threading.Thread(target=_exit_with, args=(parent,), name='parent_watch',
+                     daemon=True).start()
     from push_lookahead import policies
     policies.shared_forward_model()
 
 
-def warm_up(workers: int) -> None:
-    """Start the helpers of ``workers`` now (the first plan need not wait for them)."""
-    if workers > 1:
-        pool = _pool(workers - 1)
-        for future in [pool.submit(_noop) for _ in range(workers - 1)]:
-            future.result()
+def _exit_with(parent: int, period: float = 1.0) -> None:
+    """End this process within ``period`` s of process ``parent`` ending."""
+    while os.getppid() == parent:
+        time.sleep(period)
+    os._exit(0)
+
+
+def warm_up(workers: int) -> int:
+    """Start the helpers of ``workers`` now (the first plan need not wait for them);
+    returns how many run."""
+    if workers <= 1:
+        return 0
+    pool = _pool(workers - 1)
+    for future in [pool.submit(_noop) for _ in range(workers - 1)]:
+        future.result()
+    return workers - 1
 
 
 def _noop() -> None:

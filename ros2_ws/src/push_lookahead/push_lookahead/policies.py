@@ -247,3 +247,16 @@ def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     best = plans[index]
     return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
                     policy='sim_lookahead', score=scores[index])
+
+
+def _prepare_sim_lookahead(config) -> str:
+    """sim_lookahead's one-off set-up (``push_planner.registry.prepare_policy``): the
+    helper processes of ``config.lookahead_workers`` (about 1 to 2 s to start)."""
+    from push_lookahead.parallel import warm_up
+    helpers = warm_up(config.lookahead_workers)
+    if not helpers:
+        return f'no helper process (lookahead_workers {config.lookahead_workers})'
+    return f'{helpers} helper process{"" if helpers == 1 else "es"} started'
+
+
+sim_lookahead.prepare = _prepare_sim_lookahead

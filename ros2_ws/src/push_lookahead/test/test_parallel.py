@@ -2,11 +2,16 @@
 the same push as in one process, bit for bit; helpers that die are replaced."""
 
 from dataclasses import replace
+import subprocess
+import sys
+import textwrap
+import time
 
 import numpy as np
 from push_lookahead import parallel, policies
 from push_planner.candidates import PlanContext
 from push_planner.policies import plan_push, PushPlan
+from push_planner.registry import prepare_policy
 from push_planner.scene import BinGeometry, object_from_mesh, PlannerConfig, Scene
 import pytest
 import trimesh
@@ -84,3 +89,43 @@ def test_a_dead_helper_is_replaced_and_a_bad_worker_count_is_refused():
     assert policies.sim_lookahead_scores(scene, CONFIG.pusher, pool, workers=2) == expected
     with pytest.raises(ValueError, match='expected integer lookahead_workers >= 1'):
         PlannerConfig(lookahead_workers=0)
+
+
+def test_prepare_starts_the_helpers_that_planner_node_would_start_at_its_first_plan():
+    parallel.shutdown()
+    assert prepare_policy('sim_lookahead', PlannerConfig(lookahead_workers=1)) == \
+        'no helper process (lookahead_workers 1)'
+    assert parallel._POOL is None
+    assert prepare_policy('sim_lookahead', PlannerConfig(lookahead_workers=3)) == \
+        '2 helper processes started'
+    pool = parallel._pool(2)
+    assert len(pool._processes) == 2 and all(p.is_alive() for p in pool._processes.values())
+    parallel.shutdown()
+
+
+def test_a_helper_ends_when_its_planner_process_is_killed():
+    # The pool's queue would keep a helper of a killed process waiting for ever.
+    code = textwrap.dedent("""
+        from push_lookahead import parallel
+        parallel.warm_up(2)
+        print(*parallel._pool(1)._processes, flush=True)
+        input()
+    """)
+    proc = subprocess.Popen([sys.executable, '-c', code], stdin=subprocess.PIPE,
+                            stdout=subprocess.PIPE, text=True)
+    helper = int(proc.stdout.readline())
+    proc.kill()
+    proc.wait()
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline and _alive(helper):
+        time.sleep(0.2)
+    assert not _alive(helper)
+
+
+def _alive(pid: int) -> bool:
+    """Whether process ``pid`` runs (a zombie does not; an orphan is reaped by init)."""
+    try:
+        with open(f'/proc/{pid}/stat') as f:
+            return f.read().rsplit(')', 1)[1].split()[0] != 'Z'
+    except FileNotFoundError:
+        return False

@@ -17,9 +17,15 @@ grasp_quality_node) within the limits ``max_objects`` and ``max_points``. /plan_
 runs in its own callback group on a multi-threaded executor, so the scene
 subscription, the parameter services and ``/diagnostics`` (1 Hz) are served while a
 plan is computed.
+
+The ``policy`` parameter's one-off set-up (``push_planner.registry.prepare_policy``:
+``sim_lookahead`` starts its helper processes) runs in a background thread at start and
+whenever ``policy`` or ``lookahead_workers`` change, so a cell's first plan does not pay
+for it; its outcome is logged.
 """
 
 from dataclasses import dataclass, fields
+import threading
 import time
 from typing import Optional
 
@@ -33,7 +39,7 @@ from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
-from push_planner.registry import PolicyLoadError
+from push_planner.registry import PolicyLoadError, prepare_policy
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry, Scene
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
@@ -238,6 +244,22 @@ class PlannerNode(Node):
         self.create_timer(1.0, self._publish_diagnostics, callback_group=inputs)
         self.get_logger().info(f'serving /plan_push in {self.params.bin_frame!r}: '
                                f'{self.params}')
+        self._prepare(self.params)
+
+    def _prepare(self, params: PlannerNodeParams) -> None:
+        """Run ``params.policy``'s one-off set-up in a daemon thread; log the outcome."""
+        def run():
+            start = time.perf_counter()
+            try:
+                done = prepare_policy(params.policy, params.planner_config())
+            except Exception as err:  # noqa: B902 - set-up is an optimisation, not a plan
+                self.get_logger().warning(f'policy {params.policy!r}: set-up failed '
+                                          f'({err!r}); its first plan will do it')
+                return
+            if done:
+                self.get_logger().info(f'policy {params.policy!r} prepared in '
+                                       f'{time.perf_counter() - start:.1f} s: {done}')
+        threading.Thread(target=run, name='prepare_policy', daemon=True).start()
 
     def _now_ns(self) -> int:
         return self.get_clock().now().nanoseconds
@@ -250,7 +272,9 @@ class PlannerNode(Node):
         if new.seed != self.params.seed:
             self.rng = np.random.default_rng(new.seed)
         self.health.stale_after = new.max_scene_age
-        self.params = new  # validated as a whole before any request sees it
+        old, self.params = self.params, new  # validated as a whole before any request
+        if (new.policy, new.lookahead_workers) != (old.policy, old.lookahead_workers):
+            self._prepare(new)
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:

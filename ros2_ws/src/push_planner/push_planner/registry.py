@@ -17,6 +17,11 @@ puts each package's egg-info, which lists its entry points, on the Python path),
 whatever was imported before. Entry points are listed once per process and a policy's
 module is imported on its first use, so a plugin that fails to import fails only the
 requests naming it, with a :class:`PolicyLoadError` that names it.
+
+A policy may carry a ``prepare`` attribute, ``prepare(config: PlannerConfig) -> str``:
+one-off set-up that would otherwise fall on its first plan (``sim_lookahead``: start
+its helper processes). planner_node runs it for its ``policy`` parameter at start and
+when that parameter changes (:func:`prepare_policy`), in the background.
 """
 
 import functools
@@ -91,6 +96,19 @@ def load_policy(policy: str) -> Callable:
         raise PolicyLoadError(f'policy {policy!r} ({entry.value}) is not callable, got '
                               f'{type(function).__name__}')
     return function
+
+
+def prepare_policy(policy: str, config) -> str:
+    """Run installed policy ``policy``'s one-off set-up (its ``prepare`` attribute) with
+    ``config`` (PlannerConfig); returns what it did, '' for a policy without set-up.
+
+    Raises
+    ------
+    ValueError, PolicyLoadError
+        As :func:`load_policy`; and whatever the set-up raises.
+    """
+    prepare = getattr(load_policy(policy), 'prepare', None)
+    return '' if prepare is None else str(prepare(config))
 
 
 def refresh() -> None:

@@ -13,7 +13,7 @@ from numpy.testing import assert_allclose
 from push_planner import registry
 from push_planner.policies import plan_push, PushPlan
 from push_planner.registry import (check_policy_name, GROUP, installed_policies, load_policy,
-                                   PolicyLoadError)
+                                   PolicyLoadError, prepare_policy)
 from push_planner.scene import PlannerConfig, Scene
 from push_planner.synthetic import box_object
 import pytest
@@ -42,6 +42,14 @@ PLUGIN = textwrap.dedent("""
         return plan_from_candidate(context, candidates, found, 'test_forward', 1.0)
 
     NOT_A_FUNCTION = 3
+
+    PREPARED = []
+
+    def _prepare(config):
+        PREPARED.append(config.n_directions)
+        return f'prepared for {config.n_directions} directions'
+
+    first_object_forward.prepare = _prepare
 """)
 
 
@@ -99,6 +107,13 @@ def test_an_installed_third_party_policy_is_served_by_name(site):
     assert plan.object_id == 0 and plan.score == 1.0
     assert_allclose(plan.direction, [1.0, 0.0])
     assert load_policy('test_forward') is load_policy('test_forward')     # loaded once
+    # Its one-off set-up, as planner_node runs it for its policy parameter.
+    assert prepare_policy('test_forward', PlannerConfig(n_directions=8)) == \
+        'prepared for 8 directions'
+    assert sys.modules['third_party_policy'].PREPARED == [8]
+    assert prepare_policy('boundary_shear', PlannerConfig()) == ''     # nothing to set up
+    with pytest.raises(ValueError, match="got 'shove'"):
+        prepare_policy('shove', PlannerConfig())
 
 
 def test_a_broken_plugin_fails_naming_itself_and_the_others_still_plan(site):
