@@ -186,13 +186,12 @@ class PushForwardModel:
             pybullet.resetBaseVelocity(body, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         self._fresh = True
 
-    def _place_pusher(self, xyz, yaw: float) -> tuple[list, list]:
-        """Drive the pusher's tip toward ``xyz``; returns its centre and quaternion."""
-        quat = Rotation.from_euler('z', yaw).as_quat().tolist()
+    def _place_pusher(self, xyz, quat: list) -> list:
+        """Drive the pusher's tip toward ``xyz`` at orientation ``quat``; returns its centre."""
         centre = [float(xyz[0]), float(xyz[1]), float(xyz[2]) + self.pusher_half_height]
         pybullet.changeConstraint(self.constraint, centre, quat, maxForce=self.params.pusher_force,
                                   physicsClientId=self.client)
-        return centre, quat
+        return centre
 
     def set_friction(self, friction: float) -> None:
         """Lateral friction of every object part, the bin and the pusher."""
@@ -219,15 +218,16 @@ class PushForwardModel:
         self.set_friction(p.friction if friction is None else friction)
         start, end = np.asarray(start, dtype=np.float64), np.asarray(end, dtype=np.float64)
         travel = end[:2] - start[:2]
-        yaw = float(np.arctan2(travel[1], travel[0]))
-        centre, quat = self._place_pusher(start, yaw)
+        # One orientation for the whole push (computed per step it cost 12 % of a plan).
+        quat = Rotation.from_euler('z', float(np.arctan2(travel[1], travel[0]))).as_quat().tolist()
+        centre = self._place_pusher(start, quat)
         pybullet.resetBasePositionAndOrientation(self.pusher, centre, quat, physicsClientId=c)
         pybullet.resetBaseVelocity(self.pusher, [0, 0, 0], [0, 0, 0], physicsClientId=c)
         steps = max(1, int(np.ceil(np.linalg.norm(travel) / (p.push_speed * p.time_step))))
-        for s in range(1, steps + 1):
-            self._place_pusher(start + (end - start) * (s / steps), yaw)
+        for tip in start + (end - start) * (np.arange(1, steps + 1) / steps)[:, None]:
+            self._place_pusher(tip, quat)
             pybullet.stepSimulation(physicsClientId=c)
-        centre, quat = self._place_pusher(end + np.array([0.0, 0.0, 0.2]), yaw)
+        centre = self._place_pusher(end + np.array([0.0, 0.0, 0.2]), quat)
         pybullet.resetBasePositionAndOrientation(self.pusher, centre, quat, physicsClientId=c)
         for _ in range(int(round(p.settle_time / p.time_step))):
             pybullet.stepSimulation(physicsClientId=c)
