@@ -16,11 +16,19 @@ cycle_health`).
 Threads: the executor (two threads, one reentrant group) runs callbacks; the cycle runs in
 a worker thread of its own and waits on futures with timeouts, so a lost answer is
 reported, never waited on for ever.
+
+A motion goal is never re-sent. When its goal request gets no answer within
+``service_timeout`` (a lost response: the driver may have accepted it and be moving),
+the node asks that action server to cancel all its goals (the action protocol's cancel
+request with a zero goal id and stamp), again every 0.5 s for ``service_timeout``
+seconds unless one is cancelled (a goal accepted late is caught too), and the cycle
+stops with a message saying so: it never captures or decides while the arm may move.
 """
 
 import threading
 import time
 
+from action_msgs.srv import CancelGoal
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from push_cell import decision as dec
@@ -79,8 +87,8 @@ class CellCycleNode(Node):
     """The ROS shell around :func:`push_cell.step.cycle_step` (its :class:`~push_cell.step.
     CycleIO`: the service and action calls) and :mod:`push_cell.cycle`."""
 
-    def __init__(self):
-        super().__init__('cell_cycle_node')
+    def __init__(self, **node_kwargs):
+        super().__init__('cell_cycle_node', **node_kwargs)
         values = declare_from_defaults(self, CycleParams(), PARAM_NAMES)
         self.params = params_from_values(values)
         self.add_on_set_parameters_callback(self._on_set_parameters)
@@ -101,6 +109,12 @@ class CellCycleNode(Node):
                                         callback_group=group)
         self.grasp_action = ActionClient(self, ExecuteGrasp, '/execute_grasp',
                                          callback_group=group)
+        # Cancel-all requests for a goal whose acceptance never reached us (made now, so
+        # the servers know them before they are needed).
+        self._cancel_clients = {
+            name: self.create_client(CancelGoal, f'{name}/_action/cancel_goal',
+                                     callback_group=group)
+            for name in ('/execute_push', '/execute_grasp')}
         self.create_service(Trigger, '/cell_cycle/start', self._on_start, callback_group=group)
         self.create_service(Trigger, '/cell_cycle/stop', self._on_stop, callback_group=group)
         self.counters = CycleCounters()
@@ -318,8 +332,12 @@ class CellCycleNode(Node):
         timeout = self.params.motion_timeout
         if not client.wait_for_server(timeout_sec=self.params.service_timeout):
             raise StepError(f'action {name} not available')
-        handle = self._wait(client.send_goal_async(goal), self.params.service_timeout,
-                            f'{name} goal')
+        try:
+            handle = self._wait(client.send_goal_async(goal), self.params.service_timeout,
+                                f'{name} goal')
+        except TimeoutError as err:
+            raise StepError(f'{err}: the driver may have accepted the goal and be moving; '
+                            f'{self._cancel_all(name)}') from None
         if not handle.accepted:
             return False, f'{name} rejected the goal'
         self._goal = handle
@@ -331,6 +349,28 @@ class CellCycleNode(Node):
         finally:
             self._goal = None
         return bool(result.result.success), result.result.message
+
+    def _cancel_all(self, name: str, period: float = 0.5) -> str:
+        """Ask action server ``name`` to cancel all its goals, every ``period`` s for
+        ``service_timeout`` s or until it reports one cancelling; says what happened."""
+        client = self._cancel_clients[name]
+        window = self.params.service_timeout
+        deadline = time.monotonic() + window
+        answers = 0
+        while True:
+            try:
+                answer = self._wait(client.call_async(CancelGoal.Request()),
+                                    min(window, 2.0), f'{name} cancel')
+                answers += 1
+                if answer.goals_canceling:
+                    return (f'it cancelled {len(answer.goals_canceling)} goal(s) when asked '
+                            f'to cancel all')
+            except TimeoutError:
+                pass
+            if time.monotonic() >= deadline:
+                return (f'asked to cancel all its goals for {window:.0f} s, it reported none '
+                        f'({answers} answers)')
+            time.sleep(period)
 
     def _fresh_scene(self, after_ns: int):
         """The first scene whose cloud was captured at or after ``after_ns`` (node clock).
