@@ -59,22 +59,24 @@ def test_balance_gives_every_job_once_with_near_equal_costs():
     assert short == 24 + 96 + parallel.QUALITY_STEPS
 
 
-@pytest.mark.parametrize('workers', [2, 3])
-def test_parallel_scores_and_choice_equal_one_process(workers):
+def test_parallel_scores_and_choice_equal_one_process():
     for scene in scenes():
         pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),
                                                  np.random.default_rng(0))
         assert len(pool) >= 2
         alone = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool)
-        split = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool, workers=workers)
-        assert split == alone                        # exact, not approximately
-        one = plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0))
-        many = plan_push(scene, 'sim_lookahead', replace(CONFIG, lookahead_workers=workers),
-                         np.random.default_rng(0))
-        assert isinstance(one, PushPlan) and isinstance(many, PushPlan)
-        np.testing.assert_array_equal(many.start, one.start)
-        np.testing.assert_array_equal(many.end, one.end)
-        assert (many.object_id, many.score) == (one.object_id, one.score)
+        index = policies.best_index(alone)
+        best = pool[index]                           # what sim_lookahead keeps alone
+        for workers in (2, 3):
+            split = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool, workers=workers)
+            assert split == alone                    # exact, not approximately
+            many = plan_push(scene, 'sim_lookahead',
+                             replace(CONFIG, lookahead_workers=workers),
+                             np.random.default_rng(0))
+            assert isinstance(many, PushPlan)
+            np.testing.assert_array_equal(many.start, best.start)
+            np.testing.assert_array_equal(many.end, best.end)
+            assert (many.object_id, many.score) == (best.object_id, alone[index])
 
 
 def test_a_dead_helper_is_replaced_and_a_bad_worker_count_is_refused():
