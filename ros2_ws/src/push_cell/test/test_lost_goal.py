@@ -52,7 +52,8 @@ def graph():
     from rclpy.parameter import Parameter
     from push_cell.cell_cycle_node import CellCycleNode
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=100 + os.getpid() % 50)
+    # 1..101: Fast DDS's ports for higher domain ids can fall in Linux's ephemeral range.
+    rclpy.init(context=context, domain_id=1 + (os.getpid() * 7 + 50) % 100)
     driver = SlowDriver(context, delay=1.5, run=6.0)
     cycle = CellCycleNode(context=context, parameter_overrides=[
         Parameter('service_timeout', value=1.0)])
