@@ -78,12 +78,14 @@ def test_sim_lookahead_keeps_the_candidate_with_the_best_mean_predicted_quality(
     np.testing.assert_array_equal(push.end, best.end)
     assert push.object_id == best.object_id
     assert push.score == max(means)
-    # The pool a study reuses is that pool (that its sim_lookahead_scores and best_index
-    # give plan_push's choice and score: test_lookahead_heldout, on a study's heap).
+    # The pieces a study reuses are that computation: the same pool, scores and choice.
     pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),
                                              np.random.default_rng(0))
     assert [(p.start.tolist(), p.end.tolist()) for p in pool] == \
         [(c.start.tolist(), c.end.tolist()) for c in candidates]
+    scores = policies.sim_lookahead_scores(scene, CONFIG.pusher, pool)
+    assert scores == [float(m) for m in means]
+    assert policies.best_index(scores) == _best_first(means)
     # The scene as it is predicts worse than the chosen push: the push is worth making.
     still = policies.simulated_quality(scene, np.tile(np.eye(4), (3, 1, 1)))
     assert push.score > still
