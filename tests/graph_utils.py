@@ -81,6 +81,28 @@ def call_service(node, srv_type, name, request, timeout=30.0, retries=2):
         return client.call(request, timeout, retries)
 
 
+def send_probe_goal(node, client, goal, timeout=10.0, retries=2):
+    """Send a probe ``goal`` through action ``client``; its goal handle once accepted.
+
+    A probe is a goal the server refuses or finishes without moving anything (a push
+    refused for its height), so resending it is harmless. The first goal response of a
+    fresh client can be lost like a first service answer (see :class:`ServiceClient`):
+    the server logs "failed to send response (timeout)" and the client waits forever.
+    A response not here within ``timeout`` s is retried ``retries`` times; once one
+    arrived, later goals of the same client are not lost that way.
+    """
+    for attempt in range(retries + 1):
+        sent = client.send_goal_async(goal)
+        if spin_until(node, sent.done, timeout):
+            handle = sent.result()
+            assert handle is not None and handle.accepted, 'probe goal rejected'
+            return handle
+        node.get_logger().warning(f'no goal response to probe {attempt + 1} of '
+                                  f'{retries + 1} within {timeout} s')
+    raise NoAnswer(f'action server gave no goal response to {retries + 1} probes, '
+                   f'{timeout} s each')
+
+
 def start_cycle(node, timeout=30.0):
     """Send ``/cell_cycle/start`` once; its response, or None when the answer was lost.
 

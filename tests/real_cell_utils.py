@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 
-from graph_utils import call_service, spin_until
+from graph_utils import call_service, send_probe_goal, spin_until
 import numpy as np
 
 STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'yumi_controller_standin.py'
@@ -109,7 +109,9 @@ class Cell:
         """Dry pushes are not possible on a live driver: retry while it has none yet."""
         deadline = time.monotonic() + timeout
         while time.monotonic() < deadline:
-            _, result, _ = self.result(self.send(start=(0.0, 0.0, 0.5), end=(0.05, 0.0, 0.5)))
+            # The first goal response of this client can be lost: the probe is resent.
+            probe = push_goal(start=(0.0, 0.0, 0.5), end=(0.05, 0.0, 0.5))
+            _, result, _ = self.result(send_probe_goal(self.node, self.client, probe))
             if 'never received' not in result.message:
                 # Refused for its height, after the joint states were found fresh.
                 assert 'push height' in result.message, result.message

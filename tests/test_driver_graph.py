@@ -2,23 +2,30 @@
 
 import time
 
-from graph_utils import call_service, spin_until
+from graph_utils import call_service, send_probe_goal, spin_until
 import numpy as np
 import pybullet
 
 
-def send_goal(node, action_type, name, goal, timeout=60.0):
-    """Send ``goal`` to action ``name``; (result, feedback list) once it is done."""
+def send_goal(node, action_type, name, goal, timeout=60.0, probe=False):
+    """Send ``goal`` to action ``name``; (result, feedback list) once it is done.
+
+    ``probe``: ``goal`` moves nothing, so a lost goal response is resent
+    (:func:`graph_utils.send_probe_goal`).
+    """
     from rclpy.action import ActionClient
     client = ActionClient(node, action_type, name)
     try:
         assert spin_until(node, client.server_is_ready, 30.0), f'no {name} server'
         feedback = []
-        sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
-            m.feedback))
-        assert spin_until(node, sent.done, timeout)
-        handle = sent.result()
-        assert handle.accepted
+        if probe:
+            handle = send_probe_goal(node, client, goal)
+        else:
+            sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+                m.feedback))
+            assert spin_until(node, sent.done, timeout)
+            handle = sent.result()
+            assert handle.accepted
         done = handle.get_result_async()
         assert spin_until(node, done.done, timeout)
         return done.result().result, feedback
@@ -26,14 +33,14 @@ def send_goal(node, action_type, name, goal, timeout=60.0):
         client.destroy()
 
 
-def send_push(node, start, end, timeout=60.0, frame='bin'):
+def send_push(node, start, end, timeout=60.0, frame='bin', probe=False):
     from geometry_msgs.msg import Point
     from push_interfaces.action import ExecutePush
     goal = ExecutePush.Goal()
     goal.push.header.frame_id = frame
     goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
     goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
-    return send_goal(node, ExecutePush, '/execute_push', goal, timeout)
+    return send_goal(node, ExecutePush, '/execute_push', goal, timeout, probe)
 
 
 def fk_in_bin(q_chain, arm):
@@ -67,7 +74,7 @@ def wait_until_driver_has_joint_states(node, timeout=30.0):
     """Probe with a push refused for its height until the driver has joint states."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        result, _ = send_push(node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
+        result, _ = send_push(node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5), probe=True)
         if 'never received' not in result.message:
             assert 'push height' in result.message, result.message
             return
