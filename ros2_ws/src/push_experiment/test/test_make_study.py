@@ -210,3 +210,70 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
     make_study._save_record(str(root), other, 'z')       # another commit: replaced
     assert json.loads((root / make_study.RECORD).read_text())['stages'] == {
         'z': {'status': 'done'}}
+
+
+#: Stages whose committed outputs are not yet those of the record's run. ``make study``
+#: (about 8 h here) is being run stage by stage at one commit over several sessions
+#: (push_experiment README, "Where the committed results stand"); the outputs of these
+#: stages are still the older files their config.json name. Empty once every committed
+#: result is one make-study run; a stage leaves this list in the commit that adds its
+#: regenerated outputs.
+PENDING = ('study_s2018', 'sensitivity', 'compare_finger_clearance',
+           'study_s2018_sim_lookahead', 'study_s2018_lookahead', 'clearing',
+           'cell_cycle', 'lookahead_heldout')
+
+
+def _tracked_root():
+    here = os.path.dirname(os.path.realpath(__file__))
+    try:
+        root = make_study.git(here, 'rev-parse', '--show-toplevel').strip()
+    except (OSError, subprocess.CalledProcessError):
+        pytest.skip('not a git checkout: the committed results cannot be checked')
+    if not os.path.isfile(os.path.join(root, make_study.RECORD)):
+        pytest.skip(f'no {make_study.RECORD} in {root}')
+    return root
+
+
+def test_the_committed_results_are_one_make_study_run():
+    """docs/results/make_study.json is one run at one clean commit of today's STAGES.
+
+    Every stage but :data:`PENDING` is recorded done with the commands STAGES gives
+    today (``--resume`` aside), each of its outputs exists and every output folder's
+    config.json records the run's commit, clean; every top-level entry of docs/results
+    is some stage's output; the commit is HEAD's ancestor (when history is there).
+    """
+    root = _tracked_root()
+    with open(os.path.join(root, make_study.RECORD)) as f:
+        record = json.load(f)
+    commit, stages = record['commit'], record['stages']
+    assert len(commit) == 40 and record['dirty'] is False
+    done = {name for name, entry in stages.items() if entry.get('status') == 'done'}
+    assert set(make_study.stage_names()) - done == set(PENDING), (
+        "a stage is done at the record's commit but still listed PENDING, or pending and "
+        'not listed')
+    outputs = {make_study.RECORD, f'{make_study.RESULTS}/.gitignore'}
+    for stage in make_study.STAGES:
+        outputs.update(stage.outputs)
+        if stage.name not in done:
+            continue
+        entry = stages[stage.name]
+        want = [make_study.shown(make_study.expand(c, record['workers']))
+                for c in stage.commands]
+        got = [c.removesuffix(' --resume') for c in entry['commands']]
+        assert got == want, stage.name
+        assert entry['outputs'] == list(stage.outputs) and entry['seconds'] > 0
+        for out in stage.outputs:
+            path = os.path.join(root, out)
+            assert os.path.exists(path), out
+            if os.path.isdir(path):
+                make_study.check_provenance(root, out, commit)
+    results = os.path.join(root, make_study.RESULTS)
+    tracked = make_study.git(root, 'ls-files', make_study.RESULTS).split()
+    top = {'/'.join(p.split('/')[:3]) for p in tracked}
+    assert top <= outputs, f'committed results no stage writes: {sorted(top - outputs)}'
+    assert os.path.isdir(results)
+    shallow = make_study.git(root, 'rev-parse', '--is-shallow-repository').strip()
+    if shallow == 'false':
+        ancestor = subprocess.run(['git', 'merge-base', '--is-ancestor', commit, 'HEAD'],
+                                  cwd=root)
+        assert ancestor.returncode == 0, f'the study commit {commit} is not an ancestor of HEAD'
