@@ -150,6 +150,15 @@ def rm_anova(rollouts: pd.DataFrame, metric: str) -> dict:
     if n_heaps < 2 or n_pol < 2:
         out['note'] = 'undefined: needs at least two complete heaps and two policies'
         return out
+    # No residual variance (every heap x policy cell = heap effect + policy effect) leaves
+    # F undefined; AnovaRM's least squares then give 0/0, 0/1e-31 or 1/1e-31 depending on
+    # rounding, so it is decided here, on the residuals themselves.
+    x = df.pivot_table(index='heap_id', columns='policy', values=metric).to_numpy(float)
+    resid = x - x.mean(axis=1, keepdims=True) - x.mean(axis=0, keepdims=True) + x.mean()
+    if not np.any(np.abs(resid) > 1e-12 * max(1.0, float(np.abs(x).max()))):
+        out.update(df_num=float(n_pol - 1), df_den=float((n_pol - 1) * (n_heaps - 1)),
+                   note='undefined: no residual variance')
+        return out
     with warnings.catch_warnings(), np.errstate(all='ignore'):
         warnings.simplefilter('ignore')
         table = AnovaRM(df, depvar=metric, subject='heap_id', within=['policy']).fit()

@@ -80,7 +80,12 @@ def test_rm_anova_uses_complete_heaps_only_and_flags_no_variance():
                                        'heap_id': 9, 'policy': 'quasi_random'}])])
     assert analysis.rm_anova(df, 'overall_gain')['n_heaps'] == 3
     const = analysis.rm_anova(table_frame(np.ones((3, 3))), 'overall_gain')
-    assert const['F'] is None and 'undefined' in const['note']
+    assert const['F'] is None and const['p'] is None and 'undefined' in const['note']
+    assert (const['df_num'], const['df_den']) == (2.0, 4.0)
+    # Additive without noise (heap effect + policy effect, nothing else): F is x / 0.
+    additive = np.add.outer([0.0, 0.1, 0.3], [0.2, 0.25, 0.5])
+    exact = analysis.rm_anova(table_frame(additive), 'overall_gain')
+    assert exact['F'] is None and 'no residual variance' in exact['note']
 
 
 def test_robust_regression_recovers_additive_policy_effects():

@@ -277,3 +277,22 @@ def test_the_committed_results_are_one_make_study_run():
         ancestor = subprocess.run(['git', 'merge-base', '--is-ancestor', commit, 'HEAD'],
                                   cwd=root)
         assert ancestor.returncode == 0, f'the study commit {commit} is not an ancestor of HEAD'
+
+
+def test_no_committed_anova_is_one_the_no_residual_variance_guard_decides():
+    """analysis.rm_anova's guard (F undefined without residual variance) came after the
+    study commit: it cannot have changed a committed stats.json, since every committed
+    F is positive and far from the 1/1e-31 of zero residuals, or undefined for a single
+    policy or too few heaps."""
+    root = _tracked_root()
+    files = make_study.git(root, 'ls-files', f'{make_study.RESULTS}/*stats.json').split()
+    assert files
+    for name in files:
+        with open(os.path.join(root, name)) as f:
+            anova = json.load(f)['anova']
+        for subset in anova.values():
+            for result in subset.values():
+                if result['F'] is None:
+                    assert result['n_policies'] < 2 or result['n_heaps'] < 2, name
+                else:
+                    assert 0 < result['F'] < 1e12 and result['p'] is not None, name
