@@ -135,10 +135,12 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
     last, run = run_cycle(rclpy_node, statuses)
     assert 1 <= last.actions <= MAX_ACTIONS, last.last_reason
     check_counts(last)
-    # It stopped by itself, for one of its stop rules, and said which.
+    # It stopped by itself, for one of its stop rules, and said which ('nothing to do':
+    # what is left has no grasp and no push, e.g. one object boundary shear cannot push).
     assert last.last_decision == 'stop'
     assert any(why in last.last_reason for why in (
-        'bin clear', f'max_actions {MAX_ACTIONS}', 'consecutive failures')), last.last_reason
+        'bin clear', f'max_actions {MAX_ACTIONS}', 'consecutive failures',
+        'nothing to do: ')), last.last_reason
     # One status per action, counts never going back; each names its decision.
     during = [s for s in run if s.state == 'running' and s.actions > 0]
     assert [s.actions for s in during] == list(range(1, last.actions + 1))
