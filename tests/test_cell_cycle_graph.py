@@ -153,7 +153,12 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
     # A second start runs again from zero; stopping it mid-way works.
     second, _ = run_cycle(rclpy_node, statuses)
     check_counts(second)
-    assert 1 <= second.actions <= MAX_ACTIONS
+    if any(why in last.last_reason for why in ('bin clear', 'nothing to do: ')):
+        # What the first run left cannot be acted on: the second stops at once, its
+        # counts from zero (not the first run's).
+        assert second.actions == 0 and second.last_decision == 'stop', second.last_reason
+    else:
+        assert 1 <= second.actions <= MAX_ACTIONS
     first = start(rclpy_node, statuses)
     # While it runs, parameters are refused.
     busy = set_parameter(rclpy_node, 'max_actions', 2)
