@@ -103,6 +103,27 @@ def send_probe_goal(node, client, goal, timeout=10.0, retries=2):
                    f'{timeout} s each')
 
 
+def wait_until_driver_has_joint_states(node, client, timeout=30.0):
+    """Probe ``/execute_push`` (action ``client``) with a push refused for its height
+    until driver_node has joint states: dry pushes are not possible on a live driver."""
+    from geometry_msgs.msg import Point
+    from push_interfaces.action import ExecutePush
+    probe = ExecutePush.Goal()
+    probe.push.header.frame_id = 'bin'
+    probe.push.start, probe.push.end = Point(x=0.0, y=0.0, z=0.5), Point(x=0.05, y=0.0, z=0.5)
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        done = send_probe_goal(node, client, probe).get_result_async()
+        assert spin_until(node, done.done, 30.0)
+        message = done.result().result.message
+        if 'never received' not in message:
+            # Refused for its height, after the joint states were found fresh.
+            assert 'push height' in message, message
+            return
+        spin_until(node, lambda: False, 0.2)
+    raise AssertionError('driver_node got no /joint_states')
+
+
 def start_cycle(node, timeout=30.0):
     """Send ``/cell_cycle/start`` once; its response, or None when the answer was lost.
 

@@ -10,7 +10,7 @@ import subprocess
 import sys
 import time
 
-from graph_utils import call_service, send_probe_goal, spin_until
+from graph_utils import call_service, spin_until, wait_until_driver_has_joint_states
 import numpy as np
 
 STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'yumi_controller_standin.py'
@@ -76,7 +76,7 @@ class Cell:
         # check_alive raises at once if a node process died.
         assert spin_until(node, lambda: ros_env.check_alive() or (
             self.states and self.client.server_is_ready()), 60.0)
-        self.wait_until_driver_has_joint_states()
+        wait_until_driver_has_joint_states(node, self.client)
 
     def send(self, start=START, end=END):
         sent = self.client.send_goal_async(push_goal(start, end))
@@ -104,20 +104,6 @@ class Cell:
         """
         assert spin_until(self.node, lambda: self.states and self.states[-1][0] > t, timeout)
         return [m for s, m in self.states if s <= t][-1]
-
-    def wait_until_driver_has_joint_states(self, timeout=30.0):
-        """Dry pushes are not possible on a live driver: retry while it has none yet."""
-        deadline = time.monotonic() + timeout
-        while time.monotonic() < deadline:
-            # The first goal response of this client can be lost: the probe is resent.
-            probe = push_goal(start=(0.0, 0.0, 0.5), end=(0.05, 0.0, 0.5))
-            _, result, _ = self.result(send_probe_goal(self.node, self.client, probe))
-            if 'never received' not in result.message:
-                # Refused for its height, after the joint states were found fresh.
-                assert 'push height' in result.message, result.message
-                return
-            spin_until(self.node, lambda: False, 0.2)
-        raise AssertionError('driver_node got no /joint_states')
 
     def set_params(self, node_name, **values):
         from rclpy.parameter import Parameter

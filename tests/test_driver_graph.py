@@ -2,30 +2,24 @@
 
 import time
 
-from graph_utils import call_service, send_probe_goal, spin_until
+import graph_utils
+from graph_utils import call_service, spin_until
 import numpy as np
 import pybullet
 
 
-def send_goal(node, action_type, name, goal, timeout=60.0, probe=False):
-    """Send ``goal`` to action ``name``; (result, feedback list) once it is done.
-
-    ``probe``: ``goal`` moves nothing, so a lost goal response is resent
-    (:func:`graph_utils.send_probe_goal`).
-    """
+def send_goal(node, action_type, name, goal, timeout=60.0):
+    """Send ``goal`` to action ``name``; (result, feedback list) once it is done."""
     from rclpy.action import ActionClient
     client = ActionClient(node, action_type, name)
     try:
         assert spin_until(node, client.server_is_ready, 30.0), f'no {name} server'
         feedback = []
-        if probe:
-            handle = send_probe_goal(node, client, goal)
-        else:
-            sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
-                m.feedback))
-            assert spin_until(node, sent.done, timeout)
-            handle = sent.result()
-            assert handle.accepted
+        sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+            m.feedback))
+        assert spin_until(node, sent.done, timeout)
+        handle = sent.result()
+        assert handle.accepted
         done = handle.get_result_async()
         assert spin_until(node, done.done, timeout)
         return done.result().result, feedback
@@ -33,14 +27,14 @@ def send_goal(node, action_type, name, goal, timeout=60.0, probe=False):
         client.destroy()
 
 
-def send_push(node, start, end, timeout=60.0, frame='bin', probe=False):
+def send_push(node, start, end, timeout=60.0, frame='bin'):
     from geometry_msgs.msg import Point
     from push_interfaces.action import ExecutePush
     goal = ExecutePush.Goal()
     goal.push.header.frame_id = frame
     goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
     goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
-    return send_goal(node, ExecutePush, '/execute_push', goal, timeout, probe)
+    return send_goal(node, ExecutePush, '/execute_push', goal, timeout)
 
 
 def fk_in_bin(q_chain, arm):
@@ -70,16 +64,16 @@ def publish_joint_states(node, q_by_arm):
     return node.create_timer(0.05, lambda: pub.publish(msg))
 
 
-def wait_until_driver_has_joint_states(node, timeout=30.0):
-    """Probe with a push refused for its height until the driver has joint states."""
-    deadline = time.monotonic() + timeout
-    while time.monotonic() < deadline:
-        result, _ = send_push(node, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5), probe=True)
-        if 'never received' not in result.message:
-            assert 'push height' in result.message, result.message
-            return
-        spin_until(node, lambda: False, 0.2)
-    raise AssertionError('driver_node got no /joint_states')
+def wait_until_driver_has_joint_states(node):
+    """graph_utils.wait_until_driver_has_joint_states with a client of its own."""
+    from push_interfaces.action import ExecutePush
+    from rclpy.action import ActionClient
+    client = ActionClient(node, ExecutePush, '/execute_push')
+    try:
+        assert spin_until(node, client.server_is_ready, 30.0), 'no /execute_push server'
+        graph_utils.wait_until_driver_has_joint_states(node, client)
+    finally:
+        client.destroy()
 
 
 def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rclpy_node):

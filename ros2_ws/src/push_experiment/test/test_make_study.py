@@ -213,8 +213,8 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 
 
 #: Stages whose committed outputs are not yet those of the record's run. ``make study``
-#: (about 8 h here) is being run stage by stage at one commit over several sessions
-#: (push_experiment README, "Where the committed results stand"); the outputs of these
+#: is being run stage by stage at one commit over several sessions (push_experiment
+#: README, "Duration and where the committed results stand"); the outputs of these
 #: stages are still the older files their config.json name. Empty once every committed
 #: result is one make-study run; a stage leaves this list in the commit that adds its
 #: regenerated outputs.
@@ -267,11 +267,9 @@ def test_the_committed_results_are_one_make_study_run():
             assert os.path.exists(path), out
             if os.path.isdir(path):
                 make_study.check_provenance(root, out, commit)
-    results = os.path.join(root, make_study.RESULTS)
     tracked = make_study.git(root, 'ls-files', make_study.RESULTS).split()
     top = {'/'.join(p.split('/')[:3]) for p in tracked}
     assert top <= outputs, f'committed results no stage writes: {sorted(top - outputs)}'
-    assert os.path.isdir(results)
     shallow = make_study.git(root, 'rev-parse', '--is-shallow-repository').strip()
     if shallow == 'false':
         ancestor = subprocess.run(['git', 'merge-base', '--is-ancestor', commit, 'HEAD'],
