@@ -220,7 +220,7 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: regenerated outputs.
 PENDING = ('study_s2018', 'sensitivity', 'compare_finger_clearance',
            'study_s2018_sim_lookahead', 'study_s2018_lookahead', 'clearing',
-           'cell_cycle', 'lookahead_heldout')
+           'lookahead_heldout')
 
 
 def _tracked_root():
