@@ -6,7 +6,7 @@ Each node publishes one ``DiagnosticStatus`` named ``<node>: <input>`` at about 
 
 import time
 
-from graph_utils import call_service, spin_until, start_cycle
+from graph_utils import call_service, send_probe_goal, spin_until, start_cycle
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
 OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
@@ -56,11 +56,18 @@ def test_real_driver_diagnostics_ok_warn_stale(start_node, ros_env, rclpy_node):
     # A refused push: WARN, its message is the last refusal.
     client = ActionClient(rclpy_node, ExecutePush, '/execute_push')
     assert client.wait_for_server(timeout_sec=30.0)
-    result = _push(rclpy_node, client, (0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
+    # A probe (refused for its height, moves nothing): resent if this fresh client's
+    # first goal response is lost (graph_utils.send_probe_goal), so the driver may have
+    # refused it more than once; every goal so far was refused.
+    handle = send_probe_goal(rclpy_node, client, push_goal((0.0, 0.0, 0.5), (0.05, 0.0, 0.5)))
+    done = handle.get_result_async()
+    assert spin_until(rclpy_node, done.done, 30.0)
+    result = done.result().result
     assert not result.success and result.message.startswith('push refused: ')
     status = diags.wait(lambda s: s.level == WARN, 5.0)
     assert status is not None and values(status)['last refusal'] == result.message
-    assert values(status)['refused'] == '1' and values(status)['processed'] == '1'
+    refused = int(values(status)['refused'])
+    assert refused >= 1 and values(status)['processed'] == str(refused)
     # The controller stalls 0.5 s into a push (the stand-in's faults start with a
     # trajectory): the push fails, and 2 s without /joint_states is STALE.
     from rcl_interfaces.srv import SetParameters
@@ -75,7 +82,8 @@ def test_real_driver_diagnostics_ok_warn_stale(start_node, ros_env, rclpy_node):
     assert status is not None, diags.seen[-1:]
     assert 'no joint state for' in status.message
     assert values(status)['last refusal'] == result.message
-    assert values(status)['refused'] == '2'
+    assert int(values(status)['refused']) > refused
+    assert values(status)['processed'] == values(status)['refused']
     assert float(values(status)['last processing time (ms)']) > 500.0
 
 
