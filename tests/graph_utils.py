@@ -103,19 +103,35 @@ def send_probe_goal(node, client, goal, timeout=10.0, retries=2):
                    f'{timeout} s each')
 
 
-def wait_until_driver_has_joint_states(node, client, timeout=30.0):
-    """Probe ``/execute_push`` (action ``client``) with a push refused for its height
-    until driver_node has joint states: dry pushes are not possible on a live driver."""
+#: A push refused for its height (0.5 m above the bin): a probe that moves nothing.
+PROBE = ((0.0, 0.0, 0.5), (0.05, 0.0, 0.5))
+
+
+def push_goal(start, end, frame='bin'):
+    """An ``ExecutePush`` goal from ``start`` to ``end`` (x, y, z) in ``frame``."""
     from geometry_msgs.msg import Point
     from push_interfaces.action import ExecutePush
-    probe = ExecutePush.Goal()
-    probe.push.header.frame_id = 'bin'
-    probe.push.start, probe.push.end = Point(x=0.0, y=0.0, z=0.5), Point(x=0.05, y=0.0, z=0.5)
+    goal = ExecutePush.Goal()
+    goal.push.header.frame_id = frame
+    goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
+    goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
+    return goal
+
+
+def probe_result(node, client, timeout=30.0):
+    """Send the :data:`PROBE` push through ``client`` (resent while its goal response is
+    lost, :func:`send_probe_goal`); its ``ExecutePush`` result."""
+    done = send_probe_goal(node, client, push_goal(*PROBE)).get_result_async()
+    assert spin_until(node, done.done, timeout)
+    return done.result().result
+
+
+def wait_until_driver_has_joint_states(node, client, timeout=30.0):
+    """Probe ``/execute_push`` (action ``client``) with :data:`PROBE` until driver_node
+    has joint states: dry pushes are not possible on a live driver."""
     deadline = time.monotonic() + timeout
     while time.monotonic() < deadline:
-        done = send_probe_goal(node, client, probe).get_result_async()
-        assert spin_until(node, done.done, 30.0)
-        message = done.result().result.message
+        message = probe_result(node, client).message
         if 'never received' not in message:
             # Refused for its height, after the joint states were found fresh.
             assert 'push height' in message, message

@@ -10,6 +10,7 @@ import subprocess
 import sys
 import time
 
+import graph_utils
 from graph_utils import call_service, spin_until, wait_until_driver_has_joint_states
 import numpy as np
 
@@ -49,13 +50,7 @@ def start_standin(ros_env, **params):
 
 
 def push_goal(start=START, end=END):
-    from geometry_msgs.msg import Point
-    from push_interfaces.action import ExecutePush
-    goal = ExecutePush.Goal()
-    goal.push.header.frame_id = 'bin'
-    goal.push.start = Point(x=start[0], y=start[1], z=start[2])
-    goal.push.end = Point(x=end[0], y=end[1], z=end[2])
-    return goal
+    return graph_utils.push_goal(start, end)
 
 
 class Cell:

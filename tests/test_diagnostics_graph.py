@@ -6,7 +6,7 @@ Each node publishes one ``DiagnosticStatus`` named ``<node>: <input>`` at about 
 
 import time
 
-from graph_utils import call_service, send_probe_goal, spin_until, start_cycle
+from graph_utils import call_service, probe_result, spin_until, start_cycle
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
 OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
@@ -59,10 +59,7 @@ def test_real_driver_diagnostics_ok_warn_stale(start_node, ros_env, rclpy_node):
     # A probe (refused for its height, moves nothing): resent if this fresh client's
     # first goal response is lost (graph_utils.send_probe_goal), so the driver may have
     # refused it more than once; every goal so far was refused.
-    handle = send_probe_goal(rclpy_node, client, push_goal((0.0, 0.0, 0.5), (0.05, 0.0, 0.5)))
-    done = handle.get_result_async()
-    assert spin_until(rclpy_node, done.done, 30.0)
-    result = done.result().result
+    result = probe_result(rclpy_node, client)
     assert not result.success and result.message.startswith('push refused: ')
     status = diags.wait(lambda s: s.level == WARN, 5.0)
     assert status is not None and values(status)['last refusal'] == result.message

@@ -28,13 +28,9 @@ def send_goal(node, action_type, name, goal, timeout=60.0):
 
 
 def send_push(node, start, end, timeout=60.0, frame='bin'):
-    from geometry_msgs.msg import Point
     from push_interfaces.action import ExecutePush
-    goal = ExecutePush.Goal()
-    goal.push.header.frame_id = frame
-    goal.push.start = Point(x=float(start[0]), y=float(start[1]), z=float(start[2]))
-    goal.push.end = Point(x=float(end[0]), y=float(end[1]), z=float(end[2]))
-    return send_goal(node, ExecutePush, '/execute_push', goal, timeout)
+    return send_goal(node, ExecutePush, '/execute_push',
+                     graph_utils.push_goal(start, end, frame), timeout)
 
 
 def fk_in_bin(q_chain, arm):
@@ -245,7 +241,6 @@ def test_sim_mode_load_push_observe(start_node, rclpy_node):
 
 def test_sim_mode_cancel_is_honoured(start_node, rclpy_node):
     from action_msgs.msg import GoalStatus
-    from geometry_msgs.msg import Point
     from push_interfaces.action import ExecutePush
     from rclpy.action import ActionClient
     from sensor_msgs.msg import PointCloud2
@@ -258,10 +253,7 @@ def test_sim_mode_cancel_is_honoured(start_node, rclpy_node):
     assert spin_until(rclpy_node, lambda: len(clouds) >= 5, 20.0)
     client = ActionClient(rclpy_node, ExecutePush, '/execute_push')
     assert spin_until(rclpy_node, client.server_is_ready, 30.0)
-    goal = ExecutePush.Goal()
-    goal.push.header.frame_id = 'bin'
-    goal.push.start = Point(x=-0.15, y=-0.05, z=0.015)
-    goal.push.end = Point(x=0.0, y=-0.05, z=0.015)
+    goal = graph_utils.push_goal((-0.15, -0.05, 0.015), (0.0, -0.05, 0.015))
     feedback = []
     sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(m))
     assert spin_until(rclpy_node, sent.done, 30.0) and sent.result().accepted
