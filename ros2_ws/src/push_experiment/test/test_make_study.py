@@ -218,7 +218,7 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: stages are still the older files their config.json name. Empty once every committed
 #: result is one make-study run; a stage leaves this list in the commit that adds its
 #: regenerated outputs.
-PENDING = ('clearing', 'lookahead_heldout')
+PENDING = ('lookahead_heldout',)
 
 
 def _tracked_root():
