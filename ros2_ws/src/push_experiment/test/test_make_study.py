@@ -218,7 +218,14 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: stages are still the older files their config.json name. Empty once every committed
 #: result is one make-study run; a stage leaves this list in the commit that adds its
 #: regenerated outputs.
-PENDING = ('lookahead_heldout',)
+PENDING = ()
+
+
+#: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
+#: that run's, made at the commit given here, and ``make study``'s regeneration of it at
+#: the record's commit is committed beside it in ``regenerated_<commit>/`` rather than
+#: over it (docs/results/lookahead_heldout/README.md).
+REGISTERED = {'docs/results/lookahead_heldout': '4fb75e98a1d5b019a233224ae74c5c914ce74040'}
 
 
 def _tracked_root():
@@ -263,7 +270,10 @@ def test_the_committed_results_are_one_make_study_run():
         for out in stage.outputs:
             path = os.path.join(root, out)
             assert os.path.exists(path), out
-            if os.path.isdir(path):
+            if out in REGISTERED:
+                make_study.check_provenance(root, out, REGISTERED[out])
+                make_study.check_provenance(root, f'{out}/regenerated_{commit[:7]}', commit)
+            elif os.path.isdir(path):
                 make_study.check_provenance(root, out, commit)
     tracked = make_study.git(root, 'ls-files', make_study.RESULTS).split()
     top = {'/'.join(p.split('/')[:3]) for p in tracked}
