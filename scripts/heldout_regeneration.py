@@ -14,19 +14,16 @@ its figures are those of the two folders; no ``make study`` stage runs it.
 """
 
 import argparse
-import csv
 import json
 import pathlib
 
 import numpy as np
-
-ARMS = ('sim_lookahead', 'boundary_shear', 'random_candidate', 'oracle')
+from push_experiment.lookahead_heldout import ARMS, read_rows
 
 
 def rows_by_key(folder: pathlib.Path) -> dict:
-    """rows.csv of one run keyed by (heap_id, input)."""
-    with open(folder / 'rows.csv') as f:
-        return {(int(r['heap_id']), r['input']): r for r in csv.DictReader(f)}
+    """rows.csv of one run (``lookahead_heldout.read_rows``) keyed by (heap_id, input)."""
+    return {(r['heap_id'], r['input']): r for r in read_rows(str(folder / 'rows.csv'))}
 
 
 def scenarios(folder: pathlib.Path) -> tuple:
@@ -62,8 +59,8 @@ def compare(registered: pathlib.Path, regenerated: pathlib.Path) -> dict:
         'inputs': {}}
     for name in old_summary['inputs']:
         keys = sorted(k for k in set(old) & set(new) if k[1] == name)
-        gains = {arm: np.array([[float(old[k][f'gain_{arm}']), float(new[k][f'gain_{arm}'])]
-                                for k in keys]) for arm in ARMS}
+        gains = {arm: np.array([[old[k][f'gain_{arm}'], new[k][f'gain_{arm}']] for k in keys])
+                 for arm in ARMS}
         same_choice = sum(old[k]['sim_lookahead_index'] == new[k]['sim_lookahead_index']
                           for k in keys)
         same_gains = np.all(np.stack([g[:, 0] == g[:, 1] for g in gains.values()]), axis=0)
