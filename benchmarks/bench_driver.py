@@ -20,12 +20,12 @@ import time
 
 import numpy as np
 import pybullet
-from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import RealParams
-from yumi_driver_sim.push_motion import plan_push
 from yumi_driver_sim.real_executor import RealExecutor
 from yumi_driver_sim.tracking import JointStateBuffer
-from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.push_motion import plan_push
+from yumi_motion.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
 PUSHES = [((-0.06, 0.02, 0.015), (0.06, 0.02, 0.015)),
           ((0.05, -0.05, 0.015), (0.12, -0.05, 0.015)),

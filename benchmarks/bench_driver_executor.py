@@ -2,7 +2,7 @@
 
 A node shaped like the real-mode driver's monitor (a JointState subscription and a
 50 Hz timer in one MutuallyExclusiveCallbackGroup, as ``RealDriverNode``) is spun for
-``--seconds`` by :class:`yumi_driver_sim.executor.SteadyMultiThreadedExecutor` and, as
+``--seconds`` by :class:`push_ros.executor.SteadyMultiThreadedExecutor` and, as
 the baseline in the same process, by rclpy's ``MultiThreadedExecutor`` (4 threads
 each); a publisher thread sends 14-joint JointStates at 125 Hz. Printed per executor:
 messages handled per second (of 125), the longest gap between two handled messages
@@ -73,7 +73,7 @@ def main() -> None:
     parser.add_argument('--seconds', type=float, default=8.0)
     args = parser.parse_args()
     from rclpy.executors import MultiThreadedExecutor
-    from yumi_driver_sim.executor import SteadyMultiThreadedExecutor
+    from push_ros.executor import SteadyMultiThreadedExecutor
     domain = 150 + os.getpid() % 50
     steady = run(SteadyMultiThreadedExecutor, args.seconds, domain)
     stock = run(MultiThreadedExecutor, args.seconds, domain)

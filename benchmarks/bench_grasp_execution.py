@@ -1,4 +1,4 @@
-"""Benchmark of grasps executed in the simulated cell (yumi_driver_sim.grasp_execution).
+"""Benchmark of grasps executed in the simulated cell (push_sim.grasp_execution).
 
 On a few seeded 10-object heaps, every object's best parallel-jaw and suction grasp
 (``grasp_quality.evaluate.evaluate_mesh_scene`` on the ground truth, outside the
@@ -19,8 +19,8 @@ import time
 from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
 from grasp_quality.scene import MeshObject
 import numpy as np
-from yumi_driver_sim.grasp_execution import execute_grasp
-from yumi_driver_sim.sim_cell import SimCell, SimConfig
+from push_sim.grasp_execution import execute_grasp
+from push_sim.sim_cell import SimCell, SimConfig
 
 
 def best_grasps(cell, seed):

@@ -14,8 +14,8 @@ import json
 import statistics
 import time
 
-from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.sim_cell import SimCell, SimConfig
+from push_sim.camera import CameraParams
+from push_sim.sim_cell import SimCell, SimConfig
 
 
 def timed(fn):

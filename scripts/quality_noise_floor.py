@@ -38,7 +38,7 @@ def observed(points, config):
 
 def fused(cell, k: int, seed: int):
     """One frame of ``k`` fused scans (the sim camera's ``scan_multiplier``, scan j seeded
-    ``[seed, j]``): yumi_driver_sim.camera.fuse_scans, the per-pixel median, NaN where
+    ``[seed, j]``): push_sim.camera.fuse_scans, the per-pixel median, NaN where
     fewer than half of the scans are valid."""
     return cell.render(seed=seed, scan_multiplier=k)[0]
 
@@ -48,7 +48,7 @@ def measure(heaps: int, frames: int, fuse: int, samples: int, grasps: int) -> di
     from grasp_quality.evaluate import evaluate_observed_scene
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_perception.pipeline import SegmentationConfig
-    from yumi_driver_sim.sim_cell import SimCell, SimConfig
+    from push_sim.sim_cell import SimCell, SimConfig
     # grasp_quality_node's defaults (its calibrated observed-cloud noise), as the cell
     # evaluates; until issue 12's calibration these were QualityParams()'s.
     params = replace(GraspQualityNodeParams().quality_params(), num_samples=samples,

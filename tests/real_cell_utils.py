@@ -29,7 +29,7 @@ DEPTH = 500
 
 def yumi_home():
     """The 14 controller joints (robl 1..7, robr 1..7) at the driver's home pose."""
-    from yumi_driver_sim.yumi import CHAIN_ORDER, YumiKinematics
+    from yumi_motion.yumi import CHAIN_ORDER, YumiKinematics
     return [float(YumiKinematics.home(arm)[CHAIN_ORDER.index(n)])
             for arm in ('left', 'right') for n in range(1, 8)]
 

@@ -16,9 +16,9 @@ SENSOR_FRAME = 'phoxi_camera_sensor'
 
 def phoxi_like_cloud(seed=2, n_objects=5):
     """An organised cloud of a settled heap as the PhoXi driver sends it."""
-    from yumi_driver_sim.camera import CameraParams
+    from push_sim.camera import CameraParams
     from yumi_driver_sim.conversions import cloud_msg_from_organised
-    from yumi_driver_sim.sim_cell import SimCell, SimConfig
+    from push_sim.sim_cell import SimCell, SimConfig
     with SimCell(SimConfig(camera=CameraParams(width=320, height=240, frame_id=SENSOR_FRAME),
                            with_robot=False)) as cell:
         cell.load_heap(seed, n_objects)

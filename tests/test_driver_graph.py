@@ -34,9 +34,9 @@ def send_push(node, start, end, timeout=60.0, frame='bin'):
 
 
 def fk_in_bin(q_chain, arm):
-    from yumi_driver_sim.cell_layout import CellLayout
+    from yumi_motion.cell_layout import CellLayout
     from push_core.frames import invert_transform, transform_points
-    from yumi_driver_sim.yumi import YumiKinematics
+    from yumi_motion.yumi import YumiKinematics
     client = pybullet.connect(pybullet.DIRECT)
     try:
         kin = YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), '/tmp/yumi_graph_test_urdf')
@@ -50,7 +50,7 @@ def fk_in_bin(q_chain, arm):
 def publish_joint_states(node, q_by_arm):
     """Publish the arms' joint states at 20 Hz (while the node is spun)."""
     from sensor_msgs.msg import JointState
-    from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name
+    from yumi_motion.yumi import CHAIN_ORDER, joint_name
     pub = node.create_publisher(JointState, '/joint_states', 10)
     names, positions = [], []
     for arm, q in q_by_arm.items():
@@ -75,7 +75,7 @@ def wait_until_driver_has_joint_states(node):
 def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rclpy_node):
     from trajectory_msgs.msg import JointTrajectory
     from yumi_driver_sim.conversions import positions_from_trajectory_msg
-    from yumi_driver_sim.yumi import CHAIN_ORDER, YumiKinematics
+    from yumi_motion.yumi import CHAIN_ORDER, YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'trajectory_topic': '/test/joint_trajectory',
         'wait_for_execution': False})
@@ -374,7 +374,7 @@ DOWN_Y_QUAT = (0.7071067811865476, 0.7071067811865475, 0.0, 0.0)
 
 def test_real_mode_grasp_dry_run_plans_and_refuses_without_a_gripper(start_node, rclpy_node):
     from trajectory_msgs.msg import JointTrajectory
-    from yumi_driver_sim.yumi import YumiKinematics
+    from yumi_motion.yumi import YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'gripper': 'rws_smart_gripper',
         'trajectory_topic': '/test/joint_trajectory'})

@@ -117,14 +117,14 @@ def test_the_scan_sees_a_missing_dependency(tmp_path):
 
 def test_planner_bound_is_the_drivers_workspace():
     """One wall margin: every push point push_planner plans (the pusher's centre, for an
-    axis-aligned push) lies inside yumi_driver_sim's default workspace, and no point of
-    the workspace is one the planner would never plan to (issue 12: the planner planned
-    to 10 mm from a wall, the driver refused beyond 15 mm)."""
+    axis-aligned push) lies inside the driver's default workspace (yumi_motion's
+    CellLayout), and no point of the workspace is one the planner would never plan to
+    (issue 12: the planner planned to 10 mm from a wall, the driver refused beyond 15 mm)."""
     import numpy as np
     from push_planner.collision import pusher_bounds
     from push_planner.scene import BinGeometry, PlannerConfig
-    from yumi_driver_sim.bin_world import BinParams
-    from yumi_driver_sim.cell_layout import CellLayout
+    from push_sim.bin_world import BinParams
+    from yumi_motion.cell_layout import CellLayout
     bounds = pusher_bounds(BinGeometry(tuple(BinParams().size)),
                            np.array([[1.0, 0.0], [0.0, 1.0]]), PlannerConfig())
     reach = np.array([bounds[0, 0], bounds[1, 1]])

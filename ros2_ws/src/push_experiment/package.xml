@@ -14,7 +14,8 @@
   <exec_depend>push_planner</exec_depend>
   <exec_depend>push_lookahead</exec_depend>
   <exec_depend>grasp_quality</exec_depend>
-  <exec_depend>yumi_driver_sim</exec_depend>
+  <exec_depend>push_sim</exec_depend>
+  <exec_depend>yumi_motion</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-pandas</exec_depend>

@@ -12,7 +12,7 @@
   <!-- A plugin of push_planner's policy registry (entry points in setup.py). -->
   <exec_depend>push_planner</exec_depend>
   <exec_depend>grasp_quality</exec_depend>
-  <exec_depend>yumi_driver_sim</exec_depend>
+  <exec_depend>push_sim</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- trimesh and pybullet have only pip keys in rosdep/python.yaml. -->

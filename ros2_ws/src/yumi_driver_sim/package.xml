@@ -3,7 +3,7 @@
 <package format="3">
   <name>yumi_driver_sim</name>
   <version>0.1.0</version>
-  <description>pybullet bin world, heaps, YuMi stand-in, simulated depth camera, and the push driver node: sim, or real against abb_ros2's YuMi joint_trajectory_controller with success only on arrival.</description>
+  <description>The YuMi driver node: sim (executed in push_sim's world) or real against abb_ros2's YuMi joint_trajectory_controller with success only on arrival; trajectories, tracking, the sim and real executors.</description>
   <maintainer email="maintainers@push-policies.org">Push policies maintainers</maintainer>
   <license>Apache-2.0</license>
 
@@ -23,6 +23,9 @@
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_ros</exec_depend>
+  <exec_depend>push_sim</exec_depend>
+  <exec_depend>yumi_motion</exec_depend>
   <exec_depend>grasp_quality</exec_depend>
   <!-- Only for use_action:=true (FollowJointTrajectory); imported lazily. -->
   <exec_depend>control_msgs</exec_depend>

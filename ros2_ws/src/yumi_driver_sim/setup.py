@@ -19,14 +19,13 @@ setup(
     maintainer='Push policies maintainers',
     maintainer_email='maintainers@push-policies.org',
     description=(
-        'pybullet bin world, heaps, YuMi stand-in, simulated depth camera and the push '
-        'driver node (sim, or real against abb_ros2 with success only on arrival).'
+        "The YuMi driver node: sim (on push_sim's world) or real against abb_ros2 with "
+        'success only on arrival; trajectories, tracking, the sim and real executors.'
     ),
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
             'driver_node = yumi_driver_sim.driver_node:main',
-            'record_sim_scenes = yumi_driver_sim.record:main',
         ],
     },
 )

@@ -17,12 +17,13 @@ from typing import Sequence
 from grasp_quality import parallel_jaw, suction
 from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacles
 from grasp_quality.geometry import Body
-from grasp_quality.grippers import ParallelJawGripper, SuctionGripper, Uncertainty
+from grasp_quality.grippers import Uncertainty
 from grasp_quality.scene import (body_from_mesh_object, body_from_observed,
                                  DEFAULT_DENSITY, MeshObject, ObservedObject)
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.gripper import ParallelJawGripper, SuctionGripper
 from push_core.validation import check_bin_size, check_points
 from scipy.special import ndtri
 from scipy.stats import qmc

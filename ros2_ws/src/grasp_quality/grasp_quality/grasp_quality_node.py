@@ -25,9 +25,10 @@ from typing import Optional
 from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
-from grasp_quality.grippers import OBSERVED_UNCERTAINTY, ParallelJawGripper, SuctionGripper
+from grasp_quality.grippers import OBSERVED_UNCERTAINTY
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
+from push_core.gripper import ParallelJawGripper, SuctionGripper
 from push_core.health import HealthMonitor
 from push_core.params import check_ranges, declare_from_defaults, replace_known
 from push_core.scene_check import check_scene, check_scene_age, SceneLimits

@@ -19,9 +19,10 @@ from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.geometry import (any_perpendicular, Body, cast_rays, cross,
                                     frames_from_axis_approach, rotations_from_vectors,
                                     sample_surface)
-from grasp_quality.grippers import ParallelJawGripper, Uncertainty
+from grasp_quality.grippers import Uncertainty
 import numpy as np
 from numpy.typing import NDArray
+from push_core.gripper import ParallelJawGripper
 
 _DOWN = np.array([0.0, 0.0, -1.0])
 

@@ -26,11 +26,12 @@ import functools
 from grasp_quality.collision import boxes_collide, Obstacles, world_boxes
 from grasp_quality.geometry import (any_perpendicular, Body, cast_rays, cross,
                                     rotations_from_vectors, sample_surface)
-from grasp_quality.grippers import SuctionGripper, Uncertainty
+from grasp_quality.grippers import Uncertainty
 from grasp_quality.parallel_jaw import (POSE_NOISE_COLUMNS, pose_noise_from_normals,
                                         sample_mask, standard_normals)
 import numpy as np
 from numpy.typing import NDArray
+from push_core.gripper import SuctionGripper
 
 GRAVITY = 9.81
 _START = 0.03  # rays start this far behind the contact along -approach, metres

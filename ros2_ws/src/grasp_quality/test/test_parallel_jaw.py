@@ -1,9 +1,10 @@
 from grasp_quality import parallel_jaw as pj
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.geometry import frames_from_axis_approach
-from grasp_quality.grippers import ParallelJawGripper, Uncertainty
+from grasp_quality.grippers import Uncertainty
 from grasp_quality.scene import body_from_mesh_object, MeshObject
 import numpy as np
+from push_core.gripper import ParallelJawGripper
 import pytest
 from scipy.stats import norm
 import trimesh

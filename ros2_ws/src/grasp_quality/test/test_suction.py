@@ -1,8 +1,9 @@
 from grasp_quality import suction as su
 from grasp_quality import synthetic
-from grasp_quality.grippers import SuctionGripper, Uncertainty
+from grasp_quality.grippers import Uncertainty
 from grasp_quality.scene import body_from_mesh_object, body_from_observed, MeshObject
 import numpy as np
+from push_core.gripper import SuctionGripper
 import pytest
 import trimesh
 

@@ -5,6 +5,7 @@ finiteness and raises ``ValueError('expected ... got ...')``. None modifies its 
 (the returned array may be a new one); none uses ``assert`` (``python -O`` drops it).
 """
 
+from dataclasses import fields
 import math
 
 import numpy as np
@@ -97,3 +98,14 @@ def check_positive(value: float, name: str, allow_zero: bool = False) -> float:
 def check_non_negative(value: float, name: str) -> float:
     """Return ``value`` as a finite float >= 0 (:func:`check_positive` with zero)."""
     return check_positive(value, name, allow_zero=True)
+
+
+def check_positive_fields(obj, allow_zero=()) -> None:
+    """:func:`check_positive` on every int or float field of the dataclass ``obj``.
+
+    Fields named in ``allow_zero`` may be 0. For a frozen dataclass's ``__post_init__``.
+    """
+    for f in fields(obj):
+        value = getattr(obj, f.name)
+        if isinstance(value, (int, float)) and not isinstance(value, bool):
+            check_positive(value, f.name, allow_zero=f.name in allow_zero)

@@ -11,7 +11,7 @@ stopping by :func:`push_cell.cycle.stop_reason` with ``CycleParams`` defaults, o
 (:class:`StudyIO`) that calls in-process what the nodes call:
 
 - capture: the sim camera's frame fusing ``SCAN_MULTIPLIER`` scans
-  (``yumi_driver_sim.camera``, the driver's ``scan_multiplier``), the sim driver's
+  (``push_sim.camera``, the driver's ``scan_multiplier``), the sim driver's
   camera (its default pose and 640 x 480 image, what the graph decides on); a new frame
   after every motion (a grasp, or a push the arm started), as the sim driver publishes;
 - segmentation: ``push_perception.pipeline.segment_cloud`` (segmentation_node's
@@ -29,7 +29,7 @@ stopping by :func:`push_cell.cycle.stop_reason` with ``CycleParams`` defaults, o
   segment's points rounded to float32, as its ObjectCluster carries them;
 - /execute_push: ``SimCell.execute_push`` on ``rollout.StudyWorld``'s cell (the study's
   speeds and workspace);
-- /execute_grasp: ``yumi_driver_sim.grasp_execution.execute_grasp`` with
+- /execute_grasp: ``push_sim.grasp_execution.execute_grasp`` with
   ``object_id=None`` and the observed grasp's pose, execution error
   ``GraspExecParams(position_noise=0.002, rotation_noise=0.02)`` seeded per heap and
   action.
@@ -122,7 +122,7 @@ class StudyIO:
     def _capture(self):
         from push_perception import sanity
         from push_perception.pipeline import segment_cloud
-        from yumi_driver_sim import camera
+        from push_sim import camera
         key = [self.scenario.seed, CAMERA_STREAM, self.frames]
         self.frames += 1
         points, _ = camera.render_cloud(self.cell.client, self.camera,
@@ -181,7 +181,7 @@ class StudyIO:
 
     def grasp(self, grasp) -> tuple[bool, str]:
         import pybullet
-        from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams
+        from push_sim.grasp_execution import execute_grasp, GraspExecParams
         params = GraspExecParams(position_noise=GRASP_POSITION_NOISE,
                                  rotation_noise=GRASP_ROTATION_NOISE)
         rng = np.random.default_rng([self.scenario.seed, GRASP_STREAM, self.grasps])

@@ -71,7 +71,7 @@ class StudyConfig:
     joint_speed_scale : float
         Fraction of the YuMi joint speed limits used by the joint moves.
     excluded_kinds : tuple of str
-        Object kinds of yumi_driver_sim.objects never drawn. Default: 'bottle', the
+        Object kinds of push_sim.objects never drawn. Default: 'bottle', the
         only non-convex kind, excluded when grasp_quality's non-convex ray casts still
         needed rtree; kept so the committed studies' heaps stay the same (grasp_quality
         now casts rays on non-convex meshes itself).

@@ -27,10 +27,10 @@ from dataclasses import dataclass, field
 import numpy as np
 from push_experiment.config import StudyConfig
 from push_experiment.quality import evaluate_state_quality, GraspQuality
+from push_sim import heap as sim_heap
+from push_sim.camera import DEFAULT_SENSOR_TO_BIN
+from push_sim.heap import HeapState
 from scipy.spatial.transform import Rotation
-from yumi_driver_sim import heap as sim_heap
-from yumi_driver_sim.camera import DEFAULT_SENSOR_TO_BIN
-from yumi_driver_sim.heap import HeapState
 
 
 @dataclass
@@ -188,7 +188,7 @@ def generate_scenario(heap_id: int, heap_seed: int, config: StudyConfig, cell
     heap_id : int
     heap_seed : int
     config : StudyConfig
-    cell : yumi_driver_sim.sim_cell.SimCell
+    cell : push_sim.sim_cell.SimCell
         Used (and left holding the scenario's heap).
 
     Returns

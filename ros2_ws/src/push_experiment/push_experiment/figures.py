@@ -20,7 +20,7 @@ IMAGE_SIZE = (480, 360)
 
 def camera_params(cell, size=IMAGE_SIZE):
     """The cell's camera at the default top-down pose with ``size`` (width, height)."""
-    from yumi_driver_sim.camera import CameraParams
+    from push_sim.camera import CameraParams
     return replace(cell.config.camera, width=int(size[0]), height=int(size[1]),
                    sensor_to_bin=CameraParams().sensor_to_bin)
 
@@ -28,7 +28,7 @@ def camera_params(cell, size=IMAGE_SIZE):
 def render_rgb(cell, params) -> np.ndarray:
     """(h, w, 3) uint8 colour image of the cell from ``params``."""
     import pybullet
-    from yumi_driver_sim import camera
+    from push_sim import camera
     _, _, rgba, _, _ = pybullet.getCameraImage(
         params.width, params.height, viewMatrix=camera.view_matrix(params.sensor_to_bin),
         projectionMatrix=camera.projection_matrix(params),
@@ -38,7 +38,7 @@ def render_rgb(cell, params) -> np.ndarray:
 
 def pixels_from_points(points_bin, params) -> np.ndarray:
     """Project (n, 3) bin-frame points to (n, 2) pixel coordinates (u right, v down)."""
-    from yumi_driver_sim import camera
+    from push_sim import camera
     from push_core.frames import matrix_from_pose
     pts = np.asarray(points_bin, dtype=np.float64).reshape(-1, 3)
     bin_T_sensor = matrix_from_pose(params.sensor_to_bin)

@@ -14,7 +14,7 @@ after Algorithm 1's grasps ('saved') is evaluated twice:
   node's default parameters.
 
 Every object's (cluster's) best parallel-jaw and best suction grasp is then executed
-with ``yumi_driver_sim.grasp_execution.execute_grasp`` on the heap restored exactly,
+with ``push_sim.grasp_execution.execute_grasp`` on the heap restored exactly,
 with the cell's execution error ``EXECUTION_ERROR`` (seeded per grasp); an observed
 grasp names no object (whatever rises with the gripper counts).
 
@@ -163,7 +163,7 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
     """Evaluate the heap ``state`` from ``source``, execute every best grasp on the heap
     restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
     from grasp_quality.evaluate import evaluate_bodies, scene_obstacles
-    from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams
+    from push_sim.grasp_execution import execute_grasp, GraspExecParams
     cell.restore(state)
     size = tuple(cell.config.bin.size)
     if source == 'mesh':
@@ -207,7 +207,7 @@ _WORLD = {}
 def _world():
     if not _WORLD:
         from push_experiment.rollout import StudyWorld
-        from yumi_driver_sim.sim_cell import SimCell, SimConfig
+        from push_sim.sim_cell import SimCell, SimConfig
         _WORLD['world'] = StudyWorld()
         # Execution (and the observed camera) on a cell of its own: the study's cell
         # stays as Algorithm 1 left it.

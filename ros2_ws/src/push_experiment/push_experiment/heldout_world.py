@@ -1,6 +1,6 @@
 """An outcome world that sim_lookahead's forward model does not share.
 
-In the study's cell (``yumi_driver_sim.sim_cell.SimCell``) every object of a heap has
+In the study's cell (``push_sim.sim_cell.SimCell``) every object of a heap has
 the heap's friction, the sim's nominal density clipped to its mass bounds, and
 restitution 0: exactly what ``push_lookahead.forward_model.PushForwardModel``
 assumes (its friction ensemble spans the heap prior). :class:`HeldoutCell` is the
@@ -38,10 +38,10 @@ import math
 import numpy as np
 from push_experiment.config import StudyConfig
 from push_experiment.rollout import StudyWorld
+from push_sim import heap as sim_heap
+from push_sim.objects import mass_properties
+from push_sim.sim_cell import SimCell
 import pybullet
-from yumi_driver_sim import heap as sim_heap
-from yumi_driver_sim.objects import mass_properties
-from yumi_driver_sim.sim_cell import SimCell
 
 #: First word of every draw's seed (keeps these streams apart from the study's).
 DYNAMICS_KEY = 0x48454C44       # 'HELD'
@@ -100,7 +100,7 @@ class HeldoutCell(SimCell):
 
     Parameters
     ----------
-    config : yumi_driver_sim.sim_cell.SimConfig, optional
+    config : push_sim.sim_cell.SimConfig, optional
     dynamics : HeldoutDynamics, optional
 
     Attributes

@@ -53,7 +53,7 @@ def evaluate_state_quality(cell, config, key) -> GraspQuality:
 
     Parameters
     ----------
-    cell : yumi_driver_sim.sim_cell.SimCell
+    cell : push_sim.sim_cell.SimCell
     config : StudyConfig
         ``grasps_per_object`` and ``quality_samples`` are used.
     key : int or sequence of int

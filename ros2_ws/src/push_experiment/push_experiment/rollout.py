@@ -44,9 +44,9 @@ class StudyWorld:
     """
 
     def __init__(self, config: StudyConfig | None = None) -> None:
-        from yumi_driver_sim.cell_layout import CellLayout
-        from yumi_driver_sim.objects import ObjectParams
-        from yumi_driver_sim.sim_cell import SimCell, SimConfig
+        from yumi_motion.cell_layout import CellLayout
+        from push_sim.objects import ObjectParams
+        from push_sim.sim_cell import SimCell, SimConfig
         config = config or StudyConfig()
         # The driver's default workspace is the planner's bound (CellLayout): speeds only.
         layout = replace(CellLayout(), push_speed=config.push_speed,
@@ -84,7 +84,7 @@ def scene_from_ground_truth(objects: list, bin_size):
 
 def render_points(cell, camera_pose: tuple, config: StudyConfig, key) -> np.ndarray:
     """Noisy organised cloud (h, w, 3) float32 from ``camera_pose``, sensor frame."""
-    from yumi_driver_sim import camera
+    from push_sim import camera
     width, height = config.render_size
     params = replace(cell.config.camera, sensor_to_bin=tuple(camera_pose), width=width,
                      height=height)

@@ -75,7 +75,7 @@ def rescore_heap(line: dict, after: dict, policies: list, settings: dict, cell) 
         {policy: compact after state or None} of ``after_states.jsonl.gz``.
     policies : list of str
     settings : {name: StudyConfig}
-    cell : yumi_driver_sim.sim_cell.SimCell
+    cell : push_sim.sim_cell.SimCell
 
     Returns
     -------

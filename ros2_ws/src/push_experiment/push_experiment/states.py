@@ -101,7 +101,7 @@ def expand_after(before, compact: dict):
     ValueError
         If ``compact`` names an object the heap before did not hold.
     """
-    from yumi_driver_sim.heap import HeapObject
+    from push_sim.heap import HeapObject
     known = {o.id: o for o in before.objects}
     unknown = [i for i in compact['ids'] if i not in known]
     if unknown:

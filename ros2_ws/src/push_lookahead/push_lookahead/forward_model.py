@@ -27,11 +27,11 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 from push_core.frames import matrix_from_pose
+from push_sim import bin_world
+from push_sim.objects import ObjectParams
 import pybullet
 from scipy.spatial.transform import Rotation
 import trimesh
-from yumi_driver_sim import bin_world
-from yumi_driver_sim.objects import ObjectParams
 
 
 @dataclass(frozen=True)

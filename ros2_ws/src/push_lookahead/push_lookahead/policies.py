@@ -34,7 +34,7 @@ from push_planner.candidates import (first_collision_free, plan_from_candidate, 
                                      PlanFailure, PlanResult, PushPlan, unit_directions)
 from push_planner.clearance import clearance_candidates
 from push_planner.registry import load_policy
-from yumi_driver_sim.objects import ObjectParams
+from push_sim.objects import ObjectParams
 
 #: Candidates of quality_lookahead: the best finger_clearance pushes and the pushes of
 #: these Section V policies.

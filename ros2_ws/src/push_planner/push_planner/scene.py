@@ -255,7 +255,7 @@ class PlannerConfig:
     wall_clearance : float
         Gap kept between the pusher box and the walls: pushes (start and end) are
         clipped to the bin interior shrunk by the box's half extents plus this. Default
-        0: the box may reach the wall plane, and yumi_driver_sim's default workspace
+        0: the box may reach the wall plane, and yumi_motion's default workspace
         (``CellLayout``) is exactly that bound (the tool centre 10 mm, the jaws' half
         width, inside the walls), so the driver executes every push the planner plans.
         On a cell with a safety margin m, set this to m and the driver's workspace to

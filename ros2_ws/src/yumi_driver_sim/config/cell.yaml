@@ -1,5 +1,5 @@
 # driver_node parameters: the cell layout and hard safety limits (bin frame, SI units).
-# Read by the node (--params-file / launch) and by yumi_driver_sim.cell_layout in-process.
+# Read by the node (--params-file / launch) and by yumi_motion.cell_layout in-process.
 driver_node:
   ros__parameters:
     # Pose of the bin frame (floor centre, x along the bin length) in the YuMi base

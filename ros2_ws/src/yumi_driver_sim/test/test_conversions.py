@@ -1,16 +1,15 @@
 """Message conversions of the driver node, built directly (no graph)."""
 
 import numpy as np
+from push_sim.sim_cell import SimCell, SimConfig
 import pybullet
 import pytest
-
 from yumi_driver_sim import conversions
-from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import default_controller_joints
-from yumi_driver_sim.push_motion import plan_push
-from yumi_driver_sim.sim_cell import SimCell, SimConfig
 from yumi_driver_sim.trajectory import trajectory_from_plan
-from yumi_driver_sim.yumi import YumiKinematics
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.push_motion import plan_push
+from yumi_motion.yumi import YumiKinematics
 
 
 def test_organised_cloud_round_trip_keeps_nan():

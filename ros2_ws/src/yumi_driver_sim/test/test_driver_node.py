@@ -1,13 +1,11 @@
 """driver_node's parameters without a graph: defaults, validation, the runtime policy."""
 
+from push_sim.camera import CameraParams
 import pytest
-
-from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.driver_params import (camera_params_from_values, check_driver_params,
-                                           default_controller_joints, DriverParams,
-                                           real_params_from_values, RealParams,
-                                           runtime_change_error, sim_params_from_values,
-                                           SimParams)
+from yumi_driver_sim.driver_params import (check_driver_params, default_controller_joints,
+                                           DriverParams, real_params_from_values, RealParams,
+                                           runtime_change_error)
+from yumi_driver_sim.sim_params import camera_params_from_values, sim_params_from_values, SimParams
 
 
 def test_only_the_modes_runtime_parameters_change():

@@ -8,14 +8,14 @@ import pybullet
 import pytest
 from scipy.spatial.transform import Rotation
 
-from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import default_controller_joints, RealParams
-from yumi_driver_sim.grasp_motion import GraspRefused, LIFT_HEIGHT, plan_grasp
-from yumi_driver_sim.push_motion import PushRefused
 from yumi_driver_sim.real_executor import RealExecutor
 from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
 from yumi_driver_sim.tracking import JointStateBuffer
-from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.grasp_motion import GraspRefused, LIFT_HEIGHT, plan_grasp
+from yumi_motion.push_motion import PushRefused
+from yumi_motion.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
 DOWN_Y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])    # jaw axis bin y
 LAYOUT = CellLayout()

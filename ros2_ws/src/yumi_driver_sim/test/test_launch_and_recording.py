@@ -29,8 +29,8 @@ def test_cell_launch_remaps_the_phoxi_topic_and_defaults_to_dry_run():
 def test_recording_round_trips_through_rosbags(tmp_path):
     bag_mod = pytest.importorskip('push_perception.bag')
     from push_perception.cloud import xyz_from_cloud
-    from yumi_driver_sim.camera import CameraParams
-    from yumi_driver_sim.record import record
+    from push_sim.camera import CameraParams
+    from push_sim.record import record
     out = tmp_path / 'rec'
     doc = record(str(out), [2], 3, 1, CameraParams(width=64, height=48), noise=False)
     msgs = list(bag_mod.read_messages(out, '/camera/points'))
@@ -43,8 +43,8 @@ def test_recording_round_trips_through_rosbags(tmp_path):
     assert xyz.shape == (48, 64, 3) and np.isfinite(xyz[24, 32]).all()
     assert json.loads((tmp_path / 'rec.json').read_text()) == doc
     # The heap beside the recording restores to the recorded ground truth.
-    from yumi_driver_sim.heap import HeapState
-    from yumi_driver_sim.sim_cell import SimCell, SimConfig
+    from push_sim.heap import HeapState
+    from push_sim.sim_cell import SimCell, SimConfig
     heaps = json.loads((tmp_path / 'rec_heaps.json').read_text())
     assert [h['seed'] for h in heaps] == [2]
     with SimCell(SimConfig(with_robot=False)) as cell:
@@ -58,7 +58,7 @@ def test_cell_launch_matches_the_driver_parameters_and_the_readme():
     import ast
     import re
     from dataclasses import fields
-    from yumi_driver_sim.cell_layout import CellLayout
+    from yumi_motion.cell_layout import CellLayout
     from yumi_driver_sim.driver_params import DRIVER_PARAM_NAMES, REAL_PARAM_NAMES
     text = (PKG / 'launch' / 'cell.launch.py').read_text()
     driver = text[text.index('driver = Node('):text.index('segmentation = Node(')]

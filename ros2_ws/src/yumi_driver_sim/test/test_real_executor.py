@@ -7,13 +7,13 @@ from push_core.frames import invert_transform, transform_points
 import pybullet
 import pytest
 
-from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import default_controller_joints, RealParams
-from yumi_driver_sim.push_motion import PushRefused
 from yumi_driver_sim.real_executor import RealExecutor
 from yumi_driver_sim.tracking import ARRIVED, FAULT, JointStateBuffer, RUNNING
 from yumi_driver_sim.trajectory import check_trajectory_limits, trajectory_from_plan
-from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.push_motion import PushRefused
+from yumi_motion.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
 START, END = np.array([-0.06, 0.02, 0.015]), np.array([0.06, 0.02, 0.015])
 

@@ -4,10 +4,9 @@ import json
 
 import numpy as np
 from push_core.frames import matrix_from_pose, transform_points
+from push_sim.camera import CameraParams
+from push_sim.sim_cell import SimConfig
 import pytest
-
-from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.sim_cell import SimConfig
 from yumi_driver_sim.sim_executor import SimExecutor
 
 
@@ -56,8 +55,8 @@ def test_push_refused_canceled_and_executed(sim):
 
 
 def _box_state():
-    from yumi_driver_sim.heap import HeapObject, HeapState
-    from yumi_driver_sim.objects import ObjectSpec
+    from push_sim.heap import HeapObject, HeapState
+    from push_sim.objects import ObjectSpec
     box = ObjectSpec('box', 0.05, dims=(0.04, 0.03, 0.05))
     return HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
         HeapObject(3, box, np.array([0.0, 0.0, 0.025, 0, 0, 0, 1.0]))])

@@ -3,12 +3,12 @@
 import numpy as np
 import pytest
 
-from yumi_driver_sim.push_motion import PushRefused
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, RUNNING, Tolerances,
                                       TrajectoryTracker)
 from yumi_driver_sim.trajectory import (arm_positions, controller_columns,
                                         ControllerTrajectory, hold_trajectory)
+from yumi_motion.push_motion import PushRefused
 
 NAMES = ('a', 'b', 'c')
 

@@ -96,7 +96,7 @@ def scene_msg_from_ground_truth(objects, visible: dict, frame_id: str,
 
     Parameters
     ----------
-    objects : list of yumi_driver_sim.heap.GroundTruthObject
+    objects : list of push_sim.heap.GroundTruthObject
     visible : dict
         Object id -> (k, 3) visible surface points (bin frame) of the latest render;
         the centroid is their mean (as perception computes it), or the centre of mass

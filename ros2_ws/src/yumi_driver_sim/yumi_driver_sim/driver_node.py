@@ -11,10 +11,10 @@ One executable, one node class per mode, chosen by the ``mode`` parameter:
 Parameters, topics and the bring-up on the cell: this package's README.md.
 """
 
+from push_ros.executor import SteadyMultiThreadedExecutor
 import rclpy
 from rclpy.executors import ExternalShutdownException
 from yumi_driver_sim.driver_params import DriverParams
-from yumi_driver_sim.executor import SteadyMultiThreadedExecutor
 from yumi_driver_sim.node_base import DriverNodeBase, NODE_NAME
 from yumi_driver_sim.real_node import RealDriverNode
 from yumi_driver_sim.sim_node import SimDriverNode

@@ -4,9 +4,9 @@ Three groups, declared by the node from these defaults (nothing is repeated ther
 
 - every mode: ``mode``, ``bin_frame``, ``cache_dir`` (:class:`DriverParams`) and the
   cell layout and safety limits (the fields of
-  :class:`~yumi_driver_sim.cell_layout.CellLayout`);
-- ``mode:=sim``: :data:`CAMERA_PARAM_NAMES` of
-  :class:`~yumi_driver_sim.camera.CameraParams` and :class:`SimParams`;
+  :class:`~yumi_motion.cell_layout.CellLayout`);
+- ``mode:=sim``: :mod:`yumi_driver_sim.sim_params` (the simulated world's camera and
+  heap; this module imports nothing of the world, so the real mode does not either);
 - ``mode:=real``: :class:`RealParams` (abb_ros2's YuMi controller and the tolerances
   that decide whether the arm arrived).
 """
@@ -15,22 +15,12 @@ from dataclasses import dataclass, fields
 import math
 
 from push_core.constants import DEFAULT_BIN_FRAME
-from push_core.params import check_ranges, replace_known
-from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.heap import HeapParams
-from yumi_driver_sim.sim_cell import SimConfig
-from yumi_driver_sim.yumi import ARMS, joint_name
+from push_core.params import replace_known
+from yumi_motion.yumi import ARMS, joint_name
 
 MODES = ('sim', 'real')
 #: Gripper interfaces of the real mode.
 GRIPPERS = ('none', 'rws_smart_gripper')
-#: The CameraParams fields that are node parameters (the rest keep their defaults).
-CAMERA_PARAM_NAMES = ('width', 'height', 'hfov_deg', 'sensor_to_bin', 'frame_id',
-                      'scan_multiplier')
-#: Accepted ranges (inclusive) of the numeric camera parameters. ``scan_multiplier``: scans
-#: fused into one frame (the PhoXi's CapturingSettings.ScanMultiplier; 1 = one scan); the
-#: upper bound keeps a frame's k scans (k x 4 bytes x 3 per pixel) in memory.
-CAMERA_RANGES = {'scan_multiplier': (1, 64)}
 #: abb_ros2's joint_trajectory_controller (ros2_controllers, Jazzy): '~/joint_trajectory'
 #: and '<name>/follow_joint_trajectory' of the controller named in abb_control.launch.py.
 DEFAULT_TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
@@ -53,26 +43,6 @@ class DriverParams:
     mode: str = 'sim'
     bin_frame: str = DEFAULT_BIN_FRAME
     cache_dir: str = ''
-
-
-@dataclass(frozen=True)
-class SimParams:
-    """``mode:=sim``: the heap, the camera topics and when clouds are published.
-
-    ``publish_rate`` in Hz (0: only on /capture, heap load, push and grasp).
-    ``heap_file``: a HeapState JSON (bare or under a ``'state'`` key) that /load_heap
-    rebuilds; '' = the seeded heap of ``heap_seed`` and ``n_objects``.
-    """
-
-    n_objects: int = HeapParams.n_objects
-    heap_seed: int = 0
-    heap_file: str = ''
-    noise: bool = SimConfig.noise
-    cloud_topic: str = '/camera/points'
-    image_topic: str = '/camera/image'
-    publish_image: bool = True
-    publish_rate: float = 0.0
-    load_heap_on_start: bool = True
 
 
 @dataclass(frozen=True)
@@ -153,7 +123,6 @@ class RealParams:
 
 
 DRIVER_PARAM_NAMES = tuple(f.name for f in fields(DriverParams))
-SIM_PARAM_NAMES = tuple(f.name for f in fields(SimParams))
 REAL_PARAM_NAMES = tuple(f.name for f in fields(RealParams))
 #: Real-mode parameters that may change on a running node (they apply to the next push).
 REAL_RUNTIME_NAMES = ('goal_tolerance', 'goal_time_slack', 'path_tolerance',
@@ -168,34 +137,6 @@ def check_driver_params(params: DriverParams) -> DriverParams:
     if not isinstance(params.bin_frame, str) or not params.bin_frame:
         raise ValueError(f'expected a non-empty bin_frame, got {params.bin_frame!r}')
     return params
-
-
-def check_sim_params(params: SimParams) -> SimParams:
-    """Raise ValueError on a negative seed or object count, a negative rate, or a
-    heap_file that is not a string."""
-    for name in ('heap_seed', 'n_objects'):
-        value = getattr(params, name)
-        if isinstance(value, bool) or not isinstance(value, int) or value < 0:
-            raise ValueError(f'expected {name} a non-negative integer, got {value!r}')
-    if not params.publish_rate >= 0:
-        raise ValueError(f'expected publish_rate >= 0 Hz, got {params.publish_rate!r}')
-    if not isinstance(params.heap_file, str):
-        raise ValueError(f'expected heap_file a path string, got {params.heap_file!r}')
-    return params
-
-
-def check_camera_params(params: CameraParams) -> CameraParams:
-    """Raise ValueError on a camera parameter outside :data:`CAMERA_RANGES`, e.g.
-    ``expected scan_multiplier an integer in [1, 64], got 0``."""
-    check_ranges(params, CAMERA_RANGES)
-    return params
-
-
-def camera_params_from_values(values: dict, base: CameraParams = CameraParams()
-                              ) -> CameraParams:
-    """``base`` with the camera entries of ``values`` (:data:`CAMERA_PARAM_NAMES`),
-    validated."""
-    return check_camera_params(replace_known(base, values, CAMERA_PARAM_NAMES))
 
 
 def check_real_params(params: RealParams) -> RealParams:
@@ -230,11 +171,6 @@ def check_real_params(params: RealParams) -> RealParams:
 def real_params_from_values(values: dict, base: RealParams) -> RealParams:
     """``base`` with ``values`` applied (unknown keys ignored), validated as a whole."""
     return check_real_params(replace_known(base, values, REAL_PARAM_NAMES))
-
-
-def sim_params_from_values(values: dict, base: SimParams) -> SimParams:
-    """``base`` with ``values`` applied (unknown keys ignored), validated as a whole."""
-    return check_sim_params(replace_known(base, values, SIM_PARAM_NAMES))
 
 
 def runtime_change_error(names, mode: str) -> str:

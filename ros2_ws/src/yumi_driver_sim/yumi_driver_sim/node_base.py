@@ -28,10 +28,10 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.node import Node
 from yumi_driver_sim import conversions
-from yumi_driver_sim.cell_layout import CellLayout, layout_from_dict
 from yumi_driver_sim.driver_params import (check_driver_params, DRIVER_PARAM_NAMES,
                                            DriverParams, runtime_change_error)
-from yumi_driver_sim.push_motion import PushRefused
+from yumi_motion.cell_layout import CellLayout, layout_from_dict
+from yumi_motion.push_motion import PushRefused
 
 NODE_NAME = 'driver_node'
 LAYOUT_PARAM_NAMES = tuple(f.name for f in fields(CellLayout))

@@ -15,15 +15,15 @@ from typing import Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.frames import invert_transform, transform_points
-from yumi_driver_sim.cell_layout import CellLayout
 from yumi_driver_sim.driver_params import RealParams
-from yumi_driver_sim.grasp_motion import GraspPlan, plan_grasp
-from yumi_driver_sim.push_motion import plan_push, PushPlan, PushRefused
 from yumi_driver_sim.tracking import JointStateBuffer, Tolerances, TrajectoryTracker
 from yumi_driver_sim.trajectory import (arm_positions, check_trajectory_limits,
                                         ControllerTrajectory, hold_trajectory,
                                         trajectory_from_plan)
-from yumi_driver_sim.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.grasp_motion import GraspPlan, plan_grasp
+from yumi_motion.push_motion import plan_push, PushPlan, PushRefused
+from yumi_motion.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
 
 #: What the driver assumes and does not command itself; logged at start.
 ASSUMPTIONS = (
@@ -147,7 +147,7 @@ class RealExecutor:
 
     def prepare_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
                       width: float, states: JointStateBuffer, now: float) -> PreparedGrasp:
-        """Plan and check a grasp (see :mod:`yumi_driver_sim.grasp_motion`).
+        """Plan and check a grasp (see :mod:`yumi_motion.grasp_motion`).
 
         Raises
         ------

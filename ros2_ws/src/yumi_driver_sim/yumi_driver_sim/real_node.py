@@ -28,14 +28,13 @@ from yumi_driver_sim import conversions
 from yumi_driver_sim.driver_params import (default_controller_joints, REAL_PARAM_NAMES,
                                            real_params_from_values, RealParams)
 from yumi_driver_sim.node_base import DriverNodeBase
-from yumi_driver_sim.push_motion import PushRefused
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
-from yumi_driver_sim.sim_cell import default_cache_dir
 from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
-from yumi_driver_sim.yumi import YumiKinematics
+from yumi_motion.push_motion import PushRefused
+from yumi_motion.yumi import default_cache_dir, YumiKinematics
 
 #: Feedback every this many monitor ticks.
 FEEDBACK_EVERY = 5

@@ -1,6 +1,6 @@
 """The simulated cell behind driver_node ``mode:=sim`` (no rclpy).
 
-:class:`SimExecutor` owns a :class:`~yumi_driver_sim.sim_cell.SimCell` and does what
+:class:`SimExecutor` owns a :class:`~push_sim.sim_cell.SimCell` and does what
 the node's callbacks need, under one lock: load a heap by seed or from a HeapState
 file, render a frame (or give the last one again while the heap has not moved, so a
 client re-capturing a lost best-effort cloud gets the same numbers), execute a push or
@@ -16,9 +16,9 @@ from typing import Callable, Optional
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.frames import matrix_from_pose, transform_points
-from yumi_driver_sim.grasp_execution import execute_grasp, GraspExecParams, GraspOutcome
-from yumi_driver_sim.heap import HeapState
-from yumi_driver_sim.sim_cell import PushResult, SimCell, SimConfig
+from push_sim.grasp_execution import execute_grasp, GraspExecParams, GraspOutcome
+from push_sim.heap import HeapState
+from push_sim.sim_cell import PushResult, SimCell, SimConfig
 
 
 @dataclass(frozen=True)
@@ -76,7 +76,7 @@ class SimExecutor:
     def load_heap_file(self, path: str) -> tuple[str, str]:
         """Rebuild the heap saved in ``path``; returns (message, heap state JSON).
 
-        ``path`` holds a :class:`~yumi_driver_sim.heap.HeapState` JSON, or a document
+        ``path`` holds a :class:`~push_sim.heap.HeapState` JSON, or a document
         with it under ``'state'`` (as ``scripts/demo_heaps/heap_*.json``). The objects are
         placed exactly at the saved poses (no settling: the file is a settled heap).
 
@@ -133,7 +133,7 @@ class SimExecutor:
         The grasp's object id is not used: grasps planned on an observed cloud carry
         segmentation cluster ids, not the simulator's. The heap counts as changed after
         every grasp (the next frame is a new render). See
-        :func:`~yumi_driver_sim.grasp_execution.execute_grasp`.
+        :func:`~push_sim.grasp_execution.execute_grasp`.
 
         Raises
         ------

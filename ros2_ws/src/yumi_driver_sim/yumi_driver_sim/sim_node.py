@@ -13,19 +13,18 @@ and the heap JSON on ``/sim/heap_state`` (both latched).
 from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
+from push_sim.camera import CameraParams
+from push_sim.sim_cell import SimConfig
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from sensor_msgs.msg import Image, PointCloud2
 from std_msgs.msg import String
 from std_srvs.srv import Trigger
 from yumi_driver_sim import conversions
-from yumi_driver_sim.camera import CameraParams
-from yumi_driver_sim.driver_params import (CAMERA_PARAM_NAMES, camera_params_from_values,
-                                           SIM_PARAM_NAMES, sim_params_from_values,
-                                           SimParams)
 from yumi_driver_sim.node_base import DriverNodeBase
-from yumi_driver_sim.sim_cell import SimConfig
 from yumi_driver_sim.sim_executor import SimExecutor
+from yumi_driver_sim.sim_params import (CAMERA_PARAM_NAMES, camera_params_from_values,
+                                        SIM_PARAM_NAMES, sim_params_from_values, SimParams)
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 

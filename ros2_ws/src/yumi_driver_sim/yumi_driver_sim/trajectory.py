@@ -14,8 +14,8 @@ from dataclasses import dataclass
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from yumi_driver_sim.push_motion import PushPlan, PushRefused
-from yumi_driver_sim.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
+from yumi_motion.push_motion import PushPlan, PushRefused
+from yumi_motion.yumi import ARMS, CHAIN_ORDER, joint_name, YumiKinematics
 
 #: Relative margin on the joint speed limits for the check of what is sent.
 SPEED_MARGIN = 1.001

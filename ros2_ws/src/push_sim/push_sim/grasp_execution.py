@@ -1,0 +1,137 @@
+"""Executing a grasp in the simulated cell: parallel jaws or the suction cup, in pybullet.
+
+::
+
+    outcome = execute_grasp(cell, 'parallel_jaw', position, quat_xyzw, width, object_id)
+    outcome.success, outcome.message
+
+A grasp is given as ``grasp_quality`` returns it (``grasp_quality.conversions.
+grasp_msg_from_result``): ``position`` is the jaw centre (suction: the contact point),
+the orientation's columns are x = jaw axis and z = approach (pointing from the gripper
+into the bin), bin frame (the pybullet world of :class:`~push_sim.sim_cell.
+SimCell`).
+
+The gripper is a free-floating body, not the YuMi arm. Reasons: the stand-in's IK
+(``YumiKinematics.solve``) only points the tool straight down, while grasps approach up
+to 30 deg from vertical; and a calibration needs thousands of grasps at well under a
+second each. The free gripper is driven by a stiff fixed constraint (the arm's
+position control) and has the geometry ``grasp_quality`` checks grasps with
+(``grasp_quality.grippers.ParallelJawGripper``: fingers 8 x 20 x 40 mm at the full
+50 mm opening, pads centred on the jaw centre, 70 x 40 x 50 mm palm behind them;
+``SuctionGripper``: a 15 mm cup 15 mm long on a 20 x 20 x 60 mm shaft), so what the
+quality model calls a collision is one here too; collisions of the arm's links above
+the gripper are not modelled. Its pose never depends on the arm's joint state.
+
+Parallel jaw (Dex-Net 2.0 style top-down grasp):
+
+1. approach: the gripper, open, comes down the approach line from above the bin; the
+   part of the line that is free (no body within ``clearance``, checked by pybullet's
+   closest points) is skipped, the last ``free_run`` metres and beyond are simulated,
+   as a guarded move that stops when the gripper feels more than ``contact_force``
+   (fingers landing on a wall or on another object stop it there);
+2. close: both fingers close with position control limited to the grip force (20 N);
+3. lift: 0.10 m straight up with a minimum-jerk profile;
+4. hold: 1 s. Success: the object rose at least ``min_rise_fraction`` of the lift and
+   still touches both fingers.
+
+Suction: approach along the contact normal (guarded, stops on contact), seal test
+(:mod:`push_sim.suction_seal`: ring of the cup cast onto the object), attach
+with a fixed constraint at the lip, lift and hold; at every step the wrench the
+constraint carries (gravity, inertia, the heap's contacts) is tested against the
+seal's limit surface with the quality model's constants, and the seal breaks (the
+constraint is removed) when it is exceeded for ``break_steps`` steps in a row.
+Success: the seal held and the object rose with the cup.
+
+A picked object leaves the bin (removed from the world and from ``cell.bodies``);
+then (``settle=True``) the heap settles. Everything is deterministic: the same heap
+state and grasp give the same outcome.
+"""
+
+import numpy as np
+from numpy.typing import ArrayLike
+from push_sim import heap
+from push_sim.grasp_gripper import CupRun, JawRun
+from push_sim.grasp_run import Canceled
+# The settings, the request and the results are part of this module's interface
+# (re-exported).
+from push_sim.grasp_types import GraspExecParams, GraspOutcome  # noqa: F401
+import pybullet
+from scipy.spatial.transform import Rotation
+from yumi_motion.grasp_request import (check_grasp, GRASP_KINDS,  # noqa: F401
+                                       GraspRequest)
+
+
+def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
+                  width: float, object_id: int | None,
+                  params: GraspExecParams | None = None,
+                  feedback=None, settle: bool = True,
+                  rng: np.random.Generator | None = None,
+                  should_cancel=None) -> GraspOutcome:
+    """Execute one grasp on the cell's heap; see the module docstring.
+
+    Parameters
+    ----------
+    cell : push_sim.sim_cell.SimCell
+        With a loaded or restored heap. The picked object is removed from it.
+    kind, position, orientation, width, object_id
+        See :func:`check_grasp`.
+    params : GraspExecParams, optional
+    feedback : callable(progress, phase), optional
+        Called at every phase change and about every 50 ms of simulated time with
+        progress in [0, 1] over the grasp's motion and the phase name.
+    settle : bool
+        Let the heap settle after the grasp (leave False when the heap is restored next).
+    rng : numpy.random.Generator, optional
+        Draws the execution error when ``params`` has position or rotation noise
+        (required then, so that the same seed gives the same outcome).
+    should_cancel : callable() -> bool, optional
+        Polled every step; when true the gripper lets go (the jaws open, the seal is
+        released), leaves, and the outcome has ``canceled=True``.
+
+    Returns
+    -------
+    GraspOutcome
+
+    Raises
+    ------
+    ValueError
+        A bad grasp (see :func:`check_grasp`) or no heap loaded; nothing moved.
+    """
+    params = params or GraspExecParams()
+    if not cell.has_heap:
+        raise ValueError('expected a loaded heap, got none (call load_heap first)')
+    grasp = check_grasp(kind, position, orientation, width, object_id, cell.bodies.keys(),
+                        params.jaw)
+    grasp = _perturbed(grasp, params, rng)
+    run = (JawRun if grasp.kind == 'parallel_jaw' else CupRun)(cell, grasp, params, feedback,
+                                                               should_cancel)
+    try:
+        outcome = run.execute()
+    except Canceled:
+        outcome = GraspOutcome(False, f'canceled during {run.phase}', run.phase,
+                               run._rise(), canceled=True)
+    finally:
+        run.cleanup()
+    outcome.duration = run.t
+    outcome.object_id = run.object_id
+    if outcome.success:
+        pybullet.removeBody(cell.bodies.pop(run.object_id), physicsClientId=cell.client)
+        cell.specs.pop(run.object_id)
+    if settle and cell.bodies:
+        outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
+                                        cell.config.heap, cell.config.bin.time_step)
+    return outcome
+
+
+def _perturbed(grasp: GraspRequest, params: GraspExecParams,
+               rng: np.random.Generator | None) -> GraspRequest:
+    """The grasp moved by the execution error of ``params`` (unchanged without noise)."""
+    if params.position_noise == 0.0 and params.rotation_noise == 0.0:
+        return grasp
+    if rng is None:
+        raise ValueError('expected an rng with execution noise (position_noise or '
+                         'rotation_noise > 0), got None')
+    shift = rng.normal(scale=params.position_noise, size=3)
+    turn = Rotation.from_rotvec(rng.normal(scale=params.rotation_noise, size=3))
+    return GraspRequest(grasp.kind, grasp.position + shift,
+                        turn.as_matrix() @ grasp.rotation, grasp.width, grasp.object_id)
