@@ -20,6 +20,7 @@ import sys
 from conftest import INSTALL
 from graph_utils import spin_until
 import numpy as np
+from push_ros.conversions import stamp_ns_from_msg
 import pytest
 
 DATA = pathlib.Path(__file__).resolve().parent / 'data'
@@ -33,16 +34,12 @@ def _truth(name):
     return json.loads((DATA / f'{name}.json').read_text())
 
 
-def _stamp_ns(stamp):
-    return stamp.sec * 10**9 + stamp.nanosec
-
-
 def _collect_scenes(node, count, timeout):
     from push_interfaces.msg import SegmentedScene
     scenes = {}
     sub = node.create_subscription(
         SegmentedScene, '/perception/objects',
-        lambda m: scenes.setdefault(_stamp_ns(m.header.stamp), m), 10)
+        lambda m: scenes.setdefault(stamp_ns_from_msg(m.header.stamp), m), 10)
     try:
         spin_until(node, lambda: len(scenes) >= count, timeout)
     finally:
@@ -122,7 +119,7 @@ def test_segmentation_node_survives_bad_cloud(start_node, rclpy_node, ros_env):
     from push_interfaces.msg import SegmentedScene
     rclpy_node.create_subscription(
         SegmentedScene, '/perception/objects',
-        lambda m: scenes.setdefault(_stamp_ns(m.header.stamp), m), 10)
+        lambda m: scenes.setdefault(stamp_ns_from_msg(m.header.stamp), m), 10)
     assert spin_until(rclpy_node, lambda: pub.get_subscription_count() > 0, 30.0)
 
     # Best-effort delivery of megabyte clouds may drop one: resend until it is seen.
@@ -133,7 +130,7 @@ def test_segmentation_node_survives_bad_cloud(start_node, rclpy_node, ros_env):
             seg), 30.0, step=0.3), warning
     assert seg.poll() is None, 'segmentation_node died'
 
-    good_ns = _stamp_ns(good.header.stamp)
+    good_ns = stamp_ns_from_msg(good.header.stamp)
     assert spin_until(rclpy_node, lambda: pub.publish(good) or good_ns in scenes, 30.0,
                       step=0.3)
     assert seg.poll() is None, 'segmentation_node died'
@@ -159,7 +156,8 @@ def test_replay_once_publishes_every_frame_and_exits_zero(start_node, rclpy_node
     from sensor_msgs.msg import PointCloud2
     stamps = []
     rclpy_node.create_subscription(
-        PointCloud2, '/camera/points', lambda m: stamps.append(_stamp_ns(m.header.stamp)), 10)
+        PointCloud2, '/camera/points',
+        lambda m: stamps.append(stamp_ns_from_msg(m.header.stamp)), 10)
     proc = start_node('push_perception', 'cloud_replay_node',
                       params={'bag': str(DATA / 'touching_pair'), 'rate': 10.0})
     assert spin_until(rclpy_node, lambda: proc.poll() is not None, 60.0)

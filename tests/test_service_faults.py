@@ -14,6 +14,7 @@ import re
 import time
 
 from graph_utils import call_service, spin_until
+from push_ros.conversions import stamp_ns_from_msg
 import pytest
 
 DATA = __import__('pathlib').Path(__file__).resolve().parent / 'data'
@@ -34,10 +35,6 @@ def _evaluate(node, scene=None, count=20):
     from push_interfaces.srv import EvaluateGrasps
     request = EvaluateGrasps.Request(scene=scene or SegmentedScene(), grasps_per_object=count)
     return call_service(node, EvaluateGrasps, '/evaluate_grasps', request, timeout=60.0)
-
-
-def _stamp_ns(msg):
-    return msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
 
 
 def _until_answered(node, call, timeout=30.0):
@@ -108,11 +105,13 @@ def test_killed_perception_gives_stale_refusals_then_recovery(start_node, rclpy_
         assert 'got one' in values['last refusal'] and int(values['refused']) >= 1
 
     start_node('push_perception', 'segmentation_node', params=seg_params)
-    assert spin_until(rclpy_node, lambda: _stamp_ns(scenes[-1]) > _stamp_ns(last), 60.0), \
+    last_ns = stamp_ns_from_msg(last.header.stamp)
+    assert spin_until(rclpy_node,
+                      lambda: stamp_ns_from_msg(scenes[-1].header.stamp) > last_ns, 60.0), \
         'no scene after segmentation_node restarted'
     fresh = _until_answered(rclpy_node, _plan)
     assert fresh.success, fresh.message
-    assert _stamp_ns(fresh.push) > _stamp_ns(last)
+    assert stamp_ns_from_msg(fresh.push.header.stamp) > last_ns
     recovered = _until_answered(rclpy_node, _evaluate)
     assert recovered.success, recovered.message
     assert planner.poll() is None and grasps.poll() is None

@@ -13,6 +13,7 @@
   <exec_depend>geometry_msgs</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_ros</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>

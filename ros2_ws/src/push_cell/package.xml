@@ -13,6 +13,7 @@
   <exec_depend>std_srvs</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_ros</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

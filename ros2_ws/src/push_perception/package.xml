@@ -18,6 +18,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- rosbags (bag.py, record_synthetic_scenes) has no rosdep key:

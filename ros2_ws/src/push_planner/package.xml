@@ -17,6 +17,7 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_core</exec_depend>
+  <exec_depend>push_ros</exec_depend>
   <!-- push_perception.conversions: the object point clouds of ObjectCluster messages. -->
   <exec_depend>push_perception</exec_depend>
   <exec_depend>python3-numpy</exec_depend>

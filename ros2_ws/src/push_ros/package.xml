@@ -10,8 +10,10 @@
   <exec_depend>rclpy</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>std_msgs</exec_depend>
   <exec_depend>push_core</exec_depend>
-  <test_depend>std_msgs</test_depend>
+  <exec_depend>push_interfaces</exec_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>

@@ -8,7 +8,6 @@ perception package's shared entry point ``push_perception.conversions.
 points_from_cloud_msg`` (docs/CONVENTIONS.md), which drops NaN and (0, 0, 0) points.
 """
 
-from builtin_interfaces.msg import Time
 from geometry_msgs.msg import Point, Point32, Polygon, Pose, Quaternion
 from grasp_quality.evaluate import GraspResult, QualityResult
 from grasp_quality.scene import ObservedObject
@@ -17,10 +16,8 @@ from numpy.typing import NDArray
 from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import Grasp, ObjectCluster, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
-# diagnostic_array_from_report: the one HealthReport conversion, shared by every package.
-from push_perception.conversions import (cloud_msg_from_points,  # noqa: F401
-                                         diagnostic_array_from_report,
-                                         points_from_cloud_msg)
+from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
+from push_ros.conversions import stamp_ns_from_msg
 from std_msgs.msg import Header
 
 
@@ -29,11 +26,6 @@ def check_frame(frame_id: str, bin_frame: str) -> None:
     if frame_id not in ('', bin_frame):
         raise ValueError(f"expected scene in frame '{bin_frame}', got frame '{frame_id}' "
                          '(grasp_quality does not transform scenes)')
-
-
-def stamp_ns_from_msg(stamp: Time) -> int:
-    """Nanoseconds of a builtin_interfaces/Time."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def object_data_from_cluster_msg(cluster: ObjectCluster, with_points: bool = True

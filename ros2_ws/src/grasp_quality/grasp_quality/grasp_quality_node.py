@@ -19,29 +19,23 @@ while a scene is evaluated.
 """
 
 from dataclasses import dataclass, fields, replace
+import sys
 import time
 from typing import Optional
 
-from diagnostic_msgs.msg import DiagnosticArray
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import OBSERVED_UNCERTAINTY
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import ParallelJawGripper, SuctionGripper
-from push_core.health import HealthMonitor
-from push_core.params import check_ranges, declare_from_defaults, replace_known
-from push_core.scene_check import check_scene, check_scene_age, SceneLimits
+from push_core.params import check_ranges, replace_known
+from push_core.scene_check import check_scene, SceneLimits
 from push_core.validation import check_bin_size
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
-from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from push_ros.node_runner import run_node
+from push_ros.scene_service import scene_for_request, SceneServiceNode
 
 #: Default of the parameter max_grasps_per_object (the request's grasps_per_object).
 MAX_GRASPS_PER_OBJECT = 1000
@@ -173,18 +167,8 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
     ``grasps_per_object`` 0 means the parameter. Every problem becomes
     ``success=false`` with a message naming it.
     """
-    scene_msg = request.scene if request.scene.objects else latest
     try:
-        if scene_msg is None:
-            raise ValueError('expected a scene in the request or on /perception/objects, '
-                             'got an empty request scene and no /perception/objects yet')
-        if not request.scene.objects:
-            now_ns = time.time_ns() if now_ns is None else now_ns
-            check_scene_age(conversions.stamp_ns_from_msg(scene_msg.header.stamp), now_ns,
-                            params.max_scene_age)
-        if not scene_msg.objects:
-            raise ValueError('expected at least one object in the scene, got 0 (the '
-                             'latest /perception/objects is empty)')
+        scene_msg = scene_for_request(request.scene, latest, params.max_scene_age, now_ns)
         count = int(request.grasps_per_object) or params.grasps_per_object
         if count > params.max_grasps_per_object:
             raise ValueError(f'expected grasps_per_object <= {params.max_grasps_per_object}'
@@ -238,92 +222,25 @@ def intake(scene_msg: SegmentedScene, params: GraspQualityNodeParams) -> list:
     return [conversions.observed_object_from_data(o) for o in data.objects]
 
 
-class GraspQualityNode(Node):
+class GraspQualityNode(SceneServiceNode):
     """Serves /evaluate_grasps; keeps the latest /perception/objects; reports on
     /diagnostics."""
 
     def __init__(self, **node_kwargs) -> None:
-        super().__init__('grasp_quality_node', **node_kwargs)
-        defaults = GraspQualityNodeParams()
-        self.params = params_from_values(
-            declare_from_defaults(self, defaults, PARAM_NAMES), defaults)
-        self.latest: Optional[SegmentedScene] = None
-        self.health = HealthMonitor('scene', self.params.max_scene_age)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        # An evaluation runs in its own group: scenes, parameters and diagnostics go on.
-        evaluating, inputs = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
-                                 callback_group=inputs)
-        self.create_service(EvaluateGrasps, '/evaluate_grasps', self._on_evaluate,
-                            callback_group=evaluating)
-        self.create_timer(1.0, self._publish_diagnostics, callback_group=inputs)
+        super().__init__('grasp_quality_node', GraspQualityNodeParams(), PARAM_NAMES,
+                         params_from_values, EvaluateGrasps, '/evaluate_grasps',
+                         **node_kwargs)
         self.get_logger().info(f'serving /evaluate_grasps in {self.params.bin_frame!r}: '
                                f'{self.params}')
 
-    def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
-
-    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        try:
-            new = params_from_values({p.name: p.value for p in changes}, self.params)
-        except Exception as err:  # noqa: B902 - any refusal is a reason, never a crash
-            return SetParametersResult(successful=False, reason=str(err))
-        self.health.stale_after = new.max_scene_age
-        self.params = new  # validated as a whole before any request sees it
-        return SetParametersResult(successful=True)
-
-    def _on_scene(self, msg: SegmentedScene) -> None:
-        try:
-            self.health.input(conversions.stamp_ns_from_msg(msg.header.stamp), self._now_ns())
-            self.latest = msg
-        except Exception as err:  # noqa: B902 - an input must not end the process
-            self.get_logger().error(f'/perception/objects callback failed: {err!r}')
-
-    def _on_evaluate(self, request: EvaluateGrasps.Request,
-                     response: EvaluateGrasps.Response) -> EvaluateGrasps.Response:
-        start = time.perf_counter()
-        try:
-            answer = respond(request, self.latest, self.params, self._now_ns())
-        except Exception as err:  # noqa: B902 - a core bug must not stop the service
-            self.get_logger().error(f'evaluate_grasps failed: {err!r}')
-            self.health.failed(repr(err), self._now_ns())
-            answer = EvaluateGrasps.Response(success=False, message=f'internal error: {err!r}')
-        self.health.processed(time.perf_counter() - start, self._now_ns(),
-                              '' if answer.success else answer.message)
-        if answer.success:
-            self.get_logger().debug(answer.message)
-        else:
-            self.get_logger().warning(f'/evaluate_grasps: {answer.message}')
-        return answer
-
-    def _publish_diagnostics(self) -> None:
-        try:
-            now = self.get_clock().now()
-            report = self.health.report(now.nanoseconds)
-            self.diagnostics_pub.publish(conversions.diagnostic_array_from_report(
-                report, f'{self.get_name()}: /evaluate_grasps', self.get_name(),
-                now.to_msg()))
-        except Exception as err:  # noqa: B902 - diagnostics must not end the process
-            self.get_logger().error(f'/diagnostics failed: {err!r}')
+    def answer(self, request: EvaluateGrasps.Request, params: GraspQualityNodeParams
+               ) -> EvaluateGrasps.Response:
+        return respond(request, self.latest, params, self.now_ns())
 
 
-def main(args: Optional[list] = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = GraspQualityNode()
-        executor = MultiThreadedExecutor(num_threads=3)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: Optional[list] = None) -> int:
+    return run_node(GraspQualityNode, args, name='grasp_quality_node', num_threads=3)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

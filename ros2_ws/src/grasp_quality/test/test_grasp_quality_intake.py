@@ -120,19 +120,12 @@ def test_parameter_ranges(values, match):
         params_from_values(values, PARAMS)
 
 
-def test_scene_data_and_diagnostics_messages():
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from push_core.health import HealthMonitor
+def test_scene_data_message():
     msg = _scene((0.0, 0.0), (0.1, 0.0), stamp_ns=5 * S)
     data = conversions.scene_data_from_msg(msg)
     assert data.stamp_ns == 5 * S and len(data.objects) == 2
     assert data.objects[1].num_points == len(data.objects[1].points) > 10
     assert conversions.scene_data_from_msg(msg, with_points=False).objects[0].points is None
-    health = HealthMonitor('scene', 2.0)
-    array = conversions.diagnostic_array_from_report(health.report(S), 'n: /evaluate_grasps',
-                                                     'n')
-    assert array.status[0].level == DiagnosticStatus.STALE
-    assert array.status[0].message == 'no scene received yet'
 
 
 def test_quality_budget_bounds_the_sample_parameters():

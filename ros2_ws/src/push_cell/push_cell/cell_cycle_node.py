@@ -25,6 +25,7 @@ seconds unless one is cancelled (a goal accepted late is caught too), and the cy
 stops with a message saying so: it never captures or decides while the arm may move.
 """
 
+import sys
 import threading
 import time
 
@@ -40,12 +41,13 @@ from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
 from push_interfaces.msg import CycleStatus, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps, PlanPush
-from push_perception.conversions import diagnostic_array_from_report, points_from_cloud_msg
+from push_perception.conversions import points_from_cloud_msg
+from push_ros.conversions import diagnostic_array_from_report, stamp_ns_from_msg
+from push_ros.node_runner import run_node
 from rcl_interfaces.msg import SetParametersResult
 import rclpy
 from rclpy.action import ActionClient
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
@@ -55,11 +57,6 @@ LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 class StepError(RuntimeError):
     """A step of the cycle could not be done (no answer, refused input); the message says."""
-
-
-def stamp_ns(msg) -> int:
-    """Nanoseconds of a builtin_interfaces/Time."""
-    return int(msg.sec) * 1_000_000_000 + int(msg.nanosec)
 
 
 def centroids(scene) -> list:
@@ -149,7 +146,7 @@ class CellCycleNode(Node):
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:
-        self.health.input(stamp_ns(msg.header.stamp), self.get_clock().now().nanoseconds)
+        self.health.input(stamp_ns_from_msg(msg.header.stamp), self.get_clock().now().nanoseconds)
         with self._scene_ready:
             self._scene = msg
             self._scene_ready.notify_all()
@@ -393,7 +390,7 @@ class CellCycleNode(Node):
                 if self._stop.is_set():
                     raise StepError('stopped by /cell_cycle/stop')
                 scene = self._scene
-                if scene is not None and stamp_ns(scene.header.stamp) >= after_ns:
+                if scene is not None and stamp_ns_from_msg(scene.header.stamp) >= after_ns:
                     return scene
                 now = time.monotonic()
                 if now >= deadline:
@@ -418,22 +415,10 @@ class CellCycleNode(Node):
         self.status_pub.publish(msg)
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = CellCycleNode()
-        executor = MultiThreadedExecutor(num_threads=2)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node._stop.set()
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(CellCycleNode, args, name='cell_cycle_node',
+                    on_shutdown=lambda node: node._stop.set())
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -48,7 +48,7 @@ class SlowDriver:
 @pytest.fixture
 def graph():
     import rclpy
-    from rclpy.executors import MultiThreadedExecutor
+    from push_ros.executor import SteadyMultiThreadedExecutor
     from rclpy.parameter import Parameter
     from push_cell.cell_cycle_node import CellCycleNode
     context = rclpy.context.Context()
@@ -57,7 +57,7 @@ def graph():
     driver = SlowDriver(context, delay=1.5, run=6.0)
     cycle = CellCycleNode(context=context, parameter_overrides=[
         Parameter('service_timeout', value=1.0)])
-    executor = MultiThreadedExecutor(num_threads=4, context=context)
+    executor = SteadyMultiThreadedExecutor(num_threads=4, context=context)
     executor.add_node(driver.node)
     executor.add_node(cycle)
     spinner = threading.Thread(target=executor.spin, daemon=True)

@@ -46,10 +46,10 @@ from diagnostic_msgs.msg import DiagnosticArray
 from push_core.health import ERROR, HealthMonitor, HealthReport, OK
 from push_perception import cloud
 from push_perception.bag import bag_topics, BagError, BagMessage, POINTCLOUD2, read_messages
-from push_perception.conversions import diagnostic_array_from_report
+from push_ros.conversions import diagnostic_array_from_report
+from push_ros.node_runner import run_node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import deserialize_message
@@ -242,34 +242,32 @@ class CloudReplayNode(Node):
         self._next = None
 
 
-def main(args: list[str] | None = None) -> None:
-    rclpy.init(args=args)
-    node = None
+def replay(executor, node: CloudReplayNode) -> int:
+    """Spin until the bag is replayed (status 0) or cannot be (status 1, said once)."""
     status = 0
     try:
-        node = CloudReplayNode()
         if node.error:
             node.get_logger().error(f'cannot replay: {node.error}')
             status = 1
-        while status == 0 and rclpy.ok() and not node.done:
-            rclpy.spin_once(node, timeout_sec=0.1)
+        while status == 0 and rclpy.ok(context=node.context) and not node.done:
+            executor.spin_once(timeout_sec=0.1)
             if node.error:
                 node.get_logger().error(f'cannot replay: {node.error}')
                 status = 1
         if status:
             node.publish_diagnostics()  # the ERROR, once, for whoever listens already
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
     except Exception as err:  # noqa: B902 - one line, never a traceback
         print(f'cloud_replay_node: cannot replay: {type(err).__name__}: {err}',
               file=sys.stderr)
         status = 1
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(status)
+    return status
+
+
+def main(args: list[str] | None = None) -> int:
+    # One worker: the replay's ticks and diagnostics run in order, as they always did.
+    return run_node(CloudReplayNode, args, name='cloud_replay_node', num_threads=1,
+                    spin=replay)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

@@ -4,14 +4,12 @@ Shared entry points (docs/CONVENTIONS.md): :func:`points_from_cloud_msg` and
 :func:`cloud_msg_from_points`; other packages import them.
 """
 
-from typing import Optional, Sequence
+from typing import Sequence
 
 from builtin_interfaces.msg import Time
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import Point, Point32, Polygon
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from push_core.health import HealthReport
 from push_interfaces.msg import ObjectCluster, SegmentedScene
 from push_perception import cloud
 from push_perception.objects import SegmentedObject
@@ -144,17 +142,3 @@ def marker_array_from_objects(objects: Sequence[SegmentedObject], frame_id: str,
             strip.points = [Point(x=float(x), y=float(y), z=z) for x, y in ring]
             markers.append(strip)
     return MarkerArray(markers=markers)
-
-
-def diagnostic_array_from_report(report: HealthReport, name: str, hardware_id: str,
-                                 stamp: Optional[Time] = None) -> DiagnosticArray:
-    """A DiagnosticArray of one status (the ROS /diagnostics convention).
-
-    The one conversion of a :class:`push_core.health.HealthReport` for every package
-    (push_core is message-free; every node's package already depends on this one).
-    """
-    status = DiagnosticStatus(level=bytes([report.level]), name=name,
-                              message=report.message, hardware_id=hardware_id,
-                              values=[KeyValue(key=k, value=v) for k, v in report.values])
-    return DiagnosticArray(header=Header(stamp=Time() if stamp is None else stamp),
-                           status=[status])

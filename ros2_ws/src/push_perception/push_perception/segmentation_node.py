@@ -39,9 +39,9 @@ from push_interfaces.msg import SegmentedScene
 from push_perception import cloud, conversions, sanity
 from push_perception.objects import SegmentedObject
 from push_perception.pipeline import segment_cloud, SegmentationConfig
+from push_ros.conversions import diagnostic_array_from_report, stamp_ns_from_msg
+from push_ros.node_runner import run_node
 from rcl_interfaces.msg import ParameterDescriptor, SetParametersResult
-import rclpy
-from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -348,7 +348,7 @@ class SegmentationNode(Node):
         try:
             if isinstance(msg, bytes):  # the raw subscription
                 msg = cloud_from_serialized(msg)
-            self.health.last_stamp_ns = _stamp_ns(msg.header.stamp)
+            self.health.last_stamp_ns = stamp_ns_from_msg(msg.header.stamp)
             outcome = process_cloud(msg, self.params)
         except ValueError as err:  # a core check this shell did not anticipate
             outcome = _skip('rejected', f'cloud rejected: {err}')
@@ -381,34 +381,16 @@ class SegmentationNode(Node):
 
     def publish_diagnostics(self) -> None:
         status = self.health.report(self.get_clock().now().nanoseconds)
-        self.diag_pub.publish(conversions.diagnostic_array_from_report(
+        self.diag_pub.publish(diagnostic_array_from_report(
             status, f'{self.get_name()}: /camera/points', self.params.sensor_frame,
             self.get_clock().now().to_msg()))
 
 
-def _stamp_ns(stamp: Time) -> int:
-    return int(stamp.sec) * 10**9 + int(stamp.nanosec)
-
-
-def main(args: list[str] | None = None) -> None:
-    apply_transport_defaults()  # before rclpy.init: Fast DDS reads it for the participant
-    rclpy.init(args=args)
-    node = None
-    status = 0
-    try:
-        node = SegmentationNode()
-        rclpy.spin(node)
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ValueError as err:  # parameters out of range at start
-        print(f'segmentation_node: cannot start: {err}', file=sys.stderr)
-        status = 2
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    sys.exit(status)
+def main(args: list[str] | None = None) -> int:
+    # apply_transport_defaults before rclpy.init: Fast DDS reads it for the participant.
+    return run_node(SegmentationNode, args, name='segmentation_node',
+                    before_init=apply_transport_defaults)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

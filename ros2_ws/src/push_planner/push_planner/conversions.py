@@ -14,12 +14,10 @@ import numpy as np
 from push_core.scene_check import ObjectData, SceneData
 from push_interfaces.msg import ObjectCluster, PushAction, SegmentedScene
 # Shared entry points of the perception package (docs/CONVENTIONS.md).
-# diagnostic_array_from_report: the one HealthReport conversion, shared by every package.
-from push_perception.conversions import (cloud_msg_from_points,  # noqa: F401
-                                         diagnostic_array_from_report,
-                                         points_from_cloud_msg)
+from push_perception.conversions import cloud_msg_from_points, points_from_cloud_msg
 from push_planner.candidates import PushPlan
 from push_planner.scene import BinGeometry, Scene, SceneObject
+from push_ros.conversions import stamp_ns_from_msg
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
 
@@ -68,11 +66,6 @@ def scene_from_msg(msg: SegmentedScene, bin_geometry: BinGeometry, bin_frame: st
     check_frame(msg.header.frame_id, bin_frame)
     objects = tuple(object_from_cluster_msg(c, with_points) for c in msg.objects)
     return Scene(objects, bin_geometry, frame_id=bin_frame)
-
-
-def stamp_ns_from_msg(stamp: Time) -> int:
-    """Nanoseconds of a builtin_interfaces/Time."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
 
 
 def scene_data_from_msg(msg: SegmentedScene) -> SceneData:

@@ -25,29 +25,23 @@ for it; its outcome is logged.
 """
 
 from dataclasses import dataclass, fields
+import sys
 import threading
 import time
 from typing import Optional
 
-from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
-from push_core.health import HealthMonitor
-from push_core.params import check_ranges, declare_from_defaults, replace_known
-from push_core.scene_check import check_scene, check_scene_age, SceneLimits
+from push_core.params import check_ranges, replace_known
+from push_core.scene_check import check_scene, SceneLimits
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
 from push_planner.registry import PolicyLoadError, prepare_policy
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry, Scene
-from rcl_interfaces.msg import SetParametersResult
-import rclpy
-from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
-from rclpy.executors import ExternalShutdownException, MultiThreadedExecutor
-from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from push_ros.node_runner import run_node
+from push_ros.scene_service import scene_for_request, SceneServiceNode
 from visualization_msgs.msg import MarkerArray
 
 _DEFAULT_CONFIG = PlannerConfig()
@@ -171,19 +165,9 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
     """
     response = PlanPush.Response()
     policy = request.policy or params.policy
-    scene_msg = request.scene if request.scene.objects else latest
     try:
         check_policy_name(policy)
-        if scene_msg is None:
-            raise ValueError('expected a scene in the request or on /perception/objects, '
-                             'got an empty request scene and no /perception/objects yet')
-        if not request.scene.objects:
-            now_ns = time.time_ns() if now_ns is None else now_ns
-            check_scene_age(conversions.stamp_ns_from_msg(scene_msg.header.stamp), now_ns,
-                            params.max_scene_age)
-        if not scene_msg.objects:
-            raise ValueError('expected at least one object in the scene, got 0 (the '
-                             'latest /perception/objects is empty)')
+        scene_msg = scene_for_request(request.scene, latest, params.max_scene_age, now_ns)
         scene = intake(scene_msg, params)
         start = time.perf_counter()
         result = plan_push(scene, policy, params.planner_config(), rng)
@@ -219,29 +203,15 @@ def intake(scene_msg: SegmentedScene, params: PlannerNodeParams) -> Scene:
     return conversions.scene_from_msg(scene_msg, params.bin_geometry(), params.bin_frame)
 
 
-class PlannerNode(Node):
+class PlannerNode(SceneServiceNode):
     """Serves /plan_push; keeps the latest /perception/objects; draws /planner/markers;
     reports on /diagnostics."""
 
     def __init__(self, **node_kwargs) -> None:
-        super().__init__('planner_node', **node_kwargs)
-        defaults = PlannerNodeParams()
-        self.params = params_from_values(
-            declare_from_defaults(self, defaults, PARAM_NAMES), defaults)
+        super().__init__('planner_node', PlannerNodeParams(), PARAM_NAMES,
+                         params_from_values, PlanPush, '/plan_push', **node_kwargs)
         self.rng = np.random.default_rng(self.params.seed)
-        self.latest: Optional[SegmentedScene] = None
-        self.health = HealthMonitor('scene', self.params.max_scene_age)
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        # A plan runs in its own group: scenes, parameters and diagnostics go on meanwhile.
-        planning, inputs = MutuallyExclusiveCallbackGroup(), MutuallyExclusiveCallbackGroup()
         self.marker_pub = self.create_publisher(MarkerArray, '/planner/markers', 10)
-        self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_subscription(SegmentedScene, '/perception/objects', self._on_scene,
-                                 QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE),
-                                 callback_group=inputs)
-        self.create_service(PlanPush, '/plan_push', self._on_plan_push,
-                            callback_group=planning)
-        self.create_timer(1.0, self._publish_diagnostics, callback_group=inputs)
         self.get_logger().info(f'serving /plan_push in {self.params.bin_frame!r}: '
                                f'{self.params}')
         self._prepare(self.params)
@@ -261,78 +231,28 @@ class PlannerNode(Node):
                                        f'{time.perf_counter() - start:.1f} s: {done}')
         threading.Thread(target=run, name='prepare_policy', daemon=True).start()
 
-    def _now_ns(self) -> int:
-        return self.get_clock().now().nanoseconds
-
-    def _on_set_parameters(self, changes: list[Parameter]) -> SetParametersResult:
-        try:
-            new = params_from_values({p.name: p.value for p in changes}, self.params)
-        except Exception as err:  # noqa: B902 - any refusal is a reason, never a crash
-            return SetParametersResult(successful=False, reason=str(err))
-        if new.seed != self.params.seed:
+    def params_changed(self, old: PlannerNodeParams, new: PlannerNodeParams) -> None:
+        if new.seed != old.seed:
             self.rng = np.random.default_rng(new.seed)
-        self.health.stale_after = new.max_scene_age
-        old, self.params = self.params, new  # validated as a whole before any request
         if (new.policy, new.lookahead_workers) != (old.policy, old.lookahead_workers):
             self._prepare(new)
-        return SetParametersResult(successful=True)
 
-    def _on_scene(self, msg: SegmentedScene) -> None:
-        try:
-            self.health.input(conversions.stamp_ns_from_msg(msg.header.stamp), self._now_ns())
-            self.latest = msg
-        except Exception as err:  # noqa: B902 - an input must not end the process
-            self.get_logger().error(f'/perception/objects callback failed: {err!r}')
+    def answer(self, request: PlanPush.Request, params: PlannerNodeParams
+               ) -> PlanPush.Response:
+        return respond(request, self.latest, params, self.rng, self.now_ns())
 
-    def _on_plan_push(self, request: PlanPush.Request,
-                      response: PlanPush.Response) -> PlanPush.Response:
-        start = time.perf_counter()
-        params = self.params  # one consistent set for the whole request
-        try:
-            answer = respond(request, self.latest, params, self.rng, self._now_ns())
-        except Exception as err:  # noqa: B902 - a planner bug must not stop the service
-            self.get_logger().error(f'plan_push failed: {err!r}')
-            self.health.failed(repr(err), self._now_ns())
-            answer = PlanPush.Response(success=False, message=f'internal error: {err!r}')
-        self.health.processed(time.perf_counter() - start, self._now_ns(),
-                              '' if answer.success else answer.message)
-        if answer.success:
-            self.get_logger().debug(answer.message)
-        else:
-            self.get_logger().warning(f'/plan_push: {answer.message}')
+    def answered(self, answer: PlanPush.Response, params: PlannerNodeParams) -> None:
         try:
             self.marker_pub.publish(conversions.marker_array_from_push(
                 answer.push if answer.success else None, params.bin_frame,
                 answer.push.header.stamp))
         except Exception as err:  # noqa: B902 - markers are optional, the answer is not
             self.get_logger().error(f'/planner/markers failed: {err!r}')
-        return answer
-
-    def _publish_diagnostics(self) -> None:
-        try:
-            now = self.get_clock().now()
-            report = self.health.report(now.nanoseconds)
-            self.diagnostics_pub.publish(conversions.diagnostic_array_from_report(
-                report, f'{self.get_name()}: /plan_push', self.get_name(), now.to_msg()))
-        except Exception as err:  # noqa: B902 - diagnostics must not end the process
-            self.get_logger().error(f'/diagnostics failed: {err!r}')
 
 
-def main(args: Optional[list] = None) -> None:
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = PlannerNode()
-        executor = MultiThreadedExecutor(num_threads=3)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args: Optional[list] = None) -> int:
+    return run_node(PlannerNode, args, name='planner_node', num_threads=3)
 
 
 if __name__ == '__main__':
-    main()
+    sys.exit(main())

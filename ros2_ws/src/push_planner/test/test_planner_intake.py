@@ -130,9 +130,7 @@ def test_parameter_ranges(values, match):
         params_from_values(values, PARAMS)
 
 
-def test_scene_data_and_diagnostics_messages():
-    from diagnostic_msgs.msg import DiagnosticStatus
-    from push_core.health import HealthMonitor
+def test_scene_data_message():
     msg = _heap(123 * S + 4)
     msg.objects[0].points.width, msg.objects[0].points.height = 7, 3
     data = conversions.scene_data_from_msg(msg)
@@ -143,11 +141,3 @@ def test_scene_data_and_diagnostics_messages():
     assert data.objects[0].centroid.tolist() == [first.centroid.x, first.centroid.y,
                                                  first.centroid.z]
     assert data.objects[0].footprint.shape == (len(first.footprint.points), 2)
-    health = HealthMonitor('scene', 2.0)
-    health.input(S, S)
-    array = conversions.diagnostic_array_from_report(health.report(2 * S), 'planner_node: '
-                                                     '/plan_push', 'planner_node', _stamp(S))
-    status = array.status[0]
-    assert status.level == DiagnosticStatus.OK and status.name == 'planner_node: /plan_push'
-    assert array.header.stamp.sec == 1 and status.hardware_id == 'planner_node'
-    assert {v.key: v.value for v in status.values}['scene age (s)'] == '1.000'

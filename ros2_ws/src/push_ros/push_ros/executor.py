@@ -1,4 +1,4 @@
-"""driver_node's executor: rclpy's MultiThreadedExecutor without its busy re-submit loop.
+"""Every node's executor: rclpy's MultiThreadedExecutor without its busy re-submit loop.
 
 rclpy's ``Executor._wait_for_ready_callbacks`` yields every task that is "not executing
 and not done" before it waits. In a MultiThreadedExecutor a task it just submitted to

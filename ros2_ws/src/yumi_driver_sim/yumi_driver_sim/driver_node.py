@@ -11,9 +11,8 @@ One executable, one node class per mode, chosen by the ``mode`` parameter:
 Parameters, topics and the bring-up on the cell: this package's README.md.
 """
 
-from push_ros.executor import SteadyMultiThreadedExecutor
+from push_ros.node_runner import run_node
 import rclpy
-from rclpy.executors import ExternalShutdownException
 from yumi_driver_sim.driver_params import DriverParams
 from yumi_driver_sim.node_base import DriverNodeBase, NODE_NAME
 from yumi_driver_sim.real_node import RealDriverNode
@@ -38,21 +37,9 @@ def make_driver_node(mode: str) -> DriverNodeBase:
     return NODE_CLASSES[mode]()
 
 
-def main(args=None):
-    rclpy.init(args=args)
-    node = None
-    try:
-        node = make_driver_node(read_mode())
-        # Not rclpy's MultiThreadedExecutor: its busy loop starves /joint_states.
-        executor = SteadyMultiThreadedExecutor(num_threads=4)
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
+def main(args=None) -> int:
+    return run_node(lambda: make_driver_node(read_mode()), args, name='driver_node',
+                    num_threads=4)
 
 
 __all__ = ['main', 'make_driver_node', 'NODE_CLASSES']

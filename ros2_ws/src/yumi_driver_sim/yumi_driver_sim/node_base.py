@@ -21,7 +21,7 @@ from push_core.health import HealthMonitor
 
 from push_core.params import declare_from_defaults, replace_known
 from push_interfaces.action import ExecuteGrasp, ExecutePush
-from push_perception.conversions import diagnostic_array_from_report
+from push_ros.conversions import diagnostic_array_from_report
 import pybullet
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
