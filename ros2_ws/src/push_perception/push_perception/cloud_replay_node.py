@@ -264,9 +264,9 @@ def replay(executor, node: CloudReplayNode) -> int:
 
 
 def main(args: list[str] | None = None) -> int:
-    # One worker: the replay's ticks and diagnostics run in order, as they always did.
-    return run_node(CloudReplayNode, args, name='cloud_replay_node', num_threads=1,
-                    spin=replay)
+    # Its timers share the node's default (mutually exclusive) group: ticks and
+    # diagnostics still run one at a time, in order.
+    return run_node(CloudReplayNode, args, name='cloud_replay_node', spin=replay)
 
 
 if __name__ == '__main__':

@@ -42,8 +42,10 @@ def run_node(make_node: Callable, args: Optional[list] = None, *, name: str = ''
     name : str
         Used in the one-line start error ('' = the class or function name).
     num_threads : int
-        Worker threads of the :class:`~push_ros.executor.SteadyMultiThreadedExecutor`
-        (rclpy's MultiThreadedExecutor busy-loops, ros2/rclpy#1452).
+        Worker threads (>= 2: rclpy warns on one) of the
+        :class:`~push_ros.executor.SteadyMultiThreadedExecutor` (rclpy's
+        MultiThreadedExecutor busy-loops, ros2/rclpy#1452). Callbacks of one mutually
+        exclusive group (a node's default) still run one at a time.
     before_init : callable, optional
         Runs before ``rclpy.init`` (e.g. transport settings Fast DDS reads then).
     spin : callable
