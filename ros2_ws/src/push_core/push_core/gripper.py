@@ -12,6 +12,12 @@ from dataclasses import dataclass
 import numpy as np
 from push_core.validation import check_positive_fields
 
+#: Largest angle between a grasp's approach and straight down that the real driver
+#: executes, degrees (yumi_motion.grasp_motion refuses more: the YuMi IK points the tool
+#: straight down, and a 10 deg tilt moves a 40 mm finger's tip by 7 mm). Grasp quality
+#: samples within it, so it plans only grasps the cell can execute.
+MAX_TILT_DEG = 10.0
+
 
 @dataclass(frozen=True)
 class ParallelJawGripper:
@@ -34,8 +40,8 @@ class ParallelJawGripper:
     grip_force : float
         Grip force, N [YuMi: 20 N]; force closure does not depend on it.
     max_approach_angle : float
-        Largest angle between the approach and -z, rad [ours: 30 deg; a top-down bin
-        picker, Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
+        Largest angle between the approach and -z, rad [the real driver's limit,
+        :data:`MAX_TILT_DEG`; a top-down bin picker, Danielczuk et al. 2018 Sec. III].
     torsional_friction : float
         Soft-finger torsional coefficient (torque = coefficient * radius * normal force)
         [DN2 uses soft-finger contacts; ours: 0.5 * finger radius lever].
@@ -53,7 +59,7 @@ class ParallelJawGripper:
     finger_length: float = 0.040
     palm_size: tuple = (0.070, 0.040, 0.050)
     grip_force: float = 20.0
-    max_approach_angle: float = float(np.deg2rad(30.0))
+    max_approach_angle: float = float(np.deg2rad(MAX_TILT_DEG))
     torsional_friction: float = 0.5
     num_pad_rays: int = 5
     pad_compliance: float = 0.001
@@ -90,7 +96,7 @@ class SuctionGripper:
         kappa in |tau_x|, |tau_y| <= pi r kappa [DN3 Sec. IV-C form; ours V / pi, so the
         bending limit is V r, the moment at which one side of the lip unloads].
     max_approach_angle : float
-        Largest angle between the approach and -z, rad [ours: 30 deg, top-down picker].
+        Largest angle between the approach and -z, rad [the driver's :data:`MAX_TILT_DEG`].
     cup_length : float
         Cup collision box along the approach, m [ours: 15 mm].
     shaft_size : (3,) float
@@ -107,7 +113,7 @@ class SuctionGripper:
     vacuum_force: float = float(70e3 * np.pi * 0.0075 ** 2)
     torsional_friction: float = 0.5
     elastic_limit: float = float(70e3 * np.pi * 0.0075 ** 2 / np.pi)
-    max_approach_angle: float = float(np.deg2rad(30.0))
+    max_approach_angle: float = float(np.deg2rad(MAX_TILT_DEG))
     cup_length: float = 0.015
     shaft_size: tuple = (0.020, 0.020, 0.060)
     hole_tolerance: float = 0.002
