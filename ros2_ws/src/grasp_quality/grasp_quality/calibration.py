@@ -8,11 +8,14 @@ error and Brier score, as in Guo et al., "On Calibration of Modern Neural Networ
 - bin b holds the grasps with predicted quality in [lo_b, hi_b) (the last bin
   includes 1);
 - ECE = sum_b (n_b / n) |mean predicted_b - success rate_b| over non-empty bins;
-- Brier score = mean (predicted - outcome)^2.
+- Brier score = mean (predicted - outcome)^2;
+- AUC = area under the ROC curve (how well the quality ranks successes above failures,
+  whatever its calibration).
 """
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from scipy.stats import rankdata
 
 
 def check_predictions(predicted: ArrayLike, outcome: ArrayLike
@@ -74,8 +77,21 @@ def brier_score(predicted: ArrayLike, outcome: ArrayLike) -> float:
     return float(np.mean((p - o) ** 2))
 
 
+def roc_auc(predicted: ArrayLike, outcome: ArrayLike) -> float | None:
+    """Area under the ROC curve: the probability that a random success is predicted
+    higher than a random failure, ties counting one half (Mann-Whitney U / (n1 n0));
+    None without both outcomes."""
+    p, o = check_predictions(predicted, outcome)
+    n1 = int(o.sum())
+    n0 = len(o) - n1
+    if n1 == 0 or n0 == 0:
+        return None
+    ranks = rankdata(p)
+    return float((ranks[o == 1].sum() - n1 * (n1 + 1) / 2.0) / (n1 * n0))
+
+
 def calibration_summary(predicted: ArrayLike, outcome: ArrayLike, n_bins: int = 10) -> dict:
-    """``n``, ``ece``, ``brier``, ``success_rate``, ``mean_predicted`` and ``bins``
+    """``n``, ``ece``, ``brier``, ``auc``, ``success_rate``, ``mean_predicted`` and ``bins``
     (JSON-ready; empty bins have ``null`` mean and rate)."""
     p, o = check_predictions(predicted, outcome)
     bins = reliability_bins(p, o, n_bins)
@@ -83,5 +99,5 @@ def calibration_summary(predicted: ArrayLike, outcome: ArrayLike, n_bins: int = 
         if not b['n']:
             b['mean_predicted'] = b['success_rate'] = None
     return {'n': int(len(p)), 'ece': expected_calibration_error(p, o, n_bins),
-            'brier': brier_score(p, o), 'success_rate': float(o.mean()),
+            'brier': brier_score(p, o), 'auc': roc_auc(p, o), 'success_rate': float(o.mean()),
             'mean_predicted': float(p.mean()), 'bins': bins}

@@ -14,12 +14,14 @@ import functools
 import time
 from typing import Sequence
 
-from grasp_quality import parallel_jaw, suction
+from grasp_quality import observed, parallel_jaw, suction
 from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacles
 from grasp_quality.geometry import Body
 from grasp_quality.grippers import Uncertainty
+from grasp_quality.heightmap import HeightMap, HeightMapParams
 from grasp_quality.scene import (body_from_mesh_object, body_from_observed,
-                                 DEFAULT_DENSITY, MeshObject, ObservedObject)
+                                 DEFAULT_DENSITY, MeshObject, MIN_OBJECT_POINTS,
+                                 ObservedObject)
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_BIN_SIZE
@@ -56,6 +58,12 @@ class QualityParams:
         Length of ``QualityResult.best_grasps`` (the best grasp of each kind per object).
     uncertain_collisions : bool
         Count collisions of perturbed grippers as failures (see robust_jaw_quality).
+    observed_model : str
+        Observed input: 'points' plans on the observed points
+        (:mod:`grasp_quality.observed`, the default); 'prism' on the footprint prisms
+        of issue 3 (kept as the benchmark's baseline).
+    heightmap : HeightMapParams
+        Grid of the 'points' model (pitch, camera position, ...).
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -69,8 +77,13 @@ class QualityParams:
     density: float = DEFAULT_DENSITY
     max_best_grasps: int = 20
     uncertain_collisions: bool = True
+    observed_model: str = 'points'
+    heightmap: HeightMapParams = field(default_factory=HeightMapParams)
 
     def __post_init__(self):
+        if self.observed_model not in ('points', 'prism'):
+            raise ValueError(f"expected observed_model 'points' or 'prism', got "
+                             f'{self.observed_model!r}')
         if not (np.isfinite(self.friction) and self.friction > 0.0):
             raise ValueError(f'expected friction > 0, got {self.friction}')
         for name in ('num_samples', 'screen_samples', 'refine_count', 'grasps_per_object',
@@ -360,9 +373,77 @@ def evaluate_observed_scene(objects: Sequence[ObservedObject],
         degenerate footprint.
     """
     params = QualityParams() if params is None else params
+    if params.observed_model == 'points':
+        return evaluate_observed_points(objects, rest_points, bin_size, params, rng)
     timings = {}
     start = time.perf_counter()
     bodies = [body_from_observed(o, params.density, params.suction.hole_tolerance)
               for o in objects]
     _stage(timings, 'bodies', start)
     return evaluate_bodies(bodies, bin_size, params, rng, rest_points, timings)
+
+
+def _observed_points(obj: ObservedObject) -> NDArray[np.float64]:
+    oid = int(obj.object_id)
+    pts = check_points(obj.points, f'points of object {oid}', min_count=MIN_OBJECT_POINTS)
+    if float(pts[:, 2].max()) <= 1e-3:
+        raise ValueError(f'expected object {oid} height > 1 mm above the floor, got '
+                         f'{float(pts[:, 2].max())}')
+    return pts
+
+
+def evaluate_observed_points(objects: Sequence[ObservedObject],
+                             rest_points: ArrayLike | None = None,
+                             bin_size: ArrayLike = DEFAULT_BIN_SIZE,
+                             params: QualityParams | None = None,
+                             rng: np.random.Generator | None = None) -> QualityResult:
+    """Q_j*, Q_s*, Q_o* and best grasps planned on the observed points
+    (:mod:`grasp_quality.observed`); what :func:`evaluate_observed_scene` does with
+    ``params.observed_model == 'points'``.
+
+    Each object and gripper gets its own spawned stream, as in :func:`evaluate_bodies`.
+
+    Raises
+    ------
+    ValueError
+        An object with fewer than ``scene.MIN_OBJECT_POINTS`` points, NaNs, a height
+        not above 1 mm.
+    """
+    params = QualityParams() if params is None else params
+    rng = np.random.default_rng() if rng is None else rng
+    timings = {}
+    t = time.perf_counter()
+    points = [_observed_points(o) for o in objects]
+    hm = HeightMap(points, rest_points, bin_size, params.heightmap)
+    masses, coms = hm.mass_properties(len(points), params.density)
+    given = [o.mass for o in objects]
+    t = _stage(timings, 'bodies', t)
+    best, summaries = [], []
+    p = params
+    for k, (obj, stream) in enumerate(zip(objects, rng.spawn(len(objects)))):
+        jaw_rng, cup_rng = stream.spawn(2)
+        oid = int(obj.object_id)
+        mass = masses[k] if given[k] is None else float(given[k])
+        jaw = observed.sample_jaw_grasps(hm, k, p.jaw, p.friction, p.grasps_per_object,
+                                         jaw_rng)
+        t = _stage(timings, 'jaw_sampling', t)
+        q_jaw, free_jaw = observed.jaw_quality(hm, k, jaw, p.jaw, p.friction,
+                                               p.uncertainty, p.num_samples,
+                                               p.screen_samples, p.refine_count, jaw_rng)
+        t = _stage(timings, 'jaw_quality', t)
+        cup = observed.sample_suction_grasps(hm, k, p.suction, p.grasps_per_object,
+                                             cup_rng)
+        t = _stage(timings, 'suction_sampling', t)
+        q_cup, free_cup = observed.suction_quality(
+            hm, k, cup, coms[k], max(mass, 1e-6), p.suction, p.friction, p.uncertainty,
+            p.num_samples, p.screen_samples, p.refine_count, cup_rng)
+        t = _stage(timings, 'suction_quality', t)
+        best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths)
+        best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths)
+        summaries.append(ObjectQuality(oid, _max(q_jaw), _max(q_cup), len(jaw),
+                                       int(free_jaw.sum()), len(cup), int(free_cup.sum())))
+    best.sort(key=lambda g: -g.quality)
+    q_jaw = max((s.q_jaw for s in summaries), default=0.0)
+    q_cup = max((s.q_suction for s in summaries), default=0.0)
+    return QualityResult(q_jaw, q_cup, max(q_jaw, q_cup),
+                         tuple(best[:params.max_best_grasps]), tuple(summaries), timings)

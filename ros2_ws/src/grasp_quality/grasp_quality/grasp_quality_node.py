@@ -25,7 +25,7 @@ from typing import Optional
 
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
-from grasp_quality.grippers import OBSERVED_UNCERTAINTY
+from grasp_quality.grippers import POINTS_UNCERTAINTY
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import ParallelJawGripper, SuctionGripper
@@ -40,8 +40,8 @@ from push_ros.scene_service import scene_for_request, SceneServiceNode
 #: Default of the parameter max_grasps_per_object (the request's grasps_per_object).
 MAX_GRASPS_PER_OBJECT = 1000
 _JAW, _CUP, _Q = ParallelJawGripper(), SuctionGripper(), QualityParams()
-#: The node evaluates observed clouds: their calibrated noise.
-_UNC = OBSERVED_UNCERTAINTY
+#: The node plans on the observed points: that model's noise.
+_UNC = POINTS_UNCERTAINTY
 
 
 @dataclass(frozen=True)

@@ -54,9 +54,17 @@ class Uncertainty:
         check_positive_fields(self, allow_zero=tuple(f.name for f in fields(self)))
 
 
-#: The noise of quality on observed (segmented) clouds, what grasp_quality_node
-#: evaluates with: calibrated like :class:`Uncertainty`'s defaults, on 658 grasps chosen
-#: on segmented sim clouds (3 fused scans) and executed: 0.3 times the pre-calibration
+#: The noise of quality planned on observed points (``QualityParams.observed_model``
+#: 'points', grasp_quality_node's default): the cell's execution error (2 mm per axis,
+#: 0.02 rad; ``push_experiment.config.CELL_GRASP_ERROR``) on the gripper pose, the object
+#: pose folded into it, friction sd 0.1 [DN2], centre of mass 2 mm [ours: a 2 mm grid].
+POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
+                                 object_translation=0.0, object_rotation=0.0,
+                                 friction_sd=0.1, com_translation=0.002)
+
+#: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
+#: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658
+#: grasps chosen on segmented sim clouds (3 fused scans) and executed: 0.3 times the pre-calibration
 #: pose deviations, friction sd 0.4 (ECE 0.125, from 0.218; docs/results/grasp_calibration).
 OBSERVED_UNCERTAINTY = Uncertainty(grasp_translation=0.0015, grasp_rotation=0.0003,
                                    object_translation=0.0003, object_rotation=0.003,

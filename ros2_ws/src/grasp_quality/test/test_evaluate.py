@@ -15,7 +15,8 @@ BAR = (0.03, 0.06, 0.03)  # graspable only across its 30 mm side
 
 def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate):
     small = evaluate([box(0.03, (0.0, 0.0, 0.015))])
-    assert small.q_jaw > 0.9
+    # 0.875 on meshes since jaw axes tilt at most the driver's 10 deg (was 30 deg).
+    assert small.q_jaw > 0.85
     assert small.best_grasps[0].quality == pytest.approx(max(small.q_jaw, small.q_suction))
     jaw = [g for g in small.best_grasps if g.kind == 'parallel_jaw'][0]
     assert jaw.width == pytest.approx(0.03, abs=0.002)
@@ -26,9 +27,11 @@ def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate):
 def test_corner_rejects_grasps_and_moving_away_restores(evaluate):
     corner = evaluate([box(0.03, (0.2 - 0.015, 0.15 - 0.015, 0.015))])
     moved = evaluate([box(0.03, (0.2 - 0.06, 0.15 - 0.06, 0.015))])
-    assert corner.objects[0].jaw_sampled == 100
+    # Meshes sample on the faces against the walls too; on observed points the faces
+    # against the walls are no depth edges, so no axis leaves the cube there.
+    assert corner.objects[0].jaw_sampled in (0, 100)
     assert corner.objects[0].jaw_collision_free == 0 and corner.q_jaw == 0.0
-    assert moved.q_jaw > 0.9
+    assert moved.q_jaw > 0.85
 
 
 def test_boxes_pressed_together_lose_jaw_grasps(evaluate):
@@ -41,9 +44,15 @@ def test_boxes_pressed_together_lose_jaw_grasps(evaluate):
     assert apart.objects[0].q_jaw == alone.objects[0].q_jaw
 
 
-def test_cubes_pressed_together_reject_the_fingers_entering_the_neighbour(evaluate):
+def test_cubes_pressed_together_reject_the_fingers_entering_the_neighbour(evaluate, kind):
     pressed = evaluate([box(0.03, (0.0, 0.0, 0.015)), box(0.03, (0.03, 0.0, 0.015))])
     alone = evaluate([box(0.03, (0.0, 0.0, 0.015))])
+    if kind == 'observed':
+        # Observed points: the shared face is no depth edge, so no grasp closes across
+        # it; every jaw grasp's axis is along y.
+        jaws = [g for g in pressed.best_grasps if g.kind == 'parallel_jaw']
+        assert jaws and all(abs(g.rotation[0, 0]) < 0.2 for g in jaws)
+        return
     assert pressed.objects[0].jaw_sampled == alone.objects[0].jaw_sampled
     assert pressed.objects[0].jaw_collision_free < 0.7 * alone.objects[0].jaw_collision_free
 

@@ -1,0 +1,438 @@
+"""Grasps planned on the observed points: candidates, contacts, collisions, robust quality.
+
+The scene is a :class:`~grasp_quality.heightmap.HeightMap` of every observed point
+(objects, unsegmented points, walls; unseen space below silhouettes and in shadows
+occupied). Both grippers approach from above within ``max_approach_angle`` (the real
+driver's tilt limit, :data:`push_core.gripper.MAX_TILT_DEG`).
+
+Parallel jaws (Dex-Net 2.0 Sec. V-A on a depth image): contact 1 is drawn on the
+object's depth edges, the jaw axis inside the friction cone about its inward edge
+normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
+the object's cells; kept when the line lies in contact 2's cone too and the width is
+within the stroke. The grasp height puts the pad (radius r) from below the lower edge
+point up to at most r above it, never the finger tip on the floor. Closing: both fingers
+move in from the full opening at that height; each stops at the first occupied column
+that reaches above its tip (the points it meets at the grasp height); a finger that
+starts inside a column lands on it. The two contacts must lie on one object and be in
+force closure (soft fingers, :func:`~grasp_quality.force_closure.force_closure_soft_pairs`).
+
+Suction (Dex-Net 3.0 Sec. IV): contact on an observed cell of the object, approach
+along the normal of the plane fitted to the points under the cup (clipped into the tilt
+cone); the seal from the points under the rim: every rim point over the object's
+observed cells (rim coverage), the rim's deviation from its plane (plane residual)
+within ``flatness`` and the spring strain within ``max_strain``; then resistance to the
+gravity wrench of the object's columns (mass = their volume times a density).
+
+Collisions: fingers (at the full opening), palm, suction cup and tool shaft against
+every occupied column; descending straight down, a column that reaches above a box's
+lowest face anywhere under it blocks the box or its way down.
+
+Robust quality: the fraction of perturbed grasps (gripper and object translation and
+yaw, friction, the centre of mass) that still succeed and do not collide, screened with
+``screen_samples`` and refined with ``num_samples`` for the best ``refine_count``.
+Everything is vectorised over grasps x samples x probe points.
+"""
+
+from dataclasses import dataclass
+
+from grasp_quality.force_closure import force_closure_soft_pairs
+from grasp_quality.heightmap import HeightMap
+from grasp_quality.suction import resists_gravity, seal_strain
+import numpy as np
+from numpy.typing import NDArray
+from push_core.gripper import ParallelJawGripper, SuctionGripper
+
+#: Rim points of the seal test (a multiple of the spring model's 8 vertices), as the
+#: simulated cup casts them (push_sim.suction_seal.SealParams.ring_points).
+RIM_POINTS = 16
+#: Largest deviation of a rim point from the rim's plane for a seal, m (the simulated
+#: cup's flatness, push_sim.suction_seal.SealParams.flatness).
+FLATNESS = 0.001
+#: A box counts as hitting a column higher than its lowest face by more than this, m
+#: [ours: about two sensor sd of a fused cell].
+CLEARANCE = 0.001
+#: Columns of the jaw noise table: dx, dy, dz, yaw, friction.
+JAW_COLUMNS = 5
+#: Columns of the suction noise table: translation (3), rotation vector (3), centre of
+#: mass (3), friction.
+CUP_COLUMNS = 10
+
+
+@dataclass(frozen=True)
+class Candidates:
+    """Grasps of one object: positions (n, 3), frames (n, 3, 3) (x = jaw axis,
+    z = approach), widths (n,) (0 for suction)."""
+
+    positions: NDArray[np.float64]
+    frames: NDArray[np.float64]
+    widths: NDArray[np.float64]
+
+    def __len__(self):
+        return len(self.widths)
+
+
+def _empty() -> Candidates:
+    return Candidates(np.zeros((0, 3)), np.zeros((0, 3, 3)), np.zeros(0))
+
+
+def jaw_frames(axis_xy: NDArray) -> NDArray[np.float64]:
+    """(n, 3, 3) frames of straight-down jaw grasps with horizontal jaw axes (n, 2)."""
+    n = len(axis_xy)
+    frames = np.zeros((n, 3, 3))
+    frames[:, 0, 0], frames[:, 1, 0] = axis_xy[:, 0], axis_xy[:, 1]
+    frames[:, 2, 2] = -1.0
+    # y = z x x with z = -e_z: (a_y, -a_x, 0).
+    frames[:, 0, 1], frames[:, 1, 1] = axis_xy[:, 1], -axis_xy[:, 0]
+    return frames
+
+
+def _rotate(v: NDArray, angle: NDArray) -> NDArray:
+    c, s = np.cos(angle), np.sin(angle)
+    return np.column_stack([c * v[:, 0] - s * v[:, 1], s * v[:, 0] + c * v[:, 1]])
+
+
+def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu: float,
+                      count: int, rng: np.random.Generator, oversample: int = 4
+                      ) -> Candidates:
+    """Up to ``count`` antipodal jaw grasps on object ``index``'s depth edges."""
+    cells = np.flatnonzero(hm.edge.reshape(-1) & (hm.label.reshape(-1) == index))
+    if len(cells) == 0:
+        return _empty()
+    m = count * oversample
+    pick = cells[rng.integers(len(cells), size=m)]
+    centres = hm.centres().reshape(-1, 2)
+    xy1 = centres[pick] + (rng.random((m, 2)) - 0.5) * hm.pitch
+    n1 = hm.normal.reshape(-1, 2)[pick]
+    half_angle = np.arctan(mu)
+    theta = half_angle * np.square(rng.random(m)) * np.where(rng.random(m) < 0.5, -1, 1)
+    axis = _rotate(-n1, theta)
+    step = 0.5 * hm.pitch
+    t = np.arange(step, gripper.max_width + 2 * step, step)
+    probe = xy1[:, None, :] + t[None, :, None] * axis[:, None, :]
+    inside = hm.sample(probe, 'label')[0] == index
+    out = ~inside
+    exit_at = np.argmax(out, axis=1)
+    width = t[exit_at] - step
+    last = xy1 + (t[np.maximum(exit_at - 1, 0)])[:, None] * axis
+    n2 = hm.sample(last, 'normal')[0]
+    depth = gripper.finger_radius * (0.2 + 0.8 * rng.random(m))
+    ok = (inside[:, 0] & out.any(axis=1) & (width <= gripper.max_width)
+          & (width >= max(gripper.min_width, hm.pitch))
+          & (np.einsum('ij,ij->i', axis, n2) > np.cos(half_angle)))
+    keep = np.flatnonzero(ok)[:count]
+    h1 = hm.sample(xy1[keep], 'occupied')[0]
+    h2 = hm.sample(last[keep], 'occupied')[0]
+    z = np.maximum(np.minimum(h1, h2) - depth[keep], gripper.finger_radius + 0.001)
+    xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
+    return Candidates(np.column_stack([xy, z]), jaw_frames(axis[keep]), width[keep])
+
+
+@dataclass(frozen=True)
+class Closing:
+    """Where the closing fingers stop: contacts p1, p2 (n, 3) and outward normals n1,
+    n2 (n, 3); the width (n,); the label each finger met (n,); ``landed`` (a finger
+    starts on a column), ``empty`` (neither finger met anything)."""
+
+    p1: NDArray
+    n1: NDArray
+    p2: NDArray
+    n2: NDArray
+    width: NDArray
+    label1: NDArray
+    label2: NDArray
+    landed: NDArray
+    empty: NDArray
+
+
+def close_jaws(hm: HeightMap, centres: NDArray, axis_xy: NDArray,
+               gripper: ParallelJawGripper) -> Closing:
+    """Close both fingers along the horizontal jaw axes at the grasp heights.
+
+    The pad is probed on a line of 5 points across the axis every cell along it; only
+    the blocking height is gathered for all probes, labels and normals at the two
+    contacts.
+    """
+    step = hm.pitch
+    half = 0.5 * gripper.max_width
+    s = np.arange(-half, half + 0.5 * step, step)
+    u = np.linspace(-gripper.finger_radius, gripper.finger_radius, 5)
+    perp = np.column_stack([-axis_xy[:, 1], axis_xy[:, 0]])
+    probe = (centres[:, None, None, :2] + s[None, :, None, None] * axis_xy[:, None, None]
+             + u[None, None, :, None] * perp[:, None, None])
+    flat, _ = hm.cells(probe)
+    tip = centres[:, 2] - gripper.finger_radius
+    blocked = hm.blocking.reshape(-1)[flat] > tip[:, None, None]
+    any_s = blocked.any(axis=2)
+    k = len(s)
+    k1 = np.argmax(any_s, axis=1)
+    k2 = k - 1 - np.argmax(any_s[:, ::-1], axis=1)
+    rows = np.arange(len(centres))
+    c1 = flat[rows, k1, np.argmax(blocked[rows, k1], axis=1)]
+    c2 = flat[rows, k2, np.argmax(blocked[rows, k2], axis=1)]
+    s1, s2 = s[k1] - 0.5 * step, s[k2] + 0.5 * step
+    axis3 = np.column_stack([axis_xy, np.zeros(len(axis_xy))])
+    normals = hm.normal.reshape(-1, 2)
+    labels = hm.label.reshape(-1)
+    zero = np.zeros((len(centres), 1))
+    return Closing(centres + s1[:, None] * axis3, np.hstack([normals[c1], zero]),
+                   centres + s2[:, None] * axis3, np.hstack([normals[c2], zero]), s2 - s1,
+                   labels[c1], labels[c2], any_s[:, 0] | any_s[:, -1], ~any_s.any(axis=1))
+
+
+def _box_probes(centre: NDArray, halfs: NDArray, spacing: float) -> NDArray:
+    """(k, 3) points on a box's deepest face (+z along the approach), grasp frame."""
+    nx = max(2, int(np.ceil(2 * halfs[0] / spacing)) + 1)
+    ny = max(2, int(np.ceil(2 * halfs[1] / spacing)) + 1)
+    x, y = np.meshgrid(np.linspace(-halfs[0], halfs[0], nx),
+                       np.linspace(-halfs[1], halfs[1], ny), indexing='ij')
+    return np.column_stack([x.ravel() + centre[0], y.ravel() + centre[1],
+                            np.full(x.size, centre[2] + halfs[2])])
+
+
+def jaw_probes(gripper: ParallelJawGripper, spacing: float) -> NDArray[np.float64]:
+    """(k, 3) probe points of both fingers (fully open) and the palm, grasp frame."""
+    g = gripper
+    fz = g.finger_radius - 0.5 * g.finger_length
+    pz = g.finger_radius - g.finger_length - 0.5 * g.palm_size[2]
+    fx = 0.5 * g.max_width + 0.5 * g.finger_thickness
+    finger = 0.5 * np.array([g.finger_thickness, 2 * g.finger_radius, g.finger_length])
+    palm = 0.5 * np.asarray(g.palm_size, dtype=np.float64)
+    return np.vstack([_box_probes(np.array([-fx, 0.0, fz]), finger, spacing),
+                      _box_probes(np.array([fx, 0.0, fz]), finger, spacing),
+                      _box_probes(np.array([0.0, 0.0, pz]), palm, 3 * spacing)])
+
+
+def cup_probes(gripper: SuctionGripper, spacing: float) -> tuple[NDArray, NDArray]:
+    """Probe points (grasp frame) of the cup's lip region and of the tool shaft."""
+    r = gripper.cup_radius
+    cup = _box_probes(np.array([0.0, 0.0, -0.5 * gripper.cup_length]),
+                      np.array([r, r, 0.5 * gripper.cup_length]), spacing)
+    shaft_half = 0.5 * np.asarray(gripper.shaft_size, dtype=np.float64)
+    shaft = _box_probes(np.array([0.0, 0.0, -gripper.cup_length - shaft_half[2]]),
+                        shaft_half, 2 * spacing)
+    return cup, shaft
+
+
+def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArray,
+               skip_label: NDArray | None = None) -> NDArray[np.bool_]:
+    """(n,) bool: a column under a probe point reaches above it (descending straight
+    down, it blocks the box or its way); columns labelled ``skip_label`` (n,) do not
+    count (the object a suction cup touches)."""
+    world = positions[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
+    flat, _ = hm.cells(world[..., :2])
+    hit = hm.blocking.reshape(-1)[flat] > world[..., 2] + CLEARANCE
+    if skip_label is not None:
+        hit &= hm.label.reshape(-1)[flat] != skip_label[:, None]
+    return hit.any(axis=1)
+
+
+def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
+                mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
+                ) -> tuple[NDArray, NDArray]:
+    """(success, collision) of jaw grasps on object ``index``: no finger lands, both
+    contacts on one object, force closure; collision of fingers or palm."""
+    c = close_jaws(hm, centres, axis_xy, gripper)
+    torsion = gripper.torsional_friction * gripper.finger_radius
+    ok = (~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
+          & (c.width >= gripper.min_width)
+          & force_closure_soft_pairs(c.p1, c.n1, c.p2, c.n2, mu, torsion))
+    collide = c.landed | probes_hit(hm, centres, jaw_frames(axis_xy), probes)
+    return ok & ~collide, collide
+
+
+def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, uncertainty,
+                samples: int, screen: int, refine: int, rng) -> tuple[NDArray, NDArray]:
+    """(robust quality (n,), collision-free (n,)) of jaw grasps; see the module
+    docstring."""
+    n = len(grasps)
+    probes = jaw_probes(gripper, 2 * hm.pitch)
+    if n == 0:
+        return np.zeros(0), np.zeros(0, dtype=bool)
+    axis = grasps.frames[:, :2, 0]
+    ok0, hit0 = jaw_success(hm, index, grasps.positions, axis, np.full(n, mu), gripper,
+                            probes)
+    trans = np.hypot(uncertainty.grasp_translation, uncertainty.object_translation)
+    yaw = np.hypot(uncertainty.grasp_rotation, uncertainty.object_rotation)
+    scale = np.array([trans, trans, trans, yaw, uncertainty.friction_sd])
+
+    def trial(z, rows):
+        d = z * scale
+        return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
+                           _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
+                           gripper, probes)[0]
+    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS)
+    return q, ~hit0
+
+
+def race(trial, free: NDArray, samples: int, screen: int, refine: int,
+         rng: np.random.Generator, columns: int) -> NDArray[np.float64]:
+    """Screen all ``free`` grasps with ``screen`` samples, refine the best ``refine``
+    with all ``samples`` (their first samples are the screening ones).
+
+    ``trial(z, rows)`` -> (m,) bool: success of grasps ``rows`` (m,) under the
+    standard-normal rows ``z`` (m, columns). The table of every grasp is drawn whether
+    or not it is free, so a grasp's samples depend only on its index and the seed.
+    """
+    n = len(free)
+    table = rng.standard_normal((n, samples, columns))
+    used = min(screen, samples)
+    idx = np.flatnonzero(free)
+    q = np.zeros(n)
+    if len(idx) == 0:
+        return q
+    rows = np.repeat(idx, used)
+    hits = trial(table[idx, :used].reshape(-1, columns), rows).reshape(-1, used)
+    q[idx] = hits.mean(axis=1)
+    top = idx[np.argsort(-q[idx], kind='stable')[:refine]]
+    top = top[q[top] > 0.0]
+    out = np.zeros(n)
+    if len(top) == 0 or used == samples:
+        out[top] = q[top]
+        return out
+    rows = np.repeat(top, samples - used)
+    more = trial(table[top, used:].reshape(-1, columns), rows).reshape(-1, samples - used)
+    out[top] = (used * q[top] + more.sum(axis=1)) / samples
+    return out
+
+
+def _disc(radius: float, rings: int = 2, per_ring: int = 8) -> NDArray[np.float64]:
+    pts = [np.zeros((1, 2))]
+    for k in range(1, rings + 1):
+        a = np.linspace(0.0, 2 * np.pi, per_ring * k, endpoint=False)
+        pts.append(radius * k / rings * np.column_stack([np.cos(a), np.sin(a)]))
+    return np.vstack(pts)
+
+
+def _clip_tilt(approach: NDArray, max_angle: float) -> NDArray:
+    """Approaches rotated towards -z so that their tilt is at most ``max_angle``."""
+    cos_t = np.clip(-approach[:, 2], -1.0, 1.0)
+    over = cos_t < np.cos(max_angle)
+    if not over.any():
+        return approach
+    side = approach[over, :2]
+    side /= np.maximum(np.linalg.norm(side, axis=1, keepdims=True), 1e-12)
+    out = approach.copy()
+    out[over] = np.column_stack([side * np.sin(max_angle),
+                                 np.full(over.sum(), -np.cos(max_angle))])
+    return out
+
+
+def cup_frames(approach: NDArray) -> NDArray[np.float64]:
+    """(n, 3, 3) frames with z = approach and x horizontal."""
+    z = approach / np.linalg.norm(approach, axis=1, keepdims=True)
+    x = np.cross(np.array([0.0, 1.0, 0.0]), z)
+    small = np.linalg.norm(x, axis=1) < 1e-6
+    x[small] = np.cross(np.array([1.0, 0.0, 0.0]), z[small])
+    x /= np.linalg.norm(x, axis=1, keepdims=True)
+    return np.stack([x, np.cross(z, x), z], axis=2)
+
+
+def sample_suction_grasps(hm: HeightMap, index: int, gripper: SuctionGripper, count: int,
+                          rng: np.random.Generator, oversample: int = 3) -> Candidates:
+    """Up to ``count`` suction grasps on object ``index``'s observed cells whose cup
+    disc lies on the object's points, approach along the patch normal (the plane fitted
+    to the points under the cup, clipped into the tilt cone)."""
+    flat = hm.label.reshape(-1) == index
+    cells = np.flatnonzero(flat & hm.observed.reshape(-1))
+    if len(cells) == 0:
+        return _empty()
+    m = count * oversample
+    pick = cells[rng.integers(len(cells), size=m)]
+    xy = hm.centres().reshape(-1, 2)[pick] + (rng.random((m, 2)) - 0.5) * hm.pitch
+    disc = _disc(gripper.cup_radius)
+    z, lab = hm.sample(xy[:, None, :] + disc, 'surface', 'label')
+    design = np.column_stack([disc, np.ones(len(disc))])
+    good = np.flatnonzero(np.all((lab == index) & np.isfinite(z), axis=1))[:count]
+    coef = np.nan_to_num(z) @ np.linalg.pinv(design).T          # z = a x + b y + c
+    normal = np.column_stack([-coef[:, 0], -coef[:, 1], np.ones(m)])
+    normal /= np.linalg.norm(normal, axis=1, keepdims=True)
+    approach = _clip_tilt(-normal[good], gripper.max_approach_angle)
+    points = np.column_stack([xy[good], coef[good, 2]])
+    return Candidates(points, cup_frames(approach), np.zeros(len(points)))
+
+
+def project_rim(hm: HeightMap, contacts: NDArray, frames: NDArray, gripper: SuctionGripper
+                ) -> tuple[NDArray, NDArray, NDArray]:
+    """Rim points cast along the approach onto the observed surface.
+
+    Returns (hits (n, 1 + RIM_POINTS, 3), labels, valid (n, 1 + RIM_POINTS)); point 0
+    is the cup's centre (where the guarded approach meets the surface), the others the
+    rim; a point over a cell without points is not valid (a hole or an edge).
+    """
+    a = np.linspace(0.0, 2 * np.pi, RIM_POINTS, endpoint=False)
+    ring = gripper.cup_radius * np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    ring = np.vstack([np.zeros((1, 3)), ring])
+    start = contacts[:, None, :] + np.einsum('nij,kj->nki', frames, ring)
+    d = frames[:, None, :, 2]
+    dz = np.minimum(d[..., 2], -1e-6)
+    t = np.zeros(start.shape[:2])
+    for _ in range(3):
+        z = hm.sample((start + t[..., None] * d)[..., :2], 'surface')[0]
+        t = np.where(np.isfinite(z), (z - start[..., 2]) / dz, t)
+    hits = start + t[..., None] * d
+    z, lab = hm.sample(hits[..., :2], 'surface', 'label')
+    return hits, lab, np.isfinite(z)
+
+
+def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
+         gripper: SuctionGripper) -> NDArray[np.bool_]:
+    """(n,) bool: rim coverage on object ``index``, plane residual within
+    :data:`FLATNESS`, spring strain within ``max_strain`` [Dex-Net 3.0 Sec. IV-B]."""
+    hits, lab, valid = project_rim(hm, contacts, frames, gripper)
+    covered = np.all(valid & (lab == index), axis=1)
+    centre, hits = hits[:, 0], hits[:, 1:]
+    centred = hits - hits.mean(axis=1, keepdims=True)
+    cov = np.einsum('nki,nkj->nij', centred, centred)
+    _, vecs = np.linalg.eigh(cov)
+    residual = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
+    step = RIM_POINTS // gripper.num_perimeter
+    strain = seal_strain(centre, hits[:, ::step], frames[:, :, 2], gripper)
+    return covered & (residual <= FLATNESS) & (strain <= gripper.max_strain)
+
+
+def _rotations(v: NDArray) -> NDArray:
+    """(m, 3, 3) rotation matrices of rotation vectors (Rodrigues)."""
+    angle = np.linalg.norm(v, axis=1)
+    k = v / np.maximum(angle, 1e-12)[:, None]
+    kx = np.zeros((len(v), 3, 3))
+    kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
+    kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
+    s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
+    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+
+
+def suction_success(hm, index, contacts, frames, com, mass, mu, gripper, probes,
+                    ) -> tuple[NDArray, NDArray]:
+    """(success, collision) of suction grasps on object ``index``."""
+    cup, shaft = probes
+    skip = np.full(len(contacts), index)
+    collide = (probes_hit(hm, contacts, frames, cup, skip)
+               | probes_hit(hm, contacts, frames, shaft))
+    ok = seal(hm, index, contacts, frames, gripper)
+    ok &= resists_gravity(contacts, frames, com, mass, mu, gripper)
+    return ok & ~collide, collide
+
+
+def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
+                    mass: float, gripper, mu, uncertainty, samples, screen, refine, rng
+                    ) -> tuple[NDArray, NDArray]:
+    """(robust quality (n,), collision-free (n,)) of suction grasps."""
+    n = len(grasps)
+    if n == 0:
+        return np.zeros(0), np.zeros(0, dtype=bool)
+    probes = cup_probes(gripper, 2 * hm.pitch)
+    _, hit0 = suction_success(hm, index, grasps.positions, grasps.frames, com, mass,
+                              np.full(n, mu), gripper, probes)
+    u = uncertainty
+    trans = np.hypot(u.grasp_translation, u.object_translation)
+    rot = np.hypot(u.grasp_rotation, u.object_rotation)
+    scale = np.array([trans] * 3 + [rot] * 3 + [u.com_translation] * 3 + [u.friction_sd])
+
+    def trial(z, rows):
+        d = z * scale
+        frames = _rotations(d[:, 3:6]) @ grasps.frames[rows]
+        return suction_success(hm, index, grasps.positions[rows] + d[:, :3], frames,
+                               com + d[:, 6:9], mass, np.maximum(mu + d[:, 9], 0.0),
+                               gripper, probes)[0]
+    q = race(trial, ~hit0, samples, screen, refine, rng, CUP_COLUMNS)
+    return q, ~hit0

@@ -1,0 +1,132 @@
+"""grasp_quality.observed and .heightmap: grasps planned on observed points, known answers."""
+
+from dataclasses import replace
+
+from grasp_quality import observed
+from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
+from grasp_quality.grippers import Uncertainty
+from grasp_quality.heightmap import FREE, HeightMap, HeightMapParams, WALL
+from grasp_quality.scene import ObservedObject
+import numpy as np
+from push_core.gripper import MAX_TILT_DEG
+import pytest
+
+#: No noise: robust quality is the nominal outcome.
+EXACT = replace(QualityParams(), uncertainty=Uncertainty(0, 0, 0, 0, 0, 0))
+
+
+def top(cx, cy, sx, sy, z, spacing=0.001):
+    """Points of a box's top face (what the camera above it sees)."""
+    x, y = np.meshgrid(np.arange(cx - sx / 2 + 1e-4, cx + sx / 2, spacing),
+                       np.arange(cy - sy / 2 + 1e-4, cy + sy / 2, spacing))
+    return np.column_stack([x.ravel(), y.ravel(), np.full(x.size, z)])
+
+
+def box(cx, cy, sx, sy, z, oid):
+    return ObservedObject(top(cx, cy, sx, sy, z), oid)
+
+
+def test_height_map_columns_walls_and_labels():
+    hm = HeightMap([top(0.0, 0.0, 0.03, 0.03, 0.04)], None, (0.4, 0.3, 0.1))
+    occ, lab = hm.sample(np.array([[0.0, 0.0], [0.1, 0.1], [0.25, 0.0]]), 'occupied', 'label')
+    assert occ == pytest.approx([0.04, 0.0, 0.1])
+    assert lab.tolist() == [0, FREE, WALL]
+
+
+def test_what_the_camera_cannot_see_behind_an_object_is_occupied():
+    # Camera above the origin; an object at x = 0.15 shadows the floor beyond it.
+    hm = HeightMap([top(0.15, 0.0, 0.02, 0.02, 0.06)], None, (0.4, 0.3, 0.1),
+                   HeightMapParams(camera=(0.0, 0.0, 0.8)))
+    beyond, before = hm.sample(np.array([[0.165, 0.0], [0.135, 0.0]]), 'occupied')[0]
+    # The ray over the far edge (x = 0.159 at 0.06 m) passes x = 0.165 at 0.032 m; the
+    # ray is sampled every 1.6 mm of its run.
+    assert beyond == pytest.approx(0.06 - 0.006 * 0.74 / 0.159, abs=0.008)
+    assert before == 0.0
+
+
+def test_an_isolated_box_is_grasped_with_its_width():
+    result = evaluate_observed_scene([box(0.0, 0.0, 0.03, 0.04, 0.04, 3)], None,
+                                     params=EXACT, rng=np.random.default_rng(0))
+    jaw = next(g for g in result.best_grasps if g.kind == 'parallel_jaw')
+    assert result.q_jaw == 1.0 and jaw.object_id == 3
+    assert jaw.width == pytest.approx(0.03, abs=0.003)     # across the 30 mm side
+    assert abs(jaw.rotation[0, 0]) == pytest.approx(1.0, abs=0.05)
+    assert jaw.rotation[:, 2] == pytest.approx([0.0, 0.0, -1.0])
+    assert 0.011 <= jaw.position[2] < 0.04
+    assert result.q_suction == 1.0
+
+
+def test_too_wide_for_the_stroke_has_no_jaw_grasp():
+    result = evaluate_observed_scene([box(0.0, 0.0, 0.06, 0.07, 0.03, 0)], None,
+                                     params=EXACT, rng=np.random.default_rng(0))
+    assert result.objects[0].jaw_sampled == 0 and result.q_jaw == 0.0
+
+
+def test_fingers_land_on_a_neighbour_closer_than_a_finger():
+    # Neighbours 4 mm away on both sides along x, taller: every x-axis grasp collides;
+    # the y axis (40 mm side) is free.
+    objs = [box(0.0, 0.0, 0.03, 0.04, 0.03, 0), box(0.0395, 0.0, 0.045, 0.04, 0.05, 1),
+            box(-0.0395, 0.0, 0.045, 0.04, 0.05, 2)]
+    hm = HeightMap([o.points for o in objs], None, (0.4, 0.3, 0.1))
+    axis = np.array([[1.0, 0.0], [0.0, 1.0]])
+    centres = np.array([[0.0, 0.0, 0.02], [0.0, 0.0, 0.02]])
+    probes = observed.jaw_probes(QualityParams().jaw, 2 * hm.pitch)
+    ok, hit = observed.jaw_success(hm, 0, centres, axis, np.full(2, 0.5),
+                                   QualityParams().jaw, probes)
+    assert hit.tolist() == [True, False] and ok.tolist() == [False, True]
+
+
+def test_closing_stops_at_the_first_points_met_at_the_grasp_height():
+    # An L-shaped object seen from above: at the grasp height the fingers meet its
+    # nearer arm, not its hull.
+    pts = np.vstack([top(0.0, 0.0, 0.01, 0.04, 0.03), top(0.015, 0.015, 0.02, 0.01, 0.03)])
+    hm = HeightMap([pts], None, (0.4, 0.3, 0.1))
+    c = observed.close_jaws(hm, np.array([[0.0, -0.01, 0.02]]), np.array([[1.0, 0.0]]),
+                            QualityParams().jaw)
+    assert c.width[0] == pytest.approx(0.01, abs=0.0025)
+    assert not c.landed[0] and not c.empty[0] and c.label1[0] == c.label2[0] == 0
+
+
+def test_suction_does_not_seal_across_a_step():
+    a = top(-0.01, 0.0, 0.02, 0.03, 0.030)
+    b = top(0.01, 0.0, 0.02, 0.03, 0.034)
+    hm = HeightMap([np.vstack([a, b])], None, (0.4, 0.3, 0.1))
+    down = observed.cup_frames(np.array([[0.0, 0.0, -1.0], [0.0, 0.0, -1.0]]))
+    sealed = observed.seal(hm, 0, np.array([[0.0, 0.0, 0.032], [0.01, 0.0, 0.034]]), down,
+                           QualityParams().suction)
+    assert sealed.tolist() == [False, True]
+
+
+def test_suction_approach_within_the_drivers_tilt_limit():
+    x = np.linspace(-0.02, 0.02, 41)
+    xx, yy = np.meshgrid(x, x)
+    slope = np.column_stack([xx.ravel(), yy.ravel(), 0.03 + 0.5 * xx.ravel()])  # 27 deg
+    grasps = observed.sample_suction_grasps(
+        HeightMap([slope], None, (0.4, 0.3, 0.1)), 0, QualityParams().suction, 20,
+        np.random.default_rng(1))
+    tilt = np.degrees(np.arccos(-grasps.frames[:, 2, 2]))
+    assert len(grasps) > 0 and tilt.max() <= MAX_TILT_DEG + 1e-6
+
+
+def test_same_seed_same_numbers_and_noise_lowers_quality():
+    objs = [box(0.0, 0.0, 0.03, 0.04, 0.04, 0), box(0.06, 0.0, 0.03, 0.03, 0.05, 1)]
+    one = evaluate_observed_scene(objs, rng=np.random.default_rng(5))
+    two = evaluate_observed_scene(objs, rng=np.random.default_rng(5))
+    assert [g.quality for g in one.best_grasps] == [g.quality for g in two.best_grasps]
+    noisy = replace(QualityParams(), uncertainty=Uncertainty(0.01, 0.2, 0, 0, 0.3, 0.01))
+    worse = evaluate_observed_scene(objs, params=noisy, rng=np.random.default_rng(5))
+    assert worse.q_overall < one.q_overall
+
+
+@pytest.mark.parametrize('points, match', [
+    (np.zeros((5, 3)) + 0.01, 'at least 10'),
+    (np.full((20, 3), np.nan), 'finite'),
+])
+def test_bad_observed_objects_are_refused(points, match):
+    with pytest.raises(ValueError, match=match):
+        evaluate_observed_scene([ObservedObject(points, 0)])
+
+
+def test_an_empty_scene_has_no_grasp():
+    result = evaluate_observed_scene([])
+    assert result.q_overall == 0.0 and result.best_grasps == ()
