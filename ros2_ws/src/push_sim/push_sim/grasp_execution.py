@@ -54,7 +54,8 @@ from push_sim.grasp_gripper import CupRun, JawRun
 from push_sim.grasp_run import Canceled
 # The settings, the request and the results are part of this module's interface
 # (re-exported).
-from push_sim.grasp_types import GraspExecParams, GraspOutcome  # noqa: F401
+from push_sim.grasp_types import (FAILURE_KINDS, GraspExecParams,  # noqa: F401
+                                  GraspOutcome)
 import pybullet
 from scipy.spatial.transform import Rotation
 from yumi_motion.grasp_request import (check_grasp, GRASP_KINDS,  # noqa: F401
@@ -109,7 +110,7 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         outcome = run.execute()
     except Canceled:
         outcome = GraspOutcome(False, f'canceled during {run.phase}', run.phase,
-                               run._rise(), canceled=True)
+                               run._rise(), canceled=True, failure='canceled')
     finally:
         run.cleanup()
     outcome.duration = run.t

@@ -38,7 +38,8 @@ class JawRun(GraspRun):
                 self._set_target(min(held, key=self.ids.get))
         if self.target is None or not self._fingers_touch():
             return GraspOutcome(False, self._closed_on_nothing(stopped), 'close',
-                                self._rise(), stopped)
+                                self._rise(), stopped,
+                                failure='collision' if stopped else 'closed_empty')
 
         def check(phase):
             return '' if self._fingers_touch() else f'object slipped out during {phase}'
@@ -48,7 +49,7 @@ class JawRun(GraspRun):
         if not why and rise < p.min_rise_fraction * p.lift_height:
             why = f'object rose only {rise * 1000:.0f} mm of {p.lift_height * 1000:.0f} mm'
         if why:
-            return GraspOutcome(False, why, phase, rise, stopped)
+            return GraspOutcome(False, why, phase, rise, stopped, failure='slipped')
         return GraspOutcome(True, f'picked object {self.object_id} with the jaws',
                             'hold', rise, stopped)
 
@@ -118,7 +119,9 @@ class CupRun(GraspRun):
             seal = type(seal)(False, 'the cup stopped before touching the object '
                               f'({lip_distance(hits, pos, rot) * 1000:.1f} mm away)')
         if not seal.sealed:
-            return GraspOutcome(False, f'no seal: {seal.reason}', 'seal', 0.0, stopped)
+            return GraspOutcome(False, f'no seal: {seal.reason}', 'seal', 0.0, stopped,
+                                failure='collision' if stopped and self._off_target()
+                                else 'no_seal')
         self._attach(pos, quat)
         held = {'bad': 0}
 
@@ -139,12 +142,18 @@ class CupRun(GraspRun):
                 self._step('hold')
             rise = self._rise()
             return GraspOutcome(False, why, 'hold' if 'hold' in why else 'lift', rise,
-                                stopped, True)
+                                stopped, True, failure='slipped')
         if rise < p.min_rise_fraction * p.lift_height:
             return GraspOutcome(False, f'object rose only {rise * 1000:.0f} mm', 'hold',
-                                rise, stopped, True)
+                                rise, stopped, True, failure='slipped')
         return GraspOutcome(True, f'picked object {self.object_id} by suction', 'hold',
                             rise, stopped, True)
+
+    def _off_target(self) -> bool:
+        """The cup or its shaft touches a body other than the one under the cup."""
+        touching = {c[2] for c in pybullet.getContactPoints(self.body,
+                                                            physicsClientId=self.client)}
+        return bool(touching - {self.target})
 
     def _spawn_cup(self, g: SuctionGripper):
         shape = pybullet.createCollisionShapeArray(

@@ -116,6 +116,12 @@ class GraspOutcome:
         The heap id of the object the gripper closed or sealed on (None if none).
     canceled : bool
         ``should_cancel`` stopped the grasp (the gripper let go and left).
+    failure : str
+        '' on success, else one of :data:`FAILURE_KINDS`: 'collision' (the approach
+        stopped on contact before the grasp pose and the grasp failed there),
+        'closed_empty' (the jaws closed on nothing), 'slipped' (the object slipped out
+        of the jaws or the seal broke during lift or hold, or it rose too little),
+        'no_seal' (the cup did not seal), 'canceled'.
     """
 
     success: bool
@@ -127,3 +133,8 @@ class GraspOutcome:
     duration: float = 0.0
     object_id: int | None = None
     canceled: bool = False
+    failure: str = ''
+
+
+#: The failure kinds of :attr:`GraspOutcome.failure` (the per-grasp log's column).
+FAILURE_KINDS = ('collision', 'closed_empty', 'slipped', 'no_seal', 'canceled')
