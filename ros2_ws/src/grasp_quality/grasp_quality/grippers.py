@@ -64,8 +64,9 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658
-#: grasps chosen on segmented sim clouds (3 fused scans) and executed: 0.3 times the pre-calibration
-#: pose deviations, friction sd 0.4 (ECE 0.125, from 0.218; docs/results/grasp_calibration).
+#: grasps chosen on segmented sim clouds (3 fused scans) and executed: 0.3 times the
+#: pre-calibration pose deviations, friction sd 0.4 (ECE 0.125, from 0.218;
+#: docs/results/grasp_calibration).
 OBSERVED_UNCERTAINTY = Uncertainty(grasp_translation=0.0015, grasp_rotation=0.0003,
                                    object_translation=0.0003, object_rotation=0.003,
                                    friction_sd=0.4, com_translation=0.00075)

@@ -36,7 +36,8 @@ from push_cell import decision as dec
 from push_cell.cycle import (cycle_health, cycle_monitor, CycleCounters, SCENE_STALE_AFTER,
                              stop_reason)
 from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
-from push_cell.step import (clip_quality, cycle_step, Evaluation, NothingToDo, PlanAnswer)
+from push_cell.step import (clip_quality, cycle_step, Evaluation, MissedGrasps, NothingToDo,
+                            PlanAnswer)
 from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
 from push_interfaces.msg import CycleStatus, SegmentedScene
@@ -115,6 +116,7 @@ class CellCycleNode(Node):
         self.create_service(Trigger, '/cell_cycle/start', self._on_start, callback_group=group)
         self.create_service(Trigger, '/cell_cycle/stop', self._on_stop, callback_group=group)
         self.counters = CycleCounters()
+        self.misses = MissedGrasps()
         self.state = 'idle'
         self.last = dec.Decision('', '')
         self.last_quality = 0.0
@@ -172,6 +174,7 @@ class CellCycleNode(Node):
         if self.state == 'running':
             return False, 'the cycle is already running'
         self.counters = CycleCounters()
+        self.misses = MissedGrasps()
         self._stop.clear()
         self.state = 'running'
         self._publish_status()
@@ -213,7 +216,7 @@ class CellCycleNode(Node):
 
     def _step(self, scene) -> None:
         """One :func:`push_cell.step.cycle_step` with this node as its IO; log it."""
-        step = cycle_step(self, scene, self.params, self.counters)
+        step = cycle_step(self, scene, self.params, self.counters, self.misses)
         self.last = step.decision
         if step.action == 'grasp':
             g = step.target

@@ -9,7 +9,7 @@ call). The decision is :mod:`push_cell.decision`'s, the bookkeeping
 :func:`push_cell.cycle.stop_reason` before each step.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field, replace
 from typing import Any, Optional, Protocol, Sequence
 
 from push_cell import decision as dec
@@ -70,6 +70,33 @@ class StepResult:
     success: bool
     moved: Optional[bool]
     message: str
+
+
+@dataclass
+class MissedGrasps:
+    """The objects whose grasp missed since the scene last changed (the retry rule).
+
+    After a miss the cycle does not retry the same grasp on an unchanged scene: while
+    the observed centroids stay within ``moved_tolerance`` of those at the last miss,
+    grasps on a missed object are skipped (the next best on another object is taken);
+    when none is left the step decides as if no grasp was found (a push, or the end).
+    A grasp's object is its ``object_id`` attribute (``push_interfaces/Grasp``,
+    ``grasp_quality.evaluate.GraspResult``).
+    """
+
+    objects: set = field(default_factory=set)
+    centroids: Any = None
+
+    def current(self, io: 'CycleIO', scene, tolerance: float) -> set:
+        """The missed objects still to skip on ``scene`` (forgotten once it moved)."""
+        if self.objects and scene_moved(self.centroids, io.centroids(scene), tolerance):
+            self.objects, self.centroids = set(), None
+        return self.objects
+
+    def record(self, io: 'CycleIO', scene, grasp) -> None:
+        """A grasp on ``scene`` missed."""
+        self.objects.add(getattr(grasp, 'object_id', None))
+        self.centroids = io.centroids(scene)
 
 
 class CycleIO(Protocol):
@@ -141,17 +168,36 @@ def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
     return choice, q, push
 
 
-def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters
-               ) -> StepResult:
+def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
+               misses: Optional[MissedGrasps] = None) -> StepResult:
     """Evaluate ``scene``, decide, execute the grasp or the push, count it in ``counters``.
+
+    With ``misses`` (kept by the caller across steps), grasps on objects missed on the
+    unchanged scene are skipped (:class:`MissedGrasps`).
 
     Raises
     ------
     NothingToDo
-        The decision is to grasp but the evaluation found no grasp.
+        The decision is to grasp but the evaluation found no grasp (or only grasps
+        that already missed on this scene).
     """
     evaluation = io.evaluate(scene)
+    skipped = ''
+    if misses is not None and evaluation.grasps:
+        missed = misses.current(io, scene, params.moved_tolerance)
+        keep = [i for i, g in enumerate(evaluation.grasps)
+                if getattr(g, 'object_id', None) not in missed]
+        if len(keep) < len(evaluation.grasps):
+            skipped = (f'; skipped {len(evaluation.grasps) - len(keep)} grasps on objects '
+                       f'{sorted(missed)} that missed on this unchanged scene')
+            grasps = [evaluation.grasps[i] for i in keep]
+            qualities = [evaluation.qualities[i] for i in keep]
+            q = max((float(v) for v in qualities), default=0.0)
+            evaluation = replace(evaluation, q_overall=q, grasps=grasps,
+                                 qualities=qualities)
     choice, q, push = decide(io, scene, evaluation, params, counters)
+    if skipped:
+        choice = replace(choice, reason=choice.reason + skipped)
     if choice.action == 'push':
         ok, message = io.push(push)
         moved = None
@@ -166,4 +212,6 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters
     grasp = evaluation.grasps[best_grasp_index(evaluation.qualities)]
     ok, message = io.grasp(grasp)
     counters.record_grasp(ok)
+    if misses is not None and not ok:
+        misses.record(io, scene, grasp)
     return StepResult('grasp', choice, q, grasp, ok, None, message)

@@ -4,7 +4,7 @@ are tested through the graph and the study)."""
 import numpy as np
 from push_cell.cycle import CycleCounters
 from push_cell.params import CycleParams
-from push_cell.step import cycle_step, Evaluation, NothingToDo, PlanAnswer
+from push_cell.step import cycle_step, Evaluation, MissedGrasps, NothingToDo, PlanAnswer
 import pytest
 
 
@@ -165,3 +165,45 @@ def test_a_push_that_would_touch_nothing_is_not_sent_and_is_counted():
     with pytest.raises(NothingToDo, match='meets 0 of its points'):
         cycle_step(Cell(0.3, plan=PlanAnswer(True, 'P'), target=beside), SCENE, CycleParams(),
                    CycleCounters())
+
+
+class Grasp:
+    """A grasp with an object id, as push_interfaces/Grasp carries one."""
+
+    def __init__(self, name, object_id):
+        self.name, self.object_id = name, object_id
+
+    def __repr__(self):
+        return self.name
+
+
+def test_a_missed_grasp_is_not_retried_on_the_unchanged_scene():
+    a, b = Grasp('a', 1), Grasp('b', 2)
+    cell = Cell(0.9, [(a, 0.9), (b, 0.6)], picked=False)
+    counters, misses = CycleCounters(), MissedGrasps()
+    first = cycle_step(cell, SCENE, CycleParams(), counters, misses)
+    assert (first.target, misses.objects) == (a, {1})
+    second = cycle_step(cell, SCENE, CycleParams(), counters, misses)
+    assert second.target is b and second.quality == pytest.approx(0.6)
+    assert 'skipped 1 grasps on objects [1]' in second.decision.reason
+    # Both objects missed on this scene: nothing left to grasp, no push: the end.
+    with pytest.raises(NothingToDo):
+        cycle_step(cell, SCENE, CycleParams(), counters, misses)
+
+
+def test_a_missed_object_is_tried_again_once_the_scene_moved():
+    a = Grasp('a', 1)
+    cell = Cell(0.9, [(a, 0.9)], picked=False)
+    misses = MissedGrasps()
+    cycle_step(cell, SCENE, CycleParams(), CycleCounters(), misses)
+    moved = ((0.02, 0.0, 0.0),)
+    assert cycle_step(cell, moved, CycleParams(), CycleCounters(), misses).target is a
+    assert misses.centroids == [[0.02, 0.0, 0.0]]
+
+
+def test_without_misses_the_best_grasp_is_retried():
+    a = Grasp('a', 1)
+    cell = Cell(0.9, [(a, 0.9)], picked=False)
+    counters = CycleCounters()
+    assert [cycle_step(cell, SCENE, CycleParams(), counters).target for _ in range(2)] \
+        == [a, a]

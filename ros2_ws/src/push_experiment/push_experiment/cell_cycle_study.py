@@ -249,11 +249,12 @@ def run_mode(cell, scenario, mode: str, config: StudyConfig, overrides: dict = N
              ) -> dict:
     """The cycle of ``mode`` on the scenario's heap (restored first); one record."""
     from push_cell.cycle import CycleCounters, stop_reason
-    from push_cell.step import cycle_step, NothingToDo
+    from push_cell.step import cycle_step, MissedGrasps, NothingToDo
     params = cycle_params_of(mode, **(overrides or {}))
     start = time.perf_counter()
     cell.restore(scenario.state)
     io, counters = StudyIO(cell, scenario, config), CycleCounters()
+    misses = MissedGrasps()
     try:
         while True:
             scene = io.current_scene()
@@ -261,7 +262,7 @@ def run_mode(cell, scenario, mode: str, config: StudyConfig, overrides: dict = N
                               params.max_consecutive_failures)
             if why is not None:
                 break
-            cycle_step(io, scene, params, counters)
+            cycle_step(io, scene, params, counters, misses)
     except NothingToDo as done:
         why = str(done)
     except StudyStepError as err:

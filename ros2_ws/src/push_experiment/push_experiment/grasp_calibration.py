@@ -74,7 +74,7 @@ GRASP_KINDS = ('parallel_jaw', 'suction')
 
 COLUMNS = ('phase', 'source', 'gripper', 'predicted_quality', 'outcome', 'heap_id',
            'heap_seed', 'attempt', 'stage', 'object_id', 'picked_id', 'n_objects',
-           'n_clusters', 'phase_reached', 'rise', 'message', 'exec_wall_s')
+           'n_clusters', 'phase_reached', 'rise', 'message', 'exec_wall_s', 'failure')
 
 
 def noise_grid() -> list[tuple[float, float]]:
@@ -104,36 +104,42 @@ def phase_settings(phase: str) -> tuple:
     are (the study's, and grasp_quality_node's: what the cell decides with), ``fit``
     the same with the noise ``PRE_CALIBRATION``."""
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
-    from grasp_quality.grippers import Uncertainty
     from push_experiment.config import StudyConfig
     observed = GraspQualityNodeParams().quality_params()
     if phase == 'heldout':
         return StudyConfig(), observed
     if phase == 'fit':
-        return (StudyConfig(quality_uncertainty=PRE_CALIBRATION),
-                replace(observed, uncertainty=Uncertainty(*PRE_CALIBRATION)))
+        # Observed grasps are chosen with the points model's defaults
+        # (grasp_quality.grippers.POINTS_UNCERTAINTY, the execution error), which the
+        # grid then scales.
+        return StudyConfig(quality_uncertainty=PRE_CALIBRATION), observed
     raise ValueError(f"expected phase 'fit' or 'heldout', got {phase!r}")
 
 
-def observed_bodies(cell, seed, params) -> tuple[list, int]:
-    """Bodies of the segmented clusters of the cell's heap as the cell sees it."""
-    from grasp_quality.scene import body_from_observed, ObservedObject
+def observed_objects(cell, seed, params) -> tuple[list, int]:
+    """ObservedObjects of the segmented clusters of the cell's heap as the cell sees it
+    (what grasp_quality_node receives), and the number of clusters."""
+    from grasp_quality.scene import ObservedObject
     from push_perception.pipeline import segment_cloud, SegmentationConfig
     config = SegmentationConfig(sensor_to_bin=tuple(cell.sensor_to_bin),
                                 bin_size=tuple(cell.config.bin.size))
     # One frame of SCAN_MULTIPLIER fused scans (camera.fuse_scans), scan j seeded [*seed, j].
     segments = segment_cloud(cell.render_cloud(seed, SCAN_MULTIPLIER), config)
-    bodies = []
-    for seg in segments:
-        obj = ObservedObject(np.asarray(seg.points, dtype=np.float64), int(seg.id),
-                             footprint=seg.footprint,
-                             height=seg.height if seg.height > 0.0 else None)
-        try:
-            bodies.append(body_from_observed(obj, params.density,
-                                             params.suction.hole_tolerance))
-        except ValueError:
-            continue            # too few points or a degenerate footprint: not graspable
-    return bodies, len(segments)
+    objects = [ObservedObject(np.asarray(seg.points, dtype=np.float64), int(seg.id),
+                              footprint=seg.footprint)
+               for seg in segments
+               if len(seg.points) >= MIN_POINTS and np.max(seg.points[:, 2]) > 1e-3]
+    return objects, len(segments)
+
+
+#: Fewest points of a graspable cluster (grasp_quality.scene.MIN_OBJECT_POINTS).
+MIN_POINTS = 10
+
+
+def observed_params(cell, params):
+    """``params`` with the height map's camera at the cell's sensor position."""
+    return replace(params, heightmap=replace(params.heightmap,
+                                             camera=tuple(cell.sensor_to_bin[:3])))
 
 
 def mesh_bodies(cell) -> list:
@@ -145,37 +151,75 @@ def mesh_bodies(cell) -> list:
             for i, o in enumerate(mesh_objects(cell.ground_truth(with_touches=False)))]
 
 
-def rescored(body, obstacles, grasp, params, key) -> dict:
-    """Quality of ``grasp`` under every setting of :func:`noise_grid` (common normals)."""
-    from grasp_quality.evaluate import grasp_qualities
+def rescored(score, grasp, params, key, base=None) -> dict:
+    """Quality of ``grasp`` under every setting of :func:`noise_grid` (common normals);
+    ``score(grasp, params, rng)`` -> float, ``base`` the Uncertainty the grid scales."""
     out = {}
     for scale, fsd in noise_grid():
         p = replace(params, num_samples=RESCORE_SAMPLES,
-                    uncertainty=scaled_uncertainty(scale, fsd))
-        q = grasp_qualities(body, obstacles, grasp.kind, grasp.position[None],
-                            grasp.rotation[None], [grasp.width], p,
-                            np.random.default_rng(key))
-        out[grid_column(scale, fsd)] = round(float(q[0]), 6)
+                    uncertainty=scaled_uncertainty(scale, fsd, base))
+        out[grid_column(scale, fsd)] = round(float(score(grasp, p,
+                                                         np.random.default_rng(key))), 6)
     return out
+
+
+def mesh_scorer(bodies, obstacles):
+    """``score`` of :func:`rescored` for grasps on ground-truth bodies."""
+    from grasp_quality.evaluate import grasp_qualities
+    index = {b.object_id: i for i, b in enumerate(bodies)}
+
+    def score(g, p, rng):
+        i = index[g.object_id]
+        return grasp_qualities(bodies[i], obstacles[i], g.kind, g.position[None],
+                               g.rotation[None], [g.width], p, rng)[0]
+    return score
+
+
+def points_scorer(objects, size, params):
+    """``score`` of :func:`rescored` for grasps planned on the observed points."""
+    from grasp_quality import observed
+    from grasp_quality.heightmap import HeightMap
+    hm = HeightMap([o.points for o in objects], None, size, params.heightmap)
+    masses, coms = hm.mass_properties(len(objects), params.density)
+    index = {int(o.object_id): k for k, o in enumerate(objects)}
+
+    def score(g, p, rng):
+        k = index[g.object_id]
+        c = observed.Candidates(g.position[None], g.rotation[None], np.array([g.width]))
+        s = p.num_samples
+        if g.kind == 'parallel_jaw':
+            return observed.jaw_quality(hm, k, c, p.jaw, p.friction, p.uncertainty, s, s,
+                                        1, rng)[0][0]
+        return observed.suction_quality(hm, k, c, coms[k], max(masses[k], 1e-6),
+                                        p.suction, p.friction, p.uncertainty, s, s, 1,
+                                        rng)[0][0]
+    return score
 
 
 def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> list[dict]:
     """Evaluate the heap ``state`` from ``source``, execute every best grasp on the heap
     restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
-    from grasp_quality.evaluate import evaluate_bodies, scene_obstacles
+    from grasp_quality.evaluate import (evaluate_bodies, evaluate_observed_scene,
+                                        scene_obstacles)
+    from grasp_quality.grippers import POINTS_UNCERTAINTY
     from push_sim.grasp_execution import execute_grasp, GraspExecParams
     cell.restore(state)
     size = tuple(cell.config.bin.size)
+    base = None
     if source == 'mesh':
         params = context['mesh_params']
         bodies, clusters = mesh_bodies(cell), len(state.objects)
+        params = replace(params, max_best_grasps=2 * len(bodies) + 1)
+        result = evaluate_bodies(bodies, size, params, np.random.default_rng(key))
+        score = mesh_scorer(bodies, scene_obstacles(bodies, size)) if grid else None
     else:
-        params = context['observed_params']
-        bodies, clusters = observed_bodies(cell, [*key, 7], params)
-    params = replace(params, max_best_grasps=2 * len(bodies) + 1)
-    result = evaluate_bodies(bodies, size, params, np.random.default_rng(key))
-    obstacles = scene_obstacles(bodies, size) if grid else None
-    index = {b.object_id: i for i, b in enumerate(bodies)}
+        params = observed_params(cell, context['observed_params'])
+        objects, clusters = observed_objects(cell, [*key, 7], params)
+        params = replace(params, max_best_grasps=2 * len(objects) + 1)
+        result = evaluate_observed_scene(objects, None, size, params,
+                                         np.random.default_rng(key))
+        score = points_scorer(objects, size, params) if grid else None
+        base = POINTS_UNCERTAINTY
     exec_params = GraspExecParams(position_noise=EXECUTION_ERROR[0],
                                   rotation_noise=EXECUTION_ERROR[1])
     rows = []
@@ -192,11 +236,10 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
                    picked_id=-1 if out.object_id is None else int(out.object_id),
                    n_objects=len(state.objects), n_clusters=clusters,
                    phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
-                   exec_wall_s=round(time.perf_counter() - start, 4))
+                   exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure)
         if grid:
-            i = index[g.object_id]
-            row.update(rescored(bodies[i], obstacles[i], g, params,
-                                [*key, SOURCES.index(source), g_no, 1]))
+            row.update(rescored(score, g, params, [*key, SOURCES.index(source), g_no, 1],
+                                base))
         rows.append(row)
     return rows
 
@@ -226,7 +269,7 @@ def start_state(scenario, cell, config):
     return cell.load_heap(sim_seed, n_objects)
 
 
-def heap_task(index: int, master_seed: int, phase: str) -> dict:
+def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
     stages and sources. Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
     from push_experiment.dataset import attempt_seed, generate_scenario
@@ -248,7 +291,7 @@ def heap_task(index: int, master_seed: int, phase: str) -> dict:
         context['row'] = {'phase': phase, 'heap_id': scenario.heap_id,
                           'heap_seed': scenario.seed, 'attempt': scenario.attempt,
                           'stage': stage}
-        for source in SOURCES:
+        for source in sources:
             rows += source_rows(cell, state, source, [int(k) for k in key], context,
                                 phase == 'fit')
     return {'index': index, 'rows': rows, 'seconds': time.perf_counter() - t0, 'reason': ''}
@@ -259,12 +302,12 @@ def _task(args):
 
 
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
-        out_csv: pathlib.Path, stream=sys.stderr) -> list[dict]:
+        out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
     columns = list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if phase == 'fit'
                                else [])
-    tasks = [(i, master_seed, phase) for i in range(first, first + n_heaps)]
+    tasks = [(i, master_seed, phase, tuple(sources)) for i in range(first, first + n_heaps)]
     rows, start = [], time.perf_counter()
     pool = multiprocessing.Pool(workers) if workers > 1 else None
     results = pool.imap(_task, tasks) if pool else map(_task, tasks)
@@ -399,6 +442,9 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=2026, help='master seed of the heaps')
     parser.add_argument('--workers', type=int, default=2)
     parser.add_argument('--csv', nargs='+', default=[], help='report: held-out trial CSVs')
+    parser.add_argument('--sources', nargs='+', default=list(SOURCES), choices=SOURCES,
+                        help='which inputs choose the grasps (default both)')
+    parser.add_argument('--tag', default='', help='suffix of the output file names')
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
@@ -409,19 +455,20 @@ def main(argv=None) -> int:
                           for k, v in summary.items()}, indent=1))
         return 0
     start = time.perf_counter()
-    name = (f'{args.phase}_grasps.csv' if args.phase == 'fit'
-            else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}.csv')
-    rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name)
+    name = (f'{args.phase}_grasps{args.tag}.csv' if args.phase == 'fit'
+            else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}{args.tag}.csv')
+    rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name,
+               sources=args.sources)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),
               'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER}
     if args.phase == 'fit':
         result['fit'] = fit(rows)
-        (out / 'fit.json').write_text(json.dumps(result, indent=1) + '\n')
+        (out / f'fit{args.tag}.json').write_text(json.dumps(result, indent=1) + '\n')
     else:
         result.update(summarise(rows))
-        (out / f'heldout_{args.first}_{args.first + args.heaps - 1}.json').write_text(
+        (out / f'heldout_{args.first}_{args.first + args.heaps - 1}{args.tag}.json').write_text(
             json.dumps(result, indent=1) + '\n')
     print(json.dumps({k: v for k, v in result.items() if k != 'fit'}, indent=1)[:2000])
     return 0

@@ -84,8 +84,8 @@ def test_the_study_uses_the_nodes_defaults():
     from push_planner.planner_node import PlannerNodeParams
     from push_planner.scene import PlannerConfig
     assert study.quality_node_params() == GraspQualityNodeParams().quality_params()
-    from grasp_quality.grippers import OBSERVED_UNCERTAINTY
-    assert study.quality_node_params().uncertainty == OBSERVED_UNCERTAINTY
+    from grasp_quality.grippers import POINTS_UNCERTAINTY
+    assert study.quality_node_params().uncertainty == POINTS_UNCERTAINTY
     assert study.QUALITY_SEED == GraspQualityNodeParams().seed
     # The node plans sim_lookahead in two processes, the study's workers in one each:
     # the same pushes (push_lookahead test_parallel.py); everything else is equal.
