@@ -2,11 +2,14 @@
 
 Each heap (boxes, cylinders, convex blobs; grasp_quality.synthetic.random_heap) is
 evaluated from its ground-truth meshes and from its top-down observation (2 mm grid),
-with the default QualityParams (100 grasps per object and gripper). Prints per-stage
-median times and, as its last line, one JSON object; ``median_ms_10_objects`` is the
-larger of the two inputs' median wall time for the whole heap (target < 150 ms on the
-project's 2-core machine); CPU times and the load average are printed too, since other
-processes on a shared machine inflate wall time.
+with the default QualityParams (100 grasps per object and gripper); the observation
+twice: by the points model (``observed``, what /evaluate_grasps runs) and by the
+footprint-prism model it replaced (``observed_prism``, the baseline, same process).
+Prints per-stage median times and, as its last line, one JSON object;
+``median_ms_10_objects`` is the larger of the mesh and points models' median wall
+time for the whole heap (target < 150 ms on the project's 2-core machine); CPU times
+and the load average are printed too, since other processes on a shared machine
+inflate wall time.
 
     python benchmarks/bench_grasp_quality.py [--heaps 3] [--repeats 5]
 """
@@ -23,6 +26,8 @@ import numpy as np
 
 STAGES = ('bodies', 'jaw_sampling', 'jaw_collision', 'jaw_quality', 'suction_sampling',
           'suction_collision', 'suction_quality')
+#: The baseline: the footprint-prism model of issue 3 on the same observation.
+PRISM = ev.QualityParams(observed_model='prism')
 
 
 def _run(kind, heap, observed, params, seed):
@@ -30,6 +35,8 @@ def _run(kind, heap, observed, params, seed):
     start, cpu = time.perf_counter(), time.process_time()
     if kind == 'mesh':
         result = ev.evaluate_mesh_scene(heap, params=params, rng=rng)
+    elif kind == 'observed_prism':
+        result = ev.evaluate_observed_scene(observed, None, params=PRISM, rng=rng)
     else:
         result = ev.evaluate_observed_scene(observed, None, params=params, rng=rng)
     return (1e3 * (time.perf_counter() - start), 1e3 * (time.process_time() - cpu),
@@ -42,8 +49,8 @@ def main() -> None:
     parser.add_argument('--repeats', type=int, default=5)
     args = parser.parse_args()
     params = ev.QualityParams()
-    totals = {'mesh': [], 'observed': []}
-    cpu = {'mesh': [], 'observed': []}
+    totals = {'mesh': [], 'observed': [], 'observed_prism': []}
+    cpu = {k: [] for k in totals}
     stages = {k: {s: [] for s in STAGES} for k in totals}
     qualities = {k: [] for k in totals}
     for h in range(args.heaps):
@@ -61,7 +68,7 @@ def main() -> None:
                     stages[kind][s].append(1e3 * result.timings.get(s, 0.0))
             qualities[kind].append((result.q_jaw, result.q_suction))
     for kind in totals:
-        print(f'{kind:>8}: median {statistics.median(totals[kind]):7.1f} ms per heap '
+        print(f'{kind:>14}: median {statistics.median(totals[kind]):7.1f} ms per heap '
               f'(min {min(totals[kind]):.1f}, max {max(totals[kind]):.1f}) over '
               f'{len(totals[kind])} runs; CPU time median '
               f'{statistics.median(cpu[kind]):.1f} ms')
@@ -75,9 +82,12 @@ def main() -> None:
         'grippers': ['parallel_jaw', 'suction'], 'heaps': args.heaps,
         'repeats': args.repeats, 'median_ms_mesh': round(medians['mesh'], 1),
         'median_ms_observed': round(medians['observed'], 1),
-        'median_ms_10_objects': round(max(medians.values()), 1),
+        'median_ms_observed_prism_baseline': round(medians['observed_prism'], 1),
+        'median_ms_10_objects': round(max(medians['mesh'], medians['observed']), 1),
         'median_cpu_ms_mesh': round(statistics.median(cpu['mesh']), 1),
         'median_cpu_ms_observed': round(statistics.median(cpu['observed']), 1),
+        'median_cpu_ms_observed_prism_baseline': round(
+            statistics.median(cpu['observed_prism']), 1),
         'load_average_1min': round(os.getloadavg()[0], 2),
         'stage_median_ms': {k: {s: round(statistics.median(v), 2) for s, v in d.items()}
                             for k, d in stages.items()},

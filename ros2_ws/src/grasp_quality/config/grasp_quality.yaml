@@ -6,21 +6,21 @@ grasp_quality_node:
     bin_size: [0.40, 0.30, 0.10]      # inner length (x), width (y), wall height
     seed: 0                           # every request uses this seed: same scene, same answer
     friction: 0.5                     # mean Coulomb friction (Dex-Net 2.0)
-    friction_sd: 0.4                  # its sd, calibrated (README, Calibration)
+    friction_sd: 0.3                  # its sd, calibrated (README, Calibration)
     samples: 32                       # perturbation samples of the refined grasps
     screen_samples: 4                 # samples of the screening pass over all grasps
     refine_count: 5                   # best screened grasps per object and gripper refined
     grasps_per_object: 100            # per object and gripper; a request's nonzero value wins
-    density: 300.0                    # kg/m^3: observed objects' mass = prism volume * density
+    density: 300.0                    # kg/m^3: observed mass = occupied columns' volume * density
     max_best_grasps: 20               # length of best_grasps (best of each kind per object)
     jaw_max_width: 0.05               # YuMi smart gripper: 0 to 50 mm
     jaw_finger_radius: 0.01           # finger pad radius
     jaw_finger_length: 0.04           # finger length along the approach
-    jaw_max_approach_angle: 0.5235987755982988   # 30 deg from -z (top-down picker)
+    jaw_max_approach_angle: 0.17453292519943295  # 10 deg from -z: the real driver's limit
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
-    suction_max_approach_angle: 0.5235987755982988
-    grasp_translation_sd: 0.0015      # m, calibrated on observed clouds (README)
-    grasp_rotation_sd: 0.0003         # rad
-    object_translation_sd: 0.0003     # m
-    object_rotation_sd: 0.003         # rad
+    suction_max_approach_angle: 0.17453292519943295
+    grasp_translation_sd: 0.0006      # m, calibrated on observed points (README)
+    grasp_rotation_sd: 0.006          # rad
+    object_translation_sd: 0.0        # m (folded into the grasp's)
+    object_rotation_sd: 0.0           # rad

@@ -64,6 +64,9 @@ EXECUTION_ERROR = CELL_GRASP_ERROR
 PRE_CALIBRATION = (0.005, 0.001, 0.001, 0.01, 0.1, 0.0025)
 #: Noisy frames fused per observed capture (the cell's PhoXi ScanMultiplier).
 SCAN_MULTIPLIER = CELL_SCAN_MULTIPLIER
+#: The points model's noise the fit grid scales (grasp_quality.grippers.Uncertainty
+#: fields): the cell's execution error on the gripper, the object's folded into it.
+POINTS_BASE_FIELDS = (0.002, 0.02, 0.0, 0.0, 0.1, 0.002)
 #: Samples of the re-scoring of an executed grasp.
 RESCORE_SAMPLES = 64
 #: Scale factors of the pose noise and friction standard deviations of the fit grid.
@@ -201,7 +204,6 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
     restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
     from grasp_quality.evaluate import (evaluate_bodies, evaluate_observed_scene,
                                         scene_obstacles)
-    from grasp_quality.grippers import POINTS_UNCERTAINTY
     from push_sim.grasp_execution import execute_grasp, GraspExecParams
     cell.restore(state)
     size = tuple(cell.config.bin.size)
@@ -213,13 +215,14 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
         result = evaluate_bodies(bodies, size, params, np.random.default_rng(key))
         score = mesh_scorer(bodies, scene_obstacles(bodies, size)) if grid else None
     else:
+        from grasp_quality.grippers import Uncertainty
         params = observed_params(cell, context['observed_params'])
         objects, clusters = observed_objects(cell, [*key, 7], params)
         params = replace(params, max_best_grasps=2 * len(objects) + 1)
         result = evaluate_observed_scene(objects, None, size, params,
                                          np.random.default_rng(key))
         score = points_scorer(objects, size, params) if grid else None
-        base = POINTS_UNCERTAINTY
+        base = Uncertainty(*POINTS_BASE_FIELDS)
     exec_params = GraspExecParams(position_noise=EXECUTION_ERROR[0],
                                   rotation_noise=EXECUTION_ERROR[1])
     rows = []
