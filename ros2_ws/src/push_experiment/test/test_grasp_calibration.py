@@ -59,7 +59,13 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
     assert half.friction_sd == 0.02
     config, observed = gc.phase_settings('fit')
     assert config.quality_uncertainty == gc.PRE_CALIBRATION
-    assert observed.uncertainty == u
+    # Observed grasps are chosen by the points model with its defaults (issue 24); its
+    # grid scales POINTS_BASE_FIELDS.
+    from grasp_quality.grippers import POINTS_UNCERTAINTY
+    assert observed.uncertainty == POINTS_UNCERTAINTY
+    assert observed.observed_model == 'points'
+    base = Uncertainty(*gc.POINTS_BASE_FIELDS)
+    assert gc.scaled_uncertainty(0.3, 0.3, base) == POINTS_UNCERTAINTY
     with pytest.raises(ValueError, match="got 'tune'"):
         gc.phase_settings('tune')
 
