@@ -28,7 +28,7 @@ from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import OBSERVED_UNCERTAINTY
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
-from push_core.gripper import ParallelJawGripper, SuctionGripper
+from push_core.gripper import MAX_APPROACH_TILT, ParallelJawGripper, SuctionGripper
 from push_core.params import check_ranges, replace_known
 from push_core.scene_check import check_scene, SceneLimits
 from push_core.validation import check_bin_size
@@ -121,10 +121,10 @@ PARAM_RANGES = {
     'jaw_max_width': (0.001, 0.5),
     'jaw_finger_radius': (0.0005, 0.1),
     'jaw_finger_length': (0.001, 0.5),
-    'jaw_max_approach_angle': (0.0, 1.5707963267948966),
+    'jaw_max_approach_angle': (1e-6, MAX_APPROACH_TILT),
     'suction_cup_radius': (0.001, 0.1),
     'suction_vacuum_force': (0.01, 10_000.0),
-    'suction_max_approach_angle': (0.0, 1.5707963267948966),
+    'suction_max_approach_angle': (1e-6, MAX_APPROACH_TILT),
     'grasp_translation_sd': (0.0, 0.1),
     'grasp_rotation_sd': (0.0, 1.0),
     'object_translation_sd': (0.0, 0.1),

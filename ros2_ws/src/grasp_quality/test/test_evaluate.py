@@ -11,11 +11,14 @@ import pytest
 import trimesh
 
 BAR = (0.03, 0.06, 0.03)  # graspable only across its 30 mm side
+#: Robust Q_j* of a free 30 mm box: jaws within the driver's 10 deg of vertical leave
+#: fewer near-antipodal candidates than 30 deg did (0.875 with the fixture's seed).
+FREE_BOX_Q_JAW = 0.85
 
 
 def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate):
     small = evaluate([box(0.03, (0.0, 0.0, 0.015))])
-    assert small.q_jaw > 0.9
+    assert small.q_jaw > FREE_BOX_Q_JAW
     assert small.best_grasps[0].quality == pytest.approx(max(small.q_jaw, small.q_suction))
     jaw = [g for g in small.best_grasps if g.kind == 'parallel_jaw'][0]
     assert jaw.width == pytest.approx(0.03, abs=0.002)
@@ -28,7 +31,7 @@ def test_corner_rejects_grasps_and_moving_away_restores(evaluate):
     moved = evaluate([box(0.03, (0.2 - 0.06, 0.15 - 0.06, 0.015))])
     assert corner.objects[0].jaw_sampled == 100
     assert corner.objects[0].jaw_collision_free == 0 and corner.q_jaw == 0.0
-    assert moved.q_jaw > 0.9
+    assert moved.q_jaw > FREE_BOX_Q_JAW
 
 
 def test_boxes_pressed_together_lose_jaw_grasps(evaluate):

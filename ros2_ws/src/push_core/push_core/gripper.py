@@ -8,9 +8,27 @@ Grasp quality (``grasp_quality``), the simulated grasps (``push_sim``) and the d
 """
 
 from dataclasses import dataclass
+import math
 
 import numpy as np
 from push_core.validation import check_positive_fields
+
+#: Largest angle between a grasp's approach and straight down, degrees: the real driver's
+#: limit, the one limit of every package (grasp quality samples within it, the sim and the
+#: real driver refuse beyond it). yumi_motion's IK points the tool straight down; a 10 deg
+#: tilt moves a 40 mm finger's tip by 7 mm, within the jaws' opening.
+MAX_APPROACH_TILT_DEG = 10.0
+#: :data:`MAX_APPROACH_TILT_DEG` in radians.
+MAX_APPROACH_TILT = math.radians(MAX_APPROACH_TILT_DEG)
+
+
+def check_approach_angle(angle: float) -> float:
+    """``angle`` (rad) if within the real driver's :data:`MAX_APPROACH_TILT`, else ValueError."""
+    if not 0.0 < float(angle) <= MAX_APPROACH_TILT + 1e-12:
+        raise ValueError(f'expected max_approach_angle in (0, {MAX_APPROACH_TILT:.6f}] rad '
+                         f'(the driver executes grasps within {MAX_APPROACH_TILT_DEG:.0f} deg '
+                         f'of straight down), got {angle}')
+    return float(angle)
 
 
 @dataclass(frozen=True)
@@ -34,8 +52,9 @@ class ParallelJawGripper:
     grip_force : float
         Grip force, N [YuMi: 20 N]; force closure does not depend on it.
     max_approach_angle : float
-        Largest angle between the approach and -z, rad [ours: 30 deg; a top-down bin
-        picker, Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
+        Largest angle between the approach and -z, rad, at most
+        :data:`MAX_APPROACH_TILT` [the real driver's 10 deg; a top-down bin picker,
+        Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
     torsional_friction : float
         Soft-finger torsional coefficient (torque = coefficient * radius * normal force)
         [DN2 uses soft-finger contacts; ours: 0.5 * finger radius lever].
@@ -53,13 +72,14 @@ class ParallelJawGripper:
     finger_length: float = 0.040
     palm_size: tuple = (0.070, 0.040, 0.050)
     grip_force: float = 20.0
-    max_approach_angle: float = float(np.deg2rad(30.0))
+    max_approach_angle: float = MAX_APPROACH_TILT
     torsional_friction: float = 0.5
     num_pad_rays: int = 5
     pad_compliance: float = 0.001
 
     def __post_init__(self):
         check_positive_fields(self, allow_zero=('min_width',))
+        check_approach_angle(self.max_approach_angle)
         if self.min_width >= self.max_width:
             raise ValueError(f'expected min_width < max_width, got {self.min_width} >= '
                              f'{self.max_width}')
@@ -90,7 +110,8 @@ class SuctionGripper:
         kappa in |tau_x|, |tau_y| <= pi r kappa [DN3 Sec. IV-C form; ours V / pi, so the
         bending limit is V r, the moment at which one side of the lip unloads].
     max_approach_angle : float
-        Largest angle between the approach and -z, rad [ours: 30 deg, top-down picker].
+        Largest angle between the approach and -z, rad, at most
+        :data:`MAX_APPROACH_TILT` [the real driver's 10 deg, top-down picker].
     cup_length : float
         Cup collision box along the approach, m [ours: 15 mm].
     shaft_size : (3,) float
@@ -107,12 +128,41 @@ class SuctionGripper:
     vacuum_force: float = float(70e3 * np.pi * 0.0075 ** 2)
     torsional_friction: float = 0.5
     elastic_limit: float = float(70e3 * np.pi * 0.0075 ** 2 / np.pi)
-    max_approach_angle: float = float(np.deg2rad(30.0))
+    max_approach_angle: float = MAX_APPROACH_TILT
     cup_length: float = 0.015
     shaft_size: tuple = (0.020, 0.020, 0.060)
     hole_tolerance: float = 0.002
 
     def __post_init__(self):
         check_positive_fields(self)
+        check_approach_angle(self.max_approach_angle)
         if self.num_perimeter < 3:
             raise ValueError(f'expected num_perimeter >= 3, got {self.num_perimeter}')
+
+
+#: Largest MOVE_TO target of the SmartGripper RAPID program, mm (it clips there). Whether
+#: the target is one finger's travel or the gap between the fingers is a property of the
+#: cell's program: ``sg_target_is_gap`` (driver_node) says which; check it on the cell
+#: (MOVE_TO 20 and measure: a 40 mm gap means one finger's travel).
+SG_MAX_TARGET_MM = 25.0
+
+
+def sg_target_from_opening(opening: float, target_is_gap: bool = False) -> float:
+    """The SmartGripper MOVE_TO target (mm) that opens the jaws to ``opening`` (m gap).
+
+    Raises
+    ------
+    ValueError
+        If ``opening`` is negative, not finite, or beyond what the gripper opens
+        (2 x :data:`SG_MAX_TARGET_MM` as one finger's travel, :data:`SG_MAX_TARGET_MM`
+        as the gap): never clipped, so a grasp is not tried with jaws narrower than
+        planned.
+    """
+    opening = float(opening)
+    largest = SG_MAX_TARGET_MM / 1000.0 * (1.0 if target_is_gap else 2.0)
+    if not (math.isfinite(opening) and 0.0 <= opening <= largest + 1e-9):
+        raise ValueError(f'expected a jaw opening in [0, {1000.0 * largest:.0f}] mm (the '
+                         f"SmartGripper's MOVE_TO range, target as "
+                         f"{'the gap' if target_is_gap else 'one finger travel'}), got "
+                         f'{1000.0 * opening:.1f} mm')
+    return min(SG_MAX_TARGET_MM, 1000.0 * opening / (1.0 if target_is_gap else 2.0))

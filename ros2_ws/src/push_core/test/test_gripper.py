@@ -24,3 +24,30 @@ def test_bad_values_are_rejected():
         ParallelJawGripper(palm_size=(0.07, 0.04))
     with pytest.raises(ValueError, match='expected num_perimeter >= 3'):
         SuctionGripper(num_perimeter=2)
+
+
+def test_one_approach_limit_the_real_drivers():
+    from push_core.gripper import check_approach_angle, MAX_APPROACH_TILT
+    from yumi_motion.grasp_motion import MAX_TILT_DEG
+    assert MAX_APPROACH_TILT == pytest.approx(np.deg2rad(MAX_TILT_DEG), abs=1e-15)
+    assert ParallelJawGripper().max_approach_angle == MAX_APPROACH_TILT
+    assert SuctionGripper().max_approach_angle == MAX_APPROACH_TILT
+    assert check_approach_angle(MAX_APPROACH_TILT) == MAX_APPROACH_TILT
+    with pytest.raises(ValueError, match=r'expected max_approach_angle in \(0, 0.174533\]'):
+        ParallelJawGripper(max_approach_angle=np.deg2rad(30.0))
+    with pytest.raises(ValueError, match='within 10 deg of straight down'):
+        SuctionGripper(max_approach_angle=0.2)
+
+
+def test_smart_gripper_targets_stay_within_its_range():
+    from push_core.gripper import sg_target_from_opening, SG_MAX_TARGET_MM
+    assert sg_target_from_opening(0.04) == pytest.approx(20.0)         # one finger
+    assert sg_target_from_opening(0.05) == pytest.approx(SG_MAX_TARGET_MM)
+    assert sg_target_from_opening(0.02, target_is_gap=True) == pytest.approx(20.0)
+    assert sg_target_from_opening(0.0) == 0.0
+    with pytest.raises(ValueError, match=r'expected a jaw opening in \[0, 50\] mm .* got 51.0'):
+        sg_target_from_opening(0.051)
+    with pytest.raises(ValueError, match=r'in \[0, 25\] mm .*the gap.* got 30.0 mm'):
+        sg_target_from_opening(0.03, target_is_gap=True)
+    with pytest.raises(ValueError, match='got nan'):
+        sg_target_from_opening(float('nan'))

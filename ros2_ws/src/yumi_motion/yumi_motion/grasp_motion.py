@@ -29,16 +29,15 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.frames import invert_transform, transform_points
-from push_core.gripper import ParallelJawGripper
+from push_core.gripper import MAX_APPROACH_TILT_DEG, ParallelJawGripper
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_request import check_grasp
 from yumi_motion.push_motion import _arm_order, _segment_times, _transit
 from yumi_motion.yumi import IkError, YumiKinematics
 
-#: Largest angle between a grasp's approach and straight down that is executed, degrees
-#: (the IK points the tool straight down; a 10 deg tilt moves a 40 mm finger's tip by
-#: 7 mm, within the jaws' 50 mm opening).
-MAX_TILT_DEG = 10.0
+#: Largest angle between a grasp's approach and straight down that is executed, degrees:
+#: push_core.gripper's one limit, which grasp quality samples within.
+MAX_TILT_DEG = MAX_APPROACH_TILT_DEG
 #: Lift after the gripper step, m [issue 12: 0.10 m].
 LIFT_HEIGHT = 0.10
 
