@@ -24,6 +24,12 @@ if [ -f "$_push_root/ros2_ws/install/local_setup.bash" ] && [ -n "${BASH_VERSION
 elif [ -f "$_push_root/ros2_ws/install/local_setup.sh" ]; then
     COLCON_CURRENT_PREFIX="$_push_root/ros2_ws/install" . "$_push_root/ros2_ws/install/local_setup.sh"
 fi
+# The TEST-ONLY interface packages of the graph tests' stand-ins, when built
+# (tests/interfaces/README.md; never on the cell).
+if [ -f "$_push_root/tests/interfaces/install/local_setup.bash" ] && [ -n "${BASH_VERSION:-}" ]; then
+    # shellcheck disable=SC1091
+    . "$_push_root/tests/interfaces/install/local_setup.bash"
+fi
 # The node and tool executables (ros2_ws/install/<pkg>/lib/<pkg>/<exe>, what `ros2 run`
 # runs) by name: segmentation_node, push_experiment, record_synthetic_scenes, ...
 for _push_lib in "$_push_root"/ros2_ws/install/*/lib/*/; do

@@ -119,8 +119,23 @@ build_workspace() {
     write_stamp build "$want"
 }
 
+build_test_interfaces() {
+    local want
+    want="$(cat "$STAMPS/prefix")-$(cd tests/interfaces && find . -path ./build -prune -o \
+        -path ./install -prune -o -path ./log -prune -o -type f -not -name build.log -print0 \
+        | sort -z | xargs -0 sha256sum | sha256sum | cut -d' ' -f1)"
+    if [ -f tests/interfaces/install/local_setup.bash ] && stamp_ok test_interfaces "$want"; then
+        say "test-only interfaces up to date"
+        return
+    fi
+    say "colcon build (tests/interfaces, test-only)"
+    bash "$ROOT/scripts/build_test_interfaces.sh"
+    write_stamp test_interfaces "$want"
+}
+
 install_debian_packages
 create_venv
 fix_prefix
 build_workspace
+build_test_interfaces
 say "ready: source scripts/activate.sh"

@@ -1,0 +1,2 @@
+std_msgs/Header header
+abb_rapid_sm_addin_msgs/StateMachineState[] state_machines

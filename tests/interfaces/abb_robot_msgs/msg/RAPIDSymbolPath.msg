@@ -1,0 +1,3 @@
+string task
+string module
+string symbol
