@@ -14,12 +14,17 @@ import graph_utils
 from graph_utils import call_service, spin_until, wait_until_driver_has_joint_states
 import numpy as np
 
-STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'yumi_controller_standin.py'
+STANDINS = pathlib.Path(__file__).resolve().parent / 'standins'
+STANDIN = STANDINS / 'yumi_controller_standin.py'
+RWS_STANDIN = STANDINS / 'rws_client_standin.py'
 TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
 START, END = (-0.06, 0.02, 0.015), (0.06, 0.02, 0.015)
-#: Fast motions keep the tests short: the whole push lasts about 3 s.
+#: Fast motions keep the tests short: the whole push lasts about 3 s. The controller
+#: stand-in has no EGM speed bound (max_joint_velocity above the joints' own limits) and
+#: no RWS (robot_state_check off; tests/test_driver_rws_graph.py runs with it on).
 DRIVER = {'mode': 'real', 'dry_run': False, 'joint_speed_scale': 1.0, 'push_speed': 0.15,
-          'approach_speed': 0.25, 'start_delay': 0.2, 'goal_time_slack': 0.5}
+          'approach_speed': 0.25, 'start_delay': 0.2, 'goal_time_slack': 0.5,
+          'robot_state_check': False, 'max_joint_velocity': 10.0}
 #: The bound on "within 1 s of the fault", test side (includes two DDS hops).
 FAULT_BOUND = 1.0
 #: Subscription depth of the test's view: 4 s of 125 Hz joint states, so none is lost
@@ -34,11 +39,12 @@ def yumi_home():
             for arm in ('left', 'right') for n in range(1, 8)]
 
 
-def start_standin(ros_env, **params):
-    """Start the controller stand-in process (stopped with the graph at teardown)."""
+def start_standin(ros_env, script=STANDIN, **params):
+    """Start a stand-in process (default the controller's; stopped at teardown)."""
     from graph_launch import param_text
-    args = [sys.executable, str(STANDIN), '--ros-args',
-            '-p', f'initial_positions:={param_text(yumi_home())}']
+    args = [sys.executable, str(script), '--ros-args']
+    if script == STANDIN:
+        params = {'initial_positions': yumi_home(), **params}
     for name, value in params.items():
         args += ['-p', f'{name}:={param_text(value)}']
     log = open(ros_env.log_dir / f'standin-{len(ros_env.processes)}.log', 'w')

@@ -78,7 +78,7 @@ def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rcl
     from yumi_motion.yumi import CHAIN_ORDER, YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'trajectory_topic': '/test/joint_trajectory',
-        'wait_for_execution': False})
+        'wait_for_execution': False, 'robot_state_check': False, 'max_joint_velocity': 10.0})
     received = []
     rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
                                    received.append, 10)
@@ -377,18 +377,19 @@ def test_real_mode_grasp_dry_run_plans_and_refuses_without_a_gripper(start_node,
     from yumi_motion.yumi import YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'gripper': 'rws_smart_gripper',
-        'trajectory_topic': '/test/joint_trajectory'})
+        'trajectory_topic': '/test/joint_trajectory', 'robot_state_check': False})
     received = []
     rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
                                    received.append, 10)
     publish_joint_states(rclpy_node, {arm: YumiKinematics.home(arm) for arm in
                                       ('left', 'right')})
     wait_until_driver_has_joint_states(rclpy_node)
-    # Planned and checked, then refused: abb_ros2's gripper messages are not installed
-    # here, and a grasp the driver cannot close the gripper for is never executed.
+    # Planned and checked, then failed: no RWS client serves the SmartGripper here, and a
+    # grasp the driver cannot command the gripper for is never executed.
     result, _ = send_grasp(rclpy_node, 'parallel_jaw', (0.05, 0.03, 0.04), DOWN_Y_QUAT, 0.03)
     assert not result.success
-    assert 'grasp refused' in result.message and 'abb_rapid_sm_addin_msgs' in result.message
+    assert 'grasp failed initialising the grippers' in result.message
+    assert 'no service /rws_client/set_sg_command' in result.message
     # Limits first: a tilted or out-of-reach grasp names its problem.
     tilted = (0.6408563820557885, 0.6408563820557884, -0.2988362387301198, -0.2988362387301199)
     result, _ = send_grasp(rclpy_node, 'parallel_jaw', (0.0, 0.0, 0.04), tilted, 0.03)

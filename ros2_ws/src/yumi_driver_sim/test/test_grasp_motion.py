@@ -137,12 +137,24 @@ def test_executor_grasp_trajectories_hold_the_other_arm_and_chain(kin):
                                JointStateBuffer(), now=0.1)
 
 
-def test_gripper_steps_and_missing_interface():
-    assert gripper_steps('parallel_jaw', 0.03) == ([('MOVE_TO', 40.0)], [('GRIP_IN', 0.0)])
-    assert gripper_steps('parallel_jaw', 0.048) == ([('MOVE_TO', 50.0)], [('GRIP_IN', 0.0)])
+def test_gripper_steps_and_missing_interface(monkeypatch):
+    # MOVE_TO targets one finger's travel by default: (width + 10 mm) / 2, at most 25 mm.
+    assert gripper_steps('parallel_jaw', 0.03) == ([('MOVE_TO', 20.0)], [('GRIP_IN', 0.0)])
+    assert gripper_steps('parallel_jaw', 0.045) == ([('MOVE_TO', 25.0)], [('GRIP_IN', 0.0)])
+    # Target as the gap: the jaws open only 25 mm, a wider grasp is refused, not clipped.
+    assert gripper_steps('parallel_jaw', 0.012, target_is_gap=True)[0] == [('MOVE_TO', 22.0)]
+    with pytest.raises(ValueError, match=r'jaw opening in \[0, 25\] mm .* got 30.0 mm'):
+        gripper_steps('parallel_jaw', 0.03, target_is_gap=True)
+    with pytest.raises(ValueError, match=r'in \[0, 50\] mm .* got 60.0 mm'):
+        gripper_steps('parallel_jaw', 0.06)
     assert gripper_steps('suction', 0.0) == ([], [('VACUUM_ON_1', 0.0)])
     with pytest.raises(ValueError, match='grasp kind'):
         gripper_steps('magnet', 0.0)
-    # abb_ros2's message packages are not installable here: the interface says so.
+    # Without abb_ros2's message packages the interface says what is missing.
+    import importlib
+
+    def missing(name, *args):
+        raise ImportError(f'No module named {name!r}')
+    monkeypatch.setattr(importlib, 'import_module', missing)
     with pytest.raises(GripperUnavailable, match='abb_rapid_sm_addin_msgs'):
         RwsSmartGripper(node=None)

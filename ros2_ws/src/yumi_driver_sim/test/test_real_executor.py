@@ -35,7 +35,9 @@ def states_near_home(offset_deg=5.0, prefix='', now=0.0):
 
 
 def test_trajectory_names_all_14_joints_and_holds_the_other_arm(kin):
-    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    # max_joint_velocity above every joint's limit: the plan's own timing is sent.
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False,
+                                                          max_joint_velocity=10.0))
     states = states_near_home()
     prepared = executor.prepare(START, END, states, now=0.1)
     traj = prepared.trajectory
@@ -156,3 +158,57 @@ def test_following_the_trajectory_arrives_and_a_stall_holds(kin):
     hold = executor.hold(states)
     assert hold.joint_names == names
     np.testing.assert_array_equal(hold.positions[0], traj.desired(last))
+
+
+def test_joint_velocity_within_the_egm_limit_and_the_speed_override(kin):
+    from yumi_driver_sim.driver_params import EGM_SAMPLE_MAX_SPEED
+    from yumi_driver_sim.trajectory import check_velocity_limit, retime_for_velocity
+    assert EGM_SAMPLE_MAX_SPEED == pytest.approx(np.radians(20.0))
+    assert RealParams().max_joint_velocity == EGM_SAMPLE_MAX_SPEED
+    states = states_near_home()
+    fast = RealExecutor(kin, CellLayout(), RealParams(dry_run=False, max_joint_velocity=10.0))
+    free = fast.prepare(START, END, states, now=0.1).trajectory
+    slow = RealExecutor(kin, CellLayout(), RealParams(dry_run=False))
+    traj = slow.prepare(START, END, states, now=0.1).trajectory
+
+    def speeds(t):
+        path = np.vstack([t.start[None], t.positions])
+        return np.abs(np.diff(path, axis=0)) / np.diff(np.concatenate([[0.0], t.times]))[:, None]
+    np.testing.assert_allclose(traj.positions, free.positions)        # same path
+    assert speeds(free).max() > EGM_SAMPLE_MAX_SPEED * 1.5              # the plan is faster
+    assert speeds(traj).max() <= EGM_SAMPLE_MAX_SPEED * (1 + 1e-9)
+    assert np.all(np.diff(np.concatenate([[0.0], traj.times])) >=
+                  np.diff(np.concatenate([[0.0], free.times])) - 1e-12)
+    half = retime_for_velocity(traj, EGM_SAMPLE_MAX_SPEED, 0.5)
+    np.testing.assert_allclose(half.times, 2.0 * traj.times)
+    with pytest.raises(PushRefused, match='above max_joint_velocity 0.349 rad/s'):
+        check_velocity_limit(free, EGM_SAMPLE_MAX_SPEED)
+    with pytest.raises(ValueError, match=r'speed_override in \(0, 1\], got 1.5'):
+        retime_for_velocity(traj, 1.0, 1.5)
+    from yumi_driver_sim.driver_params import check_real_params
+    with pytest.raises(ValueError, match=r'expected speed_override in \(0, 1\], got 0.0'):
+        check_real_params(RealParams(speed_override=0.0))
+
+
+def test_robot_state_says_why_the_robot_cannot_move():
+    from yumi_driver_sim.robot_state import (EGM_ACTION_RUN_JOINT, RobotStateMonitor,
+                                             SM_STATE_RUN_EGM_ROUTINE)
+    mon = RobotStateMonitor(('T_ROB_L', 'T_ROB_R'), 0.6, ('/rws_client/system_states',
+                                                          '/rws_client/sm_addin/runtime_states'))
+    assert 'no /rws_client/system_states received yet' in mon.not_ready(0.0)
+    egm = (SM_STATE_RUN_EGM_ROUTINE, EGM_ACTION_RUN_JOINT)
+    mon.update_system(1.0, True, True, True)
+    mon.update_runtime(1.0, [('T_ROB_L', *egm), ('T_ROB_R', *egm)])
+    assert mon.not_ready(1.5) == ''
+    assert mon.not_ready(1.7).startswith('/rws_client/system_states not received for 0.70 s')
+    mon.update_runtime(2.0, [('T_ROB_L', *egm), ('T_ROB_R', *egm)])
+    for flags, what in (((False, True, True), 'motors on'), ((True, False, True), 'AUTO mode'),
+                        ((True, True, False), 'RAPID running')):
+        mon.update_system(2.0, *flags)
+        assert mon.not_ready(2.0) == f'RWS reports {what}: false'
+    mon.update_system(2.0, True, True, True)
+    mon.update_runtime(2.0, [('T_ROB_L', *egm), ('T_ROB_R', 2, 2)])
+    assert mon.not_ready(2.0) == ('EGM joint motion not active on T_ROB_R: sm_state IDLE, '
+                                  'egm_action NONE')
+    mon.update_runtime(2.0, [('T_ROB_L', *egm)])
+    assert 'no StateMachine runtime state for RAPID task T_ROB_R' in mon.not_ready(2.0)

@@ -25,6 +25,9 @@ GRIPPERS = ('none', 'rws_smart_gripper')
 #: and '<name>/follow_joint_trajectory' of the controller named in abb_control.launch.py.
 DEFAULT_TRAJECTORY_TOPIC = '/joint_trajectory_controller/joint_trajectory'
 DEFAULT_ACTION_NAME = '/joint_trajectory_controller/follow_joint_trajectory'
+#: abb_ros2's sample RAPID (robot_studio_resources/TRob1Main.mod) activates EGM joint
+#: motion with ``\MaxSpeedDeviation:=20.0`` (deg/s): faster commands are not followed.
+EGM_SAMPLE_MAX_SPEED = math.radians(20.0)
 
 
 def default_controller_joints(prefix: str = '') -> tuple:
@@ -94,6 +97,27 @@ class RealParams:
         Longest wait for each RWS answer, s.
     gripper_time : float
         Seconds given to the gripper after GRIP_IN / VACUUM_ON before the lift.
+    sg_target_is_gap : bool
+        The SmartGripper program's MOVE_TO target is the gap between the fingers (true)
+        or one finger's travel (false, the default); check it on the cell.
+    gripper_init_on_start : bool
+        INITIALIZE and CALIBRATE both SmartGrippers when the node activates (live only).
+    sg_position_module, sg_position_symbol : str
+        A RAPID num holding the jaw position (mm) that ``~/get_rapid_num`` reads back
+        after each jaw step; '' (default) = not read back, the result says unverified.
+    sg_position_tolerance : float
+        mm between that position and the target for a verified MOVE_TO.
+    robot_state_check : bool
+        Move only while abb_rws_client reports motors on, AUTO, RAPID running and EGM
+        joint motion on both arms' tasks; losing any mid-motion holds and fails the
+        motion (false only for stand-ins without RWS).
+    robot_state_timeout : float
+        Seconds after which an RWS state not received again counts as lost.
+    max_joint_velocity : float
+        rad/s, every joint: trajectories are slowed to it (default abb_ros2's sample
+        EGM ``MaxSpeedDeviation``, 20 deg/s).
+    speed_override : float
+        (0, 1], settable at run time: the fraction of every speed used.
     """
 
     trajectory_topic: str = DEFAULT_TRAJECTORY_TOPIC
@@ -116,6 +140,15 @@ class RealParams:
     sg_task_right: str = 'T_ROB_R'
     gripper_timeout: float = 5.0
     gripper_time: float = 1.0
+    sg_target_is_gap: bool = False
+    gripper_init_on_start: bool = True
+    sg_position_module: str = ''
+    sg_position_symbol: str = ''
+    sg_position_tolerance: float = 2.0
+    robot_state_check: bool = True
+    robot_state_timeout: float = 0.6
+    max_joint_velocity: float = EGM_SAMPLE_MAX_SPEED
+    speed_override: float = 1.0
 
     def joints(self) -> tuple:
         """The controller joints (the default 14 with ``joint_prefix`` if unset)."""
@@ -126,7 +159,7 @@ DRIVER_PARAM_NAMES = tuple(f.name for f in fields(DriverParams))
 REAL_PARAM_NAMES = tuple(f.name for f in fields(RealParams))
 #: Real-mode parameters that may change on a running node (they apply to the next push).
 REAL_RUNTIME_NAMES = ('goal_tolerance', 'goal_time_slack', 'path_tolerance',
-                      'joint_state_timeout')
+                      'joint_state_timeout', 'speed_override')
 SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects', 'heap_file')
 
 
@@ -142,7 +175,8 @@ def check_driver_params(params: DriverParams) -> DriverParams:
 def check_real_params(params: RealParams) -> RealParams:
     """Raise ValueError on non-positive tolerances or times, or bad joint lists."""
     for name in ('goal_tolerance', 'path_tolerance', 'joint_state_timeout', 'monitor_rate',
-                 'gripper_timeout'):
+                 'gripper_timeout', 'robot_state_timeout', 'max_joint_velocity',
+                 'sg_position_tolerance'):
         value = getattr(params, name)
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value > 0):
@@ -152,6 +186,10 @@ def check_real_params(params: RealParams) -> RealParams:
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value >= 0):
             raise ValueError(f'expected {name} >= 0 s, got {value!r}')
+    override = params.speed_override
+    if isinstance(override, bool) or not (isinstance(override, (int, float))
+                                          and 0.0 < override <= 1.0):
+        raise ValueError(f'expected speed_override in (0, 1], got {override!r}')
     if params.goal_tolerance >= params.path_tolerance:
         raise ValueError(f'expected goal_tolerance < path_tolerance, got '
                          f'{params.goal_tolerance} and {params.path_tolerance}')

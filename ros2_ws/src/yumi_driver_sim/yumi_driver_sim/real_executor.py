@@ -18,7 +18,8 @@ from push_core.frames import invert_transform, transform_points
 from yumi_driver_sim.driver_params import RealParams
 from yumi_driver_sim.tracking import JointStateBuffer, Tolerances, TrajectoryTracker
 from yumi_driver_sim.trajectory import (arm_positions, check_trajectory_limits,
-                                        ControllerTrajectory, hold_trajectory,
+                                        check_velocity_limit, ControllerTrajectory,
+                                        hold_trajectory, retime_for_velocity,
                                         trajectory_from_plan)
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_motion import GraspPlan, plan_grasp
@@ -30,7 +31,8 @@ ASSUMPTIONS = (
     'the jaws are closed before a push (the paper pushes with closed jaws; this driver '
     'does not command the SmartGripper: close them with abb_rws_client ~/set_sg_command '
     'GRIP_IN + ~/run_sg_routine, or in the RAPID program, before dry_run:=false)',
-    'EGM is running and joint_trajectory_controller is active (abb_ros2)',
+    'joint_trajectory_controller is active (abb_ros2); motors on, AUTO, RAPID running and '
+    'EGM joint motion are read from abb_rws_client unless robot_state_check:=false',
     'the arm that does not push is held at its /joint_states positions',
 )
 
@@ -138,9 +140,7 @@ class RealExecutor:
         q_now, start_from, current = self._start_state(states, now)
         with self.lock:
             plan = plan_push(self.kin, self.layout, start, end, speed, q_start=current)
-        traj = trajectory_from_plan(plan, self.joint_names, q_now, self.params.joint_prefix,
-                                    self.params.start_delay)
-        check_trajectory_limits(traj, self.kin, self.params.joint_prefix)
+        traj = self.controller_trajectory(plan, q_now)
         summary = (f'{plan.arm} arm from {start_from}, {len(traj.times)} points x '
                    f'{len(self.joint_names)} joints, {traj.duration:.2f} s')
         return PreparedPush(plan, traj, summary)
@@ -160,10 +160,8 @@ class RealExecutor:
         with self.lock:
             plan = plan_grasp(self.kin, self.layout, kind, position, orientation, width,
                               q_start=current)
-        approach = trajectory_from_plan(_Path(plan.arm, plan.approach_q, plan.approach_t),
-                                        self.joint_names, q_now, self.params.joint_prefix,
-                                        self.params.start_delay)
-        check_trajectory_limits(approach, self.kin, self.params.joint_prefix)
+        approach = self.controller_trajectory(
+            _Path(plan.arm, plan.approach_q, plan.approach_t), q_now)
         lift = self.lift_from(plan, approach.final)
         summary = (f'{plan.kind} with the {plan.arm} arm from {start_from}: approach '
                    f'{len(approach.times)} points {approach.duration:.2f} s, lift '
@@ -179,12 +177,25 @@ class RealExecutor:
         PushRefused
             If the lift leaves a limit from there.
         """
-        q_controller = np.asarray(q_controller, dtype=np.float64)
-        lift = trajectory_from_plan(_Path(plan.arm, plan.lift_q, plan.lift_t),
-                                    self.joint_names, q_controller,
-                                    self.params.joint_prefix, self.params.start_delay)
-        check_trajectory_limits(lift, self.kin, self.params.joint_prefix)
-        return lift
+        return self.controller_trajectory(_Path(plan.arm, plan.lift_q, plan.lift_t),
+                                          np.asarray(q_controller, dtype=np.float64))
+
+    def controller_trajectory(self, path, q_controller: ArrayLike) -> ControllerTrajectory:
+        """``path`` (a plan: arm, q, t) from ``q_controller``, the other arm held, slowed
+        to ``max_joint_velocity * speed_override`` and checked against every limit.
+
+        Raises
+        ------
+        PushRefused
+            If it leaves the joint position or speed limits.
+        """
+        p = self.params
+        traj = trajectory_from_plan(path, self.joint_names, q_controller, p.joint_prefix,
+                                    p.start_delay)
+        traj = retime_for_velocity(traj, p.max_joint_velocity, p.speed_override)
+        check_trajectory_limits(traj, self.kin, p.joint_prefix)
+        check_velocity_limit(traj, p.max_joint_velocity)
+        return traj
 
     def tracker(self, prepared, t_sent: float) -> TrajectoryTracker:
         """A tracker of ``prepared`` (a PreparedPush, or a ControllerTrajectory)."""
@@ -204,7 +215,8 @@ class RealExecutor:
         """
         plan = prepared.plan
         idx = plan.push_indices()
-        t_push = plan.t[idx] + self.params.start_delay
+        # The trajectory drops the plan's first waypoint and may be slowed (retimed).
+        t_push = prepared.trajectory.times[np.maximum(idx - 1, 0)]
         k = int(np.searchsorted(t_push, elapsed))
         if k == 0:
             return None

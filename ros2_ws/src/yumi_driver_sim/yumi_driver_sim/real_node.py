@@ -29,7 +29,9 @@ from yumi_driver_sim.driver_params import (default_controller_joints, REAL_PARAM
                                            real_params_from_values, RealParams)
 from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
-from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
+from yumi_driver_sim.robot_state import RobotStateMonitor
+from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, INIT_STEPS,
+                                           RwsSmartGripper)
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
@@ -95,7 +97,11 @@ class RealDriverNode(DriverNodeBase):
         self._action_error, self._action_client = '', None
         if p.use_action:
             self._init_action(MutuallyExclusiveCallbackGroup())
+        self.robot_state, self._robot_state_error = None, ''
+        if p.robot_state_check:
+            self._init_robot_state(monitor)
         self._gripper, self._gripper_error = None, ''
+        self._gripper_initialised = False
         self._init_gripper()
         self.watch_parameters()
         self.start_diagnostics(HealthMonitor('joint state', diagnostics_stale_after(p),
@@ -126,6 +132,44 @@ class RealDriverNode(DriverNodeBase):
         self._follow_type = module.FollowJointTrajectory
         self._action_client = ActionClient(self, self._follow_type, self.params.action_name,
                                            callback_group=group)
+
+    def _init_robot_state(self, group) -> None:
+        """Follow abb_rws_client's state topics (abb_ros2_msgs, imported only here)."""
+        p = self.params
+        ns = p.rws_namespace.rstrip('/')
+        names = (f'{ns}/system_states', f'{ns}/sm_addin/runtime_states')
+        try:
+            system_type = importlib.import_module('abb_robot_msgs.msg').SystemState
+            runtime_type = importlib.import_module('abb_rapid_sm_addin_msgs.msg').RuntimeState
+        except ImportError as exc:
+            self._robot_state_error = (
+                'robot_state_check:=true needs abb_robot_msgs and abb_rapid_sm_addin_msgs '
+                f'(abb_ros2_msgs, cell.repos), which are not importable here ({exc}); every '
+                'live motion is refused')
+            self.get_logger().error(self._robot_state_error)
+            return
+        self.robot_state = RobotStateMonitor((p.sg_task_left, p.sg_task_right),
+                                             p.robot_state_timeout, names)
+        self.create_subscription(system_type, names[0], self._on_system_state, 10,
+                                 callback_group=group)
+        self.create_subscription(runtime_type, names[1], self._on_runtime_state, 10,
+                                 callback_group=group)
+
+    def _on_system_state(self, msg) -> None:
+        self.robot_state.update_system(self._now(), msg.motors_on, msg.auto_mode,
+                                       msg.rapid_running)
+
+    def _on_runtime_state(self, msg) -> None:
+        self.robot_state.update_runtime(self._now(), [
+            (m.rapid_task, m.sm_state, m.egm_action) for m in msg.state_machines])
+
+    def robot_not_ready(self) -> str:
+        """'' if the robot may move (or the check is off), else why not."""
+        if not self.params.robot_state_check:
+            return ''
+        if self.robot_state is None:
+            return self._robot_state_error
+        return self.robot_state.not_ready(self._now())
 
     def _init_gripper(self) -> None:
         """The SmartGripper interface (abb_ros2's RWS client), imported only if asked for."""
@@ -239,8 +283,14 @@ class RealDriverNode(DriverNodeBase):
         if not p.wait_for_execution:
             raise PushRefused('a grasp needs wait_for_execution:=true (the gripper closes '
                               'only after the approach arrived)')
+        reason = self.robot_not_ready()
+        if reason:
+            raise PushRefused(f'robot not ready: {reason}')
+        ok, message = self._ensure_gripper_initialised()
+        if not ok:
+            return False, f'grasp failed initialising the grippers ({summary}): {message}'
         task = p.sg_task_left if prepared.plan.arm == 'left' else p.sg_task_right
-        open_steps, close_steps = gripper_steps(kind, width)
+        open_steps, close_steps = gripper_steps(kind, width, p.sg_target_is_gap)
         total = prepared.approach.duration + prepared.lift.duration
 
         def follow(traj, phase, t0):
@@ -251,8 +301,11 @@ class RealDriverNode(DriverNodeBase):
 
         self.publish_grasp_feedback(goal_handle, 0.0, 'approach')
         ok, message = self._gripper.run(task, open_steps, p.gripper_timeout)
+        if ok and open_steps:
+            ok, message = self._verify_jaws(task, open_steps[-1][1])
         if not ok:
             return False, f'grasp failed opening the gripper ({summary}): {message}'
+        verified = message
         ok, message = follow(prepared.approach, 'approach', 0.0)
         if not ok:
             return False, f'grasp failed during the approach ({summary}): {message}'
@@ -270,7 +323,37 @@ class RealDriverNode(DriverNodeBase):
         if not ok:
             return False, f'grasp failed during the lift ({summary}): {message}'
         return True, (f'grasp executed ({summary}): approach arrived, gripper closed, lift '
-                      'arrived; whether the object is held is not sensed by this driver')
+                      f'arrived; whether the object is held is not sensed by this driver; '
+                      f'{verified}')
+
+    def _ensure_gripper_initialised(self) -> tuple[bool, str]:
+        """INITIALIZE + CALIBRATE both SmartGrippers once, before the first live grasp."""
+        p = self.params
+        if self._gripper_initialised or not p.gripper_init_on_start:
+            return True, 'initialised'
+        for task in (p.sg_task_left, p.sg_task_right):
+            ok, message = self._gripper.run(task, INIT_STEPS, p.gripper_timeout)
+            if not ok:
+                return False, message
+        self._gripper_initialised = True
+        self.get_logger().info('SmartGrippers initialised and calibrated on '
+                               f'{p.sg_task_left}, {p.sg_task_right}')
+        return True, 'initialised'
+
+    def _verify_jaws(self, task: str, target: float) -> tuple[bool, str]:
+        """Read the jaw position back where the cell offers it (sg_position_symbol)."""
+        p = self.params
+        if not p.sg_position_symbol:
+            return True, ('gripper steps unverified: RWS reports only that the routine ran '
+                          '(set sg_position_module/sg_position_symbol to read the jaws back)')
+        ok, value, message = self._gripper.read_num(task, p.sg_position_module,
+                                                    p.sg_position_symbol, p.gripper_timeout)
+        if not ok:
+            return False, f'reading the jaws back: {message}'
+        if abs(value - target) > p.sg_position_tolerance:
+            return False, (f'jaws at {value:.1f} mm read back, commanded {target:.1f} mm '
+                           f'(sg_position_tolerance {p.sg_position_tolerance} mm)')
+        return True, f'jaws read back at {value:.1f} mm (commanded {target:.1f} mm)'
 
     def _where(self) -> str:
         p = self.params
@@ -282,6 +365,9 @@ class RealDriverNode(DriverNodeBase):
         p = self.params
         if p.use_action and not self._action_client.server_is_ready():
             raise PushRefused(f'no FollowJointTrajectory server at {p.action_name}')
+        reason = self.robot_not_ready()
+        if reason:
+            raise PushRefused(f'robot not ready: {reason}')
         self._check_fresh_after(self._now())
         # Stamped with the send time: the controller starts it then, whatever the
         # transport delay, and the tracker compares against the same start.
@@ -317,6 +403,11 @@ class RealDriverNode(DriverNodeBase):
             return
         if run.action_outcome is not None and not run.action_outcome[0]:
             self._finish(run, False, run.action_outcome[1])
+            return
+        reason = self.robot_not_ready()
+        if reason:
+            self._finish(run, False, f'robot state lost {now - run.tracker.t_sent:.2f} s '
+                                     f'into the motion: {reason}')
             return
         positions = self.states.positions(names)
         status = run.tracker.step(now, positions, self.states.ages(names, now),

@@ -9,7 +9,11 @@ runs the RobotWare StateMachine Add-In with the SmartGripper option:
 - ``/rws_client/run_sg_routine`` (``abb_robot_msgs/srv/TriggerWithResultCode``):
   runs the commanded routine (RAPID must be running).
 
-One gripper step is one ``set_sg_command`` per command, then ``run_sg_routine``. The
+One gripper step is one ``set_sg_command`` per command, then ``run_sg_routine``. A
+``result_code`` of RC_SUCCESS means the RAPID routine was run, not that the fingers
+moved: the step is verified only where RWS offers the gripper's state, a RAPID num the
+cell's program keeps (``sg_position_module`` / ``sg_position_symbol``) read with
+``~/get_rapid_num``; otherwise the step's message says it is unverified. The
 message packages come with abb_ros2 (``gbartyzel/abb_ros2_msgs``), not from PyPI or apt
 here: they are imported only when this interface is built, and a missing package raises
 :class:`GripperUnavailable` with what to install (the node then refuses every live grasp;
@@ -21,30 +25,42 @@ message.
 import importlib
 import threading
 
+from push_core.gripper import SG_MAX_TARGET_MM, sg_target_from_opening
+
 #: abb_rapid_sm_addin_msgs/srv/SetSGCommand enumeration.
 SG_COMMANDS = {'INITIALIZE': 3, 'CALIBRATE': 4, 'MOVE_TO': 5, 'GRIP_IN': 6, 'GRIP_OUT': 7,
                'BLOW_ON_1': 8, 'BLOW_OFF_1': 10, 'VACUUM_ON_1': 12, 'VACUUM_OFF_1': 14}
 #: abb_robot_msgs/msg/ServiceResponses RC_SUCCESS (gbartyzel/abb_ros2_msgs).
 RESULT_SUCCESS = 1
-#: Jaw opening before a parallel-jaw approach: the grasp width plus this, mm.
-OPEN_MARGIN_MM = 10.0
-MAX_OPENING_MM = 50.0
+#: Jaw opening before a parallel-jaw approach: the grasp width plus this, m (less where
+#: the jaws open no further; the width itself is never cut).
+OPEN_MARGIN = 0.010
+#: Initialise, then calibrate, each SmartGripper once when the node activates.
+INIT_STEPS = [('INITIALIZE', 0.0), ('CALIBRATE', 0.0)]
 
 
 class GripperUnavailable(RuntimeError):
     """The SmartGripper interface cannot be used here (message says why)."""
 
 
-def gripper_steps(kind: str, width: float) -> tuple[list, list]:
+def gripper_steps(kind: str, width: float, target_is_gap: bool = False) -> tuple:
     """([(command, target mm)] before the approach, [...] at the grasp) for a grasp.
 
-    Parallel jaw: open to the grasp width plus :data:`OPEN_MARGIN_MM` (MOVE_TO), then
+    Parallel jaw: open to the grasp width plus :data:`OPEN_MARGIN` (MOVE_TO, within the
+    SmartGripper's range: :func:`push_core.gripper.sg_target_from_opening`), then
     GRIP_IN (the SmartGripper closes until it holds with its force limit). Suction:
     nothing before (the cup is passive), VACUUM_ON_1 at the contact.
+
+    Raises
+    ------
+    ValueError
+        An unknown kind, or a width the jaws cannot open to.
     """
     if kind == 'parallel_jaw':
-        opening = min(1000.0 * float(width) + OPEN_MARGIN_MM, MAX_OPENING_MM)
-        return [('MOVE_TO', opening)], [('GRIP_IN', 0.0)]
+        target = sg_target_from_opening(width, target_is_gap)   # beyond the range: refused
+        target = min(target + sg_target_from_opening(OPEN_MARGIN, target_is_gap),
+                     SG_MAX_TARGET_MM)
+        return [('MOVE_TO', target)], [('GRIP_IN', 0.0)]
     if kind == 'suction':
         return [], [('VACUUM_ON_1', 0.0)]
     raise ValueError(f"expected grasp kind 'parallel_jaw' or 'suction', got {kind!r}")
@@ -65,6 +81,7 @@ class RwsSmartGripper:
                 'abb_rapid_sm_addin_msgs.srv').SetSGCommand
             self._run_type = importlib.import_module(
                 'abb_robot_msgs.srv').TriggerWithResultCode
+            self._num_type = importlib.import_module('abb_robot_msgs.srv').GetRAPIDNum
         except ImportError as exc:
             raise GripperUnavailable(
                 'gripper:=rws_smart_gripper needs abb_rapid_sm_addin_msgs and abb_robot_msgs '
@@ -75,6 +92,8 @@ class RwsSmartGripper:
         self._set = node.create_client(self._set_type, self.names[0],
                                        callback_group=callback_group)
         self._run = node.create_client(self._run_type, self.names[1],
+                                       callback_group=callback_group)
+        self._num = node.create_client(self._num_type, f'{ns}/get_rapid_num',
                                        callback_group=callback_group)
 
     def run(self, task: str, steps: list, timeout: float) -> tuple[bool, str]:
@@ -87,20 +106,32 @@ class RwsSmartGripper:
         for command, target in steps:
             request = self._set_type.Request(task=task, command=SG_COMMANDS[command],
                                              target_position=float(target))
-            ok, message = self._call(self._set, request, timeout, f'{command} on {task}')
+            ok, message, _ = self._call(self._set, request, timeout, f'{command} on {task}')
             if not ok:
                 return False, message
-        return self._call(self._run, self._run_type.Request(), timeout, 'run_sg_routine')
+        return self._call(self._run, self._run_type.Request(), timeout, 'run_sg_routine')[:2]
+
+    def read_num(self, task: str, module: str, symbol: str,
+                 timeout: float) -> tuple[bool, float, str]:
+        """(ok, value, message) of the RAPID num ``task/module/symbol`` (get_rapid_num)."""
+        request = self._num_type.Request()
+        request.path.task, request.path.module, request.path.symbol = task, module, symbol
+        what = f'get_rapid_num {task}/{module}/{symbol}'
+        if not self._num.service_is_ready():
+            return False, float('nan'), f'{what}: no service (is abb_rws_client running?)'
+        ok, message, answer = self._call(self._num, request, timeout, what)
+        return ok, (float(answer.value) if ok else float('nan')), message
 
     @staticmethod
-    def _call(client, request, timeout: float, what: str) -> tuple[bool, str]:
+    def _call(client, request, timeout: float, what: str) -> tuple[bool, str, object]:
+        """(ok, message, answer or None) of one call; ok = answered with RC_SUCCESS."""
         done = threading.Event()
         future = client.call_async(request)
         future.add_done_callback(lambda _: done.set())
         if not done.wait(timeout) or future.result() is None:
             client.remove_pending_request(future)
-            return False, f'{what}: no answer within {timeout} s'
+            return False, f'{what}: no answer within {timeout} s', None
         answer = future.result()
         if answer.result_code != RESULT_SUCCESS:
-            return False, f'{what}: result_code {answer.result_code} ({answer.message})'
-        return True, f'{what}: ok'
+            return False, f'{what}: result_code {answer.result_code} ({answer.message})', answer
+        return True, f'{what}: ok', answer

@@ -175,3 +175,50 @@ def check_trajectory_limits(traj: ControllerTrajectory, kin: YumiKinematics,
             raise PushRefused(f'{traj.joint_names[cols[j]]} would move at '
                               f'{dq[:, j].max():.3f} rad/s, above its limit '
                               f'{kin.speed[j]:.3f} rad/s')
+
+
+def retime_for_velocity(traj: ControllerTrajectory, max_velocity: float,
+                        speed_override: float = 1.0) -> ControllerTrajectory:
+    """``traj`` slowed so that no joint moves faster than ``max_velocity * speed_override``.
+
+    Each segment (the first from ``start``) lasts at least ``max |dq| / max_velocity``,
+    then every segment is stretched by ``1 / speed_override``; the path is unchanged.
+
+    Parameters
+    ----------
+    max_velocity : float
+        rad/s, every joint (abb_ros2's sample RAPID bounds EGM's speed this way).
+    speed_override : float
+        In (0, 1]: the run-time fraction of every speed.
+    """
+    if not (np.isfinite(max_velocity) and max_velocity > 0):
+        raise ValueError(f'expected max_joint_velocity > 0 rad/s, got {max_velocity}')
+    if not (np.isfinite(speed_override) and 0 < speed_override <= 1):
+        raise ValueError(f'expected speed_override in (0, 1], got {speed_override}')
+    if len(traj.times) == 1 and traj.times[0] == 0:
+        return traj  # a hold
+    path = np.vstack([traj.start[None], traj.positions])
+    dt = np.diff(np.concatenate([[0.0], traj.times]))
+    needed = np.max(np.abs(np.diff(path, axis=0)), axis=1) / max_velocity
+    times = np.cumsum(np.maximum(dt, needed) / speed_override)
+    return ControllerTrajectory(traj.joint_names, traj.start, traj.positions, times,
+                                traj.moving)
+
+
+def check_velocity_limit(traj: ControllerTrajectory, max_velocity: float) -> None:
+    """Refuse a trajectory in which any controller joint exceeds ``max_velocity`` rad/s.
+
+    Raises
+    ------
+    PushRefused
+        Naming the joint, its speed and the limit.
+    """
+    path = np.vstack([traj.start[None], traj.positions])
+    dt = np.diff(np.concatenate([[0.0], traj.times]))
+    if len(dt) == 1 and dt[0] == 0:
+        return
+    dq = np.abs(np.diff(path, axis=0)) / dt[:, None]
+    worst = np.unravel_index(int(np.argmax(dq)), dq.shape)
+    if dq[worst] > max_velocity * SPEED_MARGIN:
+        raise PushRefused(f'{traj.joint_names[worst[1]]} would move at {dq[worst]:.3f} rad/s, '
+                          f'above max_joint_velocity {max_velocity:.3f} rad/s')

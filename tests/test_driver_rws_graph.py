@@ -1,0 +1,87 @@
+"""driver_node moves only when RWS says the robot can: whole graph, with stand-ins.
+
+driver_node (real, ``dry_run:=false``, ``robot_state_check:=true``) against the 14-joint
+controller stand-in and the RWS client stand-in (``tests/standins/rws_client_standin.py``,
+abb_ros2's ``rws_client`` names and types). A push is refused while motors are off, AUTO
+is off, RAPID stopped or EGM idle, and runs once all hold; losing any of them mid-motion
+holds and fails the push within 1 s of the first state message saying so.
+"""
+
+import time
+
+from graph_utils import spin_until
+import pytest
+from real_cell_utils import Cell, DRIVER, FAULT_BOUND, RWS_STANDIN, stamp, start_standin
+
+pytest.importorskip('abb_robot_msgs', reason='test-only interfaces not built: make setup')
+pytestmark = pytest.mark.ros_graph
+
+LIVE = {**DRIVER, 'robot_state_check': True}
+
+
+def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy_node):
+    from abb_robot_msgs.msg import SystemState
+    from action_msgs.msg import GoalStatus
+    start_standin(ros_env)
+    start_standin(ros_env, RWS_STANDIN, motors_on=False)
+    start_node('yumi_driver_sim', 'driver_node', params=LIVE)
+    states = []
+    rclpy_node.create_subscription(SystemState, '/rws_client/system_states',
+                                   lambda m: states.append((time.time(), m)), 50)
+    cell = Cell(rclpy_node, ros_env)
+    assert spin_until(rclpy_node, lambda: states, 30.0)
+    status, result, _ = cell.result(cell.send())
+    assert not result.success
+    assert 'robot not ready: RWS reports motors on: false' in result.message
+    assert cell.trajectories == []                      # nothing was sent
+    cell.set_params('rws_client', motors_on=True)
+    # Then one at a time: AUTO off, RAPID stopped, EGM idle.
+    for off, why in (('auto_mode', 'RWS reports AUTO mode: false'),
+                     ('rapid_running', 'RWS reports RAPID running: false'),
+                     ('egm', 'EGM joint motion not active on T_ROB_L: sm_state IDLE')):
+        cell.set_params('rws_client', **{off: False})
+        n = len(states)
+        assert spin_until(rclpy_node, lambda: len(states) > n + 1, 5.0)
+        status, result, _ = cell.result(cell.send())
+        assert not result.success and why in result.message, result.message
+        cell.set_params('rws_client', **{off: True})
+    n = len(states)
+    assert spin_until(rclpy_node, lambda: len(states) > n + 1, 5.0)
+    assert cell.trajectories == []
+    status, result, _, _ = cell.push()
+    assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
+    # Motors off mid-motion (an e-stop): hold, success=false within 1 s.
+    n_traj = len(cell.trajectories)
+    handle = cell.send()
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
+    spin_until(rclpy_node, lambda: False, 0.5)
+    t_set = time.time()
+    cell.set_params('rws_client', motors_on=False)
+    status, result, t_result = cell.result(handle)
+    assert status == GoalStatus.STATUS_ABORTED and not result.success
+    assert 'robot state lost' in result.message and 'motors on: false' in result.message
+    assert 'hold sent' in result.message
+    off = [stamp(m) for _, m in states if not m.motors_on and stamp(m) >= t_set - 0.01]
+    assert off and t_result - off[0] <= FAULT_BOUND, (t_result - off[0], result.message)
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
+
+
+def test_lost_rws_connection_holds_within_a_second(start_node, ros_env, rclpy_node):
+    from action_msgs.msg import GoalStatus
+    from abb_robot_msgs.msg import SystemState
+    start_standin(ros_env)
+    start_standin(ros_env, RWS_STANDIN)
+    start_node('yumi_driver_sim', 'driver_node', params=LIVE)
+    states = []
+    rclpy_node.create_subscription(SystemState, '/rws_client/system_states',
+                                   lambda m: states.append(m), 50)
+    cell = Cell(rclpy_node, ros_env)
+    assert spin_until(rclpy_node, lambda: len(states) > 2, 30.0)
+    handle = cell.send()
+    assert spin_until(rclpy_node, lambda: cell.trajectories, 10.0)
+    cell.set_params('rws_client', publish=False)
+    status, result, t_result = cell.result(handle)
+    assert status == GoalStatus.STATUS_ABORTED and not result.success
+    assert 'system_states not received for' in result.message, result.message
+    # The last state came at most one polling period before the stop; 0.6 s timeout.
+    assert t_result - stamp(states[-1]) <= 0.6 + FAULT_BOUND
