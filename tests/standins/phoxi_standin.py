@@ -17,6 +17,12 @@ cell sends:
 
 The scene (``--objects`` boxes and cylinders, seeded) is rendered once with the
 project's synthetic renderer; each frame is the same points with a new stamp.
+``--trigger`` is the driver's default ``trigger_mode: Software``: no frame until
+``~/trigger_frame`` (``phoxi_camera_msgs/srv/TriggerFrame``, the test-only copy of
+tests/interfaces; ``/phoxi_camera/trigger_frame``) is called; each call answers
+``success`` and publishes one frame stamped ``--acquisition-time`` seconds after the call
+(frames are stamped after acquisition), printing ``triggered <k> <call ns>``. With
+``--topic points`` the cloud is on ``/points``, where the driver's relative name puts it.
 ``--stop-after N`` stops publishing after N frames but keeps the process (and its
 publisher) alive: a frozen camera (``--wait-for-subscriber``: publish and count only
 once a subscriber matched). Every publish prints one line
@@ -82,6 +88,10 @@ def _parse_args(argv):
                         help='stop publishing after N frames, stay alive (frozen camera)')
     parser.add_argument('--wait-for-subscriber', action='store_true',
                         help='publish (and count frames) only once a subscriber matched')
+    parser.add_argument('--trigger', action='store_true',
+                        help='Software trigger mode: one frame per ~/trigger_frame call')
+    parser.add_argument('--acquisition-time', type=float, default=0.2,
+                        help='seconds from a trigger to the frame (its stamp)')
     return parser.parse_args(argv)
 
 
@@ -115,6 +125,8 @@ def main(argv=None):
     msg = _cloud_msg(raw, args.frame_id)
     print(f'standin: {args.width}x{args.height} point_step {raw.point_step} '
           f'({len(raw.data) / 1e6:.1f} MB) on {args.topic} in {args.frame_id!r}', flush=True)
+    if args.trigger:
+        return _serve_triggers(node, pub, msg, args.acquisition_time)
     period = 1.0 / args.rate
     k = 0
     next_t = time.monotonic()
@@ -135,6 +147,39 @@ def main(argv=None):
             k += 1
             print(f'published {k} {now.nanoseconds} {1e3 * (time.perf_counter() - t0):.1f}',
                   flush=True)
+    except KeyboardInterrupt:
+        pass
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _serve_triggers(node, pub, msg, acquisition_time):
+    """Software trigger mode: each ~/trigger_frame call publishes one frame."""
+    import rclpy
+    from phoxi_camera_msgs.srv import TriggerFrame
+    from rclpy.duration import Duration
+    pending, calls = [], [0]
+
+    def on_trigger(request, response):
+        now = node.get_clock().now()
+        pending.append(now + Duration(seconds=acquisition_time))
+        calls[0] += 1
+        print(f'triggered {calls[0]} {now.nanoseconds}', flush=True)
+        response.success, response.message = True, ''
+        return response
+    node.create_service(TriggerFrame, '~/trigger_frame', on_trigger)
+    k = 0
+    try:
+        while rclpy.ok():
+            rclpy.spin_once(node, timeout_sec=0.02)
+            while pending and node.get_clock().now() >= pending[0]:
+                msg.header.stamp = pending.pop(0).to_msg()
+                pub.publish(msg)
+                k += 1
+                print(f'published {k} {msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec}'
+                      ' 0.0', flush=True)
     except KeyboardInterrupt:
         pass
     finally:

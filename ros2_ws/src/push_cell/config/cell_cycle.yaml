@@ -8,7 +8,9 @@ cell_cycle_node:
     max_consecutive_failures: 3    # failed actions in a row; a push that moved nothing counts
     max_pushes_between_picks: 3    # then grasp the best there is (or stop) until a pick
     grasps_per_object: 0           # 0 = grasp_quality_node's default
-    capture_service: /capture      # '' with a free-running camera
+    capture_service: /capture      # '' with a free-running camera; the PhoXi: /phoxi_camera/trigger_frame
+    capture_type: std_srvs/srv/Trigger  # the PhoXi: phoxi_camera_msgs/srv/TriggerFrame
+    frame_acquisition_time: 0.0    # s; a free-running camera: its longest acquisition
     scene_timeout: 30.0            # s
     capture_retry: 5.0             # s; 0 = never re-capture
     service_timeout: 30.0          # s

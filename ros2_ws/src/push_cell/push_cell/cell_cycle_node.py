@@ -33,6 +33,7 @@ from action_msgs.srv import CancelGoal
 from diagnostic_msgs.msg import DiagnosticArray
 import numpy as np
 from push_cell import decision as dec
+from push_cell.capture import capture_request, earliest_frame_ns, service_type
 from push_cell.cycle import (cycle_health, cycle_monitor, CycleCounters, SCENE_STALE_AFTER,
                              stop_reason)
 from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
@@ -98,10 +99,17 @@ class CellCycleNode(Node):
         self.evaluate_client = self.create_client(EvaluateGrasps, '/evaluate_grasps',
                                                   callback_group=group)
         self.plan_client = self.create_client(PlanPush, '/plan_push', callback_group=group)
-        self.capture = None
+        self.capture, self._capture_type, self._capture_error = None, None, ''
+        self._capture_answer = ''
         if self.params.capture_service:
-            self.capture = self.create_client(Trigger, self.params.capture_service,
-                                              callback_group=group)
+            try:
+                self._capture_type = service_type(self.params.capture_type)
+                self.capture = self.create_client(self._capture_type,
+                                                  self.params.capture_service,
+                                                  callback_group=group)
+            except ValueError as err:
+                self._capture_error = str(err)
+                self.get_logger().error(f'{err}: the cycle cannot capture and will not start')
         self.push_action = ActionClient(self, ExecutePush, '/execute_push',
                                         callback_group=group)
         self.grasp_action = ActionClient(self, ExecuteGrasp, '/execute_grasp',
@@ -139,6 +147,10 @@ class CellCycleNode(Node):
         if self.state == 'running':
             return SetParametersResult(successful=False,
                                        reason='stop the cycle before changing parameters')
+        fixed = [p.name for p in changes if p.name in ('capture_service', 'capture_type')]
+        if fixed:
+            return SetParametersResult(successful=False, reason=(
+                f'{fixed[0]} is read at start-up; restart the node to change it'))
         try:
             self.params = params_from_values({p.name: p.value for p in changes}, self.params)
         except (ValueError, TypeError) as err:
@@ -171,6 +183,8 @@ class CellCycleNode(Node):
     def _start(self) -> tuple[bool, str]:
         if self.state == 'running':
             return False, 'the cycle is already running'
+        if self._capture_error:
+            return False, f'cannot capture: {self._capture_error}'
         self.counters = CycleCounters()
         self._stop.clear()
         self.state = 'running'
@@ -382,25 +396,44 @@ class CellCycleNode(Node):
             self._waiting_since = None
 
     def _wait_for_scene(self, after_ns: int):
+        """A scene of a cloud acquired after the motion (:mod:`push_cell.capture`)."""
         deadline = time.monotonic() + self.params.scene_timeout
         retry = self.params.capture_retry or float('inf')
         next_capture = time.monotonic() if self.capture is not None else float('inf')
+        first_trigger = None
+        self._capture_answer = ''
         with self._scene_ready:
             while True:
                 if self._stop.is_set():
                     raise StepError('stopped by /cell_cycle/stop')
+                earliest = earliest_frame_ns(after_ns, self.params.frame_acquisition_time,
+                                             first_trigger)
                 scene = self._scene
-                if scene is not None and stamp_ns_from_msg(scene.header.stamp) >= after_ns:
+                if scene is not None and stamp_ns_from_msg(scene.header.stamp) >= earliest:
                     return scene
                 now = time.monotonic()
                 if now >= deadline:
                     raise StepError(f'no scene captured after the last motion within '
-                                    f'{self.params.scene_timeout:.0f} s')
+                                    f'{self.params.scene_timeout:.0f} s'
+                                    f'{self._capture_answer}')
                 if self.capture is not None and now >= next_capture:
                     if self.capture.service_is_ready():
-                        self.capture.call_async(Trigger.Request())
+                        if first_trigger is None:
+                            first_trigger = self.get_clock().now().nanoseconds
+                        self.capture.call_async(capture_request(self._capture_type)) \
+                            .add_done_callback(self._on_capture_answer)
+                    else:
+                        self._capture_answer = f' ({self.params.capture_service} not served)'
                     next_capture = now + retry
                 self._scene_ready.wait(min(deadline, next_capture) - now)
+
+    def _on_capture_answer(self, future) -> None:
+        """Keep why a capture failed (e.g. the PhoXi not ACTIVE) for the stop message."""
+        answer = future.result()
+        if answer is not None and not answer.success:
+            self._capture_answer = (f' ({self.params.capture_service} answered: '
+                                    f'{answer.message})')
+            self.get_logger().warning(f'capture failed: {answer.message}')
 
     def _publish_status(self) -> None:
         c = self.counters

@@ -25,8 +25,16 @@ class CycleParams:
     grasps_per_object : int
         /evaluate_grasps request field (0 = the node's default).
     capture_service : str
-        std_srvs/Trigger called before waiting for a scene ('' = none: a free-running
-        camera). The sim driver serves /capture.
+        Called after each motion, before waiting for a scene ('' = none: a
+        free-running camera). The sim driver serves /capture; the PhoXi driver
+        ``/phoxi_camera/trigger_frame``.
+    capture_type : str
+        Its service type, 'package/srv/Name' (std_srvs/srv/Trigger, or the PhoXi's
+        phoxi_camera_msgs/srv/TriggerFrame, imported when the node starts).
+    frame_acquisition_time : float
+        Seconds: a scene is used only if its cloud is stamped at least this long after
+        the motion ended (and after the capture call): a free-running camera stamps a
+        frame after acquiring it (:mod:`push_cell.capture`).
     scene_timeout : float
         Longest wait for a scene captured after the last motion ended.
     capture_retry : float
@@ -62,6 +70,8 @@ class CycleParams:
     max_consecutive_failures: int = 3
     grasps_per_object: int = 0
     capture_service: str = '/capture'
+    capture_type: str = 'std_srvs/srv/Trigger'
+    frame_acquisition_time: float = 0.0
     scene_timeout: float = 30.0
     capture_retry: float = 5.0
     service_timeout: float = 30.0
@@ -103,6 +113,10 @@ def check_params(params: CycleParams) -> CycleParams:
     if len(size) != 3 or not all(math.isfinite(float(v)) and float(v) > 0.0 for v in size):
         raise ValueError(f'expected pusher_size [depth, width, height], each > 0, got '
                          f'{list(size)}')
+    if not math.isfinite(params.frame_acquisition_time) or not \
+            0.0 <= params.frame_acquisition_time <= 60.0:
+        raise ValueError(f'expected frame_acquisition_time in [0, 60] s, got '
+                         f'{params.frame_acquisition_time}')
     if not math.isfinite(params.capture_retry) or params.capture_retry < 0.0:
         raise ValueError(f'expected capture_retry >= 0, got {params.capture_retry}')
     return params

@@ -301,8 +301,9 @@ class RealDriverNode(DriverNodeBase):
 
         self.publish_grasp_feedback(goal_handle, 0.0, 'approach')
         ok, message = self._gripper.run(task, open_steps, p.gripper_timeout)
-        if ok and open_steps:
-            ok, message = self._verify_jaws(task, open_steps[-1][1])
+        if ok:
+            ok, message = (self._verify_jaws(task, open_steps[-1][1]) if open_steps else
+                           (True, 'vacuum unverified: RWS reports only that VACUUM_ON_1 ran'))
         if not ok:
             return False, f'grasp failed opening the gripper ({summary}): {message}'
         verified = message

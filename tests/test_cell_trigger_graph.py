@@ -1,0 +1,85 @@
+"""The cell's day one through the graph: a software-triggered PhoXi and a ready robot.
+
+Stand-ins for the hardware drivers only, each with the real names and types: the PhoXi
+(``tests/standins/phoxi_standin.py --trigger``: node ``phoxi_camera``, ``points`` ->
+``/points``, ``~/trigger_frame`` of ``phoxi_camera_msgs/srv/TriggerFrame``), abb_ros2's
+14-joint controller and its RWS client (controller state, SmartGripper services). The
+installed nodes between them: ``segmentation_node`` on ``/points``, ``grasp_quality_node``,
+``planner_node``, ``driver_node`` (real, live, ``robot_state_check`` and the SmartGripper
+over RWS) and ``cell_cycle_node`` triggering the PhoXi after every motion.
+"""
+
+import re
+import subprocess
+import sys
+
+from conftest import INSTALL
+from graph_utils import spin_until, start_cycle
+import pytest
+from real_cell_utils import DRIVER, RWS_STANDIN, STANDINS, start_standin
+
+pytest.importorskip('phoxi_camera_msgs', reason='test-only interfaces not built: make setup')
+pytestmark = pytest.mark.ros_graph
+
+MAX_ACTIONS = 2
+
+
+def params_file(pkg, name):
+    return ['--params-file', str(INSTALL / pkg / 'share' / pkg / 'config' / name)]
+
+
+def start_phoxi(ros_env):
+    log = open(ros_env.log_dir / 'phoxi.log', 'w')
+    proc = subprocess.Popen(
+        [sys.executable, str(STANDINS / 'phoxi_standin.py'), '--trigger', '--topic', 'points',
+         '--width', '256', '--height', '192', '--objects', '3', '--seed', '1'],
+        env=ros_env.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
+    proc.log_file, proc.log_path = log, log.name
+    ros_env.processes.append(proc)
+    return proc
+
+
+def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_node):
+    from push_interfaces.msg import CycleStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    phoxi = start_phoxi(ros_env)
+    start_standin(ros_env)
+    start_standin(ros_env, RWS_STANDIN)
+    driver = start_node('yumi_driver_sim', 'driver_node', params={
+        **DRIVER, 'robot_state_check': True, 'gripper': 'rws_smart_gripper',
+        'gripper_time': 0.1, 'sg_position_module': 'TRobSG', 'sg_position_symbol': 'jaw'})
+    start_node('push_perception', 'segmentation_node',
+               *params_file('push_perception', 'segmentation.yaml'),
+               '-r', '/camera/points:=/points')
+    start_node('grasp_quality', 'grasp_quality_node',
+               *params_file('grasp_quality', 'grasp_quality.yaml'))
+    start_node('push_planner', 'planner_node', *params_file('push_planner', 'planner.yaml'))
+    cycle = start_node('push_cell', 'cell_cycle_node',
+                       *params_file('push_cell', 'cell_cycle.yaml'), params={
+                           'max_actions': MAX_ACTIONS, 'scene_timeout': 60.0,
+                           'capture_retry': 2.0,
+                           'capture_service': '/phoxi_camera/trigger_frame',
+                           'capture_type': 'phoxi_camera_msgs/srv/TriggerFrame'})
+    statuses = []
+    latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+    rclpy_node.create_subscription(CycleStatus, '/cell_cycle/status', statuses.append, latched)
+    assert spin_until(rclpy_node, lambda: ros_env.check_alive() or statuses, 60.0)
+    # No frame before the cycle asks for one: the scanner is software-triggered.
+    assert 'published' not in ros_env.log_text(phoxi)
+    started = start_cycle(rclpy_node)
+    assert started is None or started.success, started.message
+    assert spin_until(rclpy_node, lambda: any(s.state == 'stopped' for s in statuses), 240.0), \
+        [(s.state, s.actions, s.last_reason) for s in statuses]
+    last = [s for s in statuses if s.state == 'stopped'][-1]
+    assert last.actions >= 1, last.last_reason
+    # One trigger before the first decision, one after each motion (a lost frame is
+    # re-triggered after capture_retry, so at least that many).
+    triggers = re.findall(r'^triggered \d+ (\d+)$', ros_env.log_text(phoxi), re.M)
+    assert len(triggers) >= last.actions + (1 if 'max_actions' not in last.last_reason else 0)
+    log = ros_env.log_text(driver)
+    if 'grasp executed' in log:
+        # The SmartGrippers were initialised and calibrated first; the jaws are read back
+        # (sg_position_symbol), the vacuum cannot be.
+        assert 'SmartGrippers initialised and calibrated on T_ROB_L, T_ROB_R' in log
+        assert 'jaws read back at' in log or 'vacuum unverified' in log
+    assert 'cycle ended' in ros_env.log_text(cycle)
