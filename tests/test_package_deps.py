@@ -28,9 +28,10 @@ ROSDEP = {
     # pip keys of rosdep/python.yaml (rosdep installs them with pip)
     'trimesh': 'python3-trimesh-pip', 'pybullet': 'python3-pybullet-pip',
     'pybullet_data': 'python3-pybullet-pip', 'fcl': 'python-fcl-pip',
+    'rosbags': 'python3-rosbags-pip',
 }
 #: Module -> pip distribution, for modules with no rosdep key at all.
-PIP = {'rosbags': 'rosbags', 'statsmodels': 'statsmodels', 'ray': 'ray', 'open3d': 'open3d'}
+PIP = {'statsmodels': 'statsmodels', 'ray': 'ray', 'open3d': 'open3d'}
 #: Modules that ship with a ROS package of another name.
 ROS_ALIASES = {'launch_ros': 'launch_ros', 'launch': 'launch',
                'ament_index_python': 'ament_index_python'}
@@ -108,9 +109,9 @@ def test_the_scan_sees_a_missing_dependency(tmp_path):
     (pkg / 'setup.py').write_text('from setuptools import setup\n')
     (pkg / 'package.xml').write_text(
         '<package format="3"><name>demo_pkg</name>'
-        '<exec_depend>python3-numpy</exec_depend><!-- pip: rosbags --></package>')
+        '<exec_depend>python3-numpy</exec_depend><!-- pip: statsmodels --></package>')
     (pkg / 'demo_pkg' / 'core.py').write_text(
-        'import numpy\nimport rosbags\nimport cv2\nfrom rclpy.node import Node\n')
+        'import numpy\nimport statsmodels\nimport cv2\nfrom rclpy.node import Node\n')
     assert missing_for(pkg) == ['cv2 (exec): package.xml lacks python3-opencv',
                                 'rclpy (exec): package.xml lacks rclpy']
 

@@ -21,8 +21,8 @@
   <exec_depend>push_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
-  <!-- rosbags (bag.py, record_synthetic_scenes) has no rosdep key:
-       pip: rosbags (requirements-cell.txt) -->
+  <!-- rosbags (bag.py, record_synthetic_scenes): rosdep's pip key -->
+  <exec_depend>python3-rosbags-pip</exec_depend>
   <exec_depend>python3-shapely</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>

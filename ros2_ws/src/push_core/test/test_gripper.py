@@ -28,8 +28,7 @@ def test_bad_values_are_rejected():
 
 def test_one_approach_limit_the_real_drivers():
     from push_core.gripper import check_approach_angle, MAX_APPROACH_TILT
-    from yumi_motion.grasp_motion import MAX_TILT_DEG
-    assert MAX_APPROACH_TILT == pytest.approx(np.deg2rad(MAX_TILT_DEG), abs=1e-15)
+    assert MAX_APPROACH_TILT == pytest.approx(np.deg2rad(10.0), abs=1e-15)
     assert ParallelJawGripper().max_approach_angle == MAX_APPROACH_TILT
     assert SuctionGripper().max_approach_angle == MAX_APPROACH_TILT
     assert check_approach_angle(MAX_APPROACH_TILT) == MAX_APPROACH_TILT

@@ -158,3 +158,13 @@ def test_gripper_steps_and_missing_interface(monkeypatch):
     monkeypatch.setattr(importlib, 'import_module', missing)
     with pytest.raises(GripperUnavailable, match='abb_rapid_sm_addin_msgs'):
         RwsSmartGripper(node=None)
+
+
+def test_grasp_quality_samples_within_the_drivers_tilt_limit():
+    """One tilt limit: what grasp quality may return is what the driver executes."""
+    from push_core.gripper import (MAX_APPROACH_TILT, MAX_APPROACH_TILT_DEG,
+                                   ParallelJawGripper, SuctionGripper)
+    from yumi_motion.grasp_motion import MAX_TILT_DEG
+    assert MAX_TILT_DEG == MAX_APPROACH_TILT_DEG == 10.0
+    assert ParallelJawGripper().max_approach_angle == SuctionGripper().max_approach_angle \
+        == MAX_APPROACH_TILT
