@@ -20,6 +20,7 @@
   <exec_depend>ament_index_python</exec_depend>
   <exec_depend>launch</exec_depend>
   <exec_depend>launch_ros</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>push_interfaces</exec_depend>
   <exec_depend>push_perception</exec_depend>
   <exec_depend>push_core</exec_depend>

@@ -14,7 +14,8 @@ PKG = pathlib.Path(__file__).resolve().parents[1]
 def test_launch_files_compile(name, tmp_path):
     py_compile.compile(str(PKG / 'launch' / name), cfile=str(tmp_path / 'x.pyc'), doraise=True)
     text = (PKG / 'launch' / name).read_text()
-    for exe in ('driver_node', 'segmentation_node', 'grasp_quality_node', 'planner_node'):
+    exes = ['driver_node', 'segmentation_node', 'grasp_quality_node', 'planner_node']
+    for exe in exes + (['cell_cycle_node'] if name.startswith('cell') else []):
         assert f"executable='{exe}'" in text
     mode = 'sim' if name.startswith('sim') else 'real'
     assert f"'mode': '{mode}'" in text
@@ -62,6 +63,7 @@ def test_cell_launch_matches_the_driver_parameters_and_the_readme():
     from yumi_driver_sim.driver_params import DRIVER_PARAM_NAMES, REAL_PARAM_NAMES
     text = (PKG / 'launch' / 'cell.launch.py').read_text()
     driver = text[text.index('driver = Node('):text.index('segmentation = Node(')]
+    driver = driver.replace("typed('", "'")
     names = set(re.findall(r"'(\w+)': ", driver))
     known = set(DRIVER_PARAM_NAMES) | set(REAL_PARAM_NAMES) | {f.name for f in
                                                                fields(CellLayout)}
@@ -73,9 +75,70 @@ def test_cell_launch_matches_the_driver_parameters_and_the_readme():
             ('arg', 'DeclareLaunchArgument') and isinstance(node.args[0], ast.Constant)}
     assert {'points_topic', 'sensor_to_bin', 'controller_joints', 'dry_run'} <= args
     readme = (PKG / 'README.md').read_text()
-    cell = readme[readme.index('### 3. The graph: `cell.launch.py`'):]
+    cell = readme[readme.index('### 4. The graph: `cell.launch.py`'):]
     for name in args:
         assert f'`{name}`' in cell, name
     # The default joint list is abb_ros2's 14 YuMi joints, as the driver's default.
     from yumi_driver_sim.driver_params import default_controller_joints
     assert "for side in 'lr'" in text and len(default_controller_joints()) == 14
+
+
+def _launch_defaults():
+    """{argument: default} of cell.launch.py, and its module constants, read by ast."""
+    import ast
+    tree = ast.parse((PKG / 'launch' / 'cell.launch.py').read_text())
+    consts = {t.id: n.value.value for n in tree.body if isinstance(n, ast.Assign)
+              for t in n.targets if isinstance(n.value, ast.Constant)}
+    defaults = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'arg':
+            value = node.args[1]
+            if isinstance(value, ast.Name):
+                defaults[node.args[0].value] = consts.get(value.id)
+            elif isinstance(value, ast.JoinedStr):   # f'/{PHOXI_NODE}/trigger_frame'
+                defaults[node.args[0].value] = ''.join(
+                    consts[v.value.id] if isinstance(v, ast.FormattedValue) else v.value
+                    for v in value.values)
+            elif isinstance(value, ast.Constant):
+                defaults[node.args[0].value] = value.value
+    return defaults, consts, tree
+
+
+def test_points_topic_default_is_where_the_phoxi_driver_publishes():
+    """The PhoXi driver's publishers use relative names ('points'): as cell.launch.py
+    starts it (node phoxi_camera, no namespace) its cloud is on /points; the launch
+    default, the driver's node in the launch, the cycle's config comment and the README
+    all say so, and the trigger service is the node's ~/trigger_frame."""
+    import ast
+    defaults, consts, tree = _launch_defaults()
+    assert consts['PHOXI_POINTS'] == '/points' == defaults['points_topic']
+    phoxi = [n for n in ast.walk(tree) if isinstance(n, ast.Call)
+             and getattr(n.func, 'id', '') == 'LifecycleNode'][0]
+    kw = {k.arg: k.value for k in phoxi.keywords}
+    assert kw['namespace'].value == '' and kw['name'].id == 'PHOXI_NODE'
+    assert consts['PHOXI_NODE'] == 'phoxi_camera'
+    assert defaults['capture_service'] == '/phoxi_camera/trigger_frame'
+    assert defaults['capture_type'] == 'phoxi_camera_msgs/srv/TriggerFrame'
+    readme = (PKG / 'README.md').read_text()
+    cell = readme[readme.index('## On the robot cell'):]
+    assert '| `points_topic` | `/points` |' in cell
+    assert '| `capture_service` | `/phoxi_camera/trigger_frame` |' in cell
+    assert '/phoxi_camera/points' not in readme
+    cycle_yaml = (PKG.parent / 'push_cell' / 'config' / 'cell_cycle.yaml').read_text()
+    assert '/phoxi_camera/trigger_frame' in cycle_yaml
+    assert 'phoxi_camera_msgs/srv/TriggerFrame' in cycle_yaml
+
+
+def test_yumi_controllers_yaml_is_the_drivers_controller():
+    import yaml
+    from yumi_driver_sim.driver_params import default_controller_joints
+    doc = yaml.safe_load((PKG / 'config' / 'yumi_controllers.yaml').read_text())
+    jtc = doc['joint_trajectory_controller']['ros__parameters']
+    assert tuple(jtc['joints']) == default_controller_joints()
+    assert jtc['allow_partial_joints_goal'] is False
+    managers = doc['controller_manager']['ros__parameters']
+    assert managers['joint_trajectory_controller']['type'] == \
+        'joint_trajectory_controller/JointTrajectoryController'
+    text = (PKG / 'launch' / 'cell.launch.py').read_text()
+    assert "'controllers_file': 'yumi_controllers.yaml'" in text
+    assert "'runtime_config_package': 'yumi_driver_sim'" in text
