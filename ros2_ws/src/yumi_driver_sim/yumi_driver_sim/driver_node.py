@@ -8,7 +8,8 @@ One executable, one node class per mode, chosen by the ``mode`` parameter:
 - ``mode:=real`` (:class:`~yumi_driver_sim.real_node.RealDriverNode`): abb_ros2's YuMi
   ``joint_trajectory_controller``; success only when ``/joint_states`` arrived.
 
-Parameters, topics and the bring-up on the cell: this package's README.md.
+A lifecycle node: motion goals only in ACTIVE (``autostart`` true: configured and activated
+at start). Parameters, topics and the bring-up on the cell: this package's README.md.
 """
 
 from push_ros.node_runner import run_node
@@ -31,10 +32,15 @@ def read_mode() -> str:
 
 
 def make_driver_node(mode: str) -> DriverNodeBase:
-    """The node of ``mode`` ('sim' or 'real')."""
+    """The lifecycle node of ``mode`` ('sim' or 'real'), configured and activated unless
+    ``autostart`` is false."""
     if mode not in NODE_CLASSES:
         raise ValueError(f"expected mode 'sim' or 'real', got {mode!r}")
-    return NODE_CLASSES[mode]()
+    node = NODE_CLASSES[mode]()
+    if node.common.autostart:
+        node.trigger_configure()
+        node.trigger_activate()
+    return node
 
 
 def main(args=None) -> int:

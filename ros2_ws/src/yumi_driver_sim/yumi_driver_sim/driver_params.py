@@ -46,6 +46,9 @@ class DriverParams:
     mode: str = 'sim'
     bin_frame: str = DEFAULT_BIN_FRAME
     cache_dir: str = ''
+    #: Configure and activate the lifecycle node at start (false: wait for
+    #: ``ros2 lifecycle set /driver_node configure`` and ``activate``).
+    autostart: bool = True
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,11 @@ refused (its refusal or failure message is the last refusal, WARN for 10 s), its
 duration (the motion's) is the last processing time; an unexpected exception in a goal
 is ERROR. The input depends on the mode: ``/joint_states`` in real mode (fed by
 :class:`~yumi_driver_sim.real_node.RealDriverNode`), the goals in sim mode.
+
+A lifecycle node (rclpy.lifecycle): parameters are read and checked, interfaces created,
+when the node is built; motion goals are accepted only in the ACTIVE state. ``autostart``
+(default true) configures and activates it at start; deactivating it rejects new goals
+and holds a running real motion.
 """
 
 from dataclasses import fields
@@ -26,7 +31,7 @@ import pybullet
 from rcl_interfaces.msg import SetParametersResult
 from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
-from rclpy.node import Node
+from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from yumi_driver_sim import conversions
 from yumi_driver_sim.driver_params import (check_driver_params, DRIVER_PARAM_NAMES,
                                            DriverParams, runtime_change_error)
@@ -38,11 +43,12 @@ LAYOUT_PARAM_NAMES = tuple(f.name for f in fields(CellLayout))
 DIAGNOSTICS_PERIOD = 1.0  # s between /diagnostics messages
 
 
-class DriverNodeBase(Node):
+class DriverNodeBase(LifecycleNode):
     """The mode-independent shell; subclasses implement :meth:`run_push`."""
 
     def __init__(self, **node_kwargs):
         super().__init__(NODE_NAME, **node_kwargs)
+        self.active = False
         defaults = DriverParams()
         self.common = check_driver_params(replace_known(
             defaults, declare_from_defaults(self, defaults, DRIVER_PARAM_NAMES),
@@ -87,6 +93,28 @@ class DriverNodeBase(Node):
         except Exception as err:  # noqa: B902 - diagnostics must not end the process
             self.get_logger().error(f'/diagnostics failed: {err!r}')
 
+    # ------------------------------------------------------------- lifecycle
+    def on_configure(self, state) -> TransitionCallbackReturn:
+        self.get_logger().info('configured (parameters were checked at start-up)')
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_activate(self, state) -> TransitionCallbackReturn:
+        self.active = True
+        self.get_logger().info('active: motion goals are accepted')
+        return super().on_activate(state)
+
+    def on_deactivate(self, state) -> TransitionCallbackReturn:
+        self.active = False
+        self.get_logger().info('inactive: motion goals are rejected')
+        return super().on_deactivate(state)
+
+    def on_cleanup(self, state) -> TransitionCallbackReturn:
+        return TransitionCallbackReturn.SUCCESS
+
+    def on_shutdown(self, state) -> TransitionCallbackReturn:
+        self.active = False
+        return TransitionCallbackReturn.SUCCESS
+
     def goal_arrived(self) -> None:
         """A goal was accepted (sim mode counts goals as its input)."""
 
@@ -114,8 +142,13 @@ class DriverNodeBase(Node):
     def _on_goal(self, _goal):
         """One motion at a time: a push or grasp arriving while another runs is rejected."""
         with self._busy_lock:
-            if self._busy:
+            reason = ''
+            if not self.active:
+                reason = (f'goal rejected: {NODE_NAME} is not active (ros2 lifecycle set '
+                          f'/{NODE_NAME} activate)')
+            elif self._busy:
                 reason = 'goal rejected: another motion is executing'
+            if reason:
                 self.get_logger().warning(reason)
                 if self.health is not None:
                     self.health.processed(0.0, self._now_ns(), reason)

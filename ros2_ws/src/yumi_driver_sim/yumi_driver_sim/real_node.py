@@ -402,6 +402,9 @@ class RealDriverNode(DriverNodeBase):
         if run.goal_handle.is_cancel_requested:
             self._finish(run, False, 'canceled')
             return
+        if not self.active:
+            self._finish(run, False, 'driver_node deactivated')
+            return
         if run.action_outcome is not None and not run.action_outcome[0]:
             self._finish(run, False, run.action_outcome[1])
             return
