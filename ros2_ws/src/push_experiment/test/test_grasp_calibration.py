@@ -66,8 +66,9 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
 
 def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     """A real Algorithm-1 heap: both stages and sources, grasps executed in pybullet;
-    a picked mesh grasp lifted the object it was aimed at; same seed, same rows."""
-    first = gc.heap_task(3, 2026, 'heldout')
+    a picked mesh grasp lifted the object it was aimed at; same seed, same rows. (Heap 1:
+    one whose Algorithm-1 run saves it with the 10 deg approach limit.)"""
+    first = gc.heap_task(1, 2026, 'heldout')
     assert first['reason'] == '' and first['rows']
     rows = first['rows']
     assert {r['source'] for r in rows} == set(gc.SOURCES)
@@ -77,7 +78,7 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
         if r['source'] == 'mesh' and r['outcome']:
             assert r['picked_id'] == r['object_id']
     assert 0 < np.mean([r['outcome'] for r in rows]) < 1
-    again = gc.heap_task(3, 2026, 'heldout')['rows']
+    again = gc.heap_task(1, 2026, 'heldout')['rows']
     strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
 
