@@ -3,7 +3,7 @@
 The scene is a :class:`~grasp_quality.heightmap.HeightMap` of every observed point
 (objects, unsegmented points, walls; unseen space below silhouettes and in shadows
 occupied). Both grippers approach from above within ``max_approach_angle`` (the real
-driver's tilt limit, :data:`push_core.gripper.MAX_TILT_DEG`).
+driver's tilt limit, :data:`push_core.gripper.MAX_APPROACH_TILT_DEG`).
 
 Parallel jaws (Dex-Net 2.0 Sec. V-A on a depth image): contact 1 is drawn on the
 object's depth edges, the jaw axis inside the friction cone about its inward edge

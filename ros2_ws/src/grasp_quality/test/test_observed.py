@@ -8,7 +8,7 @@ from grasp_quality.grippers import Uncertainty
 from grasp_quality.heightmap import FREE, HeightMap, HeightMapParams, WALL
 from grasp_quality.scene import ObservedObject
 import numpy as np
-from push_core.gripper import MAX_TILT_DEG
+from push_core.gripper import MAX_APPROACH_TILT_DEG
 import pytest
 
 #: No noise: robust quality is the nominal outcome.
@@ -105,7 +105,7 @@ def test_suction_approach_within_the_drivers_tilt_limit():
         HeightMap([slope], None, (0.4, 0.3, 0.1)), 0, QualityParams().suction, 20,
         np.random.default_rng(1))
     tilt = np.degrees(np.arccos(-grasps.frames[:, 2, 2]))
-    assert len(grasps) > 0 and tilt.max() <= MAX_TILT_DEG + 1e-6
+    assert len(grasps) > 0 and tilt.max() <= MAX_APPROACH_TILT_DEG + 1e-6
 
 
 def test_same_seed_same_numbers_and_noise_lowers_quality():
