@@ -13,6 +13,7 @@ rosidl_generate_interfaces(${PROJECT_NAME}
   "msg/PushAction.msg"
   "msg/Grasp.msg"
   "msg/CycleStatus.msg"
+  "msg/FrameRejection.msg"
   "srv/PlanPush.srv"
   "srv/EvaluateGrasps.srv"
   "action/ExecutePush.action"

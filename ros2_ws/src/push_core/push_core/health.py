@@ -213,26 +213,63 @@ class HealthMonitor:
 
 
 class CauseLatch:
-    """Report a cause once, until it changes or clears.
+    """Report a cause once, until it changes or clears; with ``hold``, a cause at most
+    once per ``hold`` seconds however causes alternate.
 
     >>> latch = CauseLatch()
     >>> latch.report('units'), latch.report('units'), latch.report('frame')
     (True, False, True)
     >>> latch.clear(); latch.report('frame')
     True
+    >>> held = CauseLatch(hold=10.0)
+    >>> [held.report(c, t * 10**8) for t, c in enumerate('abab')]
+    [True, True, False, False]
+
+    Parameters
+    ----------
+    hold : float, optional
+        Seconds during which a cause said once is not said again, even after another
+        cause or a :meth:`clear` came between (then pass ``now_ns`` to :meth:`report`).
+        :meth:`clear` returns True only when something was said since the last clear,
+        so an "all well again" line is rate-limited with the warnings.
     """
 
-    def __init__(self) -> None:
-        self.cause: Optional[str] = None
+    #: Causes whose last saying is remembered (the oldest is forgotten first).
+    MEMORY = 64
 
-    def report(self, cause: str) -> bool:
-        """True when ``cause`` differs from the current one (then it becomes current)."""
+    def __init__(self, hold: Optional[float] = None) -> None:
+        self.cause: Optional[str] = None
+        self.hold = None if hold is None else float(hold)
+        self.suppressed = 0  # reports not said since the last one said
+        self._said: dict = {}
+        self._spoke = False
+
+    def report(self, cause: str, now_ns: Optional[int] = None) -> bool:
+        """True when ``cause`` is to be said now (then it becomes current)."""
         if cause == self.cause:
+            self.suppressed += 1
             return False
         self.cause = cause
+        if self.hold is not None and now_ns is not None:
+            last = self._said.get(cause)
+            if last is not None and (now_ns - last) * 1e-9 < self.hold:
+                self.suppressed += 1
+                return False
+            self._said.pop(cause, None)
+            self._said[cause] = int(now_ns)
+            if len(self._said) > self.MEMORY:
+                self._said.pop(next(iter(self._said)))
+        self._spoke = True
         return True
 
+    def take_suppressed(self) -> int:
+        """Reports not said since the last call (and reset to 0)."""
+        count, self.suppressed = self.suppressed, 0
+        return count
+
     def clear(self) -> bool:
-        """The input is fine again; True if a cause was active."""
+        """The input is fine again; True if a cause was active and said since the last
+        clear."""
         was, self.cause = self.cause, None
-        return was is not None
+        spoke, self._spoke = self._spoke, False
+        return was is not None and spoke

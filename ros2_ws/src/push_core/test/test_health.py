@@ -111,3 +111,27 @@ def test_cause_latch_reports_each_cause_once_until_it_changes_or_clears():
         [True, False, True, False, True]
     assert latch.clear() is True and latch.clear() is False
     assert latch.report('units') is True
+
+
+def test_cause_latch_with_hold_says_alternating_causes_once_per_hold():
+    latch = CauseLatch(hold=10.0)
+    s = 10**9
+    # Causes alternating at 30 Hz for 20 s: each said once per 10 s, not 600 times.
+    said = [latch.report('noise' if k % 2 else 'nan', k * s // 30) for k in range(600)]
+    assert sum(said) == 4 and said[:2] == [True, True]
+    assert latch.take_suppressed() == 596 and latch.take_suppressed() == 0
+    # "All well again" is said only when a warning was said since the last one.
+    latch = CauseLatch(hold=10.0)
+    assert latch.report('noise', 0) and latch.clear()
+    assert not latch.report('noise', s) and not latch.clear()
+    assert latch.report('noise', 11 * s) and latch.clear()
+    # The same cause in a row is said once whatever the time (the latch's old rule).
+    assert latch.report('units', 12 * s) and not latch.report('units', 40 * s)
+
+
+def test_cause_latch_forgets_the_oldest_cause_beyond_its_memory():
+    latch = CauseLatch(hold=10.0)
+    for k in range(CauseLatch.MEMORY + 1):
+        assert latch.report(f'frame:{k}', 0)
+    assert latch.report('frame:0', 1)    # forgotten: said again
+    assert not latch.report(f'frame:{CauseLatch.MEMORY}', 2)

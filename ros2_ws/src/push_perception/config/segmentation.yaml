@@ -21,3 +21,5 @@ segmentation_node:
     publish_markers: true
     min_floor_points: 1000            # an empty scene needs this many points on the bin floor
     stale_after: 5.0                  # s without a cloud: /diagnostics STALE
+    min_floor_coverage: 0.6           # an empty scene needs the floor seen over this share of the bin
+    warn_period: 10.0                 # s: each cause of a skipped frame is logged at most once per period

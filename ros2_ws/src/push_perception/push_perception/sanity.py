@@ -9,14 +9,25 @@ once (see :class:`push_core.health.CauseLatch`):
 - ``values``: the coordinates are implausible either way (garbage, inf);
 - ``units``: the points lie about 1000 times farther from the sensor than the bin
   (:data:`UNITS_RATIO`): millimetres, not metres;
+- ``incoherent``: in an organised cloud, neighbouring pixels do not see neighbouring
+  points (:func:`coherence_problem`): noise, interference, a garbled frame;
+- ``below_floor``: many points inside the walls lie below the bin floor, which is
+  opaque (:func:`geometry_problem`): noise, or a wrong ``sensor_to_bin``;
 - ``out_of_view``: fewer than ``min_floor_points`` points on the bin floor (within
   ``floor_band`` of z = 0, inside the walls): the sensor did not see the bin floor
-  (wrong ``sensor_to_bin``, camera moved, lid, lights off).
+  (wrong ``sensor_to_bin``, camera moved, lid, lights off);
+- ``not_floor``: no object, but what was seen is not an empty bin's floor
+  (:func:`empty_bin_problem`: too little of the floor's area seen, too few of the points
+  inside the walls on the floor, or the floor points too far from the calibrated plane).
 
-The scale checks look at an evenly strided sample of at most :data:`SAMPLE` points
-(microseconds for any frame); the floor count looks at every point but runs only when
-no object was found.
+The scale, coherence and geometry checks look at an evenly strided sample of at most
+:data:`SAMPLE` points (well under a millisecond for any frame), so a garbage frame is
+rejected before the segmentation runs; the floor evidence looks at every point but runs
+only when no object was found.
 """
+
+from dataclasses import dataclass
+import math
 
 import numpy as np
 from numpy.typing import NDArray
@@ -29,6 +40,28 @@ SAMPLE = 4096
 UNITS_RATIO = 100.0
 #: A coordinate triple is plausible when its norm is within these bounds, metres.
 PLAUSIBLE = (1e-4, 1e4)
+#: Coherence: in a depth image, a pixel and its right-hand neighbour see nearby points
+#: (except at depth edges), so the median neighbour distance is a small fraction of the
+#: median distance between unrelated pixels (about 1 / width); in a frame of noise the
+#: two are alike. Incoherent above this ratio.
+MAX_NEIGHBOUR_RATIO = 0.5
+#: Fewest sampled valid points (or pixel pairs) a sample check judges on; fewer: no verdict.
+MIN_JUDGED = 32
+#: The bin floor is opaque: a view of the bin has no points under it. More than this
+#: fraction of the sampled points inside the walls more than ``floor_band`` below the
+#: floor: not a view of the bin.
+MAX_BELOW_FLOOR = 0.2
+#: Floor evidence: the bin interior is divided into this grid of cells (along x, y); a
+#: cell is seen when at least FLOOR_CELL_POINTS floor points fall in it.
+FLOOR_GRID = (12, 12)
+FLOOR_CELL_POINTS = 3
+#: Floor evidence: at least this fraction of the sampled points inside the walls and
+#: below their top lie on the floor (an empty bin shows only floor there).
+MIN_ON_FLOOR = 0.8
+#: Floor evidence: the floor points' RMS height above the calibrated floor (z = 0) is at
+#: most this fraction of ``floor_band`` (points spread evenly through the band, as noise
+#: is, give 0.58).
+MAX_FLOOR_RMS = 0.4
 
 
 def sample_points(columns: tuple[NDArray, NDArray, NDArray],
@@ -95,10 +128,124 @@ def scale_problem(sample: NDArray, sensor_to_bin, is_bigendian: bool,
     return None
 
 
-def floor_point_count(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin,
-                      bin_size, floor_band: float, wall_margin: float,
-                      chunk: int = 262144) -> int:
-    """Number of points within ``floor_band`` of the bin floor, inside the walls.
+def _valid_rows(points: NDArray) -> NDArray[np.bool_]:
+    """Finite and not (0, 0, 0) (the PhoXi driver's no-return), per row of (m, 3)."""
+    return np.isfinite(points).all(axis=1) & (points != 0).any(axis=1)
+
+
+def neighbour_pairs(columns: tuple[NDArray, NDArray, NDArray], size: int = SAMPLE
+                    ) -> tuple[NDArray[np.float64], NDArray[np.float64]] | None:
+    """Sampled pixels of an organised cloud and their right-hand neighbours.
+
+    Returns two (m, 3) float64 arrays (m <= about ``size``), or None for a cloud that is
+    not organised (1-d columns, or fewer than 2 rows or columns).
+    """
+    x = columns[0]
+    if x.ndim != 2 or min(x.shape) < 2:
+        return None
+    width = x.shape[1]
+    step = max(1, int(np.ceil(np.sqrt(x.size / size))))
+    with np.errstate(invalid='ignore', over='ignore'):
+        left, right = (np.stack([np.asarray(c[::step, lo:width - 1 + lo:step],
+                                            dtype=np.float64).reshape(-1) for c in columns],
+                                axis=1) for lo in (0, 1))
+    return left, right
+
+
+def coherence_problem(columns: tuple[NDArray, NDArray, NDArray]) -> tuple[str, str] | None:
+    """``('incoherent', message)`` if an organised cloud's pixels are not a depth image.
+
+    Compares the median distance between sampled pixels and their right-hand neighbours
+    with the median distance between unrelated sampled pixels (the sample against itself
+    shifted by half its length): a surface seen by a camera gives a ratio of about
+    1 / width, pixel-independent noise about 1 (:data:`MAX_NEIGHBOUR_RATIO`). No verdict
+    (None) for an unorganised cloud or fewer than :data:`MIN_JUDGED` valid pairs.
+    """
+    pairs = neighbour_pairs(columns)
+    if pairs is None:
+        return None
+    left, right = pairs
+    ok = _valid_rows(left) & _valid_rows(right)
+    a, b = left[ok], right[ok]
+    if a.shape[0] < MIN_JUDGED:
+        return None
+    with np.errstate(over='ignore', invalid='ignore'):
+        near = float(np.median(np.linalg.norm(a - b, axis=1)))
+        far = float(np.median(np.linalg.norm(a - np.roll(a, a.shape[0] // 2, axis=0),
+                                             axis=1)))
+    if not far > 0 or not near <= MAX_NEIGHBOUR_RATIO * far:
+        return 'incoherent', (
+            f'neighbouring pixels do not see neighbouring points (median distance '
+            f'{near:.3g} m between {a.shape[0]} sampled pixels and their neighbours, '
+            f'{far:.3g} m between unrelated pixels; a depth image gives under '
+            f'{MAX_NEIGHBOUR_RATIO:g} times): noise or a garbled frame, not a view')
+    return None
+
+
+def bin_frame_sample(sample: NDArray, sensor_to_bin) -> NDArray[np.float64]:
+    """The valid points of a sensor-frame sample, in the bin frame, (m, 3) float64."""
+    pose = check_pose(sensor_to_bin)
+    valid = sample[_valid_rows(sample)]
+    with np.errstate(over='ignore', invalid='ignore'):
+        return valid @ matrix_from_quaternion(pose[3:]).T + pose[:3]
+
+
+def _inside_walls(points_bin: NDArray, bin_size, wall_margin: float) -> NDArray[np.bool_]:
+    half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
+    return (np.abs(points_bin[:, 0]) <= half[0]) & (np.abs(points_bin[:, 1]) <= half[1])
+
+
+def geometry_problem(sample_bin: NDArray, bin_size, floor_band: float, wall_margin: float,
+                     ) -> tuple[str, str] | None:
+    """``('below_floor', message)`` if the sample sees through the (opaque) bin floor.
+
+    Parameters
+    ----------
+    sample_bin : (m, 3) float64, metres, bin frame (:func:`bin_frame_sample`)
+    bin_size : (3,) [L, W, H] metres
+    floor_band, wall_margin : float, metres
+    """
+    inside = sample_bin[_inside_walls(sample_bin, bin_size, wall_margin)]
+    if inside.shape[0] < MIN_JUDGED:
+        return None
+    below = float(np.mean(inside[:, 2] < -floor_band))
+    if below > MAX_BELOW_FLOOR:
+        return 'below_floor', (
+            f'{100 * below:.0f} % of the {inside.shape[0]} sampled points inside the bin '
+            f'walls lie more than floor_band = {floor_band:g} m below the bin floor, which '
+            f'is opaque (at most {100 * MAX_BELOW_FLOOR:.0f} %): noise, a wrong '
+            'sensor_to_bin, or the camera does not see the bin')
+    return None
+
+
+@dataclass(frozen=True)
+class FloorEvidence:
+    """What a frame without objects shows of the bin floor (:func:`floor_evidence`).
+
+    Attributes
+    ----------
+    points : int
+        Points within ``floor_band`` of z = 0, inside the walls.
+    coverage : float
+        Fraction of the :data:`FLOOR_GRID` cells of the interior holding at least
+        :data:`FLOOR_CELL_POINTS` of those points: how much of the floor's area was seen.
+    rms : float
+        Metres, RMS height of those points above the calibrated floor z = 0 (nan: none).
+    on_floor : float
+        Fraction of the sampled valid points inside the walls and below their top that
+        are floor points (nan: no sample given, or none there).
+    """
+
+    points: int
+    coverage: float
+    rms: float
+    on_floor: float = math.nan
+
+
+def floor_evidence(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
+                   floor_band: float, wall_margin: float, sample_bin: NDArray | None = None,
+                   chunk: int = 262144) -> FloorEvidence:
+    """Floor points, the share of the floor's area they cover and their spread.
 
     Parameters
     ----------
@@ -106,26 +253,85 @@ def floor_point_count(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin,
     sensor_to_bin : (7,) pose, ``p_bin = R p + t``
     bin_size : (3,) [L, W, H] metres
     floor_band, wall_margin : float, metres
+    sample_bin : (m, 3) float64 or None, the frame's sample in the bin frame
+        (:func:`bin_frame_sample`), for ``on_floor``.
     """
     pose = check_pose(sensor_to_bin)
     rot, t = matrix_from_quaternion(pose[3:]), pose[:3]
     half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
+    grid = np.asarray(FLOOR_GRID)
+    cells = np.zeros(int(grid.prod()), dtype=np.int64)
     cols = [np.asarray(c).reshape(-1) for c in columns]
-    count = 0
+    count, square = 0, 0.0
     with np.errstate(invalid='ignore', over='ignore'):
         for s in range(0, cols[0].shape[0], chunk):  # chunks of points, not points
             part = [c[s:s + chunk] for c in cols]
             # Bin z first (one row of R, zero coefficients skipped), then x, y and the
             # (0, 0, 0) test of the few points near the floor only.
-            near = np.flatnonzero(np.abs(_row(part, rot[2], t[2])) <= floor_band)
+            z = _row(part, rot[2], t[2])
+            near = np.flatnonzero(np.abs(z) <= floor_band)
             if near.shape[0] == 0:
                 continue
             sub = [c[near] for c in part]
-            ok = ((np.abs(_row(sub, rot[0], t[0])) <= half[0])
-                  & (np.abs(_row(sub, rot[1], t[1])) <= half[1])
+            bx, by = _row(sub, rot[0], t[0]), _row(sub, rot[1], t[1])
+            ok = ((np.abs(bx) <= half[0]) & (np.abs(by) <= half[1])
                   & ((sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)))
             count += int(np.count_nonzero(ok))
-    return count
+            square += float(np.sum(np.square(z[near[ok]])))
+            ix = np.clip(((bx[ok] + half[0]) / (2 * half[0]) * grid[0]).astype(np.intp),
+                         0, grid[0] - 1)
+            iy = np.clip(((by[ok] + half[1]) / (2 * half[1]) * grid[1]).astype(np.intp),
+                         0, grid[1] - 1)
+            cells += np.bincount(ix * grid[1] + iy, minlength=cells.shape[0])
+    on_floor = math.nan
+    if sample_bin is not None:
+        inside = sample_bin[_inside_walls(sample_bin, bin_size, wall_margin)
+                            & (sample_bin[:, 2] <= bin_size[2])]
+        if inside.shape[0]:
+            on_floor = float(np.mean(np.abs(inside[:, 2]) <= floor_band))
+    return FloorEvidence(count, float(np.mean(cells >= FLOOR_CELL_POINTS)),
+                         math.sqrt(square / count) if count else math.nan, on_floor)
+
+
+def floor_point_count(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin,
+                      bin_size, floor_band: float, wall_margin: float,
+                      chunk: int = 262144) -> int:
+    """Number of points within ``floor_band`` of the bin floor, inside the walls
+    (:func:`floor_evidence`'s ``points``)."""
+    return floor_evidence(columns, sensor_to_bin, bin_size, floor_band, wall_margin,
+                          chunk=chunk).points
+
+
+def empty_bin_problem(evidence: FloorEvidence, min_floor_points: int, min_coverage: float,
+                      floor_band: float) -> tuple[str, str] | None:
+    """``(cause, message)`` unless ``evidence`` shows an empty bin's floor.
+
+    ``out_of_view``: fewer than ``min_floor_points`` floor points. ``not_floor``: the floor
+    seen over less than ``min_coverage`` of the bin's area, fewer than
+    :data:`MIN_ON_FLOOR` of the points inside the walls on the floor, or the floor
+    points' RMS height above the calibrated floor over :data:`MAX_FLOOR_RMS` x
+    ``floor_band``.
+    """
+    e = evidence
+    if e.points < min_floor_points:
+        return 'out_of_view', (
+            f'no object and only {e.points} points on the bin floor (min_floor_points = '
+            f'{min_floor_points}): the sensor did not see the bin (check sensor_to_bin and '
+            'the camera view)')
+    if e.coverage < min_coverage:
+        return 'not_floor', (
+            f'no object, but the bin floor is seen over only {100 * e.coverage:.0f} % of '
+            f'its area (min_floor_coverage = {min_coverage:g}; {e.points} floor points)')
+    if e.on_floor < MIN_ON_FLOOR:  # False for nan: no sample, no verdict
+        return 'not_floor', (
+            f'no object, but only {100 * e.on_floor:.0f} % of the sampled points inside the '
+            f'bin lie on its floor (at least {100 * MIN_ON_FLOOR:.0f} % in an empty bin)')
+    if e.rms > MAX_FLOOR_RMS * floor_band:
+        return 'not_floor', (
+            f'no object, but the floor points lie {1e3 * e.rms:.1f} mm RMS from the '
+            f'calibrated floor plane (at most {1e3 * MAX_FLOOR_RMS * floor_band:.1f} mm): '
+            'not a floor (noise), or sensor_to_bin is off (refit_floor)')
+    return None
 
 
 def _row(cols: list[NDArray], row: NDArray, t: float) -> NDArray[np.float64]:

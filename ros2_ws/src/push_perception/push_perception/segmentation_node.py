@@ -12,15 +12,19 @@ Before ``rclpy.init``, :func:`apply_transport_defaults` points Fast DDS at the
 package's large-cloud profile unless the user chose a profile.
 
 Bad input never stops the node, and a frame that does not show the bin is never
-published as an empty bin. Each cause of a skipped frame is logged once (until the
-cause changes or a frame is published again) and the frame is *skipped* (nothing
-published): more than ``max_points`` points, a frame_id other than
+published as an empty bin. A skipped frame publishes nothing on ``/perception/objects``
+and a ``FrameRejection`` (its header, cause, reason) on ``/perception/rejected``; each
+cause is logged once until it changes, and at most once per ``warn_period`` however
+causes alternate. Causes: more than ``max_points`` points, a frame_id other than
 ``sensor_frame``, a malformed cloud (missing x/y/z, non-float32 x/y/z, point_step
 or row_step too small, data length not ``row_step * height``), an empty cloud, no
 valid point, implausible coordinates or a wrong ``is_bigendian``, a cloud in
-millimetres, and, when no object is found, fewer than ``min_floor_points`` points on
-the bin floor. An *empty scene* is published only for a valid cloud that shows the
-bin floor and no object.
+millimetres, an organised cloud whose pixels are not a depth image (noise), points
+seen through the bin floor, and, when no object is found, no evidence of an empty
+floor (:func:`push_perception.sanity.empty_bin_problem`: fewer than
+``min_floor_points`` floor points, the floor seen over less than
+``min_floor_coverage`` of the bin, too few points on it, or too far from its plane).
+An *empty scene* is published only for a valid cloud that shows the empty bin floor.
 """
 
 from dataclasses import dataclass, fields, replace
@@ -32,10 +36,9 @@ from typing import Any, Sequence
 
 from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
-import numpy as np
 from push_core.constants import DEFAULT_BIN_FRAME, DEFAULT_SENSOR_FRAME
 from push_core.health import CauseLatch, HealthMonitor
-from push_interfaces.msg import SegmentedScene
+from push_interfaces.msg import FrameRejection, SegmentedScene
 from push_perception import cloud, conversions, sanity
 from push_perception.objects import SegmentedObject
 from push_perception.pipeline import segment_cloud, SegmentationConfig
@@ -54,7 +57,7 @@ CONFIG_PARAMS = ('bin_size', 'sensor_to_bin', 'voxel_size', 'cluster_tolerance',
                  'min_cluster_size', 'max_cluster_size', 'floor_margin', 'wall_margin',
                  'refit_floor', 'floor_band', 'max_points')
 NODE_PARAMS = ('bin_frame', 'sensor_frame', 'publish_markers', 'min_floor_points',
-               'stale_after')
+               'stale_after', 'min_floor_coverage', 'warn_period')
 
 #: The cloud subscription: reliable (a reliable publisher such as the PhoXi driver
 #: repairs a lost fragment instead of losing the whole sample), keep last 1 (never
@@ -76,6 +79,8 @@ RANGES = {
     'max_points': (1, 20_000_000),
     'min_floor_points': (1, 10_000_000),
     'stale_after': (0.1, 3600.0),
+    'min_floor_coverage': (0.05, 1.0),
+    'warn_period': (0.0, 3600.0),
 }
 MIN_VOXEL_SIZE = 0.0005
 #: cluster_tolerance at most this many voxel sizes (bounds the clustering's neighbour box).
@@ -124,6 +129,8 @@ class SegmentationNodeParams:
     publish_markers: bool = True
     min_floor_points: int = 1000  # an empty scene needs this many bin-floor points
     stale_after: float = 5.0  # s without a cloud: /diagnostics STALE
+    min_floor_coverage: float = 0.6  # an empty scene needs the floor seen over this share
+    warn_period: float = 10.0  # s: a skip cause is logged at most once per this period
     config: SegmentationConfig = SegmentationConfig()
 
 
@@ -201,27 +208,40 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
         columns = cloud.xyz_columns(msg)  # zero-copy views; validates the layout
     except ValueError as err:
         return _skip('malformed', f'malformed cloud: {err}')
-    problem = sanity.scale_problem(sanity.sample_points(columns), cfg.sensor_to_bin,
-                                   msg.is_bigendian)
+    # Sample checks first (well under a millisecond): a garbage frame is rejected before
+    # the segmentation runs, so it costs less than a valid one.
+    sample = sanity.sample_points(columns)
+    problem = sanity.scale_problem(sample, cfg.sensor_to_bin, msg.is_bigendian)
+    if problem is not None:
+        return _skip(*problem)
+    sample_bin = sanity.bin_frame_sample(sample, cfg.sensor_to_bin)
+    if sample_bin.shape[0] == 0:
+        what = (f'{n} points' if n <= sample.shape[0]
+                else f'{sample.shape[0]} sampled of {n} points')
+        return _skip('no_valid', f'no valid point in the cloud ({what}, all NaN or '
+                     '(0, 0, 0))')
+    problem = (sanity.coherence_problem(columns)
+               or sanity.geometry_problem(sample_bin, cfg.bin_size, cfg.floor_band,
+                                          cfg.wall_margin))
     if problem is not None:
         return _skip(*problem)
     objects = segment_cloud(columns, cfg)
     if objects:
         return Outcome(conversions.scene_msg_from_objects(objects, params.bin_frame,
                                                           msg.header.stamp), objects, None)
-    floor = sanity.floor_point_count(columns, cfg.sensor_to_bin, cfg.bin_size,
-                                     cfg.floor_band, cfg.wall_margin)
-    if floor < params.min_floor_points:
-        if not cloud.valid_mask(np.stack(columns, axis=-1)).any():
-            return _skip('no_valid', f'no valid point in the cloud ({n} points, all NaN or '
-                         '(0, 0, 0))')
-        return _skip('out_of_view', f'no object and only {floor} points on the bin floor '
-                     f'(min_floor_points = {params.min_floor_points}): the sensor did not '
-                     'see the bin (check sensor_to_bin and the camera view); no scene '
-                     'published, an empty scene would claim the bin is clear')
+    # An empty scene says "the bin is clear": only on evidence of the empty floor.
+    evidence = sanity.floor_evidence(columns, cfg.sensor_to_bin, cfg.bin_size,
+                                     cfg.floor_band, cfg.wall_margin, sample_bin)
+    problem = sanity.empty_bin_problem(evidence, params.min_floor_points,
+                                       params.min_floor_coverage, cfg.floor_band)
+    if problem is not None:
+        cause, message = problem
+        return _skip(cause, f'{message}; no scene published, an empty scene would claim '
+                     'the bin is clear')
     scene = conversions.scene_msg_from_objects([], params.bin_frame, msg.header.stamp)
-    return Outcome(scene, [], f'no object found in the bin ({floor} floor points, only '
-                   'floor and walls); empty scene published')
+    return Outcome(scene, [], f'no object found in the bin ({evidence.points} floor points, '
+                   f'{100 * evidence.coverage:.0f} % of the floor seen, '
+                   f'{1e3 * evidence.rms:.1f} mm RMS from its plane); empty scene published')
 
 
 def _coerce(name: str, value, default):
@@ -312,12 +332,13 @@ class SegmentationNode(Node):
         self.params = params_from_values(
             {n: self.get_parameter(n).value for n in NODE_PARAMS + CONFIG_PARAMS}, defaults)
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.latch = CauseLatch()
+        self.latch = CauseLatch(hold=self.params.warn_period)
         self.health = HealthMonitor('input', self.params.stale_after, recent=None,
                                     window=10.0, error_after=5, stale_from='arrival')
         self.health.start(self.get_clock().now().nanoseconds)
         self.scene_pub = self.create_publisher(SegmentedScene, '/perception/objects', 10)
         self.marker_pub = self.create_publisher(MarkerArray, '/perception/markers', 10)
+        self.rejected_pub = self.create_publisher(FrameRejection, '/perception/rejected', 10)
         self.diag_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
         sub = self.create_subscription(PointCloud2, '/camera/points', self.on_cloud,
                                        CLOUD_QOS, raw=True)
@@ -339,6 +360,7 @@ class SegmentationNode(Node):
             return SetParametersResult(successful=False, reason=reason)
         self.params = new  # all-or-nothing: validated as a whole before it is used
         self.health.stale_after = new.stale_after
+        self.latch.hold = new.warn_period
         return SetParametersResult(successful=True)
 
     def on_cloud(self, msg: PointCloud2 | bytes) -> None:
@@ -358,9 +380,13 @@ class SegmentationNode(Node):
         seconds = time.perf_counter() - start
         if outcome.scene is None:
             self.health.processed(seconds, now_ns, outcome.warning)
-            if self.latch.report(outcome.cause):
-                self.get_logger().warning(outcome.warning + ' (said once until the cause '
-                                          'changes)')
+            self._publish_rejection(msg, outcome)
+            if self.latch.report(outcome.cause, now_ns):
+                skipped = self.latch.take_suppressed()
+                unsaid = f'; {skipped} skipped frames unsaid before it' if skipped else ''
+                self.get_logger().warning(
+                    f'{outcome.warning} (said once until the cause changes, each cause at '
+                    f'most once per {self.params.warn_period:g} s{unsaid})')
             return
         if self.latch.clear():
             self.get_logger().info('clouds are segmented again')
@@ -378,6 +404,16 @@ class SegmentationNode(Node):
         self.get_logger().debug(f'{msg.width * msg.height} points -> '
                                 f'{len(outcome.objects)} objects published in '
                                 f'{1e3 * seconds:.1f} ms')
+
+    def _publish_rejection(self, msg, outcome: Outcome) -> None:
+        """Say on /perception/rejected which cloud was skipped and why."""
+        try:
+            header = msg.header if isinstance(getattr(msg, 'header', None), Header) \
+                else Header()
+            self.rejected_pub.publish(FrameRejection(header=header, cause=outcome.cause or '',
+                                                     message=outcome.warning or ''))
+        except Exception as err:  # noqa: B902 - a report must not end the process
+            self.get_logger().error(f'publishing the rejection failed: {err}')
 
     def publish_diagnostics(self) -> None:
         status = self.health.report(self.get_clock().now().nanoseconds)

@@ -85,3 +85,86 @@ def test_sample_of_a_real_layout(big):
     raw = cloud.pack_xyz(pts, is_bigendian=big)
     s = sanity.sample_points(cloud.xyz_columns(raw))
     assert sanity.scale_problem(s, CELL, big) is None
+
+
+def _floor_image(h=120, w=160, seed=0, sd=3e-4):
+    """An organised (h, w, 3) sensor-frame view of the empty bin's floor from 0.8 m."""
+    rng = np.random.default_rng(seed)
+    u, v = np.meshgrid(np.linspace(-0.19, 0.19, w), np.linspace(-0.14, 0.14, h))
+    return np.stack([u, -v, 0.8 + rng.normal(0, sd, u.shape)], axis=-1)
+
+
+def _image_columns(img):
+    return tuple(np.asarray(img[..., k], dtype=np.float32) for k in range(3))
+
+
+def _noise_image(h=120, w=160, seed=1):
+    """Pixel-independent noise of the issue's garbage frames, metres, a few inf."""
+    rng = np.random.default_rng(seed)
+    img = rng.uniform(-1.0, 1.0, (h, w, 3))
+    img[..., 2] += 1.0
+    img[rng.random((h, w)) < 0.05] = np.inf
+    return img
+
+
+def test_coherence_tells_a_depth_image_from_noise():
+    assert sanity.coherence_problem(_image_columns(_floor_image())) is None
+    cause, message = sanity.coherence_problem(_image_columns(_noise_image()))
+    assert cause == 'incoherent'
+    assert re.match(r'neighbouring pixels do not see neighbouring points \(median distance '
+                    r'\d\.\d+ m between \d+ sampled pixels', message), message
+    # A small image still reads as an image; unorganised or all-invalid: no verdict.
+    assert sanity.coherence_problem(_image_columns(_floor_image(12, 16))) is None
+    flat = tuple(c.reshape(-1) for c in _image_columns(_noise_image()))
+    assert sanity.coherence_problem(flat) is None
+    nan = np.full((120, 160, 3), np.nan)
+    assert sanity.coherence_problem(_image_columns(nan)) is None
+
+
+def test_points_below_the_opaque_floor_are_not_a_view_of_the_bin():
+    sample = sanity.bin_frame_sample(_floor_view(), CELL)
+    assert sanity.geometry_problem(sample, BIN, 0.01, 0.005) is None
+    deep = sample.copy()
+    deep[: len(deep) // 2, 2] -= 0.05     # half of them 5 cm under the floor
+    cause, message = sanity.geometry_problem(deep, BIN, 0.01, 0.005)
+    assert cause == 'below_floor'
+    assert message.startswith('50 % of the 5000 sampled points inside the bin walls lie '
+                              'more than floor_band = 0.01 m below the bin floor')
+    assert sanity.geometry_problem(sample[:10], BIN, 0.01, 0.005) is None  # too few
+
+
+def test_floor_evidence_of_an_empty_floor_and_of_impostors():
+    img = _floor_image()
+    cols = _image_columns(img)
+    sample = sanity.bin_frame_sample(sanity.sample_points(cols), CELL)
+    e = sanity.floor_evidence(cols, CELL, BIN, 0.01, 0.005, sample)
+    assert e.points == 120 * 160
+    assert e.coverage == 1.0 and e.on_floor == 1.0
+    assert e.rms == pytest.approx(3e-4, rel=0.1)
+    assert sanity.empty_bin_problem(e, 1000, 0.6, 0.01) is None
+    # Half the floor hidden (a lid, a sheet): seen over under 60 % of the area.
+    half = img.copy()
+    half[:, :90] = np.nan
+    cols = _image_columns(half)
+    e = sanity.floor_evidence(cols, CELL, BIN, 0.01, 0.005)
+    cause, message = sanity.empty_bin_problem(e, 1000, 0.6, 0.01)
+    assert cause == 'not_floor' and 0.4 < e.coverage <= 0.5
+    assert re.match(r'no object, but the bin floor is seen over only [45]\d % of its area',
+                    message)
+    # Points spread through the floor band (noise, not a floor): RMS too large.
+    rng = np.random.default_rng(2)
+    band = img.copy()
+    band[..., 2] = 0.8 + rng.uniform(-0.01, 0.01, band.shape[:2])
+    e = sanity.floor_evidence(_image_columns(band), CELL, BIN, 0.01, 0.005)
+    cause, message = sanity.empty_bin_problem(e, 1000, 0.6, 0.01)
+    assert cause == 'not_floor' and 'mm RMS from the calibrated floor plane' in message
+    # Most points inside the walls above the floor, not on it.
+    sample = sanity.bin_frame_sample(_floor_view(), CELL)
+    sample[: len(sample) // 2, 2] += 0.05
+    e = sanity.FloorEvidence(5000, 1.0, 3e-4, sanity.floor_evidence(
+        _image_columns(img), CELL, BIN, 0.01, 0.005, sample).on_floor)
+    cause, message = sanity.empty_bin_problem(e, 1000, 0.6, 0.01)
+    assert cause == 'not_floor' and message.startswith('no object, but only 50 % of the')
+    # Too few floor points at all: the sensor did not see the bin.
+    cause, _ = sanity.empty_bin_problem(sanity.FloorEvidence(999, 1.0, 0.0), 1000, 0.6, 0.01)
+    assert cause == 'out_of_view'

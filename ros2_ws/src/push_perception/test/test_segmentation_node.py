@@ -3,6 +3,7 @@
 import json
 import os
 import pathlib
+import re
 
 from builtin_interfaces.msg import Time
 import numpy as np
@@ -268,12 +269,18 @@ def test_wrong_is_bigendian_is_skipped_with_the_reason(recordings):
 
 def test_a_frame_without_the_bin_floor_is_not_an_empty_bin():
     rng = np.random.default_rng(3)
-    # A wall 2 m away (camera turned away from the bin): metric, valid, no bin floor.
-    far = np.column_stack([rng.uniform(-0.5, 0.5, (5000, 2)), np.full(5000, 2.0)])
+    # A wall 2 m away beside the bin (camera turned away): metric, valid, no bin floor.
+    far = np.column_stack([rng.uniform(0.5, 1.5, (5000, 2)), np.full(5000, 2.0)])
     out = process_cloud(conversions.cloud_msg_from_points(far, 'phoxi_camera'), PARAMS)
     assert out.scene is None and out.cause == 'out_of_view'
     assert out.warning.startswith('no object and only 0 points on the bin floor '
                                   '(min_floor_points = 1000)')
+    # The same wall where the bin should be: seen through its floor, not a view of it.
+    far[:, :2] -= 1.0
+    out = process_cloud(conversions.cloud_msg_from_points(far, 'phoxi_camera'), PARAMS)
+    assert out.scene is None and out.cause == 'below_floor'
+    assert re.match(r'100 % of the \d+ sampled points inside the bin walls lie more than '
+                    r'floor_band = 0.01 m below the bin floor', out.warning), out.warning
     # A sparse floor below the threshold is not enough either; at the threshold it is.
     floor = np.column_stack([rng.uniform(-0.14, 0.14, (999, 2)), np.zeros(999)])
     assert process_cloud(_cloud(floor), PARAMS).cause == 'out_of_view'
@@ -343,7 +350,8 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         assert frame_warnings == [
             "cloud in unknown frame 'phoxi_camera', expected sensor_frame "
             "'phoxi_camera_sensor' (set sensor_frame to the camera driver's frame_id, or '' "
-            'to accept any frame); frame skipped (said once until the cause changes)']
+            'to accept any frame); frame skipped (said once until the cause changes, each '
+            'cause at most once per 10 s)']
         node.publish_diagnostics()
         status = node.diag_pub.messages[-1].status[0]
         assert status.level == bytes([1]) and status.name == 'segmentation_node: /camera/points'
@@ -362,7 +370,8 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         errors = [t for lvl, t in log.lines if 'OverflowError' in t]
         assert errors == ['cloud processing failed (OverflowError: cannot convert float '
                           'infinity to integer); frame skipped (said once until the cause '
-                          'changes)']
+                          'changes, each cause at most once per 10 s; 2 skipped frames unsaid '
+                          'before it)']
         monkeypatch.undo()
         node.on_cloud(msg)
         assert len(node.scene_pub.messages) == 1 and ('info', 'clouds are segmented again') \
@@ -377,6 +386,61 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         assert node.params.config.voxel_size == 0.003
         node.on_cloud(msg)
         assert len(node.scene_pub.messages) == 2
+        # Causes alternating with valid frames at the input rate: each said once per
+        # warn_period, and "segmented again" only after something was said.
+        log.lines.clear()
+        mm = conversions.cloud_msg_from_points(
+            np.asarray(conversions.points_from_cloud_msg(msg)) * 1000.0, 'phoxi_camera')
+        nan = conversions.cloud_msg_from_points(np.full((50, 3), np.nan), 'phoxi_camera')
+        for _ in range(10):
+            for cloud_msg in (mm, nan, msg):
+                node.on_cloud(cloud_msg)
+        warnings = [t for lvl, t in log.lines if lvl == 'warning']
+        assert len(warnings) == 2 and 'millimetres' in warnings[0]
+        assert 'no valid point' in warnings[1]
+        assert [t for _, t in log.lines].count('clouds are segmented again') == 1
+        assert len(node.scene_pub.messages) == 12
         node.destroy_node()
     finally:
         rclpy.try_shutdown(context=context)
+
+
+def _organised(img, frame='phoxi_camera'):
+    """A PhoXi-like organised cloud (float32 x, y, z) of an (h, w, 3) sensor-frame image."""
+    from push_perception import cloud
+    msg = cloud.pack_xyz(np.asarray(img, dtype=np.float32))
+    header = conversions.cloud_msg_from_points(np.zeros((1, 3)), frame, Time(sec=7)).header
+    out = PointCloud2(header=header, height=msg.height, width=msg.width, fields=msg.fields,
+                      is_bigendian=False, point_step=msg.point_step, row_step=msg.row_step,
+                      data=bytes(msg.data), is_dense=False)
+    return out
+
+
+def empty_bin_image(h=772, w=1032, seed=0):
+    """An empty bin's floor seen from 0.8 m, (h, w, 3) sensor frame, 0.5 mm noise."""
+    rng = np.random.default_rng(seed)
+    u, v = np.meshgrid(np.linspace(-0.25, 0.25, w), np.linspace(-0.19, 0.19, h))
+    return np.stack([u, -v, 0.8 + rng.normal(0, 5e-4, u.shape)], axis=-1)
+
+
+def garbage_frames(h=772, w=1032, seed=0):
+    """The issue's burst: all NaN, uniform noise, noise with inf pixels (h, w, 3)."""
+    rng = np.random.default_rng(seed)
+    noise = rng.uniform(-1.0, 1.0, (h, w, 3)) + [0.0, 0.0, 1.0]
+    inf = noise.copy()
+    inf[rng.random((h, w)) < 0.1] = np.inf
+    return {'nan': np.full((h, w, 3), np.nan), 'noise': noise, 'noise_inf': inf}
+
+
+def test_garbage_frames_are_never_an_empty_bin_and_each_names_its_cause():
+    out = process_cloud(_organised(empty_bin_image()), PARAMS)
+    assert out.scene is not None and out.scene.objects == []
+    assert re.match(r'no object found in the bin \(\d+ floor points, 100 % of the floor '
+                    r'seen, 0\.5 mm RMS from its plane\)', out.warning), out.warning
+    causes = {name: process_cloud(_organised(img), PARAMS)
+              for name, img in garbage_frames().items()}
+    assert all(o.scene is None for o in causes.values())
+    assert causes['nan'].cause == 'no_valid'
+    assert causes['nan'].warning.startswith('no valid point in the cloud (3588 sampled of '
+                                            '796704 points')
+    assert causes['noise'].cause == causes['noise_inf'].cause == 'incoherent'
