@@ -30,3 +30,11 @@ def test_no_input_yet_is_stale_and_unstamped_by_default():
     assert array.status[0].level == DiagnosticStatus.STALE
     assert array.status[0].message == 'no scene received yet'
     assert (array.header.stamp.sec, array.header.stamp.nanosec) == (0, 0)
+
+
+def test_every_status_carries_this_process_start_id():
+    from push_ros.conversions import SESSION
+    array = diagnostic_array_from_report(HealthMonitor('scene', 2.0).report(S), 'n: x', 'n')
+    assert array.status[0].values[-1].key == 'session'
+    assert array.status[0].values[-1].value == SESSION
+    assert SESSION.startswith(f'{__import__("os").getpid()}-') and len(SESSION) > 9

@@ -17,7 +17,7 @@ import time
 from typing import Optional
 
 from diagnostic_msgs.msg import DiagnosticArray
-from push_core.health import HealthMonitor
+from push_core.health import HealthMonitor, HealthReport
 
 from push_core.params import declare_from_defaults, replace_known
 from push_interfaces.action import ExecuteGrasp, ExecutePush
@@ -81,14 +81,21 @@ class DriverNodeBase(Node):
     def _publish_diagnostics(self) -> None:
         try:
             now = self.get_clock().now()
+            report = self.health.report(now.nanoseconds)
+            report = HealthReport(report.level, report.message,
+                                  report.values + self.extra_diagnostics())
             self.diagnostics_pub.publish(diagnostic_array_from_report(
-                self.health.report(now.nanoseconds), f'{self.get_name()}: {self._diag_input}',
-                f'yumi ({self.mode})', now.to_msg()))
+                report, f'{self.get_name()}: {self._diag_input}', f'yumi ({self.mode})',
+                now.to_msg()))
         except Exception as err:  # noqa: B902 - diagnostics must not end the process
             self.get_logger().error(f'/diagnostics failed: {err!r}')
 
     def goal_arrived(self) -> None:
         """A goal was accepted (sim mode counts goals as its input)."""
+
+    def extra_diagnostics(self) -> tuple:
+        """More (key, value) pairs for /diagnostics (sim mode: its ``world``)."""
+        return ()
 
     def watch_parameters(self) -> None:
         """Validate runtime changes from now on (after the subclass declared its own)."""

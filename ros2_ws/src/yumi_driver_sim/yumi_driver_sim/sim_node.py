@@ -13,6 +13,7 @@ and the heap JSON on ``/sim/heap_state`` (both latched).
 from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
+from push_ros.conversions import SESSION
 from push_sim.camera import CameraParams
 from push_sim.sim_cell import SimConfig
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -46,6 +47,7 @@ class SimDriverNode(DriverNodeBase):
             if p.publish_image else None
         self.truth_pub = self.create_publisher(SegmentedScene, '/sim/ground_truth', LATCHED)
         self.state_pub = self.create_publisher(String, '/sim/heap_state', LATCHED)
+        self.heap_loads = 0  # heaps loaded by this process: with SESSION, the world's id
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, '/capture', self._on_capture, callback_group=services)
         self.create_service(Trigger, '/load_heap', self._on_load_heap, callback_group=services)
@@ -70,6 +72,13 @@ class SimDriverNode(DriverNodeBase):
         now = self._now_ns()
         self.health.input(now, now)
 
+    def extra_diagnostics(self) -> tuple:
+        """``world``: which pybullet world the goals run in. It changes when a heap is
+        loaded and when the process restarts (a new world): a client that saw another
+        value before knows the heap it worked on is gone."""
+        world = f'{SESSION}/heap {self.heap_loads}' if self.heap_loads else f'{SESSION}/empty'
+        return (('world', world),)
+
     def apply_runtime_params(self, values: dict) -> None:
         self.params = sim_params_from_values(values, self.params)
 
@@ -79,6 +88,7 @@ class SimDriverNode(DriverNodeBase):
             message, state = self.sim.load_heap_file(p.heap_file)
         else:
             message, state = self.sim.load_heap(p.heap_seed, p.n_objects)
+        self.heap_loads += 1
         self.state_pub.publish(String(data=state))
         self._publish_frame()
         return message
