@@ -4,14 +4,22 @@ One cycle step: capture -> a ``/perception/objects`` scene captured after the la
 ended -> ``/evaluate_grasps`` on that scene -> decide (:mod:`push_cell.decision`) ->
 ``/execute_grasp`` with the best grasp, or ``/plan_push`` + ``/execute_push`` -> repeat
 (the step is :func:`push_cell.step.cycle_step`, with this node as its IO),
-until the bin is seen empty, ``max_consecutive_failures`` failed actions in a row, or
-``max_actions``. ``/cell_cycle/start`` and ``/cell_cycle/stop`` (std_srvs/Trigger) start
-and stop it; ``/cell_cycle/status`` (push_interfaces/CycleStatus) reports progress.
-The same node drives the sim driver and the real one: it only uses their interfaces.
+until the bin is seen empty (an empty scene confirmed by a second capture),
+``max_consecutive_failures`` failed actions in a row, or ``max_actions``.
+``/cell_cycle/start`` and ``/cell_cycle/stop`` (std_srvs/Trigger; stop after the current
+action) start and stop it, ``/cell_cycle/stop_now`` cancels the running motion;
+``/cell_cycle/status`` (push_interfaces/CycleStatus) reports progress. The same node
+drives the sim driver and the real one: it only uses their interfaces.
 ``/diagnostics`` (about 1 Hz, ``cell_cycle_node: /perception/objects``): scene rate and
-age, actions processed and failed, the last failure, WARN after a failed action, STALE
-while the running cycle waits for a scene longer than 5 s (:func:`push_cell.cycle.
-cycle_health`).
+age, actions processed and failed, the last failure, what is degraded; ERROR when a fault
+stopped the cycle, STALE while the running cycle waits for a scene longer than 5 s, WARN
+while degraded or after a failed action (:func:`push_cell.cycle.cycle_health`).
+
+The nodes it calls are watched through their own ``/diagnostics`` (:mod:`push_cell.
+watch`): one silent for ``node_timeout`` s is lost (the cycle holds, WARN, for up to
+``node_wait`` s, then stops with ERROR); one heard with a new ``session`` restarted (the
+request or goal it had is counted as failed, naming the node); a driver heard with a new
+``world`` reset its heap (the cycle stops with ERROR: the bin it was clearing is gone).
 
 Threads: the executor (two threads, one reentrant group) runs callbacks; the cycle runs in
 a worker thread of its own and waits on futures with timeouts, so a lost answer is
@@ -36,10 +44,15 @@ from push_cell import decision as dec
 from push_cell.cycle import (cycle_health, cycle_monitor, CycleCounters, SCENE_STALE_AFTER,
                              stop_reason)
 from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
-from push_cell.step import (clip_quality, cycle_step, Evaluation, NothingToDo, PlanAnswer)
+from push_cell.step import (clip_quality, cycle_step, Evaluation, NothingToDo, PlanAnswer,
+                            StepError)
+from push_cell.waits import CycleWaits, StopRequested
+from push_cell.watch import (Degraded, node_of_status, NodeGuard, NodeTrouble, SERVERS,
+                             ServerWatch)
+from push_core.health import CauseLatch
 from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
-from push_interfaces.msg import CycleStatus, SegmentedScene
+from push_interfaces.msg import CycleStatus, FrameRejection, SegmentedScene
 from push_interfaces.srv import EvaluateGrasps, PlanPush
 from push_perception.conversions import points_from_cloud_msg
 from push_ros.conversions import diagnostic_array_from_report, stamp_ns_from_msg
@@ -53,10 +66,6 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
-
-
-class StepError(RuntimeError):
-    """A step of the cycle could not be done (no answer, refused input); the message says."""
 
 
 def centroids(scene) -> list:
@@ -80,7 +89,7 @@ def push_ends(push) -> tuple:
             int(push.object_id))
 
 
-class CellCycleNode(Node):
+class CellCycleNode(CycleWaits, Node):
     """The ROS shell around :func:`push_cell.step.cycle_step` (its :class:`~push_cell.step.
     CycleIO`: the service and action calls) and :mod:`push_cell.cycle`."""
 
@@ -114,19 +123,42 @@ class CellCycleNode(Node):
             for name in ('/execute_push', '/execute_grasp')}
         self.create_service(Trigger, '/cell_cycle/start', self._on_start, callback_group=group)
         self.create_service(Trigger, '/cell_cycle/stop', self._on_stop, callback_group=group)
+        self.create_service(Trigger, '/cell_cycle/stop_now', self._on_stop_now,
+                            callback_group=group)
         self.counters = CycleCounters()
         self.state = 'idle'
+        self.run = 0
         self.last = dec.Decision('', '')
         self.last_quality = 0.0
+        self._lock = threading.Lock()  # start, stop and the end of a run
         self._stop = threading.Event()
+        self._stop_now = False
         self._worker = None
         self._goal = None
+        self._goal_name = ''
+        self._action = None  # what the step is doing: None, 'grasp', 'push', 'pushed'
+        self._fault = None  # why a fault stopped the cycle (ERROR until the next start)
         self.health = cycle_monitor()
         self.health.start(self.get_clock().now().nanoseconds)
         self._waiting_since = None  # monotonic s since the cycle waits for a scene
+        # Frames stamped after this (the last motion's end; None during a motion) are the
+        # cycle's: their rejections count in frames_rejected.
+        self._frames_after_ns = None
+        self.frames_rejected = 0
+        self.empty_contradicted = 0
+        self._last_rejection = ''
+        self._rejection_latch = CauseLatch(hold=10.0)
+        self.watch = ServerWatch(self.params.node_timeout)
+        self.degraded = Degraded(recent=10.0)
+        self.guard = NodeGuard(self.watch, self.degraded, self.params.node_wait, self._say)
+        self.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics, 50,
+                                 callback_group=group)
+        self.create_subscription(FrameRejection, '/perception/rejected', self._on_rejected, 50,
+                                 callback_group=group)
         self.diagnostics_pub = self.create_publisher(DiagnosticArray, '/diagnostics', 10)
-        self.create_timer(1.0, self._publish_diagnostics,
-                          callback_group=MutuallyExclusiveCallbackGroup())
+        timers = MutuallyExclusiveCallbackGroup()
+        self.create_timer(1.0, self._publish_diagnostics, callback_group=timers)
+        self.create_timer(0.25, self._notice_lost_nodes, callback_group=timers)
         self._publish_status()
         self.get_logger().info(
             f'cell cycle ready: decision {self.params.decision}, policy {self.params.policy}, '
@@ -143,6 +175,8 @@ class CellCycleNode(Node):
             self.params = params_from_values({p.name: p.value for p in changes}, self.params)
         except (ValueError, TypeError) as err:
             return SetParametersResult(successful=False, reason=str(err))
+        if hasattr(self, 'watch'):
+            self.watch.timeout = self.params.node_timeout
         return SetParametersResult(successful=True)
 
     def _on_scene(self, msg: SegmentedScene) -> None:
@@ -151,65 +185,213 @@ class CellCycleNode(Node):
             self._scene = msg
             self._scene_ready.notify_all()
 
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        """Every node's status is its heartbeat, with its session and world."""
+        now = time.monotonic()
+        for status in msg.status:
+            node = node_of_status(status.name)
+            if node == self.get_name():
+                continue
+            values = {kv.key: kv.value for kv in status.values}
+            self.watch.heard(node, now, values.get('session', ''), values.get('world', ''))
+
+    def _on_rejected(self, msg: FrameRejection) -> None:
+        """A cloud segmentation_node skipped: counted when it was taken after the last
+        motion (a frame the cycle could have used)."""
+        after = self._frames_after_ns
+        stamp = stamp_ns_from_msg(msg.header.stamp)
+        if after is None or stamp < after:
+            return
+        self.frames_rejected += 1
+        self._last_rejection = (f'the cloud stamped {stamp * 1e-9:.3f} s was rejected '
+                                f'({msg.cause}): {msg.message}')
+        self.degraded.set('frames', f'{self.frames_rejected} frames rejected by '
+                          f'segmentation_node this run; the last: {self._last_rejection}',
+                          time.monotonic())
+        if self._rejection_latch.report(msg.cause, self.get_clock().now().nanoseconds):
+            self.get_logger().warning(f'waiting for a scene: {self._last_rejection} (each '
+                                      'cause said at most once per 10 s)')
+
     def _on_start(self, request, response):
         response.success, response.message = self._start()
         return response
 
     def _on_stop(self, request, response):
-        if self.state != 'running':
-            response.success, response.message = False, f'the cycle is {self.state}'
-            return response
-        self._stop.set()
+        """Stop after the current action: a running motion goes on to its end."""
+        with self._lock:
+            if self.state != 'running':
+                response.success, response.message = False, f'the cycle is {self.state}'
+                return response
+            if self._stop.is_set():
+                response.success = False
+                response.message = 'a stop is already pending: the cycle stops after the '\
+                    'current action'
+                return response
+            self._stop.set()
+            action = self._goal_name
         with self._scene_ready:
             self._scene_ready.notify_all()
-        goal = self._goal
-        if goal is not None:
-            goal.cancel_goal_async()
-        response.success, response.message = True, 'stopping after the current action'
+        response.success = True
+        response.message = (
+            f'stopping after the current action: the {action} goal runs to its end '
+            '(/cell_cycle/stop_now cancels it)' if action else
+            'stopping after the current action (no motion is running)')
+        return response
+
+    def _on_stop_now(self, request, response):
+        """Stop now: cancel the running motion goal; say whether the driver cancelled it."""
+        with self._lock:
+            if self.state != 'running':
+                response.success, response.message = False, f'the cycle is {self.state}'
+                return response
+            self._stop.set()
+            self._stop_now = True
+            name = self._goal_name
+        with self._scene_ready:
+            self._scene_ready.notify_all()
+        if not name:
+            response.success = True
+            response.message = 'stopping now: no motion was running'
+            return response
+        try:  # cancel all of that action's goals: the goal's handle may not be here yet
+            answer = self._wait(self._cancel_clients[name].call_async(CancelGoal.Request()),
+                                self.params.service_timeout, f'{name} cancel')
+        except TimeoutError as err:
+            response.success = False
+            response.message = f'asked {name} to cancel its goal: {err}; the motion may go on'
+            return response
+        response.success = bool(answer.goals_canceling)
+        response.message = (
+            f'cancelled the running {name} goal; the cycle stops' if response.success else
+            f'{name} did not cancel its goal (return code {answer.return_code}: it may have '
+            'just ended); the cycle stops after it')
         return response
 
     def _start(self) -> tuple[bool, str]:
-        if self.state == 'running':
-            return False, 'the cycle is already running'
-        self.counters = CycleCounters()
-        self._stop.clear()
-        self.state = 'running'
-        self._publish_status()
-        self._worker = threading.Thread(target=self._run, name='cell_cycle', daemon=True)
-        self._worker.start()
-        return True, 'cycle started'
+        with self._lock:
+            if self.state == 'running':
+                return False, 'the cycle is already running'
+            self.run += 1
+            self.counters = CycleCounters()
+            self.last = dec.Decision('', f'run {self.run} started')
+            self.last_quality = 0.0
+            self._fault = None
+            self.frames_rejected = self.empty_contradicted = 0
+            self._last_rejection = ''
+            self.degraded.clear_all()
+            self.health = cycle_monitor()
+            self.health.start(self.get_clock().now().nanoseconds)
+            self.guard.start_run(set(SERVERS.values()))
+            self._stop.clear()
+            self._stop_now = False
+            self.state = 'running'
+            self._publish_status()
+            self._worker = threading.Thread(target=self._run, name='cell_cycle', daemon=True)
+            self._worker.start()
+        return True, f'cycle started (run {self.run})'
 
     # ------------------------------------------------------------------ the cycle
     def _run(self) -> None:
-        reason = 'stopped by /cell_cycle/stop'
+        reason, fault = 'stopped by /cell_cycle/stop after the current action', None
         motion_end = self.get_clock().now().nanoseconds
         try:
             while not self._stop.is_set() and rclpy.ok(context=self.context):
-                scene = self._fresh_scene(motion_end)
-                why = stop_reason(self.counters, len(scene.objects), self.params.max_actions,
-                                  self.params.max_consecutive_failures)
-                if why is not None:
-                    reason = why
-                    break
-                self._step(scene)
+                try:
+                    self._hold_for_nodes()
+                    scene = self._fresh_scene(motion_end)
+                    if not scene.objects:
+                        scene, confirmed = self._confirm_empty(scene)
+                        if confirmed:
+                            reason = confirmed
+                            break
+                    why = stop_reason(self.counters, len(scene.objects),
+                                      self.params.max_actions,
+                                      self.params.max_consecutive_failures)
+                    if why is not None:
+                        reason = why
+                        break
+                    self._step(scene)
+                except (StopRequested, NothingToDo):
+                    raise
+                except NodeTrouble as trouble:
+                    self._interrupted(str(trouble))
+                    self.get_logger().warning(str(trouble))
+                    if trouble.fatal:
+                        raise
+                    self.degraded.set('retry', f'retrying with a fresh scene: {trouble}',
+                                      time.monotonic())
+                    self.degraded.clear('retry', time.monotonic())
+                except Exception as err:  # noqa: B902 - counted here, reported below
+                    self._interrupted(str(err) if isinstance(err, StepError) else repr(err))
+                    raise
+                finally:
+                    self._action = None
                 motion_end = self.get_clock().now().nanoseconds
                 self._publish_status()
+        except StopRequested:
+            pass
         except NothingToDo as done:
             reason = str(done)
         except StepError as err:
-            reason = f'stopped: {err}'
+            fault, reason = str(err), f'stopped: {err}'
             self._failed(reason)
         except Exception as err:  # noqa: B902 - the node must survive; the log says why
-            reason = f'stopped by an unexpected error: {err!r}'
+            fault = f'an unexpected error: {err!r}'
+            reason = f'stopped by {fault}'
             self._failed(reason)
+        if self._stop_now and fault is None and reason.startswith('stopped by'):
+            reason = 'stopped now by /cell_cycle/stop_now'
         c = self.counters
         # Logged before the final status goes out: whoever sees 'stopped' finds the log.
-        self.get_logger().info(
-            f'cycle ended ({reason}): {c.picks} picks, {c.pushes} pushes, {c.failures} '
-            f'failures, {c.actions} actions, {c.picks_per_action:.3f} picks per action')
-        self.last = dec.Decision('stop', reason)
-        self.state = 'stopped'
-        self._publish_status()
+        line = (f'cycle ended ({reason}): {c.picks} picks, {c.pushes} pushes, {c.failures} '
+                f'failures, {c.actions} actions, {c.picks_per_action:.3f} picks per action')
+        if fault:  # rclpy refuses one call site logging at two severities
+            self.get_logger().error(line)
+        else:
+            self.get_logger().info(line)
+        with self._lock:
+            self.last = dec.Decision('stop', reason)
+            self._fault = fault
+            self.state = 'stopped'
+            self._publish_status()
+
+    def _interrupted(self, message: str) -> None:
+        """Count the action a lost or restarted node interrupted (none is lost from the
+        counts): a grasp or a push whose goal or plan was lost failed; a push executed
+        before its after-scene was lost is an executed push whose motion is unknown."""
+        action = self._action
+        if action is None:
+            return
+        if action == 'grasp':
+            self.counters.record_grasp(False)
+        elif action == 'push':
+            self.counters.record_push(False)
+        elif action == 'pushed':
+            self.counters.record_push(True)
+        kind = {'pushed': 'push'}.get(action, action)
+        self.last = dec.Decision(kind, f'{kind} interrupted: {message}')
+        self._failed(f'{kind} interrupted: {message}')
+
+    def _confirm_empty(self, first) -> tuple:
+        """(scene, reason): an empty scene ends the cycle only when a second, independent
+        capture (a cloud taken after the first) is empty too; else the second scene."""
+        t1 = stamp_ns_from_msg(first.header.stamp)
+        self.get_logger().info(f'empty scene of the cloud stamped {t1 * 1e-9:.3f} s: '
+                               'capturing again to confirm the bin is clear')
+        second = self._fresh_scene(t1 + 1)
+        t2 = stamp_ns_from_msg(second.header.stamp)
+        if not second.objects:
+            return second, (f'bin clear: seen empty in two captures (clouds stamped '
+                            f'{t1 * 1e-9:.3f} s and {t2 * 1e-9:.3f} s)')
+        self.empty_contradicted += 1
+        message = (f'the empty scene of the cloud stamped {t1 * 1e-9:.3f} s was not '
+                   f'confirmed: the next capture ({t2 * 1e-9:.3f} s) shows '
+                   f'{len(second.objects)} objects; not bin clear, going on')
+        self.get_logger().warning(message)
+        now = time.monotonic()
+        self.degraded.set('empty', message, now)
+        self.degraded.clear('empty', now)
+        return second, None
 
     def _step(self, scene) -> None:
         """One :func:`push_cell.step.cycle_step` with this node as its IO; log it."""
@@ -240,33 +422,44 @@ class CellCycleNode(Node):
                           tuple(g.quality for g in quality.best_grasps))
 
     def plan(self, scene, policy: str) -> PlanAnswer:
-        """/plan_push of ``policy`` on ``scene``."""
+        """/plan_push of ``policy`` on ``scene`` (a plan lost with its node: a failed push)."""
+        self._action = 'push'
         plan = self._call(self.plan_client, PlanPush.Request(policy=policy, scene=scene),
                           '/plan_push')
+        self._action = None  # planned: the decision may still be to grasp
         return PlanAnswer(bool(plan.success), plan.push if plan.success else None,
                           float(plan.push.score), plan.message)
 
     def grasp(self, grasp) -> tuple[bool, str]:
         """/execute_grasp; counted on /diagnostics."""
+        if self._stop.is_set():
+            raise StopRequested()  # stop after the current action: none is started
         start = time.perf_counter()
+        self._action = 'grasp'
         ok, message = self._execute(self.grasp_action, ExecuteGrasp.Goal(grasp=grasp),
                                     '/execute_grasp')
+        self._action = None  # counted by the step
         self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
                               '' if ok else f'grasp missed: {message}')
         return ok, message
 
     def push(self, push) -> tuple[bool, str]:
         """/execute_push; counted on /diagnostics."""
+        if self._stop.is_set():
+            raise StopRequested()
         start = time.perf_counter()
+        self._action = 'push'
         ok, message = self._execute(self.push_action, ExecutePush.Goal(push=push),
                                     '/execute_push')
+        self._action = 'pushed' if ok else None  # counted by the step
         self.health.processed(time.perf_counter() - start, self.get_clock().now().nanoseconds,
                               '' if ok else f'push failed: {message}')
         return ok, message
 
     def scene_after_push(self):
-        """The first scene captured after the push ended."""
-        return self._fresh_scene(self.get_clock().now().nanoseconds)
+        """The first scene captured after the push ended (part of the push: a stop
+        requested meanwhile waits for it)."""
+        return self._fresh_scene(self.get_clock().now().nanoseconds, stoppable=False)
 
     @staticmethod
     def centroids(scene) -> list:
@@ -293,114 +486,12 @@ class CellCycleNode(Node):
             since = self._waiting_since
             waiting = None if since is None else time.monotonic() - since
             status = cycle_health(self.health.report(now.nanoseconds), self.state, waiting,
-                                  min(SCENE_STALE_AFTER, self.params.scene_timeout))
+                                  min(SCENE_STALE_AFTER, self.params.scene_timeout),
+                                  self.degraded.messages(time.monotonic()), self._fault)
             self.diagnostics_pub.publish(diagnostic_array_from_report(
                 status, f'{self.get_name()}: /perception/objects', 'cell', now.to_msg()))
         except Exception as err:  # noqa: B902 - diagnostics must not end the process
             self.get_logger().error(f'/diagnostics failed: {err!r}')
-
-    # ------------------------------------------------------------------ waiting
-    def _wait(self, future, timeout: float, what: str):
-        done = threading.Event()
-        future.add_done_callback(lambda _: done.set())
-        if not done.wait(timeout):
-            raise TimeoutError(f'no answer from {what} within {timeout:.0f} s')
-        result = future.result()
-        if result is None:
-            raise TimeoutError(f'{what} gave no answer (lost response)')
-        return result
-
-    def _call(self, client, request, name: str):
-        """An idempotent service call, retried ``retries`` times when no answer comes."""
-        timeout = self.params.service_timeout
-        if not client.wait_for_service(timeout_sec=timeout):
-            raise StepError(f'service {name} not available after {timeout:.0f} s')
-        errors = []
-        for _ in range(self.params.retries + 1):
-            try:
-                return self._wait(client.call_async(request), timeout, name)
-            except TimeoutError as err:
-                errors.append(str(err))
-                self.get_logger().warning(f'{err}; retrying')
-        raise StepError(f'{name}: {errors[-1]} ({len(errors)} attempts)')
-
-    def _execute(self, client, goal, name: str) -> tuple[bool, str]:
-        """Send an action goal (never retried: motion is not idempotent); its result."""
-        timeout = self.params.motion_timeout
-        if not client.wait_for_server(timeout_sec=self.params.service_timeout):
-            raise StepError(f'action {name} not available')
-        try:
-            handle = self._wait(client.send_goal_async(goal), self.params.service_timeout,
-                                f'{name} goal')
-        except TimeoutError as err:
-            raise StepError(f'{err}: the driver may have accepted the goal and be moving; '
-                            f'{self._cancel_all(name)}') from None
-        if not handle.accepted:
-            return False, f'{name} rejected the goal'
-        self._goal = handle
-        try:
-            result = self._wait(handle.get_result_async(), timeout, f'{name} result')
-        except TimeoutError as err:
-            handle.cancel_goal_async()
-            raise StepError(str(err)) from None
-        finally:
-            self._goal = None
-        return bool(result.result.success), result.result.message
-
-    def _cancel_all(self, name: str, period: float = 0.5) -> str:
-        """Ask action server ``name`` to cancel all its goals, every ``period`` s for
-        ``service_timeout`` s or until it reports one cancelling; says what happened."""
-        client = self._cancel_clients[name]
-        window = self.params.service_timeout
-        deadline = time.monotonic() + window
-        answers = 0
-        while True:
-            try:
-                answer = self._wait(client.call_async(CancelGoal.Request()),
-                                    min(window, 2.0), f'{name} cancel')
-                answers += 1
-                if answer.goals_canceling:
-                    return (f'it cancelled {len(answer.goals_canceling)} goal(s) when asked '
-                            f'to cancel all')
-            except TimeoutError:
-                pass
-            if time.monotonic() >= deadline:
-                return (f'asked to cancel all its goals for {window:.0f} s, it reported none '
-                        f'({answers} answers)')
-            time.sleep(period)
-
-    def _fresh_scene(self, after_ns: int):
-        """The first scene whose cloud was captured at or after ``after_ns`` (node clock).
-
-        Calls the capture service (if any) first and again every ``capture_retry``
-        seconds without such a scene (a lost cloud); waits on the scene callback.
-        """
-        self._waiting_since = time.monotonic()
-        try:
-            return self._wait_for_scene(after_ns)
-        finally:
-            self._waiting_since = None
-
-    def _wait_for_scene(self, after_ns: int):
-        deadline = time.monotonic() + self.params.scene_timeout
-        retry = self.params.capture_retry or float('inf')
-        next_capture = time.monotonic() if self.capture is not None else float('inf')
-        with self._scene_ready:
-            while True:
-                if self._stop.is_set():
-                    raise StepError('stopped by /cell_cycle/stop')
-                scene = self._scene
-                if scene is not None and stamp_ns_from_msg(scene.header.stamp) >= after_ns:
-                    return scene
-                now = time.monotonic()
-                if now >= deadline:
-                    raise StepError(f'no scene captured after the last motion within '
-                                    f'{self.params.scene_timeout:.0f} s')
-                if self.capture is not None and now >= next_capture:
-                    if self.capture.service_is_ready():
-                        self.capture.call_async(Trigger.Request())
-                    next_capture = now + retry
-                self._scene_ready.wait(min(deadline, next_capture) - now)
 
     def _publish_status(self) -> None:
         c = self.counters
@@ -410,13 +501,17 @@ class CellCycleNode(Node):
                           pushes_without_contact=c.pushes_without_contact, failures=c.failures,
                           consecutive_failures=c.consecutive_failures,
                           last_decision=self.last.action, last_reason=self.last.reason,
-                          last_quality=float(self.last_quality))
+                          last_quality=float(self.last_quality), run=self.run,
+                          frames_rejected=self.frames_rejected,
+                          empty_scenes_contradicted=self.empty_contradicted,
+                          degraded='; '.join(self.degraded.messages(time.monotonic())))
         msg.header.stamp = self.get_clock().now().to_msg()
         self.status_pub.publish(msg)
 
 
 def main(args=None) -> int:
-    return run_node(CellCycleNode, args, name='cell_cycle_node',
+    # Three threads: a stop_now waiting for the cancel answer never holds up the rest.
+    return run_node(CellCycleNode, args, name='cell_cycle_node', num_threads=3,
                     on_shutdown=lambda node: node._stop.set())
 
 

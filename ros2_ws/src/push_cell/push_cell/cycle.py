@@ -7,11 +7,11 @@ and action calls.
 """
 
 from dataclasses import dataclass
-from typing import Optional
+from typing import Optional, Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike
-from push_core.health import HealthMonitor, HealthReport, OK, STALE, WARN
+from push_core.health import ERROR, HealthMonitor, HealthReport, OK, STALE, WARN
 from push_core.validation import check_points
 from scipy.spatial import cKDTree
 
@@ -183,19 +183,29 @@ def cycle_monitor() -> HealthMonitor:
 
 
 def cycle_health(report: HealthReport, state: str, waiting: Optional[float],
-                 stale_after: float) -> HealthReport:
+                 stale_after: float, degraded: Sequence[str] = (),
+                 fault: Optional[str] = None) -> HealthReport:
     """The cycle's /diagnostics status from its monitor's ``report``.
 
-    STALE while ``state`` is 'running' and the cycle has waited ``waiting`` seconds
-    (> ``stale_after``) for a scene (scenes stopped); WARN after a failed action
-    (``last refusal`` = its message) until one succeeds; otherwise OK. An idle or
-    stopped cycle, or one executing a motion, needs no scene and is not STALE.
+    First match: ERROR while the cycle is stopped by a ``fault`` (a node lost, a driver
+    whose world was reset; until the next start); STALE while ``state`` is 'running' and
+    the cycle has waited ``waiting`` seconds (> ``stale_after``) for a scene; WARN while
+    something is ``degraded`` (waiting on a node, frames rejected, retrying: each
+    message); WARN after a failed action (``last refusal`` = its message) until one
+    succeeds; otherwise OK. An idle or stopped cycle, or one executing a motion, needs
+    no scene and is not STALE.
     """
     values = tuple((k, f'{stale_after:g}' if k == 'stale after (s)' else v)
-                   for k, v in report.values) + (('state', state),)
+                   for k, v in report.values) + (
+        ('state', state), ('degraded', '; '.join(degraded) or 'none'))
+    if fault and state == 'stopped':
+        return HealthReport(ERROR, f'cycle stopped: {fault}', values)
     if state == 'running' and waiting is not None and waiting > stale_after:
+        also = f'; degraded: {"; ".join(degraded)}' if degraded else ''
         return HealthReport(STALE, f'no scene for {waiting:.1f} s while the cycle waits for '
-                                   f'one (stale after {stale_after:g} s)', values)
+                                   f'one (stale after {stale_after:g} s){also}', values)
+    if degraded:
+        return HealthReport(WARN, f'degraded: {"; ".join(degraded)}', values)
     if report.level == WARN:
         return HealthReport(WARN, f'last action failed: {dict(values)["last refusal"]}',
                             values)

@@ -51,6 +51,13 @@ class CycleParams:
         (:func:`push_cell.cycle.push_contact_points`); otherwise the cycle grasps the
         best grasp there is (a push that would touch nothing is counted in
         ``pushes_without_contact``). 0 = no check.
+    node_timeout : float
+        Seconds without a ``/diagnostics`` status from a node the cycle calls after which
+        it counts as lost (they publish at about 1 Hz, so a dead node is noticed within
+        2 s, checked every 0.25 s; see :mod:`push_cell.watch`).
+    node_wait : float
+        Seconds the cycle holds for a lost node to come back (WARN on /diagnostics)
+        before it stops with ERROR.
     autostart : bool
         Start the cycle as soon as the node is up.
     """
@@ -71,6 +78,8 @@ class CycleParams:
     max_pushes_between_picks: int = 3
     pusher_size: tuple = (0.02, 0.02, 0.05)
     min_contact_points: int = 3
+    node_timeout: float = 1.5
+    node_wait: float = 60.0
     autostart: bool = False
 
 
@@ -95,7 +104,8 @@ def check_params(params: CycleParams) -> CycleParams:
     for name in ('grasps_per_object', 'retries', 'min_contact_points'):
         if int(getattr(params, name)) < 0:
             raise ValueError(f'expected {name} >= 0, got {getattr(params, name)}')
-    for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance'):
+    for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance',
+                 'node_timeout', 'node_wait'):
         value = float(getattr(params, name))
         if not math.isfinite(value) or value <= 0.0:
             raise ValueError(f'expected {name} > 0, got {getattr(params, name)}')

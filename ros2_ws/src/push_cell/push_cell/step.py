@@ -18,6 +18,10 @@ from push_cell.cycle import (best_grasp_index, CycleCounters, push_contact_point
 from push_cell.params import CycleParams
 
 
+class StepError(RuntimeError):
+    """A step of the cycle could not be done (no answer, refused input); the message says."""
+
+
 class NothingToDo(Exception):
     """The heap offers no grasp and no push: the cycle ends (a result, not an error)."""
 

@@ -80,6 +80,26 @@ def test_cycle_health_levels():
     assert cycle_health(health.report(2 * 10**9), 'running', None, 5.0).level == OK
 
 
+def test_cycle_health_reports_every_degraded_state_and_a_fault_as_error():
+    from push_cell.cycle import cycle_health, cycle_monitor
+    from push_core.health import ERROR, STALE, WARN
+    health = cycle_monitor()
+    health.start(0)
+    report = health.report(10**9)
+    degraded = ['waiting on planner_node: not heard for 2.1 s during /plan_push',
+                '4 frames rejected by segmentation_node this run']
+    warn = cycle_health(report, 'running', None, 5.0, degraded)
+    assert warn.level == WARN and warn.message == 'degraded: ' + '; '.join(degraded)
+    assert dict(warn.values)['degraded'] == '; '.join(degraded)
+    assert dict(cycle_health(report, 'running', None, 5.0).values)['degraded'] == 'none'
+    stale = cycle_health(report, 'running', 6.0, 5.0, degraded)
+    assert stale.level == STALE and dict(stale.values)['degraded'] == '; '.join(degraded)
+    error = cycle_health(report, 'stopped', None, 5.0, degraded, 'driver_node lost')
+    assert (error.level, error.message) == (ERROR, 'cycle stopped: driver_node lost')
+    # A fault is ERROR only while stopped by it: a new run clears it (the node passes None).
+    assert cycle_health(report, 'running', None, 5.0, (), 'old').level != ERROR
+
+
 def test_push_contact_points_counts_the_points_in_the_swept_pusher():
     """A 20 x 20 x 50 mm pusher at 15 mm from (0, 0) to (0.1, 0) sweeps x in
     [-0.01, 0.11], |y| <= 0.01, above z 0.015; the direction does not matter."""

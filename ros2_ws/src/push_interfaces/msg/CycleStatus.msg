@@ -12,3 +12,7 @@ uint32 consecutive_failures
 string last_decision                # grasp, push or stop
 string last_reason                  # why (quality, threshold, predicted value, stop cause)
 float64 last_quality                # Q_o* of the scene the last decision was made on
+uint32 run                          # runs started since the node started (1 = the first); 0 before any
+uint32 frames_rejected              # this run: clouds taken after a motion that segmentation_node rejected
+uint32 empty_scenes_contradicted    # this run: empty scenes a second, independent capture did not confirm
+string degraded                     # what is degraded now ('' when nothing): waiting on a node, frames rejected, retrying
