@@ -9,7 +9,7 @@ import time
 from graph_utils import call_service, probe_result, spin_until, start_cycle
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
-OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
+OK, WARN, ERROR, STALE = b'\x00', b'\x01', b'\x02', b'\x03'
 
 
 class Diagnostics:
@@ -94,8 +94,9 @@ def _push(node, client, start, end):
 
 def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
     """Idle: OK at about 1 Hz. Running without scenes: STALE after 5 s of waiting.
-    Scenes at 5 Hz, but no /evaluate_grasps: the step fails, WARN with that reason and
-    the scene rate. (The scenes are published by the test, as segmentation_node would.)"""
+    Scenes at 5 Hz, but no /evaluate_grasps: the step fails and stops the cycle, ERROR
+    with that reason and the scene rate. (The scenes are published by the test, as
+    segmentation_node would.)"""
     from geometry_msgs.msg import Point, Point32, Polygon
     from push_interfaces.msg import ObjectCluster, SegmentedScene
     diags = Diagnostics(rclpy_node, 'cell_cycle_node: /perception/objects')
@@ -124,12 +125,12 @@ def test_cell_cycle_diagnostics_idle_stale_warn(start_node, rclpy_node):
         pub.publish(scene)
     timer = rclpy_node.create_timer(0.2, publish)
     try:
-        status = diags.wait(lambda s: s.level == WARN, 15.0)
+        status = diags.wait(lambda s: s.level == ERROR, 15.0)
     finally:
         rclpy_node.destroy_timer(timer)
     assert status is not None, diags.seen[-1:]
-    assert status.message == ('last action failed: stopped: service /evaluate_grasps not '
-                              'available after 2 s')
+    # A fault that stopped the cycle is ERROR (issue 28), naming it.
+    assert status.message == 'cycle stopped: service /evaluate_grasps not available after 2 s'
     assert values(status)['state'] == 'stopped' and values(status)['refused'] == '1'
     assert float(values(status)['scene rate (Hz)']) > 2.0
     assert float(values(status)['scene age (s)']) < 1.0
