@@ -17,6 +17,6 @@ cell_cycle_node:
     moved_tolerance: 0.005         # m
     pusher_size: [0.02, 0.02, 0.05]  # m, depth, width, height: planner_node's pusher_size
     min_contact_points: 3          # send a push only if the swept pusher meets this many target points; 0 = no check
-    node_timeout: 1.5              # s without /diagnostics from a node it calls: lost
+    node_timeout: 1.75             # s without /diagnostics from a node it calls: lost
     node_wait: 60.0                # s the cycle holds for a lost node, then stops with ERROR
     autostart: false

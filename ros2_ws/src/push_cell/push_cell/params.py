@@ -78,7 +78,7 @@ class CycleParams:
     max_pushes_between_picks: int = 3
     pusher_size: tuple = (0.02, 0.02, 0.05)
     min_contact_points: int = 3
-    node_timeout: float = 1.5
+    node_timeout: float = 1.75
     node_wait: float = 60.0
     autostart: bool = False
 
