@@ -35,16 +35,19 @@ def params_file(pkg, name):
     return ['--params-file', str(INSTALL / pkg / 'share' / pkg / 'config' / name)]
 
 
-def start_driver(start_node):
+def start_driver(start_node, min_goal_time=0.0):
+    """The sim driver on heap_4; ``min_goal_time``: each goal lasts at least that long
+    (the simulator alone finishes a missed suction grasp in 0.15 s)."""
     return start_node('yumi_driver_sim', 'driver_node',
                       *params_file('yumi_driver_sim', 'cell.yaml'),
                       params={'mode': 'sim', 'width': 320, 'height': 240,
-                              'heap_file': str(HEAP), 'push_speed': 0.1})
+                              'heap_file': str(HEAP), 'push_speed': 0.1,
+                              'min_goal_time': min_goal_time})
 
 
-def start_graph(start_node, planner=False, **cycle_params):
+def start_graph(start_node, planner=False, min_goal_time=0.0, **cycle_params):
     """driver (sim), segmentation, grasp quality, [planner,] cycle; returns them by name."""
-    nodes = {'driver': start_driver(start_node)}
+    nodes = {'driver': start_driver(start_node, min_goal_time)}
     nodes['segmentation'] = start_node('push_perception', 'segmentation_node',
                                        *params_file('push_perception', 'segmentation.yaml'))
     nodes['grasp_quality'] = start_node('grasp_quality', 'grasp_quality_node',
@@ -225,7 +228,7 @@ def test_only_garbage_frames_stop_the_cycle_naming_the_rejected_frame(
 
 def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
         start_node, rclpy_node, ros_env):
-    nodes = start_graph(start_node, node_wait=30.0)
+    nodes = start_graph(start_node, min_goal_time=3.0, node_wait=30.0)
     watch = Watch(rclpy_node)
     wait_for_scene(rclpy_node)
     first = watch.start()
@@ -239,7 +242,7 @@ def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
     print(f'driver loss on /diagnostics {noticed - killed:.1f} s after the kill: {warn.message}')
     assert 'during /execute_grasp result' in warn.message
     spin_until(rclpy_node, lambda: time.monotonic() - killed >= 5.0, 6.0)
-    nodes['driver'] = start_driver(start_node)
+    nodes['driver'] = start_driver(start_node, min_goal_time=3.0)
     last = watch.stopped(first, 90.0)
     # The interrupted grasp is a failed grasp, named; the reset world stops the cycle.
     assert 'driver_node restarted during /execute_grasp result' in last.last_reason
@@ -309,7 +312,7 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
 
 def test_stop_waits_for_the_action_stop_now_cancels_it_starts_do_not_race(
         start_node, rclpy_node, ros_env):
-    start_graph(start_node, max_actions=10)
+    start_graph(start_node, min_goal_time=3.0, max_actions=10)
     watch = Watch(rclpy_node)
     wait_for_scene(rclpy_node)
     # Two starts at once: exactly one starts the cycle.
@@ -343,6 +346,8 @@ def test_stop_waits_for_the_action_stop_now_cancels_it_starts_do_not_race(
     assert now.success and now.message == ('cancelled the running /execute_grasp goal; the '
                                            'cycle stops'), now.message
     last = watch.stopped(second, 60.0)
+    assert 'cancelled by /cell_cycle/stop_now: ' in ros_env.log_text(
+        next(p for p in ros_env.processes if 'cell_cycle_node' in p.args[0]))
     assert last.last_reason == 'stopped now by /cell_cycle/stop_now', last.last_reason
     assert last.run == 2 and last.grasp_failures == 1 and last.actions == 1
     check_counts(last)

@@ -26,6 +26,11 @@ def test_sim_params_validation():
         sim_params_from_values({'n_objects': -1}, SimParams())
     with pytest.raises(ValueError, match='heap_seed'):
         sim_params_from_values({'heap_seed': 1.5}, SimParams())
+    assert SimParams().min_goal_time == 0.0
+    assert sim_params_from_values({'min_goal_time': 3.0}, SimParams()).min_goal_time == 3.0
+    for value in (-0.1, 61.0, float('nan')):
+        with pytest.raises(ValueError, match=r'expected min_goal_time in \[0, 60\] s, got'):
+            sim_params_from_values({'min_goal_time': value}, SimParams())
 
 
 def test_scan_multiplier_defaults_to_one_and_is_range_checked():

@@ -10,6 +10,8 @@ three may change at run time), and publishes the ground truth on ``/sim/ground_t
 and the heap JSON on ``/sim/heap_state`` (both latched).
 """
 
+import time
+
 from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
@@ -126,7 +128,19 @@ class SimDriverNode(DriverNodeBase):
             frame.truth, frame.visible, self.bin_frame, stamp))
         return f'published a {frame.points.shape[1]}x{frame.points.shape[0]} cloud'
 
+    def _hold(self, goal_handle) -> bool:
+        """Hold the goal ``min_goal_time`` wall seconds before its motion; False when it
+        was cancelled meanwhile."""
+        end = time.monotonic() + self.params.min_goal_time
+        while time.monotonic() < end:
+            if goal_handle.is_cancel_requested:
+                return False
+            time.sleep(0.02)
+        return True
+
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
+        if not self._hold(goal_handle):
+            return False, 'push cancelled before its motion'
         outcome = self.sim.execute_push(
             start, end,
             feedback=lambda progress, tcp: self.publish_feedback(goal_handle, progress, tcp),
@@ -137,6 +151,8 @@ class SimDriverNode(DriverNodeBase):
         return outcome.success, outcome.message
 
     def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        if not self._hold(goal_handle):
+            return False, f'{kind} grasp cancelled before its motion'
         # object_id None: a grasp from grasp_quality_node names a perception cluster,
         # not a simulator body; the outcome says which body the gripper closed on.
         outcome = self.sim.execute_grasp(

@@ -26,6 +26,9 @@ class SimParams:
     ``publish_rate`` in Hz (0: only on /capture, heap load, push and grasp).
     ``heap_file``: a HeapState JSON (bare or under a ``'state'`` key) that /load_heap
     rebuilds; '' = the seeded heap of ``heap_seed`` and ``n_objects``.
+    ``min_goal_time``: wall seconds every goal takes at least, held before its motion
+    (cancellable): the simulator runs a motion faster than an arm, and whole-graph tests
+    need goals that last to stop, cancel or kill one mid-goal; 0 = as fast as it runs.
     """
 
     n_objects: int = HeapParams.n_objects
@@ -37,6 +40,7 @@ class SimParams:
     publish_image: bool = True
     publish_rate: float = 0.0
     load_heap_on_start: bool = True
+    min_goal_time: float = 0.0
 
 
 SIM_PARAM_NAMES = tuple(f.name for f in fields(SimParams))
@@ -51,6 +55,8 @@ def check_sim_params(params: SimParams) -> SimParams:
             raise ValueError(f'expected {name} a non-negative integer, got {value!r}')
     if not params.publish_rate >= 0:
         raise ValueError(f'expected publish_rate >= 0 Hz, got {params.publish_rate!r}')
+    if not 0.0 <= params.min_goal_time <= 60.0:
+        raise ValueError(f'expected min_goal_time in [0, 60] s, got {params.min_goal_time!r}')
     if not isinstance(params.heap_file, str):
         raise ValueError(f'expected heap_file a path string, got {params.heap_file!r}')
     return params
