@@ -18,6 +18,8 @@
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
+  <test_depend>builtin_interfaces</test_depend>
+  <test_depend>std_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
 
   <export>
