@@ -10,9 +10,12 @@ three may change at run time), and publishes the ground truth on ``/sim/ground_t
 and the heap JSON on ``/sim/heap_state`` (both latched).
 """
 
+import time
+
 from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
+from push_ros.conversions import SESSION
 from push_sim.camera import CameraParams
 from push_sim.sim_cell import SimConfig
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
@@ -46,6 +49,7 @@ class SimDriverNode(DriverNodeBase):
             if p.publish_image else None
         self.truth_pub = self.create_publisher(SegmentedScene, '/sim/ground_truth', LATCHED)
         self.state_pub = self.create_publisher(String, '/sim/heap_state', LATCHED)
+        self.heap_loads = 0  # heaps loaded by this process: with SESSION, the world's id
         services = MutuallyExclusiveCallbackGroup()
         self.create_service(Trigger, '/capture', self._on_capture, callback_group=services)
         self.create_service(Trigger, '/load_heap', self._on_load_heap, callback_group=services)
@@ -70,6 +74,13 @@ class SimDriverNode(DriverNodeBase):
         now = self._now_ns()
         self.health.input(now, now)
 
+    def extra_diagnostics(self) -> tuple:
+        """``world``: which pybullet world the goals run in. It changes when a heap is
+        loaded and when the process restarts (a new world): a client that saw another
+        value before knows the heap it worked on is gone."""
+        world = f'{SESSION}/heap {self.heap_loads}' if self.heap_loads else f'{SESSION}/empty'
+        return (('world', world),)
+
     def apply_runtime_params(self, values: dict) -> None:
         self.params = sim_params_from_values(values, self.params)
 
@@ -79,6 +90,7 @@ class SimDriverNode(DriverNodeBase):
             message, state = self.sim.load_heap_file(p.heap_file)
         else:
             message, state = self.sim.load_heap(p.heap_seed, p.n_objects)
+        self.heap_loads += 1
         self.state_pub.publish(String(data=state))
         self._publish_frame()
         return message
@@ -116,7 +128,19 @@ class SimDriverNode(DriverNodeBase):
             frame.truth, frame.visible, self.bin_frame, stamp))
         return f'published a {frame.points.shape[1]}x{frame.points.shape[0]} cloud'
 
+    def _hold(self, goal_handle) -> bool:
+        """Hold the goal ``min_goal_time`` wall seconds before its motion; False when it
+        was cancelled meanwhile."""
+        end = time.monotonic() + self.params.min_goal_time
+        while time.monotonic() < end:
+            if goal_handle.is_cancel_requested:
+                return False
+            time.sleep(0.02)
+        return True
+
     def run_push(self, goal_handle, start, end) -> tuple[bool, str]:
+        if not self._hold(goal_handle):
+            return False, 'push cancelled before its motion'
         outcome = self.sim.execute_push(
             start, end,
             feedback=lambda progress, tcp: self.publish_feedback(goal_handle, progress, tcp),
@@ -127,6 +151,8 @@ class SimDriverNode(DriverNodeBase):
         return outcome.success, outcome.message
 
     def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        if not self._hold(goal_handle):
+            return False, f'{kind} grasp cancelled before its motion'
         # object_id None: a grasp from grasp_quality_node names a perception cluster,
         # not a simulator body; the outcome says which body the gripper closed on.
         outcome = self.sim.execute_grasp(
