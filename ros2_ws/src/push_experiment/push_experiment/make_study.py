@@ -177,6 +177,19 @@ STAGES = [
             f'{RESULTS}/grasp_calibration/heldout_grasps_180_191.csv', '--out',
             f'{RESULTS}/grasp_calibration']],
           stamp=(f'{RESULTS}/grasp_calibration',)),
+    # The points model of observed grasps (issue 24): its noise fit on heaps 0..23, then the
+    # pre-registered held-out run on heaps 100..159 (its PLAN.md).
+    Stage('grasp_calibration_points', (f'{RESULTS}/grasp_calibration_points',),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '24',
+            '--workers', '{workers}', '--sources', 'observed', '--out',
+            f'{RESULTS}/grasp_calibration_points'],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '60',
+            '--first', '100', '--workers', '{workers}', '--sources', 'observed', '--out',
+            f'{RESULTS}/grasp_calibration_points'],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{RESULTS}/grasp_calibration_points/heldout_grasps_100_159.csv', '--out',
+            f'{RESULTS}/grasp_calibration_points']],
+          stamp=(f'{RESULTS}/grasp_calibration_points',)),
     # Heaps 0..202 in one run (203 draws give at least 200 heaps with a scenario).
     Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
           [[PY, '-m', 'push_experiment.cell_cycle_study', '--heaps', '203', '--seed', '12',

@@ -218,7 +218,10 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: stages are still the older files their config.json name. Empty once every committed
 #: result is one make-study run; a stage leaves this list in the commit that adds its
 #: regenerated outputs.
-PENDING = ()
+#: grasp_calibration_points: the points model's fit and its pre-registered held-out run,
+#: made at b910dc7 outside a make-study run (its config.json); the next make study records
+#: it.
+PENDING = ('grasp_calibration_points',)
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
