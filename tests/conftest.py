@@ -1,12 +1,13 @@
 """Fixtures for whole-graph tests: real node executables over real DDS.
 
-Every test that uses ``ros_env`` gets its own ``ROS_DOMAIN_ID`` and localhost-only
-discovery, so concurrent runs (or a developer's running demo) never answer each
-other. Nodes are started from the installed executables, the path ``ros2 run``
-uses, and are always stopped at teardown, whether the test passed or not.
+Every test that uses ``ros_env`` gets its own ``ROS_DOMAIN_ID`` (the repository's
+conftest.py hands them out, a block per pytest-xdist worker) and localhost-only
+discovery, so parallel workers and concurrent runs never answer each other. Nodes
+are started from the installed executables, the path ``ros2 run`` uses, and are
+always stopped at teardown, whether the test passed or not. Every test here that
+uses them is marked ``ros_graph`` (the repository's conftest.py fails one that is not).
 """
 
-import itertools
 import os
 import pathlib
 import sys
@@ -23,14 +24,6 @@ for _path in (ROOT / 'tests', ROOT / 'scripts'):
         sys.path.insert(0, str(_path))
 
 from graph_launch import executable, Graph, INSTALL  # noqa: E402, F401, I100
-
-_domains = itertools.count()
-
-
-def _next_domain_id():
-    # Domain ids 1..100 are safe for Fast DDS port arithmetic on Linux; spread by pid
-    # so that two pytest processes on one machine do not pick the same sequence.
-    return 1 + (os.getpid() * 7 + next(_domains)) % 100
 
 
 class RosEnv(Graph):
@@ -60,9 +53,9 @@ class RosEnv(Graph):
 
 
 @pytest.fixture
-def ros_env(tmp_path, request):
+def ros_env(tmp_path, request, ros_domain_id):
     """A private ROS domain; node processes started through it are always stopped."""
-    env = RosEnv(_next_domain_id(), tmp_path)
+    env = RosEnv(ros_domain_id, tmp_path)
     yield env
     env.stop_all()
     failed = getattr(request.node, 'rep_call', None)

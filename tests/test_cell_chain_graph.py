@@ -9,7 +9,10 @@ shipped configs, ``driver_node`` in real mode with ``dry_run:=false``.
 
 from graph_utils import call_service, spin_until
 import numpy as np
+import pytest
 from real_cell_utils import Cell, DRIVER, start_standin, trajectory, yumi_home
+
+pytestmark = pytest.mark.ros_graph
 
 SENSOR_FRAME = 'phoxi_camera_sensor'
 

@@ -6,6 +6,9 @@ import re
 
 from conftest import INSTALL, ROOT
 from graph_utils import call_service, spin_until, start_cycle
+import pytest
+
+pytestmark = pytest.mark.ros_graph
 
 HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects, Q_o* 0.31 on truth
 MAX_ACTIONS = 4

@@ -6,6 +6,9 @@ import graph_utils
 from graph_utils import call_service, spin_until
 import numpy as np
 import pybullet
+import pytest
+
+pytestmark = pytest.mark.ros_graph
 
 
 def send_goal(node, action_type, name, goal, timeout=60.0):

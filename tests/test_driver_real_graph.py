@@ -14,8 +14,11 @@ import time
 
 from graph_utils import spin_until
 import numpy as np
+import pytest
 from real_cell_utils import (Cell, DRIVER, FAULT_BOUND, first_time_above, positions,
                              push_goal, start_standin, trajectory, yumi_home)
+
+pytestmark = pytest.mark.ros_graph
 
 
 def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):

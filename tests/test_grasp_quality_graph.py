@@ -15,6 +15,8 @@ import pytest
 from rclpy.qos import QoSProfile, ReliabilityPolicy
 import trimesh
 
+pytestmark = pytest.mark.ros_graph
+
 BAR = (0.03, 0.06, 0.03)
 
 

@@ -8,7 +8,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def test_flake8_clean():
-    targets = ['ros2_ws/src', 'tests', 'benchmarks', 'scripts']
+    targets = ['conftest.py', 'ros2_ws/src', 'tests', 'benchmarks', 'scripts']
     result = subprocess.run(
         [sys.executable, '-m', 'flake8', *targets], cwd=ROOT, capture_output=True, text=True)
     assert result.returncode == 0, result.stdout[-6000:] + result.stderr[-2000:]

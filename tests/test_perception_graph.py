@@ -22,6 +22,8 @@ from graph_utils import spin_until
 import numpy as np
 import pytest
 
+pytestmark = pytest.mark.ros_graph
+
 DATA = pathlib.Path(__file__).resolve().parent / 'data'
 STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'phoxi_standin.py'
 CONFIG = INSTALL / 'push_perception' / 'share' / 'push_perception' / 'config'

@@ -22,6 +22,8 @@ import pytest
 import shapely
 from shapely import affinity
 
+pytestmark = pytest.mark.ros_graph
+
 DATA = pathlib.Path(__file__).resolve().parent / 'data'
 POLICIES = ['quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
             'cluster_diffusion']

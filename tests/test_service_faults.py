@@ -16,6 +16,8 @@ import time
 from graph_utils import call_service, spin_until
 import pytest
 
+pytestmark = pytest.mark.ros_graph
+
 DATA = __import__('pathlib').Path(__file__).resolve().parent / 'data'
 RECORDING = 'separated_3'
 MAX_AGE = 2.0          # the nodes' default max_scene_age

@@ -2,12 +2,13 @@
 reason and the goal, accepted late by the driver, is cancelled (the real node object and
 a real rclpy action server in this process, over DDS in a private domain)."""
 
-import os
 import threading
 import time
 
 from push_interfaces.action import ExecutePush
 import pytest
+
+pytestmark = pytest.mark.ros_graph
 
 
 class SlowDriver:
@@ -46,14 +47,13 @@ class SlowDriver:
 
 
 @pytest.fixture
-def graph():
+def graph(ros_domain_id):
     import rclpy
     from rclpy.executors import MultiThreadedExecutor
     from rclpy.parameter import Parameter
     from push_cell.cell_cycle_node import CellCycleNode
     context = rclpy.context.Context()
-    # 1..101: Fast DDS's ports for higher domain ids can fall in Linux's ephemeral range.
-    rclpy.init(context=context, domain_id=1 + (os.getpid() * 7 + 50) % 100)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     driver = SlowDriver(context, delay=1.5, run=6.0)
     cycle = CellCycleNode(context=context, parameter_overrides=[
         Parameter('service_timeout', value=1.0)])

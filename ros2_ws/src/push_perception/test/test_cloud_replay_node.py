@@ -1,6 +1,7 @@
 """cloud_replay_node: bag checks (the publishing itself is in tests/test_perception_graph.py)."""
 
 from push_perception.cloud_replay_node import check_bag, ReplayParams
+import pytest
 
 
 def test_check_bag(recordings):
@@ -28,14 +29,13 @@ def test_check_bag_rejects_a_topic_that_is_not_pointcloud2(tmp_path):
                    'sensor_msgs/msg/PointCloud2')
 
 
-def test_node_integer_rate_and_missing_bag(recordings):
-    import os
-
+@pytest.mark.ros_graph
+def test_node_integer_rate_and_missing_bag(recordings, ros_domain_id):
     import rclpy
     from rclpy.parameter import Parameter
     from push_perception.cloud_replay_node import CloudReplayNode
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     try:
         node = CloudReplayNode(context=context, parameter_overrides=[
             Parameter('bag', value=str(recordings / 'clutter_6')), Parameter('rate', value=5)])

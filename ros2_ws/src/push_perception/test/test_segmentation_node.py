@@ -149,13 +149,14 @@ class _Recorder:
         self.messages.append(msg)
 
 
-def test_node_survives_bad_cloud_and_serves_the_next(recordings):
+@pytest.mark.ros_graph
+def test_node_survives_bad_cloud_and_serves_the_next(recordings, ros_domain_id):
     """The real node object: a bad cloud publishes nothing, the next good one a scene."""
     import rclpy
     from rclpy.parameter import Parameter
     from push_perception.segmentation_node import SegmentationNode
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     try:
         node = SegmentationNode(context=context, parameter_overrides=[
             Parameter('sensor_frame', value='phoxi_camera')])
@@ -232,12 +233,13 @@ def test_params_coerce_yaml_numbers_and_reject_wrong_types():
         params_from_values({'cluster_tolerance': 'wide'}, PARAMS)
 
 
-def test_node_accepts_integer_typed_overrides():
+@pytest.mark.ros_graph
+def test_node_accepts_integer_typed_overrides(ros_domain_id):
     import rclpy
     from rclpy.parameter import Parameter
     from push_perception.segmentation_node import SegmentationNode
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     try:
         node = SegmentationNode(context=context, parameter_overrides=[
             Parameter('sensor_to_bin', value=[0, 0, 1, 0, 0, 0, 1]),
@@ -323,13 +325,14 @@ class _Logger:
         return lambda text: self.lines.append((level, text))
 
 
+@pytest.mark.ros_graph
 def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
-        recordings, monkeypatch):
+        recordings, monkeypatch, ros_domain_id):
     import rclpy
     from rclpy.parameter import Parameter
     from push_perception import segmentation_node as sn
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     try:
         node = sn.SegmentationNode(context=context)
         assert node.params.sensor_frame == 'phoxi_camera_sensor'

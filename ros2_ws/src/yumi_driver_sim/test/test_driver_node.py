@@ -39,15 +39,15 @@ def test_scan_multiplier_defaults_to_one_and_is_range_checked():
             camera_params_from_values({'scan_multiplier': value})
 
 
-def test_sim_driver_node_refuses_scan_multiplier_0():
+@pytest.mark.ros_graph
+def test_sim_driver_node_refuses_scan_multiplier_0(ros_domain_id):
     """The real node object: a bad scan_multiplier ends the start-up with the reason,
     before a simulated cell is built."""
-    import os
     import rclpy
     from rclpy.parameter import Parameter
     from yumi_driver_sim.sim_node import SimDriverNode
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     try:
         with pytest.raises(ValueError, match=r'expected scan_multiplier an integer in '
                                              r'\[1, 64\], got 0'):

@@ -1,17 +1,19 @@
 """SteadyMultiThreadedExecutor: every message handled, no task submitted twice at once."""
 
-import os
 import threading
 import time
 
+import pytest
 
-def test_each_task_is_submitted_once_and_every_message_arrives():
+
+@pytest.mark.ros_graph
+def test_each_task_is_submitted_once_and_every_message_arrives(ros_domain_id):
     import rclpy
     from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
     from std_msgs.msg import Int32
     from yumi_driver_sim.executor import SteadyMultiThreadedExecutor
     context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=150 + os.getpid() % 50)
+    rclpy.init(context=context, domain_id=ros_domain_id)
     executor = SteadyMultiThreadedExecutor(num_threads=4, context=context)
     submitted = []  # every task handed to the pool (plain callbacks: each is new)
     submit = executor._executor.submit
