@@ -12,10 +12,8 @@ from yumi_driver_sim.sim_cell import SimCell, SimConfig
 SMALL = CameraParams(width=160, height=120)
 
 
-@pytest.fixture(scope='module')
-def cell():
-    with SimCell(SimConfig(with_robot=False, noise=False, camera=SMALL)) as c:
-        yield c
+# The module's SimCell (the `cell` fixture of the repository's conftest.py).
+SIM_CONFIG = SimConfig(with_robot=False, noise=False, camera=SMALL)
 
 
 def to_bin(points):

@@ -18,10 +18,8 @@ DOWN_Y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])    # jaw axis
 BOX = ObjectSpec('box', 0.05, dims=(0.04, 0.03, 0.05))   # 40 x 30 x 50 mm, 24 g
 
 
-@pytest.fixture(scope='module')
-def cell():
-    with SimCell(SimConfig(with_robot=False, noise=False)) as c:
-        yield c
+# The module's SimCell (the `cell` fixture of the repository's conftest.py).
+SIM_CONFIG = SimConfig(with_robot=False, noise=False)
 
 
 def box_heap(x, y):

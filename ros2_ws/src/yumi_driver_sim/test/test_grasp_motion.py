@@ -4,7 +4,6 @@ import math
 
 import numpy as np
 from push_core.frames import invert_transform, transform_points
-import pybullet
 import pytest
 from scipy.spatial.transform import Rotation
 
@@ -19,14 +18,6 @@ from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
 DOWN_Y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])    # jaw axis bin y
 LAYOUT = CellLayout()
-
-
-@pytest.fixture(scope='module')
-def kin(tmp_path_factory):
-    client = pybullet.connect(pybullet.DIRECT)
-    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')),
-                         world_T_bin=LAYOUT.base_T_bin())
-    pybullet.disconnect(client)
 
 
 def fk_bin(kin, arm, qs):

@@ -8,12 +8,6 @@ from yumi_driver_sim.objects import ObjectSpec
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
 
 
-@pytest.fixture(scope='module')
-def cell():
-    with SimCell(SimConfig(with_robot=False)) as c:
-        yield c
-
-
 def poses(state):
     return np.array([o.pose for o in state.objects])
 

@@ -13,14 +13,6 @@ from yumi_driver_sim.yumi import YumiKinematics
 LAYOUT = CellLayout()
 
 
-@pytest.fixture(scope='module')
-def kin(tmp_path_factory):
-    client = pybullet.connect(pybullet.DIRECT)
-    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')),
-                         world_T_bin=LAYOUT.base_T_bin())
-    pybullet.disconnect(client)
-
-
 def distance_to_segment(points, a, b):
     d = b - a
     s = np.clip((points - a) @ d / (d @ d), 0.0, 1.0)

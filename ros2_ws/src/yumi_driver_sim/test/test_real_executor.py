@@ -4,7 +4,6 @@ from dataclasses import replace
 
 import numpy as np
 from push_core.frames import invert_transform, transform_points
-import pybullet
 import pytest
 
 from yumi_driver_sim.cell_layout import CellLayout
@@ -16,14 +15,6 @@ from yumi_driver_sim.trajectory import check_trajectory_limits, trajectory_from_
 from yumi_driver_sim.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
 START, END = np.array([-0.06, 0.02, 0.015]), np.array([0.06, 0.02, 0.015])
-
-
-@pytest.fixture(scope='module')
-def kin(tmp_path_factory):
-    client = pybullet.connect(pybullet.DIRECT)
-    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')),
-                         world_T_bin=CellLayout().base_T_bin())
-    pybullet.disconnect(client)
 
 
 def states_near_home(offset_deg=5.0, prefix='', now=0.0):

@@ -21,10 +21,8 @@ def two_boxes():
         HeapObject(1, other, np.array([0.05, 0.09, 0.02, 0, 0, 0, 1.0]))])
 
 
-@pytest.fixture(scope='module')
-def cell():
-    with SimCell(FAST) as c:
-        yield c
+# The module's SimCell (the `cell` fixture of the repository's conftest.py).
+SIM_CONFIG = FAST
 
 
 def test_push_moves_the_target_along_the_push_only(cell):

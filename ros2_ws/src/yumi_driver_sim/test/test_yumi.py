@@ -4,18 +4,10 @@ import math
 import xml.etree.ElementTree as ET
 
 import numpy as np
-import pybullet
 import pytest
 
 from yumi_driver_sim import yumi
-from yumi_driver_sim.yumi import IkError, YumiKinematics
-
-
-@pytest.fixture(scope='module')
-def kin(tmp_path_factory):
-    client = pybullet.connect(pybullet.DIRECT)
-    yield YumiKinematics(client, (0, 0, 0, 0, 0, 0, 1), str(tmp_path_factory.mktemp('urdf')))
-    pybullet.disconnect(client)
+from yumi_driver_sim.yumi import IkError
 
 
 def test_urdf_joints_order_and_limits():
