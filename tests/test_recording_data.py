@@ -2,12 +2,15 @@
 
 They live in the repository's tests/data (the whole-graph tests replay them), so they
 are checked here rather than from inside a package's tests, which use data their
-package holds or generates.
+package holds or generates; the one segmentation check runs on both, the committed
+recordings and push_perception's generated ones (the ``recordings`` fixture).
 """
 
 import json
 
 from conftest import DATA
+import numpy as np
+import pytest
 
 
 def test_committed_recording_format():
@@ -28,13 +31,15 @@ def test_committed_recording_format():
             assert 0 < obj['centroid'][2] <= obj['height'] + 1e-6
 
 
-def test_every_committed_recording_separated_objects_within_5mm():
-    """Ours and the simulator's recordings (same format): one cluster per separated object."""
-    import numpy as np
+@pytest.mark.parametrize('source, least', [('committed', 9), ('generated', 6)])
+def test_every_recording_separates_objects_within_5mm(source, least, request):
+    """One cluster per separated object, in ours and the simulator's recordings (same
+    format): the committed ones the whole-graph tests replay, and those push_perception's
+    recorder writes today (its own tests use them)."""
     from push_perception.bag import read_messages, typestore
     from push_perception.cloud import xyz_columns
     from push_perception.pipeline import segment_cloud, SegmentationConfig
-    data = DATA
+    data = DATA if source == 'committed' else request.getfixturevalue('recordings')
     names = sorted(p.stem for p in data.glob('*.json') if (data / p.stem).is_dir())
     assert {'separated_3', 'touching_pair', 'clutter_6'} <= set(names)
     store = typestore()
@@ -55,4 +60,4 @@ def test_every_committed_recording_separated_objects_within_5mm():
                 dist = np.linalg.norm(got - obj['centroid'], axis=1)
                 assert (dist < 0.02).sum() == 1 and dist.min() < 0.005, (name, obj['id'])
                 checked += 1
-    assert checked >= 9
+    assert checked >= least

@@ -116,36 +116,6 @@ def test_zero_points_masked_when_the_sensor_origin_is_inside_the_bin():
         segment_cloud((pts[:, 0], pts[:, 1], pts[:5, 2]), SegmentationConfig())
 
 
-def test_every_generated_recording_separated_objects_within_5mm(recordings):
-    """The package's own recordings: one cluster per separated object."""
-    import json
-
-    from push_perception.bag import read_messages, typestore
-    from push_perception.cloud import xyz_columns
-    data = recordings
-    names = sorted(p.stem for p in data.glob('*.json') if (data / p.stem).is_dir())
-    assert {'separated_3', 'touching_pair', 'clutter_6'} <= set(names)
-    store = typestore()
-    checked = 0
-    for name in names:
-        truth = json.loads((data / f'{name}.json').read_text())
-        cfg = SegmentationConfig(sensor_to_bin=truth['sensor_to_bin'],
-                                 bin_size=truth['bin_size'])
-        msgs = read_messages(data / name, '/camera/points')
-        for msg, frame in zip(msgs, truth['frames']):
-            assert msg.timestamp_ns == frame['stamp_ns']
-            cloud_msg = store.deserialize_cdr(msg.data, msg.msgtype)
-            got = np.array([o.centroid for o in segment_cloud(xyz_columns(cloud_msg), cfg)])
-            assert len(got) <= len(frame['objects'])
-            for obj in frame['objects']:
-                if obj['touches']:
-                    continue
-                dist = np.linalg.norm(got - obj['centroid'], axis=1)
-                assert (dist < 0.02).sum() == 1 and dist.min() < 0.005, (name, obj['id'])
-                checked += 1
-    assert checked >= 6
-
-
 def _column_transform(a_T_b, points):
     """transform_points' float32 arithmetic (one column at a time) in any dtype: what the
     chunked crop computes; for float64 transform_points uses a matmul (the sim's)."""
