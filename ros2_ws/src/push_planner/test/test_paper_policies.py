@@ -414,20 +414,6 @@ def test_quasi_random_paper_varies_with_the_seed():
     assert len(pushes) == 6
 
 
-def _packed_bin():
-    bin_geometry = BinGeometry((0.10, 0.06, 0.10))
-    return Scene((box_object(0, [-0.025, 0.0], [0.025, 0.03], 0.04),
-                  box_object(1, [0.025, 0.0], [0.025, 0.03], 0.04)), bin_geometry)
-
-
-@pytest.mark.parametrize('name', CHECKED)
-def test_no_collision_free_push_is_a_failure_with_reason(name):
-    result = plan_push(_packed_bin(), name, CONFIG)
-    assert isinstance(result, PlanFailure) and result.policy == name
-    assert result.reason.startswith(f'{name}: ')
-    assert 'no collision-free push among' in result.reason
-
-
 @pytest.mark.parametrize('name', ['boundary_shear_paper', 'free_space_paper'])
 def test_pair_policies_need_two_objects(name):
     scene = Scene((box_object(0, [0.0, 0.0], [0.02, 0.02], 0.04),))

@@ -208,11 +208,14 @@ def _packed_bin():
                   box_object(1, [0.025, 0.0], [0.025, 0.03], 0.04)), bin_geometry)
 
 
-@pytest.mark.parametrize('name', NAMES)
+# And the paper-literal ones (test_paper_policies.py) but quasi_random_paper, which is not
+# collision-checked (Section V.A).
+@pytest.mark.parametrize('name', NAMES + ['boundary_shear_paper', 'free_space_paper',
+                                          'max_clearance_paper', 'cluster_diffusion_paper'])
 def test_no_collision_free_push_is_a_failure_with_reason(name):
     result = plan_push(_packed_bin(), name, CONFIG)
-    assert isinstance(result, PlanFailure)
-    assert result.policy == name
+    assert isinstance(result, PlanFailure) and result.policy == name
+    assert result.reason.startswith(f'{name}: ')
     assert 'no collision-free push among' in result.reason
 
 
