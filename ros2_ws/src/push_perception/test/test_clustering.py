@@ -49,7 +49,7 @@ def test_partition_equals_union_find(seed):
 
 
 def test_partition_equals_open3d_dbscan_min_points_1():
-    o3d = pytest.importorskip('open3d')
+    import open3d as o3d  # pinned in requirements.txt: a broken install fails here
     rng = np.random.default_rng(42)
     for _ in range(3):
         pts = _random_cloud(rng, 2000)

@@ -1,6 +1,7 @@
 """Message conversions of the driver node, built directly (no graph)."""
 
 import numpy as np
+from push_perception.cloud import xyz_from_cloud
 import pybullet
 import pytest
 
@@ -27,11 +28,10 @@ def test_organised_cloud_round_trip_keeps_nan():
 
 
 def test_cloud_is_read_by_perception_as_organised():
-    cloud = pytest.importorskip('push_perception.cloud')
     pts = np.random.default_rng(0).normal(size=(6, 7, 3)).astype(np.float32)
     pts[0, 0] = np.nan
     msg = conversions.cloud_msg_from_organised(pts, 'phoxi_camera')
-    np.testing.assert_array_equal(cloud.xyz_from_cloud(msg, organised=True), pts)
+    np.testing.assert_array_equal(xyz_from_cloud(msg, organised=True), pts)
 
 
 def test_trajectory_message_names_every_controller_joint(tmp_path):

@@ -27,16 +27,16 @@ def test_cell_launch_remaps_the_phoxi_topic_and_defaults_to_dry_run():
 
 
 def test_recording_round_trips_through_rosbags(tmp_path):
-    bag_mod = pytest.importorskip('push_perception.bag')
+    from push_perception.bag import read_messages, typestore
     from push_perception.cloud import xyz_from_cloud
     from yumi_driver_sim.camera import CameraParams
     from yumi_driver_sim.record import record
     out = tmp_path / 'rec'
     doc = record(str(out), [2], 3, 1, CameraParams(width=64, height=48), noise=False)
-    msgs = list(bag_mod.read_messages(out, '/camera/points'))
+    msgs = list(read_messages(out, '/camera/points'))
     assert len(msgs) == 1 == len(doc['frames'])
     assert msgs[0].msgtype == 'sensor_msgs/msg/PointCloud2'
-    cloud = bag_mod.typestore().deserialize_cdr(msgs[0].data, msgs[0].msgtype)
+    cloud = typestore().deserialize_cdr(msgs[0].data, msgs[0].msgtype)
     assert msgs[0].timestamp_ns == doc['frames'][0]['stamp_ns']
     assert (cloud.height, cloud.width) == (48, 64)
     xyz = xyz_from_cloud(cloud)

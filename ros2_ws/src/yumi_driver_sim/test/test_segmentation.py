@@ -2,13 +2,12 @@
 
 import numpy as np
 from push_core.frames import matrix_from_pose, transform_points
+from push_perception import pipeline
 import pytest
 from yumi_driver_sim.camera import CameraParams
 from yumi_driver_sim.heap import HeapObject, HeapState
 from yumi_driver_sim.objects import ObjectSpec
 from yumi_driver_sim.sim_cell import SimCell, SimConfig
-
-pipeline = pytest.importorskip('push_perception.pipeline')
 
 
 def known_scene():
