@@ -25,6 +25,8 @@
   <exec_depend>python3-shapely</exec_depend>
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-yaml</test_depend>
+  <!-- open3d (test_clustering's check against its DBSCAN) has no rosdep key:
+       pip: open3d (requirements-cell.txt) -->
 
   <export>
     <build_type>ament_python</build_type>
