@@ -97,6 +97,7 @@ def test_the_study_uses_the_nodes_defaults():
     assert study.MIN_FLOOR_POINTS == SegmentationNodeParams().min_floor_points
 
 
+@pytest.mark.slow_physics
 def test_same_seed_same_numbers_on_two_small_heaps():
     modes = ['grasp_only', 'threshold:boundary_shear']
     first = study.run_study(2, 12, modes, overrides={'max_actions': 3})

@@ -42,6 +42,7 @@ def test_clearing_tallies_add_up_and_pushes_only_when_worth_it():
         base['picks'] / base['actions'])
 
 
+@pytest.mark.slow_physics
 def test_predicted_psi_pushes_only_when_the_forward_model_predicts_a_gain():
     config = StudyConfig(n_objects_range=(3, 3), grasps_per_object=30, quality_samples=16)
     world = StudyWorld(config)

@@ -64,6 +64,7 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
         gc.phase_settings('tune')
 
 
+@pytest.mark.slow_physics
 def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     """A real Algorithm-1 heap: both stages and sources, grasps executed in pybullet;
     a picked mesh grasp lifted the object it was aimed at; same seed, same rows."""

@@ -117,6 +117,7 @@ def _read(path: str) -> list:
         return list(csv.DictReader(f))
 
 
+@pytest.mark.slow_physics
 def test_two_tiny_heaps_rerun_identically_and_the_arms_are_the_pool_s(tmp_path):
     from push_experiment.rollout import planner_config, policy_key
     from push_planner.policies import plan_push

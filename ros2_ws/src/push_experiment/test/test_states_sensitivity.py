@@ -40,6 +40,7 @@ def rows(out) -> pd.DataFrame:
     return pd.read_csv(os.path.join(out, 'rollouts.csv')).drop(columns=TIMED)
 
 
+@pytest.mark.slow_physics
 def test_the_heaps_file_holds_every_heap_and_its_noise_floor(first):
     header, lines = states.read_heaps_file(str(first / states.HEAPS_FILE))
     config = StudyConfig.from_dict(header['config'])
@@ -61,6 +62,7 @@ def test_the_heaps_file_holds_every_heap_and_its_noise_floor(first):
     assert stats['reviewer']['noise_floor']['all']['n_heaps'] == 2
 
 
+@pytest.mark.slow_physics
 def test_a_rerun_from_the_heaps_file_gives_identical_rows(first, tmp_path):
     assert study(tmp_path, '--heaps-file', str(first / states.HEAPS_FILE)) == 0
     pd.testing.assert_frame_equal(rows(first), rows(tmp_path))
@@ -70,6 +72,7 @@ def test_a_rerun_from_the_heaps_file_gives_identical_rows(first, tmp_path):
     assert config['heaps_file'] == str(first / states.HEAPS_FILE)
 
 
+@pytest.mark.slow_physics
 def test_the_heaps_file_is_refused_for_other_heaps(first, tmp_path):
     path = str(first / states.HEAPS_FILE)
     args = cli.build_parser().parse_args(
@@ -87,6 +90,7 @@ def test_the_heaps_file_is_refused_for_other_heaps(first, tmp_path):
         cli.run(args, stdout=io.StringIO())
 
 
+@pytest.mark.slow_physics
 def test_after_states_restore_to_the_measured_quality(first):
     header, lines = states.read_heaps_file(str(first / states.HEAPS_FILE))
     after_header, afters = states.read_after_states(str(first / states.AFTER_STATES_FILE))
@@ -115,6 +119,7 @@ def test_after_states_restore_to_the_measured_quality(first):
         world.close()
 
 
+@pytest.mark.slow_physics
 def test_compact_after_round_trips_and_refuses_unknown_objects(first):
     _, lines = states.read_heaps_file(str(first / states.HEAPS_FILE))
     before = Scenario.from_dict(lines[0]['scenario']).state
@@ -137,6 +142,7 @@ def test_compact_after_round_trips_and_refuses_unknown_objects(first):
         states.expand_after(before, {'ids': [99], 'moved': {}})
 
 
+@pytest.mark.slow_physics
 def test_sensitivity_reproduces_the_study_under_its_own_setting(first):
     study_cfg = StudyConfig.from_dict(
         states.read_heaps_file(str(first / states.HEAPS_FILE))[0]['config'])
@@ -156,6 +162,7 @@ def test_sensitivity_reproduces_the_study_under_its_own_setting(first):
     assert (unexecuted['overall_gain'] == 0).all()
 
 
+@pytest.mark.slow_physics
 def test_sensitivity_command_writes_the_summary(first, tmp_path):
     assert sensitivity.main(['--study', str(first), '--out', str(tmp_path), '--translations',
                              '0.001', '--samples', '8', '--no-progress']) == 0
@@ -228,6 +235,7 @@ def test_the_paper_policies_are_accepted():
     assert cli.config_from_args(args).policies == tuple(names)
 
 
+@pytest.mark.slow_physics
 def test_sensitivity_refuses_a_heap_without_after_states(first):
     _, lines = states.read_heaps_file(str(first / states.HEAPS_FILE))
     _, afters = states.read_after_states(str(first / states.AFTER_STATES_FILE))

@@ -37,6 +37,7 @@ def serial(tmp_path_factory):
     return out
 
 
+@pytest.mark.slow_physics
 def test_outputs_exist_with_the_documented_columns(serial):
     df = pd.read_csv(serial / 'rollouts.csv')
     assert list(df.columns) == list(ROLLOUT_COLUMNS)
@@ -61,6 +62,7 @@ def test_outputs_exist_with_the_documented_columns(serial):
     assert config['config']['policies'] == POLICIES
 
 
+@pytest.mark.slow_physics
 def test_metrics_lie_in_their_ranges_and_match_the_qualities(serial):
     df = pd.read_csv(serial / 'rollouts.csv')
     for metric in analysis.METRICS:
@@ -82,11 +84,13 @@ def test_metrics_lie_in_their_ranges_and_match_the_qualities(serial):
     np.testing.assert_allclose(moved['push_start_z'], moved['push_end_z'])
 
 
+@pytest.mark.slow_physics
 def test_workers_2_gives_the_rows_of_workers_1(serial, tmp_path):
     assert study(tmp_path, '--workers', '2', '--no-images') == 0
     pd.testing.assert_frame_equal(rows(tmp_path), rows(serial))
 
 
+@pytest.mark.slow_physics
 def test_same_seed_same_rows_in_one_process_whatever_ran_before(serial):
     config = cli.config_from_args(cli.build_parser().parse_args(
         ['--heaps', '3', '--seed', '5', '--out', 'unused', *SMALL]))
@@ -105,6 +109,7 @@ def test_same_seed_same_rows_in_one_process_whatever_ran_before(serial):
     assert all(states[i] != states[j] for i in range(3) for j in range(i + 1, 3))
 
 
+@pytest.mark.slow_physics
 def test_restoring_a_saved_heap_gives_the_same_state_and_quality(serial):
     data = json.loads((serial / 'heaps' / 'heap_000001.json').read_text())
     scenario = Scenario.from_dict(data['scenario'])
@@ -129,6 +134,7 @@ def test_restoring_a_saved_heap_gives_the_same_state_and_quality(serial):
         world.close()
 
 
+@pytest.mark.slow_physics
 def test_resume_skips_finished_heaps_and_redoes_missing_ones(serial, tmp_path):
     out = tmp_path / 'resumed'
     os.makedirs(out / 'heaps')
@@ -142,6 +148,7 @@ def test_resume_skips_finished_heaps_and_redoes_missing_ones(serial, tmp_path):
         study(out, '--workers', '1', '--resume', '--no-images', '--push-length', '0.08')
 
 
+@pytest.mark.slow_physics
 def test_analyse_only_rebuilds_the_outputs_and_keeps_the_run_record(serial, tmp_path):
     out = tmp_path / 'analysed'
     os.makedirs(out / 'heaps')
@@ -156,6 +163,7 @@ def test_analyse_only_rebuilds_the_outputs_and_keeps_the_run_record(serial, tmp_
                                   pd.read_csv(serial / 'summary.csv'))
 
 
+@pytest.mark.slow_physics
 def test_cloud_input_plans_on_segmented_objects(tmp_path):
     assert study(tmp_path, '--workers', '1', '--input', 'cloud', '--no-images',
                  heaps=1) == 0
@@ -170,6 +178,7 @@ def test_unknown_policy_is_a_clear_error(tmp_path):
         study(tmp_path, '--policies', 'teleport')
 
 
+@pytest.mark.slow_physics
 @pytest.mark.skipif(not runner.ray_available(), reason='ray is not importable')
 def test_ray_local_gives_the_rows_of_workers_1(serial, tmp_path):
     assert study(tmp_path, '--ray', 'local', '--workers', '2', '--no-images', heaps=2) == 0

@@ -59,6 +59,7 @@ def test_balance_gives_every_job_once_with_near_equal_costs():
     assert short == 24 + 96 + parallel.QUALITY_STEPS
 
 
+@pytest.mark.slow_physics
 def test_parallel_scores_and_choice_equal_one_process():
     for scene in scenes():
         pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),
@@ -79,6 +80,7 @@ def test_parallel_scores_and_choice_equal_one_process():
             assert (many.object_id, many.score) == (best.object_id, alone[index])
 
 
+@pytest.mark.slow_physics
 def test_a_dead_helper_is_replaced_and_a_bad_worker_count_is_refused():
     scene = scenes()[0]
     pool = policies.sim_lookahead_candidates(PlanContext(scene, CONFIG),

@@ -57,6 +57,7 @@ def policies_entry_points():
             if e.dist.name.replace('-', '_') == 'push_lookahead']
 
 
+@pytest.mark.slow_physics
 def test_sim_lookahead_keeps_the_candidate_with_the_best_mean_predicted_quality():
     scene = touching_three()
     push = plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0))
