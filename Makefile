@@ -2,14 +2,24 @@
 SHELL := /bin/bash
 ACTIVATE := set +u; source scripts/activate.sh; set -u
 PYTEST_ARGS ?=
+# make test's pytest-xdist workers. Most of a whole-graph test is waiting for its node
+# processes to start, so more workers than the 2 cores pay; each worker gets its own
+# block of ROS domain ids (conftest.py). One test file stays on one worker (loadfile):
+# a module's shared fixtures are built once.
+TEST_WORKERS ?= 4
 
-.PHONY: setup test demo bench lint clean study
+.PHONY: setup test test-fast demo bench lint clean study
 
 setup:
 	@bash scripts/setup.sh
 
+# Everything, as CI does (.ci/run).
 test: setup
-	@$(ACTIVATE); python -m pytest -q $(PYTEST_ARGS)
+	@$(ACTIVATE); python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+
+# The unit tier: no ROS graph, no long physics (the markers of pytest.ini).
+test-fast: setup
+	@$(ACTIVATE); python -m pytest -q -m "not ros_graph and not slow_physics" $(PYTEST_ARGS)
 
 demo: setup
 	@$(ACTIVATE); python scripts/demo.py $(DEMO_ARGS)
