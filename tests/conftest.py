@@ -8,6 +8,7 @@ always stopped at teardown, whether the test passed or not. Every test here that
 uses them is marked ``ros_graph`` (the repository's conftest.py fails one that is not).
 """
 
+import contextlib
 import os
 import pathlib
 import sys
@@ -71,16 +72,43 @@ def start_node(ros_env):
     return ros_env.start
 
 
+@contextlib.contextmanager
+def _client_node(domain_id):
+    import rclpy
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 @pytest.fixture
 def rclpy_node(ros_env):
     """An rclpy node in the test's private domain (own context, shut down after)."""
-    import rclpy
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=ros_env.domain_id)
-    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    with _client_node(ros_env.domain_id) as node:
+        yield node
+
+
+@pytest.fixture(scope='module')
+def module_ros_env(tmp_path_factory, next_ros_domain_id):
+    """A private ROS domain of one test module, for a graph its tests only read.
+
+    Starting nodes once per module saves their start-up (seconds each); use it only
+    where no test changes what another one reads (parameters, latched state).
+    """
+    env = RosEnv(next_ros_domain_id(), tmp_path_factory.mktemp('module_graph'))
+    yield env
+    env.stop_all()
+
+
+@pytest.fixture(scope='module')
+def module_rclpy_node(module_ros_env):
+    """An rclpy node in the module's shared domain."""
+    with _client_node(module_ros_env.domain_id) as node:
+        yield node
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)

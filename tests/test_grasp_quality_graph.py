@@ -30,8 +30,15 @@ def _call(node, scene=None, count=0):
     return call_service(node, EvaluateGrasps, '/evaluate_grasps', request, timeout=20.0)
 
 
-def test_known_answers_over_the_service(start_node, rclpy_node):
-    start_node('grasp_quality', 'grasp_quality_node')
+@pytest.fixture(scope='module')
+def evaluator(module_ros_env, module_rclpy_node):
+    """(process, client node) of one grasp_quality_node with its defaults. Shared: the
+    known answers are request scenes, and only the last test publishes a latest scene."""
+    return module_ros_env.start('grasp_quality', 'grasp_quality_node'), module_rclpy_node
+
+
+def test_known_answers_over_the_service(evaluator):
+    _, rclpy_node = evaluator
     box = synthetic.box_object
     small = _call(rclpy_node, _scene(box(0.03, (0.0, 0.0, 0.015))))
     assert small.success, small.message
@@ -56,8 +63,8 @@ def test_known_answers_over_the_service(start_node, rclpy_node):
     assert same.parallel_jaw_quality == small.parallel_jaw_quality
 
 
-def test_bad_input_and_latest_scene(start_node, rclpy_node):
-    proc = start_node('grasp_quality', 'grasp_quality_node')
+def test_bad_input_and_latest_scene(evaluator):
+    proc, rclpy_node = evaluator
     none = _call(rclpy_node)
     assert not none.success and 'no /perception/objects yet' in none.message
     few = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)))

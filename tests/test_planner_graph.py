@@ -92,8 +92,15 @@ def _check_safe(push, scene_msg):
             assert not sweep.intersects(polygon), f'sweeps through object {obj.id}'
 
 
-def test_every_policy_plans_request_scenes(start_node, rclpy_node):
-    proc = start_node('push_planner', 'planner_node')
+@pytest.fixture(scope='module')
+def planner(module_ros_env, module_rclpy_node):
+    """(process, client node) of one planner_node with its defaults, shared by the tests
+    that only call /plan_push with request scenes (no parameter change, no topic)."""
+    return module_ros_env.start('push_planner', 'planner_node'), module_rclpy_node
+
+
+def test_every_policy_plans_request_scenes(planner):
+    proc, rclpy_node = planner
     scene = _heap_msg()
     ids = [o.id for o in scene.objects]
     for policy in POLICIES:
@@ -113,9 +120,8 @@ def test_every_policy_plans_request_scenes(start_node, rclpy_node):
 PROJECT_POLICIES = ['finger_clearance', 'sim_lookahead']
 
 
-def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(start_node,
-                                                                          rclpy_node):
-    proc = start_node('push_planner', 'planner_node')
+def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(planner):
+    proc, rclpy_node = planner
     scene = _heap_msg(seed=4, n=6)
     ids = [o.id for o in scene.objects]
     for policy in PROJECT_POLICIES:
@@ -212,11 +218,11 @@ def test_same_seed_same_quasi_random_pushes(start_node, rclpy_node):
     assert len({(p.start.x, p.start.y) for p in pushes}) > 1     # a sequence, not a constant
 
 
-def test_bad_requests_fail_and_node_keeps_serving(start_node, rclpy_node):
+def test_bad_requests_fail_and_node_keeps_serving(planner):
     from push_planner.conversions import scene_msg_from_scene
     from push_planner.scene import Scene
     from push_planner.synthetic import box_object
-    proc = start_node('push_planner', 'planner_node')
+    proc, rclpy_node = planner
     good = _heap_msg()
     one = scene_msg_from_scene(Scene((box_object(3, [0.0, 0.0], [0.02, 0.02], 0.04),)))
     other_frame = _heap_msg()
@@ -259,14 +265,17 @@ def test_no_collision_free_push_fails_with_reason(start_node, rclpy_node):
         assert 'no collision-free push among' in response.message, response.message
 
 
-def test_marker_arrow_matches_the_push(start_node, rclpy_node):
+def test_marker_arrow_matches_the_push(planner):
     from visualization_msgs.msg import Marker, MarkerArray
-    start_node('push_planner', 'planner_node')
+    _, rclpy_node = planner
     received = []
-    rclpy_node.create_subscription(MarkerArray, '/planner/markers', received.append, 10)
+    sub = rclpy_node.create_subscription(MarkerArray, '/planner/markers', received.append, 10)
+    # The shared node is up already: its marker of this plan reaches a matched subscription.
+    assert spin_until(rclpy_node, lambda: sub.get_publisher_count() > 0, 30.0)
     response = _plan(rclpy_node, 'max_clearance', _heap_msg())
     assert response.success
     assert spin_until(rclpy_node, lambda: received, 10.0)
+    rclpy_node.destroy_subscription(sub)
     arrow = [m for m in received[-1].markers if m.action == Marker.ADD][0]
     assert arrow.type == Marker.ARROW and arrow.header.frame_id == 'bin'
     assert (arrow.points[0].x, arrow.points[1].y) == (response.push.start.x,
