@@ -5,8 +5,11 @@ PYTEST_ARGS ?=
 # make test's pytest-xdist workers. Most of a whole-graph test is waiting for its node
 # processes to start, so more workers than the 2 cores pay; each worker gets its own
 # block of ROS domain ids (conftest.py). One test file stays on one worker (loadfile):
-# a module's shared fixtures are built once.
+# a module's shared fixtures are built once. The real_time tests run after them, alone:
+# on a busy machine a starved stand-in misses the driver's 0.2 s joint-state timeout.
 TEST_WORKERS ?= 4
+# pytest's exit status 5 is "no test selected": PYTEST_ARGS='-k ...' may leave a phase empty.
+NONE_IS_OK := || [ $$? -eq 5 ]
 
 .PHONY: setup test test-fast demo bench lint clean study
 
@@ -15,7 +18,11 @@ setup:
 
 # Everything, as CI does (.ci/run).
 test: setup
-	@$(ACTIVATE); python -m pytest -q -n $(TEST_WORKERS) --dist loadfile $(PYTEST_ARGS)
+	@$(ACTIVATE); status=0; \
+	python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not real_time" $(PYTEST_ARGS) \
+	    $(NONE_IS_OK) || status=1; \
+	python -m pytest -q -m real_time $(PYTEST_ARGS) $(NONE_IS_OK) || status=1; \
+	exit $$status
 
 # The unit tier: no ROS graph, no long physics (the markers of pytest.ini).
 test-fast: setup

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from real_cell_utils import Cell, DRIVER, start_standin, trajectory, yumi_home
 
-pytestmark = pytest.mark.ros_graph
+pytestmark = [pytest.mark.ros_graph, pytest.mark.real_time]
 
 SENSOR_FRAME = 'phoxi_camera_sensor'
 

@@ -10,7 +10,7 @@ from graph_utils import call_service, probe_result, spin_until, start_cycle
 import pytest
 from real_cell_utils import DRIVER, END, push_goal, START, start_standin
 
-pytestmark = pytest.mark.ros_graph
+pytestmark = [pytest.mark.ros_graph, pytest.mark.real_time]
 
 OK, WARN, STALE = b'\x00', b'\x01', b'\x03'
 

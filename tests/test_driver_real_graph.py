@@ -18,7 +18,7 @@ import pytest
 from real_cell_utils import (Cell, DRIVER, FAULT_BOUND, first_time_above, positions,
                              push_goal, start_standin, trajectory, yumi_home)
 
-pytestmark = pytest.mark.ros_graph
+pytestmark = [pytest.mark.ros_graph, pytest.mark.real_time]
 
 
 def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
