@@ -1,12 +1,14 @@
 """Fixtures for whole-graph tests: real node executables over real DDS.
 
-Every test that uses ``ros_env`` gets its own ``ROS_DOMAIN_ID`` and localhost-only
-discovery, so concurrent runs (or a developer's running demo) never answer each
-other. Nodes are started from the installed executables, the path ``ros2 run``
-uses, and are always stopped at teardown, whether the test passed or not.
+Every test that uses ``ros_env`` gets its own ``ROS_DOMAIN_ID`` (the repository's
+conftest.py hands them out, a block per pytest-xdist worker) and localhost-only
+discovery, so parallel workers and concurrent runs never answer each other. Nodes
+are started from the installed executables, the path ``ros2 run`` uses, and are
+always stopped at teardown, whether the test passed or not. Every test here that
+uses them is marked ``ros_graph`` (the repository's conftest.py fails one that is not).
 """
 
-import itertools
+import contextlib
 import os
 import pathlib
 import sys
@@ -23,14 +25,6 @@ for _path in (ROOT / 'tests', ROOT / 'scripts'):
         sys.path.insert(0, str(_path))
 
 from graph_launch import executable, Graph, INSTALL  # noqa: E402, F401, I100
-
-_domains = itertools.count()
-
-
-def _next_domain_id():
-    # Domain ids 1..100 are safe for Fast DDS port arithmetic on Linux; spread by pid
-    # so that two pytest processes on one machine do not pick the same sequence.
-    return 1 + (os.getpid() * 7 + next(_domains)) % 100
 
 
 class RosEnv(Graph):
@@ -60,9 +54,9 @@ class RosEnv(Graph):
 
 
 @pytest.fixture
-def ros_env(tmp_path, request):
+def ros_env(tmp_path, request, ros_domain_id):
     """A private ROS domain; node processes started through it are always stopped."""
-    env = RosEnv(_next_domain_id(), tmp_path)
+    env = RosEnv(ros_domain_id, tmp_path)
     yield env
     env.stop_all()
     failed = getattr(request.node, 'rep_call', None)
@@ -78,16 +72,43 @@ def start_node(ros_env):
     return ros_env.start
 
 
+@contextlib.contextmanager
+def _client_node(domain_id):
+    import rclpy
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=domain_id)
+    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
+    try:
+        yield node
+    finally:
+        node.destroy_node()
+        rclpy.try_shutdown(context=context)
+
+
 @pytest.fixture
 def rclpy_node(ros_env):
     """An rclpy node in the test's private domain (own context, shut down after)."""
-    import rclpy
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=ros_env.domain_id)
-    node = rclpy.create_node(f'test_client_{os.getpid()}', context=context)
-    yield node
-    node.destroy_node()
-    rclpy.try_shutdown(context=context)
+    with _client_node(ros_env.domain_id) as node:
+        yield node
+
+
+@pytest.fixture(scope='module')
+def module_ros_env(tmp_path_factory, next_ros_domain_id):
+    """A private ROS domain of one test module, for a graph its tests only read.
+
+    Starting nodes once per module saves their start-up (seconds each); use it only
+    where no test changes what another one reads (parameters, latched state).
+    """
+    env = RosEnv(next_ros_domain_id(), tmp_path_factory.mktemp('module_graph'))
+    yield env
+    env.stop_all()
+
+
+@pytest.fixture(scope='module')
+def module_rclpy_node(module_ros_env):
+    """An rclpy node in the module's shared domain."""
+    with _client_node(module_ros_env.domain_id) as node:
+        yield node
 
 
 @pytest.hookimpl(tryfirst=True, hookwrapper=True)

@@ -23,6 +23,8 @@ import numpy as np
 from push_ros.conversions import stamp_ns_from_msg
 import pytest
 
+pytestmark = pytest.mark.ros_graph
+
 DATA = pathlib.Path(__file__).resolve().parent / 'data'
 STANDIN = pathlib.Path(__file__).resolve().parent / 'standins' / 'phoxi_standin.py'
 CONFIG = INSTALL / 'push_perception' / 'share' / 'push_perception' / 'config'

@@ -17,6 +17,8 @@ from graph_utils import call_service, spin_until
 from push_ros.conversions import stamp_ns_from_msg
 import pytest
 
+pytestmark = pytest.mark.ros_graph
+
 DATA = __import__('pathlib').Path(__file__).resolve().parent / 'data'
 RECORDING = 'separated_3'
 MAX_AGE = 2.0          # the nodes' default max_scene_age

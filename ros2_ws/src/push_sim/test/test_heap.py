@@ -7,12 +7,6 @@ from push_sim.sim_cell import SimCell, SimConfig
 import pytest
 
 
-@pytest.fixture(scope='module')
-def cell():
-    with SimCell(SimConfig(with_robot=False)) as c:
-        yield c
-
-
 def poses(state):
     return np.array([o.pose for o in state.objects])
 

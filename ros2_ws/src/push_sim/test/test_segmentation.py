@@ -2,13 +2,12 @@
 
 import numpy as np
 from push_core.frames import matrix_from_pose, transform_points
+from push_perception import pipeline
 from push_sim.camera import CameraParams
 from push_sim.heap import HeapObject, HeapState
 from push_sim.objects import ObjectSpec
 from push_sim.sim_cell import SimCell, SimConfig
 import pytest
-
-pipeline = pytest.importorskip('push_perception.pipeline')
 
 
 def known_scene():
