@@ -1,5 +1,6 @@
 """The cell cycle under faults, whole graph (issue 28): real node processes over DDS,
-the sim driver's pybullet world, the heap of scripts/demo_heaps/heap_4.json (6 objects).
+the sim driver's pybullet world, the heaps of scripts/demo_heaps/ (heap_4, 6 objects;
+heap_3, 3 objects, where a grasp is found at once, for the grasp-mid-goal tests).
 
 1. A burst of garbage clouds (tests/standins/garbage_camera.py: all NaN, noise, noise
    with inf pixels, 30 Hz) during a cycle: never an empty scene, never "bin clear" with
@@ -26,6 +27,8 @@ import pytest
 pytestmark = pytest.mark.ros_graph
 
 HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects
+#: A heap whose first observation has a grasp (heap_4's has none with the points model).
+GRASP_HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_3.json'    # 3 objects
 GARBAGE = ROOT / 'tests' / 'standins' / 'garbage_camera.py'
 CYCLE = 'cell_cycle_node: /perception/objects'
 OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
@@ -35,19 +38,19 @@ def params_file(pkg, name):
     return ['--params-file', str(INSTALL / pkg / 'share' / pkg / 'config' / name)]
 
 
-def start_driver(start_node, min_goal_time=0.0):
-    """The sim driver on heap_4; ``min_goal_time``: each goal lasts at least that long
+def start_driver(start_node, min_goal_time=0.0, heap=HEAP):
+    """The sim driver on ``heap``; ``min_goal_time``: each goal lasts at least that long
     (the simulator alone finishes a missed suction grasp in 0.15 s)."""
     return start_node('yumi_driver_sim', 'driver_node',
                       *params_file('yumi_driver_sim', 'cell.yaml'),
                       params={'mode': 'sim', 'width': 320, 'height': 240,
-                              'heap_file': str(HEAP), 'push_speed': 0.1,
+                              'heap_file': str(heap), 'push_speed': 0.1,
                               'min_goal_time': min_goal_time})
 
 
-def start_graph(start_node, planner=False, min_goal_time=0.0, **cycle_params):
+def start_graph(start_node, planner=False, min_goal_time=0.0, heap=HEAP, **cycle_params):
     """driver (sim), segmentation, grasp quality, [planner,] cycle; returns them by name."""
-    nodes = {'driver': start_driver(start_node, min_goal_time)}
+    nodes = {'driver': start_driver(start_node, min_goal_time, heap)}
     nodes['segmentation'] = start_node('push_perception', 'segmentation_node',
                                        *params_file('push_perception', 'segmentation.yaml'))
     nodes['grasp_quality'] = start_node('grasp_quality', 'grasp_quality_node',
@@ -228,7 +231,7 @@ def test_only_garbage_frames_stop_the_cycle_naming_the_rejected_frame(
 
 def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
         start_node, rclpy_node, ros_env):
-    nodes = start_graph(start_node, min_goal_time=3.0, node_wait=30.0)
+    nodes = start_graph(start_node, min_goal_time=3.0, heap=GRASP_HEAP, node_wait=30.0)
     watch = Watch(rclpy_node)
     wait_for_scene(rclpy_node)
     first = watch.start()
@@ -242,7 +245,7 @@ def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
     print(f'driver loss on /diagnostics {noticed - killed:.1f} s after the kill: {warn.message}')
     assert 'during /execute_grasp result' in warn.message
     spin_until(rclpy_node, lambda: time.monotonic() - killed >= 5.0, 6.0)
-    nodes['driver'] = start_driver(start_node, min_goal_time=3.0)
+    nodes['driver'] = start_driver(start_node, min_goal_time=3.0, heap=GRASP_HEAP)
     last = watch.stopped(first, 90.0)
     # The interrupted grasp is a failed grasp, named; the reset world stops the cycle.
     assert 'driver_node restarted during /execute_grasp result' in last.last_reason
@@ -312,7 +315,7 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
 
 def test_stop_waits_for_the_action_stop_now_cancels_it_starts_do_not_race(
         start_node, rclpy_node, ros_env):
-    start_graph(start_node, min_goal_time=3.0, max_actions=10)
+    start_graph(start_node, min_goal_time=3.0, heap=GRASP_HEAP, max_actions=10)
     watch = Watch(rclpy_node)
     wait_for_scene(rclpy_node)
     # Two starts at once: exactly one starts the cycle.

@@ -121,11 +121,11 @@ def test_quality_lookahead_picks_the_push_with_the_best_predicted_quality():
     best = candidates[_best_first(predicted)]
     np.testing.assert_array_equal(push.start, best.start)
     np.testing.assert_array_equal(push.end, best.end)
-    # The known answers of touching_three: the best push predicts 0.8125 and the policy
-    # reports it; the scene as it is (no object moved) predicts 0.75.
-    assert max(predicted) == pytest.approx(0.8125, abs=1e-9)
-    assert push.score == pytest.approx(0.8125, abs=1e-9)
-    assert policies.predicted_quality(scene, 0, np.zeros(2)) == pytest.approx(0.75, abs=1e-9)
+    # The known answers of touching_three (grasps within the driver's 10 deg): the best push
+    # predicts 0.75 and the policy reports it; the scene as it is (no object moved) 0.625.
+    assert max(predicted) == pytest.approx(0.75, abs=1e-9)
+    assert push.score == pytest.approx(0.75, abs=1e-9)
+    assert policies.predicted_quality(scene, 0, np.zeros(2)) == pytest.approx(0.625, abs=1e-9)
 
 
 def test_quality_lookahead_needs_meshes():
