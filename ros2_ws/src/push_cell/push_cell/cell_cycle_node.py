@@ -206,7 +206,8 @@ class CellCycleNode(CycleWaits, Node):
             if node == self.get_name():
                 continue
             values = {kv.key: kv.value for kv in status.values}
-            self.watch.heard(node, now, values.get('session', ''), values.get('world', ''))
+            self.watch.heard(node, now, values.get('session', ''), values.get('world', ''),
+                             stamp_ns_from_msg(msg.header.stamp))
 
     def _on_rejected(self, msg: FrameRejection) -> None:
         """A cloud segmentation_node skipped: counted when it was taken after the last
@@ -297,7 +298,8 @@ class CellCycleNode(CycleWaits, Node):
             self.degraded.clear_all()
             self.health = cycle_monitor()
             self.health.start(self.get_clock().now().nanoseconds)
-            self.guard.start_run(set(SERVERS.values()))
+            self.guard.start_run(set(SERVERS.values()),
+                                 after_ns=self.get_clock().now().nanoseconds)
             self._stop.clear()
             self._stop_now = False
             self.state = 'running'

@@ -48,6 +48,7 @@ class Heard:
     at: float
     session: str = ''
     world: str = ''
+    stamp_ns: int = 0  # the status's header stamp (the node's clock when it sent it)
 
 
 class ServerWatch:
@@ -67,10 +68,11 @@ class ServerWatch:
         self._heard: dict = {}
         self._lock = threading.Lock()
 
-    def heard(self, node: str, now: float, session: str = '', world: str = '') -> None:
-        """A status of ``node`` arrived at monotonic ``now``."""
+    def heard(self, node: str, now: float, session: str = '', world: str = '',
+              stamp_ns: int = 0) -> None:
+        """A status of ``node`` stamped ``stamp_ns`` arrived at monotonic ``now``."""
         with self._lock:
-            self._heard[node] = Heard(float(now), session, world)
+            self._heard[node] = Heard(float(now), session, world, int(stamp_ns))
 
     def last(self, node: str) -> Optional[Heard]:
         """What was last heard of ``node`` (None: never)."""
@@ -189,10 +191,19 @@ class NodeGuard:
                  say: Callable[[str, str], None]) -> None:
         self.watch, self.degraded, self.node_wait, self.say = watch, degraded, node_wait, say
         self.known: dict = {}  # node -> Heard: the identity the run has seen it with
+        self._after_ns: Optional[int] = None  # statuses before it are no run's identity
 
-    def start_run(self, nodes) -> None:
-        """A run starts: the nodes' identities now are the run's."""
-        self.known = {node: self.watch.last(node) for node in nodes}
+    def start_run(self, nodes, after_ns: Optional[int] = None) -> None:
+        """A run starts: the nodes' identities now are the run's.
+
+        With ``after_ns`` (the node clock at the start) a node's identity for the run is
+        the first status stamped at or after it: a status sent before the start may show
+        a world the client replaced just before starting (make demo loads a heap, then
+        starts), which is no reset of the run's world.
+        """
+        self._after_ns = after_ns
+        self.known = ({} if after_ns is not None else
+                      {node: self.watch.last(node) for node in nodes})
 
     def check(self, node: Optional[str], doing: str, now: float,
               in_flight: bool = True) -> bool:
@@ -226,6 +237,10 @@ class NodeGuard:
 
     def _identity(self, node: str, doing: str, in_flight: bool) -> None:
         before, heard = self.known.get(node), self.watch.last(node)
+        if before is None and self._after_ns is not None:
+            if heard is not None and heard.stamp_ns >= self._after_ns:
+                self.known[node] = heard  # the run's identity of the node
+            return
         change = identity_change(before, heard)
         if heard is not None:
             self.known[node] = heard

@@ -126,3 +126,18 @@ def test_notice_reports_a_loss_whatever_the_cycle_does():
     guard.notice(['planner_node'], 2.1)
     assert log.lines == [('warning', 'planner_node not heard for 1.6 s'),
                          ('info', 'planner_node is heard again')]
+
+
+def test_a_world_loaded_just_before_the_start_is_the_runs_not_a_reset():
+    # make demo loads a heap, then starts: a status sent before the start still shows the
+    # old world; the run's world is the first one stamped at or after the start.
+    guard, watch, _, log = _guard()
+    watch.heard('driver_node', 0.0, 'd1', 'd1/heap 1', stamp_ns=100)
+    guard.start_run(['driver_node'], after_ns=200)
+    assert guard.check('driver_node', 'during x', 0.1) is False   # not yet identified
+    watch.heard('driver_node', 1.0, 'd1', 'd1/heap 2', stamp_ns=250)
+    assert guard.check('driver_node', 'during x', 1.0) is False   # the run's world
+    watch.heard('driver_node', 2.0, 'd1', 'd1/heap 3', stamp_ns=350)
+    with pytest.raises(NodeTrouble, match=r'its world was reset \(world d1/heap 2 -> '
+                                          r'd1/heap 3\)'):
+        guard.check('driver_node', 'during x', 2.0)
