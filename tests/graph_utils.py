@@ -155,6 +155,24 @@ def start_cycle(node, timeout=30.0):
         return None
 
 
+def wait_for_driver_scene(node, timeout=90.0):
+    """Call the sim driver's ``/capture`` until a segmented scene of its cloud arrives on
+    ``/perception/objects`` (discovery done); that scene."""
+    from push_interfaces.msg import SegmentedScene
+    from std_srvs.srv import Trigger
+    scenes = []
+    sub = node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
+    try:
+        deadline = time.monotonic() + timeout
+        while not scenes and time.monotonic() < deadline:
+            call_service(node, Trigger, '/capture', Trigger.Request())
+            spin_until(node, lambda: scenes, 3.0)
+        assert scenes, 'no /perception/objects scene of the driver cloud'
+        return scenes[-1]
+    finally:
+        node.destroy_subscription(sub)
+
+
 def collect_messages(node, msg_type, topic, count, timeout, qos=10):
     """Subscribe to ``topic`` and return the first ``count`` messages (or fewer on timeout)."""
     received = []

@@ -5,7 +5,7 @@ with its installed config, over real DDS; grasps and pushes executed in pybullet
 import re
 
 from conftest import INSTALL, ROOT
-from graph_utils import call_service, spin_until, start_cycle
+from graph_utils import call_service, spin_until, start_cycle, wait_for_driver_scene
 import pytest
 
 pytestmark = pytest.mark.ros_graph
@@ -35,24 +35,6 @@ def start_graph(start_node):
                       *params_file('push_cell', 'cell_cycle.yaml'),
                       params={'max_actions': MAX_ACTIONS, 'scene_timeout': 60.0,
                               'capture_retry': 1.0})
-
-
-def wait_for_scenes(node, timeout=60.0):
-    """Capture until a segmented scene of the driver's cloud arrives (discovery done)."""
-    import time
-    from push_interfaces.msg import SegmentedScene
-    from std_srvs.srv import Trigger
-    scenes = []
-    sub = node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
-    try:
-        deadline = time.monotonic() + timeout
-        while not scenes and time.monotonic() < deadline:
-            call_service(node, Trigger, '/capture', Trigger.Request())
-            spin_until(node, lambda: scenes, 3.0)
-        assert scenes, 'no /perception/objects scene of the driver cloud'
-        return scenes[-1]
-    finally:
-        node.destroy_subscription(sub)
 
 
 def set_parameter(node, name, value):
@@ -126,7 +108,7 @@ def test_cycle_runs_through_the_graph_stops_by_itself_and_restarts(
                                               durability=DurabilityPolicy.TRANSIENT_LOCAL))
     assert spin_until(rclpy_node, lambda: statuses, 60.0), 'no /cell_cycle/status'
     assert statuses[-1].state == 'idle'
-    assert len(wait_for_scenes(rclpy_node).objects) >= 3
+    assert len(wait_for_driver_scene(rclpy_node).objects) >= 3
     # A bad parameter is refused, whole; a good one is taken.
     bad = set_parameter(rclpy_node, 'decision', 'coin_flip')
     assert not bad.successful and 'decision' in bad.reason

@@ -21,7 +21,7 @@ import sys
 import time
 
 from conftest import INSTALL, ROOT
-from graph_utils import call_service, spin_until, start_cycle
+from graph_utils import call_service, spin_until, start_cycle, wait_for_driver_scene
 import pytest
 
 pytestmark = pytest.mark.ros_graph
@@ -115,23 +115,6 @@ def check_counts(status):
         == status.actions
 
 
-def wait_for_scene(node, timeout=90.0):
-    """Capture until a scene of the driver's cloud arrives (discovery done)."""
-    from push_interfaces.msg import SegmentedScene
-    from std_srvs.srv import Trigger
-    scenes = []
-    sub = node.create_subscription(SegmentedScene, '/perception/objects', scenes.append, 10)
-    try:
-        deadline = time.monotonic() + timeout
-        while not scenes and time.monotonic() < deadline:
-            call_service(node, Trigger, '/capture', Trigger.Request())
-            spin_until(node, lambda: scenes, 3.0)
-        assert scenes, 'no /perception/objects scene of the driver cloud'
-        return scenes[-1]
-    finally:
-        node.destroy_subscription(sub)
-
-
 def wait_for_executing_goal(node, action, timeout):
     """Spin until ``action`` reports a goal EXECUTING (its status topic)."""
     from action_msgs.msg import GoalStatus, GoalStatusArray
@@ -174,7 +157,7 @@ def test_a_garbage_burst_during_a_cycle_is_never_bin_clear(start_node, rclpy_nod
     rclpy_node.create_subscription(SegmentedScene, '/sim/ground_truth', truth.append,
                                    QoSProfile(depth=5,
                                               durability=DurabilityPolicy.TRANSIENT_LOCAL))
-    wait_for_scene(rclpy_node)
+    wait_for_driver_scene(rclpy_node)
     garbage = start_garbage(ros_env)
     assert spin_until(rclpy_node, lambda: len(rejected) >= 30, 60.0), 'no rejections'
     started = time.monotonic()
@@ -233,7 +216,7 @@ def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
         start_node, rclpy_node, ros_env):
     nodes = start_graph(start_node, min_goal_time=3.0, heap=GRASP_HEAP, node_wait=30.0)
     watch = Watch(rclpy_node)
-    wait_for_scene(rclpy_node)
+    wait_for_driver_scene(rclpy_node)
     first = watch.start()
     assert wait_for_executing_goal(rclpy_node, '/execute_grasp', 120.0), 'no grasp goal'
     nodes['driver'].kill()
@@ -270,7 +253,7 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
     nodes = start_graph(start_node, planner=True, decision='threshold', max_actions=3,
                         node_wait=30.0)
     watch = Watch(rclpy_node)
-    wait_for_scene(rclpy_node)
+    wait_for_driver_scene(rclpy_node)
     first = watch.start()
     nodes['planner'].kill()
     killed = time.monotonic()
@@ -317,7 +300,7 @@ def test_stop_waits_for_the_action_stop_now_cancels_it_starts_do_not_race(
         start_node, rclpy_node, ros_env):
     start_graph(start_node, min_goal_time=3.0, heap=GRASP_HEAP, max_actions=10)
     watch = Watch(rclpy_node)
-    wait_for_scene(rclpy_node)
+    wait_for_driver_scene(rclpy_node)
     # Two starts at once: exactly one starts the cycle.
     from std_srvs.srv import Trigger
     client = rclpy_node.create_client(Trigger, '/cell_cycle/start')
