@@ -16,7 +16,10 @@ Stages (each timed when ``timings`` is given):
 4. ``cluster``: Euclidean clustering of the voxel centroids (PCL semantics),
    on the voxel grid (:func:`push_perception.clustering.grid_components`: the
    same partition as the radius graph, distances only near component borders).
-5. ``objects``: per object, from all full-resolution points whose voxel belongs to
+5. ``edges`` (``segmentation_method='edges'``, organised clouds only): the clusters
+   split along depth edges and concave creases and convex pieces merged back
+   (:func:`push_perception.edges.split_and_merge`).
+6. ``objects``: per object, from all full-resolution points whose voxel belongs to
    the cluster (a centroid is the mean of the object's observed surface points,
    not of its voxels).
 """
@@ -31,12 +34,15 @@ from push_core.constants import DEFAULT_BIN_SIZE, DEFAULT_SENSOR_TO_BIN
 from push_core.frames import (check_pose, matrix_from_pose, matrix_from_quaternion,
                               transform_points)
 from push_core.validation import check_bin_size
-from push_perception.clustering import euclidean_clusters
+from push_perception.clustering import euclidean_clusters, relabel_by_size
+from push_perception.edges import block_size, EdgeParams, split_and_merge
 from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
 from push_perception.objects import objects_from_labels, SegmentedObject
 
 CELL_SENSOR_TO_BIN = DEFAULT_SENSOR_TO_BIN
+#: Values of ``SegmentationConfig.segmentation_method``.
+METHODS = ('euclidean', 'edges')
 
 
 @dataclass(frozen=True)
@@ -62,6 +68,15 @@ class SegmentationConfig:
     voxel_origin : (3,) float or None
         A corner of the voxel grid, metres, bin frame; None = the bin's corner
         (-L/2, -W/2, 0). Set it only to align the grid with another pipeline's.
+    segmentation_method : str
+        'euclidean' (the paper's Euclidean clusters) or 'edges' (those clusters split
+        along depth edges and concave creases of the organised cloud, convex pieces
+        merged back: :mod:`push_perception.edges`; an unorganised (n, 3) cloud gets
+        the Euclidean clusters).
+    depth_jump : float
+        'edges': relative depth discontinuity (PCL's depth_discontinuation_threshold).
+    crease_angle : float, radians
+        'edges': concave connections with normals closer than this are convex (LCCP).
     """
 
     bin_size: Sequence[float] = DEFAULT_BIN_SIZE
@@ -76,6 +91,9 @@ class SegmentationConfig:
     floor_band: float = 0.01
     max_points: int = 4_000_000
     voxel_origin: Sequence[float] | None = None
+    segmentation_method: str = 'euclidean'
+    depth_jump: float = EdgeParams.depth_jump
+    crease_angle: float = EdgeParams.crease_angle
 
     def __post_init__(self) -> None:
         object.__setattr__(self, 'bin_size', tuple(check_bin_size(self.bin_size).tolist()))
@@ -88,7 +106,10 @@ class SegmentationConfig:
                   ('floor_margin', self.floor_margin >= 0),
                   ('wall_margin', 0 <= self.wall_margin < min(self.bin_size[:2]) / 2),
                   ('floor_band', self.floor_band > 0),
-                  ('max_points', self.max_points >= 1)]
+                  ('max_points', self.max_points >= 1),
+                  ('segmentation_method', self.segmentation_method in METHODS),
+                  ('depth_jump', self.depth_jump > 0),
+                  ('crease_angle', 0 <= self.crease_angle < np.pi)]
         for name, ok in checks:
             if not ok:
                 raise ValueError(f'expected a valid {name} (see SegmentationConfig), '
@@ -108,7 +129,7 @@ def segment_cloud(xyz: ArrayLike, config: SegmentationConfig,
     config : SegmentationConfig
     timings : dict or None
         Filled with seconds per stage: valid, transform, crop, voxel, cluster,
-        objects.
+        (edges,) objects.
 
     Returns
     -------
@@ -140,7 +161,7 @@ def label_cloud(
     index : (m,) intp
         Flat (C-order) index of each point in ``xyz`` reshaped to (n, 3).
     """
-    x, y, z = _columns(xyz)
+    x, y, z, shape = _columns(xyz)
     if x.size > config.max_points:
         raise ValueError(f'expected at most max_points = {config.max_points} points, '
                          f'got {x.size}')
@@ -181,11 +202,39 @@ def label_cloud(
     labels = euclidean_clusters(voxels, config.cluster_tolerance, config.min_cluster_size,
                                 config.max_cluster_size, cells, config.voxel_size)
     clock.lap('cluster')
-    return pts, labels[inverse], index
+    labels = labels[inverse]
+    if config.segmentation_method == 'edges' and shape is not None and pts.shape[0]:
+        labels = _split_edges(pts, labels, index, shape, (x, y, z), config)
+        clock.lap('edges')
+    return pts, labels, index
 
 
-def _columns(xyz: ArrayLike | tuple) -> tuple[NDArray, NDArray, NDArray]:
-    """x, y, z of an (n, 3) or (h, w, 3) array, or a triple of same-shape columns."""
+def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp],
+                 shape: tuple[int, int], cols: tuple, config: SegmentationConfig
+                 ) -> NDArray[np.intp]:
+    """Labels of :func:`push_perception.edges.split_and_merge`, largest first."""
+    params = EdgeParams(depth_jump=config.depth_jump, crease_angle=config.crease_angle,
+                        merge_distance=config.cluster_tolerance)
+    h, w = shape
+    s = block_size(w, params)
+    hb, wb = h // s, w // s
+    # Validity of one pixel per block (the top-left): floor and walls separate,
+    # invalid pixels do not. NaN fails isfinite; (0, 0, 0) is the driver's invalid.
+    sample = [c.reshape(h, w)[:hb * s:s, :wb * s:s] for c in cols]
+    valid = (np.isfinite(sample[2]) & ((sample[0] != 0) | (sample[1] != 0)
+                                       | (sample[2] != 0)))
+    split = split_and_merge(pts, labels, index, shape, valid, config.sensor_to_bin[:3],
+                            params)
+    out = np.full(split.shape[0], -1, dtype=np.intp)
+    keep = split >= 0
+    out[keep] = relabel_by_size(split[keep])
+    return out
+
+
+def _columns(xyz: ArrayLike | tuple
+             ) -> tuple[NDArray, NDArray, NDArray, tuple[int, int] | None]:
+    """x, y, z of an (n, 3) or (h, w, 3) array, or a triple of same-shape columns,
+    and the image shape (h, w) of an organised cloud (None for an (n, 3) one)."""
     if isinstance(xyz, tuple) and len(xyz) == 3:
         cols = [np.asarray(c) for c in xyz]
         if len({c.shape for c in cols}) != 1:
@@ -200,8 +249,9 @@ def _columns(xyz: ArrayLike | tuple) -> tuple[NDArray, NDArray, NDArray]:
         cols = [c.astype(np.float64) for c in cols]
     # Flat views (no copy unless rows are padded), so kept points are gathered by
     # flat index.
+    shape = tuple(cols[0].shape) if cols[0].ndim == 2 else None
     cols = [c.reshape(-1) for c in cols]
-    return cols[0], cols[1], cols[2]
+    return cols[0], cols[1], cols[2], shape
 
 
 def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationConfig,
