@@ -13,13 +13,17 @@ recorder (organised, PhoXi field layout, noise and invalid pixels). For each:
   and the same min/max cluster size filter, at the same voxel size and tolerance;
   Open3D threads set with ``open3d.utility.set_max_threads``.
 
+The edge-aware method (``segmentation_method='edges'``: the same stages plus
+``edges``) is timed in the same loop, against the same Open3D runs.
+
 Checks: (1) the partition of the full-resolution points kept by both pipelines is
 identical (ours run with the voxel grid aligned to Open3D's for this check only);
 (2) ``cluster_dbscan(min_points=1)`` on our voxels gives exactly our clusters.
 
 Usage: ``python benchmarks/bench_segmentation.py [--repeats 7] [--threads 2]``.
 The last line printed is one JSON object with the figures, including
-``median_ms_800k`` and ``speedup_vs_open3d_800k``.
+``median_ms_800k`` and ``speedup_vs_open3d_800k`` (and ``..._edges`` for the
+edge-aware method).
 """
 
 import argparse
@@ -191,11 +195,15 @@ def _bench_case(n, k, config, repeats):
     and whether they partition alike; printed."""
     msg = make_frame(n, k, seed=n + k)
     n_points = msg.width * msg.height
-    ours_runs, o3d_runs, literal_runs = [], [], []
+    ours_runs, edge_runs, o3d_runs, literal_runs = [], [], [], []
+    edges = SegmentationConfig(**{**config.__dict__, 'segmentation_method': 'edges'})
     for _ in range(repeats):  # interleaved so that load hits both alike
         t = {}
         scene = ours(msg, config, t)
         ours_runs.append(t)
+        t = {}
+        edge_scene = ours(msg, edges, t)
+        edge_runs.append(t)
         t = {}
         *_, n_o3d = open3d_pipeline(msg, config, t)
         o3d_runs.append(t)
@@ -204,18 +212,22 @@ def _bench_case(n, k, config, repeats):
         literal_runs.append(t)
     case = {'points': n_points, 'objects': k, 'found_ours': len(scene.objects),
             'found_open3d': n_o3d,
+            'found_edges': len(edge_scene.objects),
             'ours_ms': {s: median_ms(ours_runs, s) for s in ours_runs[0]},
+            'edges_ms': {s: median_ms(edge_runs, s) for s in edge_runs[0]},
             'open3d_ms': {s: median_ms(o3d_runs, s) for s in o3d_runs[0]},
             'open3d_uncropped_ms': {s: median_ms(literal_runs, s)
                                     for s in literal_runs[0]}}
     case['speedup'] = round(case['open3d_ms']['total'] / case['ours_ms']['total'], 2)
+    case['speedup_edges'] = round(case['open3d_ms']['total'] / case['edges_ms']['total'], 2)
     case['speedup_uncropped'] = round(
         case['open3d_uncropped_ms']['total'] / case['ours_ms']['total'], 2)
     case.update(check(msg, config))
     case['same_partition_uncropped'] = check(msg, config, crop=False)[
         'same_partition_end_to_end']
     print(f"{n_points:>7} points {k:>2} objects: ours {case['ours_ms']['total']:7.1f} ms "
-          f"{case['ours_ms']}\n{'':26}open3d {case['open3d_ms']['total']:7.1f} ms "
+          f"{case['ours_ms']}\n{'':26}edges {case['edges_ms']['total']:7.1f} ms "
+          f"{case['edges_ms']}\n{'':26}open3d {case['open3d_ms']['total']:7.1f} ms "
           f"{case['open3d_ms']}\n{'':26}speedup {case['speedup']}x, found "
           f"{case['found_ours']}/{case['found_open3d']}, same partition "
           f"end-to-end {case['same_partition_end_to_end']} "
@@ -246,6 +258,10 @@ def main(argv=None):
         statistics.median(c['open3d_ms']['total'] for c in big), 2)
     results['speedup_vs_open3d_800k'] = round(
         results['open3d_median_ms_800k'] / results['median_ms_800k'], 2)
+    results['median_ms_800k_edges'] = round(
+        statistics.median(c['edges_ms']['total'] for c in big), 2)
+    results['speedup_vs_open3d_800k_edges'] = round(
+        results['open3d_median_ms_800k'] / results['median_ms_800k_edges'], 2)
     results['open3d_uncropped_median_ms_800k'] = round(
         statistics.median(c['open3d_uncropped_ms']['total'] for c in big), 2)
     results['speedup_vs_open3d_uncropped_800k'] = round(

@@ -26,11 +26,11 @@ separate nor join, and pieces on either side of them can be merged.
 """
 
 from dataclasses import dataclass
+import math
 
 import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from scipy import ndimage
 from scipy.sparse import coo_matrix
 from scipy.sparse.csgraph import connected_components
 
@@ -57,7 +57,7 @@ class EdgeParams:
     """
 
     depth_jump: float = 0.01
-    crease_angle: float = np.deg2rad(25.0)
+    crease_angle: float = math.radians(25.0)
     merge_distance: float = 0.01
     block: int = 0
     min_blocks: int = 6
@@ -119,9 +119,16 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     out = np.full(lab.shape[0], -1, dtype=np.intp)
     s = block_size(w, params)
     hb, wb = h // s, w // s
-    blk = (idx // w // s) * wb + (idx % w) // s
-    inside = (lab >= 0) & (idx // w < hb * s) & (idx % w < wb * s)
-    if not inside.any():
+    if idx.shape[0] == 0 or hb == 0 or wb == 0:
+        return out
+    row, col = np.divmod(idx.astype(np.int32 if h * w < 2**31 else np.int64), w)
+    row //= s
+    col //= s
+    inside = (lab >= 0) & (row < hb) & (col < wb)
+    blk = row * wb + col
+    if inside.all():  # the usual case: no copies
+        inside = slice(None)
+    elif not inside.any():
         return out
     img = _block_image(pts[inside], lab[inside], blk[inside], hb, wb, origin)
     pieces = _pieces(img, params)
@@ -154,6 +161,7 @@ class _BlockImage:
     rng: NDArray          # (hb, wb) float32, range from the sensor, NaN where none
     cluster: NDArray      # (hb, wb) intp, Euclidean cluster of the block, -1 none
     normal: NDArray       # (3, hb, wb) float32, unit, towards the sensor
+    smooth: NDArray       # (3, hb, wb) float32, 3x3 mean of xyz (defined next to holes)
 
     @property
     def kept(self) -> NDArray[np.bool_]:
@@ -173,16 +181,17 @@ def _block_image(pts: NDArray, lab: NDArray, blk: NDArray, hb: int, wb: int,
     cluster[blk] = lab  # a block on a cluster border takes one of them
     cluster = cluster.reshape(hb, wb)
     rng = np.sqrt(xyz[0] * xyz[0] + xyz[1] * xyz[1] + xyz[2] * xyz[2])
-    return _BlockImage(xyz, rng, cluster, _normals(xyz, cluster >= 0))
+    normal, smooth = _normals(xyz, cluster >= 0)
+    return _BlockImage(xyz, rng, cluster, normal, smooth)
 
 
-def _normals(xyz: NDArray, kept: NDArray) -> NDArray:
+def _normals(xyz: NDArray, kept: NDArray) -> tuple[NDArray, NDArray]:
     """Unit normals (towards the sensor at the origin of ``xyz``) of the 3x3-smoothed
-    block image, from central differences; defined where a neighbour is kept."""
-    weight = ndimage.uniform_filter(kept.astype(np.float32), 3, mode='constant')
+    block image, from central differences, and that smoothed image; both defined
+    where a neighbour is kept."""
+    weight = _box3(kept.astype(np.float32))
     with np.errstate(invalid='ignore', divide='ignore'):
-        smooth = [ndimage.uniform_filter(np.where(kept, c, 0), 3, mode='constant') / weight
-                  for c in xyz]  # three planes
+        smooth = [_box3(np.where(kept, c, np.float32(0))) / weight for c in xyz]  # 3 planes
     du, dv = [], []
     for c in smooth:
         u = np.full_like(c, np.nan)
@@ -199,7 +208,26 @@ def _normals(xyz: NDArray, kept: NDArray) -> NDArray:
         sign = np.where(n[0] * smooth[0] + n[1] * smooth[1] + n[2] * smooth[2] > 0,
                         -1, 1).astype(np.float32)
         n *= sign / norm
-    return n
+    return n, np.stack(smooth)
+
+
+_CROSS = cv2.getStructuringElement(cv2.MORPH_CROSS, (3, 3))
+
+
+def _box3(a: NDArray[np.float32]) -> NDArray[np.float32]:
+    """3x3 sum with zeros outside (cv2's box filter: several times scipy's speed)."""
+    return cv2.boxFilter(a, -1, (3, 3), normalize=False, borderType=cv2.BORDER_CONSTANT)
+
+
+def _nearest_piece_pixel(pieces: NDArray[np.intp]) -> NDArray[np.intp]:
+    """Flat index of the nearest pixel with a piece (> 0), for every pixel."""
+    free = (pieces == 0).astype(np.uint8)  # cv2: distance to the nearest zero pixel
+    _, ids = cv2.distanceTransformWithLabels(free, cv2.DIST_L2, 3,
+                                             labelType=cv2.DIST_LABEL_PIXEL)
+    seeds = np.flatnonzero(free.reshape(-1) == 0)
+    pixel = np.zeros(int(ids.max()) + 1, dtype=np.intp)
+    pixel[ids.reshape(-1)[seeds]] = seeds
+    return pixel[ids.reshape(-1)].reshape(pieces.shape)
 
 
 def _pieces(img: _BlockImage, params: EdgeParams) -> NDArray[np.intp]:
@@ -251,13 +279,17 @@ def _creases(img: _BlockImage, angle: float) -> NDArray[np.bool_]:
     # For unit normals at angle beta, |n1 - n2| = 2 sin(beta / 2): the tolerance.
     tol = 2 * np.sin(angle / 2)
     crease = np.zeros(img.cluster.shape, dtype=bool)
-    x, n = img.xyz, img.normal
+    # Smoothed positions: a hole beside a crease block must not hide the crease
+    # (invalid points are no surface, but the crease barrier must stay closed).
+    x, n = img.smooth, img.normal
     with np.errstate(invalid='ignore'):
         c = _concavity(x[:, :, :-2], n[:, :, :-2], x[:, :, 2:], n[:, :, 2:])
         crease[:, 1:-1] |= c < -tol
         c = _concavity(x[:, :-2], n[:, :-2], x[:, 2:], n[:, 2:])
         crease[1:-1] |= c < -tol
-    return crease
+    # One block of dilation closes the gaps that noise leaves in a crease line (the
+    # blocks it takes join their nearest piece afterwards).
+    return cv2.dilate(crease.view(np.uint8), _CROSS).view(bool)
 
 
 def _merge(img: _BlockImage, pieces: NDArray[np.intp], valid: NDArray[np.bool_],
@@ -270,8 +302,7 @@ def _merge(img: _BlockImage, pieces: NDArray[np.intp], valid: NDArray[np.bool_],
     # piece's label, so that pieces that face each other across edges, creases or
     # invalid blocks become 4-neighbours.
     surface = valid & ~img.kept
-    _, nearest = ndimage.distance_transform_edt(pieces == 0, return_indices=True)
-    src = nearest[0] * wb + nearest[1]
+    src = _nearest_piece_pixel(pieces)
     filled = np.where(surface, 0, pieces.reshape(-1)[src.reshape(-1)].reshape(hb, wb))
     count = int(pieces.max()) + 1
     if count <= 2:

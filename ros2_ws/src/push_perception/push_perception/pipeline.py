@@ -99,6 +99,9 @@ class SegmentationConfig:
         object.__setattr__(self, 'bin_size', tuple(check_bin_size(self.bin_size).tolist()))
         object.__setattr__(self, 'sensor_to_bin',
                            tuple(check_pose(self.sensor_to_bin).tolist()))
+        if self.segmentation_method not in METHODS:
+            raise ValueError(f'expected segmentation_method one of {list(METHODS)}, got '
+                             f'{self.segmentation_method!r}')
         checks = [('voxel_size', self.voxel_size >= 0),
                   ('cluster_tolerance', self.cluster_tolerance > 0),
                   ('min_cluster_size', self.min_cluster_size >= 1),
@@ -107,7 +110,6 @@ class SegmentationConfig:
                   ('wall_margin', 0 <= self.wall_margin < min(self.bin_size[:2]) / 2),
                   ('floor_band', self.floor_band > 0),
                   ('max_points', self.max_points >= 1),
-                  ('segmentation_method', self.segmentation_method in METHODS),
                   ('depth_jump', self.depth_jump > 0),
                   ('crease_angle', 0 <= self.crease_angle < np.pi)]
         for name, ok in checks:

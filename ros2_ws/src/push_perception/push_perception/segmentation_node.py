@@ -55,7 +55,8 @@ from visualization_msgs.msg import MarkerArray
 
 CONFIG_PARAMS = ('bin_size', 'sensor_to_bin', 'voxel_size', 'cluster_tolerance',
                  'min_cluster_size', 'max_cluster_size', 'floor_margin', 'wall_margin',
-                 'refit_floor', 'floor_band', 'max_points')
+                 'refit_floor', 'floor_band', 'max_points', 'segmentation_method',
+                 'depth_jump', 'crease_angle')
 NODE_PARAMS = ('bin_frame', 'sensor_frame', 'publish_markers', 'min_floor_points',
                'stale_after', 'min_floor_coverage', 'warn_period')
 
@@ -77,6 +78,8 @@ RANGES = {
     'wall_margin': (0.0, 0.1),
     'floor_band': (0.001, 0.1),
     'max_points': (1, 20_000_000),
+    'depth_jump': (0.001, 0.2),
+    'crease_angle': (0.0, 1.5),
     'min_floor_points': (1, 10_000_000),
     'stale_after': (0.1, 3600.0),
     'min_floor_coverage': (0.05, 1.0),

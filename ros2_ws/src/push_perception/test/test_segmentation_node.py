@@ -142,6 +142,20 @@ def test_params_from_values_validates():
         params_from_values({'cluster_tolerance': -1.0}, PARAMS)
 
 
+def test_segmentation_method_parameter():
+    assert PARAMS.config.segmentation_method == 'euclidean'
+    p = params_from_values({'segmentation_method': 'edges', 'depth_jump': 0.02,
+                            'crease_angle': 0.3}, PARAMS)
+    assert (p.config.segmentation_method, p.config.depth_jump, p.config.crease_angle) == (
+        'edges', 0.02, 0.3)
+    with pytest.raises(ValueError, match='expected segmentation_method one of'):
+        params_from_values({'segmentation_method': 'lccp'}, PARAMS)
+    with pytest.raises(ValueError, match=r'expected depth_jump in \[0.001, 0.2\], got 0.5'):
+        params_from_values({'depth_jump': 0.5}, PARAMS)
+    with pytest.raises(ValueError, match=r'expected crease_angle in \[0, 1.5\], got 2.0'):
+        params_from_values({'crease_angle': 2}, PARAMS)
+
+
 class _Recorder:
     def __init__(self):
         self.messages = []
