@@ -207,6 +207,10 @@ STAGES = [
             str(fuse), '--samples', str(samples), '--out',
             f'{RESULTS}/quality_noise/{name}.json'] for name, fuse, samples in NOISE_SETTINGS],
           post='quality_noise_summary', stamp=(f'{RESULTS}/quality_noise',)),
+    # Euclidean clusters against the edge-aware method on the same rendered scenes.
+    Stage('segmentation', (f'{RESULTS}/segmentation',),
+          [[PY, '-m', 'push_experiment.segmentation_benchmark', '--scenes', '20', '--seed',
+            '2500', '--out', f'{RESULTS}/segmentation']]),
 ]
 
 

@@ -50,8 +50,8 @@ class EdgeParams:
     merge_distance : float, metres
         Pieces farther apart than this across their border are never merged.
     block : int
-        Block size in pixels; 0 = about 3 mm blocks at the cell's bin floor
-        (``ceil(width / 260)``: 3 at 640 pixels, 4 at 1032).
+        Block size in pixels; 0 = blocks of about 3.5 mm at the cell's bin floor
+        (``ceil(width / 215)``: 3 at 640 pixels, 5 at 1032, 10 at 2064).
     min_blocks : int
         Pieces of fewer blocks are not objects; their points join the nearest piece.
     """
@@ -75,7 +75,7 @@ class EdgeParams:
 
 def block_size(width: int, params: EdgeParams) -> int:
     """Block size in pixels for an image ``width`` pixels wide."""
-    return params.block or max(1, -(-width // 260))
+    return params.block or max(1, -(-width // 215))
 
 
 def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,

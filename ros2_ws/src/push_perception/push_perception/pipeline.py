@@ -34,7 +34,7 @@ from push_core.constants import DEFAULT_BIN_SIZE, DEFAULT_SENSOR_TO_BIN
 from push_core.frames import (check_pose, matrix_from_pose, matrix_from_quaternion,
                               transform_points)
 from push_core.validation import check_bin_size
-from push_perception.clustering import euclidean_clusters, relabel_by_size
+from push_perception.clustering import euclidean_clusters
 from push_perception.edges import block_size, EdgeParams, split_and_merge
 from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
@@ -221,16 +221,18 @@ def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp]
     s = block_size(w, params)
     hb, wb = h // s, w // s
     # Validity of one pixel per block (the top-left): floor and walls separate,
-    # invalid pixels do not. NaN fails isfinite; (0, 0, 0) is the driver's invalid.
-    sample = [c.reshape(h, w)[:hb * s:s, :wb * s:s] for c in cols]
-    valid = (np.isfinite(sample[2]) & ((sample[0] != 0) | (sample[1] != 0)
-                                       | (sample[2] != 0)))
+    # invalid pixels do not. NaN fails isfinite; the driver's invalid (0, 0, 0) has
+    # z = 0, which no valid point in front of the sensor has.
+    z = cols[2].reshape(h, w)[:hb * s:s, :wb * s:s]
+    valid = np.isfinite(z) & (z != 0)
     split = split_and_merge(pts, labels, index, shape, valid, config.sensor_to_bin[:3],
                             params)
-    out = np.full(split.shape[0], -1, dtype=np.intp)
-    keep = split >= 0
-    out[keep] = relabel_by_size(split[keep])
-    return out
+    # Largest first (ties: the lower piece index, itself deterministic).
+    sizes = np.bincount(split + 1)[1:]
+    order = np.argsort(-sizes, kind='stable')
+    rank = np.full(sizes.shape[0] + 1, -1, dtype=np.intp)
+    rank[1 + order[sizes[order] > 0]] = np.arange(int((sizes > 0).sum()))
+    return rank[split + 1]
 
 
 def _columns(xyz: ArrayLike | tuple

@@ -155,7 +155,7 @@ def test_split_and_merge_without_clusters_or_with_bad_shapes():
 
 
 def test_block_size_follows_the_width():
-    assert [block_size(w, EdgeParams()) for w in (190, 640, 1032, 2064)] == [1, 3, 4, 8]
+    assert [block_size(w, EdgeParams()) for w in (190, 640, 1032, 2064)] == [1, 3, 5, 10]
     assert block_size(1032, EdgeParams(block=2)) == 2
 
 
