@@ -245,7 +245,7 @@ def main(argv=None):
     parser.add_argument('--quick', action='store_true', help='800k with 10 objects only')
     args = parser.parse_args(argv)
     o3d.utility.set_max_threads(args.threads)
-    config = SegmentationConfig()
+    config = SegmentationConfig(segmentation_method='euclidean')
     results = {'threads': args.threads, 'repeats': args.repeats,
                'config': {k: v for k, v in config.__dict__.items() if k != 'voxel_origin'},
                'cases': []}

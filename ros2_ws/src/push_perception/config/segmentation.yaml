@@ -18,7 +18,7 @@ segmentation_node:
     refit_floor: false                # refit the floor plane to absorb calibration error
     floor_band: 0.01                  # m around z = 0 used for the refit
     max_points: 4000000               # larger clouds are skipped with a warning
-    segmentation_method: euclidean    # 'euclidean' or 'edges' (split at depth edges and creases)
+    segmentation_method: edges        # or 'euclidean' (the paper's clusters, unsplit)
     depth_jump: 0.01                  # edges: depth discontinuity, relative to depth (PCL)
     crease_angle: 0.4363323129985824  # rad (25 deg); edges: concave creases sharper split (LCCP)
     publish_markers: true

@@ -69,7 +69,8 @@ class SegmentationConfig:
         A corner of the voxel grid, metres, bin frame; None = the bin's corner
         (-L/2, -W/2, 0). Set it only to align the grid with another pipeline's.
     segmentation_method : str
-        'euclidean' (the paper's Euclidean clusters) or 'edges' (those clusters split
+        'edges' (default: it wins docs/results/segmentation) or 'euclidean' (the
+        paper's Euclidean clusters unsplit); 'edges' are those clusters split
         along depth edges and concave creases of the organised cloud, convex pieces
         merged back: :mod:`push_perception.edges`; an unorganised (n, 3) cloud gets
         the Euclidean clusters).
@@ -91,7 +92,7 @@ class SegmentationConfig:
     floor_band: float = 0.01
     max_points: int = 4_000_000
     voxel_origin: Sequence[float] | None = None
-    segmentation_method: str = 'euclidean'
+    segmentation_method: str = 'edges'
     depth_jump: float = EdgeParams.depth_jump
     crease_angle: float = EdgeParams.crease_angle
 
@@ -238,7 +239,8 @@ def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp]
 def _columns(xyz: ArrayLike | tuple
              ) -> tuple[NDArray, NDArray, NDArray, tuple[int, int] | None]:
     """x, y, z of an (n, 3) or (h, w, 3) array, or a triple of same-shape columns,
-    and the image shape (h, w) of an organised cloud (None for an (n, 3) one)."""
+    and the image shape (h, w) of an organised cloud (None for an (n, 3) one or a
+    single row)."""
     if isinstance(xyz, tuple) and len(xyz) == 3:
         cols = [np.asarray(c) for c in xyz]
         if len({c.shape for c in cols}) != 1:
@@ -253,7 +255,8 @@ def _columns(xyz: ArrayLike | tuple
         cols = [c.astype(np.float64) for c in cols]
     # Flat views (no copy unless rows are padded), so kept points are gathered by
     # flat index.
-    shape = tuple(cols[0].shape) if cols[0].ndim == 2 else None
+    # A PointCloud2 of height 1 is unorganised (the ROS convention): no image.
+    shape = tuple(cols[0].shape) if cols[0].ndim == 2 and cols[0].shape[0] > 1 else None
     cols = [c.reshape(-1) for c in cols]
     return cols[0], cols[1], cols[2], shape
 

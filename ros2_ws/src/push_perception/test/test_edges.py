@@ -7,7 +7,7 @@ from push_perception.edges import block_size, EdgeParams, split_and_merge
 from push_perception.pipeline import segment_cloud, SegmentationConfig
 import pytest
 
-EUCLIDEAN = SegmentationConfig()
+EUCLIDEAN = SegmentationConfig(segmentation_method='euclidean')
 EDGES = SegmentationConfig(segmentation_method='edges')
 
 
@@ -134,10 +134,12 @@ def test_empty_and_degenerate_clouds():
     assert segment_cloud(np.full((4, 5, 3), np.nan, np.float32), EDGES) == []
     assert segment_cloud(np.zeros((1, 1, 3), np.float32), EDGES) == []
     assert segment_cloud(_organised(np.zeros((140, 190))), EDGES) == []  # floor only
-    # An unorganised cloud has no image: the Euclidean clusters.
+    # An unorganised cloud (or one row, ROS's unorganised PointCloud2) has no image:
+    # the Euclidean clusters.
     z, _ = _wedges(+1)
     flat = _organised(z).reshape(-1, 3)
     assert len(segment_cloud(flat, EDGES)) == len(segment_cloud(flat, EUCLIDEAN)) == 1
+    assert len(segment_cloud(flat[None], EDGES)) == 1
 
 
 def test_split_and_merge_without_clusters_or_with_bad_shapes():

@@ -143,11 +143,11 @@ def test_params_from_values_validates():
 
 
 def test_segmentation_method_parameter():
-    assert PARAMS.config.segmentation_method == 'euclidean'
-    p = params_from_values({'segmentation_method': 'edges', 'depth_jump': 0.02,
+    assert PARAMS.config.segmentation_method == 'edges'  # it wins docs/results/segmentation
+    p = params_from_values({'segmentation_method': 'euclidean', 'depth_jump': 0.02,
                             'crease_angle': 0.3}, PARAMS)
     assert (p.config.segmentation_method, p.config.depth_jump, p.config.crease_angle) == (
-        'edges', 0.02, 0.3)
+        'euclidean', 0.02, 0.3)
     with pytest.raises(ValueError, match='expected segmentation_method one of'):
         params_from_values({'segmentation_method': 'lccp'}, PARAMS)
     with pytest.raises(ValueError, match=r'expected depth_jump in \[0.001, 0.2\], got 0.5'):
