@@ -18,7 +18,7 @@ it one to one (Hungarian assignment on centroid distance) with its centroid with
 
 Usage: ``python -m push_experiment.segmentation_benchmark --scenes 20 --out DIR``;
 writes ``DIR/summary.json`` (per method, scene kind and resolution: objects, found,
-found_fraction), ``DIR/scenes.json`` (per scene) and ``DIR/config.json``.
+found_fraction, clusters), ``DIR/scenes.json`` (per scene) and ``DIR/config.json``.
 """
 
 import argparse
@@ -140,14 +140,19 @@ def run(args) -> dict:
 
 
 def summarise(scenes: list) -> dict:
-    """summary[method][kind][resolution] = {objects, found, found_fraction}."""
+    """summary[method][kind][resolution] = {objects, found, found_fraction, clusters}.
+
+    ``clusters`` counts every cluster the method returned (over-segmentation and
+    objects below ``--min-pixels`` show there; ``found`` does not penalise them).
+    """
     summary = {}
     for method in METHODS:
         for row in scenes:
             cell = summary.setdefault(method, {}).setdefault(row['kind'], {}).setdefault(
-                row['resolution'], {'objects': 0, 'found': 0})
+                row['resolution'], {'objects': 0, 'found': 0, 'clusters': 0})
             cell['objects'] += row['objects']
             cell['found'] += row[method]['found']
+            cell['clusters'] += row[method]['clusters']
         for kinds in summary[method].values():
             for cell in kinds.values():
                 cell['found_fraction'] = round(cell['found'] / max(cell['objects'], 1), 4)

@@ -31,11 +31,11 @@ def test_visible_centroids_need_enough_pixels():
 
 def test_summary_counts_per_method_kind_and_resolution():
     rows = [{'kind': 'touching', 'resolution': '640x480', 'objects': 8,
-             'euclidean': {'found': 4}, 'edges': {'found': 8}},
+             'euclidean': {'found': 4, 'clusters': 5}, 'edges': {'found': 8, 'clusters': 9}},
             {'kind': 'touching', 'resolution': '640x480', 'objects': 7,
-             'euclidean': {'found': 3}, 'edges': {'found': 6}}]
+             'euclidean': {'found': 3, 'clusters': 4}, 'edges': {'found': 6, 'clusters': 7}}]
     s = sb.summarise(rows)
-    assert s['euclidean']['touching']['640x480'] == {'objects': 15, 'found': 7,
+    assert s['euclidean']['touching']['640x480'] == {'objects': 15, 'found': 7, 'clusters': 9,
                                                      'found_fraction': 0.4667}
     assert s['edges']['touching']['640x480']['found'] == 14
 

@@ -72,8 +72,8 @@ class SegmentationConfig:
         'edges' (default: it wins docs/results/segmentation) or 'euclidean' (the
         paper's Euclidean clusters unsplit); 'edges' are those clusters split
         along depth edges and concave creases of the organised cloud, convex pieces
-        merged back: :mod:`push_perception.edges`; an unorganised (n, 3) cloud gets
-        the Euclidean clusters).
+        merged back (:mod:`push_perception.edges`); an unorganised cloud gets the
+        Euclidean clusters.
     depth_jump : float
         'edges': relative depth discontinuity (PCL's depth_discontinuation_threshold).
     crease_angle : float, radians
