@@ -50,6 +50,11 @@ class CellLayout:
         Fraction of the joint speed limits a trajectory may use, (0, 1].
     arm : str
         'auto' (the arm on the push's side first), 'left' or 'right'.
+    place_min, place_max : tuple of 3 float
+        Box (bin frame) the grasp's place point (driver_node's ``place_pose``) must lie
+        in: where the arm may put a picked object (an output bin beside the bin); the
+        point must also be outside the bin (see ``yumi_motion.grasp_motion.
+        check_place_pose``).
     """
 
     base_to_bin: tuple = DEFAULT_BASE_TO_BIN
@@ -65,6 +70,8 @@ class CellLayout:
     max_push_length: float = 0.45
     joint_speed_scale: float = 0.5
     arm: str = 'auto'
+    place_min: tuple = (-0.45, -0.35, 0.05)
+    place_max: tuple = (0.45, 0.35, 0.30)
 
     def base_T_bin(self) -> NDArray[np.float64]:
         """(4, 4) transform mapping bin-frame points into the YuMi base frame."""
@@ -101,10 +108,16 @@ def check_layout(layout: CellLayout) -> CellLayout:
             raise ValueError(f'expected {name} > 0, got {getattr(layout, name)!r}')
     if not 0 < layout.joint_speed_scale <= 1:
         raise ValueError(f'expected 0 < joint_speed_scale <= 1, got {layout.joint_speed_scale}')
+    p_lo = np.asarray(layout.place_min, dtype=np.float64)
+    p_hi = np.asarray(layout.place_max, dtype=np.float64)
+    if p_lo.shape != (3,) or p_hi.shape != (3,) or np.any(p_lo >= p_hi):
+        raise ValueError(f'expected place_min < place_max (3 floats each), got '
+                         f'{layout.place_min} and {layout.place_max}')
     if layout.arm not in ('auto', 'left', 'right'):
         raise ValueError(f"expected arm 'auto', 'left' or 'right', got {layout.arm!r}")
     return replace(layout, base_to_bin=tuple(pose.tolist()),
-                   workspace_min=tuple(lo.tolist()), workspace_max=tuple(hi.tolist()))
+                   workspace_min=tuple(lo.tolist()), workspace_max=tuple(hi.tolist()),
+                   place_min=tuple(p_lo.tolist()), place_max=tuple(p_hi.tolist()))
 
 
 def layout_from_dict(values: dict) -> CellLayout:

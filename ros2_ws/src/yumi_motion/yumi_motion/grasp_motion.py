@@ -9,7 +9,18 @@ step between them (:class:`GraspPlan`):
    Cartesian approach along the line to the grasp;
 2. the gripper closes (parallel jaw) or the vacuum goes on (suction): not a joint motion,
    commanded by the node between the two trajectories;
-3. ``lift``: ``lift_height`` (0.10 m) straight up.
+3. ``lift``: ``lift_height`` (0.10 m) straight up;
+4. ``place`` (with a ``place_pose``): straight up to ``approach_height`` if the lift
+   ended lower, a joint move (fingertip above ``min_transit_height``) to
+   :data:`PLACE_CLEARANCE` above the place point, and the Cartesian descent to it;
+5. the gripper opens (GRIP_OUT) or the vacuum goes off: the node's release step;
+6. ``return``: straight back up to the point above the place, then a joint move home
+   (the arm clear of the bin).
+
+The place point is checked by :func:`check_place_pose`: finite, the tool pointing
+within :data:`MAX_TILT_DEG` of straight down, outside the bin (at least
+:data:`PLACE_WALL_CLEARANCE` beyond the workspace's footprint, the bin interior less
+the tool's half width) and inside the layout's ``place_min``..``place_max``.
 
 The fingertip (the IK's tool point) goes to the jaw centre moved half a finger length
 along the approach (the pads are centred on the jaw centre, as ``grasp_quality`` models
@@ -23,13 +34,14 @@ against the layout's workspace and the floor (``min_push_height``), every path a
 the joint limits, the transit height and the joint speeds, before anything moves.
 """
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
-from push_core.frames import invert_transform, transform_points
+from push_core.frames import check_pose, invert_transform, transform_points
 from push_core.gripper import MAX_APPROACH_TILT_DEG, ParallelJawGripper
+from scipy.spatial.transform import Rotation
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_request import check_grasp
 from yumi_motion.push_motion import _arm_order, _segment_times, _transit
@@ -40,6 +52,17 @@ from yumi_motion.yumi import IkError, YumiKinematics
 MAX_TILT_DEG = MAX_APPROACH_TILT_DEG
 #: Lift after the gripper step, m [issue 12: 0.10 m].
 LIFT_HEIGHT = 0.10
+#: driver_node's default ``place_pose`` (bin frame, x y z qx qy qz qw): 0.22 m along -y,
+#: beyond the bin's far wall (away from the robot; the default interior ends at 0.15 m),
+#: the fingertip 0.15 m above the bin floor (above a low output bin there), pointing
+#: down, jaw axis bin x. Both arms reach it from every part of the default bin (a
+#: point beyond the +x or -x wall is reached by one arm only).
+DEFAULT_PLACE_POSE = (0.0, -0.22, 0.15, 1.0, 0.0, 0.0, 0.0)
+#: The arm comes down to the place point, and retreats, from this far above it, m.
+PLACE_CLEARANCE = 0.05
+#: The place point's distance beyond the workspace's footprint (the wall, and half an
+#: object held over it), m.
+PLACE_WALL_CLEARANCE = 0.05
 
 
 class GraspRefused(ValueError):
@@ -69,6 +92,12 @@ class GraspPlan:
     line_start : int
         Index of the pre-grasp waypoint in ``approach_q``: the joint move ends there,
         the Cartesian approach starts.
+    place_q, place_t, place_tcp, return_q, return_t, return_tcp : arrays or None
+        With a place pose: the place path from the end of the lift (``place_q[0] ==
+        lift_q[-1]``) to the place point and the return path from there
+        (``return_q[0] == place_q[-1]``) to home, as the other paths; None without.
+    place_point : (3,) float64 or None
+        The fingertip at the place, bin frame.
     """
 
     arm: str
@@ -82,6 +111,48 @@ class GraspPlan:
     lift_tcp: NDArray[np.float64]
     tcp_grasp: NDArray[np.float64]
     line_start: int = 0
+    place_q: NDArray[np.float64] | None = None
+    place_t: NDArray[np.float64] | None = None
+    place_tcp: NDArray[np.float64] | None = None
+    return_q: NDArray[np.float64] | None = None
+    return_t: NDArray[np.float64] | None = None
+    return_tcp: NDArray[np.float64] | None = None
+    place_point: NDArray[np.float64] | None = None
+
+
+def check_place_pose(pose: ArrayLike, layout: CellLayout) -> tuple[NDArray, NDArray]:
+    """(position (3,), rotation (3, 3)) of a place pose (bin frame), checked.
+
+    Raises
+    ------
+    GraspRefused
+        Not 7 finite values with a non-zero quaternion, the tool tilted more than
+        :data:`MAX_TILT_DEG` from straight down, a point within the bin's footprint
+        (less than :data:`PLACE_WALL_CLEARANCE` beyond the workspace), or outside the
+        layout's ``place_min``..``place_max``.
+    """
+    try:
+        arr = check_pose(pose, 'place_pose')
+    except ValueError as exc:
+        raise GraspRefused(str(exc)) from None
+    position, rotation = arr[:3], Rotation.from_quat(arr[3:]).as_matrix()
+    tilt = math.degrees(math.acos(float(np.clip(-rotation[2, 2], -1.0, 1.0))))
+    if tilt > MAX_TILT_DEG:
+        raise GraspRefused(f'place_pose tool axis {tilt:.1f} deg from straight down: the '
+                           f'driver places within {MAX_TILT_DEG:.0f} deg of it')
+    lo = np.asarray(layout.workspace_min, dtype=np.float64)[:2] - PLACE_WALL_CLEARANCE
+    hi = np.asarray(layout.workspace_max, dtype=np.float64)[:2] + PLACE_WALL_CLEARANCE
+    if np.all(position[:2] > lo) and np.all(position[:2] < hi):
+        raise GraspRefused(f'place_pose point {np.round(position, 4).tolist()} is inside '
+                           f'the bin: it must be beyond the footprint '
+                           f'{np.round(lo, 4).tolist()}..{np.round(hi, 4).tolist()} (the '
+                           f'workspace and {PLACE_WALL_CLEARANCE} m)')
+    p_lo = np.asarray(layout.place_min, dtype=np.float64)
+    p_hi = np.asarray(layout.place_max, dtype=np.float64)
+    if np.any(position < p_lo) or np.any(position > p_hi):
+        raise GraspRefused(f'place_pose point {np.round(position, 4).tolist()} is outside '
+                           f'the layout\'s place limits {p_lo.tolist()}..{p_hi.tolist()}')
+    return position, rotation
 
 
 def grasp_points(kind: str, position: NDArray, rotation: NDArray, layout: CellLayout,
@@ -133,7 +204,8 @@ def tool_yaws(kind: str, rotation: NDArray, world_T_bin: NDArray) -> list:
 
 def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: ArrayLike,
                orientation: ArrayLike, width: float, q_start: dict | None = None,
-               jaw: ParallelJawGripper | None = None) -> GraspPlan:
+               jaw: ParallelJawGripper | None = None,
+               place_pose: ArrayLike | None = None) -> GraspPlan:
     """Plan a grasp (bin frame) for the first arm and tool yaw that can execute it.
 
     Parameters
@@ -145,17 +217,29 @@ def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: Arr
         As :func:`yumi_motion.grasp_request.check_grasp` takes them.
     q_start : dict, optional
         Current joint positions per arm (default: home).
+    place_pose : (7,) float, optional
+        Where the object is put down (bin frame, see :func:`check_place_pose`): the plan
+        then has the place and return paths, and only an arm that reaches both the grasp
+        and the place is chosen. None: the plan ends with the lift.
 
     Raises
     ------
     GraspRefused
-        A bad grasp, a limit violated, or no arm reaching the grasp within its limits.
+        A bad grasp or place pose, a limit violated, or no arm reaching the grasp (and
+        the place) within its limits.
     """
     jaw = jaw or ParallelJawGripper()
     try:
         grasp = check_grasp(kind, position, orientation, width, None, (), jaw)
     except ValueError as exc:
         raise GraspRefused(str(exc)) from None
+    place = None
+    if place_pose is not None:
+        place_pos, place_rot = check_place_pose(place_pose, layout)
+        above = place_pos + [0.0, 0.0, PLACE_CLEARANCE]
+        above[2] = max(above[2], layout.min_transit_height)
+        place = (transform_points(kin.world_T_bin, np.array([above, place_pos])),
+                 tool_yaws('parallel_jaw', place_rot, kin.world_T_bin), place_pos)
     pts_bin = grasp_points(grasp.kind, grasp.position, grasp.rotation, layout, jaw)
     pre, tcp, lifted = transform_points(kin.world_T_bin, np.array(pts_bin))
     mid_base = transform_points(invert_transform(kin.world_T_base), tcp[None])[0]
@@ -164,12 +248,81 @@ def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: Arr
         q0 = kin.home(arm) if not q_start or arm not in q_start else np.asarray(q_start[arm])
         for yaw in tool_yaws(grasp.kind, grasp.rotation, kin.world_T_bin):
             try:
-                return _plan_arm(kin, layout, arm, yaw, (pre, tcp, lifted), q0, grasp)
+                plan = _plan_arm(kin, layout, arm, yaw, (pre, tcp, lifted), q0, grasp)
+                if place is None:
+                    return plan
+                return _with_place(kin, layout, plan, place, reasons)
             except IkError as exc:
                 reasons.append(str(exc))
             finally:
                 kin.set_arm(arm, kin.home(arm))
     raise GraspRefused('grasp is not reachable: ' + '; '.join(dict.fromkeys(reasons)))
+
+
+def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
+                reasons: list) -> GraspPlan:
+    """``plan`` with the place and return paths, for the first place yaw that works.
+
+    Raises
+    ------
+    IkError
+        No place yaw is reachable by the plan's arm (each reason is in ``reasons``).
+    """
+    (above, point), yaws, place_bin = place
+    arm = plan.arm
+    joint_speed = kin.speed * layout.joint_speed_scale
+    speed = min(layout.approach_speed, layout.max_push_speed)
+    bin_T_world = invert_transform(kin.world_T_bin)
+    lift_end_q = plan.lift_q[-1]
+    lift_end = transform_points(kin.world_T_bin, plan.lift_tcp[-1:])[0]
+    for yaw in yaws:
+        try:
+            # Up to the transit height first if the lift ended lower (the joint move
+            # must not sweep the walls), then across, then down to the place point.
+            qs, ts, tcps = [lift_end_q[None]], [np.array([0.0])], [lift_end[None]]
+            t_end, q_end = 0.0, lift_end_q
+            z_bin = plan.lift_tcp[-1, 2]
+            if z_bin < layout.approach_height:
+                raised = lift_end + kin.world_T_bin[:3, :3] @ [
+                    0.0, 0.0, layout.approach_height - z_bin]
+                up = kin.follow_line(arm, lift_end, raised, _yaw_of(kin, arm, lift_end_q),
+                                     lift_end_q)
+                t_up = _segment_times(up.q, up.tcp, speed, joint_speed, t_end)
+                qs.append(up.q[1:])
+                ts.append(t_up[1:])
+                tcps.append(up.tcp[1:])
+                t_end, q_end = t_up[-1], up.q[-1]
+            down = kin.follow_line(arm, above, point, yaw, kin.ready(arm))
+            q_move, t_move, tcp_move = _transit(kin, layout, arm, q_end, down.q[0],
+                                                joint_speed, t_end)
+            t_down = _segment_times(down.q, down.tcp, speed, joint_speed, t_move[-1])
+            qs += [q_move, down.q[1:]]
+            ts += [t_move, t_down[1:]]
+            tcps += [tcp_move, down.tcp[1:]]
+            q_p, t_p, tcp_p = np.concatenate(qs), np.concatenate(ts), np.concatenate(tcps)
+            back = kin.follow_line(arm, point, above, yaw, down.q[-1])
+            t_back = _segment_times(back.q, back.tcp, speed, joint_speed, 0.0)
+            q_home, t_home, tcp_home = _transit(kin, layout, arm, back.q[-1], kin.home(arm),
+                                                joint_speed, t_back[-1])
+            q_r = np.concatenate([back.q, q_home])
+            t_r = np.concatenate([t_back, t_home])
+            tcp_r = np.concatenate([back.tcp, tcp_home])
+            if not (kin.within_limits(q_p) and kin.within_limits(q_r)):
+                raise IkError(f'{arm} arm place path leaves the joint limits')
+            return replace(plan, place_q=q_p, place_t=t_p,
+                           place_tcp=transform_points(bin_T_world, tcp_p),
+                           return_q=q_r, return_t=t_r,
+                           return_tcp=transform_points(bin_T_world, tcp_r),
+                           place_point=np.asarray(place_bin, dtype=np.float64))
+        except IkError as exc:
+            reasons.append(f'place: {exc}')
+    raise IkError(f'{arm} arm cannot reach the place_pose')
+
+
+def _yaw_of(kin: YumiKinematics, arm: str, q: NDArray) -> float:
+    """World tool yaw (of the tool x axis) at ``q``."""
+    rot = np.asarray(kin.fk(arm, q)[1])
+    return math.atan2(rot[1, 0], rot[0, 0])
 
 
 def _plan_arm(kin: YumiKinematics, layout: CellLayout, arm: str, yaw: float, points,
@@ -198,4 +351,5 @@ def _plan_arm(kin: YumiKinematics, layout: CellLayout, arm: str, yaw: float, poi
                      line_start=len(q_move))
 
 
-__all__ = ['GraspPlan', 'GraspRefused', 'LIFT_HEIGHT', 'MAX_TILT_DEG', 'plan_grasp']
+__all__ = ['check_place_pose', 'DEFAULT_PLACE_POSE', 'GraspPlan', 'GraspRefused', 'LIFT_HEIGHT',
+           'MAX_TILT_DEG', 'PLACE_CLEARANCE', 'plan_grasp']
