@@ -43,8 +43,13 @@ constraint is removed) when it is exceeded for ``break_steps`` steps in a row.
 Success: the seal held and the object rose with the cup.
 
 A picked object leaves the bin (removed from the world and from ``cell.bodies``);
-then (``settle=True``) the heap settles. Everything is deterministic: the same heap
-state and grasp give the same outcome.
+then (``settle=True``) the heap settles. With a ``place`` point (driver_node's
+``place_pose``: an output area outside the bin) the grasp goes on with the phases
+``place``, ``release`` and ``return`` and the outcome records ``placed_at``: the carry is
+not simulated (the free gripper has no arm to collide with the walls and the output
+area no physics), the object is taken out of the world as above, so the heap, the
+ground truth and the camera hold only what is in the bin. Everything is deterministic:
+the same heap state and grasp give the same outcome.
 """
 
 import numpy as np
@@ -67,7 +72,7 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
                   params: GraspExecParams | None = None,
                   feedback=None, settle: bool = True,
                   rng: np.random.Generator | None = None,
-                  should_cancel=None) -> GraspOutcome:
+                  should_cancel=None, place: ArrayLike | None = None) -> GraspOutcome:
     """Execute one grasp on the cell's heap; see the module docstring.
 
     Parameters
@@ -99,6 +104,10 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         A bad grasp (see :func:`check_grasp`) or no heap loaded; nothing moved.
     """
     params = params or GraspExecParams()
+    if place is not None:
+        place = np.asarray(place, dtype=np.float64)
+        if place.shape != (3,) or not np.all(np.isfinite(place)):
+            raise ValueError(f'expected a finite place point (3,), got {place.tolist()}')
     if not cell.has_heap:
         raise ValueError('expected a loaded heap, got none (call load_heap first)')
     grasp = check_grasp(kind, position, orientation, width, object_id, cell.bodies.keys(),
@@ -118,6 +127,12 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     if outcome.success:
         pybullet.removeBody(cell.bodies.pop(run.object_id), physicsClientId=cell.client)
         cell.specs.pop(run.object_id)
+        if place is not None:
+            for phase in ('place', 'release', 'return'):
+                if feedback is not None:
+                    feedback(1.0, phase)
+            outcome.phase, outcome.placed_at = 'return', tuple(place.tolist())
+            outcome.message += f'; placed at {np.round(place, 4).tolist()} m (bin frame)'
     if settle and cell.bodies:
         outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
                                         cell.config.heap, cell.config.bin.time_step)

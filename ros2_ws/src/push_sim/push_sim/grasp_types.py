@@ -103,7 +103,8 @@ class GraspOutcome:
     message : str
         Why it failed, or what was picked.
     phase : str
-        The last phase reached: 'approach', 'close' or 'seal', 'lift', 'hold'.
+        The last phase reached: 'approach', 'close' or 'seal', 'lift', 'hold', and with
+        a place point 'return' (after 'place' and 'release').
     rise : float
         Height the object's centre of mass rose by (at the end of the last phase), m.
     contact_stop : bool
@@ -122,6 +123,9 @@ class GraspOutcome:
         'closed_empty' (the jaws closed on nothing), 'slipped' (the object slipped out
         of the jaws or the seal broke during lift or hold, or it rose too little),
         'no_seal' (the cup did not seal), 'canceled'.
+    placed_at : tuple of 3 float or None
+        With a place point: where the picked object was put (bin frame); None if it was
+        not placed (no place point, or the grasp failed).
     """
 
     success: bool
@@ -134,6 +138,7 @@ class GraspOutcome:
     object_id: int | None = None
     canceled: bool = False
     failure: str = ''
+    placed_at: tuple | None = None
 
 
 #: The failure kinds of :attr:`GraspOutcome.failure` (the per-grasp log's column).

@@ -54,6 +54,35 @@ def test_isolated_box_is_picked_by_the_jaws_and_leaves_the_bin(cell):
     assert pybullet.getNumBodies(physicsClientId=cell.client) == 2
 
 
+def test_a_picked_box_is_placed_at_the_place_point_and_a_missed_one_is_not(cell):
+    place = (0.0, -0.22, 0.15)   # beyond the -y wall: driver_node's default place_pose
+    settled(cell, box_heap(0.0, 0.0))
+    phases = []
+    out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
+                        feedback=lambda p, ph: phases.append((p, ph)), place=place)
+    assert out.success, out.message
+    assert out.placed_at == pytest.approx(place) and out.phase == 'return'
+    assert 'placed at [0.0, -0.22, 0.15]' in out.message
+    names = [ph for _, ph in phases]
+    assert names[-3:] == ['place', 'release', 'return'] and names.index('hold') < len(names) - 3
+    assert all(b[0] >= a[0] for a, b in zip(phases, phases[1:]))
+    # Out of the bin: not a body, not in the heap state, not seen.
+    assert 3 not in cell.bodies and not cell.state().objects and not cell.ground_truth()
+    # A grasp that closes on nothing places nothing and names no place phase.
+    settled(cell, box_heap(0.1, 0.0))
+    phases.clear()
+    out = execute_grasp(cell, 'parallel_jaw', [-0.1, 0.0, 0.025], DOWN_Y, 0.03, None,
+                        feedback=lambda p, ph: phases.append((p, ph)), place=place)
+    assert not out.success and out.placed_at is None and 3 in cell.bodies
+    assert not {'place', 'release', 'return'} & {ph for _, ph in phases}
+    # A non-finite place point is refused before anything moves.
+    before = cell.state().objects[0].pose
+    with pytest.raises(ValueError, match='finite place point'):
+        execute_grasp(cell, 'parallel_jaw', [0.1, 0.0, 0.025], DOWN_Y, 0.03, None,
+                      place=(float('nan'), 0.0, 0.1))
+    np.testing.assert_array_equal(cell.state().objects[0].pose, before)
+
+
 def test_isolated_box_is_picked_by_suction_on_its_top(cell):
     settled(cell, box_heap(0.0, 0.0))
     out = execute_grasp(cell, 'suction', [0.0, 0.0, box_top(cell)], DOWN_X, 0.0, 3)
