@@ -2,10 +2,12 @@
 
 from push_sim.camera import CameraParams
 import pytest
-from yumi_driver_sim.driver_params import (check_driver_params, default_controller_joints,
-                                           DriverParams, real_params_from_values, RealParams,
+from yumi_driver_sim.driver_params import (check_driver_params, check_place_param,
+                                           default_controller_joints, DriverParams,
+                                           real_params_from_values, RealParams,
                                            runtime_change_error)
 from yumi_driver_sim.sim_params import camera_params_from_values, sim_params_from_values, SimParams
+from yumi_motion.cell_layout import CellLayout
 
 
 def test_only_the_modes_runtime_parameters_change():
@@ -94,6 +96,21 @@ def test_driver_params_validation():
         check_driver_params(DriverParams(mode='robot'))
     with pytest.raises(ValueError, match='non-empty bin_frame'):
         check_driver_params(DriverParams(bin_frame=''))
+
+
+def test_place_pose_default_is_outside_the_bin_and_checked_against_the_layout():
+    layout = CellLayout()
+    assert check_place_param(DriverParams().place_pose, layout) == DriverParams().place_pose
+    # Both modes may change it at run time (the next grasp uses it).
+    assert runtime_change_error(['place_pose'], 'sim') == ''
+    assert runtime_change_error(['place_pose'], 'real') == ''
+    with pytest.raises(ValueError, match='inside the bin'):
+        check_place_param([0.0, 0.0, 0.15, 1.0, 0.0, 0.0, 0.0], layout)
+    with pytest.raises(ValueError, match="outside the layout's place limits"):
+        check_place_param([0.0, -0.22, 0.15, 1.0, 0.0, 0.0, 0.0],
+                          CellLayout(place_min=(-0.45, -0.2, 0.05)))
+    with pytest.raises(ValueError, match='7 numbers'):
+        check_place_param(['a'] * 7, layout)
 
 
 def test_diagnostics_levels_of_both_modes():

@@ -9,10 +9,12 @@ from scipy.spatial.transform import Rotation
 
 from yumi_driver_sim.driver_params import default_controller_joints, RealParams
 from yumi_driver_sim.real_executor import RealExecutor
-from yumi_driver_sim.smart_gripper import gripper_steps, GripperUnavailable, RwsSmartGripper
+from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, release_steps,
+                                           RwsSmartGripper)
 from yumi_driver_sim.tracking import JointStateBuffer
 from yumi_motion.cell_layout import CellLayout
-from yumi_motion.grasp_motion import GraspRefused, LIFT_HEIGHT, plan_grasp
+from yumi_motion.grasp_motion import (check_place_pose, DEFAULT_PLACE_POSE, GraspRefused,
+                                      LIFT_HEIGHT, PLACE_CLEARANCE, plan_grasp)
 from yumi_motion.push_motion import PushRefused
 from yumi_motion.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
@@ -93,6 +95,65 @@ def test_tilt_within_the_limit_is_planned(kin):
     np.testing.assert_allclose(pos[-1], plan.tcp_grasp, atol=0.002)
 
 
+@pytest.mark.parametrize('position', [[0.05, 0.03, 0.04], [-0.15, 0.1, 0.01],
+                                      [0.15, -0.1, 0.03]])
+def test_place_path_carries_to_the_place_pose_and_returns_home(kin, position):
+    plan = plan_grasp(kin, LAYOUT, 'parallel_jaw', position, DOWN_Y, 0.03,
+                      place_pose=DEFAULT_PLACE_POSE)
+    place = np.array(DEFAULT_PLACE_POSE[:3])
+    np.testing.assert_allclose(plan.place_point, place)
+    # The place path starts where the lift ends and ends at the place point, pointing
+    # down; the return starts there and ends home.
+    np.testing.assert_allclose(plan.place_q[0], plan.lift_q[-1])
+    np.testing.assert_allclose(plan.return_q[0], plan.place_q[-1])
+    np.testing.assert_allclose(plan.return_q[-1], kin.home(plan.arm), atol=1e-9)
+    ppos, prot = fk_bin(kin, plan.arm, plan.place_q)
+    np.testing.assert_allclose(ppos[-1], place, atol=0.002)
+    assert prot[-1][:, 2] @ [0, 0, -1] > math.cos(math.radians(2))
+    # Up from the lift's end, across above the walls (min_transit_height), then the last
+    # PLACE_CLEARANCE straight down to the place point, outside the bin.
+    assert ppos[:, 2].min() >= min(plan.lift_tcp[-1, 2], LAYOUT.min_transit_height) - 2e-3
+    above = np.flatnonzero(ppos[:, 2] >= place[2] + PLACE_CLEARANCE - 2e-3)[-1]
+    descent = ppos[above:]
+    assert len(descent) >= 3
+    np.testing.assert_allclose(descent[:, :2], np.repeat(place[None, :2], len(descent), 0),
+                               atol=0.002)
+    rpos, _ = fk_bin(kin, plan.arm, plan.return_q)
+    assert rpos[:, 2].min() >= place[2] - 2e-3
+    for t in (plan.place_t, plan.return_t):
+        assert t[0] == 0.0 and np.all(np.diff(t) > 0)
+    assert kin.within_limits(plan.place_q) and kin.within_limits(plan.return_q)
+    # Without a place pose the plan ends with the lift, as before.
+    assert plan_grasp(kin, LAYOUT, 'parallel_jaw', position, DOWN_Y, 0.03).place_q is None
+
+
+@pytest.mark.parametrize('pose, match', [
+    ((0.0, 0.0, 0.15, 1.0, 0, 0, 0), 'inside the bin'),
+    ((0.22, 0.17, 0.15, 1.0, 0, 0, 0), 'inside the bin'),
+    ((0.0, -0.5, 0.15, 1.0, 0, 0, 0), "outside the layout's place limits"),
+    ((0.0, -0.22, 0.01, 1.0, 0, 0, 0), "outside the layout's place limits"),
+    ((0.0, -0.22, float('nan'), 1.0, 0, 0, 0), 'finite place_pose'),
+    ((0.0, -0.22, 0.15, 0, 0, 0, 0), 'non-zero quaternion'),
+    ((0.0, -0.22, 0.15), r'shape \(7,\)'),
+    ((0.0, -0.22, 0.15, 0, 0, 0, 1.0), 'deg from straight down'),
+])
+def test_bad_place_poses_name_the_problem(kin, pose, match):
+    with pytest.raises(GraspRefused, match=match):
+        check_place_pose(pose, LAYOUT)
+    with pytest.raises(GraspRefused, match=match):
+        plan_grasp(kin, LAYOUT, 'parallel_jaw', [0.05, 0.03, 0.04], DOWN_Y, 0.03,
+                   place_pose=pose)
+
+
+def test_place_pose_no_arm_reaches_is_refused(kin):
+    # Beyond the +x wall, high: within the limits, out of either arm's reach from this
+    # grasp's side.
+    far = CellLayout(place_max=(0.6, 0.6, 0.6))
+    with pytest.raises(GraspRefused, match='cannot reach the place_pose'):
+        plan_grasp(kin, far, 'parallel_jaw', [-0.12, 0.0, 0.03], DOWN_Y, 0.03,
+                   place_pose=(0.55, 0.0, 0.5, 1.0, 0, 0, 0))
+
+
 def states_near_home(offset_deg=5.0):
     states = JointStateBuffer()
     for arm in ('left', 'right'):
@@ -109,6 +170,7 @@ def test_executor_grasp_trajectories_hold_the_other_arm_and_chain(kin):
                                       now=0.1)
     approach, lift = prepared.approach, prepared.lift
     assert approach.joint_names == lift.joint_names == default_controller_joints()
+    assert prepared.place is None and prepared.ret is None
     q_now = states.positions(approach.joint_names)
     np.testing.assert_allclose(approach.start, q_now)
     # The other arm is held at its joint states in both trajectories.
@@ -122,10 +184,30 @@ def test_executor_grasp_trajectories_hold_the_other_arm_and_chain(kin):
     np.testing.assert_allclose(lift.start, approach.final)
     assert approach.times[0] >= RealParams().start_delay
     assert 'parallel_jaw with the' in prepared.summary and 'from joint states' in prepared.summary
+    # With a place pose: place and return chain on, the other arm still held.
+    placed = executor.prepare_grasp('parallel_jaw', [0.05, 0.03, 0.04],
+                                    Rotation.from_matrix(DOWN_Y).as_quat(), 0.03, states,
+                                    now=0.1, place_pose=DEFAULT_PLACE_POSE)
+    np.testing.assert_allclose(placed.place.start, placed.lift.final)
+    np.testing.assert_allclose(placed.ret.start, placed.place.final)
+    for traj in (placed.place, placed.ret):
+        np.testing.assert_allclose(traj.positions[:, held],
+                                   np.repeat(q_now[None, held], len(traj.times), 0))
+    assert placed.duration() == pytest.approx(sum(
+        t.duration for t in (placed.approach, placed.lift, placed.place, placed.ret)))
+    assert 'place ' in placed.summary and 'return ' in placed.summary
     # Stale joint states are refused live, as for a push.
     with pytest.raises(PushRefused, match='never received|last received'):
         executor.prepare_grasp('parallel_jaw', [0.05, 0.03, 0.04], [0, 0, 0, 1.0], 0.03,
                                JointStateBuffer(), now=0.1)
+
+
+def test_release_steps_reopen_the_jaws_or_turn_the_vacuum_off():
+    # The jaws open as before the approach (so they are read back the same way).
+    assert release_steps('parallel_jaw', 0.03) == [('MOVE_TO', 20.0)]
+    assert release_steps('suction', 0.0) == [('VACUUM_OFF_1', 0.0)]
+    with pytest.raises(ValueError, match='grasp kind'):
+        release_steps('magnet', 0.0)
 
 
 def test_gripper_steps_and_missing_interface(monkeypatch):

@@ -2,7 +2,8 @@
 
 Three groups, declared by the node from these defaults (nothing is repeated there):
 
-- every mode: ``mode``, ``bin_frame``, ``cache_dir`` (:class:`DriverParams`) and the
+- every mode: ``mode``, ``bin_frame``, ``cache_dir``, ``place_pose``
+  (:class:`DriverParams`) and the
   cell layout and safety limits (the fields of
   :class:`~yumi_motion.cell_layout.CellLayout`);
 - ``mode:=sim``: :mod:`yumi_driver_sim.sim_params` (the simulated world's camera and
@@ -16,6 +17,7 @@ import math
 
 from push_core.constants import DEFAULT_BIN_FRAME
 from push_core.params import replace_known
+from yumi_motion.grasp_motion import check_place_pose, DEFAULT_PLACE_POSE
 from yumi_motion.yumi import ARMS, joint_name
 
 MODES = ('sim', 'real')
@@ -49,6 +51,10 @@ class DriverParams:
     #: Configure and activate the lifecycle node at start (false: wait for
     #: ``ros2 lifecycle set /driver_node configure`` and ``activate``).
     autostart: bool = True
+    #: Where a grasp puts the object (bin frame, x y z qx qy qz qw: the fingertip, tool
+    #: pointing down): an output bin outside the bin, within the layout's
+    #: place_min..place_max (:func:`yumi_motion.grasp_motion.check_place_pose`).
+    place_pose: tuple = DEFAULT_PLACE_POSE
 
 
 @dataclass(frozen=True)
@@ -162,8 +168,8 @@ DRIVER_PARAM_NAMES = tuple(f.name for f in fields(DriverParams))
 REAL_PARAM_NAMES = tuple(f.name for f in fields(RealParams))
 #: Real-mode parameters that may change on a running node (they apply to the next push).
 REAL_RUNTIME_NAMES = ('goal_tolerance', 'goal_time_slack', 'path_tolerance',
-                      'joint_state_timeout', 'speed_override')
-SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects', 'heap_file')
+                      'joint_state_timeout', 'speed_override', 'place_pose')
+SIM_RUNTIME_NAMES = ('heap_seed', 'n_objects', 'heap_file', 'place_pose')
 
 
 def check_driver_params(params: DriverParams) -> DriverParams:
@@ -173,6 +179,23 @@ def check_driver_params(params: DriverParams) -> DriverParams:
     if not isinstance(params.bin_frame, str) or not params.bin_frame:
         raise ValueError(f'expected a non-empty bin_frame, got {params.bin_frame!r}')
     return params
+
+
+def check_place_param(pose, layout) -> tuple:
+    """``pose`` (driver_node's ``place_pose``) as 7 floats, checked against ``layout``.
+
+    Raises
+    ------
+    ValueError
+        (GraspRefused) Naming what is wrong: not 7 finite values, inside the bin, tilted,
+        or outside the layout's place limits.
+    """
+    try:
+        values = tuple(float(v) for v in pose)
+    except (TypeError, ValueError):
+        raise ValueError(f'expected place_pose as 7 numbers, got {pose!r}') from None
+    check_place_pose(values, layout)
+    return values
 
 
 def check_real_params(params: RealParams) -> RealParams:

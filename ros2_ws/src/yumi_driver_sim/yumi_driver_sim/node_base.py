@@ -16,7 +16,7 @@ when the node is built; motion goals are accepted only in the ACTIVE state. ``au
 and holds a running real motion.
 """
 
-from dataclasses import fields
+from dataclasses import fields, replace
 import threading
 import time
 from typing import Optional
@@ -33,8 +33,9 @@ from rclpy.action import ActionServer, CancelResponse, GoalResponse
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup, ReentrantCallbackGroup
 from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from yumi_driver_sim import conversions
-from yumi_driver_sim.driver_params import (check_driver_params, DRIVER_PARAM_NAMES,
-                                           DriverParams, runtime_change_error)
+from yumi_driver_sim.driver_params import (check_driver_params, check_place_param,
+                                           DRIVER_PARAM_NAMES, DriverParams,
+                                           runtime_change_error)
 from yumi_motion.cell_layout import CellLayout, layout_from_dict
 from yumi_motion.push_motion import PushRefused
 
@@ -57,6 +58,9 @@ class DriverNodeBase(LifecycleNode):
         self.bin_frame = self.common.bin_frame
         self.layout = layout_from_dict(
             declare_from_defaults(self, CellLayout(), LAYOUT_PARAM_NAMES))
+        # Checked against the layout here: a bad place_pose stops the node at start.
+        self.common = replace(self.common, place_pose=check_place_param(
+            self.common.place_pose, self.layout))
         self._busy_lock = threading.Lock()
         self._busy = False
         self.action = ActionServer(
@@ -135,8 +139,12 @@ class DriverNodeBase(LifecycleNode):
         reason = runtime_change_error([p.name for p in changes], self.mode)
         if not reason:
             try:
-                self.apply_runtime_params({p.name: p.value for p in changes
-                                           if p.name != 'use_sim_time'})
+                values = {p.name: p.value for p in changes if p.name != 'use_sim_time'}
+                place = (check_place_param(values.pop('place_pose'), self.layout)
+                         if 'place_pose' in values else None)
+                self.apply_runtime_params(values)
+                if place is not None:   # applies to the next grasp
+                    self.common = replace(self.common, place_pose=place)
             except (ValueError, TypeError) as err:
                 reason = str(err)
         return SetParametersResult(successful=not reason, reason=reason)

@@ -57,16 +57,25 @@ class _Path:
 
 @dataclass(frozen=True)
 class PreparedGrasp:
-    """A checked grasp: the plan, the two trajectories sent, and a one-line summary.
+    """A checked grasp: the plan, the trajectories sent, and a one-line summary.
 
-    ``lift`` is built from the planned grasp configuration; the node rebuilds it from
-    the joint states at the grasp before sending it (:meth:`RealExecutor.lift_from`).
+    ``lift``, ``place`` and ``ret`` (return) are built from the planned configurations
+    where they start; the node rebuilds each from the joint states where the previous
+    step ended before sending it (:meth:`RealExecutor.path_from`). ``place`` and
+    ``ret`` are None for a plan without a place pose.
     """
 
     plan: GraspPlan
     approach: ControllerTrajectory
     lift: ControllerTrajectory
     summary: str
+    place: Optional[ControllerTrajectory] = None
+    ret: Optional[ControllerTrajectory] = None
+
+    def duration(self) -> float:
+        """Seconds of all the trajectories (the gripper steps between them not counted)."""
+        return sum(t.duration for t in (self.approach, self.lift, self.place, self.ret)
+                   if t is not None)
 
 
 class RealExecutor:
@@ -146,39 +155,54 @@ class RealExecutor:
         return PreparedPush(plan, traj, summary)
 
     def prepare_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
-                      width: float, states: JointStateBuffer, now: float) -> PreparedGrasp:
-        """Plan and check a grasp (see :mod:`yumi_motion.grasp_motion`).
+                      width: float, states: JointStateBuffer, now: float,
+                      place_pose: Optional[ArrayLike] = None) -> PreparedGrasp:
+        """Plan and check a grasp (see :mod:`yumi_motion.grasp_motion`), and with
+        ``place_pose`` (bin frame) its place and return.
 
         Raises
         ------
         ValueError
             (GraspRefused or PushRefused) Missing or stale joint states (unless
-            dry_run), an arm outside its limits, an unreachable grasp, or a trajectory
-            outside any limit.
+            dry_run), an arm outside its limits, an unreachable grasp or place pose,
+            a place pose outside the layout's limits, or a trajectory outside any limit.
         """
         q_now, start_from, current = self._start_state(states, now)
         with self.lock:
             plan = plan_grasp(self.kin, self.layout, kind, position, orientation, width,
-                              q_start=current)
+                              q_start=current, place_pose=place_pose)
         approach = self.controller_trajectory(
             _Path(plan.arm, plan.approach_q, plan.approach_t), q_now)
-        lift = self.lift_from(plan, approach.final)
-        summary = (f'{plan.kind} with the {plan.arm} arm from {start_from}: approach '
-                   f'{len(approach.times)} points {approach.duration:.2f} s, lift '
-                   f'{len(lift.times)} points {lift.duration:.2f} s, x '
-                   f'{len(self.joint_names)} joints')
-        return PreparedGrasp(plan, approach, lift, summary)
+        lift = self.path_from(plan, 'lift', approach.final)
+        place = ret = None
+        steps = [('approach', approach), ('lift', lift)]
+        if plan.place_q is not None:
+            place = self.path_from(plan, 'place', lift.final)
+            ret = self.path_from(plan, 'return', place.final)
+            steps += [('place', place), ('return', ret)]
+        summary = (f'{plan.kind} with the {plan.arm} arm from {start_from}: '
+                   + ', '.join(f'{name} {len(t.times)} points {t.duration:.2f} s'
+                               for name, t in steps)
+                   + f', x {len(self.joint_names)} joints')
+        return PreparedGrasp(plan, approach, lift, summary, place, ret)
 
-    def lift_from(self, plan: GraspPlan, q_controller: ArrayLike) -> ControllerTrajectory:
-        """The lift from the controller joints at ``q_controller`` (the other arm held).
+    def path_from(self, plan: GraspPlan, which: str,
+                  q_controller: ArrayLike) -> ControllerTrajectory:
+        """The plan's ``which`` path ('lift', 'place' or 'return') from the controller
+        joints at ``q_controller`` (the other arm held).
 
         Raises
         ------
         PushRefused
-            If the lift leaves a limit from there.
+            If the path leaves a limit from there.
         """
-        return self.controller_trajectory(_Path(plan.arm, plan.lift_q, plan.lift_t),
+        q, t = getattr(plan, f'{which}_q'), getattr(plan, f'{which}_t')
+        return self.controller_trajectory(_Path(plan.arm, q, t),
                                           np.asarray(q_controller, dtype=np.float64))
+
+    def lift_from(self, plan: GraspPlan, q_controller: ArrayLike) -> ControllerTrajectory:
+        """The lift from the controller joints at ``q_controller`` (:meth:`path_from`)."""
+        return self.path_from(plan, 'lift', q_controller)
 
     def controller_trajectory(self, path, q_controller: ArrayLike) -> ControllerTrajectory:
         """``path`` (a plan: arm, q, t) from ``q_controller``, the other arm held, slowed

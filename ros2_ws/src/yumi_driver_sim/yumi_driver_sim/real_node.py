@@ -31,7 +31,7 @@ from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.robot_state import RobotStateMonitor
 from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, INIT_STEPS,
-                                           RwsSmartGripper)
+                                           release_steps, RwsSmartGripper)
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
@@ -261,23 +261,32 @@ class RealDriverNode(DriverNodeBase):
                     else f'push failed ({summary}): {message}')
 
     def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
-        """Plan, then (live) open, approach, close, lift; see the package README.
+        """Plan, then (live) open, approach, close, lift, place, release, return; see the
+        package README.
 
-        A dry run plans and checks both trajectories and answers success=false: nothing
+        A dry run plans and checks every trajectory and answers success=false: nothing
         was picked. Live, success means every step was executed and arrived; the driver
         does not sense whether the object is held.
         """
         p = self.params
         if self._action_error:
             raise PushRefused(self._action_error)
+        place_pose = self.common.place_pose
         prepared = self.real.prepare_grasp(kind, position, quat, width, self.states,
-                                           self._now())
+                                           self._now(), place_pose=place_pose)
         summary = f'{prepared.summary} on {self._where()}'
+        place_at = f'place_pose {[round(v, 4) for v in place_pose[:3]]} m (bin frame)'
         if p.dry_run:
-            self.publish_grasp_feedback(goal_handle, 1.0, 'lift')
-            self.get_logger().info(f'dry_run: grasp trajectories NOT sent ({summary})')
+            total = prepared.duration()
+            t = 0.0
+            for phase, traj in (('lift', prepared.lift), ('place', prepared.place),
+                                ('release', None), ('return', prepared.ret)):
+                t += traj.duration if traj is not None else 0.0
+                self.publish_grasp_feedback(goal_handle, t / total, phase)
+            self.get_logger().info(f'dry_run: grasp trajectories NOT sent ({summary}), '
+                                   f'would place at {place_at}')
             return False, (f'dry_run: grasp planned and checked, nothing sent, nothing '
-                           f'picked ({summary})')
+                           f'picked, would place at {place_at} ({summary})')
         if self._gripper is None:
             raise PushRefused(self._gripper_error)
         if not p.wait_for_execution:
@@ -291,15 +300,25 @@ class RealDriverNode(DriverNodeBase):
             return False, f'grasp failed initialising the grippers ({summary}): {message}'
         task = p.sg_task_left if prepared.plan.arm == 'left' else p.sg_task_right
         open_steps, close_steps = gripper_steps(kind, width, p.sg_target_is_gap)
-        total = prepared.approach.duration + prepared.lift.duration
+        total = prepared.duration()
+        elapsed = [0.0]   # seconds of the trajectories already followed
 
-        def follow(traj, phase, t0):
-            def on_progress(elapsed, _positions):
+        def follow(traj, phase):
+            t0 = elapsed[0]
+
+            def on_progress(t, _positions):
                 self.publish_grasp_feedback(
-                    goal_handle, min(1.0, (t0 + min(elapsed, traj.duration)) / total), phase)
-            return self._send_and_follow(goal_handle, traj, on_progress)
+                    goal_handle, min(1.0, (t0 + min(t, traj.duration)) / total), phase)
+            self.publish_grasp_feedback(goal_handle, t0 / total, phase)
+            result = self._send_and_follow(goal_handle, traj, on_progress)
+            elapsed[0] += traj.duration
+            return result
 
-        self.publish_grasp_feedback(goal_handle, 0.0, 'approach')
+        def from_here(which):
+            """The next path from where the arm is now (the other arm held)."""
+            return self.real.path_from(prepared.plan, which,
+                                       self.states.positions(self.real.joint_names))
+
         ok, message = self._gripper.run(task, open_steps, p.gripper_timeout)
         if ok:
             ok, message = (self._verify_jaws(task, open_steps[-1][1]) if open_steps else
@@ -307,25 +326,42 @@ class RealDriverNode(DriverNodeBase):
         if not ok:
             return False, f'grasp failed opening the gripper ({summary}): {message}'
         verified = message
-        ok, message = follow(prepared.approach, 'approach', 0.0)
+        ok, message = follow(prepared.approach, 'approach')
         if not ok:
             return False, f'grasp failed during the approach ({summary}): {message}'
         if goal_handle.is_cancel_requested:
             return False, f'grasp canceled at the grasp pose, gripper not closed ({summary})'
         phase = 'close' if kind == 'parallel_jaw' else 'seal'
-        self.publish_grasp_feedback(goal_handle, prepared.approach.duration / total, phase)
+        self.publish_grasp_feedback(goal_handle, elapsed[0] / total, phase)
         ok, message = self._gripper.run(task, close_steps, p.gripper_timeout)
         if not ok:
             return False, (f'grasp failed closing the gripper ({summary}): {message}; the '
                            'arm stays at the grasp pose')
         time.sleep(p.gripper_time)   # the fingers close / the cup seals
-        lift = self.real.lift_from(prepared.plan, self.states.positions(self.real.joint_names))
-        ok, message = follow(lift, 'lift', prepared.approach.duration)
+        ok, message = follow(from_here('lift'), 'lift')
         if not ok:
             return False, f'grasp failed during the lift ({summary}): {message}'
+        ok, message = follow(from_here('place'), 'place')
+        if not ok:
+            return False, (f'grasp failed during the place ({summary}): {message}; the '
+                           'object is still held')
+        self.publish_grasp_feedback(goal_handle, elapsed[0] / total, 'release')
+        steps = release_steps(kind, width, p.sg_target_is_gap)
+        ok, message = self._gripper.run(task, steps, p.gripper_timeout)
+        if ok:
+            ok, message = (self._verify_jaws(task, steps[-1][1]) if kind == 'parallel_jaw'
+                           else (True, 'vacuum off unverified'))
+        if not ok:
+            return False, (f'grasp failed releasing at {place_at} ({summary}): {message}; '
+                           'the arm stays at the place pose')
+        time.sleep(p.gripper_time)   # the fingers open / the vacuum decays
+        ok, message = follow(from_here('return'), 'return')
+        if not ok:
+            return False, (f'grasp failed during the return ({summary}): {message}; the '
+                           f'object was released at {place_at}')
         return True, (f'grasp executed ({summary}): approach arrived, gripper closed, lift '
-                      f'arrived; whether the object is held is not sensed by this driver; '
-                      f'{verified}')
+                      f'arrived, placed at {place_at}, released, returned home; whether '
+                      f'the object is held is not sensed by this driver; {verified}')
 
     def _ensure_gripper_initialised(self) -> tuple[bool, str]:
         """INITIALIZE + CALIBRATE both SmartGrippers once, before the first live grasp."""

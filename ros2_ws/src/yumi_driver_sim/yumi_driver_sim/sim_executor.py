@@ -4,7 +4,8 @@
 the node's callbacks need, under one lock: load a heap by seed or from a HeapState
 file, render a frame (or give the last one again while the heap has not moved, so a
 client re-capturing a lost best-effort cloud gets the same numbers), execute a push or
-a grasp, report the heap.
+a grasp (a picked object is placed at the place point, outside the bin: it leaves the
+world and is listed in :attr:`SimExecutor.placed`, the output area), report the heap.
 """
 
 from dataclasses import dataclass
@@ -51,6 +52,9 @@ class SimExecutor:
         self.cell = SimCell(config)
         self.lock = threading.Lock()
         self._last_frame: Optional[SimFrame] = None
+        #: The output area: (object id, place point (3,) bin frame) of every object placed
+        #: since the last heap load, in order. Not in the heap, the truth or the camera.
+        self.placed: list[tuple[int, tuple]] = []
 
     @property
     def has_heap(self) -> bool:
@@ -71,6 +75,7 @@ class SimExecutor:
         with self.lock:
             self._last_frame = None
             state = self.cell.load_heap(seed, n_objects)
+            self.placed = []
         return f'heap seed {seed}: {len(state.objects)} objects settled', state.to_json()
 
     def load_heap_file(self, path: str) -> tuple[str, str]:
@@ -89,6 +94,7 @@ class SimExecutor:
         with self.lock:
             self._last_frame = None
             self.cell.restore(state)
+            self.placed = []
             text = self.cell.state().to_json()
         return f'heap file {path}: {len(state.objects)} objects', text
 
@@ -127,8 +133,10 @@ class SimExecutor:
     def execute_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
                       width: float, params: Optional[GraspExecParams] = None,
                       feedback: Optional[Callable] = None,
-                      should_cancel: Optional[Callable[[], bool]] = None) -> GraspOutcome:
-        """Execute one grasp (bin frame) on whatever object the gripper meets.
+                      should_cancel: Optional[Callable[[], bool]] = None,
+                      place: Optional[ArrayLike] = None) -> GraspOutcome:
+        """Execute one grasp (bin frame) on whatever object the gripper meets; with
+        ``place`` (bin frame) a picked object is placed there (:attr:`placed`).
 
         The grasp's object id is not used: grasps planned on an observed cloud carry
         segmentation cluster ids, not the simulator's. The heap counts as changed after
@@ -142,9 +150,12 @@ class SimExecutor:
         """
         with self.lock:
             self._last_frame = None
-            return execute_grasp(self.cell, kind, position, orientation, width, None,
-                                 params=params, feedback=feedback,
-                                 should_cancel=should_cancel)
+            outcome = execute_grasp(self.cell, kind, position, orientation, width, None,
+                                    params=params, feedback=feedback,
+                                    should_cancel=should_cancel, place=place)
+            if outcome.placed_at is not None:
+                self.placed.append((outcome.object_id, outcome.placed_at))
+            return outcome
 
     def close(self) -> None:
         self.cell.close()

@@ -7,7 +7,9 @@ grasp, and at ``publish_rate`` if > 0; each cloud fuses ``scan_multiplier`` scan
 PhoXi's ``CapturingSettings.ScanMultiplier``), loads heaps on ``/load_heap`` (the HeapState
 file ``heap_file`` if set, else the seeded heap of ``heap_seed`` and ``n_objects``; all
 three may change at run time), and publishes the ground truth on ``/sim/ground_truth``
-and the heap JSON on ``/sim/heap_state`` (both latched).
+and the heap JSON on ``/sim/heap_state`` (both latched). A picked object is placed at
+``place_pose`` (outside the bin): it leaves the heap, the truth and the camera, and
+/diagnostics counts it (``placed``).
 """
 
 import time
@@ -79,7 +81,7 @@ class SimDriverNode(DriverNodeBase):
         loaded and when the process restarts (a new world): a client that saw another
         value before knows the heap it worked on is gone."""
         world = f'{SESSION}/heap {self.heap_loads}' if self.heap_loads else f'{SESSION}/empty'
-        return (('world', world),)
+        return (('world', world), ('placed', str(len(self.sim.placed))))
 
     def apply_runtime_params(self, values: dict) -> None:
         self.params = sim_params_from_values(values, self.params)
@@ -159,7 +161,8 @@ class SimDriverNode(DriverNodeBase):
             kind, position, quat, width,
             feedback=lambda progress, phase: self.publish_grasp_feedback(
                 goal_handle, progress, phase),
-            should_cancel=lambda: goal_handle.is_cancel_requested)
+            should_cancel=lambda: goal_handle.is_cancel_requested,
+            place=self.common.place_pose[:3])
         # Whatever happened, the heap may have moved: new state, new frame.
         self.state_pub.publish(String(data=self.sim.state_json()))
         self._publish_frame()

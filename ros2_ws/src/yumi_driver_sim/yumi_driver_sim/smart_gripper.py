@@ -66,6 +66,21 @@ def gripper_steps(kind: str, width: float, target_is_gap: bool = False) -> tuple
     raise ValueError(f"expected grasp kind 'parallel_jaw' or 'suction', got {kind!r}")
 
 
+def release_steps(kind: str, width: float, target_is_gap: bool = False) -> list:
+    """[(command, target mm)] that let go of the object at the place pose.
+
+    Parallel jaw: the opening step of the approach again (MOVE_TO the grasp width plus
+    :data:`OPEN_MARGIN`, so it is read back like that one). Suction: VACUUM_OFF_1.
+
+    Raises
+    ------
+    ValueError
+        As :func:`gripper_steps`.
+    """
+    open_steps, _ = gripper_steps(kind, width, target_is_gap)
+    return open_steps if kind == 'parallel_jaw' else [('VACUUM_OFF_1', 0.0)]
+
+
 class RwsSmartGripper:
     """Clients of ``<namespace>/set_sg_command`` and ``<namespace>/run_sg_routine``.
 

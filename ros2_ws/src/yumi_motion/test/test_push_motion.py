@@ -87,3 +87,5 @@ def test_layout_validation():
         check_layout(CellLayout(min_transit_height=0.05))
     with pytest.raises(ValueError, match="arm 'auto'"):
         check_layout(CellLayout(arm='both'))
+    with pytest.raises(ValueError, match='place_min < place_max'):
+        check_layout(CellLayout(place_min=(0, 0, 0.3), place_max=(1, 1, 0.2)))

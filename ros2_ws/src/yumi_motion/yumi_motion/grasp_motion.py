@@ -151,7 +151,7 @@ def check_place_pose(pose: ArrayLike, layout: CellLayout) -> tuple[NDArray, NDAr
     p_hi = np.asarray(layout.place_max, dtype=np.float64)
     if np.any(position < p_lo) or np.any(position > p_hi):
         raise GraspRefused(f'place_pose point {np.round(position, 4).tolist()} is outside '
-                           f'the layout\'s place limits {p_lo.tolist()}..{p_hi.tolist()}')
+                           f"the layout's place limits {p_lo.tolist()}..{p_hi.tolist()}")
     return position, rotation
 
 
@@ -304,7 +304,8 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
             t_back = _segment_times(back.q, back.tcp, speed, joint_speed, 0.0)
             q_home, t_home, tcp_home = _transit(kin, layout, arm, back.q[-1], kin.home(arm),
                                                 joint_speed, t_back[-1])
-            q_r = np.concatenate([back.q, q_home])
+            # The return starts exactly where the place ends (the line's IK re-solves it).
+            q_r = np.concatenate([q_p[-1:], back.q[1:], q_home])
             t_r = np.concatenate([t_back, t_home])
             tcp_r = np.concatenate([back.tcp, tcp_home])
             if not (kin.within_limits(q_p) and kin.within_limits(q_r)):
