@@ -76,10 +76,13 @@ def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_
     # re-triggered after capture_retry, so at least that many).
     triggers = re.findall(r'^triggered \d+ (\d+)$', ros_env.log_text(phoxi), re.M)
     assert len(triggers) >= last.actions + (1 if 'max_actions' not in last.last_reason else 0)
-    log = ros_env.log_text(driver)
+    # The driver logs its own steps, the cycle each result's message.
+    log = ros_env.log_text(driver) + ros_env.log_text(cycle)
     if 'grasp executed' in log:
         # The SmartGrippers were initialised and calibrated first; the jaws are read back
         # (sg_position_symbol), the vacuum cannot be.
         assert 'SmartGrippers initialised and calibrated on T_ROB_L, T_ROB_R' in log
         assert 'jaws read back at' in log or 'vacuum unverified' in log
+        # A grasp ends placed at place_pose, released, the arm home (clear of the bin).
+        assert 'released, returned home' in log and 'placed at place_pose' in log
     assert 'cycle ended' in ros_env.log_text(cycle)

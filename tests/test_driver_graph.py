@@ -152,8 +152,12 @@ def test_real_mode_dry_run_publishes_nothing(start_node, rclpy_node):
                                   DOWN_Y_QUAT, 0.03)
     assert not result.success and 'dry_run: grasp planned and checked' in result.message
     assert 'parallel_jaw with the left arm from home' in result.message
+    # The whole grasp is planned: place at the default place_pose, release, return.
+    assert 'would place at place_pose [0.0, -0.22, 0.15] m' in result.message
+    assert 'place ' in result.message and 'return ' in result.message
     # Feedback is a topic: it may arrive after the result.
-    assert spin_until(rclpy_node, lambda: feedback, 10.0) and feedback[-1].phase == 'lift'
+    assert spin_until(rclpy_node, lambda: len(feedback) >= 4, 10.0)
+    assert [f.phase for f in feedback[-4:]] == ['lift', 'place', 'release', 'return']
     spin_until(rclpy_node, lambda: received, 1.0)
     assert received == []
 
@@ -401,3 +405,50 @@ def test_real_mode_grasp_dry_run_plans_and_refuses_without_a_gripper(start_node,
     assert not result.success and 'outside the workspace' in result.message
     spin_until(rclpy_node, lambda: received, 1.0)
     assert received == []
+
+
+def _double_array(name, values):
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    return Parameter(name=name, value=ParameterValue(
+        type=ParameterType.PARAMETER_DOUBLE_ARRAY, double_array_value=list(values)))
+
+
+def test_sim_mode_grasp_places_the_object_outside_the_bin(start_node, rclpy_node):
+    from push_interfaces.msg import SegmentedScene
+    from rcl_interfaces.srv import SetParameters
+    from rclpy.qos import DurabilityPolicy, QoSProfile
+    start_node('yumi_driver_sim', 'driver_node', params={
+        'mode': 'sim', 'width': 160, 'height': 120, 'n_objects': 1, 'heap_seed': 0,
+        'noise': False})
+    truths = []
+    rclpy_node.create_subscription(SegmentedScene, '/sim/ground_truth', truths.append,
+                                   QoSProfile(depth=1,
+                                              durability=DurabilityPolicy.TRANSIENT_LOCAL))
+    assert spin_until(rclpy_node, lambda: truths and truths[-1].objects, 60.0)
+    target = truths[-1].objects[0]
+    n_truths = len(truths)
+    # Straight down on the top of the one object (seed 0: a seal, as the unit test finds).
+    result, feedback = send_grasp(rclpy_node, 'suction', (target.centroid.x, target.centroid.y,
+                                                          target.height), (1.0, 0, 0, 0), 0.0)
+    assert result.success, result.message
+    assert 'picked object' in result.message
+    assert 'placed at [0.0, -0.22, 0.15] m (bin frame)' in result.message
+    assert spin_until(rclpy_node, lambda: [f.phase for f in feedback][-3:] == [
+        'place', 'release', 'return'], 10.0), [f.phase for f in feedback]
+    phases = [f.phase for f in feedback]
+    assert phases.index('seal') < phases.index('lift') < phases.index('place')
+    # The object left the bin: the ground truth (and so the camera) no longer has it.
+    assert spin_until(rclpy_node, lambda: len(truths) > n_truths, 20.0)
+    assert not truths[-1].objects
+    # place_pose may change at run time, but never into the bin or outside the limits.
+    for pose, why in (((0.0, 0.0, 0.15, 1.0, 0, 0, 0), 'inside the bin'),
+                      ((0.0, -0.5, 0.15, 1.0, 0, 0, 0), "outside the layout's place limits"),
+                      ((0.0, -0.22, float('nan'), 1.0, 0, 0, 0), 'finite place_pose')):
+        reply = call_service(rclpy_node, SetParameters, '/driver_node/set_parameters',
+                             SetParameters.Request(parameters=[_double_array('place_pose',
+                                                                             pose)]))
+        assert not reply.results[0].successful and why in reply.results[0].reason
+    reply = call_service(rclpy_node, SetParameters, '/driver_node/set_parameters',
+                         SetParameters.Request(parameters=[_double_array(
+                             'place_pose', (0.0, 0.22, 0.15, 1.0, 0, 0, 0))]))
+    assert reply.results[0].successful, reply.results[0].reason

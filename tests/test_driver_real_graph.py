@@ -127,3 +127,65 @@ def test_partial_trajectory_is_rejected_by_the_controller(start_node, ros_env, r
     _, desired, grid, _ = trajectory(msg, home)
     t_fault = first_time_above(np.abs(desired - np.array(home)), grid, 0.2)
     assert -0.1 <= t_result - t_traj - t_fault <= FAULT_BOUND
+
+
+def test_real_grasp_places_releases_and_returns_home(start_node, ros_env, rclpy_node):
+    """A live grasp against both stand-ins: approach, close, lift, place at place_pose,
+    release, return home; every motion a trajectory the controller stand-in followed to
+    arrival, every gripper step an RWS call; an unreachable place_pose is refused."""
+    pytest.importorskip('abb_robot_msgs', reason='test-only interfaces not built: make setup')
+    from push_interfaces.action import ExecuteGrasp
+    from rclpy.action import ActionClient
+    from real_cell_utils import RWS_STANDIN
+    start_standin(ros_env)
+    rws = start_standin(ros_env, RWS_STANDIN)
+    start_node('yumi_driver_sim', 'driver_node', params={
+        **DRIVER, 'robot_state_check': True, 'gripper': 'rws_smart_gripper',
+        'gripper_time': 0.1, 'sg_position_module': 'TRobSG', 'sg_position_symbol': 'jaw'})
+    cell = Cell(rclpy_node, ros_env)
+    client = ActionClient(rclpy_node, ExecuteGrasp, '/execute_grasp')
+    assert spin_until(rclpy_node, client.server_is_ready, 30.0)
+
+    def grasp():
+        goal = ExecuteGrasp.Goal()
+        goal.grasp.kind, goal.grasp.width = 'parallel_jaw', 0.03
+        goal.grasp.pose.position.x, goal.grasp.pose.position.y = 0.05, 0.03
+        goal.grasp.pose.position.z = 0.04
+        o = goal.grasp.pose.orientation   # jaw axis bin y, approach straight down
+        o.x, o.y, o.z, o.w = 0.7071067811865476, 0.7071067811865475, 0.0, 0.0
+        feedback = []
+        sent = client.send_goal_async(goal, feedback_callback=lambda m: feedback.append(
+            m.feedback.phase))
+        assert spin_until(rclpy_node, sent.done, 30.0) and sent.result().accepted
+        done = sent.result().get_result_async()
+        assert spin_until(rclpy_node, done.done, 120.0)
+        return done.result().result, feedback, time.time()
+
+    result, feedback, t_result = grasp()
+    assert result.success, result.message
+    assert ('placed at place_pose [0.0, -0.22, 0.15] m (bin frame), released, returned home'
+            in result.message)
+    # Feedback is a topic: the last phase may arrive after the result.
+    order = ['approach', 'close', 'lift', 'place', 'release', 'return']
+    assert spin_until(rclpy_node, lambda: feedback and feedback[-1] == 'return', 5.0)
+    assert [p for i, p in enumerate(feedback) if i == 0 or p != feedback[i - 1]] == order
+    # Four motions (approach, lift, place, return), each sent after the previous arrived,
+    # no hold; the return ends at home, where /joint_states put the arm.
+    assert spin_until(rclpy_node, lambda: len(cell.trajectories) >= 4, 5.0)
+    assert len(cell.trajectories) == 4
+    names, _, _, _ = trajectory(cell.trajectories[-1][1], yumi_home())
+    final = np.array(cell.trajectories[-1][1].points[-1].positions)
+    np.testing.assert_allclose(final, yumi_home(), atol=1e-6)
+    last = cell.state_at(t_result)
+    assert np.max(np.abs(positions(last, names) - final)) <= 0.01
+    # The gripper: opened (MOVE_TO 20 mm), closed (GRIP_IN), opened again to release.
+    log = ros_env.log_text(rws)
+    commands = [line.split('set_sg_command T_ROB_L ')[1].split()[0]
+                for line in log.splitlines() if 'set_sg_command T_ROB_L ' in line]
+    assert commands[-3:] == ['5', '6', '5'], commands
+    # A place_pose within the limits that neither arm reaches from this grasp: refused
+    # before anything moves, naming it.
+    cell.set_params('driver_node', place_pose=[0.0, 0.22, 0.15, 1.0, 0.0, 0.0, 0.0])
+    result, _, _ = grasp()
+    assert not result.success and 'cannot reach the place_pose' in result.message
+    assert len(cell.trajectories) == 4

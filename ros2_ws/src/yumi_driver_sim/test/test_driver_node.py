@@ -69,6 +69,27 @@ def test_sim_driver_node_refuses_scan_multiplier_0(ros_domain_id):
         rclpy.try_shutdown(context=context)
 
 
+@pytest.mark.ros_graph
+def test_driver_node_refuses_a_place_pose_in_the_bin_at_start(ros_domain_id):
+    """Both modes' node objects: a place_pose inside the bin ends the start-up with the
+    reason, before a simulated cell or the kinematics are built."""
+    import rclpy
+    from rclpy.parameter import Parameter
+    from yumi_driver_sim.real_node import RealDriverNode
+    from yumi_driver_sim.sim_node import SimDriverNode
+    context = rclpy.context.Context()
+    rclpy.init(context=context, domain_id=ros_domain_id)
+    try:
+        for cls, mode in ((SimDriverNode, 'sim'), (RealDriverNode, 'real')):
+            with pytest.raises(ValueError, match=r'place_pose point \[0.0, 0.0, 0.15\] is '
+                                                 r'inside the bin'):
+                cls(context=context, parameter_overrides=[
+                    Parameter('mode', value=mode),
+                    Parameter('place_pose', value=[0.0, 0.0, 0.15, 1.0, 0.0, 0.0, 0.0])])
+    finally:
+        rclpy.try_shutdown(context=context)
+
+
 def test_real_params_defaults_and_validation():
     params = RealParams()
     assert params.dry_run is True and params.joint_state_timeout <= 0.2
