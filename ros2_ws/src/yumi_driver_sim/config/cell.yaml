@@ -20,3 +20,9 @@ driver_node:
     max_push_length: 0.45
     joint_speed_scale: 0.5
     arm: auto
+    # Where grasps put the object (the output bin; see the package README): the box it
+    # must lie in, and the place pose [x, y, z, qx, qy, qz, qw] of the fingertip (tool
+    # down): 7 cm beyond the far (-y) wall, 0.15 m above the bin floor.
+    place_min: [-0.45, -0.35, 0.05]
+    place_max: [0.45, 0.35, 0.30]
+    place_pose: [0.0, -0.22, 0.15, 1.0, 0.0, 0.0, 0.0]

@@ -9,3 +9,10 @@ CONFIG = pathlib.Path(__file__).resolve().parents[1] / 'config' / 'cell.yaml'
 
 def test_cell_yaml_is_the_default_layout():
     assert load_cell_layout(str(CONFIG)) == check_layout(CellLayout())
+
+
+def test_cell_yaml_place_pose_is_the_driver_default():
+    import yaml
+    from yumi_driver_sim.driver_params import DriverParams
+    params = yaml.safe_load(CONFIG.read_text())['driver_node']['ros__parameters']
+    assert tuple(params['place_pose']) == DriverParams().place_pose
