@@ -309,6 +309,8 @@ class RealDriverNode(DriverNodeBase):
             def on_progress(t, _positions):
                 self.publish_grasp_feedback(
                     goal_handle, min(1.0, (t0 + min(t, traj.duration)) / total), phase)
+            if goal_handle.is_cancel_requested:   # nothing more is sent once canceled
+                return False, f'canceled before the {phase}'
             self.publish_grasp_feedback(goal_handle, t0 / total, phase)
             result = self._send_and_follow(goal_handle, traj, on_progress)
             elapsed[0] += traj.duration
