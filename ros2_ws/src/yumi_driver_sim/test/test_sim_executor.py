@@ -100,3 +100,19 @@ def test_grasp_picks_any_object_and_drops_the_frame_cache(sim, tmp_path):
     assert after is not before and not np.any(after.ids == 3)
     missed = sim.execute_grasp('parallel_jaw', (0.0, 0.0, 0.025), down_y, 0.03)
     assert not missed.success and missed.object_id is None
+
+
+def test_a_placed_object_is_in_the_output_area_not_the_heap(sim):
+    sim.load_heap(0, 1)
+    obj = sim.frame().truth[0]
+    top = sim.frame(reuse=True).visible[obj.id]
+    centre = top.mean(axis=0)
+    place = (0.0, -0.22, 0.15)
+    out = sim.execute_grasp('suction', [centre[0], centre[1], top[:, 2].max()],
+                            [1.0, 0.0, 0.0, 0.0], 0.0, place=place)
+    assert out.success, out.message
+    assert sim.placed == [(obj.id, place)]
+    assert not json.loads(sim.state_json())['objects'] and not sim.frame().truth
+    # A new heap empties the output area.
+    sim.load_heap(0, 1)
+    assert sim.placed == []
