@@ -10,7 +10,9 @@ import pytest
 
 pytestmark = pytest.mark.ros_graph
 
-HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects, Q_o* 0.31 on truth
+# 3 objects; the cycle grasps at once (heap_4's first view has no grasp and no push with
+# the points model and edge segmentation).
+HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_3.json'
 MAX_ACTIONS = 4
 
 

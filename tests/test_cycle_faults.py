@@ -251,7 +251,7 @@ def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
 def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
         start_node, rclpy_node, ros_env):
     nodes = start_graph(start_node, planner=True, decision='threshold', max_actions=3,
-                        node_wait=30.0)
+                        heap=GRASP_HEAP, node_wait=30.0)
     watch = Watch(rclpy_node)
     wait_for_driver_scene(rclpy_node)
     first = watch.start()

@@ -433,10 +433,16 @@ def test_sim_mode_grasp_places_the_object_outside_the_bin(start_node, rclpy_node
     assert result.success, result.message
     assert 'picked object' in result.message
     assert 'placed at [0.0, -0.22, 0.15] m (bin frame)' in result.message
-    assert spin_until(rclpy_node, lambda: [f.phase for f in feedback][-3:] == [
-        'place', 'release', 'return'], 10.0), [f.phase for f in feedback]
+    # The grasp ended in its last phase. Feedback is a topic and the result a service of
+    # the action: feedback sent just before the result can arrive after the client has
+    # the result (and is then dropped), so the phases are checked in the order they came.
+    assert '(phase return,' in result.message, result.message
+    spin_until(rclpy_node, lambda: [f.phase for f in feedback][-1:] == ['return'], 5.0)
     phases = [f.phase for f in feedback]
-    assert phases.index('seal') < phases.index('lift') < phases.index('place')
+    order = ['approach', 'seal', 'lift', 'hold', 'place', 'release', 'return']
+    assert phases and all(p in order for p in phases), phases
+    assert [order.index(p) for p in phases] == sorted(order.index(p) for p in phases), phases
+    assert 'seal' in phases and 'lift' in phases, phases
     # The object left the bin: the ground truth (and so the camera) no longer has it.
     assert spin_until(rclpy_node, lambda: len(truths) > n_truths, 20.0)
     assert not truths[-1].objects

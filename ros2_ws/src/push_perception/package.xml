@@ -20,6 +20,7 @@
   <exec_depend>push_core</exec_depend>
   <exec_depend>push_ros</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
+  <exec_depend>python3-opencv</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <!-- rosbags (bag.py, record_synthetic_scenes): rosdep's pip key -->
   <exec_depend>python3-rosbags-pip</exec_depend>
