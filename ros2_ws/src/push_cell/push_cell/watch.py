@@ -191,19 +191,21 @@ class NodeGuard:
                  say: Callable[[str, str], None]) -> None:
         self.watch, self.degraded, self.node_wait, self.say = watch, degraded, node_wait, say
         self.known: dict = {}  # node -> Heard: the identity the run has seen it with
-        self._after_ns: Optional[int] = None  # statuses before it are no run's identity
+        self._after_ns: Optional[int] = None  # the run's start (node clock, ns)
+        self._settled: set = set()  # nodes heard since the start
 
     def start_run(self, nodes, after_ns: Optional[int] = None) -> None:
         """A run starts: the nodes' identities now are the run's.
 
-        With ``after_ns`` (the node clock at the start) a node's identity for the run is
-        the first status stamped at or after it: a status sent before the start may show
-        a world the client replaced just before starting (make demo loads a heap, then
-        starts), which is no reset of the run's world.
+        With ``after_ns`` (the node clock at the start), a node's first status stamped at
+        or after it may still change its world within the same session without that
+        being a reset: a status sent before the start can show a world the client
+        replaced just before starting (make demo loads a heap, then starts). A new
+        session is a restart whenever it shows.
         """
+        self.known = {node: self.watch.last(node) for node in nodes}
         self._after_ns = after_ns
-        self.known = ({} if after_ns is not None else
-                      {node: self.watch.last(node) for node in nodes})
+        self._settled: set = set()
 
     def check(self, node: Optional[str], doing: str, now: float,
               in_flight: bool = True) -> bool:
@@ -237,10 +239,12 @@ class NodeGuard:
 
     def _identity(self, node: str, doing: str, in_flight: bool) -> None:
         before, heard = self.known.get(node), self.watch.last(node)
-        if before is None and self._after_ns is not None:
-            if heard is not None and heard.stamp_ns >= self._after_ns:
-                self.known[node] = heard  # the run's identity of the node
-            return
+        if (self._after_ns is not None and node not in self._settled and heard is not None
+                and heard.stamp_ns >= self._after_ns):
+            self._settled.add(node)
+            if before is None or before.session == heard.session:
+                self.known[node] = heard  # the world the run was started on
+                return
         change = identity_change(before, heard)
         if heard is not None:
             self.known[node] = heard

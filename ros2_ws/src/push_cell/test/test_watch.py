@@ -134,10 +134,23 @@ def test_a_world_loaded_just_before_the_start_is_the_runs_not_a_reset():
     guard, watch, _, log = _guard()
     watch.heard('driver_node', 0.0, 'd1', 'd1/heap 1', stamp_ns=100)
     guard.start_run(['driver_node'], after_ns=200)
-    assert guard.check('driver_node', 'during x', 0.1) is False   # not yet identified
+    assert guard.check('driver_node', 'during x', 0.1) is False
     watch.heard('driver_node', 1.0, 'd1', 'd1/heap 2', stamp_ns=250)
     assert guard.check('driver_node', 'during x', 1.0) is False   # the run's world
     watch.heard('driver_node', 2.0, 'd1', 'd1/heap 3', stamp_ns=350)
     with pytest.raises(NodeTrouble, match=r'its world was reset \(world d1/heap 2 -> '
                                           r'd1/heap 3\)'):
         guard.check('driver_node', 'during x', 2.0)
+
+
+def test_a_restart_just_after_the_start_is_a_restart():
+    # The driver dies before any status after the start reached the cycle and comes back:
+    # its first status after the start has a new session, which is a restart.
+    guard, watch, _, log = _guard()
+    watch.heard('driver_node', 0.0, 'd1', 'd1/heap 2', stamp_ns=100)
+    guard.start_run(['driver_node'], after_ns=200)
+    watch.heard('driver_node', 6.0, 'd2', 'd2/heap 1', stamp_ns=900)
+    with pytest.raises(NodeTrouble, match=r'driver_node restarted during /execute_grasp '
+                                          r'result \(session d1 -> d2\)') as err:
+        guard.check('driver_node', 'during /execute_grasp result', 6.0)
+    assert err.value.fatal
