@@ -73,7 +73,7 @@ class Watch:
         from diagnostic_msgs.msg import DiagnosticArray
         from push_interfaces.msg import CycleStatus
         from rclpy.qos import DurabilityPolicy, QoSProfile
-        self.node, self.statuses, self.diags = node, [], []
+        self.node, self.statuses, self.diags, self.heard = node, [], [], set()
         node.create_subscription(CycleStatus, '/cell_cycle/status', self.statuses.append,
                                  QoSProfile(depth=50,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -81,6 +81,14 @@ class Watch:
 
     def _diag(self, msg):
         self.diags.extend((time.monotonic(), s) for s in msg.status if s.name == CYCLE)
+        self.heard.update(s.name.split(':')[0] for s in msg.status)
+
+    def until_heard(self, node_name, timeout=30.0):
+        """Wait until ``node_name``'s /diagnostics reach this test (and so, discovery done,
+        the cycle too): the cycle notices a lost node only once it has heard it."""
+        assert spin_until(self.node, lambda: node_name in self.heard, timeout), \
+            f'no /diagnostics from {node_name}'
+        spin_until(self.node, lambda: False, 1.5)  # one more status period for the cycle
 
     def diag(self, predicate, timeout, since=0.0):
         """The first cycle status after ``since`` (monotonic) that satisfies ``predicate``."""
@@ -217,6 +225,7 @@ def test_a_driver_restart_mid_goal_is_a_failed_grasp_and_a_reset_world(
     nodes = start_graph(start_node, min_goal_time=3.0, heap=GRASP_HEAP, node_wait=30.0)
     watch = Watch(rclpy_node)
     wait_for_driver_scene(rclpy_node)
+    watch.until_heard('driver_node')
     first = watch.start()
     assert wait_for_executing_goal(rclpy_node, '/execute_grasp', 120.0), 'no grasp goal'
     nodes['driver'].kill()
@@ -254,6 +263,7 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
                         node_wait=30.0)
     watch = Watch(rclpy_node)
     wait_for_driver_scene(rclpy_node)
+    watch.until_heard('planner_node')
     first = watch.start()
     nodes['planner'].kill()
     killed = time.monotonic()
