@@ -30,9 +30,15 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
                                    lambda m: states.append((time.time(), m)), 50)
     cell = Cell(rclpy_node, ros_env)
     assert spin_until(rclpy_node, lambda: states, 30.0)
+    # The test hears the stand-in before the driver may: until the driver has its first
+    # state, a push is refused as 'not received yet' (nothing moves), so it is sent again.
+    deadline = time.monotonic() + 30.0
     status, result, _ = cell.result(cell.send())
+    while 'received yet' in result.message and time.monotonic() < deadline:
+        spin_until(rclpy_node, lambda: False, 0.5)
+        status, result, _ = cell.result(cell.send())
     assert not result.success
-    assert 'robot not ready: RWS reports motors on: false' in result.message
+    assert 'robot not ready: RWS reports motors on: false' in result.message, result.message
     assert cell.trajectories == []                      # nothing was sent
     cell.set_params('rws_client', motors_on=True)
     # Then one at a time: AUTO off, RAPID stopped, EGM idle.
@@ -77,8 +83,15 @@ def test_lost_rws_connection_holds_within_a_second(start_node, ros_env, rclpy_no
                                    lambda m: states.append(m), 50)
     cell = Cell(rclpy_node, ros_env)
     assert spin_until(rclpy_node, lambda: len(states) > 2, 30.0)
-    handle = cell.send()
-    assert spin_until(rclpy_node, lambda: cell.trajectories, 10.0)
+    # Refused as 'not received yet' until the driver has the stand-in's first state: sent
+    # again then (nothing moved).
+    deadline = time.monotonic() + 30.0
+    while True:
+        handle = cell.send()
+        if spin_until(rclpy_node, lambda: cell.trajectories, 10.0):
+            break
+        status, result, _ = cell.result(handle)
+        assert 'received yet' in result.message and time.monotonic() < deadline, result.message
     cell.set_params('rws_client', publish=False)
     status, result, t_result = cell.result(handle)
     assert status == GoalStatus.STATUS_ABORTED and not result.success
