@@ -25,7 +25,6 @@ import argparse
 import json
 import os
 import pathlib
-import random
 import statistics
 import subprocess
 import sys
@@ -35,7 +34,7 @@ ROOT = pathlib.Path(__file__).resolve().parents[1]
 STANDIN = ROOT / 'tests' / 'standins' / 'phoxi_standin.py'
 sys.path.insert(0, str(ROOT / 'scripts'))
 
-from graph_launch import executable  # noqa: E402, I100
+from graph_launch import executable, private_domain_id  # noqa: E402, I100
 
 
 def percentile(values, q):
@@ -128,7 +127,7 @@ def publisher_env(env, args):
 
 
 def run_subscriber(args, reliability, profile, log_dir):
-    domain = random.SystemRandom().randint(101, 200)
+    domain = private_domain_id()
     env = plain_env(domain)
     pub = Standin(publisher_env(env, args), args, log_dir)
     hogs = [subprocess.Popen([sys.executable, '-c', 'while True: pass']) for _ in
@@ -163,7 +162,7 @@ def run_node(args, log_dir):
     """The installed segmentation_node, started plainly: publish-to-scene latency."""
     import rclpy
     from push_interfaces.msg import SegmentedScene
-    domain = random.SystemRandom().randint(101, 200)
+    domain = private_domain_id()
     env = plain_env(domain)
     share = executable('push_perception', 'segmentation_node').parents[2] / 'share'
     config = share / 'push_perception' / 'config' / 'segmentation.yaml'

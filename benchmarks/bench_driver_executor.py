@@ -14,9 +14,14 @@ the ratios. The last line is one JSON object.
 
 import argparse
 import json
-import os
+import pathlib
+import sys
 import threading
 import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'scripts'))
+
+from graph_launch import private_domain_id  # noqa: E402, I100
 
 RATE = 125.0
 JOINTS = [f'rob{side}_joint_{n}' for side in 'lr' for n in range(1, 8)]
@@ -74,7 +79,7 @@ def main() -> None:
     args = parser.parse_args()
     from rclpy.executors import MultiThreadedExecutor
     from push_ros.executor import SteadyMultiThreadedExecutor
-    domain = 150 + os.getpid() % 50
+    domain = private_domain_id()
     steady = run(SteadyMultiThreadedExecutor, args.seconds, domain)
     stock = run(MultiThreadedExecutor, args.seconds, domain)
     for name, r in (('SteadyMultiThreadedExecutor', steady), ('MultiThreadedExecutor', stock)):

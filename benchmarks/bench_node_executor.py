@@ -16,8 +16,14 @@ timers (/diagnostics at 1 Hz, the driver's 50 Hz monitor).
 import argparse
 import json
 import os
+import pathlib
+import sys
 import threading
 import time
+
+sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'scripts'))
+
+from graph_launch import private_domain_id  # noqa: E402, I100
 
 
 def node_classes():
@@ -71,7 +77,7 @@ def main() -> None:
     args = parser.parse_args()
     from push_ros.executor import SteadyMultiThreadedExecutor
     from rclpy.executors import MultiThreadedExecutor
-    domain = 60 + os.getpid() % 30
+    domain = private_domain_id()
     rows = {}
     print(f'{"node":22s} {"steady CPU/s":>13s} {"stock CPU/s":>12s} {"stock/steady":>13s}')
     for name, (make, threads) in node_classes().items():

@@ -44,6 +44,10 @@ import numpy as np
 
 ROOT = pathlib.Path(__file__).resolve().parents[1]
 INSTALL = ROOT / 'ros2_ws' / 'install'
+sys.path.insert(0, str(ROOT / 'scripts'))
+
+from graph_launch import private_domain_id  # noqa: E402, I100
+
 POLICIES = ('quasi_random', 'boundary_shear', 'free_space', 'max_clearance',
             'cluster_diffusion')
 SIZES = (2, 10, 30)
@@ -63,7 +67,7 @@ class Graph:
     """Node processes in a private domain, and one rclpy client node."""
 
     def __init__(self, log_dir):
-        self.domain_id = 150 + os.getpid() % 80
+        self.domain_id = private_domain_id()
         self.env = dict(os.environ, ROS_DOMAIN_ID=str(self.domain_id),
                         ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST', PYTHONUNBUFFERED='1')
         self.log_dir = pathlib.Path(log_dir)

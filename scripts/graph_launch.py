@@ -35,11 +35,17 @@ def param_text(value):
     return str(value)
 
 
+def private_domain_id() -> int:
+    """A random ROS_DOMAIN_ID in 1..100: Fast DDS's ports (7400 + 250 x id + offsets)
+    stay below Linux's ephemeral range (32768 and up) there."""
+    return random.SystemRandom().randint(1, 100)
+
+
 class Graph:
     """A set of node processes in one private ROS domain."""
 
     def __init__(self, log_dir, domain_id=None, large_clouds=True):
-        self.domain_id = domain_id or random.SystemRandom().randint(1, 100)
+        self.domain_id = domain_id or private_domain_id()
         self.log_dir = pathlib.Path(log_dir)
         self.log_dir.mkdir(parents=True, exist_ok=True)
         self.env = dict(os.environ)
