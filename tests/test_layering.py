@@ -6,6 +6,7 @@
 - The core packages import no rclpy.
 """
 
+import json
 import subprocess
 import sys
 
@@ -13,15 +14,15 @@ import pytest
 
 
 def _imported(modules, prefixes):
-    code = ('import importlib, sys\n'
+    code = ('import importlib, json, sys\n'
             f'for m in {list(modules)!r}:\n'
             '    importlib.import_module(m)\n'
-            f'print(sorted({{m.split(".")[0] for m in sys.modules if m.split(".")[0] in '
-            f'{list(prefixes)!r}}}))\n')
+            f'print(json.dumps(sorted({{m.split(".")[0] for m in sys.modules '
+            f'if m.split(".")[0] in {list(prefixes)!r}}})))\n')
     out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
                          timeout=120)
     assert out.returncode == 0, out.stderr[-3000:]
-    return eval(out.stdout.strip().splitlines()[-1])
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 REAL_SIDE = ['yumi_driver_sim.real_node', 'yumi_driver_sim.real_executor',
