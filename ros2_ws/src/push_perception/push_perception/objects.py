@@ -2,6 +2,7 @@
 
 from dataclasses import dataclass
 
+import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.validation import check_points
@@ -53,16 +54,23 @@ def footprint_from_points(points: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f'expected (n, 2) or (n, 3) points, got shape {pts.shape}')
     if pts.shape[0] == 0:
         return np.zeros((0, 2))
-    # Filter in the points' own dtype; only the candidates become float64.
-    cand = (np.unique(pts[:, :2], axis=0) if pts.shape[0] < 64
-            else _hull_candidates(pts[:, :2])).astype(np.float64)
+    keep = _hull_candidates(pts[:, 0], pts[:, 1], np.zeros(1, dtype=np.intp))
+    return _hull(pts[:, :2], keep)
+
+
+def _hull(xy: NDArray, keep: NDArray[np.bool_]) -> NDArray[np.float64]:
+    """:func:`footprint_from_points` of ``xy`` (n >= 1) given a candidate mask."""
+    cand = xy[keep].astype(np.float64)
     if cand.shape[0] >= 3:
-        try:
-            hull = ConvexHull(cand)
-            return cand[hull.vertices]  # 2D qhull vertices are counter-clockwise
-        except QhullError:
-            pass  # collinear or numerically flat: fall through to the segment
-    xy = pts[:, :2].astype(np.float64)
+        index = _integer_hull(cand)
+        if index is None:
+            try:
+                index = ConvexHull(cand).vertices  # 2D qhull vertices: counter-clockwise
+            except QhullError:
+                pass  # collinear or numerically flat: fall through to the segment
+        if index is not None and index.shape[0] >= 3:
+            return cand[index]
+    xy = xy.astype(np.float64)
     centred = xy - xy.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     s = centred @ vt[0]
@@ -72,26 +80,57 @@ def footprint_from_points(points: ArrayLike) -> NDArray[np.float64]:
     return ends
 
 
-def _hull_candidates(xy: NDArray, cells: int = 32) -> NDArray:
-    """Drop points that cannot be hull vertices, exactly and in O(n).
+def _integer_hull(xy: NDArray[np.float64]) -> NDArray[np.intp] | None:
+    """Hull vertices (counter-clockwise) from OpenCV in exact integer arithmetic, or None.
 
-    On a ``cells x cells`` grid over the points, a point whose cell has all four
+    OpenCV's hull costs 15 us where qhull costs 220 us (1400 candidates: most of a
+    frame's footprints at 10 to 30 objects), but on float input it rounds the
+    differences of coordinates to float32 and can drop or add a nearly collinear
+    vertex. On int32 input it is exact (int32 differences, int64 cross products).
+    So the points are scaled by the largest power of two that keeps the extent
+    within 2^30; if that makes every coordinate an integer (float32 points of an
+    object farther than about 0.5 mm from the bin's x and y axes), the scaled
+    points are the same points and the hull is exact; otherwise None (qhull).
+    """
+    x, y = xy[:, 0], xy[:, 1]  # 1-D reductions: axis=0 on (n, 2) is 20x slower
+    extent = max(float(x.max() - x.min()), float(y.max() - y.min()))
+    if not 0 < extent < np.inf:
+        return None
+    scaled = xy * 2.0 ** (30 - int(np.frexp(extent)[1]))  # exact: a power of two
+    if not (scaled == np.floor(scaled)).all():
+        return None
+    scaled[:, 0] -= scaled[:, 0].min()
+    scaled[:, 1] -= scaled[:, 1].min()
+    ints = scaled.astype(np.int32)  # < 2^30: no overflow
+    return cv2.convexHull(ints, clockwise=False, returnPoints=False).reshape(-1)
+
+
+def _hull_candidates(x: NDArray, y: NDArray, starts: NDArray[np.intp],
+                     cells: int = 32) -> NDArray[np.bool_]:
+    """Mask of the points that can be hull vertices, exactly and in O(n), per group.
+
+    The points are in groups (objects) of consecutive rows starting at ``starts``;
+    on a ``cells x cells`` grid over each group, a point whose cell has all four
     diagonal neighbour cells occupied is dominated, in every direction, by a point
     of the diagonal neighbour in that direction's quadrant, so it is not a hull
-    vertex. qhull then sees the boundary cells' points only.
+    vertex. The hull then sees the boundary cells' points only. All groups in one
+    pass: per-object calls cost more in numpy overhead than in arithmetic.
     """
-    x, y = xy[:, 0], xy[:, 1]
-    x0, y0 = x.min(), y.min()  # 1-D reductions: much faster than axis=0 on (n, 2)
-    span = float(max(x.max() - x0, y.max() - y0))
-    if not span > 0:
-        return xy
-    scale = xy.dtype.type(cells / span)
-    cx = ((x - x0) * scale).astype(np.intp)
-    cy = ((y - y0) * scale).astype(np.intp)
-    occ = np.zeros((cells + 3, cells + 3), dtype=bool)  # empty cells of padding around
-    occ[cx + 1, cy + 1] = True
-    dominated = occ[:-2, :-2] & occ[2:, 2:] & occ[:-2, 2:] & occ[2:, :-2]
-    return xy[~dominated[cx, cy]]
+    n, k = x.shape[0], starts.shape[0]
+    group = np.repeat(np.arange(k), np.diff(np.append(starts, n)))
+    x0, y0 = np.minimum.reduceat(x, starts), np.minimum.reduceat(y, starts)
+    span = np.maximum(np.maximum.reduceat(x, starts) - x0,
+                      np.maximum.reduceat(y, starts) - y0).astype(np.float64)
+    flat = ~(span > 0)
+    with np.errstate(divide='ignore'):
+        scale = np.where(flat, 0.0, cells / span).astype(x.dtype)
+    cx = ((x - x0[group]) * scale[group]).astype(np.intp)
+    cy = ((y - y0[group]) * scale[group]).astype(np.intp)
+    occ = np.zeros((k, cells + 3, cells + 3), dtype=bool)  # empty cells of padding around
+    occ[group, cx + 1, cy + 1] = True
+    dominated = occ[:, :-2, :-2] & occ[:, 2:, 2:] & occ[:, :-2, 2:] & occ[:, 2:, :-2]
+    dominated[flat] = False
+    return ~dominated[group, cx, cy]
 
 
 def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedObject]:
@@ -126,9 +165,9 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
     cent = np.stack([np.add.reduceat(pts[:, k], starts, dtype=np.float64)
                      for k in range(3)], axis=1) / counts[ids, None]
     tops = np.maximum.reduceat(pts[:, 2], starts)
-    groups = np.split(pts, starts[1:])
+    keep = _hull_candidates(pts[:, 0], pts[:, 1], starts)
+    ends = np.append(starts[1:], pts.shape[0])
     return [SegmentedObject(id=int(i), centroid=cent[k],
-                            footprint=footprint_from_points(groups[k]),
-                            height=float(tops[k]),
-                            points=groups[k].astype(np.float32, copy=False))
-            for k, i in enumerate(ids)]
+                            footprint=_hull(pts[s:e, :2], keep[s:e]), height=float(tops[k]),
+                            points=pts[s:e].astype(np.float32, copy=False))
+            for k, (i, s, e) in enumerate(zip(ids, starts, ends))]

@@ -1,5 +1,7 @@
 """push_perception.objects: centroid, footprint, height."""
 
+from fractions import Fraction
+
 import numpy as np
 from numpy.testing import assert_allclose
 from push_perception.objects import footprint_from_points, objects_from_labels
@@ -66,3 +68,58 @@ def test_footprint_exact_on_dense_grids_and_random_clouds():
             p = g @ np.array([[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]])
         ref = {tuple(v) for v in p[ConvexHull(p).vertices]}
         assert {tuple(v) for v in footprint_from_points(p)} == ref
+
+
+def _exact_hull(points):
+    """Hull vertices in exact rational arithmetic (monotone chain; collinear dropped)."""
+    pts = sorted({(Fraction(float(x)), Fraction(float(y))) for x, y in points})
+
+    def chain(seq):
+        out = []
+        for p in seq:  # a test oracle: a loop over points is fine here
+            while len(out) >= 2 and ((out[-1][0] - out[-2][0]) * (p[1] - out[-2][1])
+                                     - (out[-1][1] - out[-2][1]) * (p[0] - out[-2][0])) <= 0:
+                out.pop()
+            out.append(p)
+        return out[:-1]
+    return {(float(x), float(y)) for x, y in chain(pts) + chain(pts[::-1])}
+
+
+def test_float32_footprint_is_the_exact_hull():
+    """float32 points (the pipeline's) take OpenCV's integer hull where it is exact and
+    qhull elsewhere: the exact hull's vertices, counter-clockwise, on axis-aligned and
+    rotated dense grids (collinear runs), random clouds, duplicates, across the axes."""
+    rng = np.random.default_rng(4)
+    for k in range(40):
+        if k % 4 < 2:
+            g = np.stack(np.meshgrid(np.arange(30), np.arange(24)), -1).reshape(-1, 2) * 5e-4
+            a = rng.uniform(0, np.pi) if k % 4 else 0.0
+            p = g[rng.random(len(g)) > 0.1] @ np.array([[np.cos(a), -np.sin(a)],
+                                                       [np.sin(a), np.cos(a)]])
+        elif k % 4 == 2:
+            p = rng.normal(size=(int(rng.integers(3, 1000)), 2)) * rng.uniform(0.005, 0.1, 2)
+        else:  # few points, repeated
+            p = np.repeat(rng.uniform(-0.1, 0.1, (int(rng.integers(3, 12)), 2)), 3, axis=0)
+        p = (p + rng.uniform(-0.2, 0.2, 2)).astype(np.float32)
+        hull = footprint_from_points(p)
+        assert hull.dtype == np.float64
+        assert {tuple(v) for v in hull} == _exact_hull(p)
+        assert Polygon(hull).exterior.is_ccw
+
+
+def test_objects_footprints_per_group_equal_single_calls():
+    """objects_from_labels filters hull candidates of all objects in one pass."""
+    rng = np.random.default_rng(6)
+    pts = np.vstack([rng.normal(c, 0.01, (n, 3)) for c, n in
+                     (((0, 0, 0.02), 3000), ((0.1, 0, 0.03), 40), ((0, 0.1, 0.01), 700))])
+    pts = pts.astype(np.float32)
+    pts[-5:] = pts[-1]  # a group whose last points coincide
+    labels = np.repeat([2, 0, 1], [3000, 40, 700])
+    labels[3000:3040:7] = -1
+    objects = objects_from_labels(pts, labels)
+    flat = objects_from_labels(np.full((3, 3), 0.05, dtype=np.float32), [0, 0, 0])
+    assert_allclose(flat[0].footprint, [[0.05, 0.05]])
+    for o in objects:
+        alone = footprint_from_points(pts[labels == o.id])
+        assert {tuple(v) for v in o.footprint} == {tuple(v) for v in alone}
+        assert len(o.footprint) >= 3
