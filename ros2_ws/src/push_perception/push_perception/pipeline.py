@@ -285,6 +285,8 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
     rot = matrix_from_quaternion(p[3:]).astype(dtype)
     t = p[:3].astype(dtype)
     lo, hi = dtype.type(config.floor_margin), dtype.type(config.bin_size[2])
+    if rot[2, 0] == 0 and rot[2, 1] == 0 and rot[2, 2] != 0:
+        return _interior_points_from_z(x, y, z, config, mask_zeros, rot, t, chunk)
     zb = np.empty(min(chunk, x.shape[0]), dtype=dtype)
     tmp = np.empty_like(zb)
     index, kept = [], []
@@ -307,6 +309,62 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
             bin_x, bin_y, bin_z, config.bin_size, config.floor_margin, config.wall_margin))
         index.append(loc[inside] + s)
         kept.append([bin_x[inside], bin_y[inside], bin_z[inside]])
+    return _stack_kept(index, kept, dtype)
+
+
+def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: SegmentationConfig,
+                            mask_zeros: bool, rot: NDArray, t: NDArray, chunk: int
+                            ) -> tuple[NDArray[np.intp], NDArray]:
+    """:func:`_interior_points` for a sensor whose z axis is the bin's (a camera
+    looking straight down, the cell's): bin z depends on sensor z alone.
+
+    Chunk by chunk, the candidates are selected by sensor z in an interval widened
+    well beyond rounding, so that it holds every point the exact test keeps; the
+    exact arithmetic (bin z, then x, y and the crop) runs on the candidates only
+    (the third of a frame above the floor). For positive native float32 z the
+    interval test is one integer comparison on the float's bits (positive floats
+    order as their bit patterns; NaN and negatives fall outside): two operations on
+    the strided column instead of five.
+    """
+    dtype = rot.dtype
+    r, tz = float(rot[2, 2]), float(t[2])
+    ends = sorted(((config.floor_margin - tz) / r, (config.bin_size[2] - tz) / r))
+    pad = 1e-4 * max(abs(ends[0]), abs(ends[1])) + 1e-6
+    z_lo, z_hi = dtype.type(ends[0] - pad), dtype.type(ends[1] + pad)
+    by_bits = z.dtype == np.float32 and z.dtype.isnative and z_lo > 0
+    if by_bits:
+        bits, lo_bits = z.view(np.int32), z_lo.view(np.int32)
+        width = np.uint32(z_hi.view(np.int32) - lo_bits)
+        diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
+    lo, hi = dtype.type(config.floor_margin), dtype.type(config.bin_size[2])
+    index, kept = [], []
+    for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
+        e = min(x.shape[0], s + chunk)
+        if by_bits:
+            d = np.subtract(bits[s:e], lo_bits, out=diff[:e - s])  # wraps: fine
+            loc = np.flatnonzero(d.view(np.uint32) <= width)
+        else:
+            loc = np.flatnonzero((z[s:e] >= z_lo) & (z[s:e] <= z_hi))
+        if loc.shape[0] == 0:
+            continue
+        sub = [c[s:e][loc] for c in (x, y, z)]
+        n = loc.shape[0]
+        bin_z = _row_into(sub, rot[2], t[2], np.empty(n, dtype=dtype), np.empty(n, dtype),
+                          skip_zeros=True)
+        keep = (bin_z > lo) & (bin_z <= hi)
+        if mask_zeros:
+            keep &= (sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)
+        bin_x, bin_y = (_row_into(sub, rot[k], t[k], np.empty(n, dtype=dtype),
+                                  np.empty(n, dtype), skip_zeros=True) for k in range(2))
+        inside = np.flatnonzero(keep & interior_mask_columns(
+            bin_x, bin_y, bin_z, config.bin_size, config.floor_margin, config.wall_margin))
+        index.append(loc[inside] + s)
+        kept.append([bin_x[inside], bin_y[inside], bin_z[inside]])
+    return _stack_kept(index, kept, dtype)
+
+
+def _stack_kept(index: list, kept: list, dtype: np.dtype) -> tuple[NDArray[np.intp], NDArray]:
+    """The chunks' kept indices and (m, 3) points."""
     points = np.empty((sum(i.shape[0] for i in index), 3), dtype=dtype)
     for k in range(3):  # three columns, not a loop over points
         points[:, k] = np.concatenate([c[k] for c in kept]) if kept else []
