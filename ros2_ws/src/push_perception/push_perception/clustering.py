@@ -65,7 +65,8 @@ def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
        radius-graph component;
     2. an edge between two such components joins points that both have a point of
        another component within the box of offsets whose smallest distance is
-       within the tolerance (a max and a min filter of the label grid find them);
+       within the tolerance (a max and a min filter of the label grid's columns
+       find a superset of them);
        only these frontier points get exact distances (cKDTree, as
        :func:`radius_graph_components`), and the components they join are merged.
 
@@ -102,10 +103,12 @@ def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
                          f'{voxel_size} and {tolerance}')
     if pts.shape[0] == 0:
         return np.zeros(0, dtype=np.intp)
-    cel = cel.astype(np.intp) - cel.min(axis=0)
-    dims = cel.max(axis=0) + 1
-    offset = pts - cel * voxel_size  # the same for all points but for where in the cell
-    extent = offset.max(axis=0) - offset.min(axis=0)
+    # Column by column: axis=0 reductions over a short last axis are several times slower.
+    cel = np.stack([c - c.min() for c in cel.astype(np.intp).T], axis=1)
+    dims = np.array([int(c.max()) + 1 for c in cel.T])
+    # The same for all points but for where in the cell:
+    offset = [p - c * voxel_size for p, c in zip(pts.T, cel.T)]
+    extent = np.array([o.max() - o.min() for o in offset])
     sure = _sure_neighbours(voxel_size, tolerance, extent)
     n_cells = int(np.prod(dims))
     if sure is None or n_cells > max_grid_cells or pts.shape[0] < min_occupancy * n_cells:
@@ -118,12 +121,18 @@ def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
     if count == 1:
         return own
     # Box of offsets that may hold a neighbour: |d| * voxel_size - w <= tolerance.
+    # Its columns (any height) hold a superset of those neighbours: 2-D filters of
+    # each column's largest and smallest label find the points with another
+    # component in them, at a tenth of the cost of 3-D filters on the grid; the
+    # extra frontier points cost only cKDTree distances, and the pairs are exact.
     reach = np.floor((tolerance * (1 + 1e-9) + extent) / voxel_size).astype(int)
-    size = tuple(2 * reach + 1)
-    top = ndimage.maximum_filter(grid, size=size, mode='constant', cval=0)[at]
+    size = tuple(2 * reach[:2] + 1)
     big = np.iinfo(grid.dtype).max
-    low = ndimage.minimum_filter(np.where(occupied, grid, big), size=size,
-                                 mode='constant', cval=big)[at]
+    column = (cel[:, 0], cel[:, 1])
+    top = ndimage.maximum_filter(grid.max(axis=2), size=size, mode='constant',
+                                 cval=0)[column]
+    low = ndimage.minimum_filter(np.where(occupied, grid, big).min(axis=2), size=size,
+                                 mode='constant', cval=big)[column]
     frontier = np.flatnonzero((top != own + 1) | (low != own + 1))
     pairs = cKDTree(pts[frontier]).query_pairs(tolerance, output_type='ndarray')
     a, b = own[frontier[pairs[:, 0]]], own[frontier[pairs[:, 1]]]
