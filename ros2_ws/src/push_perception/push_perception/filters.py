@@ -53,7 +53,26 @@ def interior_mask_columns(x: NDArray, y: NDArray, z: NDArray, bin_size: ArrayLik
                          f'wall {wall_margin}')
     hx, hy = length / 2 - wall_margin, width / 2 - wall_margin
     above = z if floor_height is None else floor_height
-    return ((np.abs(x) <= hx) & (np.abs(y) <= hy) & (above > floor_margin) & (z <= height))
+    return ((np.abs(x) <= _as_column_scalar(hx, x)) & (np.abs(y) <= _as_column_scalar(hy, y))
+            & (above > _as_column_scalar(floor_margin, above))
+            & (z <= _as_column_scalar(height, z)))
+
+
+def _as_column_scalar(value: float, column: NDArray) -> float | np.floating:
+    """``value`` in ``column``'s float dtype, giving the same ``<=`` and ``>`` results.
+
+    numpy compares a float32 column with an np.float64 scalar in float64 (a float64
+    copy of the column per comparison); with a Python float, in float32 after
+    rounding the value to nearest. For float32 ``v`` and real ``t``, ``v <= t`` and
+    ``v > t`` equal ``v <= f`` and ``v > f`` with ``f`` the largest float32 not above
+    ``t``: so the comparisons stay in float32 with unchanged results.
+    """
+    dtype = np.asarray(column).dtype
+    if dtype.kind != 'f' or dtype.itemsize >= 8 or type(value) in (float, int):
+        return value  # float64, or numpy's own (weak scalar) rule already
+    t = float(value)
+    f = np.float32(t) if dtype.itemsize == 4 else np.float16(t)
+    return np.nextafter(f, f.dtype.type(-np.inf)) if float(f) > t else f  # float64 compare
 
 
 def fit_floor_plane(points: ArrayLike, band: float = 0.01,

@@ -336,7 +336,6 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
         bits, lo_bits = z.view(np.int32), z_lo.view(np.int32)
         width = np.uint32(z_hi.view(np.int32) - lo_bits)
         diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
-    lo, hi = dtype.type(config.floor_margin), dtype.type(config.bin_size[2])
     index, kept = [], []
     for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
         e = min(x.shape[0], s + chunk)
@@ -351,13 +350,13 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
         n = loc.shape[0]
         bin_z = _row_into(sub, rot[2], t[2], np.empty(n, dtype=dtype), np.empty(n, dtype),
                           skip_zeros=True)
-        keep = (bin_z > lo) & (bin_z <= hi)
-        if mask_zeros:
-            keep &= (sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)
         bin_x, bin_y = (_row_into(sub, rot[k], t[k], np.empty(n, dtype=dtype),
                                   np.empty(n, dtype), skip_zeros=True) for k in range(2))
-        inside = np.flatnonzero(keep & interior_mask_columns(
-            bin_x, bin_y, bin_z, config.bin_size, config.floor_margin, config.wall_margin))
+        keep = interior_mask_columns(bin_x, bin_y, bin_z, config.bin_size,
+                                     config.floor_margin, config.wall_margin)
+        if mask_zeros:
+            keep &= (sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)
+        inside = np.flatnonzero(keep)
         index.append(loc[inside] + s)
         kept.append([bin_x[inside], bin_y[inside], bin_z[inside]])
     return _stack_kept(index, kept, dtype)

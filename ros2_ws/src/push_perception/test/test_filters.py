@@ -108,3 +108,29 @@ def test_voxel_downsample_dtype_empty_one_and_errors():
     assert_array_equal(i, [0])
     with pytest.raises(ValueError, match='expected voxel_size > 0, got 0'):
         voxel_downsample(pts, 0.0)
+
+
+@pytest.mark.parametrize('dtype', [np.float32, np.dtype('>f4'), np.float64])
+def test_interior_mask_columns_compare_as_numpy_does(dtype):
+    """Thresholds in the columns' dtype (no float64 copies) give numpy's mixed-type
+    comparisons exactly, at and next to every boundary (np.float64 bin size: compared
+    in float64; a Python float floor margin: in the columns' dtype)."""
+    size = np.array([0.4, 0.3, 0.1])
+    fm, wm = 0.005, 0.005
+    bounds = [size[0] / 2 - wm, size[1] / 2 - wm, fm, size[2]]
+    rng = np.random.default_rng(8)
+    cols = []
+    for b in bounds:  # float32 neighbours of each bound, and random points
+        f = np.float32(b)
+        near = [f]
+        for _ in range(3):
+            near += [np.nextafter(near[-1], np.float32(1)), np.nextafter(near[0], np.float32(0))]
+        cols.append(np.r_[near, -np.array(near), rng.uniform(-0.3, 0.3, 200)])
+    n = min(len(c) for c in cols)
+    for perm in range(4):  # each column gets the boundary values of each bound
+        x, y, z = (np.roll(cols[(k + perm) % 4][:n], perm).astype(dtype) for k in range(3))
+        x64, y64, z64 = (c.astype(np.float64) for c in (x, y, z))
+        want = ((np.abs(x64) <= size[0] / 2 - wm) & (np.abs(y64) <= size[1] / 2 - wm)
+                & (z.astype(np.float32 if dtype != np.float64 else np.float64) > fm)
+                & (z64 <= size[2]))
+        assert_array_equal(interior_mask_columns(x, y, z, size, fm, wm), want)
