@@ -26,6 +26,7 @@ separate nor join, and pieces on either side of them can be merged.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 import cv2
@@ -121,11 +122,11 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     hb, wb = h // s, w // s
     if idx.shape[0] == 0 or hb == 0 or wb == 0:
         return out
-    row, col = np.divmod(idx.astype(np.int32 if h * w < 2**31 else np.int64), w)
-    row //= s
-    col //= s
-    inside = (lab >= 0) & (row < hb) & (col < wb)
-    blk = row * wb + col
+    if idx.min() < 0 or idx.max() >= h * w:
+        raise ValueError(f'expected pixel indices in [0, {h * w}), got '
+                         f'[{idx.min()}, {idx.max()}]')
+    blk = _block_of_pixel(h, w, s)[idx]  # one gather instead of five passes
+    inside = (lab >= 0) & (blk >= 0)
     if inside.all():  # the usual case: no copies
         inside = slice(None)
     elif not inside.any():
@@ -143,10 +144,28 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     out[inside] = seg - 1
     # A cluster with no piece left (all edge: a steep wall seen edge-on, or pieces
     # below min_blocks) stays the Euclidean cluster it was, not nothing.
-    has_piece = np.bincount(lab[out >= 0], minlength=int(lab.max()) + 1) > 0
-    orphan = (lab >= 0) & ~has_piece[np.maximum(lab, 0)]
-    out[orphan] = out.max() + 1 + lab[orphan]
+    # The pieces left hold points of their own cluster only (masked above).
+    left = np.flatnonzero(np.bincount(seg, minlength=piece_cluster.shape[0])[1:]) + 1
+    has_piece = np.zeros(int(lab.max()) + 1, dtype=bool)
+    has_piece[piece_cluster[left]] = True
+    if not has_piece.all():  # the usual case: every cluster has a piece
+        orphan = (lab >= 0) & ~has_piece[np.maximum(lab, 0)]
+        out[orphan] = out.max() + 1 + lab[orphan]
     return out
+
+
+@functools.lru_cache(maxsize=8)
+def _block_of_pixel(h: int, w: int, s: int) -> NDArray[np.int32]:
+    """Block index (row-major on the (h // s, w // s) grid) of each flat pixel index
+    of an (h, w) image, -1 for the pixels of the partial blocks at the right and
+    bottom edges; read-only, cached per image and block size."""
+    hb, wb = h // s, w // s
+    row = np.arange(h) // s
+    col = np.arange(w) // s
+    blk = np.where((row < hb)[:, None] & (col < wb)[None, :],
+                   (row * wb)[:, None] + col[None, :], -1).astype(np.int32).reshape(-1)
+    blk.flags.writeable = False
+    return blk
 
 
 @dataclass
