@@ -117,20 +117,28 @@ def _hull_candidates(x: NDArray, y: NDArray, starts: NDArray[np.intp],
     pass: per-object calls cost more in numpy overhead than in arithmetic.
     """
     n, k = x.shape[0], starts.shape[0]
-    group = np.repeat(np.arange(k), np.diff(np.append(starts, n)))
+    counts = np.diff(np.append(starts, n))
     x0, y0 = np.minimum.reduceat(x, starts), np.minimum.reduceat(y, starts)
     span = np.maximum(np.maximum.reduceat(x, starts) - x0,
                       np.maximum.reduceat(y, starts) - y0).astype(np.float64)
     flat = ~(span > 0)
     with np.errstate(divide='ignore'):
-        scale = np.where(flat, 0.0, cells / span).astype(x.dtype)
-    cx = ((x - x0[group]) * scale[group]).astype(np.intp)
-    cy = ((y - y0[group]) * scale[group]).astype(np.intp)
-    occ = np.zeros((k, cells + 3, cells + 3), dtype=bool)  # empty cells of padding around
-    occ[group, cx + 1, cy + 1] = True
-    dominated = occ[:, :-2, :-2] & occ[:, 2:, 2:] & occ[:, :-2, 2:] & occ[:, 2:, :-2]
+        scale = np.repeat(np.where(flat, 0.0, cells / span).astype(x.dtype), counts)
+    # Flat cell index in a (k, side, side) grid with a cell of padding around each
+    # group's grid: one index array instead of three (repeat, not a gather, per group).
+    side = cells + 3
+    cx = ((x - np.repeat(x0, counts)) * scale).astype(np.int32)
+    cy = ((y - np.repeat(y0, counts)) * scale).astype(np.int32)
+    cell = np.repeat(np.arange(k, dtype=np.int32) * side * side + side + 1, counts)
+    cell += cx * side
+    cell += cy
+    occ = np.zeros((k, side, side), dtype=bool)
+    occ.reshape(-1)[cell] = True
+    dominated = np.zeros_like(occ)
+    dominated[:, 1:-1, 1:-1] = (occ[:, :-2, :-2] & occ[:, 2:, 2:] & occ[:, :-2, 2:]
+                                & occ[:, 2:, :-2])
     dominated[flat] = False
-    return ~dominated[group, cx, cy]
+    return ~dominated.reshape(-1)[cell]
 
 
 def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedObject]:
