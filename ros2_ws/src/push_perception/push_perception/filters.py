@@ -8,6 +8,8 @@ floor (robust least squares) to absorb a small calibration error in
 coordinates stay in the calibrated bin frame.
 """
 
+import functools
+
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
@@ -52,22 +54,25 @@ def interior_mask_columns(x: NDArray, y: NDArray, z: NDArray, bin_size: ArrayLik
         raise ValueError(f'expected margins >= 0, got floor {floor_margin}, '
                          f'wall {wall_margin}')
     hx, hy = length / 2 - wall_margin, width / 2 - wall_margin
-    above = z if floor_height is None else floor_height
-    return ((np.abs(x) <= _as_column_scalar(hx, x)) & (np.abs(y) <= _as_column_scalar(hy, y))
-            & (above > _as_column_scalar(floor_margin, above))
-            & (z <= _as_column_scalar(height, z)))
+    x, y, z = np.asarray(x), np.asarray(y), np.asarray(z)
+    above = z if floor_height is None else np.asarray(floor_height)
+    return ((np.abs(x) <= _as_column_scalar(hx, x.dtype))
+            & (np.abs(y) <= _as_column_scalar(hy, y.dtype))
+            & (above > _as_column_scalar(floor_margin, above.dtype))
+            & (z <= _as_column_scalar(height, z.dtype)))
 
 
-def _as_column_scalar(value: float, column: NDArray) -> float | np.floating:
-    """``value`` in ``column``'s float dtype, giving the same ``<=`` and ``>`` results.
+@functools.lru_cache(maxsize=64)
+def _as_column_scalar(value: float, dtype: np.dtype) -> float | np.floating:
+    """``value`` in a column's float ``dtype``, giving the same ``<=`` and ``>`` results.
 
     numpy compares a float32 column with an np.float64 scalar in float64 (a float64
     copy of the column per comparison); with a Python float, in float32 after
     rounding the value to nearest. For float32 ``v`` and real ``t``, ``v <= t`` and
     ``v > t`` equal ``v <= f`` and ``v > f`` with ``f`` the largest float32 not above
-    ``t``: so the comparisons stay in float32 with unchanged results.
+    ``t``: so the comparisons stay in float32 with unchanged results. Cached: the
+    crop calls it per chunk with the same bounds.
     """
-    dtype = np.asarray(column).dtype
     if dtype.kind != 'f' or dtype.itemsize >= 8 or type(value) in (float, int):
         return value  # float64, or numpy's own (weak scalar) rule already
     t = float(value)
