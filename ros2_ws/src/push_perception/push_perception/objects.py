@@ -62,15 +62,10 @@ def _hull(xy: NDArray, keep: NDArray[np.bool_]) -> NDArray[np.float64]:
     """:func:`footprint_from_points` of ``xy`` (n >= 1) given a candidate mask."""
     cand = xy[keep].astype(np.float64)
     if cand.shape[0] >= 3:
-        index = _integer_hull(cand)
-        if index is None:
-            try:
-                index = ConvexHull(cand).vertices  # 2D qhull vertices: counter-clockwise
-            except QhullError:
-                pass  # collinear or numerically flat: fall through to the segment
+        index = _hull_vertices(cand)
         if index is not None and index.shape[0] >= 3:
             return cand[index]
-    xy = xy.astype(np.float64)
+    xy = xy.astype(np.float64)  # collinear or numerically flat: the segment
     centred = xy - xy.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     s = centred @ vt[0]
@@ -80,29 +75,44 @@ def _hull(xy: NDArray, keep: NDArray[np.bool_]) -> NDArray[np.float64]:
     return ends
 
 
-def _integer_hull(xy: NDArray[np.float64]) -> NDArray[np.intp] | None:
-    """Hull vertices (counter-clockwise) from OpenCV in exact integer arithmetic, or None.
+def _hull_vertices(xy: NDArray[np.float64]) -> NDArray[np.intp] | None:
+    """Indices of the hull vertices of (n >= 3, 2) points, counter-clockwise, or None
+    when qhull finds them collinear or numerically flat.
 
     OpenCV's hull costs 15 us where qhull costs 220 us (1400 candidates: most of a
     frame's footprints at 10 to 30 objects), but on float input it rounds the
     differences of coordinates to float32 and can drop or add a nearly collinear
     vertex. On int32 input it is exact (int32 differences, int64 cross products).
     So the points are scaled by the largest power of two that keeps the extent
-    within 2^30; if that makes every coordinate an integer (float32 points of an
-    object farther than about 0.5 mm from the bin's x and y axes), the scaled
-    points are the same points and the hull is exact; otherwise None (qhull).
+    within 2^30; the points whose scaled coordinates are integers (float32 points
+    farther than about 0.5 mm from the bin's x and y axes) are the same points on an
+    integer grid, and their hull is exact. The others, if any, go to qhull with
+    those hull vertices (the hull of the union is the hull of the two).
     """
     x, y = xy[:, 0], xy[:, 1]  # 1-D reductions: axis=0 on (n, 2) is 20x slower
     extent = max(float(x.max() - x.min()), float(y.max() - y.min()))
-    if not 0 < extent < np.inf:
+    if 0 < extent < np.inf:
+        scaled = xy * 2.0 ** (30 - int(np.frexp(extent)[1]))  # exact: a power of two
+        exact = scaled == np.floor(scaled)
+        exact = exact[:, 0] & exact[:, 1]
+        on_grid = np.flatnonzero(exact)
+        if on_grid.shape[0] >= 3:
+            ints = scaled[on_grid]
+            ints[:, 0] -= ints[:, 0].min()
+            ints[:, 1] -= ints[:, 1].min()
+            hull = on_grid[cv2.convexHull(ints.astype(np.int32), clockwise=False,
+                                          returnPoints=False).reshape(-1)]  # < 2^30
+            if on_grid.shape[0] == xy.shape[0]:
+                return hull
+            rest = np.concatenate([hull, np.flatnonzero(~exact)])
+            try:
+                return rest[ConvexHull(xy[rest]).vertices]  # 2D: counter-clockwise
+            except QhullError:
+                pass
+    try:
+        return ConvexHull(xy).vertices
+    except QhullError:
         return None
-    scaled = xy * 2.0 ** (30 - int(np.frexp(extent)[1]))  # exact: a power of two
-    if not (scaled == np.floor(scaled)).all():
-        return None
-    scaled[:, 0] -= scaled[:, 0].min()
-    scaled[:, 1] -= scaled[:, 1].min()
-    ints = scaled.astype(np.int32)  # < 2^30: no overflow
-    return cv2.convexHull(ints, clockwise=False, returnPoints=False).reshape(-1)
 
 
 def _hull_candidates(x: NDArray, y: NDArray, starts: NDArray[np.intp],
