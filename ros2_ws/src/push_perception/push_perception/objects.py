@@ -54,18 +54,79 @@ def footprint_from_points(points: ArrayLike) -> NDArray[np.float64]:
         raise ValueError(f'expected (n, 2) or (n, 3) points, got shape {pts.shape}')
     if pts.shape[0] == 0:
         return np.zeros((0, 2))
-    keep = _hull_candidates(pts[:, 0], pts[:, 1], np.zeros(1, dtype=np.intp))
-    return _hull(pts[:, :2], keep)
+    return _footprints(pts[:, 0], pts[:, 1], np.zeros(1, dtype=np.intp))[0]
 
 
-def _hull(xy: NDArray, keep: NDArray[np.bool_]) -> NDArray[np.float64]:
-    """:func:`footprint_from_points` of ``xy`` (n >= 1) given a candidate mask."""
-    cand = xy[keep].astype(np.float64)
-    if cand.shape[0] >= 3:
-        index = _hull_vertices(cand)
+def _footprints(x: NDArray, y: NDArray, starts: NDArray[np.intp]) -> list[NDArray[np.float64]]:
+    """:func:`footprint_from_points` of each group of consecutive points (x, y columns)
+    starting at ``starts`` (each group non-empty).
+
+    Exact hulls, fast: OpenCV's hull costs 15 us where qhull costs 220 us (1400
+    candidates: most of a frame's footprints at 10 to 30 objects), but on float input
+    it rounds the differences of coordinates to float32 and can drop or add a nearly
+    collinear vertex; on int32 input it is exact (int32 differences, int64 cross
+    products). So each group's hull candidates are scaled by the largest power of
+    two that keeps their extent within 2^30; the candidates whose scaled coordinates
+    are integers (float32 points farther than about 0.5 mm from the bin's x and y
+    axes) are the same points on an integer grid, and their hull is exact. The
+    others, if any, go to qhull with those hull vertices (the hull of the union is
+    the hull of the two). The per-point work runs over all groups at once.
+    """
+    n = x.shape[0]
+    keep = _hull_candidates(x, y, starts)
+    cand = np.stack([x[keep], y[keep]], axis=1).astype(np.float64)
+    counts = np.add.reduceat(keep.astype(np.intp), starts)  # >= 1: hull vertices stay
+    cstarts = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.intp)
+    cx, cy = cand[:, 0], cand[:, 1]  # 1-D reductions: axis=0 on (n, 2) is 20x slower
+    extent = np.maximum(np.maximum.reduceat(cx, cstarts) - np.minimum.reduceat(cx, cstarts),
+                        np.maximum.reduceat(cy, cstarts) - np.minimum.reduceat(cy, cstarts))
+    usable = (extent > 0) & (extent < np.inf)
+    exponent = np.frexp(np.where(usable, extent, 1.0))[1]
+    scale = np.repeat(np.where(usable, np.ldexp(1.0, 30 - exponent), 0.0), counts)
+    scaled = cand * scale[:, None]  # exact: powers of two
+    on_grid = (scaled[:, 0] == np.floor(scaled[:, 0])) & (scaled[:, 1] == np.floor(scaled[:, 1]))
+    for k in range(2):  # two columns: the grid's origin per group, on-grid points only
+        lo = np.minimum.reduceat(np.where(on_grid, scaled[:, k], np.inf), cstarts)
+        scaled[:, k] -= np.repeat(np.where(np.isfinite(lo), lo, 0.0), counts)
+    with np.errstate(invalid='ignore'):  # off-grid rows (NaN input too) are not used
+        ints = np.where(on_grid[:, None], scaled, 0).astype(np.int32)  # < 2^30
+    ends = np.append(starts[1:], n)
+    out = []
+    for g, (s, c) in enumerate(zip(cstarts, counts)):  # one hull per object
+        index = (_group_hull(cand[s:s + c], on_grid[s:s + c], ints[s:s + c])
+                 if c >= 3 else None)
         if index is not None and index.shape[0] >= 3:
-            return cand[index]
-    xy = xy.astype(np.float64)  # collinear or numerically flat: the segment
+            out.append(cand[s:s + c][index])
+        else:
+            out.append(_segment(np.stack([x[starts[g]:ends[g]], y[starts[g]:ends[g]]], 1)))
+    return out
+
+
+def _group_hull(cand: NDArray[np.float64], on_grid: NDArray[np.bool_],
+                ints: NDArray[np.int32]) -> NDArray[np.intp] | None:
+    """Hull vertex indices (counter-clockwise) of (c >= 3, 2) candidates, of which the
+    ``on_grid`` ones have the exact integer coordinates ``ints``; None when qhull finds
+    them collinear or numerically flat."""
+    if on_grid.all():
+        return cv2.convexHull(ints, clockwise=False, returnPoints=False).reshape(-1)
+    grid = np.flatnonzero(on_grid)
+    if grid.shape[0] >= 3:
+        hull = grid[cv2.convexHull(ints[grid], clockwise=False,
+                                   returnPoints=False).reshape(-1)]
+        rest = np.concatenate([hull, np.flatnonzero(~on_grid)])
+        try:
+            return rest[ConvexHull(cand[rest]).vertices]  # 2D: counter-clockwise
+        except QhullError:
+            pass
+    try:
+        return ConvexHull(cand).vertices
+    except QhullError:
+        return None
+
+
+def _segment(xy: NDArray) -> NDArray[np.float64]:
+    """Footprint of collinear or coincident points: the two extremes, or the point."""
+    xy = xy.astype(np.float64)
     centred = xy - xy.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     s = centred @ vt[0]
@@ -73,46 +134,6 @@ def _hull(xy: NDArray, keep: NDArray[np.bool_]) -> NDArray[np.float64]:
     if np.allclose(ends[0], ends[1]):
         return ends[:1]
     return ends
-
-
-def _hull_vertices(xy: NDArray[np.float64]) -> NDArray[np.intp] | None:
-    """Indices of the hull vertices of (n >= 3, 2) points, counter-clockwise, or None
-    when qhull finds them collinear or numerically flat.
-
-    OpenCV's hull costs 15 us where qhull costs 220 us (1400 candidates: most of a
-    frame's footprints at 10 to 30 objects), but on float input it rounds the
-    differences of coordinates to float32 and can drop or add a nearly collinear
-    vertex. On int32 input it is exact (int32 differences, int64 cross products).
-    So the points are scaled by the largest power of two that keeps the extent
-    within 2^30; the points whose scaled coordinates are integers (float32 points
-    farther than about 0.5 mm from the bin's x and y axes) are the same points on an
-    integer grid, and their hull is exact. The others, if any, go to qhull with
-    those hull vertices (the hull of the union is the hull of the two).
-    """
-    x, y = xy[:, 0], xy[:, 1]  # 1-D reductions: axis=0 on (n, 2) is 20x slower
-    extent = max(float(x.max() - x.min()), float(y.max() - y.min()))
-    if 0 < extent < np.inf:
-        scaled = xy * 2.0 ** (30 - int(np.frexp(extent)[1]))  # exact: a power of two
-        exact = scaled == np.floor(scaled)
-        exact = exact[:, 0] & exact[:, 1]
-        on_grid = np.flatnonzero(exact)
-        if on_grid.shape[0] >= 3:
-            ints = scaled[on_grid]
-            ints[:, 0] -= ints[:, 0].min()
-            ints[:, 1] -= ints[:, 1].min()
-            hull = on_grid[cv2.convexHull(ints.astype(np.int32), clockwise=False,
-                                          returnPoints=False).reshape(-1)]  # < 2^30
-            if on_grid.shape[0] == xy.shape[0]:
-                return hull
-            rest = np.concatenate([hull, np.flatnonzero(~exact)])
-            try:
-                return rest[ConvexHull(xy[rest]).vertices]  # 2D: counter-clockwise
-            except QhullError:
-                pass
-    try:
-        return ConvexHull(xy).vertices
-    except QhullError:
-        return None
 
 
 def _hull_candidates(x: NDArray, y: NDArray, starts: NDArray[np.intp],
@@ -183,9 +204,9 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
     cent = np.stack([np.add.reduceat(pts[:, k], starts, dtype=np.float64)
                      for k in range(3)], axis=1) / counts[ids, None]
     tops = np.maximum.reduceat(pts[:, 2], starts)
-    keep = _hull_candidates(pts[:, 0], pts[:, 1], starts)
+    footprints = _footprints(pts[:, 0], pts[:, 1], starts)
     ends = np.append(starts[1:], pts.shape[0])
-    return [SegmentedObject(id=int(i), centroid=cent[k],
-                            footprint=_hull(pts[s:e, :2], keep[s:e]), height=float(tops[k]),
+    return [SegmentedObject(id=int(i), centroid=cent[k], footprint=footprints[k],
+                            height=float(tops[k]),
                             points=pts[s:e].astype(np.float32, copy=False))
             for k, (i, s, e) in enumerate(zip(ids, starts, ends))]
