@@ -131,7 +131,8 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
         inside = slice(None)
     elif not inside.any():
         return out
-    img = _block_image(pts[inside], lab[inside], blk[inside], hb, wb, origin)
+    img = _block_image(pts if isinstance(inside, slice) else np.compress(inside, pts, axis=0),
+                       lab[inside], blk[inside], hb, wb, origin)
     pieces = _pieces(img, params)
     merged = _merge(img, pieces, np.asarray(valid, dtype=bool), params)
     # The cluster of each merged piece (pieces never cross clusters); a point whose

@@ -191,7 +191,8 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
         raise ValueError(f'expected labels of shape ({pts.shape[0]},), got {lab.shape}')
     keep = lab >= 0
     if not keep.all():
-        pts, lab = pts[keep], lab[keep]
+        # compress/take: row gathers of an (n, 3) array through [] are 5x slower.
+        pts, lab = np.compress(keep, pts, axis=0), lab[keep]
     if lab.shape[0] == 0:
         return []
     counts = np.bincount(lab)
@@ -199,7 +200,7 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
     # A stable sort of small integers is a radix sort in numpy: O(n).
     small = lab.astype(np.int16) if counts.shape[0] < 2**15 else lab
     order = np.argsort(small, kind='stable')
-    pts = pts[order]
+    pts = np.take(pts, order, axis=0)
     starts = np.concatenate([[0], np.cumsum(counts[ids])[:-1]])
     cent = np.stack([np.add.reduceat(pts[:, k], starts, dtype=np.float64)
                      for k in range(3)], axis=1) / counts[ids, None]
