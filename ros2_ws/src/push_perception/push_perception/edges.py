@@ -155,16 +155,17 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     return out
 
 
-@functools.lru_cache(maxsize=8)
-def _block_of_pixel(h: int, w: int, s: int) -> NDArray[np.int32]:
+@functools.lru_cache(maxsize=4)
+def _block_of_pixel(h: int, w: int, s: int) -> NDArray[np.intp]:
     """Block index (row-major on the (h // s, w // s) grid) of each flat pixel index
     of an (h, w) image, -1 for the pixels of the partial blocks at the right and
-    bottom edges; read-only, cached per image and block size."""
+    bottom edges; read-only, cached per image and block size (intp: bincount and
+    indexing would convert int32 on every call)."""
     hb, wb = h // s, w // s
     row = np.arange(h) // s
     col = np.arange(w) // s
     blk = np.where((row < hb)[:, None] & (col < wb)[None, :],
-                   (row * wb)[:, None] + col[None, :], -1).astype(np.int32).reshape(-1)
+                   (row * wb)[:, None] + col[None, :], -1).astype(np.intp).reshape(-1)
     blk.flags.writeable = False
     return blk
 
