@@ -49,7 +49,7 @@ def radius_graph_components(points: ArrayLike, tolerance: float) -> NDArray[np.i
 
 def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
                     tolerance: float, max_grid_cells: int = 20_000_000,
-                    min_occupancy: float = 0.025) -> NDArray[np.intp]:
+                    min_occupancy: float = 0.005) -> NDArray[np.intp]:
     """:func:`radius_graph_components` of points that each lie in a cell of a grid.
 
     The partition is exactly that of :func:`radius_graph_components` (labels may be
@@ -73,8 +73,10 @@ def grid_components(points: ArrayLike, cells: ArrayLike, voxel_size: float,
     When no offset is certain (tolerance below about ``sqrt(6) * voxel_size``), the
     grid has more than ``max_grid_cells`` cells, or fewer than ``min_occupancy`` of
     its cells are occupied (then the grid's fixed cost exceeds the cKDTree's: on
-    this machine at the default 10 mm / 3 mm, about 35 ns per grid cell against
-    1.5 us per point), it is :func:`radius_graph_components`.
+    this machine at the default 10 mm / 3 mm, about 35 ns per grid cell against 1.5
+    to 7 us per point, the most on piles, whose dense neighbourhoods give many
+    pairs: at 2 % occupancy the grid takes 4 to 11 ms where the cKDTree takes 12 to
+    32 ms), it is :func:`radius_graph_components`.
 
     Parameters
     ----------
