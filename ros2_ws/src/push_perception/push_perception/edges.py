@@ -336,11 +336,13 @@ def _merge(img: _BlockImage, pieces: NDArray[np.intp], valid: NDArray[np.bool_],
         sa, sb = _pair_views(src, axis)
         sel = (fa != fb) & (fa > 0) & (fb > 0)
         ia, ib = sa[sel], sb[sel]
-        xa, xb = flat_x[:, ia], flat_x[:, ib]
+        # take: column gathers of a (3, n) array through [] are several times slower.
+        xa, xb = np.take(flat_x, ia, axis=1), np.take(flat_x, ib, axis=1)
         close = np.sqrt(((xa - xb) ** 2).sum(axis=0)) <= params.merge_distance
         ra, rb = flat_r[ia], flat_r[ib]
         smooth = np.abs(ra - rb) <= params.depth_jump * np.minimum(ra, rb)
-        convex = _concavity(xa, flat_n[:, ia], xb, flat_n[:, ib]) >= -2 * np.sin(
+        convex = _concavity(xa, np.take(flat_n, ia, axis=1), xb,
+                            np.take(flat_n, ib, axis=1)) >= -2 * np.sin(
             params.crease_angle / 2)
         same = flat_c[ia] == flat_c[ib]
         a_all.append(fa[sel])
