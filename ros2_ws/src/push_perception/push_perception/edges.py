@@ -84,6 +84,16 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
                     params: EdgeParams = EdgeParams()) -> NDArray[np.intp]:
     """Split Euclidean clusters along depth edges and creases, merge convex pieces.
 
+    :func:`piece_ids` minus one: piece index per point, -1 for none.
+    """
+    return piece_ids(points, labels, index, shape, valid, origin, params) - 1
+
+
+def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
+              shape: tuple[int, int], valid: ArrayLike, origin: ArrayLike,
+              params: EdgeParams = EdgeParams()) -> NDArray[np.intp]:
+    """Split Euclidean clusters along depth edges and creases, merge convex pieces.
+
     Parameters
     ----------
     points : (m, 3) float, metres, bin frame
@@ -104,8 +114,8 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
 
     Returns
     -------
-    labels : (m,) intp
-        Piece index per point (not ordered; -1 for none); pieces never cross
+    ids : (m,) intp
+        Piece id per point (not ordered, from 1; 0 for none); pieces never cross
         Euclidean clusters, and a cluster that leaves no piece of at least
         ``min_blocks`` blocks is one piece.
     """
@@ -117,7 +127,7 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
             or idx.shape != lab.shape:
         raise ValueError(f'expected (m, 3) points with (m,) labels and index, got '
                          f'{pts.shape}, {lab.shape}, {idx.shape}')
-    out = np.full(lab.shape[0], -1, dtype=np.intp)
+    out = np.zeros(lab.shape[0], dtype=np.intp)
     s = block_size(w, params)
     hb, wb = h // s, w // s
     if idx.shape[0] == 0 or hb == 0 or wb == 0:
@@ -142,7 +152,10 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     piece_cluster[merged[own]] = img.cluster[own]
     seg = merged.reshape(-1)[blk[inside]]
     seg[piece_cluster[seg] != lab[inside]] = 0
-    out[inside] = seg - 1
+    if isinstance(inside, slice):
+        out = seg
+    else:
+        out[inside] = seg
     # A cluster with no piece left (all edge: a steep wall seen edge-on, or pieces
     # below min_blocks) stays the Euclidean cluster it was, not nothing.
     # The pieces left hold points of their own cluster only (masked above).

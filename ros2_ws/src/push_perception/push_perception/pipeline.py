@@ -35,7 +35,7 @@ from push_core.frames import (check_pose, matrix_from_pose, matrix_from_quaterni
                               transform_points)
 from push_core.validation import check_bin_size
 from push_perception.clustering import euclidean_clusters
-from push_perception.edges import block_size, EdgeParams, split_and_merge
+from push_perception.edges import block_size, EdgeParams, piece_ids
 from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
 from push_perception.objects import objects_from_labels, SegmentedObject
@@ -215,7 +215,8 @@ def label_cloud(
 def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp],
                  shape: tuple[int, int], cols: tuple, config: SegmentationConfig
                  ) -> NDArray[np.intp]:
-    """Labels of :func:`push_perception.edges.split_and_merge`, largest first."""
+    """Labels of :func:`push_perception.edges.split_and_merge`, largest first (from its
+    :func:`~push_perception.edges.piece_ids`: no shifts by one over the points)."""
     params = EdgeParams(depth_jump=config.depth_jump, crease_angle=config.crease_angle,
                         merge_distance=config.cluster_tolerance)
     h, w = shape
@@ -226,14 +227,13 @@ def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp]
     # z = 0, which no valid point in front of the sensor has.
     z = cols[2].reshape(h, w)[:hb * s:s, :wb * s:s]
     valid = np.isfinite(z) & (z != 0)
-    split = split_and_merge(pts, labels, index, shape, valid, config.sensor_to_bin[:3],
-                            params)
+    ids = piece_ids(pts, labels, index, shape, valid, config.sensor_to_bin[:3], params)
     # Largest first (ties: the lower piece index, itself deterministic).
-    sizes = np.bincount(split + 1)[1:]
+    sizes = np.bincount(ids)[1:]
     order = np.argsort(-sizes, kind='stable')
     rank = np.full(sizes.shape[0] + 1, -1, dtype=np.intp)
     rank[1 + order[sizes[order] > 0]] = np.arange(int((sizes > 0).sum()))
-    return rank[split + 1]
+    return rank[ids]
 
 
 def _columns(xyz: ArrayLike | tuple
