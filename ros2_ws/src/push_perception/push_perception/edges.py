@@ -26,6 +26,7 @@ separate nor join, and pieces on either side of them can be merged.
 """
 
 from dataclasses import dataclass
+import functools
 import math
 
 import cv2
@@ -83,6 +84,16 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
                     params: EdgeParams = EdgeParams()) -> NDArray[np.intp]:
     """Split Euclidean clusters along depth edges and creases, merge convex pieces.
 
+    :func:`piece_ids` minus one: piece index per point, -1 for none.
+    """
+    return piece_ids(points, labels, index, shape, valid, origin, params) - 1
+
+
+def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
+              shape: tuple[int, int], valid: ArrayLike, origin: ArrayLike,
+              params: EdgeParams = EdgeParams()) -> NDArray[np.intp]:
+    """Split Euclidean clusters along depth edges and creases, merge convex pieces.
+
     Parameters
     ----------
     points : (m, 3) float, metres, bin frame
@@ -103,8 +114,8 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
 
     Returns
     -------
-    labels : (m,) intp
-        Piece index per point (not ordered; -1 for none); pieces never cross
+    ids : (m,) intp
+        Piece id per point (not ordered, from 1; 0 for none); pieces never cross
         Euclidean clusters, and a cluster that leaves no piece of at least
         ``min_blocks`` blocks is one piece.
     """
@@ -116,21 +127,22 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
             or idx.shape != lab.shape:
         raise ValueError(f'expected (m, 3) points with (m,) labels and index, got '
                          f'{pts.shape}, {lab.shape}, {idx.shape}')
-    out = np.full(lab.shape[0], -1, dtype=np.intp)
+    out = np.zeros(lab.shape[0], dtype=np.intp)
     s = block_size(w, params)
     hb, wb = h // s, w // s
     if idx.shape[0] == 0 or hb == 0 or wb == 0:
         return out
-    row, col = np.divmod(idx.astype(np.int32 if h * w < 2**31 else np.int64), w)
-    row //= s
-    col //= s
-    inside = (lab >= 0) & (row < hb) & (col < wb)
-    blk = row * wb + col
+    if idx.min() < 0 or idx.max() >= h * w:
+        raise ValueError(f'expected pixel indices in [0, {h * w}), got '
+                         f'[{idx.min()}, {idx.max()}]')
+    blk = _block_of_pixel(h, w, s)[idx]  # one gather instead of five passes
+    inside = (lab >= 0) & (blk >= 0)
     if inside.all():  # the usual case: no copies
         inside = slice(None)
     elif not inside.any():
         return out
-    img = _block_image(pts[inside], lab[inside], blk[inside], hb, wb, origin)
+    img = _block_image(pts if isinstance(inside, slice) else np.compress(inside, pts, axis=0),
+                       lab[inside], blk[inside], hb, wb, origin)
     pieces = _pieces(img, params)
     merged = _merge(img, pieces, np.asarray(valid, dtype=bool), params)
     # The cluster of each merged piece (pieces never cross clusters); a point whose
@@ -140,13 +152,35 @@ def split_and_merge(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     piece_cluster[merged[own]] = img.cluster[own]
     seg = merged.reshape(-1)[blk[inside]]
     seg[piece_cluster[seg] != lab[inside]] = 0
-    out[inside] = seg - 1
+    if isinstance(inside, slice):
+        out = seg
+    else:
+        out[inside] = seg
     # A cluster with no piece left (all edge: a steep wall seen edge-on, or pieces
     # below min_blocks) stays the Euclidean cluster it was, not nothing.
-    has_piece = np.bincount(lab[out >= 0], minlength=int(lab.max()) + 1) > 0
-    orphan = (lab >= 0) & ~has_piece[np.maximum(lab, 0)]
-    out[orphan] = out.max() + 1 + lab[orphan]
+    # The pieces left hold points of their own cluster only (masked above).
+    left = np.flatnonzero(np.bincount(seg, minlength=piece_cluster.shape[0])[1:]) + 1
+    has_piece = np.zeros(int(lab.max()) + 1, dtype=bool)
+    has_piece[piece_cluster[left]] = True
+    if not has_piece.all():  # the usual case: every cluster has a piece
+        orphan = (lab >= 0) & ~has_piece[np.maximum(lab, 0)]
+        out[orphan] = out.max() + 1 + lab[orphan]
     return out
+
+
+@functools.lru_cache(maxsize=4)
+def _block_of_pixel(h: int, w: int, s: int) -> NDArray[np.intp]:
+    """Block index (row-major on the (h // s, w // s) grid) of each flat pixel index
+    of an (h, w) image, -1 for the pixels of the partial blocks at the right and
+    bottom edges; read-only, cached per image and block size (intp: bincount and
+    indexing would convert int32 on every call)."""
+    hb, wb = h // s, w // s
+    row = np.arange(h) // s
+    col = np.arange(w) // s
+    blk = np.where((row < hb)[:, None] & (col < wb)[None, :],
+                   (row * wb)[:, None] + col[None, :], -1).astype(np.intp).reshape(-1)
+    blk.flags.writeable = False
+    return blk
 
 
 @dataclass
@@ -315,11 +349,13 @@ def _merge(img: _BlockImage, pieces: NDArray[np.intp], valid: NDArray[np.bool_],
         sa, sb = _pair_views(src, axis)
         sel = (fa != fb) & (fa > 0) & (fb > 0)
         ia, ib = sa[sel], sb[sel]
-        xa, xb = flat_x[:, ia], flat_x[:, ib]
+        # take: column gathers of a (3, n) array through [] are several times slower.
+        xa, xb = np.take(flat_x, ia, axis=1), np.take(flat_x, ib, axis=1)
         close = np.sqrt(((xa - xb) ** 2).sum(axis=0)) <= params.merge_distance
         ra, rb = flat_r[ia], flat_r[ib]
         smooth = np.abs(ra - rb) <= params.depth_jump * np.minimum(ra, rb)
-        convex = _concavity(xa, flat_n[:, ia], xb, flat_n[:, ib]) >= -2 * np.sin(
+        convex = _concavity(xa, np.take(flat_n, ia, axis=1), xb,
+                            np.take(flat_n, ib, axis=1)) >= -2 * np.sin(
             params.crease_angle / 2)
         same = flat_c[ia] == flat_c[ib]
         a_all.append(fa[sel])
