@@ -199,15 +199,49 @@ def points_scorer(objects, size, params):
     return score
 
 
+#: Per-grasp diagnostics of the points model logged by the fit (``f_`` + name;
+#: grasp_quality.observed_features).
+JAW_FEATURES = ('closing_width', 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
+                'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
+                'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
+                'gravity_torque')
+SUCTION_FEATURES = ('rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness',
+                    'tilt', 'edge_distance', 'com_arm', 'gravity_torque', 'torque_ratio',
+                    'mass')
+FEATURE_COLUMNS = tuple(f'f_{k}' for k in dict.fromkeys(JAW_FEATURES + SUCTION_FEATURES))
+
+
+def points_featurer(objects, size, params):
+    """``features(grasp)`` -> {f_name: value} of a grasp planned on the observed
+    points (grasp_quality.observed_features at the nominal grasp)."""
+    from grasp_quality import observed, observed_features
+    from grasp_quality.heightmap import HeightMap
+    hm = HeightMap([o.points for o in objects], None, size, params.heightmap)
+    masses, coms = hm.mass_properties(len(objects), params.density)
+    index = {int(o.object_id): k for k, o in enumerate(objects)}
+
+    def features(g):
+        k = index[g.object_id]
+        c = observed.Candidates(g.position[None], g.rotation[None], np.array([g.width]))
+        if g.kind == 'parallel_jaw':
+            f = observed_features.jaw_features(hm, k, c, params.jaw, masses[k], coms[k])
+        else:
+            f = observed_features.suction_features(hm, k, objects[k].points, c,
+                                                   params.suction, masses[k], coms[k])
+        return {f'f_{name}': round(float(v[0]), 6) for name, v in f.items()}
+    return features
+
+
 def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> list[dict]:
     """Evaluate the heap ``state`` from ``source``, execute every best grasp on the heap
-    restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
+    restored exactly; one row per grasp (with the re-scored qualities when ``grid``, the
+    points model's diagnostics when ``context['features']``)."""
     from grasp_quality.evaluate import (evaluate_bodies, evaluate_observed_scene,
                                         scene_obstacles)
     from push_sim.grasp_execution import execute_grasp, GraspExecParams
     cell.restore(state)
     size = tuple(cell.config.bin.size)
-    base = None
+    base = featurer = None
     if source == 'mesh':
         params = context['mesh_params']
         bodies, clusters = mesh_bodies(cell), len(state.objects)
@@ -222,6 +256,8 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
         result = evaluate_observed_scene(objects, None, size, params,
                                          np.random.default_rng(key))
         score = points_scorer(objects, size, params) if grid else None
+        featurer = (points_featurer(objects, size, params) if context.get('features')
+                    else None)
         base = Uncertainty(*POINTS_BASE_FIELDS)
     exec_params = GraspExecParams(position_noise=EXECUTION_ERROR[0],
                                   rotation_noise=EXECUTION_ERROR[1])
@@ -240,6 +276,8 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
                    n_objects=len(state.objects), n_clusters=clusters,
                    phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
                    exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure)
+        if featurer is not None:
+            row.update(featurer(g))
         if grid:
             row.update(rescored(score, g, params, [*key, SOURCES.index(source), g_no, 1],
                                 base))
@@ -272,9 +310,12 @@ def start_state(scenario, cell, config):
     return cell.load_heap(sim_seed, n_objects)
 
 
-def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict:
+def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
+              features: bool = False) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
-    stages and sources. Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
+    stages and sources (fit: the noise grid when ``grid``, the points model's
+    diagnostics when ``features``). Returns ``index``, ``rows``, ``seconds`` and
+    ``reason``."""
     from push_experiment.dataset import attempt_seed, generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
@@ -285,7 +326,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
-    context = {'mesh_params': quality_params(config), 'observed_params': observed}
+    context = {'mesh_params': quality_params(config), 'observed_params': observed,
+               'features': features}
     stages = (('start', start_state(scenario, world.cell, config),
                [attempt_seed(scenario.seed, scenario.attempt), 0]),
               ('saved', scenario.state, list(scenario.quality_key)))
@@ -296,7 +338,7 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict
                           'stage': stage}
         for source in sources:
             rows += source_rows(cell, state, source, [int(k) for k in key], context,
-                                phase == 'fit')
+                                phase == 'fit' and grid)
     return {'index': index, 'rows': rows, 'seconds': time.perf_counter() - t0, 'reason': ''}
 
 
@@ -305,18 +347,21 @@ def _task(args):
 
 
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
-        out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES) -> list[dict]:
+        out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES, grid: bool = True,
+        features: bool = False) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
-    columns = list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if phase == 'fit'
-                               else [])
-    tasks = [(i, master_seed, phase, tuple(sources)) for i in range(first, first + n_heaps)]
+    grid = grid and phase == 'fit'
+    columns = (list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if grid else [])
+               + (list(FEATURE_COLUMNS) if features else []))
+    tasks = [(i, master_seed, phase, tuple(sources), grid, features)
+             for i in range(first, first + n_heaps)]
     rows, start = [], time.perf_counter()
     pool = multiprocessing.Pool(workers) if workers > 1 else None
     results = pool.imap(_task, tasks) if pool else map(_task, tasks)
     try:
         with open(out_csv, 'w', newline='') as f:
-            writer = csv.DictWriter(f, columns)
+            writer = csv.DictWriter(f, columns, restval='')
             writer.writeheader()
             for res in results:
                 writer.writerows(res['rows'])
@@ -340,6 +385,8 @@ def read_rows(path) -> list[dict]:
         for k, v in r.items():
             if k in ('predicted_quality', 'rise') or k.startswith('q_s'):
                 r[k] = float(v)
+            elif k.startswith('f_'):
+                r[k] = float(v) if v != '' else float('nan')
             elif k in ('outcome', 'heap_id', 'heap_seed', 'object_id', 'picked_id'):
                 r[k] = int(v)
     return rows
@@ -448,6 +495,10 @@ def main(argv=None) -> int:
     parser.add_argument('--sources', nargs='+', default=list(SOURCES), choices=SOURCES,
                         help='which inputs choose the grasps (default both)')
     parser.add_argument('--tag', default='', help='suffix of the output file names')
+    parser.add_argument('--no-grid', action='store_true',
+                        help='fit: do not re-score every grasp under the noise grid')
+    parser.add_argument('--features', action='store_true',
+                        help="log the points model's per-grasp diagnostics (f_ columns)")
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
@@ -461,13 +512,16 @@ def main(argv=None) -> int:
     name = (f'{args.phase}_grasps{args.tag}.csv' if args.phase == 'fit'
             else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}{args.tag}.csv')
     rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name,
-               sources=args.sources)
+               sources=args.sources, grid=not args.no_grid, features=args.features)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),
               'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER}
     if args.phase == 'fit':
-        result['fit'] = fit(rows)
+        if not args.no_grid:
+            result['fit'] = fit(rows)
+        else:
+            result.update(summarise(rows))
         (out / f'fit{args.tag}.json').write_text(json.dumps(result, indent=1) + '\n')
     else:
         result.update(summarise(rows))
