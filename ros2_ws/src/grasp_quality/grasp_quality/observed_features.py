@@ -12,6 +12,7 @@ Every feature is an (n,) float array over the grasps; NaN where it is undefined.
 
 from grasp_quality.heightmap import HeightMap
 from grasp_quality.observed import Candidates, close_jaws, project_rim, RIM_POINTS
+from grasp_quality.suction import seal_strain
 import numpy as np
 from numpy.typing import NDArray
 from push_core.gripper import ParallelJawGripper, SuctionGripper
@@ -28,6 +29,25 @@ def _run_extent(mask: NDArray, step: float) -> NDArray[np.float64]:
     first = np.argmax(mask, axis=1)
     last = k - 1 - np.argmax(mask[:, ::-1], axis=1)
     return np.where(mask.any(axis=1), (last - first + 1) * step, 0.0)
+
+
+def _profile_tilt(surf, seen, tip, pitch, start, step) -> NDArray[np.float64]:
+    """(n,) angle (rad) of the observed profile from the vertical where it first
+    reaches the finger tip, walking inward from ``start`` (n,) by ``step`` (+-1); 0 where
+    the outermost observed point is already above the tip (a silhouette wall)."""
+    n, k = surf.shape
+    idx = start[:, None] + step * np.arange(k)[None, :]
+    valid = (idx >= 0) & (idx < k)
+    idx = np.clip(idx, 0, k - 1)
+    rows = np.arange(n)[:, None]
+    h = np.where(seen[rows, idx] & valid, surf[rows, idx], -np.inf)
+    above = h >= tip[:, None]
+    j = np.argmax(above, axis=1)
+    r = np.arange(n)
+    prev = np.where(j > 0, h[r, np.maximum(j - 1, 0)], -np.inf)
+    rise = h[r, j] - np.where(np.isfinite(prev), prev, h[r, j])
+    angle = np.arctan2(pitch, np.maximum(rise, 1e-9))
+    return np.where(above.any(axis=1) & (j > 0), angle, 0.0)
 
 
 def line_profile(hm: HeightMap, centres: NDArray, axis_xy: NDArray, half: float
@@ -47,6 +67,10 @@ def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: Paralle
     Returns
     -------
     dict of (n,) float64
+        ``tip_height`` (m, the finger tip above the floor), ``contact_wall`` (m, the
+        lower contact column's height above the tip: how much of the pad meets the
+        silhouette wall), ``profile_tilt`` (rad, the steeper of the two contacts'
+        :func:`_profile_tilt`), ``com_dz`` (m, pad centre above the centre of mass),
         ``closing_width`` (m, where the fingers stop on occupied columns),
         ``seen_width_tip`` / ``seen_width_centre`` (m, extent along the jaw line of
         the object's observed points above the finger tip / the pad centre: the
@@ -63,7 +87,8 @@ def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: Paralle
         centre of mass from the jaw axis), ``gravity_torque`` (N m, mass g arm).
     """
     n = len(grasps)
-    names = ('closing_width', 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
+    names = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz',
+             'closing_width', 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
              'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
              'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
              'gravity_torque')
@@ -103,7 +128,15 @@ def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: Paralle
         (inside & mine).sum(axis=1), 1)
     d = com[None, :2] - centres[:, :2]
     arm = np.abs(d[:, 0] * axis[:, 1] - d[:, 1] * axis[:, 0])
-    return {'closing_width': c.width, 'seen_width_tip': w_tip, 'seen_width_centre': w_mid,
+    occ_flat = hm.occupied.reshape(-1)
+    h_c1 = occ_flat[hm.cells(c.p1[:, :2] + 0.5 * hm.pitch * axis)[0]]
+    h_c2 = occ_flat[hm.cells(c.p2[:, :2] - 0.5 * hm.pitch * axis)[0]]
+    wall = np.minimum(h_c1, h_c2) - tip
+    tilt = np.maximum(_profile_tilt(surf, seen, tip, hm.pitch, first, 1),
+                      _profile_tilt(surf, seen, tip, hm.pitch, last, -1))
+    return {'tip_height': tip, 'contact_wall': wall, 'profile_tilt': tilt,
+            'com_dz': z - com[2],
+            'closing_width': c.width, 'seen_width_tip': w_tip, 'seen_width_centre': w_mid,
             'seen_ratio': w_tip / np.maximum(c.width, 1e-9), 'normal_angle': angle,
             'local_top': top, 'depth_below_top': top - z,
             'height_fraction': z / np.maximum(top, 1e-9),
@@ -164,8 +197,10 @@ def suction_features(hm: HeightMap, index: int, points: NDArray, grasps: Candida
     Returns
     -------
     dict of (n,) float64
-        ``rim_residual`` (m, the 16 rim points' largest deviation from their plane on
-        the cell-mean surface, what :func:`~grasp_quality.observed.seal` tests),
+        ``rim_strain`` (the spring model's strain on the projected rim, what
+        :func:`~grasp_quality.observed.seal` tests), ``rim_residual`` (m, the 16 rim
+        points' largest deviation from their plane on the cell-mean surface, also
+        tested there),
         ``rim_coverage`` (fraction of rim points on the object's observed cells),
         ``quadric_flatness`` / ``roughness`` (m, :func:`quadric_ring_flatness` with a
         1.5 cup-radius support), ``tilt`` (rad, approach from -z), ``edge_distance``
@@ -175,13 +210,15 @@ def suction_features(hm: HeightMap, index: int, points: NDArray, grasps: Candida
         cup's bending limit pi r kappa), ``mass`` (kg).
     """
     n = len(grasps)
-    names = ('rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness', 'tilt',
+    names = ('rim_strain', 'rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness', 'tilt',
              'edge_distance', 'com_arm', 'gravity_torque', 'torque_ratio', 'mass')
     if n == 0:
         return {k: np.zeros(0) for k in names}
     hits, lab, valid = project_rim(hm, grasps.positions, grasps.frames, gripper)
     ring = hits[:, 1:]
     covered = (valid & (lab == index))[:, 1:].mean(axis=1)
+    step = RIM_POINTS // gripper.num_perimeter
+    strain = seal_strain(hits[:, 0], hits[:, 1::step], grasps.frames[:, :, 2], gripper)
     centred = ring - ring.mean(axis=1, keepdims=True)
     _, vecs = np.linalg.eigh(np.einsum('nki,nkj->nij', centred, centred))
     residual = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
@@ -193,8 +230,8 @@ def suction_features(hm: HeightMap, index: int, points: NDArray, grasps: Candida
     tilt = np.arccos(np.clip(-grasps.frames[:, 2, 2], -1.0, 1.0))
     arm = np.linalg.norm(com[None, :2] - grasps.positions[:, :2], axis=1)
     torque = mass * GRAVITY * arm
-    return {'rim_residual': residual, 'rim_coverage': covered, 'quadric_flatness': flat,
-            'roughness': rough, 'tilt': tilt, 'edge_distance': edge, 'com_arm': arm,
-            'gravity_torque': torque,
+    return {'rim_strain': strain, 'rim_residual': residual, 'rim_coverage': covered,
+            'quadric_flatness': flat, 'roughness': rough, 'tilt': tilt,
+            'edge_distance': edge, 'com_arm': arm, 'gravity_torque': torque,
             'torque_ratio': torque / (np.pi * gripper.cup_radius * gripper.elastic_limit),
             'mass': np.full(n, float(mass))}

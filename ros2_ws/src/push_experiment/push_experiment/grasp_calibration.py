@@ -201,11 +201,12 @@ def points_scorer(objects, size, params):
 
 #: Per-grasp diagnostics of the points model logged by the fit (``f_`` + name;
 #: grasp_quality.observed_features).
-JAW_FEATURES = ('closing_width', 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
+JAW_FEATURES = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz', 'closing_width',
+                'seen_width_tip', 'seen_width_centre', 'seen_ratio',
                 'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
                 'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
                 'gravity_torque')
-SUCTION_FEATURES = ('rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness',
+SUCTION_FEATURES = ('rim_strain', 'rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness',
                     'tilt', 'edge_distance', 'com_arm', 'gravity_torque', 'torque_ratio',
                     'mass')
 FEATURE_COLUMNS = tuple(f'f_{k}' for k in dict.fromkeys(JAW_FEATURES + SUCTION_FEATURES))
@@ -416,6 +417,34 @@ def fit(rows: list[dict]) -> dict:
         best = min(table, key=lambda e: (e['pooled'], -e['pose_scale']))
         default = next(e for e in table if e['pose_scale'] == 1.0 and e['friction_sd'] == 0.1)
         out[source] = {'n': len(mine), 'best': best, 'default': default, 'grid': table}
+    return out
+
+
+def feature_aucs(rows: list[dict]) -> dict:
+    """Per observed gripper: n, success rate, the predicted quality's AUC and every
+    logged diagnostic's (``f_`` columns; grasps where it is NaN left out): the AUC of
+    the feature as it is (above 0.5: larger values succeed more often) and its n."""
+    from grasp_quality.calibration import roc_auc
+    out = {}
+    for kind, names in (('parallel_jaw', JAW_FEATURES), ('suction', SUCTION_FEATURES)):
+        mine = [r for r in rows if r['source'] == 'observed' and r['gripper'] == kind]
+        if not mine:
+            continue
+        outcome = np.array([r['outcome'] for r in mine], dtype=np.float64)
+        entry = {'n': len(mine), 'success_rate': float(outcome.mean()),
+                 'predicted_quality': roc_auc([r['predicted_quality'] for r in mine],
+                                              outcome)}
+        for name in names:
+            v = np.array([r.get(f'f_{name}', np.nan) for r in mine], dtype=np.float64)
+            ok = np.isfinite(v)
+            if ok.sum() < 2:
+                continue
+            # roc_auc takes values in [0, 1] and uses only their ranks (ties kept).
+            dense = np.unique(v[ok], return_inverse=True)[1]
+            auc = roc_auc(dense / max(dense.max(), 1), outcome[ok])
+            entry[name] = {'auc': None if auc is None else round(auc, 4),
+                           'n': int(ok.sum())}
+        out[kind] = entry
     return out
 
 
