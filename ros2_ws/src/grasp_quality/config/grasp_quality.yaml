@@ -6,7 +6,7 @@ grasp_quality_node:
     bin_size: [0.40, 0.30, 0.10]      # inner length (x), width (y), wall height
     seed: 0                           # every request uses this seed: same scene, same answer
     friction: 0.5                     # mean Coulomb friction (Dex-Net 2.0)
-    friction_sd: 0.3                  # its sd, calibrated (README, Calibration)
+    friction_sd: 0.1                  # its sd (Dex-Net 2.0; README, Calibration)
     samples: 32                       # perturbation samples of the refined grasps
     screen_samples: 4                 # samples of the screening pass over all grasps
     refine_count: 5                   # best screened grasps per object and gripper refined
@@ -20,7 +20,7 @@ grasp_quality_node:
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
     suction_max_approach_angle: 0.17453292519943295
-    grasp_translation_sd: 0.0006      # m, calibrated on observed points (README)
-    grasp_rotation_sd: 0.006          # rad
+    grasp_translation_sd: 0.002       # m, the cell's execution error (README)
+    grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad

@@ -55,15 +55,16 @@ class Uncertainty:
 
 
 #: The noise of quality planned on observed points (``QualityParams.observed_model``
-#: 'points', grasp_quality_node's default): the fit's base was the cell's execution
-#: error (2 mm per axis, 0.02 rad; ``push_experiment.config.CELL_GRASP_ERROR``) on the
-#: gripper pose with the object pose folded into it, centre of mass 2 mm; on 225 grasps
-#: of heaps 0..23 (docs/results/grasp_calibration_points/fit.json) the lowest pooled ECE
-#: (0.092, from 0.157 at the base with friction sd 0.1) is at 0.3 times that base with a
-#: friction sd of 0.3: the values below.
-POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.0006, grasp_rotation=0.006,
+#: 'points', grasp_quality_node's default): the cell's execution error itself (2 mm per
+#: axis, 0.02 rad; ``push_experiment.config.CELL_GRASP_ERROR``, what the simulated and
+#: the real cell apply) on the gripper pose, the object pose folded into it, friction sd
+#: 0.1 (Dex-Net 2.0), centre of mass 2 mm. The earlier fit (0.3 times this, friction sd
+#: 0.3; docs/results/grasp_calibration_points/fit.json) shrank the noise to lower the
+#: ECE; issue 24's second pass keeps the physical noise and calibrates with a monotone
+#: map instead (``QualityParams.jaw_calibration``, docs/results/grasp_calibration_points2).
+POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
                                  object_translation=0.0, object_rotation=0.0,
-                                 friction_sd=0.3, com_translation=0.0006)
+                                 friction_sd=0.1, com_translation=0.002)
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

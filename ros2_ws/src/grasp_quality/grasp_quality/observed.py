@@ -9,8 +9,8 @@ Parallel jaws (Dex-Net 2.0 Sec. V-A on a depth image): contact 1 is drawn on the
 object's depth edges, the jaw axis inside the friction cone about its inward edge
 normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
 the object's cells; kept when the line lies in contact 2's cone too and the width is
-within the stroke. The grasp height puts the pad (radius r) from below the lower edge
-point up to at most r above it, never the finger tip on the floor. Closing: both fingers
+within the stroke. The grasp height puts the pad centre (radius r) uniformly from 0.2 r
+below the lower edge point down to the floor (the tip 1 mm above it). Closing: both fingers
 move in from the full opening at that height; each stops at the first occupied column
 that reaches above its tip (the points it meets at the grasp height); a finger that
 starts inside a column lands on it. The two contacts must lie on one object and be in
@@ -48,6 +48,13 @@ RIM_POINTS = 16
 #: Largest deviation of a rim point from the rim's plane for a seal, m (the simulated
 #: cup's flatness, push_sim.suction_seal.SealParams.flatness).
 FLATNESS = 0.001
+#: Support radius of the seal's surface patch, in cup radii [ours: 1.5: the rim and
+#: a ring of cells beyond it, enough samples to average the fused cells' noise].
+SEAL_SUPPORT = 1.5
+#: Rings of the patch's samples (8 k points on ring k) and the fewest samples on the
+#: object for a fit [ours: 3 rings, 49 points; 12].
+PATCH_RINGS = 3
+PATCH_MIN_SAMPLES = 12
 #: A box counts as hitting a column higher than its lowest face by more than this, m
 #: [ours: about two sensor sd of a fused cell].
 CLEARANCE = 0.001
@@ -115,14 +122,20 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     width = t[exit_at] - step
     last = xy1 + (t[np.maximum(exit_at - 1, 0)])[:, None] * axis
     n2 = hm.sample(last, 'normal')[0]
-    depth = gripper.finger_radius * (0.2 + 0.8 * rng.random(m))
+    # The pad's depth below the lower edge point, uniform from 0.2 r down to the floor:
+    # the side under the pads (hold_fraction) grows with depth, collisions below the
+    # object decide how deep is possible.
+    depth = rng.random(m)
     ok = (inside[:, 0] & out.any(axis=1) & (width <= gripper.max_width)
           & (width >= max(gripper.min_width, hm.pitch))
           & (np.einsum('ij,ij->i', axis, n2) > np.cos(half_angle)))
     keep = np.flatnonzero(ok)[:count]
     h1 = hm.sample(xy1[keep], 'occupied')[0]
     h2 = hm.sample(last[keep], 'occupied')[0]
-    z = np.maximum(np.minimum(h1, h2) - depth[keep], gripper.finger_radius + 0.001)
+    low = gripper.finger_radius + 0.001
+    edge = np.minimum(h1, h2)
+    high = np.maximum(edge - 0.2 * gripper.finger_radius, low)
+    z = high - depth[keep] * (high - low)
     xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
     return Candidates(np.column_stack([xy, z]), jaw_frames(axis[keep]), width[keep])
 
@@ -226,11 +239,48 @@ def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArr
     return hit.any(axis=1)
 
 
+def on_floor(centres: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """Grasp centres raised so that the finger tips are not below the floor (the guarded
+    approach stops there)."""
+    out = centres.copy()
+    out[:, 2] = np.maximum(out[:, 2], gripper.finger_radius)
+    return out
+
+
+def side_height(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
+                gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """(n,) height (m) of the object's side the pads press on: from the finger tip (or
+    the floor) up to the object's highest observed point on the jaw line; 0 where the
+    line meets none of its points."""
+    s = np.arange(-0.5 * gripper.max_width, 0.5 * gripper.max_width + 0.5 * hm.pitch,
+                  hm.pitch)
+    xy = centres[:, None, :2] + s[None, :, None] * axis_xy[:, None, :]
+    surface, label = hm.sample(xy, 'surface', 'label')
+    top = np.where((label == index) & np.isfinite(surface), surface, -np.inf).max(axis=1)
+    tip = np.maximum(centres[:, 2] - gripper.finger_radius, 0.0)
+    return np.where(np.isfinite(top), np.maximum(top - tip, 0.0), 0.0)
+
+
+def hold_fraction(side: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """(n,) fraction of lifts a pinch on a side of height ``side`` holds:
+    side / (side + finger radius).
+
+    The points model sees no side below the silhouette, so a low side is a rounded or
+    thin rim the pads squeeze out. On the diagnostic fit heaps (issue 24,
+    docs/results/grasp_calibration_points2/fit_grasps_diag_*.csv: 479 executed jaw
+    grasps) success rose steadily with the side height (0.23 under 10 mm, 0.90 at
+    40-50 mm); of h / (h + h_half) the likeliest h_half was 10 mm, the pad's radius.
+    """
+    return side / (side + gripper.finger_radius)
+
+
 def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
                 mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
                 ) -> tuple[NDArray, NDArray]:
     """(success, collision) of jaw grasps on object ``index``: no finger lands, both
-    contacts on one object, force closure; collision of fingers or palm."""
+    contacts on one object, force closure; collision of fingers or palm. Centres whose
+    finger tips are below the floor are first raised onto it (:func:`on_floor`)."""
+    centres = on_floor(centres, gripper)
     c = close_jaws(hm, centres, axis_xy, gripper)
     torsion = gripper.torsional_friction * gripper.finger_radius
     ok = (~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
@@ -260,14 +310,18 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
         return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
                            _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
                            gripper, probes)[0]
-    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS)
-    return q, ~hit0
+    side = side_height(hm, index, on_floor(grasps.positions, gripper), axis, gripper)
+    hold = hold_fraction(side, gripper)
+    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, hold)
+    return q * hold, ~hit0
 
 
 def race(trial, free: NDArray, samples: int, screen: int, refine: int,
-         rng: np.random.Generator, columns: int) -> NDArray[np.float64]:
+         rng: np.random.Generator, columns: int, weight: NDArray | None = None
+         ) -> NDArray[np.float64]:
     """Screen all ``free`` grasps with ``screen`` samples, refine the best ``refine``
-    with all ``samples`` (their first samples are the screening ones).
+    (by screened success times ``weight`` (n,), default 1) with all ``samples`` (their
+    first samples are the screening ones).
 
     ``trial(z, rows)`` -> (m,) bool: success of grasps ``rows`` (m,) under the
     standard-normal rows ``z`` (m, columns). The table of every grasp is drawn whether
@@ -283,8 +337,9 @@ def race(trial, free: NDArray, samples: int, screen: int, refine: int,
     rows = np.repeat(idx, used)
     hits = trial(table[idx, :used].reshape(-1, columns), rows).reshape(-1, used)
     q[idx] = hits.mean(axis=1)
-    top = idx[np.argsort(-q[idx], kind='stable')[:refine]]
-    top = top[q[top] > 0.0]
+    rank = q if weight is None else q * weight
+    top = idx[np.argsort(-rank[idx], kind='stable')[:refine]]
+    top = top[rank[top] > 0.0]
     out = np.zeros(n)
     if len(top) == 0 or used == samples:
         out[top] = q[top]
@@ -374,20 +429,106 @@ def project_rim(hm: HeightMap, contacts: NDArray, frames: NDArray, gripper: Suct
     return hits, lab, np.isfinite(z)
 
 
+def _patch_design() -> tuple[NDArray, NDArray]:
+    """Sample offsets of the seal's surface patch on the unit disc (m, 2) and the
+    pseudo-inverse rows of the quadric design (m, 6) at them."""
+    disc = _disc(1.0, PATCH_RINGS, 8)
+    u, v = disc[:, 0], disc[:, 1]
+    return disc, np.column_stack([u * u, u * v, v * v, u, v, np.ones_like(u)])
+
+
+def quadric_patches(hm: HeightMap, index: int, contacts: NDArray, radius: float
+                    ) -> tuple[NDArray, NDArray]:
+    """Quadrics fitted to object ``index``'s observed surface about each contact.
+
+    The surface map is sampled on :data:`PATCH_RINGS` rings out to
+    ``SEAL_SUPPORT * radius`` about each contact (49 points); the samples on the
+    object's observed cells are fitted, weighted least squares, with
+    z - z_c = a u^2 + b uv + c v^2 + d u + e v + f, (u, v) = (x - x_c, y - y_c) / R and
+    R the support radius. A smooth local surface averages the fused cells' noise and
+    their 2 mm steps, where the cup's ring samples the true surface.
+
+    Returns
+    -------
+    coef : (n, 6) float64
+        a..f in metres (per unit of the normalised offsets).
+    ok : (n,) bool
+        At least :data:`PATCH_MIN_SAMPLES` samples on the object.
+    """
+    disc, design = _patch_design()
+    support = SEAL_SUPPORT * radius
+    z, lab = hm.sample(contacts[:, None, :2] + support * disc, 'surface', 'label')
+    w = ((lab == index) & np.isfinite(z)).astype(np.float64)
+    dz = np.where(w > 0, np.nan_to_num(z) - contacts[:, None, 2], 0.0)
+    ata = np.einsum('km,nk,kp->nmp', design, w, design) + 1e-9 * np.eye(6)
+    atb = np.einsum('km,nk->nm', design, w * dz)
+    return np.linalg.solve(ata, atb[..., None])[..., 0], w.sum(axis=1) >= PATCH_MIN_SAMPLES
+
+
+def _quadric_z(coef: NDArray, uv: NDArray) -> NDArray:
+    u, v = uv[..., 0], uv[..., 1]
+    c = coef[:, None, :]
+    return (c[..., 0] * u * u + c[..., 1] * u * v + c[..., 2] * v * v + c[..., 3] * u
+            + c[..., 4] * v + c[..., 5])
+
+
+def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: float
+                    ) -> NDArray[np.float64]:
+    """(n, 1 + RIM_POINTS, 3) cup centre and rim cast along the approach onto the
+    quadrics of :func:`quadric_patches` (what the simulated cup's rays meet)."""
+    a = np.linspace(0.0, 2 * np.pi, RIM_POINTS, endpoint=False)
+    ring = radius * np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    ring = np.vstack([np.zeros((1, 3)), ring])
+    start = np.einsum('nij,kj->nki', frames, ring)          # relative to the contact
+    d = frames[:, None, :, 2]
+    dz = np.minimum(d[..., 2], -1e-6)
+    support = SEAL_SUPPORT * radius
+    t = np.zeros(start.shape[:2])
+    for _ in range(4):
+        p = start + t[..., None] * d
+        t = (_quadric_z(coef, p[..., :2] / support) - start[..., 2]) / dz
+    return contacts[:, None, :] + start + t[..., None] * d
+
+
 def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
          gripper: SuctionGripper) -> NDArray[np.bool_]:
-    """(n,) bool: rim coverage on object ``index``, plane residual within
-    :data:`FLATNESS`, spring strain within ``max_strain`` [Dex-Net 3.0 Sec. IV-B]."""
-    hits, lab, valid = project_rim(hm, contacts, frames, gripper)
+    """(n,) bool: the simulated cup's seal test on the observed surface [Dex-Net 3.0
+    Sec. IV-B; push_sim.suction_seal.seal_from_ring].
+
+    Rim coverage: every rim point over the object's observed cells (no hole, edge or
+    other object under the lip). Flatness and strain on the local quadric of
+    :func:`quadric_patches`: the rim's largest deviation from its plane within
+    :data:`FLATNESS`, the spring model's strain within ``max_strain``; the patch must
+    be smooth (rms residual of its fit within :data:`FLATNESS`: a step is not).
+    """
+    _, lab, valid = project_rim(hm, contacts, frames, gripper)
     covered = np.all(valid & (lab == index), axis=1)
-    centre, hits = hits[:, 0], hits[:, 1:]
+    coef, fitted = quadric_patches(hm, index, contacts, gripper.cup_radius)
+    pts = ring_on_quadric(coef, contacts, frames, gripper.cup_radius)
+    centre, hits = pts[:, 0], pts[:, 1:]
     centred = hits - hits.mean(axis=1, keepdims=True)
     cov = np.einsum('nki,nkj->nij', centred, centred)
     _, vecs = np.linalg.eigh(cov)
-    residual = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
+    flatness = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
     step = RIM_POINTS // gripper.num_perimeter
     strain = seal_strain(centre, hits[:, ::step], frames[:, :, 2], gripper)
-    return covered & (residual <= FLATNESS) & (strain <= gripper.max_strain)
+    smooth = patch_roughness(hm, index, contacts, coef, gripper.cup_radius) <= FLATNESS
+    return (covered & fitted & smooth & (flatness <= FLATNESS)
+            & (strain <= gripper.max_strain))
+
+
+def patch_roughness(hm: HeightMap, index: int, contacts: NDArray, coef: NDArray,
+                    radius: float) -> NDArray[np.float64]:
+    """(n,) rms deviation (m) of the object's surface samples inside the cup from the
+    patch quadric (0 where none)."""
+    disc, _ = _patch_design()
+    inner = disc[np.linalg.norm(disc, axis=1) <= 1.0 / SEAL_SUPPORT + 1e-9]
+    support = SEAL_SUPPORT * radius
+    z, lab = hm.sample(contacts[:, None, :2] + support * inner, 'surface', 'label')
+    w = (lab == index) & np.isfinite(z)
+    err = np.where(w, np.nan_to_num(z) - contacts[:, None, 2] - _quadric_z(coef, inner[None]),
+                   0.0)
+    return np.sqrt((err ** 2).sum(axis=1) / np.maximum(w.sum(axis=1), 1))
 
 
 def _rotations(v: NDArray) -> NDArray:

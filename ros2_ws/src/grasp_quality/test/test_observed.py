@@ -48,9 +48,14 @@ def test_an_isolated_box_is_grasped_with_its_width():
     result = evaluate_observed_scene([box(0.0, 0.0, 0.03, 0.04, 0.04, 3)], None,
                                      params=EXACT, rng=np.random.default_rng(0))
     jaw = next(g for g in result.best_grasps if g.kind == 'parallel_jaw')
-    assert result.q_jaw == 1.0 and jaw.object_id == 3
-    assert jaw.width == pytest.approx(0.03, abs=0.003)     # across the 30 mm side
-    assert abs(jaw.rotation[0, 0]) == pytest.approx(1.0, abs=0.05)
+    # No noise: the nominal grasp holds, times the hold fraction of the 40 mm side
+    # from the finger tip up.
+    side = 0.04 - max(jaw.position[2] - 0.01, 0.0)
+    assert result.q_jaw == pytest.approx(side / (side + 0.01), abs=0.01)
+    assert result.q_jaw > 0.75 and jaw.object_id == 3
+    # Across the 30 mm side, the axis within the friction cone (mu 0.5) of its normal.
+    assert 0.029 <= jaw.width <= 0.03 / np.cos(np.arctan(0.5)) + 0.002
+    assert abs(jaw.rotation[0, 0]) >= np.cos(np.arctan(0.5))
     assert jaw.rotation[:, 2] == pytest.approx([0.0, 0.0, -1.0])
     assert 0.011 <= jaw.position[2] < 0.04
     assert result.q_suction == 1.0
@@ -130,3 +135,54 @@ def test_bad_observed_objects_are_refused(points, match):
 def test_an_empty_scene_has_no_grasp():
     result = evaluate_observed_scene([])
     assert result.q_overall == 0.0 and result.best_grasps == ()
+
+
+def test_the_side_under_the_pads_runs_from_the_tip_to_the_top_on_the_jaw_line():
+    hm = HeightMap([top(0.0, 0.0, 0.03, 0.03, 0.04)], None, (0.4, 0.3, 0.1))
+    jaw = QualityParams().jaw
+    centres = np.array([[0.0, 0.0, 0.02], [0.0, 0.0, 0.005], [0.0, 0.05, 0.02]])
+    axis = np.array([[1.0, 0.0]] * 3)
+    side = observed.side_height(hm, 0, observed.on_floor(centres, jaw), axis, jaw)
+    # tip at 10 mm; tip below the floor raised onto it; a line off the object.
+    assert side == pytest.approx([0.03, 0.04, 0.0], abs=1e-9)
+    assert observed.hold_fraction(side, jaw) == pytest.approx([0.75, 0.8, 0.0])
+
+
+def surface_points(height, half=0.02, spacing=0.001):
+    """Points of z = height(x, y) on a square around the origin (a top view)."""
+    x = np.arange(-half, half + 1e-9, spacing)
+    xx, yy = np.meshgrid(x, x)
+    return np.column_stack([xx.ravel(), yy.ravel(), height(xx.ravel(), yy.ravel())])
+
+
+def cylinder(radius, z0=0.03):
+    return lambda x, y: z0 - radius + np.sqrt(np.maximum(radius ** 2 - x ** 2, 0.0))
+
+
+def sphere(radius, z0=0.03):
+    return lambda x, y: z0 - radius + np.sqrt(np.maximum(radius ** 2 - x ** 2 - y ** 2,
+                                                         0.0))
+
+
+@pytest.mark.parametrize('height, sealed', [
+    (lambda x, y: 0.03 + 0 * x, True),           # flat
+    (cylinder(0.040), True),                     # ring flatness r^2 / 4R = 0.35 mm
+    (cylinder(0.010), False),                    # 1.4 mm: not flat
+    (sphere(0.040), True),                       # planar ring, cone springs 5 %
+    (sphere(0.015), False),                      # planar ring, cone springs 13 %
+])
+def test_the_seal_is_judged_on_the_local_surface_as_the_sim_cup_tests_it(height, sealed):
+    hm = HeightMap([surface_points(height)], None, (0.4, 0.3, 0.1))
+    down = observed.cup_frames(np.array([[0.0, 0.0, -1.0]]))
+    assert observed.seal(hm, 0, np.array([[0.0, 0.0, 0.03]]), down,
+                         QualityParams().suction).tolist() == [sealed]
+
+
+def test_the_patch_quadric_recovers_a_cylinders_curvature():
+    hm = HeightMap([surface_points(cylinder(0.03))], None, (0.4, 0.3, 0.1))
+    coef, ok = observed.quadric_patches(hm, 0, np.array([[0.0, 0.0, 0.03]]), 0.0075)
+    support = observed.SEAL_SUPPORT * 0.0075
+    # z ~ z0 - x^2 / 2R: a = -support^2 / 2R; no y curvature, no twist.
+    assert ok.tolist() == [True]
+    assert coef[0, 0] == pytest.approx(-support ** 2 / 0.06, rel=0.15)
+    assert abs(coef[0, 1]) < 0.05 * abs(coef[0, 0]) and abs(coef[0, 2]) < 0.05 * abs(coef[0, 0])
