@@ -101,3 +101,74 @@ def calibration_summary(predicted: ArrayLike, outcome: ArrayLike, n_bins: int = 
     return {'n': int(len(p)), 'ece': expected_calibration_error(p, o, n_bins),
             'brier': brier_score(p, o), 'auc': roc_auc(p, o), 'success_rate': float(o.mean()),
             'mean_predicted': float(p.mean()), 'bins': bins}
+
+
+def isotonic_map(predicted: ArrayLike, outcome: ArrayLike, min_block: int = 10
+                 ) -> tuple[tuple, tuple]:
+    """Monotone map from predicted quality to success probability (isotonic regression,
+    pool adjacent violators; Zadrozny and Elkan, KDD 2002).
+
+    Grasps are sorted by prediction (ties pooled first); adjacent blocks are merged
+    while a block's success rate is not above its predecessor's or it holds fewer than
+    ``min_block`` grasps. Each block becomes a knot (its mean prediction, its success
+    rate), so the map, interpolated linearly between knots, is strictly increasing.
+
+    Returns
+    -------
+    knots_x, knots_y : tuple of float
+        Increasing mean predictions and success rates (at least one knot).
+    """
+    p, o = check_predictions(predicted, outcome)
+    if isinstance(min_block, bool) or int(min_block) != min_block or min_block < 1:
+        raise ValueError(f'expected min_block >= 1, got {min_block!r}')
+    order = np.argsort(p, kind='stable')
+    values, start = np.unique(p[order], return_index=True)
+    counts = np.diff(np.r_[start, len(p)])
+    sums = np.add.reduceat(o[order], start)
+    # Blocks as [prediction sum, success sum, count]; merge backwards on violation.
+    blocks = []
+    for v, s, c in zip(values * counts, sums, counts):
+        blocks.append([float(v), float(s), int(c)])
+        while len(blocks) > 1 and (blocks[-1][1] / blocks[-1][2] <= blocks[-2][1] / blocks[-2][2]
+                                   or blocks[-2][2] < min_block):
+            v2, s2, c2 = blocks.pop()
+            blocks[-1] = [blocks[-1][0] + v2, blocks[-1][1] + s2, blocks[-1][2] + c2]
+    if len(blocks) > 1 and blocks[-1][2] < min_block:
+        v2, s2, c2 = blocks.pop()
+        blocks[-1] = [blocks[-1][0] + v2, blocks[-1][1] + s2, blocks[-1][2] + c2]
+    return (tuple(round(b[0] / b[2], 6) for b in blocks),
+            tuple(round(b[1] / b[2], 6) for b in blocks))
+
+
+def check_calibration_map(knots_x: ArrayLike, knots_y: ArrayLike
+                          ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Knots of a monotone map as float64 arrays.
+
+    Raises
+    ------
+    ValueError
+        Different lengths, no knot, values outside [0, 1], x not strictly increasing or
+        y decreasing.
+    """
+    x = np.asarray(knots_x, dtype=np.float64).reshape(-1)
+    y = np.asarray(knots_y, dtype=np.float64).reshape(-1)
+    if len(x) != len(y) or len(x) == 0:
+        raise ValueError(f'expected as many (>= 1) probabilities as qualities, got '
+                         f'{len(y)} and {len(x)}')
+    if not (np.all(np.isfinite(x)) and np.all(np.isfinite(y)) and x.min() >= 0.0
+            and x.max() <= 1.0 and y.min() >= 0.0 and y.max() <= 1.0):
+        raise ValueError('expected calibration knots in [0, 1]')
+    if np.any(np.diff(x) <= 0.0) or np.any(np.diff(y) < 0.0):
+        raise ValueError('expected strictly increasing qualities and non-decreasing '
+                         'probabilities')
+    return x, y
+
+
+def calibrated(quality: ArrayLike, knots_x: ArrayLike, knots_y: ArrayLike
+               ) -> NDArray[np.float64]:
+    """Quality mapped to success probability by the knots of :func:`isotonic_map`
+    (linear between knots, constant beyond them); a quality of 0 (no grasp) stays 0.
+    """
+    x, y = check_calibration_map(knots_x, knots_y)
+    q = np.asarray(quality, dtype=np.float64)
+    return np.where(q > 0.0, np.interp(q, x, y), 0.0)

@@ -15,6 +15,7 @@ import time
 from typing import Sequence
 
 from grasp_quality import observed, parallel_jaw, suction
+from grasp_quality.calibration import calibrated, check_calibration_map
 from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacles
 from grasp_quality.geometry import Body
 from grasp_quality.grippers import Uncertainty
@@ -29,6 +30,10 @@ from push_core.gripper import ParallelJawGripper, SuctionGripper
 from push_core.validation import check_bin_size, check_points
 from scipy.special import ndtri
 from scipy.stats import qmc
+
+
+#: The identity calibration map: robust quality reported as it is.
+IDENTITY_MAP = ((0.0, 1.0), (0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -64,6 +69,11 @@ class QualityParams:
         of issue 3 (kept as the benchmark's baseline).
     heightmap : HeightMapParams
         Grid of the 'points' model (pitch, camera position, ...).
+    jaw_calibration, suction_calibration : (knots_x, knots_y)
+        Monotone maps of the 'points' model's robust quality to a success probability
+        (:func:`grasp_quality.calibration.calibrated`), fitted on executed grasps of
+        the fit split (``push_experiment.grasp_calibration calibrate``); the identity
+        ((0, 1), (0, 1)) leaves the robust quality as it is.
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -79,8 +89,15 @@ class QualityParams:
     uncertain_collisions: bool = True
     observed_model: str = 'points'
     heightmap: HeightMapParams = field(default_factory=HeightMapParams)
+    jaw_calibration: tuple = IDENTITY_MAP
+    suction_calibration: tuple = IDENTITY_MAP
 
     def __post_init__(self):
+        for name in ('jaw_calibration', 'suction_calibration'):
+            value = getattr(self, name)
+            if len(value) != 2:
+                raise ValueError(f'expected {name} (knots_x, knots_y), got {value!r}')
+            check_calibration_map(*value)
         if self.observed_model not in ('points', 'prism'):
             raise ValueError(f"expected observed_model 'points' or 'prism', got "
                              f'{self.observed_model!r}')
@@ -317,12 +334,13 @@ def _max(values):
     return float(values.max()) if len(values) else 0.0
 
 
-def _best(object_id, kind, quality, positions, frames, widths):
+def _best(object_id, kind, quality, positions, frames, widths, calibration=IDENTITY_MAP):
     if len(quality) == 0 or quality.max() <= 0.0:
         return []
     i = int(np.argmax(quality))
+    q = float(calibrated(quality[i], *calibration))
     return [GraspResult(kind, int(object_id), positions[i].copy(), frames[i].copy(),
-                        float(widths[i]), float(quality[i]))]
+                        float(widths[i]), q)]
 
 
 def evaluate_mesh_scene(objects: Sequence, bin_size: ArrayLike = DEFAULT_BIN_SIZE,
@@ -438,8 +456,14 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
             hm, k, cup, coms[k], max(mass, 1e-6), p.suction, p.friction, p.uncertainty,
             p.num_samples, p.screen_samples, p.refine_count, cup_rng)
         t = _stage(timings, 'suction_quality', t)
-        best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths)
-        best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths)
+        # The best grasp is chosen on the robust quality, then reported as a success
+        # probability: the maps are monotone but flat beyond their end knots.
+        best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths,
+                      p.jaw_calibration)
+        best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths,
+                      p.suction_calibration)
+        q_jaw = calibrated(q_jaw, *p.jaw_calibration)
+        q_cup = calibrated(q_cup, *p.suction_calibration)
         summaries.append(ObjectQuality(oid, _max(q_jaw), _max(q_cup), len(jaw),
                                        int(free_jaw.sum()), len(cup), int(free_cup.sum())))
     best.sort(key=lambda g: -g.quality)

@@ -25,7 +25,8 @@ from typing import Optional
 
 from grasp_quality import conversions
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
-from grasp_quality.grippers import POINTS_UNCERTAINTY
+from grasp_quality.grippers import (POINTS_JAW_CALIBRATION, POINTS_SUCTION_CALIBRATION,
+                                    POINTS_UNCERTAINTY)
 import numpy as np
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import MAX_APPROACH_TILT, ParallelJawGripper, SuctionGripper
@@ -70,6 +71,10 @@ class GraspQualityNodeParams:
     grasp_rotation_sd: float = _UNC.grasp_rotation
     object_translation_sd: float = _UNC.object_translation
     object_rotation_sd: float = _UNC.object_rotation
+    jaw_calibration_quality: tuple = POINTS_JAW_CALIBRATION[0]
+    jaw_calibration_probability: tuple = POINTS_JAW_CALIBRATION[1]
+    suction_calibration_quality: tuple = POINTS_SUCTION_CALIBRATION[0]
+    suction_calibration_probability: tuple = POINTS_SUCTION_CALIBRATION[1]
     max_scene_age: float = 2.0
     max_objects: int = 50
     max_points: int = 1_000_000
@@ -100,7 +105,11 @@ class GraspQualityNodeParams:
                              num_samples=self.samples, screen_samples=self.screen_samples,
                              refine_count=self.refine_count,
                              grasps_per_object=self.grasps_per_object,
-                             density=self.density, max_best_grasps=self.max_best_grasps)
+                             density=self.density, max_best_grasps=self.max_best_grasps,
+                             jaw_calibration=(tuple(self.jaw_calibration_quality),
+                                              tuple(self.jaw_calibration_probability)),
+                             suction_calibration=(tuple(self.suction_calibration_quality),
+                                                  tuple(self.suction_calibration_probability)))
 
 
 PARAM_NAMES = tuple(f.name for f in fields(GraspQualityNodeParams))
@@ -129,6 +138,10 @@ PARAM_RANGES = {
     'grasp_rotation_sd': (0.0, 1.0),
     'object_translation_sd': (0.0, 0.1),
     'object_rotation_sd': (0.0, 1.0),
+    'jaw_calibration_quality': (0.0, 1.0),
+    'jaw_calibration_probability': (0.0, 1.0),
+    'suction_calibration_quality': (0.0, 1.0),
+    'suction_calibration_probability': (0.0, 1.0),
     'max_scene_age': (0.01, 3600.0),
     'max_objects': (1, 500),
     'max_points': (0, 10_000_000),

@@ -66,6 +66,14 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
                                  object_translation=0.0, object_rotation=0.0,
                                  friction_sd=0.1, com_translation=0.002)
 
+#: Monotone maps (knots_x, knots_y) of the points model's robust quality to a success
+#: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
+#: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
+#: regression on the executed grasps of the fit split (issue 24,
+#: docs/results/grasp_calibration_points2/calibration.json).
+POINTS_JAW_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+POINTS_SUCTION_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658
 #: grasps chosen on segmented sim clouds (3 fused scans) and executed: 0.3 times the

@@ -10,18 +10,25 @@ object's depth edges, the jaw axis inside the friction cone about its inward edg
 normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
 the object's cells; kept when the line lies in contact 2's cone too and the width is
 within the stroke. The grasp height puts the pad centre (radius r) uniformly from 0.2 r
-below the lower edge point down to the floor (the tip 1 mm above it). Closing: both fingers
-move in from the full opening at that height; each stops at the first occupied column
-that reaches above its tip (the points it meets at the grasp height); a finger that
-starts inside a column lands on it. The two contacts must lie on one object and be in
-force closure (soft fingers, :func:`~grasp_quality.force_closure.force_closure_soft_pairs`).
+below the lower edge point down to the floor (the tip 1 mm above it; a perturbed tip
+below the floor is raised onto it, where the guarded approach stops). Closing: both
+fingers move in from the full opening at that height; each stops at the first occupied
+column that reaches above its tip (the points it meets at the grasp height); a finger
+that starts inside a column lands on it. The two contacts must lie on one object and be
+in force closure (soft fingers,
+:func:`~grasp_quality.force_closure.force_closure_soft_pairs`). The camera sees no side
+below the silhouette: the pads' hold on the side they press (from the tip to the
+object's top on the jaw line, height h) is the fraction h / (h + r) of
+:func:`hold_fraction`, which multiplies the robust quality (issue 24's diagnostic fit).
 
 Suction (Dex-Net 3.0 Sec. IV): contact on an observed cell of the object, approach
 along the normal of the plane fitted to the points under the cup (clipped into the tilt
-cone); the seal from the points under the rim: every rim point over the object's
-observed cells (rim coverage), the rim's deviation from its plane (plane residual)
-within ``flatness`` and the spring strain within ``max_strain``; then resistance to the
-gravity wrench of the object's columns (mass = their volume times a density).
+cone); the seal as the simulated cup tests it (push_sim.suction_seal), on a quadric
+fitted to the surface about the contact (:func:`quadric_patches`): every rim point over
+the object's observed cells (rim coverage), the rim's deviation from its plane within
+``flatness``, the spring model's strain within ``max_strain``, a smooth patch; then
+resistance to the gravity wrench of the object's columns (mass = their volume times a
+density).
 
 Collisions: fingers (at the full opening), palm, suction cup and tool shaft against
 every occupied column; descending straight down, a column that reaches above a box's
@@ -30,10 +37,13 @@ lowest face anywhere under it blocks the box or its way down.
 Robust quality: the fraction of perturbed grasps (gripper and object translation and
 yaw, friction, the centre of mass) that still succeed and do not collide, screened with
 ``screen_samples`` and refined with ``num_samples`` for the best ``refine_count``.
-Everything is vectorised over grasps x samples x probe points.
+Everything is vectorised over grasps x samples x probe points. A monotone map fitted on
+executed grasps turns it into a success probability
+(``evaluate.QualityParams.jaw_calibration``).
 """
 
 from dataclasses import dataclass
+import functools
 
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
@@ -398,7 +408,8 @@ def sample_suction_grasps(hm: HeightMap, index: int, gripper: SuctionGripper, co
     z, lab = hm.sample(xy[:, None, :] + disc, 'surface', 'label')
     design = np.column_stack([disc, np.ones(len(disc))])
     good = np.flatnonzero(np.all((lab == index) & np.isfinite(z), axis=1))[:count]
-    coef = np.nan_to_num(z) @ np.linalg.pinv(design).T          # z = a x + b y + c
+    # z = a x + b y + c (einsum: see quadric_patches)
+    coef = np.einsum('mk,jk->mj', np.nan_to_num(z), np.linalg.pinv(design))
     normal = np.column_stack([-coef[:, 0], -coef[:, 1], np.ones(m)])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     approach = _clip_tilt(-normal[good], gripper.max_approach_angle)
@@ -429,21 +440,26 @@ def project_rim(hm: HeightMap, contacts: NDArray, frames: NDArray, gripper: Suct
     return hits, lab, np.isfinite(z)
 
 
-def _patch_design() -> tuple[NDArray, NDArray]:
-    """Sample offsets of the seal's surface patch on the unit disc (m, 2) and the
-    pseudo-inverse rows of the quadric design (m, 6) at them."""
+@functools.lru_cache(maxsize=1)
+def _patch() -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """Sample offsets of the seal's surface patch on the unit disc (m, 2), the quadric
+    design (m, 6) at them, its row outer products (m, 36), the mask of the samples
+    inside the cup (m,) and the design's pseudo-inverse (6, m)."""
     disc = _disc(1.0, PATCH_RINGS, 8)
     u, v = disc[:, 0], disc[:, 1]
-    return disc, np.column_stack([u * u, u * v, v * v, u, v, np.ones_like(u)])
+    design = np.column_stack([u * u, u * v, v * v, u, v, np.ones_like(u)])
+    outer = (design[:, :, None] * design[:, None, :]).reshape(len(disc), 36)
+    inner = np.linalg.norm(disc, axis=1) <= 1.0 / SEAL_SUPPORT + 1e-9
+    return disc, design, outer, inner, np.linalg.pinv(design)
 
 
 def quadric_patches(hm: HeightMap, index: int, contacts: NDArray, radius: float
-                    ) -> tuple[NDArray, NDArray]:
+                    ) -> tuple[NDArray, NDArray, NDArray]:
     """Quadrics fitted to object ``index``'s observed surface about each contact.
 
     The surface map is sampled on :data:`PATCH_RINGS` rings out to
     ``SEAL_SUPPORT * radius`` about each contact (49 points); the samples on the
-    object's observed cells are fitted, weighted least squares, with
+    object's observed cells are fitted, least squares, with
     z - z_c = a u^2 + b uv + c v^2 + d u + e v + f, (u, v) = (x - x_c, y - y_c) / R and
     R the support radius. A smooth local surface averages the fused cells' noise and
     their 2 mm steps, where the cup's ring samples the true surface.
@@ -454,22 +470,28 @@ def quadric_patches(hm: HeightMap, index: int, contacts: NDArray, radius: float
         a..f in metres (per unit of the normalised offsets).
     ok : (n,) bool
         At least :data:`PATCH_MIN_SAMPLES` samples on the object.
+    roughness : (n,) float64
+        rms deviation (m) of the samples inside the cup from the quadric (0 if none).
     """
-    disc, design = _patch_design()
-    support = SEAL_SUPPORT * radius
-    z, lab = hm.sample(contacts[:, None, :2] + support * disc, 'surface', 'label')
-    w = ((lab == index) & np.isfinite(z)).astype(np.float64)
-    dz = np.where(w > 0, np.nan_to_num(z) - contacts[:, None, 2], 0.0)
-    ata = np.einsum('km,nk,kp->nmp', design, w, design) + 1e-9 * np.eye(6)
-    atb = np.einsum('km,nk->nm', design, w * dz)
-    return np.linalg.solve(ata, atb[..., None])[..., 0], w.sum(axis=1) >= PATCH_MIN_SAMPLES
-
-
-def _quadric_z(coef: NDArray, uv: NDArray) -> NDArray:
-    u, v = uv[..., 0], uv[..., 1]
-    c = coef[:, None, :]
-    return (c[..., 0] * u * u + c[..., 1] * u * v + c[..., 2] * v * v + c[..., 3] * u
-            + c[..., 4] * v + c[..., 5])
+    disc, design, outer, inner, pinv = _patch()
+    z, lab = hm.sample(contacts[:, None, :2] + (SEAL_SUPPORT * radius) * disc,
+                       'surface', 'label')
+    on = (lab == index) & np.isfinite(z)
+    dz = np.where(on, np.nan_to_num(z) - contacts[:, None, 2], 0.0)
+    # einsum, not @: these small products are slower through the threaded BLAS on a
+    # loaded 2-core machine than in numpy's own loops. Patches with every sample on the
+    # object share one pseudo-inverse; the others are solved weighted.
+    coef = np.einsum('nk,mk->nm', dz, pinv)
+    part = np.flatnonzero(~on.all(axis=1))
+    if len(part):
+        w = on[part].astype(np.float64)
+        ata = np.einsum('nk,km->nm', w, outer).reshape(-1, 6, 6) + 1e-9 * np.eye(6)
+        atb = np.einsum('nk,km->nm', dz[part], design)
+        coef[part] = np.linalg.solve(ata, atb[..., None])[..., 0]
+    err = np.where(on, dz - np.einsum('nm,km->nk', coef, design), 0.0)[:, inner]
+    count = on[:, inner].sum(axis=1)
+    rough = np.sqrt((err ** 2).sum(axis=1) / np.maximum(count, 1))
+    return coef, on.sum(axis=1) >= PATCH_MIN_SAMPLES, rough
 
 
 def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: float
@@ -483,10 +505,14 @@ def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: f
     d = frames[:, None, :, 2]
     dz = np.minimum(d[..., 2], -1e-6)
     support = SEAL_SUPPORT * radius
+    c = coef[:, None, :]
     t = np.zeros(start.shape[:2])
-    for _ in range(4):
+    for _ in range(3):
         p = start + t[..., None] * d
-        t = (_quadric_z(coef, p[..., :2] / support) - start[..., 2]) / dz
+        u, v = p[..., 0] / support, p[..., 1] / support
+        z = (c[..., 0] * u * u + c[..., 1] * u * v + c[..., 2] * v * v + c[..., 3] * u
+             + c[..., 4] * v + c[..., 5])
+        t = (z - start[..., 2]) / dz
     return contacts[:, None, :] + start + t[..., None] * d
 
 
@@ -495,40 +521,27 @@ def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
     """(n,) bool: the simulated cup's seal test on the observed surface [Dex-Net 3.0
     Sec. IV-B; push_sim.suction_seal.seal_from_ring].
 
-    Rim coverage: every rim point over the object's observed cells (no hole, edge or
-    other object under the lip). Flatness and strain on the local quadric of
-    :func:`quadric_patches`: the rim's largest deviation from its plane within
-    :data:`FLATNESS`, the spring model's strain within ``max_strain``; the patch must
-    be smooth (rms residual of its fit within :data:`FLATNESS`: a step is not).
+    The rim is cast along the approach onto the local quadric of
+    :func:`quadric_patches`. Rim coverage: every rim point over the object's observed
+    cells (no hole, edge or other object under the lip). On the quadric: the rim's
+    largest deviation from its plane within :data:`FLATNESS`, the spring model's
+    strain within ``max_strain``; the patch must be smooth (rms residual of its fit
+    within :data:`FLATNESS`: a step is not).
     """
-    _, lab, valid = project_rim(hm, contacts, frames, gripper)
-    covered = np.all(valid & (lab == index), axis=1)
-    coef, fitted = quadric_patches(hm, index, contacts, gripper.cup_radius)
+    coef, fitted, rough = quadric_patches(hm, index, contacts, gripper.cup_radius)
     pts = ring_on_quadric(coef, contacts, frames, gripper.cup_radius)
     centre, hits = pts[:, 0], pts[:, 1:]
+    flat, _ = hm.cells(hits[..., :2])
+    covered = np.all((hm.label.reshape(-1)[flat] == index)
+                     & hm.observed.reshape(-1)[flat], axis=1)
     centred = hits - hits.mean(axis=1, keepdims=True)
     cov = np.einsum('nki,nkj->nij', centred, centred)
     _, vecs = np.linalg.eigh(cov)
     flatness = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
     step = RIM_POINTS // gripper.num_perimeter
     strain = seal_strain(centre, hits[:, ::step], frames[:, :, 2], gripper)
-    smooth = patch_roughness(hm, index, contacts, coef, gripper.cup_radius) <= FLATNESS
-    return (covered & fitted & smooth & (flatness <= FLATNESS)
+    return (covered & fitted & (rough <= FLATNESS) & (flatness <= FLATNESS)
             & (strain <= gripper.max_strain))
-
-
-def patch_roughness(hm: HeightMap, index: int, contacts: NDArray, coef: NDArray,
-                    radius: float) -> NDArray[np.float64]:
-    """(n,) rms deviation (m) of the object's surface samples inside the cup from the
-    patch quadric (0 where none)."""
-    disc, _ = _patch_design()
-    inner = disc[np.linalg.norm(disc, axis=1) <= 1.0 / SEAL_SUPPORT + 1e-9]
-    support = SEAL_SUPPORT * radius
-    z, lab = hm.sample(contacts[:, None, :2] + support * inner, 'surface', 'label')
-    w = (lab == index) & np.isfinite(z)
-    err = np.where(w, np.nan_to_num(z) - contacts[:, None, 2] - _quadric_z(coef, inner[None]),
-                   0.0)
-    return np.sqrt((err ** 2).sum(axis=1) / np.maximum(w.sum(axis=1), 1))
 
 
 def _rotations(v: NDArray) -> NDArray:
@@ -539,7 +552,7 @@ def _rotations(v: NDArray) -> NDArray:
     kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
     kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
     s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+    return np.eye(3) + s * kx + (1 - c) * np.einsum('nij,njk->nik', kx, kx)
 
 
 def suction_success(hm, index, contacts, frames, com, mass, mu, gripper, probes,
@@ -571,7 +584,7 @@ def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
 
     def trial(z, rows):
         d = z * scale
-        frames = _rotations(d[:, 3:6]) @ grasps.frames[rows]
+        frames = np.einsum('nij,njk->nik', _rotations(d[:, 3:6]), grasps.frames[rows])
         return suction_success(hm, index, grasps.positions[rows] + d[:, :3], frames,
                                com + d[:, 6:9], mass, np.maximum(mu + d[:, 9], 0.0),
                                gripper, probes)[0]

@@ -1,5 +1,6 @@
 """Reliability bins, ECE and Brier score against hand-computed values."""
 
+from grasp_quality import calibration
 from grasp_quality.calibration import (brier_score, calibration_summary,
                                        expected_calibration_error, reliability_bins)
 import numpy as np
@@ -66,3 +67,43 @@ def test_bad_input_is_refused(p, o, match):
 def test_bad_bin_count_is_refused():
     with pytest.raises(ValueError, match='n_bins'):
         reliability_bins(PRED, OUT, 0)
+
+
+def test_isotonic_map_pools_violators_into_increasing_knots():
+    # Sorted by prediction the outcomes are 0 1 0 1 1 1: blocks {0.1}, {0.2, 0.3}
+    # (rate 1/2, pooled), {0.4, 0.5, 0.6}.
+    x, y = calibration.isotonic_map([0.1, 0.2, 0.3, 0.4, 0.5, 0.6], [0, 1, 0, 1, 1, 1],
+                                    min_block=1)
+    assert x == pytest.approx((0.1, 0.25, 0.5)) and y == pytest.approx((0.0, 0.5, 1.0))
+
+
+def test_isotonic_map_merges_blocks_smaller_than_min_block():
+    x, y = calibration.isotonic_map([0.1, 0.2, 0.3, 0.4], [0, 1, 1, 1], min_block=2)
+    assert len(x) == 2 and x == pytest.approx((0.15, 0.35)) and y == pytest.approx((0.5, 1.0))
+
+
+def test_calibrated_interpolates_clamps_and_keeps_no_grasp_at_zero():
+    out = calibration.calibrated([0.0, 0.05, 0.2, 0.35, 0.9], (0.1, 0.3, 0.5), (0.2, 0.4, 0.8))
+    assert out == pytest.approx([0.0, 0.2, 0.3, 0.5, 0.8])
+
+
+def test_a_fitted_map_calibrates_an_overconfident_quality():
+    rng = np.random.default_rng(7)
+    q = rng.random(2000)
+    y = (rng.random(2000) < q ** 2).astype(float)      # success rate q^2 < q
+    x_k, y_k = calibration.isotonic_map(q, y)
+    assert calibration.expected_calibration_error(q, y) > 0.1
+    assert calibration.expected_calibration_error(calibration.calibrated(q, x_k, y_k),
+                                                  y) < 0.03
+
+
+@pytest.mark.parametrize('x, y, match', [
+    ((0.1, 0.2), (0.5,), 'as many'),
+    ((), (), 'as many'),
+    ((0.2, 0.1), (0.1, 0.2), 'strictly increasing'),
+    ((0.1, 0.2), (0.3, 0.2), 'strictly increasing'),
+    ((0.1, 1.2), (0.1, 0.2), r'in \[0, 1\]'),
+])
+def test_bad_calibration_maps_are_refused(x, y, match):
+    with pytest.raises(ValueError, match=match):
+        calibration.calibrated([0.5], x, y)

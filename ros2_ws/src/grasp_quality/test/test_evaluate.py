@@ -14,11 +14,20 @@ BAR = (0.03, 0.06, 0.03)  # graspable only across its 30 mm side
 #: Robust Q_j* of a free 30 mm box: jaws within the driver's 10 deg of vertical leave
 #: fewer near-antipodal candidates than 30 deg did (0.875 with the fixture's seed).
 FREE_BOX_Q_JAW = 0.85
+#: On observed points the pads of a 30 mm box's grasp press on its side from the tip
+#: (1 mm over the floor) up: the hold fraction of a 29 mm side (observed.hold_fraction)
+#: bounds the quality.
+HOLD_30MM = 0.029 / (0.029 + 0.01)
 
 
-def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate):
+def free_box_q_jaw(kind: str, robust: float = 0.8) -> float:
+    """Lower bound of a free 30 mm box's Q_j* on ``kind`` input."""
+    return FREE_BOX_Q_JAW if kind == 'mesh' else robust * HOLD_30MM
+
+
+def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate, kind):
     small = evaluate([box(0.03, (0.0, 0.0, 0.015))])
-    assert small.q_jaw > FREE_BOX_Q_JAW
+    assert small.q_jaw > free_box_q_jaw(kind)
     assert small.best_grasps[0].quality == pytest.approx(max(small.q_jaw, small.q_suction))
     jaw = [g for g in small.best_grasps if g.kind == 'parallel_jaw'][0]
     assert jaw.width == pytest.approx(0.03, abs=0.002)
@@ -26,22 +35,22 @@ def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate):
     assert large.q_jaw == 0.0 and large.objects[0].jaw_sampled == 0
 
 
-def test_corner_rejects_grasps_and_moving_away_restores(evaluate):
+def test_corner_rejects_grasps_and_moving_away_restores(evaluate, kind):
     corner = evaluate([box(0.03, (0.2 - 0.015, 0.15 - 0.015, 0.015))])
     moved = evaluate([box(0.03, (0.2 - 0.06, 0.15 - 0.06, 0.015))])
     # Meshes sample on the faces against the walls too; on observed points the faces
     # against the walls are no depth edges, so no axis leaves the cube there.
     assert corner.objects[0].jaw_sampled in (0, 100)
     assert corner.objects[0].jaw_collision_free == 0 and corner.q_jaw == 0.0
-    assert moved.q_jaw > FREE_BOX_Q_JAW
+    assert moved.q_jaw > free_box_q_jaw(kind)
 
 
-def test_boxes_pressed_together_lose_jaw_grasps(evaluate):
+def test_boxes_pressed_together_lose_jaw_grasps(evaluate, kind):
     pressed = evaluate([box(BAR, (0.0, 0.0, 0.015)), box(BAR, (0.03, 0.0, 0.015))])
     apart = evaluate([box(BAR, (0.0, 0.0, 0.015)), box(BAR, (0.07, 0.0, 0.015))])
     alone = evaluate([box(BAR, (0.0, 0.0, 0.015))])
     assert pressed.q_jaw == 0.0
-    assert apart.q_jaw > 0.9
+    assert apart.q_jaw > (0.9 if kind == 'mesh' else 0.9 * HOLD_30MM)
     # Same object, same stream: apart the neighbour changes nothing.
     assert apart.objects[0].q_jaw == alone.objects[0].q_jaw
 
@@ -110,7 +119,7 @@ def test_unsegmented_points_block_the_gripper():
     ring = [(x, y) for v in s for x, y in ((v, 0.028), (v, -0.028), (0.028, v), (-0.028, v))]
     wall = np.array([[x, y, z] for z in np.arange(0.0, 0.04, 0.004) for x, y in ring])
     blocked = ev.evaluate_observed_scene([obj], wall, rng=np.random.default_rng(0))
-    assert free.q_jaw > 0.9 and blocked.q_jaw == 0.0
+    assert free.q_jaw > 0.9 * HOLD_30MM and blocked.q_jaw == 0.0
 
 
 def test_bad_parameters():

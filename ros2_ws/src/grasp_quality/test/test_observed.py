@@ -180,7 +180,7 @@ def test_the_seal_is_judged_on_the_local_surface_as_the_sim_cup_tests_it(height,
 
 def test_the_patch_quadric_recovers_a_cylinders_curvature():
     hm = HeightMap([surface_points(cylinder(0.03))], None, (0.4, 0.3, 0.1))
-    coef, ok = observed.quadric_patches(hm, 0, np.array([[0.0, 0.0, 0.03]]), 0.0075)
+    coef, ok, rough = observed.quadric_patches(hm, 0, np.array([[0.0, 0.0, 0.03]]), 0.0075)
     support = observed.SEAL_SUPPORT * 0.0075
     # z ~ z0 - x^2 / 2R: a = -support^2 / 2R; no y curvature, no twist.
     assert ok.tolist() == [True]

@@ -448,6 +448,30 @@ def feature_aucs(rows: list[dict]) -> dict:
     return out
 
 
+def calibration_maps(rows: list[dict], min_block: int = 10) -> dict:
+    """Per observed gripper, the isotonic map of predicted quality to success
+    (``grasp_quality.calibration.isotonic_map``) fitted on fit-split ``rows``, with the
+    rows' calibration summary before and after it (in-sample: the held-out run is the
+    test)."""
+    from grasp_quality.calibration import calibrated, calibration_summary, isotonic_map
+    out = {}
+    for kind in GRASP_KINDS:
+        mine = [r for r in rows if r['source'] == 'observed' and r['gripper'] == kind]
+        if not mine:
+            continue
+        q = [r['predicted_quality'] for r in mine]
+        y = [r['outcome'] for r in mine]
+        x_knots, y_knots = isotonic_map(q, y, min_block)
+        mapped = calibrated(q, x_knots, y_knots)
+        before, after = calibration_summary(q, y), calibration_summary(mapped, y)
+        out[kind] = {'knots_x': list(x_knots), 'knots_y': list(y_knots), 'min_block': min_block,
+                     'before': {k: before[k] for k in ('n', 'ece', 'auc', 'brier',
+                                                       'success_rate', 'mean_predicted')},
+                     'after': {k: after[k] for k in ('n', 'ece', 'auc', 'brier',
+                                                     'success_rate', 'mean_predicted')}}
+    return out
+
+
 def summarise(rows: list[dict]) -> dict:
     """``calibration_summary`` per gripper: mesh grasps under ``parallel_jaw`` and
     ``suction``, observed ones under ``observed_parallel_jaw``, ``observed_suction``."""
@@ -515,12 +539,14 @@ def report(csv_paths: list, out: pathlib.Path) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('phase', choices=('fit', 'heldout', 'report'))
+    parser.add_argument('phase', choices=('fit', 'heldout', 'report', 'features',
+                                          'calibrate'))
     parser.add_argument('--heaps', type=int, default=90)
     parser.add_argument('--first', type=int, default=0, help='index of the first heap')
     parser.add_argument('--seed', type=int, default=2026, help='master seed of the heaps')
     parser.add_argument('--workers', type=int, default=2)
-    parser.add_argument('--csv', nargs='+', default=[], help='report: held-out trial CSVs')
+    parser.add_argument('--csv', nargs='+', default=[],
+                        help='report: held-out trial CSVs; features, calibrate: fit CSVs')
     parser.add_argument('--sources', nargs='+', default=list(SOURCES), choices=SOURCES,
                         help='which inputs choose the grasps (default both)')
     parser.add_argument('--tag', default='', help='suffix of the output file names')
@@ -532,6 +558,19 @@ def main(argv=None) -> int:
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.phase in ('features', 'calibrate'):
+        rows = [r for path in args.csv for r in read_rows(path)]
+        if any(r['phase'] != 'fit' for r in rows):
+            raise ValueError('expected fit rows only (phase fit)')
+        heaps = sorted({r['heap_id'] for r in rows})
+        result = {'csv': [pathlib.Path(p).name for p in args.csv], 'grasps': len(rows),
+                  'heaps': len(heaps), 'heap_ids': [heaps[0], heaps[-1]] if heaps else []}
+        result.update(feature_aucs(rows) if args.phase == 'features'
+                      else calibration_maps(rows))
+        name = 'features' if args.phase == 'features' else 'calibration'
+        (out / f'{name}{args.tag}.json').write_text(json.dumps(result, indent=1) + '\n')
+        print(json.dumps(result, indent=1)[:3000])
+        return 0
     if args.phase == 'report':
         summary = report(args.csv or [out / 'heldout_grasps.csv'], out)
         print(json.dumps({k: (v['ece'] if isinstance(v, dict) else v)

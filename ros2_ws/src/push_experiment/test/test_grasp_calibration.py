@@ -64,8 +64,9 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
     from grasp_quality.grippers import POINTS_UNCERTAINTY
     assert observed.uncertainty == POINTS_UNCERTAINTY
     assert observed.observed_model == 'points'
+    # Issue 24's second pass: the execution error itself, calibrated by a monotone map.
     base = Uncertainty(*gc.POINTS_BASE_FIELDS)
-    assert gc.scaled_uncertainty(0.3, 0.3, base) == POINTS_UNCERTAINTY
+    assert gc.scaled_uncertainty(1.0, 0.1, base) == POINTS_UNCERTAINTY
     with pytest.raises(ValueError, match="got 'tune'"):
         gc.phase_settings('tune')
 
@@ -117,3 +118,29 @@ def test_report_pools_disjoint_held_out_runs(tmp_path):
     _write(tmp_path / 'c.csv', [row(9, 'suction', 0.3, 1, phase='fit')])
     with pytest.raises(ValueError, match='held-out rows only'):
         gc.report([tmp_path / 'c.csv'], tmp_path / 'out')
+
+
+def _fit_rows(q, y, kind='parallel_jaw'):
+    return [{'phase': 'fit', 'source': 'observed', 'gripper': kind, 'predicted_quality': a,
+             'outcome': b} for a, b in zip(q, y)]
+
+
+def test_the_calibration_map_is_fitted_per_gripper_and_lowers_the_fits_ece():
+    rng = np.random.default_rng(3)
+    q = rng.random(400)
+    y = (rng.random(400) < 0.2 + 0.5 * q).astype(int)     # overconfident above 0.4
+    maps = gc.calibration_maps(_fit_rows(q, y))
+    jaw = maps['parallel_jaw']
+    assert set(maps) == {'parallel_jaw'}
+    assert np.all(np.diff(jaw['knots_x']) > 0) and np.all(np.diff(jaw['knots_y']) > 0)
+    assert jaw['after']['ece'] < 0.5 * jaw['before']['ece']
+    assert jaw['after']['n'] == 400
+
+
+def test_feature_aucs_read_which_way_a_feature_separates():
+    rows = _fit_rows([0.5] * 6, [1, 1, 1, 0, 0, 0])
+    for r, v in zip(rows, [3.0, 2.0, 2.5, 1.0, 0.5, float('nan')]):
+        r['f_closing_width'] = v
+    out = gc.feature_aucs(rows)['parallel_jaw']
+    assert out['closing_width'] == {'auc': 1.0, 'n': 5}
+    assert out['predicted_quality'] == 0.5 and out['n'] == 6
