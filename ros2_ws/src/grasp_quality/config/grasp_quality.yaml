@@ -24,3 +24,9 @@ grasp_quality_node:
     grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad
+    # Monotone maps robust quality -> success probability, fitted on executed grasps
+    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points2)
+    jaw_calibration_quality: [0.108846, 0.214622, 0.403724, 0.523356, 0.571086, 0.631601, 0.691508, 0.74552, 0.780697]
+    jaw_calibration_probability: [0.463415, 0.482759, 0.554585, 0.652174, 0.691358, 0.736842, 0.769231, 0.853659, 0.892857]
+    suction_calibration_quality: [0.044085, 0.110887, 0.15625, 0.235169, 0.377604, 0.483929, 0.634267, 0.766509, 0.830163, 0.934429, 1.0]
+    suction_calibration_probability: [0.25, 0.258065, 0.333333, 0.40678, 0.52381, 0.714286, 0.751724, 0.754717, 0.76087, 0.861272, 0.900763]

@@ -71,8 +71,18 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
 #: regression on the executed grasps of the fit split (issue 24,
 #: docs/results/grasp_calibration_points2/calibration.json).
-POINTS_JAW_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
-POINTS_SUCTION_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+#: 1,969 grasps of heaps 400..599 (614 jaw, 1,355 suction), blocks of >= 10 grasps;
+#: in-sample ECE jaw 0.145 -> 0.029, suction 0.110 -> 0.006.
+POINTS_JAW_CALIBRATION = (
+    (0.108846, 0.214622, 0.403724, 0.523356, 0.571086, 0.631601, 0.691508, 0.74552,
+     0.780697),
+    (0.463415, 0.482759, 0.554585, 0.652174, 0.691358, 0.736842, 0.769231, 0.853659,
+     0.892857))
+POINTS_SUCTION_CALIBRATION = (
+    (0.044085, 0.110887, 0.15625, 0.235169, 0.377604, 0.483929, 0.634267, 0.766509,
+     0.830163, 0.934429, 1.0),
+    (0.25, 0.258065, 0.333333, 0.40678, 0.52381, 0.714286, 0.751724, 0.754717, 0.76087,
+     0.861272, 0.900763))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

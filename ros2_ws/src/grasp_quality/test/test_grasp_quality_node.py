@@ -1,6 +1,7 @@
 """Node logic without a graph: messages in, response out (grasp_quality_node.respond)."""
 
 from dataclasses import replace
+import pathlib
 import time
 
 from builtin_interfaces.msg import Time
@@ -12,6 +13,7 @@ from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
 from push_perception.conversions import cloud_msg_from_points
 import pytest
+import yaml
 
 PARAMS = GraspQualityNodeParams()
 
@@ -36,7 +38,9 @@ def test_small_box_from_request_and_latest_scene():
     scene = _scene(synthetic.box_object(0.03, (0.0, 0.0, 0.015)))
     answer = respond(_request(scene), None, PARAMS)
     assert answer.success, answer.message
-    assert answer.parallel_jaw_quality > 0.9
+    # The calibrated success probability of a free 30 mm cube's jaw grasp (issue 24's
+    # maps: about 0.84; executed jaw grasps succeed at most 0.89 in the fit).
+    assert answer.parallel_jaw_quality > 0.75
     assert answer.overall_quality == max(answer.parallel_jaw_quality, answer.suction_quality)
     best = answer.best_grasps[0]
     assert best.quality == pytest.approx(answer.overall_quality) and best.object_id == 0
@@ -74,8 +78,8 @@ def test_nan_points_are_dropped_not_fatal():
     pts[::7] = np.nan
     scene.objects[0].points = cloud_msg_from_points(pts, 'bin')
     answer = respond(_request(scene), None, PARAMS)
-    # The node's calibrated points-model noise gives this isolated cube 0.875.
-    assert answer.success and answer.parallel_jaw_quality > 0.8
+    # The node's calibrated points model gives this isolated cube about 0.84.
+    assert answer.success and answer.parallel_jaw_quality > 0.75
 
 
 def test_parameters_validated_as_a_whole():
@@ -88,3 +92,18 @@ def test_parameters_validated_as_a_whole():
         params_from_values({'jaw_max_width': -0.01}, PARAMS)
     with pytest.raises(ValueError, match='expected friction > 0'):
         replace(PARAMS, friction=0.0).quality_params()
+
+
+def test_the_yaml_holds_the_dataclass_defaults():
+    path = pathlib.Path(__file__).parents[1] / 'config' / 'grasp_quality.yaml'
+    values = yaml.safe_load(path.read_text())['grasp_quality_node']['ros__parameters']
+    for name, value in values.items():
+        default = getattr(PARAMS, name)
+        if isinstance(default, tuple):
+            assert tuple(value) == pytest.approx(default), name
+        elif isinstance(default, str):
+            assert value == default, name
+        else:
+            assert value == pytest.approx(default), name
+    # The calibration maps are in it (they are the fitted defaults, issue 24).
+    assert {'jaw_calibration_quality', 'suction_calibration_probability'} <= set(values)
