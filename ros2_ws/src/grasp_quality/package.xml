@@ -23,6 +23,7 @@
   <exec_depend>python-fcl-pip</exec_depend>
   <exec_depend>python3-trimesh-pip</exec_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>

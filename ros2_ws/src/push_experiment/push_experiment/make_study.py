@@ -111,6 +111,8 @@ S2018 = f'{RESULTS}/study_s2018'
 SIM = f'{RESULTS}/study_s2018_sim_lookahead'
 S31 = f'{RESULTS}/study_s31_heldout'
 
+#: Output folder of the points model's second pass (issue 24).
+POINTS2 = f'{RESULTS}/grasp_calibration_points2'
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -190,6 +192,35 @@ STAGES = [
             f'{RESULTS}/grasp_calibration_points/heldout_grasps_100_159.csv', '--out',
             f'{RESULTS}/grasp_calibration_points']],
           stamp=(f'{RESULTS}/grasp_calibration_points',)),
+    # The points model's second pass (issue 24): per-grasp diagnostics of the model before
+    # it (heaps 0..89, 200..293), the calibration maps' fit (400..599), the pre-registered
+    # held-out run (600..899, its PLAN.md).
+    Stage('grasp_calibration_points2', (POINTS2,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '90',
+            '--workers', '{workers}', '--sources', 'observed', '--no-grid', '--features',
+            '--tag', '_diag_0_89', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '94',
+            '--first', '200', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--features', '--tag', '_diag_200_293', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'features', '--csv',
+            f'{POINTS2}/fit_grasps_diag_0_89.csv',
+            f'{POINTS2}/fit_grasps_diag_200_293.csv', '--tag',
+            '_diag', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '200',
+            '--first', '400', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--features', '--tag', '_400_599', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'features', '--csv',
+            f'{POINTS2}/fit_grasps_400_599.csv', '--tag',
+            '_400_599', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS2}/fit_grasps_400_599.csv', '--out', POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
+            '--first', '600', '--workers', '{workers}', '--sources', 'observed', '--out',
+            POINTS2],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{POINTS2}/heldout_grasps_600_899.csv', '--out',
+            POINTS2]],
+          stamp=(POINTS2,)),
     # Heaps 0..202 in one run (203 draws give at least 200 heaps with a scenario).
     Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
           [[PY, '-m', 'push_experiment.cell_cycle_study', '--heaps', '203', '--seed', '12',

@@ -221,7 +221,9 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: grasp_calibration_points: the points model's fit and its pre-registered held-out run,
 #: made at b910dc7 outside a make-study run (its config.json); the next make study records
 #: it.
-PENDING = ('grasp_calibration_points', 'segmentation')
+#: grasp_calibration_points2: issue 24's second pass, made stage by stage outside a
+#: make-study run (its config.json); the diagnostic CSVs describe the model before it.
+PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentation')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
