@@ -81,6 +81,7 @@ class HeightMap:
         size = check_bin_size(bin_size)
         self.bin_size = size
         self.pitch = p = params.pitch
+        self._centres = None
         half = 0.5 * size[:2] + params.margin
         self.origin = -half
         self.shape = tuple(int(v) for v in np.ceil(2.0 * half / p))
@@ -193,18 +194,30 @@ class HeightMap:
 
     # ------------------------------------------------------------ queries
     def centres(self) -> NDArray[np.float64]:
-        """(nx, ny, 2) cell centres, bin frame."""
-        i, j = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]),
-                           indexing='ij')
-        return self.origin + (np.stack([i, j], axis=-1) + 0.5) * self.pitch
+        """(nx, ny, 2) cell centres, bin frame (computed once, read-only)."""
+        if self._centres is None:
+            i, j = np.meshgrid(np.arange(self.shape[0]), np.arange(self.shape[1]),
+                               indexing='ij')
+            self._centres = self.origin + (np.stack([i, j], axis=-1) + 0.5) * self.pitch
+            self._centres.setflags(write=False)
+        return self._centres
 
     def cells(self, xy: NDArray) -> tuple[NDArray, NDArray]:
         """Flat cell index of (..., 2) positions (clipped into the grid) and whether
         the position is on the grid."""
-        ij = np.floor((xy - self.origin) / self.pitch).astype(np.int64)
-        inside = np.all((ij >= 0) & (ij < self.shape), axis=-1)
-        ij = np.clip(ij, 0, np.array(self.shape) - 1)
-        return ij[..., 0] * self.shape[1] + ij[..., 1], inside
+        # Per axis, in place: the hot path of every probe (a third of a request's time
+        # went to the stacked version's temporaries and np.clip's wrapper).
+        nx, ny = self.shape
+        i = np.floor((xy[..., 0] - self.origin[0]) / self.pitch).astype(np.int64)
+        j = np.floor((xy[..., 1] - self.origin[1]) / self.pitch).astype(np.int64)
+        inside = (i >= 0) & (i < nx) & (j >= 0) & (j < ny)
+        np.maximum(i, 0, out=i)
+        np.minimum(i, nx - 1, out=i)
+        np.maximum(j, 0, out=j)
+        np.minimum(j, ny - 1, out=j)
+        i *= ny
+        i += j
+        return i, inside
 
     def sample(self, xy: NDArray, *names: str) -> list:
         """Values of the named (nx, ny[, 2]) maps at (..., 2) positions (off the grid:
