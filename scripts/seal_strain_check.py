@@ -1,0 +1,144 @@
+"""How well the points model's seal estimates the simulated cup's own test (issue 24).
+
+On fit heaps of the calibration (``push_experiment.grasp_calibration``, the heap as
+first dropped, observed as the cell observes it), every object's suction candidates
+(``grasp_quality.observed.sample_suction_grasps``) are judged twice without noise:
+
+- estimated from the observed points: spring strain and ring flatness on the local
+  quadric (``observed.quadric_patches``, what the model tests) and on the rim cast onto
+  the cell-mean surface (``observed.project_rim``, the first pass's test);
+- true: the simulated cup's rays (``push_sim.suction_seal.ring_rays``) cast on the
+  heap's meshes from the candidate's contact along its approach, judged by
+  ``seal_from_ring`` (strain, flatness, every ray on one object).
+
+Writes per-estimator correlations with the true strain, the seal decision's agreement
+(true/false positives, and which of the model's tests reject the true seals it misses)
+and the AUC of each estimated strain for the true seal.
+
+    python scripts/seal_strain_check.py --heaps 30 --first 400 --out FILE
+"""
+
+import argparse
+import json
+import pathlib
+
+import numpy as np
+
+
+def candidates_and_truth(cell, objects, params, rng):
+    """Rows (dicts) of every suction candidate: estimated and true strain, flatness,
+    seal."""
+    from grasp_quality import observed
+    from grasp_quality.heightmap import HeightMap
+    from grasp_quality.suction import seal_strain
+    import pybullet
+    from push_sim.suction_seal import ring_rays, seal_from_ring, SealParams
+    g = params.suction
+    hm = HeightMap([o.points for o in objects], None, tuple(cell.config.bin.size),
+                   params.heightmap)
+    seal_params = SealParams()
+    bodies = set(cell.bodies.values())
+    rows = []
+    for k in range(len(objects)):
+        c = observed.sample_suction_grasps(hm, k, g, 40, rng)
+        if len(c) == 0:
+            continue
+        coef, fitted, rough = observed.quadric_patches(hm, k, c.positions, g.cup_radius)
+        q = observed.ring_on_quadric(coef, c.positions, c.frames, g.cup_radius)
+        q_strain = seal_strain(q[:, 0], q[:, 1::2], c.frames[:, :, 2], g)
+        hits, lab, valid = observed.project_rim(hm, c.positions, c.frames, g)
+        r_strain = seal_strain(hits[:, 0], hits[:, 1::2], c.frames[:, :, 2], g)
+        model = observed.seal(hm, k, c.positions, c.frames, g)
+        cells, _ = hm.cells(q[:, 1:, :2])
+        covered = np.all((hm.label.reshape(-1)[cells] == k)
+                         & hm.observed.reshape(-1)[cells], axis=1)
+        ring = q[:, 1:] - q[:, 1:].mean(axis=1, keepdims=True)
+        _, vecs = np.linalg.eigh(np.einsum('nki,nkj->nij', ring, ring))
+        q_flat = np.abs(np.einsum('nki,ni->nk', ring, vecs[:, :, 0])).max(axis=1)
+        for i in range(len(c)):
+            starts, ends = ring_rays(c.positions[i], c.frames[i], g, seal_params)
+            rays = pybullet.rayTestBatch(starts.tolist(), ends.tolist(),
+                                         physicsClientId=cell.client)
+            target = rays[0][0]
+            if target not in bodies:
+                continue
+            truth = seal_from_ring(np.array([r[3] for r in rays]),
+                                   np.array([r[0] == target for r in rays]), c.frames[i],
+                                   g, seal_params)
+            rows.append({'quadric_strain': float(q_strain[i]),
+                         'rim_strain': float(r_strain[i]), 'model_seal': bool(model[i]),
+                         'covered': bool(covered[i]), 'fitted': bool(fitted[i]),
+                         'smooth': bool(rough[i] <= observed.FLATNESS),
+                         'flat': bool(q_flat[i] <= observed.FLATNESS),
+                         'strain_ok': bool(q_strain[i] <= g.max_strain),
+                         'true_strain': truth.strain, 'true_flatness': truth.flatness,
+                         'true_seal': bool(truth.sealed)})
+    return rows
+
+
+def summarise(rows) -> dict:
+    from grasp_quality.calibration import roc_auc
+    true = np.array([r['true_seal'] for r in rows])
+    ts = np.array([r['true_strain'] for r in rows])
+    ok = np.isfinite(ts)
+    out = {'candidates': len(rows), 'true_seals': int(true.sum()),
+           'model_seal_true_positive': int(sum(r['model_seal'] and r['true_seal']
+                                               for r in rows)),
+           'model_seal_false_positive': int(sum(r['model_seal'] and not r['true_seal']
+                                                for r in rows)),
+           'model_seal_false_negative': int(sum(not r['model_seal'] and r['true_seal']
+                                                for r in rows))}
+    missed = [r for r in rows if r['true_seal'] and not r['model_seal']]
+    out['false_negative_failing'] = {t: int(sum(not r[t] for r in missed))
+                                     for t in ('covered', 'fitted', 'smooth', 'flat',
+                                               'strain_ok')}
+    for name in ('quadric_strain', 'rim_strain'):
+        v = np.array([r[name] for r in rows])
+        fin = ok & np.isfinite(v)
+        out[name] = {
+            'pearson_with_true_strain': float(np.corrcoef(v[fin], ts[fin])[0, 1]),
+            'median_minus_true': float(np.median(v[fin] - ts[fin])),
+            'auc_for_true_seal': roc_auc(1.0 - np.clip(v, 0.0, 1.0), true.astype(float)),
+            'below_limit_and_true_seal': int(np.sum((v <= 0.1) & true)),
+            'below_limit_and_no_true_seal': int(np.sum((v <= 0.1) & ~true))}
+    return out
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--heaps', type=int, default=30)
+    parser.add_argument('--first', type=int, default=400)
+    parser.add_argument('--seed', type=int, default=2026)
+    parser.add_argument('--out', required=True)
+    args = parser.parse_args(argv)
+    from grasp_quality.grasp_quality_node import GraspQualityNodeParams
+    from push_experiment import grasp_calibration as gc
+    from push_experiment.dataset import attempt_seed, generate_scenario
+    from push_experiment.runner import heap_seed
+    world, cell = gc._world()
+    config, _ = gc.phase_settings('heldout')
+    rows = []
+    for index in range(args.first, args.first + args.heaps):
+        scenario, _ = generate_scenario(index, heap_seed(args.seed, index), config,
+                                        world.cell)
+        if scenario is None:
+            continue
+        state = gc.start_state(scenario, world.cell, config)
+        key = [attempt_seed(scenario.seed, scenario.attempt), 0]
+        cell.restore(state)
+        params = gc.observed_params(cell, GraspQualityNodeParams().quality_params())
+        objects, _ = gc.observed_objects(cell, [*key, 7], params)
+        rows += candidates_and_truth(cell, objects, params,
+                                     np.random.default_rng([*key, 99]))
+    result = {'heaps': [args.first, args.first + args.heaps - 1], 'master_seed': args.seed,
+              'stage': 'start', 'candidates_per_object': 40}
+    result.update(summarise(rows))
+    path = pathlib.Path(args.out)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text(json.dumps(result, indent=1) + '\n')
+    print(json.dumps(result, indent=1))
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
