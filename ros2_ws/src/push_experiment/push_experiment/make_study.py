@@ -219,7 +219,11 @@ STAGES = [
             POINTS2],
            [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
             f'{POINTS2}/heldout_grasps_600_899.csv', '--out',
-            POINTS2]],
+            POINTS2],
+           [PY, 'scripts/quality_noise_floor.py', '--heaps', '20', '--frames', '10',
+            '--fuse', '3', '--out', f'{POINTS2}/noise_floor_fuse3_h20.json'],
+           [PY, 'scripts/seal_strain_check.py', '--heaps', '30', '--first', '400', '--out',
+            f'{POINTS2}/seal_check_400_429.json']],
           stamp=(POINTS2,)),
     # Heaps 0..202 in one run (203 draws give at least 200 heaps with a scenario).
     Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
