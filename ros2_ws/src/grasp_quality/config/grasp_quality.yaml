@@ -6,7 +6,7 @@ grasp_quality_node:
     bin_size: [0.40, 0.30, 0.10]      # inner length (x), width (y), wall height
     seed: 0                           # every request uses this seed: same scene, same answer
     friction: 0.5                     # mean Coulomb friction (Dex-Net 2.0)
-    friction_sd: 0.3                  # its sd, calibrated (README, Calibration)
+    friction_sd: 0.1                  # its sd (Dex-Net 2.0; README, Calibration)
     samples: 32                       # perturbation samples of the refined grasps
     screen_samples: 4                 # samples of the screening pass over all grasps
     refine_count: 5                   # best screened grasps per object and gripper refined
@@ -20,7 +20,13 @@ grasp_quality_node:
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
     suction_max_approach_angle: 0.17453292519943295
-    grasp_translation_sd: 0.0006      # m, calibrated on observed points (README)
-    grasp_rotation_sd: 0.006          # rad
+    grasp_translation_sd: 0.002       # m, the cell's execution error (README)
+    grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad
+    # Monotone maps robust quality -> success probability, fitted on executed grasps
+    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points2)
+    jaw_calibration_quality: [0.108846, 0.214622, 0.403724, 0.523356, 0.571086, 0.631601, 0.691508, 0.74552, 0.780697]
+    jaw_calibration_probability: [0.463415, 0.482759, 0.554585, 0.652174, 0.691358, 0.736842, 0.769231, 0.853659, 0.892857]
+    suction_calibration_quality: [0.044085, 0.110887, 0.15625, 0.235169, 0.377604, 0.483929, 0.634267, 0.766509, 0.830163, 0.934429, 1.0]
+    suction_calibration_probability: [0.25, 0.258065, 0.333333, 0.40678, 0.52381, 0.714286, 0.751724, 0.754717, 0.76087, 0.861272, 0.900763]

@@ -9,19 +9,26 @@ Parallel jaws (Dex-Net 2.0 Sec. V-A on a depth image): contact 1 is drawn on the
 object's depth edges, the jaw axis inside the friction cone about its inward edge
 normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
 the object's cells; kept when the line lies in contact 2's cone too and the width is
-within the stroke. The grasp height puts the pad (radius r) from below the lower edge
-point up to at most r above it, never the finger tip on the floor. Closing: both fingers
-move in from the full opening at that height; each stops at the first occupied column
-that reaches above its tip (the points it meets at the grasp height); a finger that
-starts inside a column lands on it. The two contacts must lie on one object and be in
-force closure (soft fingers, :func:`~grasp_quality.force_closure.force_closure_soft_pairs`).
+within the stroke. The grasp height puts the pad centre (radius r) uniformly from 0.2 r
+below the lower edge point down to the floor (the tip 1 mm above it; a perturbed tip
+below the floor is raised onto it, where the guarded approach stops). Closing: both
+fingers move in from the full opening at that height; each stops at the first occupied
+column that reaches above its tip (the points it meets at the grasp height); a finger
+that starts inside a column lands on it. The two contacts must lie on one object and be
+in force closure (soft fingers,
+:func:`~grasp_quality.force_closure.force_closure_soft_pairs`). The camera sees no side
+below the silhouette: the pads' hold on the side they press (from the tip to the
+object's top on the jaw line, height h) is the fraction h / (h + r) of
+:func:`hold_fraction`, which multiplies the robust quality (issue 24's diagnostic fit).
 
 Suction (Dex-Net 3.0 Sec. IV): contact on an observed cell of the object, approach
 along the normal of the plane fitted to the points under the cup (clipped into the tilt
-cone); the seal from the points under the rim: every rim point over the object's
-observed cells (rim coverage), the rim's deviation from its plane (plane residual)
-within ``flatness`` and the spring strain within ``max_strain``; then resistance to the
-gravity wrench of the object's columns (mass = their volume times a density).
+cone); the seal as the simulated cup tests it (push_sim.suction_seal), on a quadric
+fitted to the surface about the contact (:func:`quadric_patches`): every rim point over
+the object's observed cells (rim coverage), the rim's deviation from its plane within
+``flatness``, the spring model's strain within ``max_strain``, a smooth patch; then
+resistance to the gravity wrench of the object's columns (mass = their volume times a
+density).
 
 Collisions: fingers (at the full opening), palm, suction cup and tool shaft against
 every occupied column; descending straight down, a column that reaches above a box's
@@ -30,10 +37,13 @@ lowest face anywhere under it blocks the box or its way down.
 Robust quality: the fraction of perturbed grasps (gripper and object translation and
 yaw, friction, the centre of mass) that still succeed and do not collide, screened with
 ``screen_samples`` and refined with ``num_samples`` for the best ``refine_count``.
-Everything is vectorised over grasps x samples x probe points.
+Everything is vectorised over grasps x samples x probe points. A monotone map fitted on
+executed grasps turns it into a success probability
+(``evaluate.QualityParams.jaw_calibration``).
 """
 
 from dataclasses import dataclass
+import functools
 
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
@@ -48,6 +58,13 @@ RIM_POINTS = 16
 #: Largest deviation of a rim point from the rim's plane for a seal, m (the simulated
 #: cup's flatness, push_sim.suction_seal.SealParams.flatness).
 FLATNESS = 0.001
+#: Support radius of the seal's surface patch, in cup radii [ours: 1.5: the rim and
+#: a ring of cells beyond it, enough samples to average the fused cells' noise].
+SEAL_SUPPORT = 1.5
+#: Rings of the patch's samples (8 k points on ring k) and the fewest samples on the
+#: object for a fit [ours: 3 rings, 49 points; 12].
+PATCH_RINGS = 3
+PATCH_MIN_SAMPLES = 12
 #: A box counts as hitting a column higher than its lowest face by more than this, m
 #: [ours: about two sensor sd of a fused cell].
 CLEARANCE = 0.001
@@ -115,14 +132,20 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     width = t[exit_at] - step
     last = xy1 + (t[np.maximum(exit_at - 1, 0)])[:, None] * axis
     n2 = hm.sample(last, 'normal')[0]
-    depth = gripper.finger_radius * (0.2 + 0.8 * rng.random(m))
+    # The pad's depth below the lower edge point, uniform from 0.2 r down to the floor:
+    # the side under the pads (hold_fraction) grows with depth, collisions below the
+    # object decide how deep is possible.
+    depth = rng.random(m)
     ok = (inside[:, 0] & out.any(axis=1) & (width <= gripper.max_width)
           & (width >= max(gripper.min_width, hm.pitch))
           & (np.einsum('ij,ij->i', axis, n2) > np.cos(half_angle)))
     keep = np.flatnonzero(ok)[:count]
     h1 = hm.sample(xy1[keep], 'occupied')[0]
     h2 = hm.sample(last[keep], 'occupied')[0]
-    z = np.maximum(np.minimum(h1, h2) - depth[keep], gripper.finger_radius + 0.001)
+    low = gripper.finger_radius + 0.001
+    edge = np.minimum(h1, h2)
+    high = np.maximum(edge - 0.2 * gripper.finger_radius, low)
+    z = high - depth[keep] * (high - low)
     xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
     return Candidates(np.column_stack([xy, z]), jaw_frames(axis[keep]), width[keep])
 
@@ -226,11 +249,48 @@ def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArr
     return hit.any(axis=1)
 
 
+def on_floor(centres: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """Grasp centres raised so that the finger tips are not below the floor (the guarded
+    approach stops there)."""
+    out = centres.copy()
+    out[:, 2] = np.maximum(out[:, 2], gripper.finger_radius)
+    return out
+
+
+def side_height(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
+                gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """(n,) height (m) of the object's side the pads press on: from the finger tip (or
+    the floor) up to the object's highest observed point on the jaw line; 0 where the
+    line meets none of its points."""
+    s = np.arange(-0.5 * gripper.max_width, 0.5 * gripper.max_width + 0.5 * hm.pitch,
+                  hm.pitch)
+    xy = centres[:, None, :2] + s[None, :, None] * axis_xy[:, None, :]
+    surface, label = hm.sample(xy, 'surface', 'label')
+    top = np.where((label == index) & np.isfinite(surface), surface, -np.inf).max(axis=1)
+    tip = np.maximum(centres[:, 2] - gripper.finger_radius, 0.0)
+    return np.where(np.isfinite(top), np.maximum(top - tip, 0.0), 0.0)
+
+
+def hold_fraction(side: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """(n,) fraction of lifts a pinch on a side of height ``side`` holds:
+    side / (side + finger radius).
+
+    The points model sees no side below the silhouette, so a low side is a rounded or
+    thin rim the pads squeeze out. On the diagnostic fit heaps (issue 24,
+    docs/results/grasp_calibration_points2/fit_grasps_diag_*.csv: 479 executed jaw
+    grasps) success rose steadily with the side height (0.23 under 10 mm, 0.90 at
+    40-50 mm); of h / (h + h_half) the likeliest h_half was 10 mm, the pad's radius.
+    """
+    return side / (side + gripper.finger_radius)
+
+
 def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
                 mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
                 ) -> tuple[NDArray, NDArray]:
     """(success, collision) of jaw grasps on object ``index``: no finger lands, both
-    contacts on one object, force closure; collision of fingers or palm."""
+    contacts on one object, force closure; collision of fingers or palm. Centres whose
+    finger tips are below the floor are first raised onto it (:func:`on_floor`)."""
+    centres = on_floor(centres, gripper)
     c = close_jaws(hm, centres, axis_xy, gripper)
     torsion = gripper.torsional_friction * gripper.finger_radius
     ok = (~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
@@ -260,14 +320,18 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
         return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
                            _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
                            gripper, probes)[0]
-    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS)
-    return q, ~hit0
+    side = side_height(hm, index, on_floor(grasps.positions, gripper), axis, gripper)
+    hold = hold_fraction(side, gripper)
+    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, hold)
+    return q * hold, ~hit0
 
 
 def race(trial, free: NDArray, samples: int, screen: int, refine: int,
-         rng: np.random.Generator, columns: int) -> NDArray[np.float64]:
+         rng: np.random.Generator, columns: int, weight: NDArray | None = None
+         ) -> NDArray[np.float64]:
     """Screen all ``free`` grasps with ``screen`` samples, refine the best ``refine``
-    with all ``samples`` (their first samples are the screening ones).
+    (by screened success times ``weight`` (n,), default 1) with all ``samples`` (their
+    first samples are the screening ones).
 
     ``trial(z, rows)`` -> (m,) bool: success of grasps ``rows`` (m,) under the
     standard-normal rows ``z`` (m, columns). The table of every grasp is drawn whether
@@ -283,8 +347,9 @@ def race(trial, free: NDArray, samples: int, screen: int, refine: int,
     rows = np.repeat(idx, used)
     hits = trial(table[idx, :used].reshape(-1, columns), rows).reshape(-1, used)
     q[idx] = hits.mean(axis=1)
-    top = idx[np.argsort(-q[idx], kind='stable')[:refine]]
-    top = top[q[top] > 0.0]
+    rank = q if weight is None else q * weight
+    top = idx[np.argsort(-rank[idx], kind='stable')[:refine]]
+    top = top[rank[top] > 0.0]
     out = np.zeros(n)
     if len(top) == 0 or used == samples:
         out[top] = q[top]
@@ -343,7 +408,8 @@ def sample_suction_grasps(hm: HeightMap, index: int, gripper: SuctionGripper, co
     z, lab = hm.sample(xy[:, None, :] + disc, 'surface', 'label')
     design = np.column_stack([disc, np.ones(len(disc))])
     good = np.flatnonzero(np.all((lab == index) & np.isfinite(z), axis=1))[:count]
-    coef = np.nan_to_num(z) @ np.linalg.pinv(design).T          # z = a x + b y + c
+    # z = a x + b y + c (einsum: see quadric_patches)
+    coef = np.einsum('mk,jk->mj', np.nan_to_num(z), np.linalg.pinv(design))
     normal = np.column_stack([-coef[:, 0], -coef[:, 1], np.ones(m)])
     normal /= np.linalg.norm(normal, axis=1, keepdims=True)
     approach = _clip_tilt(-normal[good], gripper.max_approach_angle)
@@ -374,20 +440,108 @@ def project_rim(hm: HeightMap, contacts: NDArray, frames: NDArray, gripper: Suct
     return hits, lab, np.isfinite(z)
 
 
+@functools.lru_cache(maxsize=1)
+def _patch() -> tuple[NDArray, NDArray, NDArray, NDArray, NDArray]:
+    """Sample offsets of the seal's surface patch on the unit disc (m, 2), the quadric
+    design (m, 6) at them, its row outer products (m, 36), the mask of the samples
+    inside the cup (m,) and the design's pseudo-inverse (6, m)."""
+    disc = _disc(1.0, PATCH_RINGS, 8)
+    u, v = disc[:, 0], disc[:, 1]
+    design = np.column_stack([u * u, u * v, v * v, u, v, np.ones_like(u)])
+    outer = (design[:, :, None] * design[:, None, :]).reshape(len(disc), 36)
+    inner = np.linalg.norm(disc, axis=1) <= 1.0 / SEAL_SUPPORT + 1e-9
+    return disc, design, outer, inner, np.linalg.pinv(design)
+
+
+def quadric_patches(hm: HeightMap, index: int, contacts: NDArray, radius: float
+                    ) -> tuple[NDArray, NDArray, NDArray]:
+    """Quadrics fitted to object ``index``'s observed surface about each contact.
+
+    The surface map is sampled on :data:`PATCH_RINGS` rings out to
+    ``SEAL_SUPPORT * radius`` about each contact (49 points); the samples on the
+    object's observed cells are fitted, least squares, with
+    z - z_c = a u^2 + b uv + c v^2 + d u + e v + f, (u, v) = (x - x_c, y - y_c) / R and
+    R the support radius. A smooth local surface averages the fused cells' noise and
+    their 2 mm steps, where the cup's ring samples the true surface.
+
+    Returns
+    -------
+    coef : (n, 6) float64
+        a..f in metres (per unit of the normalised offsets).
+    ok : (n,) bool
+        At least :data:`PATCH_MIN_SAMPLES` samples on the object.
+    roughness : (n,) float64
+        rms deviation (m) of the samples inside the cup from the quadric (0 if none).
+    """
+    disc, design, outer, inner, pinv = _patch()
+    z, lab = hm.sample(contacts[:, None, :2] + (SEAL_SUPPORT * radius) * disc,
+                       'surface', 'label')
+    on = (lab == index) & np.isfinite(z)
+    dz = np.where(on, np.nan_to_num(z) - contacts[:, None, 2], 0.0)
+    # einsum, not @: these small products are slower through the threaded BLAS on a
+    # loaded 2-core machine than in numpy's own loops. Patches with every sample on the
+    # object share one pseudo-inverse; the others are solved weighted.
+    coef = np.einsum('nk,mk->nm', dz, pinv)
+    part = np.flatnonzero(~on.all(axis=1))
+    if len(part):
+        w = on[part].astype(np.float64)
+        ata = np.einsum('nk,km->nm', w, outer).reshape(-1, 6, 6) + 1e-9 * np.eye(6)
+        atb = np.einsum('nk,km->nm', dz[part], design)
+        coef[part] = np.linalg.solve(ata, atb[..., None])[..., 0]
+    err = np.where(on, dz - np.einsum('nm,km->nk', coef, design), 0.0)[:, inner]
+    count = on[:, inner].sum(axis=1)
+    rough = np.sqrt((err ** 2).sum(axis=1) / np.maximum(count, 1))
+    return coef, on.sum(axis=1) >= PATCH_MIN_SAMPLES, rough
+
+
+def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: float
+                    ) -> NDArray[np.float64]:
+    """(n, 1 + RIM_POINTS, 3) cup centre and rim cast along the approach onto the
+    quadrics of :func:`quadric_patches` (what the simulated cup's rays meet)."""
+    a = np.linspace(0.0, 2 * np.pi, RIM_POINTS, endpoint=False)
+    ring = radius * np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
+    ring = np.vstack([np.zeros((1, 3)), ring])
+    start = np.einsum('nij,kj->nki', frames, ring)          # relative to the contact
+    d = frames[:, None, :, 2]
+    dz = np.minimum(d[..., 2], -1e-6)
+    support = SEAL_SUPPORT * radius
+    c = coef[:, None, :]
+    t = np.zeros(start.shape[:2])
+    for _ in range(3):
+        p = start + t[..., None] * d
+        u, v = p[..., 0] / support, p[..., 1] / support
+        z = (c[..., 0] * u * u + c[..., 1] * u * v + c[..., 2] * v * v + c[..., 3] * u
+             + c[..., 4] * v + c[..., 5])
+        t = (z - start[..., 2]) / dz
+    return contacts[:, None, :] + start + t[..., None] * d
+
+
 def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
          gripper: SuctionGripper) -> NDArray[np.bool_]:
-    """(n,) bool: rim coverage on object ``index``, plane residual within
-    :data:`FLATNESS`, spring strain within ``max_strain`` [Dex-Net 3.0 Sec. IV-B]."""
-    hits, lab, valid = project_rim(hm, contacts, frames, gripper)
-    covered = np.all(valid & (lab == index), axis=1)
-    centre, hits = hits[:, 0], hits[:, 1:]
+    """(n,) bool: the simulated cup's seal test on the observed surface [Dex-Net 3.0
+    Sec. IV-B; push_sim.suction_seal.seal_from_ring].
+
+    The rim is cast along the approach onto the local quadric of
+    :func:`quadric_patches`. Rim coverage: every rim point over the object's observed
+    cells (no hole, edge or other object under the lip). On the quadric: the rim's
+    largest deviation from its plane within :data:`FLATNESS`, the spring model's
+    strain within ``max_strain``; the patch must be smooth (rms residual of its fit
+    within :data:`FLATNESS`: a step is not).
+    """
+    coef, fitted, rough = quadric_patches(hm, index, contacts, gripper.cup_radius)
+    pts = ring_on_quadric(coef, contacts, frames, gripper.cup_radius)
+    centre, hits = pts[:, 0], pts[:, 1:]
+    flat, _ = hm.cells(hits[..., :2])
+    covered = np.all((hm.label.reshape(-1)[flat] == index)
+                     & hm.observed.reshape(-1)[flat], axis=1)
     centred = hits - hits.mean(axis=1, keepdims=True)
     cov = np.einsum('nki,nkj->nij', centred, centred)
     _, vecs = np.linalg.eigh(cov)
-    residual = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
+    flatness = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
     step = RIM_POINTS // gripper.num_perimeter
     strain = seal_strain(centre, hits[:, ::step], frames[:, :, 2], gripper)
-    return covered & (residual <= FLATNESS) & (strain <= gripper.max_strain)
+    return (covered & fitted & (rough <= FLATNESS) & (flatness <= FLATNESS)
+            & (strain <= gripper.max_strain))
 
 
 def _rotations(v: NDArray) -> NDArray:
@@ -398,7 +552,7 @@ def _rotations(v: NDArray) -> NDArray:
     kx[:, 0, 1], kx[:, 0, 2], kx[:, 1, 2] = -k[:, 2], k[:, 1], -k[:, 0]
     kx[:, 1, 0], kx[:, 2, 0], kx[:, 2, 1] = k[:, 2], -k[:, 1], k[:, 0]
     s, c = np.sin(angle)[:, None, None], np.cos(angle)[:, None, None]
-    return np.eye(3) + s * kx + (1 - c) * kx @ kx
+    return np.eye(3) + s * kx + (1 - c) * np.einsum('nij,njk->nik', kx, kx)
 
 
 def suction_success(hm, index, contacts, frames, com, mass, mu, gripper, probes,
@@ -430,7 +584,7 @@ def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
 
     def trial(z, rows):
         d = z * scale
-        frames = _rotations(d[:, 3:6]) @ grasps.frames[rows]
+        frames = np.einsum('nij,njk->nik', _rotations(d[:, 3:6]), grasps.frames[rows])
         return suction_success(hm, index, grasps.positions[rows] + d[:, :3], frames,
                                com + d[:, 6:9], mass, np.maximum(mu + d[:, 9], 0.0),
                                gripper, probes)[0]

@@ -199,15 +199,50 @@ def points_scorer(objects, size, params):
     return score
 
 
+#: Per-grasp diagnostics of the points model logged by the fit (``f_`` + name;
+#: grasp_quality.observed_features).
+JAW_FEATURES = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz', 'closing_width',
+                'seen_width_tip', 'seen_width_centre', 'seen_ratio',
+                'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
+                'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
+                'gravity_torque')
+SUCTION_FEATURES = ('rim_strain', 'rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness',
+                    'tilt', 'edge_distance', 'com_arm', 'gravity_torque', 'torque_ratio',
+                    'mass')
+FEATURE_COLUMNS = tuple(f'f_{k}' for k in dict.fromkeys(JAW_FEATURES + SUCTION_FEATURES))
+
+
+def points_featurer(objects, size, params):
+    """``features(grasp)`` -> {f_name: value} of a grasp planned on the observed
+    points (grasp_quality.observed_features at the nominal grasp)."""
+    from grasp_quality import observed, observed_features
+    from grasp_quality.heightmap import HeightMap
+    hm = HeightMap([o.points for o in objects], None, size, params.heightmap)
+    masses, coms = hm.mass_properties(len(objects), params.density)
+    index = {int(o.object_id): k for k, o in enumerate(objects)}
+
+    def features(g):
+        k = index[g.object_id]
+        c = observed.Candidates(g.position[None], g.rotation[None], np.array([g.width]))
+        if g.kind == 'parallel_jaw':
+            f = observed_features.jaw_features(hm, k, c, params.jaw, masses[k], coms[k])
+        else:
+            f = observed_features.suction_features(hm, k, objects[k].points, c,
+                                                   params.suction, masses[k], coms[k])
+        return {f'f_{name}': round(float(v[0]), 6) for name, v in f.items()}
+    return features
+
+
 def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> list[dict]:
     """Evaluate the heap ``state`` from ``source``, execute every best grasp on the heap
-    restored exactly; one row per grasp (with the re-scored qualities when ``grid``)."""
+    restored exactly; one row per grasp (with the re-scored qualities when ``grid``, the
+    points model's diagnostics when ``context['features']``)."""
     from grasp_quality.evaluate import (evaluate_bodies, evaluate_observed_scene,
                                         scene_obstacles)
     from push_sim.grasp_execution import execute_grasp, GraspExecParams
     cell.restore(state)
     size = tuple(cell.config.bin.size)
-    base = None
+    base = featurer = None
     if source == 'mesh':
         params = context['mesh_params']
         bodies, clusters = mesh_bodies(cell), len(state.objects)
@@ -222,6 +257,8 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
         result = evaluate_observed_scene(objects, None, size, params,
                                          np.random.default_rng(key))
         score = points_scorer(objects, size, params) if grid else None
+        featurer = (points_featurer(objects, size, params) if context.get('features')
+                    else None)
         base = Uncertainty(*POINTS_BASE_FIELDS)
     exec_params = GraspExecParams(position_noise=EXECUTION_ERROR[0],
                                   rotation_noise=EXECUTION_ERROR[1])
@@ -240,6 +277,8 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
                    n_objects=len(state.objects), n_clusters=clusters,
                    phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
                    exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure)
+        if featurer is not None:
+            row.update(featurer(g))
         if grid:
             row.update(rescored(score, g, params, [*key, SOURCES.index(source), g_no, 1],
                                 base))
@@ -272,9 +311,12 @@ def start_state(scenario, cell, config):
     return cell.load_heap(sim_seed, n_objects)
 
 
-def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict:
+def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
+              features: bool = False) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
-    stages and sources. Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
+    stages and sources (fit: the noise grid when ``grid``, the points model's
+    diagnostics when ``features``). Returns ``index``, ``rows``, ``seconds`` and
+    ``reason``."""
     from push_experiment.dataset import attempt_seed, generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
@@ -285,7 +327,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
-    context = {'mesh_params': quality_params(config), 'observed_params': observed}
+    context = {'mesh_params': quality_params(config), 'observed_params': observed,
+               'features': features}
     stages = (('start', start_state(scenario, world.cell, config),
                [attempt_seed(scenario.seed, scenario.attempt), 0]),
               ('saved', scenario.state, list(scenario.quality_key)))
@@ -296,7 +339,7 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES) -> dict
                           'stage': stage}
         for source in sources:
             rows += source_rows(cell, state, source, [int(k) for k in key], context,
-                                phase == 'fit')
+                                phase == 'fit' and grid)
     return {'index': index, 'rows': rows, 'seconds': time.perf_counter() - t0, 'reason': ''}
 
 
@@ -305,18 +348,21 @@ def _task(args):
 
 
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
-        out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES) -> list[dict]:
+        out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES, grid: bool = True,
+        features: bool = False) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
-    columns = list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if phase == 'fit'
-                               else [])
-    tasks = [(i, master_seed, phase, tuple(sources)) for i in range(first, first + n_heaps)]
+    grid = grid and phase == 'fit'
+    columns = (list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if grid else [])
+               + (list(FEATURE_COLUMNS) if features else []))
+    tasks = [(i, master_seed, phase, tuple(sources), grid, features)
+             for i in range(first, first + n_heaps)]
     rows, start = [], time.perf_counter()
     pool = multiprocessing.Pool(workers) if workers > 1 else None
     results = pool.imap(_task, tasks) if pool else map(_task, tasks)
     try:
         with open(out_csv, 'w', newline='') as f:
-            writer = csv.DictWriter(f, columns)
+            writer = csv.DictWriter(f, columns, restval='')
             writer.writeheader()
             for res in results:
                 writer.writerows(res['rows'])
@@ -340,6 +386,8 @@ def read_rows(path) -> list[dict]:
         for k, v in r.items():
             if k in ('predicted_quality', 'rise') or k.startswith('q_s'):
                 r[k] = float(v)
+            elif k.startswith('f_'):
+                r[k] = float(v) if v != '' else float('nan')
             elif k in ('outcome', 'heap_id', 'heap_seed', 'object_id', 'picked_id'):
                 r[k] = int(v)
     return rows
@@ -369,6 +417,58 @@ def fit(rows: list[dict]) -> dict:
         best = min(table, key=lambda e: (e['pooled'], -e['pose_scale']))
         default = next(e for e in table if e['pose_scale'] == 1.0 and e['friction_sd'] == 0.1)
         out[source] = {'n': len(mine), 'best': best, 'default': default, 'grid': table}
+    return out
+
+
+def feature_aucs(rows: list[dict]) -> dict:
+    """Per observed gripper: n, success rate, the predicted quality's AUC and every
+    logged diagnostic's (``f_`` columns; grasps where it is NaN left out): the AUC of
+    the feature as it is (above 0.5: larger values succeed more often) and its n."""
+    from grasp_quality.calibration import roc_auc
+    out = {}
+    for kind, names in (('parallel_jaw', JAW_FEATURES), ('suction', SUCTION_FEATURES)):
+        mine = [r for r in rows if r['source'] == 'observed' and r['gripper'] == kind]
+        if not mine:
+            continue
+        outcome = np.array([r['outcome'] for r in mine], dtype=np.float64)
+        entry = {'n': len(mine), 'success_rate': float(outcome.mean()),
+                 'predicted_quality': roc_auc([r['predicted_quality'] for r in mine],
+                                              outcome)}
+        for name in names:
+            v = np.array([r.get(f'f_{name}', np.nan) for r in mine], dtype=np.float64)
+            ok = np.isfinite(v)
+            if ok.sum() < 2:
+                continue
+            # roc_auc takes values in [0, 1] and uses only their ranks (ties kept).
+            dense = np.unique(v[ok], return_inverse=True)[1]
+            auc = roc_auc(dense / max(dense.max(), 1), outcome[ok])
+            entry[name] = {'auc': None if auc is None else round(auc, 4),
+                           'n': int(ok.sum())}
+        out[kind] = entry
+    return out
+
+
+def calibration_maps(rows: list[dict], min_block: int = 10) -> dict:
+    """Per observed gripper, the isotonic map of predicted quality to success
+    (``grasp_quality.calibration.isotonic_map``) fitted on fit-split ``rows``, with the
+    rows' calibration summary before and after it (in-sample: the held-out run is the
+    test)."""
+    from grasp_quality.calibration import calibrated, calibration_summary, isotonic_map
+    out = {}
+    for kind in GRASP_KINDS:
+        mine = [r for r in rows if r['source'] == 'observed' and r['gripper'] == kind]
+        if not mine:
+            continue
+        q = [r['predicted_quality'] for r in mine]
+        y = [r['outcome'] for r in mine]
+        x_knots, y_knots = isotonic_map(q, y, min_block)
+        mapped = calibrated(q, x_knots, y_knots)
+        before, after = calibration_summary(q, y), calibration_summary(mapped, y)
+        out[kind] = {'knots_x': list(x_knots), 'knots_y': list(y_knots), 'min_block': min_block,
+                     'before': {k: before[k] for k in ('n', 'ece', 'auc', 'brier',
+                                                       'success_rate', 'mean_predicted')},
+                     'after': {k: after[k] for k in ('n', 'ece', 'auc', 'brier',
+                                                     'success_rate', 'mean_predicted')}}
     return out
 
 
@@ -439,19 +539,38 @@ def report(csv_paths: list, out: pathlib.Path) -> dict:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('phase', choices=('fit', 'heldout', 'report'))
+    parser.add_argument('phase', choices=('fit', 'heldout', 'report', 'features',
+                                          'calibrate'))
     parser.add_argument('--heaps', type=int, default=90)
     parser.add_argument('--first', type=int, default=0, help='index of the first heap')
     parser.add_argument('--seed', type=int, default=2026, help='master seed of the heaps')
     parser.add_argument('--workers', type=int, default=2)
-    parser.add_argument('--csv', nargs='+', default=[], help='report: held-out trial CSVs')
+    parser.add_argument('--csv', nargs='+', default=[],
+                        help='report: held-out trial CSVs; features, calibrate: fit CSVs')
     parser.add_argument('--sources', nargs='+', default=list(SOURCES), choices=SOURCES,
                         help='which inputs choose the grasps (default both)')
     parser.add_argument('--tag', default='', help='suffix of the output file names')
+    parser.add_argument('--no-grid', action='store_true',
+                        help='fit: do not re-score every grasp under the noise grid')
+    parser.add_argument('--features', action='store_true',
+                        help="log the points model's per-grasp diagnostics (f_ columns)")
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
+    if args.phase in ('features', 'calibrate'):
+        rows = [r for path in args.csv for r in read_rows(path)]
+        if any(r['phase'] != 'fit' for r in rows):
+            raise ValueError('expected fit rows only (phase fit)')
+        heaps = sorted({r['heap_id'] for r in rows})
+        result = {'csv': [pathlib.Path(p).name for p in args.csv], 'grasps': len(rows),
+                  'heaps': len(heaps), 'heap_ids': [heaps[0], heaps[-1]] if heaps else []}
+        result.update(feature_aucs(rows) if args.phase == 'features'
+                      else calibration_maps(rows))
+        name = 'features' if args.phase == 'features' else 'calibration'
+        (out / f'{name}{args.tag}.json').write_text(json.dumps(result, indent=1) + '\n')
+        print(json.dumps(result, indent=1)[:3000])
+        return 0
     if args.phase == 'report':
         summary = report(args.csv or [out / 'heldout_grasps.csv'], out)
         print(json.dumps({k: (v['ece'] if isinstance(v, dict) else v)
@@ -461,13 +580,16 @@ def main(argv=None) -> int:
     name = (f'{args.phase}_grasps{args.tag}.csv' if args.phase == 'fit'
             else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}{args.tag}.csv')
     rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name,
-               sources=args.sources)
+               sources=args.sources, grid=not args.no_grid, features=args.features)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),
               'execution_error': list(EXECUTION_ERROR), 'scan_multiplier': SCAN_MULTIPLIER}
     if args.phase == 'fit':
-        result['fit'] = fit(rows)
+        if not args.no_grid:
+            result['fit'] = fit(rows)
+        else:
+            result.update(summarise(rows))
         (out / f'fit{args.tag}.json').write_text(json.dumps(result, indent=1) + '\n')
     else:
         result.update(summarise(rows))
