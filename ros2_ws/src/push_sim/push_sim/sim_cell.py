@@ -167,12 +167,39 @@ class SimCell:
         self._state = self.state()
         return self._state
 
-    def _remove_escaped(self):
+    def _remove_escaped(self) -> list:
+        """Remove the objects whose centre of mass left the bin; their ids."""
+        out = []
         for obj_id in sorted(self.bodies):
             if not heap.in_bin(heap.body_pose(self.client, self.bodies[obj_id]),
                                self.config.bin.size):
                 pybullet.removeBody(self.bodies.pop(obj_id), physicsClientId=self.client)
                 self.specs.pop(obj_id)
+                out.append(obj_id)
+        return out
+
+    def remove_escaped(self) -> list:
+        """Remove the objects that left the bin (a grasp or a push threw them out, a drop
+        bounced them over a wall); returns their ids (as :meth:`execute_push` and
+        :meth:`load_heap` do without telling)."""
+        return self._remove_escaped()
+
+    def clear(self, seed: int, friction: float) -> None:
+        """An empty bin (a new world) with ``friction``, for objects given by
+        :meth:`add_body`; ``seed`` names the heap (its camera frames' noise)."""
+        self._build(float(friction))
+        self._state = HeapState(seed=int(seed), friction=self.friction,
+                                bin_size=tuple(self.config.bin.size))
+        self._frame = 0
+
+    def add_body(self, obj_id: int, body: int, spec) -> None:
+        """Make ``body`` (loaded in :attr:`client`) heap object ``obj_id``; ``spec`` is
+        what :meth:`state` reports for it (an ObjectSpec, or the caller's own record of
+        an object loaded from a file: such a state cannot be restored)."""
+        if int(obj_id) in self.bodies:
+            raise ValueError(f'expected a new object id, got {obj_id} (already in the bin)')
+        self.bodies[int(obj_id)] = int(body)
+        self.specs[int(obj_id)] = spec
 
     @property
     def has_heap(self) -> bool:
