@@ -29,6 +29,7 @@ class CycleCounters:
     failures: int = 0
     consecutive_failures: int = 0
     pushes_since_pick: int = 0
+    ejected: int = 0
 
     def record_grasp(self, picked: bool) -> None:
         """A grasp was executed (``picked``: the object left the bin with the gripper)."""
@@ -63,6 +64,16 @@ class CycleCounters:
         """A planned push whose swept pusher met none of its target's points was not sent
         (not an action: the cycle grasps instead, or ends with nothing to do)."""
         self.pushes_without_contact += 1
+
+    def record_ejected(self, count: int) -> None:
+        """``count`` objects left the bin during the last action without the gripper
+        (thrown over a wall): a failed action however it was counted before (a pick of
+        another object stays a pick; these objects are never picks)."""
+        if int(count) < 0:
+            raise ValueError(f'expected a count of ejected objects >= 0, got {count}')
+        if count:
+            self.ejected += int(count)
+            self._fail()
 
     def _fail(self) -> None:
         self.failures += 1
