@@ -96,21 +96,29 @@ def cycle_params_of(mode: str, **overrides):
 class StudyIO:
     """The cycle's IO on one simulated heap (see the module docstring).
 
-    Scenes are lists of ``push_perception.objects.SegmentedObject``.
+    Scenes are lists of ``push_perception.objects.SegmentedObject``. ``seed`` seeds the
+    heap's streams (camera frames, planner, grasp execution error).
+
+    What happened is kept for the caller: ``planning_seconds`` (wall time of
+    segmentation, /evaluate_grasps and /plan_push: what the cell computes between
+    motions), ``last_grasp`` (the ``GraspOutcome`` of the latest grasp, None when it was
+    refused) and ``last_push`` (the latest ``PushResult``, None when refused).
     """
 
-    def __init__(self, cell, scenario, config: StudyConfig):
+    def __init__(self, cell, seed: int, bin_size):
         from dataclasses import replace
         from push_perception.pipeline import SegmentationConfig
-        self.cell, self.scenario, self.config = cell, scenario, config
-        self.bin_size = tuple(scenario.state.bin_size)
+        self.cell, self.seed = cell, int(seed)
+        self.bin_size = tuple(float(v) for v in bin_size)
         self.camera = replace(cell.config.camera, scan_multiplier=SCAN_MULTIPLIER)
         self.segmentation = SegmentationConfig(bin_size=self.bin_size,
                                                sensor_to_bin=tuple(cell.sensor_to_bin))
         self.quality = quality_node_params()
-        self.planner_rng = np.random.default_rng([scenario.seed, PLANNER_STREAM])
+        self.planner_rng = np.random.default_rng([self.seed, PLANNER_STREAM])
         self.frames = self.grasps = 0
         self.scene = None          # the latest frame's scene (None: no frame since a motion)
+        self.planning_seconds = 0.0
+        self.last_grasp = self.last_push = None
 
     # ---------------------------------------------------------------- capture
     def current_scene(self):
@@ -123,16 +131,20 @@ class StudyIO:
         from push_perception import sanity
         from push_perception.pipeline import segment_cloud
         from push_sim import camera
-        key = [self.scenario.seed, CAMERA_STREAM, self.frames]
+        key = [self.seed, CAMERA_STREAM, self.frames]
         self.frames += 1
         points, _ = camera.render_cloud(self.cell.client, self.camera,
                                         camera.scan_generators(key, SCAN_MULTIPLIER))
+        start = time.perf_counter()
         objects = segment_cloud(points, self.segmentation)
+        floor = MIN_FLOOR_POINTS
         if not objects:
             cfg = self.segmentation
             floor = sanity.floor_point_count(tuple(points[..., i] for i in range(3)),
                                              cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
                                              cfg.wall_margin)
+        self.planning_seconds += time.perf_counter() - start
+        if not objects:
             if floor < MIN_FLOOR_POINTS:
                 raise StudyStepError(f'no scene: no object and only {floor} floor points')
         return objects
@@ -143,6 +155,7 @@ class StudyIO:
         from grasp_quality.scene import ObservedObject
         from push_cell.step import Evaluation
         from push_core.scene_check import check_scene
+        start = time.perf_counter()
         try:
             data = [object_data(o) for o in scene]
             check_scene(_scene_data(data), self.bin_size)
@@ -154,10 +167,19 @@ class StudyIO:
         except ValueError as err:
             raise StudyStepError(f'/evaluate_grasps refused the scene: bad request: '
                                  f'{err}') from None
+        finally:
+            self.planning_seconds += time.perf_counter() - start
         grasps = tuple(result.best_grasps)
         return Evaluation(float(result.q_overall), grasps, tuple(g.quality for g in grasps))
 
     def plan(self, scene, policy: str):
+        start = time.perf_counter()
+        try:
+            return self._plan(scene, policy)
+        finally:
+            self.planning_seconds += time.perf_counter() - start
+
+    def _plan(self, scene, policy: str):
         from push_cell.step import PlanAnswer
         from push_core.scene_check import check_scene
         from push_planner.policies import plan_push, PlanFailure
@@ -184,22 +206,26 @@ class StudyIO:
         from push_sim.grasp_execution import execute_grasp, GraspExecParams
         params = GraspExecParams(position_noise=GRASP_POSITION_NOISE,
                                  rotation_noise=GRASP_ROTATION_NOISE)
-        rng = np.random.default_rng([self.scenario.seed, GRASP_STREAM, self.grasps])
+        rng = np.random.default_rng([self.seed, GRASP_STREAM, self.grasps])
         self.grasps += 1
         self.scene = None       # whatever happened, the heap may have moved: a new frame
+        self.last_grasp = None
         try:
             outcome = execute_grasp(self.cell, grasp.kind, grasp.position, grasp.rotation,
                                     float(grasp.width), None, params=params, rng=rng)
         except (ValueError, pybullet.error) as err:
             return False, f'grasp refused: {err}'
+        self.last_grasp = outcome
         return bool(outcome.success), str(outcome.message)
 
     def push(self, push) -> tuple[bool, str]:
         import pybullet
+        self.last_push = None
         try:
             outcome = self.cell.execute_push(push.start, push.end)
         except (ValueError, pybullet.error) as err:
             return False, f'push refused: {err}'
+        self.last_push = outcome
         if outcome.arm:
             self.scene = None   # the arm moved: the driver publishes a new frame
         return bool(outcome.success), str(outcome.message)
@@ -245,29 +271,42 @@ def _scene_data(objects: list):
     return SceneData(tuple(objects), 'bin', 0)
 
 
-def run_mode(cell, scenario, mode: str, config: StudyConfig, overrides: dict = None
-             ) -> dict:
-    """The cycle of ``mode`` on the scenario's heap (restored first); one record."""
+def run_cycle(io: StudyIO, params, on_step=None) -> tuple:
+    """The cell cycle on ``io``'s heap until it stops; (stop reason, CycleCounters).
+
+    Before each step :func:`push_cell.cycle.stop_reason` is checked on the latest
+    frame's scene (an empty bin is an observed one); then :func:`push_cell.step.
+    cycle_step` runs. ``on_step(result, counters)`` (optional) is called after each
+    executed step, before the next stop check (it may count more, e.g. an ejection).
+    A step that finds nothing to do, or a refused scene, ends the cycle too.
+    """
     from push_cell.cycle import CycleCounters, stop_reason
     from push_cell.step import cycle_step, MissedGrasps, NothingToDo
-    params = cycle_params_of(mode, **(overrides or {}))
-    start = time.perf_counter()
-    cell.restore(scenario.state)
-    io, counters = StudyIO(cell, scenario, config), CycleCounters()
-    misses = MissedGrasps()
+    counters, misses = CycleCounters(), MissedGrasps()
     try:
         while True:
             scene = io.current_scene()
             why = stop_reason(counters, len(scene), params.max_actions,
                               params.max_consecutive_failures)
             if why is not None:
-                break
-            cycle_step(io, scene, params, counters, misses)
+                return why, counters
+            result = cycle_step(io, scene, params, counters, misses)
+            if on_step is not None:
+                on_step(result, counters)
     except NothingToDo as done:
-        why = str(done)
+        return str(done), counters
     except StudyStepError as err:
-        why = f'stopped: {err}'
-    c = counters
+        return f'stopped: {err}', counters
+
+
+def run_mode(cell, scenario, mode: str, config: StudyConfig, overrides: dict = None
+             ) -> dict:
+    """The cycle of ``mode`` on the scenario's heap (restored first); one record."""
+    params = cycle_params_of(mode, **(overrides or {}))
+    start = time.perf_counter()
+    cell.restore(scenario.state)
+    io = StudyIO(cell, scenario.seed, scenario.state.bin_size)
+    why, c = run_cycle(io, params)
     return {'heap_id': scenario.heap_id, 'seed': scenario.seed, 'mode': mode,
             'objects_start': len(scenario.state.objects), 'picks': c.picks,
             'pushes': c.pushes, 'pushes_without_motion': c.pushes_without_motion,
@@ -375,23 +414,34 @@ def write_outputs(records: list, modes: list, out: str, argv: list, seed: int,
     return summary
 
 
+def add_run_arguments(parser, seed: int, modes: tuple) -> None:
+    """The options every cycle study has: --seed, --modes, --workers, --out."""
+    parser.add_argument('--seed', type=int, default=seed,
+                        help=f'master seed (default {seed})')
+    parser.add_argument('--modes', nargs='+', default=list(modes),
+                        help='grasp_only (the reference, always run), threshold:<policy>, '
+                             'value:<policy>')
+    parser.add_argument('--workers', type=int, default=1)
+    parser.add_argument('--out', required=True)
+
+
+def modes_of(names: list) -> list:
+    """``grasp_only`` (the reference) first, then the other modes once each, in order."""
+    return ['grasp_only'] + [m for m in dict.fromkeys(names) if m != 'grasp_only']
+
+
 def main(argv=None) -> int:
     """Command line (see the module docstring); exit 2 on bad arguments."""
     argv = list(sys.argv[1:] if argv is None else argv)
     p = argparse.ArgumentParser(prog='python -m push_experiment.cell_cycle_study',
                                 description=__doc__.splitlines()[0])
     p.add_argument('--heaps', type=int, required=True)
-    p.add_argument('--seed', type=int, default=12, help='master seed (default 12)')
     p.add_argument('--first', type=int, default=0, help='first heap index')
-    p.add_argument('--modes', nargs='+', default=list(MODES_DEFAULT),
-                   help='grasp_only (the reference, always run), threshold:<policy>, '
-                        'value:<policy>')
     p.add_argument('--max-actions', type=int, default=None,
                    help="the cycle's max_actions (default: CycleParams' default)")
-    p.add_argument('--workers', type=int, default=1)
-    p.add_argument('--out', required=True)
+    add_run_arguments(p, 12, MODES_DEFAULT)
     args = p.parse_args(argv)
-    modes = ['grasp_only'] + [m for m in dict.fromkeys(args.modes) if m != 'grasp_only']
+    modes = modes_of(args.modes)
     overrides = {} if args.max_actions is None else {'max_actions': args.max_actions}
     try:
         for mode in modes:
