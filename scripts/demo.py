@@ -10,7 +10,10 @@ them: heaps left when grasping failed; see make_demo_heaps.py) it loads the heap
 driver (``heap_file`` + ``/load_heap``), starts the cycle (``/cell_cycle/start``) and
 prints one line per action from ``/cell_cycle/status`` (grasp or push, Q_o* or the
 policy, why, the outcome), then per heap and over all heaps picks, pushes, failures and
-picks per action. Before/after top-down images and summary.json go to the output folder.
+the clutter-removal metrics (``push_experiment.clutter_metrics``, as the clutter-removal
+study computes them: grasp success, declutter, completion, action efficiency, picks per
+hour of the graph's wall time). Before/after top-down images and summary.json go to the
+output folder.
 
     python scripts/demo.py [--decision threshold|value] [--policy NAME] [--heaps N]
 
@@ -287,29 +290,46 @@ def run_heap(client, index, path, policy, out, timeout):
            'pushes_without_contact': status.pushes_without_contact,
            'stop': status.last_reason, 'image': image.name,
            'seconds': round(time.monotonic() - t0, 1)}
-    # No timing in the printed lines: two runs print the same lines (summary.json has it).
+    # No timing in the per-heap lines: two runs print the same ones (summary.json has it;
+    # the totals' picks per hour is the one timed number printed).
     print(f'[demo] heap {index}: {row["picks"]}/{n_objects} objects picked in '
           f'{row["actions"]} actions ({row["pushes"]} pushes, {row["failures"]} failures); '
           f'{status.last_reason}', flush=True)
     return row
 
 
+def clutter_rows(rows) -> list:
+    """The demo's heap rows as clutter-removal rounds (push_experiment.clutter_metrics):
+    grasps are picks and missed grasps; the cell time is the heap's wall time through
+    the graph (the sim driver's motions and the nodes' planning), not the YuMi motion
+    model the study uses."""
+    return [{'objects': r['objects'], 'picks': r['picks'],
+             'grasps': r['picks'] + r['grasp_failures'], 'pushes': r['pushes'],
+             'actions': r['actions'], 'cell_seconds': r['seconds']} for r in rows]
+
+
 def totals_of(rows) -> dict:
+    from push_experiment.clutter_metrics import mode_metrics
     keys = ('objects', 'actions', 'picks', 'grasp_failures', 'pushes', 'failures',
             'pushes_without_motion', 'pushes_without_contact')
     totals = {k: sum(r[k] for r in rows) for k in keys}
     totals['heaps'] = len(rows)
-    totals['picks_per_action'] = (round(totals['picks'] / totals['actions'], 4)
-                                  if totals['actions'] else 0.0)
-    totals['cleared_fraction'] = (round(totals['picks'] / totals['objects'], 4)
-                                  if totals['objects'] else 0.0)
+    totals['heaps_cleared'] = sum(r['picks'] >= r['objects'] for r in rows)
+    totals['clutter_removal'] = {k: round(v, 4) for k, v in
+                                 mode_metrics(clutter_rows(rows)).items()}
     return totals
 
 
 def totals_line(t) -> str:
+    c = t['clutter_removal']
     return (f'[demo] {t["heaps"]} heaps: {t["picks"]} picks of {t["objects"]} objects, '
-            f'{t["pushes"]} pushes, {t["failures"]} failures, {t["actions"]} actions: '
-            f'{t["picks_per_action"]:.3f} picks per action')
+            f'{t["pushes"]} pushes, {t["failures"]} failures, {t["actions"]} actions\n'
+            f'[demo] clutter removal: grasp success {c["grasp_success_rate"]:.3f} '
+            f'({t["picks"]} of {c["grasps"]} grasps), declutter {c["declutter_rate"]:.3f}, '
+            f'completion {c["completion_rate"]:.3f} ({t["heaps_cleared"]} of {t["heaps"]} '
+            f'heaps cleared), action efficiency {c["action_efficiency"]:.3f} picks per '
+            f'action, {c["picks_per_hour"]:.0f} picks per hour of wall time through the '
+            f'graph')
 
 
 def run_replay(args):

@@ -38,7 +38,8 @@ def test_the_real_driver_imports_nothing_of_the_world():
 @pytest.mark.parametrize('modules', [
     ['push_lookahead.policies', 'push_lookahead.forward_model', 'push_lookahead.parallel'],
     ['push_experiment.cli', 'push_experiment.cell_cycle_study', 'push_experiment.make_study',
-     'push_experiment.grasp_calibration', 'push_experiment.heldout_world'],
+     'push_experiment.clutter_removal', 'push_experiment.grasp_calibration',
+     'push_experiment.heldout_world'],
 ], ids=['push_lookahead', 'push_experiment'])
 def test_the_plugins_and_the_study_take_the_world_from_push_sim(modules):
     assert _imported(modules, ['push_sim', 'yumi_driver_sim']) == ['push_sim']
