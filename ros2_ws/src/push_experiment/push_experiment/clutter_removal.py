@@ -291,16 +291,20 @@ def _write_csv(path: str, rows: list, columns: tuple) -> None:
 
 
 def write_outputs(records: list, grasps: list, modes: list, scenes: list, out: str,
-                  run: dict, complete: bool) -> dict:
+                  run: dict, complete: bool, objects_run: bool = False) -> dict:
     """rounds.csv, grasps.csv, summary.json and config.json in ``out``; the summary.
 
     ``run``: what config.json records besides ``complete`` (command, source, seeds, ...).
+    ``objects_run`` (an ``--objects`` run, one scene): the summary also has a top-level
+    ``modes``, a copy of that scene's (INTERFACES.md).
     """
     from push_experiment.cycle_summary import RESAMPLES
     os.makedirs(out, exist_ok=True)
     _write_csv(os.path.join(out, 'rounds.csv'), records, ROUND_COLUMNS)
     _write_csv(os.path.join(out, 'grasps.csv'), grasps, GRASP_COLUMNS)
     summary = clutter_metrics.summarize(records, modes, scenes)
+    if objects_run and len(scenes) == 1:
+        summary['modes'] = summary['scenes'][scenes[0]]['modes']
     for name, data in (('summary.json', summary),
                        ('config.json', {**run, 'complete': bool(complete),
                                         'bootstrap_resamples': RESAMPLES})):
@@ -400,10 +404,12 @@ def main(argv=None) -> int:
             print(json.dumps({k: r.get(k) for k in ROUND_COLUMNS}), file=sys.stderr,
                   flush=True)
         if len(done) % WRITE_EVERY == 0:
-            write_outputs(*sort_results(done, modes), modes, scenes, args.out, run, False)
+            write_outputs(*sort_results(done, modes), modes, scenes, args.out, run, False,
+                          objects_run)
 
+    objects_run = args.objects is not None
     records, grasps = run_rounds(tasks, modes, overrides, args.objects, args.workers, collect)
-    summary = write_outputs(records, grasps, modes, scenes, args.out, run, True)
+    summary = write_outputs(records, grasps, modes, scenes, args.out, run, True, objects_run)
     print(json.dumps(summary, indent=1))
     return 0
 

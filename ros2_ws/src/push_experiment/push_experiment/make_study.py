@@ -196,6 +196,13 @@ STAGES = [
             '--workers', '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
             'threshold:finger_clearance', 'threshold:sim_lookahead', 'value:sim_lookahead',
             '--out', f'{RESULTS}/cell_cycle']]),
+    # Issue 26's benchmark, sized to one session (its PLAN.md); it replaces cell_cycle.
+    Stage('clutter_removal', (f'{RESULTS}/clutter_removal',),
+          [[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', 'packed_5',
+            'pile_10', '--rounds', '50', '--hard-heaps', '60', '--seed', '26', '--workers',
+            '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
+            'threshold:max_clearance', 'value:sim_lookahead', '--out',
+            f'{RESULTS}/clutter_removal']]),
     # The pre-registered single run (docs/results/lookahead_heldout/PLAN.md, committed
     # before it ran): this stage is that run, or its exact regeneration.
     Stage('lookahead_heldout', (f'{RESULTS}/lookahead_heldout',),

@@ -200,6 +200,12 @@ def test_tasks_interleave_scenes_and_seeds_are_stable():
 @pytest.mark.slow_physics
 def test_end_to_end_one_round_two_modes_same_numbers(tmp_path):
     write_object(tmp_path, 'box')
+    one = ['--scene', 'pile_1', '--rounds', '1', '--modes', 'grasp_only', '--objects',
+           str(tmp_path), '--out', str(tmp_path / 'one')]
+    assert cr.main(one) == 0
+    single = json.loads((tmp_path / 'one' / 'summary.json').read_text())
+    assert list(single) == ['scenes', 'modes']        # an --objects run of one scene
+    assert single['modes'] == single['scenes']['pile_1']['modes']
     argv = ['--scene', 'pile_2', 'packed_2', '--rounds', '1', '--seed', '3', '--modes',
             'grasp_only', 'threshold:boundary_shear', '--objects', str(tmp_path)]
     assert cr.main(argv + ['--out', str(tmp_path / 'a')]) == 0
@@ -207,6 +213,7 @@ def test_end_to_end_one_round_two_modes_same_numbers(tmp_path):
     assert sorted(os.listdir(out)) == ['config.json', 'grasps.csv', 'rounds.csv',
                                        'summary.json']
     summary = json.loads((out / 'summary.json').read_text())
+    assert list(summary) == ['scenes']              # two scenes: no top-level copy
     assert list(summary['scenes']) == ['pile_2', 'packed_2']
     for scene in summary['scenes'].values():
         assert scene['rounds'] == 1

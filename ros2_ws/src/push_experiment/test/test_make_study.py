@@ -221,7 +221,7 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: grasp_calibration_points: the points model's fit and its pre-registered held-out run,
 #: made at b910dc7 outside a make-study run (its config.json); the next make study records
 #: it.
-PENDING = ('grasp_calibration_points', 'segmentation')
+PENDING = ('grasp_calibration_points', 'segmentation', 'clutter_removal')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
