@@ -101,3 +101,20 @@ def test_arm_is_out_of_the_camera_view_after_a_push(cell, cancel):
                               points[np.isfinite(points).all(axis=1)])
     above_walls = points[:, 2] > cell.config.bin.size[2] + 0.01
     assert not above_walls.any(), points[above_walls].mean(axis=0)
+
+
+def test_objects_added_to_a_cleared_bin_are_the_heap_and_escaped_ones_are_told(cell):
+    from push_sim.heap import spawn_object
+    cell.clear(seed=9, friction=0.55)
+    assert cell.bodies == {} and cell.state().objects == [] and cell.friction == 0.55
+    spec = ObjectSpec('box', 0.05, dims=(0.05, 0.04, 0.03))
+    for obj_id, x in ((3, 0.0), (7, 0.5)):     # 7 lies beyond the bin's +x wall
+        body = spawn_object(cell.client, spec, [x, 0.0, 0.02, 0, 0, 0, 1], cell.friction,
+                            cell.config.objects, cell.config.cache_dir)
+        cell.add_body(obj_id, body, spec)
+    assert [o.id for o in cell.state().objects] == [3, 7]
+    with pytest.raises(ValueError, match='expected a new object id, got 3'):
+        cell.add_body(3, body, spec)
+    assert cell.remove_escaped() == [7]
+    assert list(cell.bodies) == [3] and list(cell.specs) == [3]
+    assert cell.remove_escaped() == []
