@@ -19,6 +19,11 @@ Per mode, totals over its rounds:
 ``paired[mode]``: mode minus ``grasp_only`` on the same rounds for the five rates, the
 full-sample difference and the 95 % percentile interval of a seeded bootstrap over
 rounds (the same resampled rounds for both modes of a pair).
+
+``push_calibration[mode]`` (value modes, whose push score is the predicted Q_o* after the
+push): the executed pushes' predicted pick chance against whether the next action
+picked (:func:`push_outcomes`), as grasp quality is calibrated against executed grasps
+(``grasp_quality.calibration.calibration_summary``: ECE, Brier, AUC, reliability bins).
 """
 
 import numpy as np
@@ -107,9 +112,47 @@ def scene_summary(records: list, modes: list, reference: str = REFERENCE,
     return out
 
 
+def push_outcomes(steps: list) -> list:
+    """(predicted, picked next) of every executed push of one round's steps.
+
+    ``steps``: dicts with ``action`` ('grasp' or 'push'), ``success`` (picked; executed)
+    and, for a push, ``predicted`` (its score clipped to [0, 1]). A push's outcome is 1
+    when the step right after it is a grasp that picked, 0 when it is another push or
+    the round ended.
+    """
+    out = []
+    for i, step in enumerate(steps):
+        if step['action'] != 'push' or not step['success']:
+            continue
+        following = steps[i + 1] if i + 1 < len(steps) else None
+        picked = following is not None and following['action'] == 'grasp' \
+            and bool(following['success'])
+        out.append((float(step['predicted']), int(picked)))
+    return out
+
+
+def push_calibration(pushes: list, modes: list) -> dict:
+    """``{mode: calibration_summary}`` of the value modes' executed pushes (rows with
+    ``mode``, ``predicted``, ``picked_next``); modes without a push are left out."""
+    from grasp_quality.calibration import calibration_summary
+    out = {}
+    for mode in modes:
+        mine = [p for p in pushes if p['mode'] == mode]
+        if mode.startswith('value:') and mine:
+            out[mode] = calibration_summary([float(p['predicted']) for p in mine],
+                                            [int(p['picked_next']) for p in mine])
+    return out
+
+
 def summarize(records: list, modes: list, scenes: list, resamples: int = RESAMPLES,
-              seed: int = BOOTSTRAP_SEED) -> dict:
-    """The committed summary: ``{"scenes": {name: scene_summary}}`` in ``scenes`` order."""
-    return {'scenes': {s: scene_summary([r for r in records if r.get('scene') == s],
-                                        modes, resamples=resamples, seed=seed)
-                       for s in scenes}}
+              seed: int = BOOTSTRAP_SEED, pushes: list | None = None) -> dict:
+    """The committed summary: ``{"scenes": {name: scene_summary}}`` in ``scenes`` order;
+    with ``pushes`` (rows of executed pushes) each scene also has ``push_calibration``."""
+    out = {'scenes': {s: scene_summary([r for r in records if r.get('scene') == s],
+                                       modes, resamples=resamples, seed=seed)
+                      for s in scenes}}
+    if pushes is not None:
+        for name, scene in out['scenes'].items():
+            scene['push_calibration'] = push_calibration(
+                [p for p in pushes if p.get('scene') == name], modes)
+    return out

@@ -32,9 +32,11 @@ arm time and settling (``PushResult.duration``), plus the measured wall time of
 segmentation, grasp evaluation and push planning.
 
 Outputs in ``--out``: ``rounds.csv`` (:data:`ROUND_COLUMNS`), ``grasps.csv``
-(:data:`GRASP_COLUMNS`), ``summary.json`` (:func:`push_experiment.clutter_metrics.
-summarize`), ``config.json``; written every few rounds while running (``complete``
-false until the last).
+(:data:`GRASP_COLUMNS`), ``pushes.csv`` (:data:`PUSH_COLUMNS`: every executed push, its
+score clipped to [0, 1] and whether the next action picked), ``summary.json``
+(:func:`push_experiment.clutter_metrics.summarize`, with ``push_calibration`` of the value
+modes), ``config.json``; written every few rounds while running (``complete`` false
+until the last).
 """
 
 import argparse
@@ -73,6 +75,7 @@ ROUND_COLUMNS = ('scene', 'round_id', 'seed', 'mode', 'objects', 'picks', 'grasp
 GRASP_COLUMNS = ('scene', 'round_id', 'mode', 'grasp', 'gripper', 'predicted_quality',
                  'success', 'failure', 'object_id', 'ejected', 'motion_seconds',
                  'motion_model', 'message')
+PUSH_COLUMNS = ('scene', 'round_id', 'mode', 'push', 'predicted', 'picked_next')
 
 
 class ClutterIO(StudyIO):
@@ -185,17 +188,22 @@ def start_scene(cell, task: dict, objects_dir: str | None):
 
 
 def run_round(cell, scene, mode: str, overrides: dict) -> tuple:
-    """One mode's round from ``scene`` (loaded first): (record, grasp rows)."""
+    """One mode's round from ``scene`` (loaded first): (record, grasp rows, push rows)."""
+    from push_cell.step import clip_quality
     params = cycle_params_of(mode, **overrides)
     start = time.perf_counter()
     clutter_scenes.load_round(cell, scene)
     io = ClutterIO(cell, scene.seed, cell.config.bin.size)
+    steps = []
 
-    def count_ejected(_result, counters):
+    def after_step(result, counters):
         counters.record_ejected(len(io.ejected))
         io.ejected = []
+        steps.append({'action': result.action, 'success': result.success,
+                      'predicted': clip_quality(getattr(result.target, 'score', 0.0))
+                      if result.action == 'push' else None})
 
-    why, c = run_cycle(io, params, count_ejected)
+    why, c = run_cycle(io, params, after_step)
     n = len(scene.objects)
     cell_seconds = io.motion_seconds + io.planning_seconds
     record = {'scene': scene.scene, 'round_id': scene.round_id, 'seed': scene.seed,
@@ -210,12 +218,14 @@ def run_round(cell, scene, mode: str, overrides: dict) -> tuple:
               'cell_seconds': round(cell_seconds, 3),
               'wall_seconds': round(time.perf_counter() - start, 3), 'error': ''}
     base = {'scene': scene.scene, 'round_id': scene.round_id, 'mode': mode}
-    return record, [{**base, **g} for g in io.grasp_log]
+    pushes = [{**base, 'push': i, 'predicted': round(p, 6), 'picked_next': picked}
+              for i, (p, picked) in enumerate(clutter_metrics.push_outcomes(steps))]
+    return record, [{**base, **g} for g in io.grasp_log], pushes
 
 
 def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | None
                    ) -> tuple:
-    """The task's scene, then every mode on it: (records, grasp rows).
+    """The task's scene, then every mode on it: (records, grasp rows, push rows).
 
     An exception in a mode is recorded in its ``error`` (that round is left out of the
     summary) rather than raised: one bad round must not end a long run.
@@ -224,18 +234,19 @@ def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | 
     cell = _process_world(StudyConfig()).cell
     scene = start_scene(cell, task, objects_dir)
     if scene is None:
-        return [], []
-    records, grasps = [], []
+        return [], [], []
+    records, grasps, pushes = [], [], []
     for mode in modes:
         try:
-            record, rows = run_round(cell, scene, mode, overrides)
+            record, rows, pushed = run_round(cell, scene, mode, overrides)
         except Exception as err:  # noqa: B902 - recorded, the round is left out
-            record, rows = {'scene': task['scene'], 'round_id': task['round_id'],
-                            'seed': task['seed'], 'mode': mode,
-                            'error': f'{type(err).__name__}: {err}'}, []
+            record, rows, pushed = {'scene': task['scene'], 'round_id': task['round_id'],
+                                    'seed': task['seed'], 'mode': mode,
+                                    'error': f'{type(err).__name__}: {err}'}, [], []
         records.append(record)
         grasps += rows
-    return records, grasps
+        pushes += pushed
+    return records, grasps, pushes
 
 
 def _pool_call(args: tuple) -> tuple:
@@ -244,7 +255,8 @@ def _pool_call(args: tuple) -> tuple:
 
 def run_rounds(tasks: list, modes: list, overrides: dict, objects_dir: str | None,
                workers: int = 1, collect=None) -> tuple:
-    """Run every task; ``collect(records, grasp_rows)`` after each. Sorted results."""
+    """Run every task; ``collect(records, grasp rows, push rows)`` after each; the sorted
+    results (:func:`sort_results`)."""
     jobs = [(t, list(modes), dict(overrides), objects_dir) for t in tasks]
     results = []
     if workers <= 1 or len(jobs) <= 1:
@@ -254,10 +266,10 @@ def run_rounds(tasks: list, modes: list, overrides: dict, objects_dir: str | Non
         pool = multiprocessing.get_context('spawn').Pool(min(workers, len(jobs)))
         iterator = pool.imap_unordered(_pool_call, jobs)
     try:
-        for records, grasps in iterator:
-            results.append((records, grasps))
+        for result in iterator:
+            results.append(result)
             if collect:
-                collect(records, grasps)
+                collect(*result)
     finally:
         if pool is not None:
             pool.close()
@@ -266,13 +278,13 @@ def run_rounds(tasks: list, modes: list, overrides: dict, objects_dir: str | Non
 
 
 def sort_results(results: list, modes: list) -> tuple:
-    """(records, grasp rows) of ``results`` sorted by scene, round, mode order, grasp."""
+    """(records, grasp rows, push rows) of ``results`` (one such triple per task), each
+    sorted by scene, round, mode order, then grasp or push."""
     order = {m: i for i, m in enumerate(modes)}
     key = (lambda r: (r['scene'], int(r['round_id']), order[r['mode']],
-                      int(r.get('grasp', 0))))
-    records = sorted((r for rs, _ in results for r in rs), key=key)
-    grasps = sorted((g for _, gs in results for g in gs), key=key)
-    return records, grasps
+                      int(r.get('grasp', r.get('push', 0)))))
+    return tuple(sorted((row for result in results for row in result[k]), key=key)
+                 for k in range(3))
 
 
 def machine() -> dict:
@@ -290,9 +302,10 @@ def _write_csv(path: str, rows: list, columns: tuple) -> None:
         writer.writerows(rows)
 
 
-def write_outputs(records: list, grasps: list, modes: list, scenes: list, out: str,
-                  run: dict, complete: bool, objects_run: bool = False) -> dict:
-    """rounds.csv, grasps.csv, summary.json and config.json in ``out``; the summary.
+def write_outputs(records: list, grasps: list, pushes: list, modes: list, scenes: list,
+                  out: str, run: dict, complete: bool, objects_run: bool = False) -> dict:
+    """rounds.csv, grasps.csv, pushes.csv, summary.json and config.json in ``out``; the
+    summary.
 
     ``run``: what config.json records besides ``complete`` (command, source, seeds, ...).
     ``objects_run`` (an ``--objects`` run, one scene): the summary also has a top-level
@@ -302,7 +315,8 @@ def write_outputs(records: list, grasps: list, modes: list, scenes: list, out: s
     os.makedirs(out, exist_ok=True)
     _write_csv(os.path.join(out, 'rounds.csv'), records, ROUND_COLUMNS)
     _write_csv(os.path.join(out, 'grasps.csv'), grasps, GRASP_COLUMNS)
-    summary = clutter_metrics.summarize(records, modes, scenes)
+    _write_csv(os.path.join(out, 'pushes.csv'), pushes, PUSH_COLUMNS)
+    summary = clutter_metrics.summarize(records, modes, scenes, pushes=pushes)
     if objects_run and len(scenes) == 1:
         summary['modes'] = summary['scenes'][scenes[0]]['modes']
     for name, data in (('summary.json', summary),
@@ -398,8 +412,8 @@ def main(argv=None) -> int:
                         args.objects_per_round)
     done = []
 
-    def collect(records, grasps):
-        done.append((records, grasps))
+    def collect(records, grasps, pushes):
+        done.append((records, grasps, pushes))
         for r in records:
             print(json.dumps({k: r.get(k) for k in ROUND_COLUMNS}), file=sys.stderr,
                   flush=True)
@@ -408,8 +422,8 @@ def main(argv=None) -> int:
                           objects_run)
 
     objects_run = args.objects is not None
-    records, grasps = run_rounds(tasks, modes, overrides, args.objects, args.workers, collect)
-    summary = write_outputs(records, grasps, modes, scenes, args.out, run, True, objects_run)
+    results = run_rounds(tasks, modes, overrides, args.objects, args.workers, collect)
+    summary = write_outputs(*results, modes, scenes, args.out, run, True, objects_run)
     print(json.dumps(summary, indent=1))
     return 0
 

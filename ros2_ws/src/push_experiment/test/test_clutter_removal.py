@@ -77,6 +77,29 @@ def test_summary_keys_are_the_public_contract():
         'paired': {}}
 
 
+def test_a_push_pays_when_the_next_action_picks():
+    steps = [{'action': 'push', 'success': True, 'predicted': 0.8},
+             {'action': 'grasp', 'success': True, 'predicted': None},
+             {'action': 'push', 'success': False, 'predicted': 0.9},   # refused: no row
+             {'action': 'push', 'success': True, 'predicted': 0.4},
+             {'action': 'push', 'success': True, 'predicted': 0.3},
+             {'action': 'grasp', 'success': False, 'predicted': None},
+             {'action': 'push', 'success': True, 'predicted': 0.2}]   # the round ended
+    assert metrics.push_outcomes(steps) == [(0.8, 1), (0.4, 0), (0.3, 0), (0.2, 0)]
+    assert metrics.push_outcomes([]) == []
+    rows = [{'scene': 's', 'mode': m, 'predicted': p, 'picked_next': o}
+            for m, p, o in (('value:x', 0.9, 1), ('value:x', 0.8, 1), ('value:x', 0.1, 0),
+                            ('threshold:y', 0.5, 1))]
+    cal = metrics.push_calibration(rows, ['grasp_only', 'threshold:y', 'value:x', 'value:z'])
+    # only value modes: a threshold policy's score is no predicted pick chance
+    assert list(cal) == ['value:x']
+    assert cal['value:x']['n'] == 3 and cal['value:x']['auc'] == 1.0
+    assert cal['value:x']['ece'] == pytest.approx((0.1 + 0.2 + 0.1) / 3)
+    s = metrics.summarize(ROWS, ['grasp_only', 'threshold:p'], ['s'], resamples=20,
+                          pushes=rows)
+    assert s['scenes']['s']['push_calibration'] == {}
+
+
 def test_one_stop_rule_ejections_and_still_pushes_are_failures():
     c = CycleCounters()
     c.record_grasp(True)
@@ -210,8 +233,8 @@ def test_end_to_end_one_round_two_modes_same_numbers(tmp_path):
             'grasp_only', 'threshold:boundary_shear', '--objects', str(tmp_path)]
     assert cr.main(argv + ['--out', str(tmp_path / 'a')]) == 0
     out = tmp_path / 'a'
-    assert sorted(os.listdir(out)) == ['config.json', 'grasps.csv', 'rounds.csv',
-                                       'summary.json']
+    assert sorted(os.listdir(out)) == ['config.json', 'grasps.csv', 'pushes.csv',
+                                       'rounds.csv', 'summary.json']
     summary = json.loads((out / 'summary.json').read_text())
     assert list(summary) == ['scenes']              # two scenes: no top-level copy
     assert list(summary['scenes']) == ['pile_2', 'packed_2']
@@ -231,6 +254,9 @@ def test_end_to_end_one_round_two_modes_same_numbers(tmp_path):
     with open(out / 'grasps.csv') as f:
         grasps = list(csv.DictReader(f))
     assert len(grasps) == sum(int(r['grasps']) for r in rounds)
+    with open(out / 'pushes.csv') as f:
+        pushes = list(csv.DictReader(f))
+    assert len(pushes) == sum(int(r['pushes']) for r in rounds)
     assert all(g['gripper'] in ('parallel_jaw', 'suction') for g in grasps)
     assert all((g['success'] == 'True') == (g['failure'] == '') for g in grasps)
     config = json.loads((out / 'config.json').read_text())
