@@ -202,7 +202,11 @@ STAGES = [
             'pile_10', '--rounds', '50', '--hard-heaps', '60', '--seed', '26', '--workers',
             '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
             'threshold:max_clearance', 'value:sim_lookahead', '--out',
-            f'{RESULTS}/clutter_removal']]),
+            f'{RESULTS}/clutter_removal'],
+           # the same hard heaps again, for the value rule's push calibration (pushes.csv)
+           [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '60', '--seed', '26',
+            '--workers', '{workers}', '--modes', 'grasp_only', 'value:sim_lookahead',
+            '--out', f'{RESULTS}/clutter_removal/push_calibration']]),
     # The pre-registered single run (docs/results/lookahead_heldout/PLAN.md, committed
     # before it ran): this stage is that run, or its exact regeneration.
     Stage('lookahead_heldout', (f'{RESULTS}/lookahead_heldout',),
