@@ -4,9 +4,10 @@ On fit heaps of the calibration (``push_experiment.grasp_calibration``, the heap
 first dropped, observed as the cell observes it), every object's suction candidates
 (``grasp_quality.observed.sample_suction_grasps``) are judged twice without noise:
 
-- estimated from the observed points: spring strain and ring flatness on the local
-  quadric (``observed.quadric_patches``, what the model tests) and on the rim cast onto
-  the cell-mean surface (``observed.project_rim``, the first pass's test);
+- estimated from the observed points (``observed.seal_tests``): the tests of the
+  model's seal; spring strain on the local quadric (``observed.quadric_patches``), on
+  the rim cast onto the cell surface (``observed.project_rim``, the first pass's test)
+  and the model's (the smaller of the two, ``observed.seal_strain_estimate``);
 - true: the simulated cup's rays (``push_sim.suction_seal.ring_rays``) cast on the
   heap's meshes from the candidate's contact along its approach, judged by
   ``seal_from_ring`` (strain, flatness, every ray on one object).
@@ -30,7 +31,6 @@ def candidates_and_truth(cell, objects, params, rng):
     seal."""
     from grasp_quality import observed
     from grasp_quality.heightmap import HeightMap
-    from grasp_quality.suction import seal_strain
     import pybullet
     from push_sim.suction_seal import ring_rays, seal_from_ring, SealParams
     g = params.suction
@@ -43,18 +43,8 @@ def candidates_and_truth(cell, objects, params, rng):
         c = observed.sample_suction_grasps(hm, k, g, 40, rng)
         if len(c) == 0:
             continue
-        coef, fitted, rough = observed.quadric_patches(hm, k, c.positions, g.cup_radius)
-        q = observed.ring_on_quadric(coef, c.positions, c.frames, g.cup_radius)
-        q_strain = seal_strain(q[:, 0], q[:, 1::2], c.frames[:, :, 2], g)
-        hits, lab, valid = observed.project_rim(hm, c.positions, c.frames, g)
-        r_strain = seal_strain(hits[:, 0], hits[:, 1::2], c.frames[:, :, 2], g)
-        model = observed.seal(hm, k, c.positions, c.frames, g)
-        cells, _ = hm.cells(q[:, 1:, :2])
-        covered = np.all((hm.label.reshape(-1)[cells] == k)
-                         & hm.observed.reshape(-1)[cells], axis=1)
-        ring = q[:, 1:] - q[:, 1:].mean(axis=1, keepdims=True)
-        _, vecs = np.linalg.eigh(np.einsum('nki,nkj->nij', ring, ring))
-        q_flat = np.abs(np.einsum('nki,ni->nk', ring, vecs[:, :, 0])).max(axis=1)
+        t = observed.seal_tests(hm, k, c.positions, c.frames, g)
+        model = t['covered'] & t['fitted'] & t['smooth'] & t['flat'] & t['strain_ok']
         for i in range(len(c)):
             starts, ends = ring_rays(c.positions[i], c.frames[i], g, seal_params)
             rays = pybullet.rayTestBatch(starts.tolist(), ends.tolist(),
@@ -65,12 +55,12 @@ def candidates_and_truth(cell, objects, params, rng):
             truth = seal_from_ring(np.array([r[3] for r in rays]),
                                    np.array([r[0] == target for r in rays]), c.frames[i],
                                    g, seal_params)
-            rows.append({'quadric_strain': float(q_strain[i]),
-                         'rim_strain': float(r_strain[i]), 'model_seal': bool(model[i]),
-                         'covered': bool(covered[i]), 'fitted': bool(fitted[i]),
-                         'smooth': bool(rough[i] <= observed.FLATNESS),
-                         'flat': bool(q_flat[i] <= observed.FLATNESS),
-                         'strain_ok': bool(q_strain[i] <= g.max_strain),
+            rows.append({'quadric_strain': float(t['quadric_strain'][i]),
+                         'rim_strain': float(t['rim_strain'][i]),
+                         'model_strain': float(t['strain'][i]),
+                         'model_seal': bool(model[i]),
+                         **{name: bool(t[name][i]) for name in
+                            ('covered', 'fitted', 'smooth', 'flat', 'strain_ok')},
                          'true_strain': truth.strain, 'true_flatness': truth.flatness,
                          'true_seal': bool(truth.sealed)})
     return rows
@@ -92,7 +82,7 @@ def summarise(rows) -> dict:
     out['false_negative_failing'] = {t: int(sum(not r[t] for r in missed))
                                      for t in ('covered', 'fitted', 'smooth', 'flat',
                                                'strain_ok')}
-    for name in ('quadric_strain', 'rim_strain'):
+    for name in ('quadric_strain', 'rim_strain', 'model_strain'):
         v = np.array([r[name] for r in rows])
         fin = ok & np.isfinite(v)
         out[name] = {
@@ -110,6 +100,7 @@ def main(argv=None) -> int:
     parser.add_argument('--first', type=int, default=400)
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--out', required=True)
+    parser.add_argument('--rows', help='also write every candidate row (JSON lines)')
     args = parser.parse_args(argv)
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment import grasp_calibration as gc
@@ -133,6 +124,8 @@ def main(argv=None) -> int:
     result = {'heaps': [args.first, args.first + args.heaps - 1], 'master_seed': args.seed,
               'stage': 'start', 'candidates_per_object': 40}
     result.update(summarise(rows))
+    if args.rows:
+        pathlib.Path(args.rows).write_text(''.join(json.dumps(r) + '\n' for r in rows))
     path = pathlib.Path(args.out)
     path.parent.mkdir(parents=True, exist_ok=True)
     path.write_text(json.dumps(result, indent=1) + '\n')

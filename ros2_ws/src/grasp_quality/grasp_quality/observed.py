@@ -49,7 +49,7 @@ from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
 from grasp_quality.suction import resists_gravity, seal_strain
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 from push_core.gripper import ParallelJawGripper, SuctionGripper
 
 #: Rim points of the seal test (a multiple of the spring model's 8 vertices), as the
@@ -516,18 +516,12 @@ def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: f
     return contacts[:, None, :] + start + t[..., None] * d
 
 
-def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
-         gripper: SuctionGripper) -> NDArray[np.bool_]:
-    """(n,) bool: the simulated cup's seal test on the observed surface [Dex-Net 3.0
-    Sec. IV-B; push_sim.suction_seal.seal_from_ring].
-
-    The rim is cast along the approach onto the local quadric of
-    :func:`quadric_patches`. Rim coverage: every rim point over the object's observed
-    cells (no hole, edge or other object under the lip). On the quadric: the rim's
-    largest deviation from its plane within :data:`FLATNESS`, the spring model's
-    strain within ``max_strain``; the patch must be smooth (rms residual of its fit
-    within :data:`FLATNESS`: a step is not).
-    """
+def seal_tests(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
+               gripper: SuctionGripper) -> dict:
+    """Each test of :func:`seal` separately: (n,) bool ``covered``, ``fitted``,
+    ``smooth``, ``flat``, ``strain_ok`` and the (n,) float ``strain`` and ``flatness``
+    (m) they judge; ``strain`` is the smaller of ``quadric_strain`` and ``rim_strain``
+    (:func:`seal_strain_estimate`)."""
     coef, fitted, rough = quadric_patches(hm, index, contacts, gripper.cup_radius)
     pts = ring_on_quadric(coef, contacts, frames, gripper.cup_radius)
     centre, hits = pts[:, 0], pts[:, 1:]
@@ -539,9 +533,52 @@ def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
     _, vecs = np.linalg.eigh(cov)
     flatness = np.abs(np.einsum('nki,ni->nk', centred, vecs[:, :, 0])).max(axis=1)
     step = RIM_POINTS // gripper.num_perimeter
-    strain = seal_strain(centre, hits[:, ::step], frames[:, :, 2], gripper)
-    return (covered & fitted & (rough <= FLATNESS) & (flatness <= FLATNESS)
-            & (strain <= gripper.max_strain))
+    approach = frames[:, :, 2]
+    q_strain = seal_strain(centre, hits[:, ::step], approach, gripper)
+    rim, _, _ = project_rim(hm, contacts, frames, gripper)
+    r_strain = seal_strain(rim[:, 0], rim[:, 1::step], approach, gripper)
+    strain = seal_strain_estimate(q_strain, r_strain)
+    return {'covered': covered, 'fitted': fitted, 'smooth': rough <= FLATNESS,
+            'flat': flatness <= FLATNESS, 'strain_ok': strain <= gripper.max_strain,
+            'strain': strain, 'quadric_strain': q_strain, 'rim_strain': r_strain,
+            'flatness': flatness}
+
+
+def seal_strain_estimate(quadric_strain: ArrayLike, rim_strain: ArrayLike
+                         ) -> NDArray[np.float64]:
+    """(n,) spring strain of the cup's seal from two estimates: the smaller of the
+    strain on the local quadric (:func:`ring_on_quadric`) and on the rim cast onto the
+    cell surface (:func:`project_rim`); NaN of one gives the other.
+
+    Both overestimate the strain the simulated cup's rays measure: strain is a largest
+    relative spring deformation, so surface noise and the 2 mm steps only add to it,
+    and the two estimates err apart (the quadric smooths over 1.5 cup radii, the rim
+    reads single cells). Against the sim cup's rays on fit heaps 400..414 of seed 2026
+    (scripts/seal_strain_check.py, 4,499 candidates, 1,886 seals) the quadric's median
+    excess was 0.008; at the same limit the smaller of the two missed 253 seals
+    instead of 357, with 47 false positives instead of 36.
+    """
+    q = np.asarray(quadric_strain, dtype=np.float64)
+    r = np.asarray(rim_strain, dtype=np.float64)
+    if q.shape != r.shape:
+        raise ValueError(f'expected strains of one shape, got {q.shape} and {r.shape}')
+    return np.fmin(q, r)
+
+
+def seal(hm: HeightMap, index: int, contacts: NDArray, frames: NDArray,
+         gripper: SuctionGripper) -> NDArray[np.bool_]:
+    """(n,) bool: the simulated cup's seal test on the observed surface [Dex-Net 3.0
+    Sec. IV-B; push_sim.suction_seal.seal_from_ring].
+
+    The rim is cast along the approach onto the local quadric of
+    :func:`quadric_patches`. Rim coverage: every rim point over the object's observed
+    cells (no hole, edge or other object under the lip). On the quadric: the rim's
+    largest deviation from its plane within :data:`FLATNESS`, the spring model's
+    strain within ``max_strain``; the patch must be smooth (rms residual of its fit
+    within :data:`FLATNESS`: a step is not). :func:`seal_tests` has each test.
+    """
+    t = seal_tests(hm, index, contacts, frames, gripper)
+    return t['covered'] & t['fitted'] & t['smooth'] & t['flat'] & t['strain_ok']
 
 
 def _rotations(v: NDArray) -> NDArray:

@@ -7,6 +7,7 @@ from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import Uncertainty
 from grasp_quality.heightmap import FREE, HeightMap, HeightMapParams, WALL
 from grasp_quality.scene import ObservedObject
+from grasp_quality.suction import seal_strain
 import numpy as np
 from push_core.gripper import MAX_APPROACH_TILT_DEG
 import pytest
@@ -170,12 +171,40 @@ def sphere(radius, z0=0.03):
     (cylinder(0.010), False),                    # 1.4 mm: not flat
     (sphere(0.040), True),                       # planar ring, cone springs 5 %
     (sphere(0.015), False),                      # planar ring, cone springs 13 %
+    (cylinder(0.022), True),                     # cone springs 9.1 % (quadric: 10.1 %)
+    (sphere(0.020), False),                      # cone springs 10.2 %
 ])
 def test_the_seal_is_judged_on_the_local_surface_as_the_sim_cup_tests_it(height, sealed):
     hm = HeightMap([surface_points(height)], None, (0.4, 0.3, 0.1))
     down = observed.cup_frames(np.array([[0.0, 0.0, -1.0]]))
     assert observed.seal(hm, 0, np.array([[0.0, 0.0, 0.03]]), down,
                          QualityParams().suction).tolist() == [sealed]
+
+
+def test_the_seal_strain_is_the_smaller_estimate_close_to_the_cups_own():
+    # The cup straight down on the top of a cylinder of radius 22 mm: the rim meets
+    # z = z0 - R + sqrt(R^2 - x^2) and the spring model's strain is the cone springs'.
+    g = QualityParams().suction
+    a = np.linspace(0.0, 2 * np.pi, g.num_perimeter, endpoint=False)
+    ring = g.cup_radius * np.column_stack([np.cos(a), np.sin(a)])
+    height = cylinder(0.022)
+    rim = np.column_stack([ring, height(ring[:, 0], ring[:, 1])])[None]
+    down = observed.cup_frames(np.array([[0.0, 0.0, -1.0]]))
+    contact = np.array([[0.0, 0.0, 0.03]])
+    true = seal_strain(contact, rim, down[:, :, 2], g)
+    t = observed.seal_tests(HeightMap([surface_points(height)], None, (0.4, 0.3, 0.1)),
+                            0, contact, down, g)
+    assert true == pytest.approx([0.0914], abs=5e-4)
+    assert t['quadric_strain'] > g.max_strain                  # alone it rejected
+    assert t['strain'] == pytest.approx(true, abs=2e-3)
+    assert t['strain_ok'].tolist() == [True]
+
+
+def test_seal_strain_estimate_takes_the_smaller_and_skips_nan():
+    out = observed.seal_strain_estimate([0.1, np.nan, 0.2, 0.05], [0.05, 0.3, np.nan, 0.07])
+    assert out == pytest.approx([0.05, 0.3, 0.2, 0.05])
+    with pytest.raises(ValueError, match='expected strains of one shape'):
+        observed.seal_strain_estimate([0.1, 0.2], [0.1])
 
 
 def test_the_patch_quadric_recovers_a_cylinders_curvature():
