@@ -200,6 +200,25 @@ def test_the_seal_strain_is_the_smaller_estimate_close_to_the_cups_own():
     assert t['strain_ok'].tolist() == [True]
 
 
+def test_the_seal_casts_the_rim_only_where_it_decides_with_the_same_answer():
+    rng = np.random.default_rng(4)
+    hm = HeightMap([surface_points(sphere(0.024))], None, (0.4, 0.3, 0.1))
+    g = QualityParams().suction
+    contacts = np.column_stack([rng.uniform(-0.006, 0.006, (200, 2)), np.zeros(200)])
+    contacts[:, 2] = sphere(0.024)(contacts[:, 0], contacts[:, 1])
+    tilt = np.column_stack([rng.normal(0.0, 0.05, (200, 2)), -np.ones(200)])
+    frames = observed.cup_frames(tilt)
+    every = observed.seal_tests(hm, 0, contacts, frames, g)
+    few = observed.seal_tests(hm, 0, contacts, frames, g, every_rim=False)
+    sealed = observed.seal(hm, 0, contacts, frames, g)
+    both = every['covered'] & every['fitted'] & every['smooth'] & every['flat']
+    rim_decides = sealed & (every['quadric_strain'] > g.max_strain)
+    assert 0 < rim_decides.sum() < sealed.sum() < 200
+    assert np.isnan(few['rim_strain']).any()
+    assert sealed.tolist() == (both & every['strain_ok']).tolist()
+    assert (both & few['strain_ok']).tolist() == sealed.tolist()
+
+
 def test_seal_strain_estimate_takes_the_smaller_and_skips_nan():
     out = observed.seal_strain_estimate([0.1, np.nan, 0.2, 0.05], [0.05, 0.3, np.nan, 0.07])
     assert out == pytest.approx([0.05, 0.3, 0.2, 0.05])
