@@ -17,6 +17,10 @@ Writes per-estimator correlations with the true strain, the seal decision's agre
 and the AUC of each estimated strain for the true seal.
 
     python scripts/seal_strain_check.py --heaps 30 --first 400 --out FILE
+    python scripts/seal_strain_check.py --heap-files scripts/demo_heaps/heap_2.json --out FILE
+
+A heap file is observed as ``observed_rejections.py`` observes it (frame seed [7, 0],
+candidates seeded 0).
 """
 
 import argparse
@@ -101,15 +105,23 @@ def main(argv=None) -> int:
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--out', required=True)
     parser.add_argument('--rows', help='also write every candidate row (JSON lines)')
+    parser.add_argument('--heap-files', nargs='*', default=[],
+                        help='heap files (scripts/demo_heaps) instead of fit heaps')
     args = parser.parse_args(argv)
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment import grasp_calibration as gc
     from push_experiment.dataset import attempt_seed, generate_scenario
     from push_experiment.runner import heap_seed
+    from push_sim.heap import HeapState
     world, cell = gc._world()
     config, _ = gc.phase_settings('heldout')
     rows = []
-    for index in range(args.first, args.first + args.heaps):
+    for path in args.heap_files:
+        cell.restore(HeapState.from_dict(json.loads(pathlib.Path(path).read_text())['state']))
+        params = gc.observed_params(cell, GraspQualityNodeParams().quality_params())
+        objects, _ = gc.observed_objects(cell, [7, 0], params)
+        rows += candidates_and_truth(cell, objects, params, np.random.default_rng(0))
+    for index in range(args.first, args.first + args.heaps * (not args.heap_files)):
         scenario, _ = generate_scenario(index, heap_seed(args.seed, index), config,
                                         world.cell)
         if scenario is None:
@@ -121,7 +133,8 @@ def main(argv=None) -> int:
         objects, _ = gc.observed_objects(cell, [*key, 7], params)
         rows += candidates_and_truth(cell, objects, params,
                                      np.random.default_rng([*key, 99]))
-    result = {'heaps': [args.first, args.first + args.heaps - 1], 'master_seed': args.seed,
+    heaps = args.heap_files or [args.first, args.first + args.heaps - 1]
+    result = {'heaps': heaps, 'master_seed': args.seed,
               'stage': 'start', 'candidates_per_object': 40}
     result.update(summarise(rows))
     if args.rows:
