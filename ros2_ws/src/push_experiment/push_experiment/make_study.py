@@ -113,6 +113,9 @@ S31 = f'{RESULTS}/study_s31_heldout'
 
 #: Output folder of the points model's second pass (issue 24).
 POINTS2 = f'{RESULTS}/grasp_calibration_points2'
+#: The seal strain fix's held-out run and its checks (issue 24).
+POINTS3 = f'{RESULTS}/grasp_calibration_points3'
+SEAL = f'{RESULTS}/observed_seal_strain'
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -225,6 +228,30 @@ STAGES = [
            [PY, 'scripts/seal_strain_check.py', '--heaps', '30', '--first', '400', '--out',
             f'{POINTS2}/seal_check_400_429.json']],
           stamp=(POINTS2,)),
+    # The seal strain fix's pre-registered held-out run (heaps 900..999, its PLAN.md).
+    Stage('grasp_calibration_points3', (POINTS3,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '100',
+            '--first', '900', '--workers', '{workers}', '--sources', 'observed', '--out',
+            POINTS3],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{POINTS3}/heldout_grasps_900_999.csv', '--out', POINTS3]],
+          stamp=(POINTS3,)),
+    # The seal strain fix's checks at one commit: what rejects the candidates of demo
+    # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
+    # the noise floor. The 'before' files of the folder are the model before the fix
+    # (its config.json); a make-study run leaves them as they are.
+    Stage('observed_seal_strain', (SEAL,),
+          [[PY, 'scripts/observed_rejections.py', 'scripts/demo_heaps/heap_4.json',
+            'scripts/demo_heaps/heap_2.json', '--out', f'{SEAL}/rejections_after.json'],
+           [PY, 'scripts/seal_strain_check.py', '--heaps', '30', '--first', '430', '--out',
+            f'{SEAL}/seal_check_430_459_after.json'],
+           [PY, 'scripts/seal_strain_check.py', '--heap-files',
+            'scripts/demo_heaps/heap_2.json', '--out', f'{SEAL}/seal_check_demo_heap_2.json'],
+           [PY, 'scripts/seal_strain_check.py', '--heap-files',
+            'scripts/demo_heaps/heap_4.json', '--out', f'{SEAL}/seal_check_demo_heap_4.json'],
+           [PY, 'scripts/quality_noise_floor.py', '--heaps', '8', '--frames', '10',
+            '--fuse', '3', '--out', f'{SEAL}/noise_floor_fuse3_h8.json']],
+          stamp=(SEAL,)),
     # Heaps 0..202 in one run (203 draws give at least 200 heaps with a scenario).
     Stage('cell_cycle', (f'{RESULTS}/cell_cycle',),
           [[PY, '-m', 'push_experiment.cell_cycle_study', '--heaps', '203', '--seed', '12',

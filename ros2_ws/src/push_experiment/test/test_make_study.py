@@ -224,8 +224,10 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: grasp_calibration_points2: issue 24's second pass, made stage by stage outside a
 #: make-study run (its config.json); the diagnostic CSVs describe the model before it.
 #: clutter_removal: issue 26's benchmark, made outside a make-study run (its config.json).
+#: grasp_calibration_points3, observed_seal_strain: the seal strain fix, made outside a
+#: make-study run (their config.json).
 PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentation',
-           'clutter_removal')
+           'clutter_removal', 'grasp_calibration_points3', 'observed_seal_strain')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
