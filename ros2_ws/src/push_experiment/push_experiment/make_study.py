@@ -238,8 +238,9 @@ STAGES = [
           stamp=(POINTS3,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
-    # the noise floor. The 'before' files of the folder are the model before the fix
-    # (its config.json); a make-study run leaves them as they are.
+    # the noise floor. The folder's 'before' files (the model before the fix, its
+    # config.json) are not one commit's output: a make-study run removes them, and they
+    # stay in git history.
     Stage('observed_seal_strain', (SEAL,),
           [[PY, 'scripts/observed_rejections.py', 'scripts/demo_heaps/heap_4.json',
             'scripts/demo_heaps/heap_2.json', '--out', f'{SEAL}/rejections_after.json'],
