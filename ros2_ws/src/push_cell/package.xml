@@ -15,6 +15,7 @@
   <exec_depend>push_core</exec_depend>
   <exec_depend>push_ros</exec_depend>
   <exec_depend>push_perception</exec_depend>
+  <exec_depend>grasp_quality</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>

@@ -1,7 +1,7 @@
 # cell_cycle_node (push_cell): grasp when a grasp is good, push when it pays.
 cell_cycle_node:
   ros__parameters:
-    decision: threshold            # threshold (Algorithm 1) | value (Psi_p > Psi_g, Section III) | grasp_only
+    decision: threshold            # threshold (Algorithm 1) | value (calibrated Psi_p > Q_o*, Section III) | grasp_only
     quality_threshold: 0.5         # threshold mode: grasp when Q_o* > this
     policy: boundary_shear         # value mode needs sim_lookahead or quality_lookahead
     max_actions: 50
@@ -21,4 +21,8 @@ cell_cycle_node:
     min_contact_points: 3          # send a push only if the swept pusher meets this many target points; 0 = no check
     node_timeout: 1.75             # s without /diagnostics from a node it calls: lost
     node_wait: 60.0                # s the cycle holds for a lost node, then stops with ERROR
+    # value mode: predicted Q_o* after a push -> chance the next action picks (isotonic,
+    # docs/results/clutter_removal/push_calibration/calibration.json; [0., 1.] both = raw)
+    push_calibration_predicted: [0.933793]
+    push_calibration_picked: [0.202454]
     autostart: false

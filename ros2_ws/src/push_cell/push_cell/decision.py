@@ -6,23 +6,39 @@ grasp):
 
 - ``threshold`` (Algorithm 1): grasp when ``Q_o* > quality_threshold``, otherwise push
   (when a push is available; a heap without one is grasped anyway).
-- ``value`` (Section III, the two-step reward): push when the expected reward over two
-  steps is higher for a push than for a grasp, ``Psi_p > Psi_g``, with
-  ``Psi_p ~ Q(u*_g,1, x_p,1)`` the predicted Q_o* after the push and
-  ``Psi_g ~ R(u_g,0) + Q(u*_g,1, x_g,1)``. A grasp now is expected to earn ``Q_o*``;
-  the heap after it is approximated by the heap now (after a miss it barely changed,
-  after a pick the next best grasp is unknown), so ``Psi_g ~ 2 Q_o*``. A push can
-  therefore only pay when ``Q_o* < 1/2``, and the prediction ``Psi_p`` must come from
-  a policy whose push score *is* a predicted Q_o* (:data:`PREDICTIVE_POLICIES`).
+- ``value`` (Section III's rule, ``Psi_p > Psi_g``, with both sides as pick chances):
+  push when the chance that the action after the push picks is higher than the chance
+  that a grasp now picks. ``Psi_g`` is ``Q_o*`` itself: on observed input the grasp
+  quality is a calibrated success probability (grasp_quality's isotonic maps).
+  ``Psi_p`` is the planner's predicted Q_o* after the push (a policy of
+  :data:`PREDICTIVE_POLICIES`) mapped through :data:`PUSH_CALIBRATION`, an isotonic map
+  fitted on executed pushes and whether the next action picked: the raw prediction
+  (mean 0.934) was followed by a pick after only 0.20 of 163 pushes (issue 26,
+  docs/results/clutter_removal/push_calibration/calibration.json). Planning is skipped
+  when ``Q_o*`` is at or above the map's highest chance: no push can then win.
 """
 
 from dataclasses import dataclass
+
+from grasp_quality.calibration import calibrated, check_calibration_map
 
 #: Decision modes of the cell cycle.
 DECISION_MODES = ('threshold', 'value', 'grasp_only')
 
 #: Policies whose ``PushAction.score`` is the Q_o* they predict after their push.
 PREDICTIVE_POLICIES = ('sim_lookahead', 'quality_lookahead')
+
+#: Monotone map (knots_x, knots_y) of the predicted Q_o* after a push to the chance that
+#: the next action picks (``CycleParams.push_calibration_predicted`` / ``_picked``):
+#: isotonic regression (:func:`grasp_quality.calibration.isotonic_map`, blocks of >= 10)
+#: on the 163 executed pushes of ``value:sim_lookahead`` on the 60 hard heaps of seed 26
+#: (docs/results/clutter_removal/push_calibration/calibration.json). The predictions
+#: barely rank the pushes (AUC 0.53), so the map pools them into one knot: a push, whatever
+#: its prediction, is followed by a pick 0.20 of the time.
+PUSH_CALIBRATION = ((0.933793,), (0.202454,))
+
+#: No calibration: the raw prediction is taken as the pick chance.
+IDENTITY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
 
 
 @dataclass(frozen=True)
@@ -41,16 +57,27 @@ def check_quality(value: float, name: str = 'Q_o*') -> float:
     return q
 
 
-def grasp_value(q_overall: float) -> float:
-    """``Psi_g ~ 2 Q_o*``: expected picks over two steps when grasping now (Section III)."""
-    return 2.0 * check_quality(q_overall)
+def push_pick_chance(predicted_quality: float,
+                     calibration: tuple = PUSH_CALIBRATION) -> float:
+    """Calibrated ``Psi_p``: the chance that the action after a push predicted to leave
+    ``Q_o* = predicted_quality`` picks (``calibration`` = (knots_x, knots_y); linear
+    between knots, constant beyond; a prediction of 0 stays 0)."""
+    q = check_quality(predicted_quality, 'predicted Q_o*')
+    return float(calibrated(q, *calibration))
 
 
-def before_planning(q_overall: float, mode: str, quality_threshold: float) -> Decision:
+def best_push_chance(calibration: tuple = PUSH_CALIBRATION) -> float:
+    """The highest pick chance any push can be given by ``calibration``."""
+    return float(check_calibration_map(*calibration)[1].max())
+
+
+def before_planning(q_overall: float, mode: str, quality_threshold: float,
+                    calibration: tuple = PUSH_CALIBRATION) -> Decision:
     """Decide from the scene's quality alone whether a push is worth planning.
 
     Returns ``Decision('grasp', ...)`` when no push can be better, else
     ``Decision('consider_push', ...)`` (plan one, then :func:`after_planning`).
+    ``calibration`` is value mode's map of the predicted Q_o* after a push.
     """
     q = check_quality(q_overall)
     if mode == 'grasp_only':
@@ -61,18 +88,22 @@ def before_planning(q_overall: float, mode: str, quality_threshold: float) -> De
             return Decision('grasp', f'Q_o* {q:.3f} > threshold {threshold:.3f}')
         return Decision('consider_push', f'Q_o* {q:.3f} <= threshold {threshold:.3f}')
     if mode == 'value':
-        if grasp_value(q) >= 1.0:
-            return Decision('grasp', f'Psi_g = 2 Q_o* = {grasp_value(q):.3f} >= 1: '
-                            'no push can predict more')
-        return Decision('consider_push', f'Psi_g = 2 Q_o* = {grasp_value(q):.3f} < 1')
+        best = best_push_chance(calibration)
+        if q >= best:
+            return Decision('grasp', f'Psi_g = Q_o* {q:.3f} >= {best:.3f}, the highest '
+                            'calibrated Psi_p: no push can be likelier to lead to a pick')
+        return Decision('consider_push', f'Psi_g = Q_o* {q:.3f} < {best:.3f}')
     raise ValueError(f'expected decision mode in {DECISION_MODES}, got {mode!r}')
 
 
 def after_planning(q_overall: float, mode: str, push_found: bool,
-                   predicted_quality: float | None = None, why_not: str = '') -> Decision:
+                   predicted_quality: float | None = None, why_not: str = '',
+                   calibration: tuple = PUSH_CALIBRATION) -> Decision:
     """Push or grasp once a push was planned (or not: ``push_found`` false, ``why_not``).
 
-    ``predicted_quality`` is the planner's predicted Q_o* after the push (value mode).
+    ``predicted_quality`` is the planner's predicted Q_o* after the push (value mode),
+    mapped by ``calibration`` to ``Psi_p`` (:func:`push_pick_chance`); the push is made
+    when ``Psi_p > Psi_g = Q_o*``.
     """
     q = check_quality(q_overall)
     if not push_found:
@@ -84,8 +115,10 @@ def after_planning(q_overall: float, mode: str, push_found: bool,
         raise ValueError(f'expected decision mode in {DECISION_MODES}, got {mode!r}')
     if predicted_quality is None:
         raise ValueError('value mode needs the predicted Q_o* after the push')
-    psi_p = check_quality(predicted_quality, 'predicted Q_o*')
-    psi_g = grasp_value(q)
-    if psi_p > psi_g:
-        return Decision('push', f'Psi_p {psi_p:.3f} > Psi_g {psi_g:.3f}')
-    return Decision('grasp', f'Psi_p {psi_p:.3f} <= Psi_g {psi_g:.3f}')
+    raw = check_quality(predicted_quality, 'predicted Q_o*')
+    psi_p = push_pick_chance(raw, calibration)
+    if psi_p > q:
+        return Decision('push', f'Psi_p {psi_p:.3f} (predicted Q_o* {raw:.3f}) > '
+                        f'Psi_g {q:.3f}')
+    return Decision('grasp', f'Psi_p {psi_p:.3f} (predicted Q_o* {raw:.3f}) <= '
+                    f'Psi_g {q:.3f}')

@@ -1,9 +1,13 @@
 """Parameters of cell_cycle_node as one frozen, validated dataclass (rclpy-free)."""
 
+import array
 from dataclasses import dataclass, fields, replace
 import math
 
-from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES
+from grasp_quality.calibration import check_calibration_map
+import numpy as np
+
+from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRATION
 
 
 @dataclass(frozen=True)
@@ -66,6 +70,11 @@ class CycleParams:
     node_wait : float
         Seconds the cycle holds for a lost node to come back (WARN on /diagnostics)
         before it stops with ERROR.
+    push_calibration_predicted, push_calibration_picked : tuple of float
+        Value mode: the knots (x: predicted Q_o* after a push, y: chance the next
+        action picks) of the monotone map that turns the planner's prediction into
+        ``Psi_p`` (:data:`push_cell.decision.PUSH_CALIBRATION`; x strictly increasing,
+        y non-decreasing, all in [0, 1]). ``(0, 1), (0, 1)``: the raw prediction.
     autostart : bool
         Start the cycle as soon as the node is up.
     """
@@ -90,7 +99,14 @@ class CycleParams:
     min_contact_points: int = 3
     node_timeout: float = 1.75
     node_wait: float = 60.0
+    push_calibration_predicted: tuple = PUSH_CALIBRATION[0]
+    push_calibration_picked: tuple = PUSH_CALIBRATION[1]
     autostart: bool = False
+
+    @property
+    def push_calibration(self) -> tuple:
+        """(knots_x, knots_y) of value mode's map of the predicted Q_o* after a push."""
+        return (tuple(self.push_calibration_predicted), tuple(self.push_calibration_picked))
 
 
 PARAM_NAMES = tuple(f.name for f in fields(CycleParams))
@@ -129,10 +145,17 @@ def check_params(params: CycleParams) -> CycleParams:
                          f'{params.frame_acquisition_time}')
     if not math.isfinite(params.capture_retry) or params.capture_retry < 0.0:
         raise ValueError(f'expected capture_retry >= 0, got {params.capture_retry}')
+    try:
+        check_calibration_map(*params.push_calibration)
+    except ValueError as err:
+        raise ValueError(f'expected push_calibration_predicted / _picked as a monotone '
+                         f'map: {err}') from None
     return params
 
 
 def params_from_values(values: dict, base: CycleParams = CycleParams()) -> CycleParams:
-    """``base`` with the known entries of ``values``, validated as a whole."""
-    known = {k: v for k, v in values.items() if k in PARAM_NAMES}
+    """``base`` with the known entries of ``values``, validated as a whole (arrays, as
+    rclpy gives them, become tuples)."""
+    known = {k: tuple(v) if isinstance(v, (list, array.array, np.ndarray)) else v
+             for k, v in values.items() if k in PARAM_NAMES}
     return check_params(replace(base, **known))

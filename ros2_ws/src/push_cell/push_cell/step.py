@@ -144,7 +144,8 @@ def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
     it only when the pusher will meet at least ``params.min_contact_points`` of its
     target's points (else grasp, counted in ``counters.pushes_without_contact``)."""
     q = clip_quality(evaluation.q_overall)
-    choice = dec.before_planning(q, params.decision, params.quality_threshold)
+    choice = dec.before_planning(q, params.decision, params.quality_threshold,
+                                 params.push_calibration)
     pushed = counters.pushes_since_pick
     if choice.action == 'consider_push' and pushed >= params.max_pushes_between_picks:
         return dec.Decision('grasp', f'{pushed} pushes since the last pick '
@@ -157,7 +158,7 @@ def decide(io: CycleIO, scene, evaluation: Evaluation, params: CycleParams,
         if plan.success and params.decision == 'value':
             predicted = clip_quality(plan.score)
         choice = dec.after_planning(q, params.decision, plan.success, predicted,
-                                    plan.message)
+                                    plan.message, params.push_calibration)
         push = plan.push if plan.success else None
     if push is not None and choice.action == 'push' and params.min_contact_points > 0:
         start, end, target = io.push_ends(push)

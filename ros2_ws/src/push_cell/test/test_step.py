@@ -92,17 +92,26 @@ def test_no_push_available_grasps_and_no_grasp_either_ends_the_cycle():
         cycle_step(Cell(0.0), SCENE, CycleParams(), CycleCounters())
 
 
-def test_value_mode_pushes_only_when_the_predicted_quality_beats_two_q():
-    params = CycleParams(decision='value', policy='sim_lookahead')
-    high = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.65))
+def test_value_mode_pushes_only_when_the_calibrated_chance_beats_the_grasp_now():
+    # Map: predicted 0.5 -> 0.1, 0.9 -> 0.2, 1.0 -> 0.6.
+    params = CycleParams(decision='value', policy='sim_lookahead',
+                         push_calibration_predicted=(0.5, 0.9, 1.0),
+                         push_calibration_picked=(0.1, 0.2, 0.6))
+    high = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.95))   # calibrated 0.4
     assert cycle_step(high, SCENE, params, CycleCounters()).action == 'push'
-    low = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.55))
+    low = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 0.9))     # calibrated 0.2
     step = cycle_step(low, SCENE, params, CycleCounters())
-    assert step.action == 'grasp' and step.decision.reason == 'Psi_p 0.550 <= Psi_g 0.600'
-    # Q_o* >= 1/2: no push can predict more than 2 Q_o*, nothing is planned.
-    sure = Cell(0.5, [('a', 0.5)], PlanAnswer(True, 'P', 1.0))
+    assert step.action == 'grasp'
+    assert step.decision.reason == 'Psi_p 0.200 (predicted Q_o* 0.900) <= Psi_g 0.300'
+    # Q_o* at the map's best chance (0.6): no push can win, nothing is planned.
+    sure = Cell(0.6, [('a', 0.6)], PlanAnswer(True, 'P', 1.0))
     assert cycle_step(sure, SCENE, params, CycleCounters()).action == 'grasp'
     assert sure.calls == ['evaluate', 'grasp a']
+    # The fitted default (every push 0.202): a grasp of 0.3 is never pushed past.
+    default = CycleParams(decision='value', policy='sim_lookahead')
+    fair = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 1.0))
+    assert cycle_step(fair, SCENE, default, CycleCounters()).action == 'grasp'
+    assert fair.calls == ['evaluate', 'grasp a']
 
 
 def test_grasp_only_never_plans():
