@@ -241,7 +241,12 @@ STAGES = [
            # the same hard heaps again, for the value rule's push calibration (pushes.csv)
            [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '60', '--seed', '26',
             '--workers', '{workers}', '--modes', 'grasp_only', 'value:sim_lookahead',
-            '--out', f'{RESULTS}/clutter_removal/push_calibration']]),
+            '--out', f'{RESULTS}/clutter_removal/push_calibration'],
+           # the value rule's map fitted on them (CycleParams' default must then be refit:
+           # test_push_value_calibration checks that the two agree)
+           [PY, '-m', 'push_experiment.push_value_calibration', 'fit', '--pushes',
+            f'{RESULTS}/clutter_removal/push_calibration/pushes.csv', '--out',
+            f'{RESULTS}/clutter_removal/push_calibration/calibration.json']]),
     # The pre-registered single run (docs/results/lookahead_heldout/PLAN.md, committed
     # before it ran): this stage is that run, or its exact regeneration.
     Stage('lookahead_heldout', (f'{RESULTS}/lookahead_heldout',),
