@@ -15,12 +15,14 @@
   <exec_depend>push_core</exec_depend>
   <exec_depend>push_ros</exec_depend>
   <exec_depend>push_perception</exec_depend>
+  <exec_depend>grasp_quality</exec_depend>
   <exec_depend>diagnostic_msgs</exec_depend>
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-scipy</exec_depend>
   <test_depend>builtin_interfaces</test_depend>
   <test_depend>std_msgs</test_depend>
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-yaml</test_depend>
 
   <export>
     <build_type>ament_python</build_type>
