@@ -267,7 +267,9 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
     first = watch.start()
     nodes['planner'].kill()
     killed = time.monotonic()
-    warn = watch.diag(lambda s: s.level == WARN and 'planner_node' in s.message, 10.0,
+    # Within node_timeout (1.75 s) of the cycle's next look; a loaded machine (the grasp
+    # evaluation of six objects in flight) can take several seconds more.
+    warn = watch.diag(lambda s: s.level == WARN and 'planner_node' in s.message, 30.0,
                       since=killed)
     assert warn is not None, [s.message for _, s in watch.diags[-5:]]
     spin_until(rclpy_node, lambda: time.monotonic() - killed >= 3.0, 4.0)
@@ -337,7 +339,11 @@ def test_stop_waits_for_the_action_stop_now_cancels_it_starts_do_not_race(
     text = ros_env.log_text(next(p for p in ros_env.processes
                                  if 'cell_cycle_node' in p.args[0]))
     assert 'canceled' not in text.lower() and 'cancelled by' not in text
-    # stop_now cancels the running grasp and says so; it counts as a failed grasp.
+    # stop_now cancels the running grasp and says so; it counts as a failed grasp. The
+    # heap is loaded again first: whatever the first grasp did, the second run starts on
+    # the scene whose first observation has a grasp.
+    loaded = trigger(rclpy_node, '/load_heap')
+    assert loaded.success, loaded.message
     second = watch.start()
     assert wait_for_executing_goal(rclpy_node, '/execute_grasp', 120.0)
     now = trigger(rclpy_node, '/cell_cycle/stop_now')

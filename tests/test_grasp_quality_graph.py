@@ -18,6 +18,10 @@ import trimesh
 pytestmark = pytest.mark.ros_graph
 
 BAR = (0.03, 0.06, 0.03)
+#: An easy jaw grasp's calibrated quality: the 'points' model's jaw map tops out at 0.89
+#: (grippers.POINTS_JAW_CALIBRATION), and a 30 mm tall box holds its pads over 0.75 of
+#: their reach (the hold fraction h / (h + r), r = 10 mm): about 0.84.
+EASY_JAW = 0.8
 
 
 def _scene(*objects):
@@ -42,19 +46,19 @@ def test_known_answers_over_the_service(evaluator):
     box = synthetic.box_object
     small = _call(rclpy_node, _scene(box(0.03, (0.0, 0.0, 0.015))))
     assert small.success, small.message
-    assert small.parallel_jaw_quality > 0.9
+    assert small.parallel_jaw_quality > EASY_JAW
     assert small.best_grasps[0].quality == pytest.approx(small.overall_quality)
     large = _call(rclpy_node, _scene(box(0.08, (0.0, 0.0, 0.04), 0.1)))
     assert large.success and large.parallel_jaw_quality == 0.0
     assert large.suction_quality > 0.9 and large.best_grasps[0].kind == 'suction'
     corner = _call(rclpy_node, _scene(box(0.03, (0.185, 0.135, 0.015))))
     moved = _call(rclpy_node, _scene(box(0.03, (0.14, 0.09, 0.015))))
-    assert corner.parallel_jaw_quality == 0.0 and moved.parallel_jaw_quality > 0.9
+    assert corner.parallel_jaw_quality == 0.0 and moved.parallel_jaw_quality > EASY_JAW
     pressed = _call(rclpy_node, _scene(box(BAR, (0.0, 0.0, 0.015)),
                                        box(BAR, (0.03, 0.0, 0.015))))
     apart = _call(rclpy_node, _scene(box(BAR, (0.0, 0.0, 0.015)),
                                      box(BAR, (0.07, 0.0, 0.015))))
-    assert pressed.parallel_jaw_quality == 0.0 and apart.parallel_jaw_quality > 0.9
+    assert pressed.parallel_jaw_quality == 0.0 and apart.parallel_jaw_quality > EASY_JAW
     sphere = trimesh.creation.icosphere(3, 0.004)
     tiny = _call(rclpy_node, _scene((sphere, trimesh.transformations.translation_matrix(
         (0.0, 0.0, 0.004)), 0.002)))
@@ -90,5 +94,5 @@ def test_bad_input_and_latest_scene(evaluator):
             break
         spin_until(rclpy_node, lambda: False, 0.1)
     assert answer.success, answer.message
-    assert answer.parallel_jaw_quality > 0.9 and answer.best_grasps[0].object_id == 0
+    assert answer.parallel_jaw_quality > EASY_JAW and answer.best_grasps[0].object_id == 0
     assert proc.poll() is None
