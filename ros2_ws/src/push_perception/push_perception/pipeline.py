@@ -286,7 +286,10 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
     t = p[:3].astype(dtype)
     lo, hi = dtype.type(config.floor_margin), dtype.type(config.bin_size[2])
     if rot[2, 0] == 0 and rot[2, 1] == 0 and rot[2, 2] != 0:
-        return _interior_points_from_z(x, y, z, config, mask_zeros, rot, t, chunk)
+        # Larger chunks: two operations per point on the strided column, then work on
+        # the candidates only; at 32k points the ~30 numpy calls per chunk cost more
+        # than the cache misses that 128k-point chunks add.
+        return _interior_points_from_z(x, y, z, config, mask_zeros, rot, t, 4 * chunk)
     zb = np.empty(min(chunk, x.shape[0]), dtype=dtype)
     tmp = np.empty_like(zb)
     index, kept = [], []
@@ -324,7 +327,11 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
     (the third of a frame above the floor). For positive native float32 z the
     interval test is one integer comparison on the float's bits (positive floats
     order as their bit patterns; NaN and negatives fall outside): two operations on
-    the strided column instead of five.
+    the strided column instead of five. When bin x and y also each depend on one
+    sensor coordinate (R a signed permutation, the cell's), the candidates are
+    narrowed by widened intervals of those before the rest is gathered and
+    transformed (:func:`_axis_prefilter`): about 40 % of the z candidates are the
+    walls' and the rim's, outside the bin's x, y range.
     """
     dtype = rot.dtype
     r, tz = float(rot[2, 2]), float(t[2])
@@ -336,6 +343,7 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
         bits, lo_bits = z.view(np.int32), z_lo.view(np.int32)
         width = np.uint32(z_hi.view(np.int32) - lo_bits)
         diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
+    axis_cols, axis_bounds = _axis_prefilter((x, y, z), rot, t, config, dtype)
     index, kept = [], []
     for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
         e = min(x.shape[0], s + chunk)
@@ -346,6 +354,15 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
             loc = np.flatnonzero((z[s:e] >= z_lo) & (z[s:e] <= z_hi))
         if loc.shape[0] == 0:
             continue
+        if axis_cols is not None:
+            # Narrow by sensor x, then y, before gathering the rest: each bin
+            # coordinate depends on one sensor coordinate (widened intervals again;
+            # the exact crop below decides).
+            for col, (c_lo, c_hi) in zip(axis_cols, axis_bounds):
+                v = col[s:e][loc]
+                loc = loc[(v >= c_lo) & (v <= c_hi)]
+            if loc.shape[0] == 0:
+                continue
         sub = [c[s:e][loc] for c in (x, y, z)]
         n = loc.shape[0]
         bin_z = _row_into(sub, rot[2], t[2], np.empty(n, dtype=dtype), np.empty(n, dtype),
@@ -360,6 +377,31 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
         index.append(loc[inside] + s)
         kept.append([bin_x[inside], bin_y[inside], bin_z[inside]])
     return _stack_kept(index, kept, dtype)
+
+
+def _axis_prefilter(cols: tuple, rot: NDArray, t: NDArray, config: SegmentationConfig,
+                    dtype: np.dtype) -> tuple[list | None, list]:
+    """Sensor columns and widened intervals that hold every point of the crop's bin
+    x and y ranges, when bin x and y each depend on one sensor coordinate (R a
+    signed permutation, as for a camera looking straight down); (None, []) else.
+
+    The intervals are widened well beyond rounding, so they select a superset of
+    the exact crop (which still runs on what they keep): the points kept are the
+    same."""
+    picked, bounds = [], []
+    half = (config.bin_size[0] / 2 - config.wall_margin,
+            config.bin_size[1] / 2 - config.wall_margin)
+    for k in range(2):
+        nonzero = np.flatnonzero(rot[k])
+        if nonzero.shape[0] != 1:
+            return None, []
+        j = int(nonzero[0])
+        r, tk = float(rot[k, j]), float(t[k])
+        ends = sorted(((-half[k] - tk) / r, (half[k] - tk) / r))
+        pad = 1e-4 * max(abs(ends[0]), abs(ends[1])) + 1e-6
+        picked.append(cols[j])
+        bounds.append((dtype.type(ends[0] - pad), dtype.type(ends[1] + pad)))
+    return picked, bounds
 
 
 def _stack_kept(index: list, kept: list, dtype: np.dtype) -> tuple[NDArray[np.intp], NDArray]:
