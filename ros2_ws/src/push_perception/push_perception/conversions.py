@@ -4,6 +4,7 @@ Shared entry points (docs/CONVENTIONS.md): :func:`points_from_cloud_msg` and
 :func:`cloud_msg_from_points`; other packages import them.
 """
 
+import os
 from typing import Sequence
 
 from builtin_interfaces.msg import Time
@@ -16,6 +17,31 @@ from push_perception.objects import SegmentedObject
 from sensor_msgs.msg import PointCloud2, PointField
 from std_msgs.msg import ColorRGBA, Header
 from visualization_msgs.msg import Marker, MarkerArray
+
+
+#: Whether :func:`_point32s` may fill the generated class's slots directly: the
+#: rosidl-generated layout, and fields not checked (ROS_PYTHON_CHECK_FIELDS unset).
+_FAST_POINT32 = (list(getattr(Point32, '__slots__', ())) == ['_x', '_y', '_z', '_check_fields']
+                 and os.environ.get('ROS_PYTHON_CHECK_FIELDS', '') != '1')
+
+
+def _point32s(xy: list) -> list:
+    """Point32(x, y, 0) per (x, y) pair of Python floats (footprint vertices).
+
+    Without field checks the generated constructor only assigns the slots, but its
+    keyword handling and property setters cost about 0.45 us a point (600 vertices
+    a frame at 10 objects: a quarter of the message stage); filling the slots of a
+    bare instance gives the same message (equal, same serialisation) at a fifth.
+    """
+    if not _FAST_POINT32:
+        return [Point32(x=x, y=y, z=0.0) for x, y in xy]
+    new = Point32.__new__
+    out = []
+    for x, y in xy:  # footprint vertices (about 100 an object), not cloud points
+        p = new(Point32)
+        p._x, p._y, p._z, p._check_fields = x, y, 0.0, False
+        out.append(p)
+    return out
 
 
 def points_from_cloud_msg(msg: PointCloud2) -> NDArray[np.float64]:
@@ -89,8 +115,7 @@ def cluster_msg_from_object(obj: SegmentedObject, frame_id: str,
     msg.id = int(obj.id)
     msg.centroid = Point(x=float(obj.centroid[0]), y=float(obj.centroid[1]),
                          z=float(obj.centroid[2]))
-    msg.footprint = Polygon(points=[Point32(x=x, y=y, z=0.0)
-                                    for x, y in np.asarray(obj.footprint, float).tolist()])
+    msg.footprint = Polygon(points=_point32s(np.asarray(obj.footprint, float).tolist()))
     msg.height = float(obj.height)
     msg.num_points = int(obj.points.shape[0])
     msg.points = cloud_msg_from_points(obj.points, frame_id, stamp)

@@ -66,3 +66,10 @@ def test_scene_and_markers():
     assert len(markers.markers) == 1 + 3 * 2
     assert markers.markers[0].action == markers.markers[0].DELETEALL
     assert conversions.scene_msg_from_objects([], 'bin').objects == []
+
+
+def test_footprint_points_equal_the_constructors():
+    from geometry_msgs.msg import Point32
+    from push_perception.conversions import _point32s
+    xy = [(0.1, -0.2), (1e-30, 3.5), (-0.0, 0.0)]
+    assert _point32s(xy) == [Point32(x=x, y=y, z=0.0) for x, y in xy]
