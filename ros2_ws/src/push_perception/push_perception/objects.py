@@ -113,7 +113,10 @@ def _group_hull(cand: NDArray[np.float64], on_grid: NDArray[np.bool_],
     if grid.shape[0] >= 3:
         hull = grid[cv2.convexHull(ints[grid], clockwise=False,
                                    returnPoints=False).reshape(-1)]
-        rest = np.concatenate([hull, np.flatnonzero(~on_grid)])
+        off = np.flatnonzero(~on_grid)
+        if hull.shape[0] >= 3 and _strictly_inside(cand[hull], cand[off]):
+            return hull  # the off-grid points cannot change the exact hull
+        rest = np.concatenate([hull, off])
         try:
             return rest[ConvexHull(cand[rest]).vertices]  # 2D: counter-clockwise
         except QhullError:
@@ -122,6 +125,22 @@ def _group_hull(cand: NDArray[np.float64], on_grid: NDArray[np.bool_],
         return ConvexHull(cand).vertices
     except QhullError:
         return None
+
+
+def _strictly_inside(hull: NDArray[np.float64], pts: NDArray[np.float64],
+                     margin: float = 1e-12) -> bool:
+    """Whether every point lies inside the counter-clockwise polygon ``hull`` by
+    more than ``margin`` (m^2, cross products; a certain answer, as the float64
+    error of the products of float32-valued differences is far below it).
+
+    Where the candidates off the integer grid (a few, on objects across the bin's
+    x or y axis) are all well inside the grid points' exact hull, that is the hull:
+    qhull (0.2 ms a call) is needed only for the others.
+    """
+    a, b = hull, np.roll(hull, -1, axis=0)  # edges: (k,) x (q,) crosses, k ~ 100
+    cross = ((b[:, 0] - a[:, 0]) * (pts[:, None, 1] - a[:, 1])
+             - (b[:, 1] - a[:, 1]) * (pts[:, None, 0] - a[:, 0]))
+    return bool((cross > margin).all())
 
 
 def _segment(xy: NDArray) -> NDArray[np.float64]:

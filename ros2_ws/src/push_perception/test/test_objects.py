@@ -123,3 +123,21 @@ def test_objects_footprints_per_group_equal_single_calls():
         alone = footprint_from_points(pts[labels == o.id])
         assert {tuple(v) for v in o.footprint} == {tuple(v) for v in alone}
         assert len(o.footprint) >= 3
+
+
+def test_float32_footprint_across_the_axes_is_the_exact_hull():
+    """Points within 0.5 mm of the x or y axis are off OpenCV's integer grid: well
+    inside the grid points' hull they are skipped, elsewhere qhull decides; both
+    give the exact hull."""
+    rng = np.random.default_rng(7)
+    for k in range(30):
+        g = np.stack(np.meshgrid(np.arange(-40, 41), np.arange(-30, 31)), -1).reshape(-1, 2)
+        p = (g * 1e-3 + rng.normal(0, 2e-4, g.shape))[rng.random(len(g)) > 0.05]
+        if k % 3 == 0:  # an axis on the hull: off-grid points are vertices
+            p = p[p[:, 0] <= 0]
+        elif k % 3 == 1:  # a bare sliver on the axis, outside the rest
+            p = np.vstack([p, [[0.0, 0.05], [1e-6, -0.05]]])
+        p = (p + rng.normal(0, 1e-4, 2)).astype(np.float32)
+        hull = footprint_from_points(p)
+        assert {tuple(v) for v in hull} == _exact_hull(p)
+        assert Polygon(hull).exterior.is_ccw
