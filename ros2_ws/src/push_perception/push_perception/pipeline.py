@@ -8,7 +8,10 @@ Stages (each timed when ``timings`` is given):
    wall margins (and the bin's x, y extent) of those only, before voxelising, so
    the voxel grid only covers what is kept. NaN points fail the comparisons;
    (0, 0, 0) points map to the sensor origin and are masked explicitly only when
-   that origin is inside the kept z range. With ``refit_floor`` the whole cloud is
+   that origin is inside the kept z range. For float32 columns and a rotation that
+   is a signed permutation (a camera looking straight down, the cell's), the crop is
+   three exact intervals of sensor coordinates and only the kept points are
+   transformed. With ``refit_floor`` the whole cloud is
    transformed and the floor plane refit first.
 2. ``crop``: the crop itself (separate only with ``refit_floor``; otherwise
    part of ``transform``).
@@ -25,6 +28,7 @@ Stages (each timed when ``timings`` is given):
 """
 
 from dataclasses import dataclass
+import functools
 import time
 from typing import Sequence
 
@@ -285,6 +289,13 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
     rot = matrix_from_quaternion(p[3:]).astype(dtype)
     t = p[:3].astype(dtype)
     lo, hi = dtype.type(config.floor_margin), dtype.type(config.bin_size[2])
+    if (x.dtype == np.float32 and (np.count_nonzero(rot, axis=1) == 1).all()
+            and (np.count_nonzero(rot, axis=0) == 1).all()):
+        exact = _axis_intervals(tuple(rot.reshape(-1).tolist()), tuple(t.tolist()),
+                                config.bin_size, config.floor_margin, config.wall_margin)
+        if exact is not None:
+            return _interior_points_axis_aligned(x, y, z, mask_zeros, rot, t, exact,
+                                                 4 * chunk)
     if rot[2, 0] == 0 and rot[2, 1] == 0 and rot[2, 2] != 0:
         # Larger chunks: two operations per point on the strided column, then work on
         # the candidates only; at 32k points the ~30 numpy calls per chunk cost more
@@ -377,6 +388,117 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
         index.append(loc[inside] + s)
         kept.append([bin_x[inside], bin_y[inside], bin_z[inside]])
     return _stack_kept(index, kept, dtype)
+
+
+def _ordered(v: NDArray[np.float32]) -> NDArray[np.int64]:
+    """float32 values as integers of the same order (-0 just below +0)."""
+    b = v.view(np.int32).astype(np.int64)
+    return np.where(b < 0, -(b & 0x7fffffff) - 1, b)
+
+
+def _from_ordered(k: NDArray[np.int64]) -> NDArray[np.float32]:
+    """Inverse of :func:`_ordered`."""
+    b = np.where(k < 0, (-(k + 1)) | -0x80000000, k).astype(np.int32)
+    return b.view(np.float32)
+
+
+@functools.lru_cache(maxsize=16)
+def _axis_intervals(rot_flat: tuple, t_flat: tuple, bin_size: tuple, floor_margin: float,
+                    wall_margin: float, window: int = 4096) -> list | None:
+    """For R a signed permutation and float32 columns: per bin axis k, the sensor
+    column j it depends on and the exact closed interval of float32 sensor values
+    that the crop keeps on that axis: [(j, lo, hi)] * 3, or None.
+
+    Bin coordinate k is ``fl(fl(c * r) + t)`` (:func:`_row_into` with one term),
+    monotone in the sensor value ``c``; each crop condition of
+    :func:`~push_perception.filters.interior_mask_columns` is an interval of it, so
+    the values kept form an interval of ``c``. Its ends are found by evaluating that
+    very arithmetic and those very comparisons on every float32 within ``window``
+    steps of the real-valued ends; None (the general path) unless each window holds
+    exactly one change from dropped to kept. Cached per pose and bin (R row-major
+    and t as tuples of their float32 values).
+    """
+    dtype = np.dtype(np.float32)
+    rot = np.asarray(rot_flat, dtype=dtype).reshape(3, 3)
+    t = np.asarray(t_flat, dtype=dtype)
+    length, width, height = bin_size
+    hx, hy = length / 2 - wall_margin, width / 2 - wall_margin
+    mid = (floor_margin + height) / 2
+    real = [(-hx, hx), (-hy, hy), (floor_margin, height)]
+    out = []
+    for k in range(3):
+        j = int(np.flatnonzero(rot[k])[0])
+        r, tk = rot[k, j], t[k]
+
+        def kept(c: NDArray) -> NDArray[np.bool_]:
+            b = np.multiply(c, r)
+            b += tk
+            probe = [np.zeros_like(b), np.zeros_like(b), np.full_like(b, mid)]
+            probe[k] = b
+            return interior_mask_columns(*probe, bin_size, floor_margin, wall_margin)
+
+        ends = sorted((float((real[k][0] - float(tk)) / float(r)),
+                       float((real[k][1] - float(tk)) / float(r))))
+        found = []
+        for side, end in enumerate(ends):
+            centre = int(_ordered(np.array([end], dtype=dtype))[0])
+            probes = _from_ordered(np.arange(centre - window, centre + window + 1))
+            ok = kept(probes)
+            change = np.flatnonzero(ok[1:] != ok[:-1])
+            if not np.isfinite(probes).all() or change.shape[0] != 1 \
+                    or ok[0] == (side == 0):
+                return None
+            found.append(probes[change[0] + (1 if side == 0 else 0)])
+        if not found[0] <= found[1]:
+            return None
+        out.append((j, found[0], found[1]))
+    return out
+
+
+def _interior_points_axis_aligned(x: NDArray, y: NDArray, z: NDArray, mask_zeros: bool,
+                                  rot: NDArray, t: NDArray, exact: list, chunk: int
+                                  ) -> tuple[NDArray[np.intp], NDArray]:
+    """:func:`_interior_points` for float32 columns and R a signed permutation (a
+    camera looking straight down, the cell's): the crop is three exact intervals of
+    sensor coordinates (:func:`_axis_intervals`), so bin coordinates are computed
+    for the kept points only, with :func:`_row_into`'s arithmetic.
+
+    Chunk by chunk: the bin z interval first, on the strided column of every point
+    (for a positive interval and native floats, one integer comparison on the
+    float's bits: positive floats order as their bit patterns, NaN and negatives
+    fall outside); then the bin x and y intervals on the candidates only.
+    """
+    cols = (x, y, z)
+    (jz, z_lo, z_hi), others = exact[2], exact[:2]
+    zc = cols[jz]
+    by_bits = zc.dtype.isnative and z_lo > 0
+    if by_bits:
+        bits, lo_bits = zc.view(np.int32), z_lo.view(np.int32)
+        width = np.uint32(z_hi.view(np.int32) - lo_bits)
+        diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
+    index, kept = [], []
+    for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
+        e = min(x.shape[0], s + chunk)
+        if by_bits:
+            d = np.subtract(bits[s:e], lo_bits, out=diff[:e - s])  # wraps: fine
+            loc = np.flatnonzero(d.view(np.uint32) <= width)
+        else:
+            loc = np.flatnonzero((zc[s:e] >= z_lo) & (zc[s:e] <= z_hi))
+        for j, c_lo, c_hi in others:
+            v = cols[j][s:e][loc]
+            loc = loc[(v >= c_lo) & (v <= c_hi)]
+        if mask_zeros and loc.shape[0]:
+            sub = [c[s:e][loc] for c in cols]
+            loc = loc[(sub[0] != 0) | (sub[1] != 0) | (sub[2] != 0)]
+        if loc.shape[0] == 0:
+            continue
+        n = loc.shape[0]
+        sub = [c[s:e][loc] for c in cols]
+        index.append(loc + s)
+        kept.append([_row_into(sub, rot[k], t[k], np.empty(n, dtype=np.float32),
+                               np.empty(n, dtype=np.float32), skip_zeros=True)
+                     for k in range(3)])
+    return _stack_kept(index, kept, np.dtype(np.float32))
 
 
 def _axis_prefilter(cols: tuple, rot: NDArray, t: NDArray, config: SegmentationConfig,

@@ -133,9 +133,11 @@ def _column_transform(a_T_b, points):
 
 @pytest.mark.parametrize('dtype', [np.float32, np.float64, np.dtype('>f4')])
 @pytest.mark.parametrize('pose', [BIN_TO_SENSOR, (0.01, -0.02, 0.79, 0.999, 0.03, -0.02, 0.01),
-                                  (0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0)])
+                                  (0.0, 0.0, 0.05, 0.0, 0.0, 0.0, 1.0),
+                                  (0.013, -0.021, 0.81, 0.0, 1.0, 0.0, 0.0)])
 def test_interior_points_bit_for_bit_as_transform_then_crop(dtype, pose):
-    """The chunked select + transform + crop equals transforming every point, then the crop."""
+    """The chunked select + transform + crop equals transforming every point, then the crop
+    (signed-permutation rotations with float32 columns: by exact sensor intervals)."""
     rng = np.random.default_rng(5)
     cfg = SegmentationConfig(sensor_to_bin=pose)
     bin_pts = np.vstack([_floor(rng, 5000), _walls(rng, 2000), _box_top(rng, (0.05, 0), n=500),
