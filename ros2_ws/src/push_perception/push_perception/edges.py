@@ -94,6 +94,17 @@ def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
               params: EdgeParams = EdgeParams()) -> NDArray[np.intp]:
     """Split Euclidean clusters along depth edges and creases, merge convex pieces.
 
+    :func:`piece_ids_and_sizes` without the sizes; see there.
+    """
+    return piece_ids_and_sizes(points, labels, index, shape, valid, origin, params)[0]
+
+
+def piece_ids_and_sizes(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
+                        shape: tuple[int, int], valid: ArrayLike, origin: ArrayLike,
+                        params: EdgeParams = EdgeParams()
+                        ) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """Split Euclidean clusters along depth edges and creases, merge convex pieces.
+
     Parameters
     ----------
     points : (m, 3) float, metres, bin frame
@@ -118,6 +129,8 @@ def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
         Piece id per point (not ordered, from 1; 0 for none); pieces never cross
         Euclidean clusters, and a cluster that leaves no piece of at least
         ``min_blocks`` blocks is one piece.
+    sizes : (k,) intp
+        ``np.bincount(ids)`` (the count the merge needs anyway, so not recounted).
     """
     pts = np.asarray(points)
     lab = np.asarray(labels, dtype=np.intp)
@@ -131,7 +144,7 @@ def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     s = block_size(w, params)
     hb, wb = h // s, w // s
     if idx.shape[0] == 0 or hb == 0 or wb == 0:
-        return out
+        return out, np.bincount(out)
     if idx.min() < 0 or idx.max() >= h * w:
         raise ValueError(f'expected pixel indices in [0, {h * w}), got '
                          f'[{idx.min()}, {idx.max()}]')
@@ -140,7 +153,7 @@ def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     if inside.all():  # the usual case: no copies
         inside = slice(None)
     elif not inside.any():
-        return out
+        return out, np.bincount(out)
     img = _block_image(pts if isinstance(inside, slice) else np.compress(inside, pts, axis=0),
                        lab[inside], blk[inside], hb, wb, origin)
     pieces = _pieces(img, params)
@@ -159,13 +172,16 @@ def piece_ids(points: ArrayLike, labels: ArrayLike, index: ArrayLike,
     # A cluster with no piece left (all edge: a steep wall seen edge-on, or pieces
     # below min_blocks) stays the Euclidean cluster it was, not nothing.
     # The pieces left hold points of their own cluster only (masked above).
-    left = np.flatnonzero(np.bincount(seg, minlength=piece_cluster.shape[0])[1:]) + 1
+    sizes = np.bincount(seg, minlength=piece_cluster.shape[0])
+    left = np.flatnonzero(sizes[1:]) + 1
     has_piece = np.zeros(int(lab.max()) + 1, dtype=bool)
     has_piece[piece_cluster[left]] = True
     if not has_piece.all():  # the usual case: every cluster has a piece
         orphan = (lab >= 0) & ~has_piece[np.maximum(lab, 0)]
         out[orphan] = out.max() + 1 + lab[orphan]
-    return out
+    if not (isinstance(inside, slice) and has_piece.all()):
+        sizes = np.bincount(out)  # points outside or orphaned: count again
+    return out, sizes
 
 
 @functools.lru_cache(maxsize=4)

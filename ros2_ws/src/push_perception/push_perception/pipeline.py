@@ -39,7 +39,7 @@ from push_core.frames import (check_pose, matrix_from_pose, matrix_from_quaterni
                               transform_points)
 from push_core.validation import check_bin_size
 from push_perception.clustering import euclidean_clusters
-from push_perception.edges import block_size, EdgeParams, piece_ids
+from push_perception.edges import block_size, EdgeParams, piece_ids_and_sizes
 from push_perception.filters import (fit_floor_plane, height_above_plane,
                                      interior_mask, interior_mask_columns, voxel_downsample)
 from push_perception.objects import objects_from_labels, SegmentedObject
@@ -220,7 +220,8 @@ def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp]
                  shape: tuple[int, int], cols: tuple, config: SegmentationConfig
                  ) -> NDArray[np.intp]:
     """Labels of :func:`push_perception.edges.split_and_merge`, largest first (from its
-    :func:`~push_perception.edges.piece_ids`: no shifts by one over the points)."""
+    :func:`~push_perception.edges.piece_ids_and_sizes`: no shifts by one over the
+    points, no second count)."""
     params = EdgeParams(depth_jump=config.depth_jump, crease_angle=config.crease_angle,
                         merge_distance=config.cluster_tolerance)
     h, w = shape
@@ -231,9 +232,10 @@ def _split_edges(pts: NDArray, labels: NDArray[np.intp], index: NDArray[np.intp]
     # z = 0, which no valid point in front of the sensor has.
     z = cols[2].reshape(h, w)[:hb * s:s, :wb * s:s]
     valid = np.isfinite(z) & (z != 0)
-    ids = piece_ids(pts, labels, index, shape, valid, config.sensor_to_bin[:3], params)
+    ids, sizes = piece_ids_and_sizes(pts, labels, index, shape, valid,
+                                     config.sensor_to_bin[:3], params)
     # Largest first (ties: the lower piece index, itself deterministic).
-    sizes = np.bincount(ids)[1:]
+    sizes = sizes[1:]
     order = np.argsort(-sizes, kind='stable')
     rank = np.full(sizes.shape[0] + 1, -1, dtype=np.intp)
     rank[1 + order[sizes[order] > 0]] = np.arange(int((sizes > 0).sum()))

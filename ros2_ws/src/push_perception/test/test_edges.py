@@ -169,3 +169,29 @@ def test_seeded_noisy_frames_give_the_same_labels():
     assert [len(o.points) for o in a] == [len(o.points) for o in b]
     for oa, ob in zip(a, b):
         assert_array_equal(oa.centroid, ob.centroid)
+
+
+@pytest.mark.parametrize('case', ['split', 'dropped', 'orphan', 'empty'])
+def test_piece_sizes_are_the_counts_of_the_ids(case):
+    """piece_ids_and_sizes returns np.bincount of its ids (the pipeline's ranking)."""
+    from push_perception.edges import piece_ids_and_sizes
+    from push_perception.pipeline import label_cloud
+    z, _ = _wedges(+1)
+    cloud = _organised(z)
+    cfg = SegmentationConfig(segmentation_method='euclidean')
+    pts, lab, idx = label_cloud(cloud, cfg)
+    if case == 'dropped':
+        lab = np.where(np.arange(lab.shape[0]) % 7 == 0, -1, lab)
+    elif case == 'orphan':  # blocks too few for a piece: the cluster stays whole
+        lab = lab.copy()
+        lab[:3] = lab.max() + 1
+        pts[:3] = pts[-1]
+    elif case == 'empty':
+        lab = np.full_like(lab, -1)
+    valid = np.ones(cloud.shape[:2], bool)
+    params = EdgeParams(block=1)
+    ids, sizes = piece_ids_and_sizes(pts, lab, idx, cloud.shape[:2], valid, (0, 0, 0.8),
+                                     params)
+    counts = np.bincount(ids)
+    assert_array_equal(sizes[:counts.shape[0]], counts)
+    assert not sizes[counts.shape[0]:].any()
