@@ -328,6 +328,25 @@ def _interior_points(x: NDArray, y: NDArray, z: NDArray, config: SegmentationCon
     return _stack_kept(index, kept, dtype)
 
 
+def _interval_finder(col: NDArray, lo, hi, chunk: int):
+    """``find(s, e)``: the indices into ``col[s:e]`` (``e - s <= chunk``) of values in
+    ``[lo, hi]``. For native float32 and ``lo > 0``, one integer comparison on the
+    float's bits (positive floats order as their bit patterns; NaN and negatives fall
+    outside), into one reused buffer; else two comparisons."""
+    if col.dtype == np.float32 and col.dtype.isnative and lo > 0:
+        bits, lo_bits = col.view(np.int32), np.float32(lo).view(np.int32)
+        width = np.uint32(np.float32(hi).view(np.int32) - lo_bits)
+        diff = np.empty(min(chunk, col.shape[0]), dtype=np.int32)
+
+        def find(s, e):
+            d = np.subtract(bits[s:e], lo_bits, out=diff[:e - s])  # wraps: fine
+            return np.flatnonzero(d.view(np.uint32) <= width)
+    else:
+        def find(s, e):
+            return np.flatnonzero((col[s:e] >= lo) & (col[s:e] <= hi))
+    return find
+
+
 def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: SegmentationConfig,
                             mask_zeros: bool, rot: NDArray, t: NDArray, chunk: int
                             ) -> tuple[NDArray[np.intp], NDArray]:
@@ -351,20 +370,12 @@ def _interior_points_from_z(x: NDArray, y: NDArray, z: NDArray, config: Segmenta
     ends = sorted(((config.floor_margin - tz) / r, (config.bin_size[2] - tz) / r))
     pad = 1e-4 * max(abs(ends[0]), abs(ends[1])) + 1e-6
     z_lo, z_hi = dtype.type(ends[0] - pad), dtype.type(ends[1] + pad)
-    by_bits = z.dtype == np.float32 and z.dtype.isnative and z_lo > 0
-    if by_bits:
-        bits, lo_bits = z.view(np.int32), z_lo.view(np.int32)
-        width = np.uint32(z_hi.view(np.int32) - lo_bits)
-        diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
+    in_z = _interval_finder(z, z_lo, z_hi, chunk)
     axis_cols, axis_bounds = _axis_prefilter((x, y, z), rot, t, config, dtype)
     index, kept = [], []
     for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
         e = min(x.shape[0], s + chunk)
-        if by_bits:
-            d = np.subtract(bits[s:e], lo_bits, out=diff[:e - s])  # wraps: fine
-            loc = np.flatnonzero(d.view(np.uint32) <= width)
-        else:
-            loc = np.flatnonzero((z[s:e] >= z_lo) & (z[s:e] <= z_hi))
+        loc = in_z(s, e)
         if loc.shape[0] == 0:
             continue
         if axis_cols is not None:
@@ -473,19 +484,11 @@ def _interior_points_axis_aligned(x: NDArray, y: NDArray, z: NDArray, mask_zeros
     cols = (x, y, z)
     (jz, z_lo, z_hi), others = exact[2], exact[:2]
     zc = cols[jz]
-    by_bits = zc.dtype.isnative and z_lo > 0
-    if by_bits:
-        bits, lo_bits = zc.view(np.int32), z_lo.view(np.int32)
-        width = np.uint32(z_hi.view(np.int32) - lo_bits)
-        diff = np.empty(min(chunk, x.shape[0]), dtype=np.int32)
+    in_z = _interval_finder(zc, z_lo, z_hi, chunk)
     index, kept = [], []
     for s in range(0, x.shape[0], chunk):  # chunks, not points: gathers stay in cache
         e = min(x.shape[0], s + chunk)
-        if by_bits:
-            d = np.subtract(bits[s:e], lo_bits, out=diff[:e - s])  # wraps: fine
-            loc = np.flatnonzero(d.view(np.uint32) <= width)
-        else:
-            loc = np.flatnonzero((zc[s:e] >= z_lo) & (zc[s:e] <= z_hi))
+        loc = in_z(s, e)
         for j, c_lo, c_hi in others:
             v = cols[j][s:e][loc]
             loc = loc[(v >= c_lo) & (v <= c_hi)]
