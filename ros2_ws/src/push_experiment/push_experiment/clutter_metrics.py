@@ -27,7 +27,8 @@ picked (:func:`push_outcomes`), as grasp quality is calibrated against executed 
 """
 
 import numpy as np
-from push_experiment.cycle_summary import bootstrap_indices, BOOTSTRAP_SEED, RESAMPLES
+from push_experiment.cycle_summary import (bootstrap_indices, BOOTSTRAP_SEED,
+                                           paired_records, RESAMPLES)
 
 REFERENCE = 'grasp_only'
 RATES = ('grasp_success_rate', 'declutter_rate', 'completion_rate', 'action_efficiency',
@@ -73,17 +74,6 @@ def mode_metrics(rows: list) -> dict:
             'grasps': int(a['grasps'].sum()), 'pushes': int(a['pushes'].sum())}
 
 
-def paired_rounds(records: list, modes: list) -> tuple:
-    """(round ids every mode finished, ``{mode: rows in that order}``); a round counts
-    only when every mode has a record of it without ``error``."""
-    by_mode = {m: {} for m in modes}
-    for r in records:
-        if r['mode'] in by_mode and not r.get('error'):
-            by_mode[r['mode']][int(r['round_id'])] = r
-    ids = sorted(set.intersection(*(set(v) for v in by_mode.values()))) if modes else []
-    return ids, {m: [by_mode[m][i] for i in ids] for m in modes}
-
-
 def paired_rates(mode_rows: list, reference_rows: list, index: np.ndarray) -> dict:
     """Mode minus reference of the five rates: ``{rate: {mean, ci95}}``."""
     a, b = round_arrays(mode_rows), round_arrays(reference_rows)
@@ -102,7 +92,7 @@ def scene_summary(records: list, modes: list, reference: str = REFERENCE,
     modes = list(modes)
     if reference not in modes:
         raise ValueError(f'expected the reference mode {reference!r} among {modes}')
-    ids, rows = paired_rounds(records, modes)
+    ids, rows = paired_records(records, modes, 'round_id')
     out = {'rounds': len(ids), 'modes': {m: mode_metrics(rows[m]) for m in modes},
            'paired': {}}
     if ids:

@@ -20,21 +20,26 @@ RESAMPLES = 10_000
 BOOTSTRAP_SEED = 12
 
 
-def paired_arrays(records: list, modes: list) -> tuple[list, dict]:
-    """Heap ids that every mode finished, and per mode (picks, actions, objects) arrays.
+def paired_records(records: list, modes: list, key: str) -> tuple[list, dict]:
+    """(ids in ``key`` that every mode finished, ``{mode: its records in that order}``).
 
-    A heap counts only when every mode has a record of it without ``error``.
+    An id counts only when every mode has a record of it without ``error``.
     """
     by_mode = {m: {} for m in modes}
     for r in records:
         if r['mode'] in by_mode and not r.get('error'):
-            by_mode[r['mode']][int(r['heap_id'])] = r
-    heaps = sorted(set.intersection(*(set(v) for v in by_mode.values()))) if modes else []
-    arrays = {}
-    for m in modes:
-        rows = [by_mode[m][h] for h in heaps]
-        arrays[m] = tuple(np.array([float(r[k]) for r in rows], dtype=np.float64)
-                          for k in ('picks', 'actions', 'objects_start'))
+            by_mode[r['mode']][int(r[key])] = r
+    ids = sorted(set.intersection(*(set(v) for v in by_mode.values()))) if modes else []
+    return ids, {m: [by_mode[m][i] for i in ids] for m in modes}
+
+
+def paired_arrays(records: list, modes: list) -> tuple[list, dict]:
+    """Heap ids that every mode finished (:func:`paired_records`), and per mode
+    (picks, actions, objects) arrays."""
+    heaps, rows = paired_records(records, modes, 'heap_id')
+    arrays = {m: tuple(np.array([float(r[k]) for r in rows[m]], dtype=np.float64)
+                       for k in ('picks', 'actions', 'objects_start'))
+              for m in modes}
     return heaps, arrays
 
 
