@@ -17,6 +17,9 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from scipy.stats import rankdata
 
+#: The identity calibration map (knots_x, knots_y): a score reported as it is.
+IDENTITY_MAP = ((0.0, 1.0), (0.0, 1.0))
+
 
 def check_predictions(predicted: ArrayLike, outcome: ArrayLike
                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:

@@ -15,7 +15,7 @@ import time
 from typing import Sequence
 
 from grasp_quality import observed, parallel_jaw, suction
-from grasp_quality.calibration import calibrated, check_calibration_map
+from grasp_quality.calibration import calibrated, check_calibration_map, IDENTITY_MAP
 from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacles
 from grasp_quality.geometry import Body
 from grasp_quality.grippers import Uncertainty
@@ -30,10 +30,6 @@ from push_core.gripper import ParallelJawGripper, SuctionGripper
 from push_core.validation import check_bin_size, check_points
 from scipy.special import ndtri
 from scipy.stats import qmc
-
-
-#: The identity calibration map: robust quality reported as it is.
-IDENTITY_MAP = ((0.0, 1.0), (0.0, 1.0))
 
 
 @dataclass(frozen=True)

@@ -20,7 +20,7 @@ grasp):
 
 from dataclasses import dataclass
 
-from grasp_quality.calibration import calibrated, check_calibration_map
+from grasp_quality.calibration import calibrated, check_calibration_map, IDENTITY_MAP
 
 #: Decision modes of the cell cycle.
 DECISION_MODES = ('threshold', 'value', 'grasp_only')
@@ -38,7 +38,7 @@ PREDICTIVE_POLICIES = ('sim_lookahead', 'quality_lookahead')
 PUSH_CALIBRATION = ((0.933793,), (0.202454,))
 
 #: No calibration: the raw prediction is taken as the pick chance.
-IDENTITY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+IDENTITY_CALIBRATION = IDENTITY_MAP
 
 
 @dataclass(frozen=True)
