@@ -3,8 +3,8 @@
 driver_node (real, ``dry_run:=false``, ``robot_state_check:=true``) against the 14-joint
 controller stand-in and the RWS client stand-in (``tests/standins/rws_client_standin.py``,
 abb_ros2's ``rws_client`` names and types). A push is refused while motors are off, AUTO
-is off, RAPID stopped or EGM idle, and runs once all hold; losing any of them mid-motion
-holds and fails the push within 1 s of the first state message saying so.
+is off, RAPID stopped or EGM idle, and runs once all hold; losing any one of them
+mid-motion holds and fails the push within 1 s of the first state message saying so.
 """
 
 import time
@@ -25,9 +25,12 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
     start_standin(ros_env)
     start_standin(ros_env, RWS_STANDIN, motors_on=False)
     start_node('yumi_driver_sim', 'driver_node', params=LIVE)
-    states = []
+    from abb_rapid_sm_addin_msgs.msg import RuntimeState
+    states, runtime = [], []
     rclpy_node.create_subscription(SystemState, '/rws_client/system_states',
                                    lambda m: states.append((time.time(), m)), 50)
+    rclpy_node.create_subscription(RuntimeState, '/rws_client/sm_addin/runtime_states',
+                                   lambda m: runtime.append((time.time(), m)), 50)
     cell = Cell(rclpy_node, ros_env)
     assert spin_until(rclpy_node, lambda: states, 30.0)
     # The test hears the stand-in before the driver may: until the driver has its first
@@ -56,21 +59,38 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
     assert cell.trajectories == []
     status, result, _, _ = cell.push()
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
-    # Motors off mid-motion (an e-stop): hold, success=false within 1 s.
-    n_traj = len(cell.trajectories)
-    handle = cell.send()
-    assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
-    spin_until(rclpy_node, lambda: False, 0.5)
-    t_set = time.time()
-    cell.set_params('rws_client', motors_on=False)
-    status, result, t_result = cell.result(handle)
-    assert status == GoalStatus.STATUS_ABORTED and not result.success
-    assert 'robot state lost' in result.message and 'motors on: false' in result.message
-    assert 'hold sent' in result.message
-    off = [stamp(m) for _, m in states if not m.motors_on and stamp(m) >= t_set - 0.01]
-    assert off and t_result - off[0] <= FAULT_BOUND, (t_result - off[0], result.message)
-    assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
+    # Each state lost mid-motion (motors off: an e-stop; AUTO off; RAPID stopped; EGM
+    # stopped): hold, success=false within 1 s of the first state message saying so.
+    for lost, why in (('motors_on', 'motors on: false'), ('auto_mode', 'AUTO mode: false'),
+                      ('rapid_running', 'RAPID running: false'),
+                      ('egm', 'EGM joint motion not active on T_ROB_L')):
+        cell.reset()
+        n_traj = len(cell.trajectories)
+        handle = cell.send()
+        assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
+        spin_until(rclpy_node, lambda: False, 0.5)
+        t_set = time.time()
+        cell.set_params('rws_client', **{lost: False})
+        status, result, t_result = cell.result(handle)
+        assert status == GoalStatus.STATUS_ABORTED and not result.success, (lost, result)
+        assert 'robot state lost' in result.message and why in result.message, result.message
+        assert 'hold sent' in result.message
+        saying = runtime if lost == 'egm' else states
+        off = [stamp(m) for _, m in saying if stamp(m) >= t_set - 0.01 and not ready(m)]
+        assert off and t_result - off[0] <= FAULT_BOUND, (lost, t_result - off[0])
+        assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
+        cell.set_params('rws_client', **{lost: True})
+        n = len(states)
+        assert spin_until(rclpy_node, lambda: len(states) > n + 1, 5.0)
 
+
+def ready(msg) -> bool:
+    """What a SystemState or RuntimeState message says: may the robot move?"""
+    from abb_rapid_sm_addin_msgs.msg import StateMachineState as SM
+    if hasattr(msg, 'motors_on'):
+        return msg.motors_on and msg.auto_mode and msg.rapid_running
+    return all(s.sm_state == SM.SM_STATE_RUN_EGM_ROUTINE and
+               s.egm_action == SM.EGM_ACTION_RUN_JOINT for s in msg.state_machines)
 
 def test_lost_rws_connection_holds_within_a_second(start_node, ros_env, rclpy_node):
     from action_msgs.msg import GoalStatus
