@@ -23,10 +23,12 @@ pytestmark = [pytest.mark.ros_graph, pytest.mark.real_time]
 
 def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     from action_msgs.msg import GoalStatus
+    from yumi_driver_sim.conversions import positions_from_trajectory_msg
     start_standin(ros_env)
     start_node('yumi_driver_sim', 'driver_node', params=DRIVER)
     cell = Cell(rclpy_node, ros_env)
     status, result, t_result, (t_traj, msg) = cell.push()
+    first = msg
     assert status == GoalStatus.STATUS_SUCCEEDED and result.success, result.message
     assert 'trajectory executed' in result.message and 'arrived' in result.message
     names, _, _, duration = trajectory(msg, yumi_home())
@@ -54,6 +56,17 @@ def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert 'did not arrive: robl_joint_' in result.message and 'hold sent' in result.message
     assert duration + 0.1 <= t_result - t_traj <= duration + 0.1 + FAULT_BOUND
+    # speed_override set at run time: the same push from home, on the same path, every
+    # segment twice as long; success again only on arrival.
+    cell.reset()
+    cell.set_params('driver_node', speed_override=0.5, goal_time_slack=0.5)
+    status, result, t_result, (t_traj, slow) = cell.push()
+    assert result.success, result.message
+    _, q_full, t_full = positions_from_trajectory_msg(first)
+    _, q_slow, t_slow = positions_from_trajectory_msg(slow)
+    np.testing.assert_allclose(q_slow, q_full, atol=1e-6)
+    np.testing.assert_allclose(t_slow, 2.0 * t_full, atol=1e-6)
+    assert t_slow[-1] - 0.05 <= t_result - t_traj <= t_slow[-1] + FAULT_BOUND
 
 
 def test_real_faults_fail_within_a_second_and_hold(start_node, ros_env, rclpy_node):
