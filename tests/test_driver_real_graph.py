@@ -145,14 +145,15 @@ def test_partial_trajectory_is_rejected_by_the_controller(start_node, ros_env, r
 def test_real_grasp_places_releases_and_returns_home(start_node, ros_env, rclpy_node):
     """A live grasp against both stand-ins: approach, close, lift, place at place_pose,
     release, return home; every motion a trajectory the controller stand-in followed to
-    arrival, every gripper step an RWS call; an unreachable place_pose is refused."""
+    arrival, every gripper step an RWS call, the grippers initialised first, the jaws read
+    back; blocked jaws and an unreachable place_pose are refused before anything moves."""
     pytest.importorskip('abb_robot_msgs', reason='test-only interfaces not built: make setup')
     from push_interfaces.action import ExecuteGrasp
     from rclpy.action import ActionClient
     from real_cell_utils import RWS_STANDIN
     start_standin(ros_env)
     rws = start_standin(ros_env, RWS_STANDIN)
-    start_node('yumi_driver_sim', 'driver_node', params={
+    driver = start_node('yumi_driver_sim', 'driver_node', params={
         **DRIVER, 'robot_state_check': True, 'gripper': 'rws_smart_gripper',
         'gripper_time': 0.1, 'sg_position_module': 'TRobSG', 'sg_position_symbol': 'jaw'})
     cell = Cell(rclpy_node, ros_env)
@@ -203,7 +204,23 @@ def test_real_grasp_places_releases_and_returns_home(start_node, ros_env, rclpy_
     log = ros_env.log_text(rws)
     commands = [line.split('set_sg_command T_ROB_L ')[1].split()[0]
                 for line in log.splitlines() if 'set_sg_command T_ROB_L ' in line]
-    assert commands[-3:] == ['5', '6', '5'], commands
+    # Before it, once, both SmartGrippers initialised (3) and calibrated (4); the opening
+    # was read back (sg_position_symbol) and is in the result.
+    assert commands == ['3', '4', '5', '6', '5'], commands
+    right = [line.split('set_sg_command T_ROB_R ')[1].split()[0]
+             for line in log.splitlines() if 'set_sg_command T_ROB_R ' in line]
+    assert right == ['3', '4'], right
+    assert 'SmartGrippers initialised and calibrated on T_ROB_L, T_ROB_R' in \
+        ros_env.log_text(driver)
+    assert 'jaws read back at 20.0 mm (commanded 20.0 mm)' in result.message
+    # Jaws that stop 3 mm short of the target (blocked fingers; RWS still answers
+    # success): the read-back fails the grasp before anything moves.
+    cell.set_params('rws_client', jaw_offset=3.0)
+    result, _, _ = grasp()
+    assert not result.success and 'grasp failed opening the gripper' in result.message
+    assert 'jaws at 23.0 mm read back, commanded 20.0 mm' in result.message, result.message
+    assert len(cell.trajectories) == 4
+    cell.set_params('rws_client', jaw_offset=0.0)
     # A place_pose within the limits that neither arm reaches from this grasp: refused
     # before anything moves, naming it.
     cell.set_params('driver_node', place_pose=[0.0, 0.22, 0.15, 1.0, 0.0, 0.0, 0.0])

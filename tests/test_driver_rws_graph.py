@@ -92,6 +92,7 @@ def ready(msg) -> bool:
     return all(s.sm_state == SM.SM_STATE_RUN_EGM_ROUTINE and
                s.egm_action == SM.EGM_ACTION_RUN_JOINT for s in msg.state_machines)
 
+
 def test_lost_rws_connection_holds_within_a_second(start_node, ros_env, rclpy_node):
     from action_msgs.msg import GoalStatus
     from abb_robot_msgs.msg import SystemState

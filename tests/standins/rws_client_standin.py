@@ -17,6 +17,8 @@ gbartyzel/abb_ros2_msgs, here the test-only copies of tests/interfaces):
 The controller's state is set by parameter, also at run time: ``motors_on``,
 ``auto_mode``, ``rapid_running``, ``egm`` (both tasks run EGM joint motion, else IDLE)
 and ``publish`` (false: the client stops publishing, a lost RWS connection).
+``jaw_offset`` (mm, default 0, also at run time) is a gripper fault: the jaws end that far
+from a MOVE_TO target (fingers blocked), which only a read-back can tell.
 
     python tests/standins/rws_client_standin.py --ros-args -p egm:=false
 """
@@ -41,6 +43,7 @@ class RwsClientStandin(Node):
         super().__init__('rws_client')
         self.tasks = list(self.declare_parameter('tasks', ['T_ROB_L', 'T_ROB_R']).value)
         self.flags = {name: bool(self.declare_parameter(name, True).value) for name in FLAGS}
+        self.jaw_offset = float(self.declare_parameter('jaw_offset', 0.0).value)
         rate = float(self.declare_parameter('polling_rate', 5.0).value)
         self.add_on_set_parameters_callback(self._on_params)
         self.system_pub = self.create_publisher(SystemState, '~/system_states', 10)
@@ -56,6 +59,8 @@ class RwsClientStandin(Node):
         for p in params:
             if p.name in FLAGS:
                 self.flags[p.name] = bool(p.value)
+            elif p.name == 'jaw_offset':
+                self.jaw_offset = float(p.value)
         return SetParametersResult(successful=True)
 
     def _publish(self) -> None:
@@ -107,7 +112,7 @@ class RwsClientStandin(Node):
             return response
         for task, (command, target) in self.commands.items():
             if command == SetSGCommand.Request.SG_COMMAND_MOVE_TO:
-                self.jaws[task] = target
+                self.jaws[task] = target + self.jaw_offset
             elif command == SetSGCommand.Request.SG_COMMAND_GRIP_IN:
                 self.jaws[task] = 0.0
             self.get_logger().info(f'run_sg_routine {task} {command}')

@@ -9,8 +9,8 @@ from scipy.spatial.transform import Rotation
 
 from yumi_driver_sim.driver_params import default_controller_joints, RealParams
 from yumi_driver_sim.real_executor import RealExecutor
-from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, release_steps,
-                                           RwsSmartGripper)
+from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, jaw_verdict,
+                                           release_steps, RwsSmartGripper)
 from yumi_driver_sim.tracking import JointStateBuffer
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_motion import (check_place_pose, DEFAULT_PLACE_POSE, GraspRefused,
@@ -208,6 +208,20 @@ def test_release_steps_reopen_the_jaws_or_turn_the_vacuum_off():
     assert release_steps('suction', 0.0) == [('VACUUM_OFF_1', 0.0)]
     with pytest.raises(ValueError, match='grasp kind'):
         release_steps('magnet', 0.0)
+
+
+def test_jaw_step_is_verified_only_by_a_read_back():
+    # Nothing to read (sg_position_symbol ''): not a failure, but said unverified.
+    ok, message = jaw_verdict(20.0, None, 2.0)
+    assert ok and message.startswith('gripper steps unverified')
+    assert jaw_verdict(20.0, (True, 21.5, 'ok'), 2.0) == (
+        True, 'jaws read back at 21.5 mm (commanded 20.0 mm)')
+    ok, message = jaw_verdict(20.0, (True, 23.0, 'ok'), 2.0)   # the fingers were blocked
+    assert not ok and message == ('jaws at 23.0 mm read back, commanded 20.0 mm '
+                                  '(sg_position_tolerance 2.0 mm)')
+    assert not jaw_verdict(20.0, (True, float('nan'), 'ok'), 2.0)[0]
+    ok, message = jaw_verdict(20.0, (False, float('nan'), 'get_rapid_num: no answer'), 2.0)
+    assert not ok and message == 'reading the jaws back: get_rapid_num: no answer'
 
 
 def test_gripper_steps_and_missing_interface(monkeypatch):

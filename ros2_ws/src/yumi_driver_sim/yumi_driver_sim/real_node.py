@@ -31,7 +31,7 @@ from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.robot_state import RobotStateMonitor
 from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, INIT_STEPS,
-                                           release_steps, RwsSmartGripper)
+                                           jaw_verdict, release_steps, RwsSmartGripper)
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
@@ -382,17 +382,9 @@ class RealDriverNode(DriverNodeBase):
     def _verify_jaws(self, task: str, target: float) -> tuple[bool, str]:
         """Read the jaw position back where the cell offers it (sg_position_symbol)."""
         p = self.params
-        if not p.sg_position_symbol:
-            return True, ('gripper steps unverified: RWS reports only that the routine ran '
-                          '(set sg_position_module/sg_position_symbol to read the jaws back)')
-        ok, value, message = self._gripper.read_num(task, p.sg_position_module,
-                                                    p.sg_position_symbol, p.gripper_timeout)
-        if not ok:
-            return False, f'reading the jaws back: {message}'
-        if abs(value - target) > p.sg_position_tolerance:
-            return False, (f'jaws at {value:.1f} mm read back, commanded {target:.1f} mm '
-                           f'(sg_position_tolerance {p.sg_position_tolerance} mm)')
-        return True, f'jaws read back at {value:.1f} mm (commanded {target:.1f} mm)'
+        read = (self._gripper.read_num(task, p.sg_position_module, p.sg_position_symbol,
+                                       p.gripper_timeout) if p.sg_position_symbol else None)
+        return jaw_verdict(target, read, p.sg_position_tolerance)
 
     def _where(self) -> str:
         p = self.params

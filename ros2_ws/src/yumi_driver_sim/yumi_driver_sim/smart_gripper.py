@@ -81,6 +81,32 @@ def release_steps(kind: str, width: float, target_is_gap: bool = False) -> list:
     return open_steps if kind == 'parallel_jaw' else [('VACUUM_OFF_1', 0.0)]
 
 
+def jaw_verdict(target: float, read: tuple | None, tolerance: float) -> tuple[bool, str]:
+    """(ok, message) of a jaw step from what RWS read back.
+
+    Parameters
+    ----------
+    target : float
+        The commanded MOVE_TO target, mm.
+    read : tuple or None
+        ``(ok, value mm, message)`` of :meth:`RwsSmartGripper.read_num`; None where the
+        cell offers no jaw position (``sg_position_symbol`` ''): the step is then
+        unverified, not failed (RWS only said the routine ran).
+    tolerance : float
+        Largest accepted ``|value - target|``, mm.
+    """
+    if read is None:
+        return True, ('gripper steps unverified: RWS reports only that the routine ran '
+                      '(set sg_position_module/sg_position_symbol to read the jaws back)')
+    ok, value, message = read
+    if not ok:
+        return False, f'reading the jaws back: {message}'
+    if not abs(value - target) <= tolerance:     # NaN fails too
+        return False, (f'jaws at {value:.1f} mm read back, commanded {target:.1f} mm '
+                       f'(sg_position_tolerance {tolerance} mm)')
+    return True, f'jaws read back at {value:.1f} mm (commanded {target:.1f} mm)'
+
+
 class RwsSmartGripper:
     """Clients of ``<namespace>/set_sg_command`` and ``<namespace>/run_sg_routine``.
 
