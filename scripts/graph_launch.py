@@ -32,6 +32,8 @@ def param_text(value):
         return 'true' if value else 'false'
     if isinstance(value, (list, tuple)):
         return '[' + ','.join(param_text(v) for v in value) + ']'
+    if value == '':
+        return "''"   # rcl reads the value as YAML: an empty text is no value at all
     return str(value)
 
 

@@ -28,10 +28,11 @@ def params_file(pkg, name):
     return ['--params-file', str(INSTALL / pkg / 'share' / pkg / 'config' / name)]
 
 
-def start_phoxi(ros_env):
+def start_phoxi(ros_env, *mode):
+    """The PhoXi stand-in as node phoxi_camera on /points; ``mode``: its --trigger or --rate."""
     log = open(ros_env.log_dir / 'phoxi.log', 'w')
     proc = subprocess.Popen(
-        [sys.executable, str(STANDINS / 'phoxi_standin.py'), '--trigger', '--topic', 'points',
+        [sys.executable, str(STANDINS / 'phoxi_standin.py'), *mode, '--topic', 'points',
          '--width', '256', '--height', '192', '--objects', '3', '--seed', '1'],
         env=ros_env.env, stdout=log, stderr=subprocess.STDOUT, start_new_session=True)
     proc.log_file, proc.log_path = log, log.name
@@ -39,10 +40,8 @@ def start_phoxi(ros_env):
     return proc
 
 
-def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_node):
-    from push_interfaces.msg import CycleStatus
-    from rclpy.qos import DurabilityPolicy, QoSProfile
-    phoxi = start_phoxi(ros_env)
+def start_cell(start_node, ros_env, **cycle_params):
+    """The stand-ins for the arm and RWS, and our nodes: (driver, cycle) processes."""
     start_standin(ros_env)
     start_standin(ros_env, RWS_STANDIN)
     driver = start_node('yumi_driver_sim', 'driver_node', params={
@@ -57,20 +56,36 @@ def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_
     cycle = start_node('push_cell', 'cell_cycle_node',
                        *params_file('push_cell', 'cell_cycle.yaml'), params={
                            'max_actions': MAX_ACTIONS, 'scene_timeout': 60.0,
-                           'capture_retry': 2.0,
-                           'capture_service': '/phoxi_camera/trigger_frame',
-                           'capture_type': 'phoxi_camera_msgs/srv/TriggerFrame'})
+                           **cycle_params})
+    return driver, cycle
+
+
+def run_cycle(rclpy_node, ros_env, before_start=None):
+    """Start the cycle once every node is up; the last CycleStatus, state 'stopped'."""
+    from push_interfaces.msg import CycleStatus
+    from rclpy.qos import DurabilityPolicy, QoSProfile
     statuses = []
     latched = QoSProfile(depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
     rclpy_node.create_subscription(CycleStatus, '/cell_cycle/status', statuses.append, latched)
     assert spin_until(rclpy_node, lambda: ros_env.check_alive() or statuses, 60.0)
-    # No frame before the cycle asks for one: the scanner is software-triggered.
-    assert 'published' not in ros_env.log_text(phoxi)
+    if before_start is not None:
+        before_start()
     started = start_cycle(rclpy_node)
     assert started is None or started.success, started.message
     assert spin_until(rclpy_node, lambda: any(s.state == 'stopped' for s in statuses), 240.0), \
         [(s.state, s.actions, s.last_reason) for s in statuses]
-    last = [s for s in statuses if s.state == 'stopped'][-1]
+    return [s for s in statuses if s.state == 'stopped'][-1]
+
+
+def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_node):
+    phoxi = start_phoxi(ros_env, '--trigger')
+    driver, cycle = start_cell(start_node, ros_env, capture_retry=2.0,
+                               capture_service='/phoxi_camera/trigger_frame',
+                               capture_type='phoxi_camera_msgs/srv/TriggerFrame')
+
+    def no_frame_yet():   # the scanner is software-triggered: nothing before the cycle asks
+        assert 'published' not in ros_env.log_text(phoxi)
+    last = run_cycle(rclpy_node, ros_env, no_frame_yet)
     assert last.actions >= 1, last.last_reason
     # One trigger before the first decision, one after each motion (a lost frame is
     # re-triggered after capture_retry, so at least that many).
@@ -86,3 +101,51 @@ def test_cycle_triggers_the_phoxi_after_every_motion(start_node, ros_env, rclpy_
         # A grasp ends placed at place_pose, released, the arm home (clear of the bin).
         assert 'released, returned home' in log and 'placed at place_pose' in log
     assert 'cycle ended' in ros_env.log_text(cycle)
+
+
+#: Free-running: the scanner's longest acquisition, as frame_acquisition_time (s).
+ACQUISITION = 1.0
+
+
+def test_free_running_phoxi_frames_count_only_from_an_acquisition_after_the_motion(
+        start_node, ros_env, rclpy_node):
+    """PhoXi in Freerun (5 Hz, no trigger service): each decision uses a frame the camera
+    published at least frame_acquisition_time after the last motion ended, seen from here
+    (the driver's results) and not only as the cycle says; fresher frames came between."""
+    from action_msgs.msg import GoalStatus, GoalStatusArray
+    phoxi = start_phoxi(ros_env, '--rate', '5')
+    _, cycle = start_cell(start_node, ros_env, capture_service='',
+                          frame_acquisition_time=ACQUISITION)
+    ended = {}   # goal id -> ns (ROS time here) its terminal status arrived
+    terminal = (GoalStatus.STATUS_SUCCEEDED, GoalStatus.STATUS_CANCELED,
+                GoalStatus.STATUS_ABORTED)
+
+    def on_status(msg):
+        now = rclpy_node.get_clock().now().nanoseconds
+        for s in msg.status_list:
+            if s.status in terminal:
+                ended.setdefault(bytes(s.goal_info.goal_id.uuid), now)
+    for action in ('/execute_push', '/execute_grasp'):
+        rclpy_node.create_subscription(GoalStatusArray, f'{action}/_action/status',
+                                       on_status, 10)
+    last = run_cycle(rclpy_node, ros_env)
+    assert last.actions >= 1, last.last_reason
+    published = sorted(int(s) for s in re.findall(r'^published \d+ (\d+) ',
+                                                  ros_env.log_text(phoxi), re.M))
+    used = [(int(s), int(e)) for s, e in re.findall(
+        r'scene of the cloud stamped (\d+) ns, \S+ s after the last motion ended \((\d+) ns\)',
+        ros_env.log_text(cycle))]
+    assert len(used) >= last.actions and len(ended) >= last.actions, (used, ended)
+    a_ns, slack = int(ACQUISITION * 1e9), int(0.2e9)
+    for stamp, end in used:
+        assert stamp in published                      # a frame the camera sent
+        assert stamp - end >= a_ns, (stamp, end)       # the cycle's own rule
+        # The latest motion the test saw end before the cycle's motion end (the next
+        # one cannot start before a scene, ACQUISITION later): the frame is after it.
+        before = [t for t in ended.values() if t <= end + a_ns // 2]
+        if before:
+            assert end >= max(before) - slack and stamp >= max(before) + a_ns - slack
+        # Frames newer than the motion but inside the acquisition time were not used.
+        assert any(end < p < end + a_ns - slack for p in published), (stamp, end)
+    assert sum(1 for t in ended.values() if any(e >= t - slack for _, e in used)) >= \
+        last.actions - 1

@@ -317,6 +317,11 @@ class CellCycleNode(CycleWaits, Node):
                 try:
                     self._hold_for_nodes()
                     scene = self._fresh_scene(motion_end)
+                    stamp = stamp_ns_from_msg(scene.header.stamp)
+                    self.get_logger().info(
+                        f'scene of the cloud stamped {stamp} ns, '
+                        f'{(stamp - motion_end) * 1e-9:.3f} s after the last motion ended '
+                        f'({motion_end} ns)')
                     if not scene.objects:
                         scene, confirmed = self._confirm_empty(scene)
                         if confirmed:
