@@ -142,3 +142,37 @@ def test_yumi_controllers_yaml_is_the_drivers_controller():
     text = (PKG / 'launch' / 'cell.launch.py').read_text()
     assert "'controllers_file': 'yumi_controllers.yaml'" in text
     assert "'runtime_config_package': 'yumi_driver_sim'" in text
+
+
+#: The launch arguments of abb_ros2's launch files at the commit cell.repos pins (0705714),
+#: and abb_control.launch.py's default for the controller it spawns.
+ABB_CONTROL_ARGS = {'runtime_config_package', 'controllers_file', 'description_package',
+                    'moveit_config_package', 'description_file', 'prefix',
+                    'use_fake_hardware', 'rws_ip', 'rws_port', 'configure_via_rws',
+                    'fake_sensor_commands', 'initial_joint_controller', 'launch_rviz'}
+ABB_CONTROL_SPAWNS = 'joint_trajectory_controller'
+ABB_RWS_CLIENT_ARGS = {'robot_ip', 'robot_port', 'robot_nickname', 'polling_rate',
+                       'no_connection_timeout'}
+
+
+def test_cell_launch_passes_abb_ros2_only_arguments_it_declares():
+    import ast
+    import yaml
+    _, _, tree = _launch_defaults()
+    included = {}
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Call) and getattr(node.func, 'id', '') == \
+                'IncludeLaunchDescription':
+            source = ast.unparse(node.args[0])
+            kw = {k.arg: k.value for k in node.keywords}
+            passed = kw['launch_arguments'].func.value   # {...}.items()
+            included[source] = {k.value for k in passed.keys}
+    control = [v for s, v in included.items() if 'abb_control.launch.py' in s]
+    rws = [v for s, v in included.items() if 'abb_rws_client.launch.py' in s]
+    assert len(control) == 1 == len(rws), included
+    assert control[0] <= ABB_CONTROL_ARGS, control[0] - ABB_CONTROL_ARGS
+    assert rws[0] <= ABB_RWS_CLIENT_ARGS, rws[0] - ABB_RWS_CLIENT_ARGS
+    # abb_control spawns its initial_joint_controller, not set here: ours has that name.
+    assert 'initial_joint_controller' not in control[0]
+    doc = yaml.safe_load((PKG / 'config' / 'yumi_controllers.yaml').read_text())
+    assert ABB_CONTROL_SPAWNS in doc
