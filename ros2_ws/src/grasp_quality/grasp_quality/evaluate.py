@@ -20,6 +20,7 @@ from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacle
 from grasp_quality.geometry import Body
 from grasp_quality.grippers import Uncertainty
 from grasp_quality.heightmap import HeightMap, HeightMapParams
+from grasp_quality.observed import Candidates
 from grasp_quality.scene import (body_from_mesh_object, body_from_observed,
                                  DEFAULT_DENSITY, MeshObject, MIN_OBJECT_POINTS,
                                  ObservedObject)
@@ -70,6 +71,11 @@ class QualityParams:
         (:func:`grasp_quality.calibration.calibrated`), fitted on executed grasps of
         the fit split (``push_experiment.grasp_calibration calibrate``); the identity
         ((0, 1), (0, 1)) leaves the robust quality as it is.
+    include_zero_quality : bool
+        Also report, after every grasp of quality above 0, each object and gripper's
+        best executable grasp whose robust quality is 0 (:func:`zero_quality_grasp`;
+        the cell cycle's ``grasp_only`` asks for them: it grasps whatever the quality).
+        Q_j*, Q_s*, Q_o* and the grasps of quality above 0 are the same either way.
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -87,6 +93,7 @@ class QualityParams:
     heightmap: HeightMapParams = field(default_factory=HeightMapParams)
     jaw_calibration: tuple = IDENTITY_MAP
     suction_calibration: tuple = IDENTITY_MAP
+    include_zero_quality: bool = False
 
     def __post_init__(self):
         for name in ('jaw_calibration', 'suction_calibration'):
@@ -228,7 +235,7 @@ def _jaw(body, obstacles, params, rng, timings):
         start),
         free, params, rng, parallel_jaw.POSE_NOISE_COLUMNS)
     _stage(timings, 'jaw_quality', t)
-    return grasps, quality, int(free.sum())
+    return grasps, quality, free
 
 
 def _suction(body, obstacles, params, rng, timings):
@@ -244,7 +251,7 @@ def _suction(body, obstacles, params, rng, timings):
         params.num_samples, rng, obstacles if params.uncertain_collisions else None,
         active, used, noise, start), free, params, rng, suction.SUCTION_NOISE_COLUMNS)
     _stage(timings, 'suction_quality', t)
-    return grasps, quality, int(free.sum())
+    return grasps, quality, free
 
 
 def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SIZE,
@@ -263,19 +270,36 @@ def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SI
     params = QualityParams() if params is None else params
     rng = np.random.default_rng() if rng is None else rng
     timings = {} if timings is None else timings
-    best, summaries = [], []
+    best, zero, summaries = [], [], []
     scene = scene_obstacles(bodies, bin_size, rest_points)   # validates both
     for body, obs, stream in zip(bodies, scene, rng.spawn(len(bodies))):
         jaw_rng, cup_rng = stream.spawn(2)
         jaw, q_jaw, free_jaw = _jaw(body, obs, params, jaw_rng, timings)
         cup, q_cup, free_cup = _suction(body, obs, params, cup_rng, timings)
+        jaw_c = Candidates(jaw.centres, jaw.frames, jaw.widths)
+        cup_c = Candidates(cup.points, cup.frames, np.zeros(len(cup)))
         best += _best(body.object_id, 'parallel_jaw', q_jaw, jaw.centres, jaw.frames,
                       jaw.widths)
         best += _best(body.object_id, 'suction', q_cup, cup.points, cup.frames,
-                      np.zeros(len(cup)))
+                      cup_c.widths)
+        if params.include_zero_quality:
+            # Mesh candidates carry no unperturbed success here: the first in sample
+            # order of the collision-free ones within the limits.
+            zero += _zero(body.object_id, 'parallel_jaw', q_jaw, free_jaw, jaw_c, params)
+            zero += _zero(body.object_id, 'suction', q_cup, free_cup, cup_c, params)
         summaries.append(ObjectQuality(body.object_id, _max(q_jaw), _max(q_cup), len(jaw),
-                                       free_jaw, len(cup), free_cup))
-    best.sort(key=lambda g: -g.quality)
+                                       int(free_jaw.sum()), len(cup), int(free_cup.sum())))
+    return _result(summaries, best, zero, params, timings)
+
+
+def _result(summaries: list, best: list, zero: list, params: QualityParams,
+            timings: dict) -> QualityResult:
+    """The QualityResult: ``best`` (quality above 0) sorted best first, then ``zero``
+    (:func:`zero_quality_grasp` pairs, the unperturbed successes first), cut to
+    ``params.max_best_grasps``; both sorts are stable (first of equals: object order,
+    jaws before suction)."""
+    best = sorted(best, key=lambda g: -g.quality)
+    best += [g for _, g in sorted(zero, key=lambda pair: -pair[0])]
     q_jaw = max((s.q_jaw for s in summaries), default=0.0)
     q_cup = max((s.q_suction for s in summaries), default=0.0)
     return QualityResult(q_jaw, q_cup, max(q_jaw, q_cup),
@@ -337,6 +361,65 @@ def _best(object_id, kind, quality, positions, frames, widths, calibration=IDENT
     q = float(calibrated(quality[i], *calibration))
     return [GraspResult(kind, int(object_id), positions[i].copy(), frames[i].copy(),
                         float(widths[i]), q)]
+
+
+def within_limits(kind: str, frames: ArrayLike, widths: ArrayLike, params: QualityParams
+                  ) -> NDArray[np.bool_]:
+    """(n,) bool: grasps the arm executes as planned: the approach (frame z) at most the
+    gripper's ``max_approach_angle`` (the driver's tilt limit) from straight down, and
+    for parallel jaws a width within the stroke [``min_width``, ``max_width``].
+
+    Parameters
+    ----------
+    kind : 'parallel_jaw' or 'suction'
+    frames : (n, 3, 3) float64, columns x = jaw axis, z = approach, bin frame
+    widths : (n,) float64, metres (ignored for suction)
+    """
+    frames = np.asarray(frames, dtype=np.float64).reshape(-1, 3, 3)
+    widths = np.asarray(widths, dtype=np.float64).reshape(-1)
+    if kind not in ('parallel_jaw', 'suction'):
+        raise ValueError(f"expected kind 'parallel_jaw' or 'suction', got {kind!r}")
+    gripper = params.jaw if kind == 'parallel_jaw' else params.suction
+    ok = -frames[:, 2, 2] >= np.cos(gripper.max_approach_angle) - 1e-9
+    if kind == 'parallel_jaw':
+        ok &= ((widths >= params.jaw.min_width - 1e-12)
+               & (widths <= params.jaw.max_width + 1e-12))
+    return ok
+
+
+def zero_quality_grasp(object_id: int, kind: str, free: ArrayLike, grasps: Candidates,
+                       params: QualityParams, nominal: ArrayLike | None = None
+                       ) -> tuple | None:
+    """(rank, GraspResult at quality 0) of an object and gripper whose robust qualities
+    are all 0, or None when every candidate collides or lies outside the limits.
+
+    The grasp is the first in sample order (the seeded draw: deterministic) among the
+    collision-free candidates (``free``, (n,) bool, the nominal pose) within
+    :func:`within_limits` whose unperturbed grasp succeeds (``nominal``, (n,) bool;
+    None: unknown), else the first of them; ``rank`` is 1.0 when it succeeds unperturbed,
+    0.0 otherwise (the order of such grasps across objects).
+    """
+    ok = np.asarray(free, dtype=bool).reshape(-1) & within_limits(kind, grasps.frames,
+                                                                  grasps.widths, params)
+    idx = np.flatnonzero(ok)
+    if len(idx) == 0:
+        return None
+    good = np.zeros(len(ok), dtype=bool) if nominal is None else \
+        np.asarray(nominal, dtype=bool).reshape(-1)
+    i = int(idx[np.argmax(good[idx])])
+    return float(good[i]), GraspResult(kind, int(object_id), grasps.positions[i].copy(),
+                                       grasps.frames[i].copy(), float(grasps.widths[i]),
+                                       0.0)
+
+
+def _zero(object_id, kind, quality, free, grasps, params, nominal=None) -> list:
+    """[zero_quality_grasp pair] when no candidate has quality above 0, else [];
+    ``nominal()`` (optional) computes the unperturbed successes only then."""
+    if len(quality) and quality.max() > 0.0:
+        return []
+    pair = zero_quality_grasp(object_id, kind, free, grasps, params,
+                              None if nominal is None else nominal())
+    return [] if pair is None else [pair]
 
 
 def evaluate_mesh_scene(objects: Sequence, bin_size: ArrayLike = DEFAULT_BIN_SIZE,
@@ -432,7 +515,7 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
     masses, coms = hm.mass_properties(len(points), params.density)
     given = [o.mass for o in objects]
     t = _stage(timings, 'bodies', t)
-    best, summaries = [], []
+    best, zero, summaries = [], [], []
     p = params
     for k, (obj, stream) in enumerate(zip(objects, rng.spawn(len(objects)))):
         jaw_rng, cup_rng = stream.spawn(2)
@@ -458,12 +541,14 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
                       p.jaw_calibration)
         best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths,
                       p.suction_calibration)
+        if p.include_zero_quality:
+            zero += _zero(oid, 'parallel_jaw', q_jaw, free_jaw, jaw, p,
+                          lambda: observed.jaw_nominal_success(hm, k, jaw, p.jaw, p.friction))
+            zero += _zero(oid, 'suction', q_cup, free_cup, cup, p,
+                          lambda: observed.suction_nominal_success(
+                              hm, k, cup, coms[k], max(mass, 1e-6), p.suction, p.friction))
         q_jaw = calibrated(q_jaw, *p.jaw_calibration)
         q_cup = calibrated(q_cup, *p.suction_calibration)
         summaries.append(ObjectQuality(oid, _max(q_jaw), _max(q_cup), len(jaw),
                                        int(free_jaw.sum()), len(cup), int(free_cup.sum())))
-    best.sort(key=lambda g: -g.quality)
-    q_jaw = max((s.q_jaw for s in summaries), default=0.0)
-    q_cup = max((s.q_suction for s in summaries), default=0.0)
-    return QualityResult(q_jaw, q_cup, max(q_jaw, q_cup),
-                         tuple(best[:params.max_best_grasps]), tuple(summaries), timings)
+    return _result(summaries, best, zero, params, timings)

@@ -177,7 +177,9 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
 
     Empty ``request.scene.objects`` means ``latest``, refused when older than
     ``params.max_scene_age`` at ``now_ns`` (the node's clock; None: the system clock);
-    ``grasps_per_object`` 0 means the parameter. Every problem becomes
+    ``grasps_per_object`` 0 means the parameter; ``include_zero_quality`` asks for the
+    best executable grasps of quality 0 too (``QualityParams.include_zero_quality``).
+    Every problem becomes
     ``success=false`` with a message naming it.
     """
     try:
@@ -186,7 +188,8 @@ def respond(request: EvaluateGrasps.Request, latest: Optional[SegmentedScene],
         if count > params.max_grasps_per_object:
             raise ValueError(f'expected grasps_per_object <= {params.max_grasps_per_object}'
                              f' (max_grasps_per_object), got {count}')
-        quality = replace(params.quality_params(), grasps_per_object=count)
+        quality = replace(params.quality_params(), grasps_per_object=count,
+                          include_zero_quality=bool(request.include_zero_quality))
         objects = intake(scene_msg, params)
         check_quality_budget(len(objects), count, params)
         start = time.perf_counter()

@@ -326,6 +326,28 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     return q * hold, ~hit0
 
 
+def jaw_nominal_success(hm: HeightMap, index: int, grasps: Candidates,
+                        gripper: ParallelJawGripper, mu: float) -> NDArray[np.bool_]:
+    """(n,) bool: the unperturbed jaw grasps succeed (:func:`jaw_success`, friction
+    ``mu``): what ranks grasps whose robust quality is 0."""
+    if len(grasps) == 0:
+        return np.zeros(0, dtype=bool)
+    return jaw_success(hm, index, grasps.positions, grasps.frames[:, :2, 0],
+                       np.full(len(grasps), mu), gripper, jaw_probes(gripper, 2 * hm.pitch))[0]
+
+
+def suction_nominal_success(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
+                            mass: float, gripper: SuctionGripper, mu: float
+                            ) -> NDArray[np.bool_]:
+    """(n,) bool: the unperturbed suction grasps seal, hold and do not collide
+    (:func:`suction_success`)."""
+    if len(grasps) == 0:
+        return np.zeros(0, dtype=bool)
+    return suction_success(hm, index, grasps.positions, grasps.frames, com, mass,
+                           np.full(len(grasps), mu), gripper,
+                           cup_probes(gripper, 2 * hm.pitch))[0]
+
+
 def race(trial, free: NDArray, samples: int, screen: int, refine: int,
          rng: np.random.Generator, columns: int, weight: NDArray | None = None
          ) -> NDArray[np.float64]:

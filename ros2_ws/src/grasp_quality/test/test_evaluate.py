@@ -171,3 +171,102 @@ def test_grasp_qualities_refuses_an_unknown_gripper():
         ev.grasp_qualities(bodies[0], ev.scene_obstacles(bodies)[0], 'vacuum',
                            np.zeros((1, 3)), np.eye(3)[None], [0.0], ev.QualityParams(),
                            np.random.default_rng(0))
+
+
+ZERO = ev.QualityParams(include_zero_quality=True)
+
+
+def test_a_grasp_of_quality_0_only_when_asked(evaluate, kind):
+    """An 80 mm box of 3 kg: too wide for the jaws, too heavy for the cup (12.4 N): Q_o*
+    0; its collision-free suction grasps are reported at quality 0 only when asked."""
+    heavy = [box(0.08, (0.0, 0.0, 0.04), 3.0)]
+    plain, asked = evaluate(heavy), evaluate(heavy, params=ZERO)
+    assert plain.q_overall == 0.0 and plain.best_grasps == ()
+    assert (asked.q_jaw, asked.q_suction, asked.q_overall) == (0.0, 0.0, 0.0)
+    assert asked.objects == plain.objects and asked.objects[0].suction_collision_free > 0
+    (grasp,) = asked.best_grasps
+    assert (grasp.kind, grasp.object_id, grasp.quality) == ('suction', 0, 0.0)
+    assert grasp.rotation[2, 2] < -np.cos(np.deg2rad(10.0)) + 1e-9   # within the tilt
+    assert grasp.position[2] == pytest.approx(0.08, abs=0.003)      # on the top
+
+
+def test_grasps_that_collide_are_never_reported(evaluate, kind):
+    """A 3 kg 30 mm cube in a corner: every jaw grasp collides with the walls, so only its
+    (too weak) suction grasp comes back at quality 0."""
+    corner = evaluate([box(0.03, (0.2 - 0.015, 0.15 - 0.015, 0.015), 3.0)], params=ZERO)
+    assert corner.q_overall == 0.0 and corner.objects[0].jaw_collision_free == 0
+    assert [g.kind for g in corner.best_grasps] == ['suction']
+
+
+def test_grasps_of_quality_0_come_after_the_rest_and_change_nothing_else():
+    """On observed random heaps: the same Q*, the same grasps above 0 first; then one
+    grasp per object and gripper without any above 0 that has a collision-free
+    candidate, and each one is collision-free and within the tilt and stroke."""
+    from grasp_quality import observed, synthetic
+    from grasp_quality.heightmap import HeightMap
+    seen = 0
+    for seed in range(4):
+        objects, rest = synthetic.observe_mesh_scene(
+            synthetic.random_heap(np.random.default_rng(seed), 10))
+        a = ev.evaluate_observed_scene(objects, rest, rng=np.random.default_rng(seed))
+        b = ev.evaluate_observed_scene(objects, rest, params=ZERO,
+                                       rng=np.random.default_rng(seed))
+        assert (a.q_jaw, a.q_suction, a.q_overall, a.objects) == (
+            b.q_jaw, b.q_suction, b.q_overall, b.objects)
+        n = len(a.best_grasps)
+        for g, h in zip(a.best_grasps, b.best_grasps[:n]):
+            assert (g.kind, g.object_id, g.quality) == (h.kind, h.object_id, h.quality)
+            np.testing.assert_array_equal(g.position, h.position)
+        zero = b.best_grasps[n:]
+        expected = [(s.object_id, k) for s in b.objects for k, q, free in
+                    (('parallel_jaw', s.q_jaw, s.jaw_collision_free),
+                     ('suction', s.q_suction, s.suction_collision_free)) if q == 0 and free]
+        assert sorted((g.object_id, g.kind) for g in zero) == sorted(expected)
+        hm = HeightMap([o.points for o in objects], rest, (0.4, 0.3, 0.1), ZERO.heightmap)
+        for g in zero:
+            seen += 1
+            assert g.quality == 0.0
+            assert ev.within_limits(g.kind, g.rotation[None], [g.width], ZERO)[0]
+            index = [o.object_id for o in objects].index(g.object_id)
+            if g.kind == 'parallel_jaw':
+                collide = observed.jaw_success(
+                    hm, index, g.position[None], g.rotation[None, :2, 0], np.array([0.5]),
+                    ZERO.jaw, observed.jaw_probes(ZERO.jaw, 2 * hm.pitch))[1]
+            else:
+                cup, shaft = observed.cup_probes(ZERO.suction, 2 * hm.pitch)
+                where = (hm, g.position[None], g.rotation[None])
+                collide = (observed.probes_hit(*where, cup, np.array([index]))
+                           | observed.probes_hit(*where, shaft))
+            assert not collide[0]
+    assert seen >= 3
+
+
+def test_within_limits_is_the_tilt_limit_and_the_stroke():
+    def tilted(deg):
+        a = np.deg2rad(deg)
+        return np.array([[1.0, 0.0, 0.0], [0.0, -np.cos(a), np.sin(a)],
+                         [0.0, -np.sin(a), -np.cos(a)]])   # z = approach, tilted in y
+    frames = np.stack([tilted(0.0), tilted(9.9), tilted(10.5), tilted(0.0)])
+    widths = [0.03, 0.03, 0.03, 0.051]
+    assert ev.within_limits('parallel_jaw', frames, widths, ev.QualityParams()).tolist() == [
+        True, True, False, False]
+    assert ev.within_limits('suction', frames, widths, ev.QualityParams()).tolist() == [
+        True, True, False, True]
+    with pytest.raises(ValueError, match="got 'vacuum'"):
+        ev.within_limits('vacuum', frames, widths, ev.QualityParams())
+
+
+def test_zero_quality_grasp_prefers_an_unperturbed_success_and_refuses_the_rest():
+    from grasp_quality.observed import Candidates
+    frames = np.stack([np.diag([1.0, -1.0, -1.0])] * 3)
+    grasps = Candidates(np.arange(9.0).reshape(3, 3), frames, np.array([0.06, 0.03, 0.03]))
+    # candidate 0 is beyond the stroke, 1 collides: 2 is the only one
+    rank, g = ev.zero_quality_grasp(4, 'parallel_jaw', [True, False, True], grasps, ZERO)
+    assert (rank, g.object_id, g.quality, g.width) == (0.0, 4, 0.0, 0.03)
+    np.testing.assert_array_equal(g.position, [6.0, 7.0, 8.0])
+    assert ev.zero_quality_grasp(4, 'parallel_jaw', [True, False, False], grasps,
+                                 ZERO) is None
+    wide = Candidates(grasps.positions, frames, np.full(3, 0.03))
+    rank, g = ev.zero_quality_grasp(4, 'parallel_jaw', [True, True, True], wide, ZERO,
+                                    nominal=[False, True, True])
+    assert rank == 1.0 and g.position[0] == 3.0     # the first that succeeds unperturbed

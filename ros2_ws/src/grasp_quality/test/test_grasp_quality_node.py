@@ -53,6 +53,20 @@ def test_small_box_from_request_and_latest_scene():
     assert fewer.success and '10 grasps per object' in fewer.message
 
 
+def test_grasps_of_quality_0_only_on_request():
+    """An 80 mm box (wider than the stroke) under a cup too weak to lift anything: Q_o* 0
+    either way; ``include_zero_quality`` adds its collision-free suction grasp at 0."""
+    weak = replace(PARAMS, suction_vacuum_force=0.01)
+    scene = _scene(synthetic.box_object(0.08, (0.0, 0.0, 0.04)))
+    plain = respond(_request(scene), None, weak)
+    asked = EvaluateGrasps.Request(scene=scene, include_zero_quality=True)
+    zero = respond(asked, None, weak)
+    assert plain.success and zero.success, (plain.message, zero.message)
+    assert plain.overall_quality == zero.overall_quality == 0.0
+    assert list(plain.best_grasps) == []
+    assert [(g.kind, g.quality) for g in zero.best_grasps] == [('suction', 0.0)]
+
+
 def test_bad_requests_are_named():
     empty = respond(_request(), None, PARAMS)
     assert not empty.success and 'no /perception/objects yet' in empty.message

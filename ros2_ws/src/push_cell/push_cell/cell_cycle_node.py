@@ -429,10 +429,11 @@ class CellCycleNode(CycleWaits, Node):
             f'{"" if step.moved is not False else ", moved nothing"} - {step.message}')
 
     # ------------------------------------------------------------------ CycleIO
-    def evaluate(self, scene) -> Evaluation:
+    def evaluate(self, scene, include_zero_quality: bool = False) -> Evaluation:
         """/evaluate_grasps on ``scene``; StepError when refused."""
         quality = self._call(self.evaluate_client, EvaluateGrasps.Request(
-            scene=scene, grasps_per_object=self.params.grasps_per_object), '/evaluate_grasps')
+            scene=scene, grasps_per_object=self.params.grasps_per_object,
+            include_zero_quality=bool(include_zero_quality)), '/evaluate_grasps')
         if not quality.success:
             raise StepError(f'/evaluate_grasps refused the scene: {quality.message}')
         self.last_quality = clip_quality(quality.overall_quality)

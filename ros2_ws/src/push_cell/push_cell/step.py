@@ -106,8 +106,10 @@ class MissedGrasps:
 class CycleIO(Protocol):
     """What a step needs from the cell; every call may raise to end the cycle."""
 
-    def evaluate(self, scene) -> Evaluation:
-        """Grasp quality of ``scene`` (raise when it was refused: the cycle cannot go on)."""
+    def evaluate(self, scene, include_zero_quality: bool = False) -> Evaluation:
+        """Grasp quality of ``scene`` (raise when it was refused: the cycle cannot go on);
+        ``include_zero_quality``: the grasps also hold each object and gripper's best
+        executable grasp of quality 0 (EvaluateGrasps' request field of that name)."""
 
     def plan(self, scene, policy: str) -> PlanAnswer:
         """A push of ``policy`` on ``scene`` (success false when none is available)."""
@@ -178,15 +180,19 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
     """Evaluate ``scene``, decide, execute the grasp or the push, count it in ``counters``.
 
     With ``misses`` (kept by the caller across steps), grasps on objects missed on the
-    unchanged scene are skipped (:class:`MissedGrasps`).
+    unchanged scene are skipped (:class:`MissedGrasps`). Decision ``grasp_only`` asks the
+    evaluation for grasps of quality 0 too (after those above 0): it grasps the best
+    collision-free grasp within the tilt limit and stroke whatever its quality.
 
     Raises
     ------
     NothingToDo
         The decision is to grasp but the evaluation found no grasp (or only grasps
-        that already missed on this scene).
+        that already missed on this scene); in ``grasp_only``, no executable grasp.
     """
-    evaluation = io.evaluate(scene)
+    # grasp_only grasps its best collision-free grasp whatever its quality; the other
+    # modes keep Q_o* 0 as "no grasp worth taking" (they push, or the cycle ends).
+    evaluation = io.evaluate(scene, include_zero_quality=params.decision == 'grasp_only')
     skipped = ''
     if misses is not None and evaluation.grasps:
         missed = misses.current(io, scene, params.moved_tolerance)

@@ -25,8 +25,8 @@ class Cell:
         self.target = target
         self.calls = []
 
-    def evaluate(self, scene):
-        self.calls.append('evaluate')
+    def evaluate(self, scene, include_zero_quality=False):
+        self.calls.append('evaluate' + (' with quality 0' if include_zero_quality else ''))
         return Evaluation(self.q, [g for g, _ in self.grasps], [q for _, q in self.grasps])
 
     def plan(self, scene, policy):
@@ -117,8 +117,32 @@ def test_value_mode_pushes_only_when_the_calibrated_chance_beats_the_grasp_now()
 def test_grasp_only_never_plans():
     cell, counters = Cell(0.0, [('a', 0.0)], PlanAnswer(True, 'P', 1.0)), CycleCounters()
     step = cycle_step(cell, SCENE, CycleParams(decision='grasp_only'), counters)
-    assert cell.calls == ['evaluate', 'grasp a'] and step.action == 'grasp'
+    assert cell.calls == ['evaluate with quality 0', 'grasp a'] and step.action == 'grasp'
     assert step.decision.reason == 'grasp_only: Q_o* 0.000, never push'
+
+
+class ZeroQualityCell(Cell):
+    """/evaluate_grasps on a scene whose best collision-free grasp has quality 0: no grasp
+    unless the request asks for grasps of quality 0 (EvaluateGrasps' field)."""
+
+    def evaluate(self, scene, include_zero_quality=False):
+        super().evaluate(scene, include_zero_quality)
+        return Evaluation(0.0, ['z'] if include_zero_quality else [],
+                          [0.0] if include_zero_quality else [])
+
+
+@pytest.mark.parametrize('decision, policy', [('threshold', 'boundary_shear'),
+                                              ('value', 'sim_lookahead')])
+def test_only_grasp_only_takes_a_grasp_of_quality_0(decision, policy):
+    only = ZeroQualityCell(0.0)
+    step = cycle_step(only, SCENE, CycleParams(decision='grasp_only'), CycleCounters())
+    assert only.calls == ['evaluate with quality 0', 'grasp z']
+    assert (step.action, step.target, step.quality) == ('grasp', 'z', 0.0)
+    # The other modes keep Q_o* 0 as no grasp worth taking: no push, no grasp, the end.
+    other, counters = ZeroQualityCell(0.0), CycleCounters()
+    with pytest.raises(NothingToDo, match='no grasp found'):
+        cycle_step(other, SCENE, CycleParams(decision=decision, policy=policy), counters)
+    assert other.calls == ['evaluate', f'plan {policy}'] and counters.actions == 0
 
 
 def test_pushing_stops_after_max_pushes_between_picks_until_a_pick():

@@ -150,7 +150,8 @@ class StudyIO:
         return objects
 
     # ---------------------------------------------------------------- CycleIO
-    def evaluate(self, scene):
+    def evaluate(self, scene, include_zero_quality: bool = False):
+        from dataclasses import replace
         from grasp_quality.evaluate import evaluate_observed_scene
         from grasp_quality.scene import ObservedObject
         from push_cell.step import Evaluation
@@ -162,7 +163,8 @@ class StudyIO:
             objects = [ObservedObject(d.points, d.id, footprint=d.footprint,
                                       height=d.height if d.height > 0.0 else None)
                        for d in data]
-            result = evaluate_observed_scene(objects, None, self.bin_size, self.quality,
+            quality = replace(self.quality, include_zero_quality=include_zero_quality)
+            result = evaluate_observed_scene(objects, None, self.bin_size, quality,
                                              np.random.default_rng(QUALITY_SEED))
         except ValueError as err:
             raise StudyStepError(f'/evaluate_grasps refused the scene: bad request: '

@@ -16,8 +16,8 @@ and no push), or ``--max-failures`` (VGN's 2) failed actions in a row. A failed 
 is a grasp that picked nothing, a refused push, a push that moved nothing (observed), or
 an action after which an object had left the bin volume without the gripper
 ("ejected", found from the sim state: never a pick). ``grasp_only`` grasps its best
-grasp whatever its quality (``push_cell.decision``: it never pushes; grasp_quality
-returns the best grasp of each kind per object with quality above 0).
+collision-free grasp within the tilt limit and stroke whatever its quality (it never
+pushes, and asks grasp_quality for grasps of quality 0 too: ``push_cell.step``).
 
 Scenes: ``pile``/``packed`` (``--objects-per-round``) or ``pile_<n>``/``packed_<n>``,
 ``--rounds`` each; ``--hard-heaps H`` adds ``hard_heaps``: H Algorithm-1 leftover heaps

@@ -165,6 +165,46 @@ def write_object(folder, name, mesh=True, mass=True):
                 f'</link></robot>')
 
 
+def write_comb(folder):
+    """A 60 mm square block (wider than the jaws' 50 mm stroke) whose top is ten 2 mm
+    ridges, 8 mm high, 6 mm apart: no cup rim lies flat on it, so observed Q_o* is 0
+    while suction grasps on it collide with nothing."""
+    import trimesh
+    parts = [trimesh.creation.box((0.06, 0.06, 0.02))]
+    for i in range(10):
+        ridge = trimesh.creation.box((0.002, 0.06, 0.008))
+        ridge.apply_translation((-0.027 + 0.006 * i, 0.0, 0.014))
+        parts.append(ridge)
+    trimesh.util.concatenate(parts).export(os.path.join(folder, 'comb.obj'))
+    geometry = '<geometry><mesh filename="comb.obj"/></geometry>'
+    with open(os.path.join(folder, 'comb.urdf'), 'w') as f:
+        f.write('<?xml version="1.0"?><robot name="comb"><link name="base"><inertial>'
+                '<mass value="0.1"/><inertia ixx="1e-4" ixy="0" ixz="0" iyy="1e-4" '
+                'iyz="0" izz="1e-4"/></inertial><contact><lateral_friction value="0.8"/>'
+                f'</contact><visual>{geometry}</visual><collision>{geometry}</collision>'
+                '</link></robot>')
+
+
+@pytest.mark.slow_physics
+def test_grasp_only_executes_a_grasp_of_quality_0_threshold_does_not(tmp_path):
+    """Issue 26: grasp_only takes its best collision-free grasp whatever its quality;
+    threshold mode keeps Q_o* 0 as no grasp worth taking (one object: no push either)."""
+    write_comb(tmp_path)
+    argv = ['--scene', 'packed_1', '--rounds', '1', '--modes', 'grasp_only',
+            'threshold:boundary_shear', '--objects', str(tmp_path), '--out',
+            str(tmp_path / 'out')]
+    assert cr.main(argv) == 0
+    with open(tmp_path / 'out' / 'grasps.csv') as f:
+        grasps = list(csv.DictReader(f))
+    with open(tmp_path / 'out' / 'rounds.csv') as f:
+        rounds = {r['mode']: r for r in csv.DictReader(f)}
+    assert [(g['mode'], g['gripper'], float(g['predicted_quality'])) for g in grasps] == [
+        ('grasp_only', 'suction', 0.0)]
+    threshold = rounds['threshold:boundary_shear']
+    assert (threshold['grasps'], threshold['actions']) == ('0', '0')
+    assert threshold['stop_reason'].startswith('nothing to do: no grasp found')
+
+
 def test_vgn_layout_loader(tmp_path):
     for name in ('b_box', 'a_box'):
         write_object(tmp_path, name)
