@@ -5,7 +5,7 @@ cell_cycle_node:
     quality_threshold: 0.5         # threshold mode: grasp when Q_o* > this
     policy: boundary_shear         # value mode needs sim_lookahead or quality_lookahead
     max_actions: 50
-    max_consecutive_failures: 3    # failed actions in a row; a push that moved nothing counts
+    max_consecutive_failures: 2    # failed actions in a row (VGN's 2); a push that moved nothing counts
     max_pushes_between_picks: 3    # then grasp the best there is (or stop) until a pick
     grasps_per_object: 0           # 0 = grasp_quality_node's default
     capture_service: /capture      # '' with a free-running camera; the PhoXi: /phoxi_camera/trigger_frame

@@ -25,7 +25,8 @@ class CycleParams:
         /plan_push policy; value mode needs one of ``PREDICTIVE_POLICIES``.
     max_actions, max_consecutive_failures : int
         Stop after that many actions, or that many failed actions in a row (an
-        executed push that moved nothing counts towards the run, not the failures).
+        executed push that moved nothing counts towards the run, not the failures);
+        2 in a row is the stop rule of issue 26 (VGN's clutter removal).
     grasps_per_object : int
         /evaluate_grasps request field (0 = the node's default).
     capture_service : str
@@ -83,7 +84,7 @@ class CycleParams:
     quality_threshold: float = 0.5
     policy: str = 'boundary_shear'
     max_actions: int = 50
-    max_consecutive_failures: int = 3
+    max_consecutive_failures: int = 2
     grasps_per_object: int = 0
     capture_service: str = '/capture'
     capture_type: str = 'std_srvs/srv/Trigger'

@@ -14,6 +14,8 @@ def test_defaults_are_valid_and_known_values_apply():
     assert p.max_actions == 7
     assert p == CycleParams(max_actions=7)
     assert params_from_values({'decision': 'value', 'policy': 'sim_lookahead'}).decision == 'value'
+    # Issue 26's one stop rule: two failed actions in a row (VGN's), for the node too.
+    assert CycleParams().max_consecutive_failures == 2
 
 
 @pytest.mark.parametrize('values, message', [
