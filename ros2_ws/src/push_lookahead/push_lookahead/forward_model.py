@@ -238,12 +238,27 @@ class PushForwardModel:
         return out
 
 
-def moved_meshes(scene, transforms: NDArray) -> list:
-    """The scene's meshes (or footprint prisms) moved by ``transforms`` (n, 4, 4)."""
+def prism_hulls(scene) -> list:
+    """Per object of ``scene``, the convex hull of its footprint prism (None for an object
+    with a mesh): what :func:`moved_meshes` moves, computed once for many predictions."""
+    return [None if obj.mesh is not None else trimesh.convex.convex_hull(object_parts(obj)[0])
+            for obj in scene.objects]
+
+
+def moved_meshes(scene, transforms: NDArray, hulls: list | None = None) -> list:
+    """The scene's meshes (or footprint prisms) moved by ``transforms`` (n, 4, 4).
+
+    ``hulls``: :func:`prism_hulls` of ``scene`` (None: computed here). A hull is copied
+    with its cache, so the moved prism is the same, bit for bit, as one made afresh (the
+    lookahead moves the same prisms for every candidate push: profiled, recomputing the
+    hulls was 5 % of a ``value:sim_lookahead`` clutter-removal round).
+    """
     out = []
-    for obj, t in zip(scene.objects, transforms):
+    for i, (obj, t) in enumerate(zip(scene.objects, transforms)):
         if obj.mesh is not None:
             mesh = obj.mesh.copy()
+        elif hulls is not None:
+            mesh = hulls[i].copy(include_cache=True)
         else:
             mesh = trimesh.convex.convex_hull(object_parts(obj)[0])
         mesh.apply_transform(t)

@@ -29,7 +29,7 @@ rotation, no neighbour motion; :func:`predicted_quality`).
 from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
 from grasp_quality.scene import MeshObject
 import numpy as np
-from push_lookahead.forward_model import moved_meshes, PushForwardModel
+from push_lookahead.forward_model import moved_meshes, prism_hulls, PushForwardModel
 from push_planner.candidates import (first_collision_free, plan_from_candidate, PlanContext,
                                      PlanFailure, PlanResult, PushPlan, unit_directions)
 from push_planner.clearance import clearance_candidates
@@ -90,13 +90,14 @@ def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
     return predicted_scene_quality(scene, [o.mesh for o in scene.objects], poses, key)
 
 
-def simulated_quality(scene, transforms, key: int = 0) -> float:
+def simulated_quality(scene, transforms, key: int = 0, hulls: list | None = None) -> float:
     """Q_o* of ``scene`` after the predicted rigid ``transforms`` (n, 4, 4).
 
-    Objects with a mesh keep it; others are footprint prisms; see
+    Objects with a mesh keep it; others are footprint prisms (``hulls``: their
+    ``forward_model.prism_hulls``, None: computed here); see
     :func:`predicted_scene_quality`.
     """
-    return predicted_scene_quality(scene, moved_meshes(scene, transforms),
+    return predicted_scene_quality(scene, moved_meshes(scene, transforms, hulls),
                                    [np.eye(4) for _ in scene.objects], key)
 
 
@@ -214,7 +215,9 @@ def predicted_qualities(scene, pusher, jobs: list, model: PushForwardModel | Non
     """
     model = model or shared_forward_model()
     model.load(scene, pusher)
-    return [simulated_quality(scene, model.predict(start, end, mu)) for start, end, mu in jobs]
+    hulls = prism_hulls(scene)
+    return [simulated_quality(scene, model.predict(start, end, mu), hulls=hulls)
+            for start, end, mu in jobs]
 
 
 def best_index(scores) -> int:

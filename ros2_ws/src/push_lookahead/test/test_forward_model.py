@@ -1,7 +1,8 @@
 """The push forward model (push_lookahead.forward_model)."""
 
 import numpy as np
-from push_lookahead.forward_model import moved_meshes, object_parts, PushForwardModel
+from push_lookahead.forward_model import (moved_meshes, object_parts, prism_hulls,
+                                          PushForwardModel)
 from push_planner.scene import BinGeometry, PusherGeometry, Scene, SceneObject
 import pytest
 import trimesh
@@ -65,6 +66,26 @@ def test_a_push_moves_the_target_along_it_and_is_deterministic(model, make):
     assert moved[0].bounds[0, 0] == pytest.approx(scene.objects[0].mesh.bounds[0, 0] + shift[0]
                                                   if scene.objects[0].mesh is not None
                                                   else -0.02 + shift[0], abs=5e-3)
+
+
+def test_prism_hulls_made_once_move_to_the_same_bits_as_made_afresh():
+    scene = Scene((prism_box(0, 0.0, 0.0), mesh_box(1, 0.1, 0.0), prism_box(2, -0.1, 0.05)),
+                  BIN)
+    hulls = prism_hulls(scene)
+    assert hulls[1] is None and len(hulls[0].vertices) == 8
+    rng = np.random.default_rng(3)
+    for _ in range(5):
+        t = np.tile(np.eye(4), (3, 1, 1))
+        a = rng.uniform(-np.pi, np.pi)
+        t[:, :2, :2] = [[np.cos(a), -np.sin(a)], [np.sin(a), np.cos(a)]]
+        t[:, :3, 3] = rng.normal(scale=0.05, size=(3, 3))
+        for fresh, cached in zip(moved_meshes(scene, t), moved_meshes(scene, t, hulls)):
+            np.testing.assert_array_equal(fresh.vertices, cached.vertices)
+            np.testing.assert_array_equal(fresh.faces, cached.faces)
+            np.testing.assert_array_equal(fresh.face_normals, cached.face_normals)
+            assert fresh.volume == cached.volume
+    # moving copies leaves the cached hull where it was
+    assert np.abs(hulls[0].vertices[:, :2]).max() == pytest.approx(0.02, abs=1e-6)
 
 
 def test_higher_friction_makes_a_pushed_pair_slide_on_less_far(model):

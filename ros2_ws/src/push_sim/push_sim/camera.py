@@ -30,7 +30,6 @@ Scan j of a frame whose noise key is ``key`` is seeded by ``[*key, j]``
 from dataclasses import dataclass
 import math
 from typing import Sequence
-import warnings
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -226,12 +225,33 @@ def fuse_scans(scans: ArrayLike) -> NDArray[np.float32]:
     if frames.ndim != 4 or frames.shape[-1] != 3 or frames.shape[0] < 1:
         raise ValueError(f'expected scans of shape (k >= 1, h, w, 3), got {frames.shape}')
     k = frames.shape[0]
-    valid = np.isfinite(frames[..., 2]) & np.any(frames != 0, axis=-1)
-    with warnings.catch_warnings():
-        warnings.simplefilter('ignore', RuntimeWarning)  # all-NaN pixels: NaN, as wanted
-        out = np.nanmedian(np.where(valid[..., None], frames, np.nan), axis=0)
-    out[valid.sum(axis=0) < (k + 1) // 2] = np.nan
+    valid = np.isfinite(frames[..., 2]) & (
+        (frames[..., 0] != 0) | (frames[..., 1] != 0) | (frames[..., 2] != 0))
+    # np.nanmedian over a short axis goes through np.ma.median (0.3 s a 640 x 480 frame
+    # of 3 scans, a quarter of a clutter-removal round). Here the k scans are sorted per
+    # pixel by a network of minimum / maximum (odd-even transposition; invalid scans as
+    # +inf sort last) and the two middle valid values are summed then halved in the
+    # input's dtype, as np.ma.median does: the same bits, several times faster
+    # (benchmarks/bench_clutter_overheads.py).
+    rows = [np.where(valid[j][..., None], frames[j], np.inf) for j in range(k)]
+    for r in range(k):
+        for j in range(r % 2, k - 1, 2):
+            rows[j], rows[j + 1] = (np.minimum(rows[j], rows[j + 1]),
+                                    np.maximum(rows[j], rows[j + 1]))
+    count = valid.sum(axis=0)[..., None]
+    high = count // 2
+    low = np.where(count % 2 == 1, high, np.maximum(high - 1, 0))
+    out = (_pick(rows, low) + _pick(rows, np.minimum(high, k - 1))) / 2
+    out[count[..., 0] < (k + 1) // 2] = np.nan
     return out.astype(np.float32)
+
+
+def _pick(rows: list, index: NDArray) -> NDArray:
+    """Per pixel, ``rows[index]`` (index (h, w, 1) int, rows k of (h, w, 3))."""
+    if len(rows) <= 32:     # np.choose takes at most 32 choices
+        return np.choose(index, rows)
+    shape = (1,) + rows[0].shape
+    return np.take_along_axis(np.stack(rows), np.broadcast_to(index, shape), axis=0)[0]
 
 
 def scan_generators(key, k: int) -> list:

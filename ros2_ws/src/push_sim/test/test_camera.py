@@ -183,6 +183,32 @@ def test_fuse_scans_is_the_per_pixel_median_of_the_valid_scans():
         camera.fuse_scans(scans[0])
 
 
+def test_fuse_scans_gives_the_bits_of_np_nanmedian_over_the_valid_scans():
+    """The sorting network of fuse_scans against its former np.nanmedian, seeded random
+    scans of 1 to 6 (and 33: more than np.choose's 32) scans with invalid pixels (NaN,
+    inf and (0, 0, 0)), float32 and float64."""
+    import warnings
+    rng = np.random.default_rng(7)
+    for trial in range(60):
+        k = 33 if trial == 59 else int(rng.integers(1, 7))
+        dtype = np.float64 if trial % 3 == 0 else np.float32
+        scans = (rng.normal(size=(k, 9, 11, 3)) * 10 ** rng.uniform(-3, 2)).astype(dtype)
+        u = rng.random((k, 9, 11))
+        scans[u < 0.2, 2] = np.nan
+        scans[(u >= 0.2) & (u < 0.3)] = 0.0
+        scans[(u >= 0.3) & (u < 0.33), 2] = np.inf
+        valid = np.isfinite(scans[..., 2]) & np.any(scans != 0, axis=-1)
+        with warnings.catch_warnings():
+            warnings.simplefilter('ignore', RuntimeWarning)
+            want = np.nanmedian(np.where(valid[..., None], scans, np.nan), axis=0)
+        want[valid.sum(axis=0) < (k + 1) // 2] = np.nan
+        got = camera.fuse_scans(scans)
+        want = want.astype(np.float32)
+        assert np.array_equal(np.isnan(got), np.isnan(want)), trial
+        assert np.array_equal(got[~np.isnan(got)].view(np.uint32),
+                              want[~np.isnan(want)].view(np.uint32)), trial
+
+
 def test_scan_multiplier_fuses_seeded_scans_deterministically():
     with SimCell(SimConfig(with_robot=False, camera=SMALL)) as cell:
         cell.load_heap(2, 6)
