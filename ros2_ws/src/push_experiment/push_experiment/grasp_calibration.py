@@ -105,7 +105,8 @@ def scaled_uncertainty(scale: float, friction_sd: float, base=None):
 def phase_settings(phase: str) -> tuple:
     """(StudyConfig, observed QualityParams) of a phase: ``heldout`` the defaults as they
     are (the study's, and grasp_quality_node's: what the cell decides with), ``fit``
-    the same with the noise ``PRE_CALIBRATION``."""
+    the same with the mesh noise ``PRE_CALIBRATION`` and identity calibration maps."""
+    from grasp_quality.calibration import IDENTITY_MAP
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment.config import StudyConfig
     observed = GraspQualityNodeParams().quality_params()
@@ -114,7 +115,11 @@ def phase_settings(phase: str) -> tuple:
     if phase == 'fit':
         # Observed grasps are chosen with the points model's defaults
         # (grasp_quality.grippers.POINTS_UNCERTAINTY, the execution error), which the
-        # grid then scales.
+        # grid then scales. The calibration maps are the identity: the fit logs the raw
+        # robust quality, which the maps are fitted on (``calibrate``); the best grasp is
+        # chosen on it either way.
+        observed = replace(observed, jaw_calibration=IDENTITY_MAP,
+                           suction_calibration=IDENTITY_MAP)
         return StudyConfig(quality_uncertainty=PRE_CALIBRATION), observed
     raise ValueError(f"expected phase 'fit' or 'heldout', got {phase!r}")
 

@@ -64,6 +64,14 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
     from grasp_quality.grippers import POINTS_UNCERTAINTY
     assert observed.uncertainty == POINTS_UNCERTAINTY
     assert observed.observed_model == 'points'
+    # The fit logs the raw robust quality the maps are fitted on; held out, the maps.
+    from grasp_quality.calibration import IDENTITY_MAP
+    from grasp_quality.grippers import POINTS_JAW_CALIBRATION, POINTS_SUCTION_CALIBRATION
+    assert observed.jaw_calibration == IDENTITY_MAP
+    assert observed.suction_calibration == IDENTITY_MAP
+    _, held = gc.phase_settings('heldout')
+    assert held.jaw_calibration == POINTS_JAW_CALIBRATION
+    assert held.suction_calibration == POINTS_SUCTION_CALIBRATION
     # Issue 24's second pass: the execution error itself, calibrated by a monotone map.
     base = Uncertainty(*gc.POINTS_BASE_FIELDS)
     assert gc.scaled_uncertainty(1.0, 0.1, base) == POINTS_UNCERTAINTY
