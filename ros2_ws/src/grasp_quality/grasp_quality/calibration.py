@@ -175,3 +175,92 @@ def calibrated(quality: ArrayLike, knots_x: ArrayLike, knots_y: ArrayLike
     x, y = check_calibration_map(knots_x, knots_y)
     q = np.asarray(quality, dtype=np.float64)
     return np.where(q > 0.0, np.interp(q, x, y), 0.0)
+
+
+def _check_design(features: ArrayLike, outcome: ArrayLike
+                  ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    x = np.asarray(features, dtype=np.float64)
+    if x.ndim != 2:
+        raise ValueError(f'expected features of shape (n, k), got {x.shape}')
+    if not np.all(np.isfinite(x)):
+        raise ValueError('expected finite features')
+    _, o = check_predictions(np.zeros(len(x)), outcome)
+    return x, o
+
+
+def logistic_fit(features: ArrayLike, outcome: ArrayLike, l2: float = 0.01,
+                 max_iter: int = 100) -> tuple[float, NDArray[np.float64]]:
+    """Logistic regression P(success) = 1 / (1 + exp(-(b + features @ w))) by Newton's
+    method (iteratively reweighted least squares).
+
+    The features are standardised for the fit (an L2 penalty ``l2`` on the standardised
+    weights, none on the intercept, keeps separable data finite) and the coefficients
+    returned in the features' own units.
+
+    Parameters
+    ----------
+    features : (n, k) float
+    outcome : (n,) 0/1
+
+    Returns
+    -------
+    intercept : float
+    weights : (k,) float64, per unit of each feature
+
+    Raises
+    ------
+    ValueError
+        A shape other than (n, k), non-finite features, outcomes other than 0/1, a
+        constant feature, a negative ``l2``.
+    """
+    x, o = _check_design(features, outcome)
+    if not l2 >= 0.0:
+        raise ValueError(f'expected l2 >= 0, got {l2}')
+    mean, sd = x.mean(axis=0), x.std(axis=0)
+    if np.any(sd <= 0.0):
+        raise ValueError(f'expected features that vary, got constant columns '
+                         f'{np.flatnonzero(sd <= 0.0).tolist()}')
+    design = np.column_stack([np.ones(len(x)), (x - mean) / sd])
+    penalty = l2 * np.eye(design.shape[1])
+    penalty[0, 0] = 0.0
+    w = np.zeros(design.shape[1])
+    for _ in range(max_iter):
+        p = 1.0 / (1.0 + np.exp(-design @ w))
+        hessian = design.T @ (design * (p * (1.0 - p))[:, None]) + penalty
+        step = np.linalg.solve(hessian + 1e-12 * np.eye(len(w)),
+                               design.T @ (o - p) - penalty @ w)
+        w += step
+        if np.abs(step).max() < 1e-10:
+            break
+    weights = w[1:] / sd
+    return float(w[0] - weights @ mean), weights
+
+
+def logistic(features: ArrayLike, intercept: float, weights: ArrayLike
+             ) -> NDArray[np.float64]:
+    """(n,) 1 / (1 + exp(-(intercept + features @ weights))) of (n, k) features."""
+    z = intercept + np.asarray(features, dtype=np.float64) @ np.asarray(weights, float)
+    return 1.0 / (1.0 + np.exp(-z))
+
+
+def grouped_cv_logistic(features: ArrayLike, outcome: ArrayLike, groups: ArrayLike,
+                        folds: int = 5, rng: np.random.Generator | None = None,
+                        l2: float = 0.01) -> NDArray[np.float64]:
+    """(n,) out-of-fold probabilities of :func:`logistic_fit`: the groups (heaps) are
+    dealt at random into ``folds`` folds; each fold is predicted by the fit on the
+    others, so no heap is scored by a model that saw it."""
+    x, o = _check_design(features, outcome)
+    g = np.asarray(groups).reshape(-1)
+    if len(g) != len(x):
+        raise ValueError(f'expected a group per grasp, got {len(g)} for {len(x)}')
+    names, index = np.unique(g, return_inverse=True)
+    if isinstance(folds, bool) or int(folds) != folds or not 2 <= folds <= len(names):
+        raise ValueError(f'expected 2 <= folds <= {len(names)} groups, got {folds!r}')
+    rng = np.random.default_rng(0) if rng is None else rng
+    fold = (rng.permutation(len(names)) % int(folds))[index]
+    out = np.zeros(len(x))
+    for k in range(int(folds)):
+        test = fold == k
+        b, w = logistic_fit(x[~test], o[~test], l2)
+        out[test] = logistic(x[test], b, w)
+    return out

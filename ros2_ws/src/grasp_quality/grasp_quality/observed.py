@@ -17,9 +17,9 @@ column that reaches above its tip (the points it meets at the grasp height); a f
 that starts inside a column lands on it. The two contacts must lie on one object and be
 in force closure (soft fingers,
 :func:`~grasp_quality.force_closure.force_closure_soft_pairs`). The camera sees no side
-below the silhouette: the pads' hold on the side they press (from the tip to the
-object's top on the jaw line, height h) is the fraction h / (h + r) of
-:func:`hold_fraction`, which multiplies the robust quality (issue 24's diagnostic fit).
+below the silhouette, so whether the pads hold through the lift is judged from what the
+points show at the grasp height (:mod:`grasp_quality.jaw_hold`, a logistic model fitted
+on executed grasps, over the robust quality and the points under the pads).
 
 Suction (Dex-Net 3.0 Sec. IV): contact on an observed cell of the object, approach
 along the normal of the plane fitted to the points under the cup (clipped into the tilt
@@ -44,9 +44,12 @@ executed grasps turns it into a success probability
 
 from dataclasses import dataclass
 import functools
+from typing import Callable
 
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
+from grasp_quality.jaw_hold import (hold_features, hold_probability, JAW_HOLD_MODEL,
+                                    JawHoldModel)
 from grasp_quality.suction import resists_gravity, seal_strain
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -133,8 +136,8 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     last = xy1 + (t[np.maximum(exit_at - 1, 0)])[:, None] * axis
     n2 = hm.sample(last, 'normal')[0]
     # The pad's depth below the lower edge point, uniform from 0.2 r down to the floor:
-    # the side under the pads (hold_fraction) grows with depth, collisions below the
-    # object decide how deep is possible.
+    # the hold (jaw_hold) grows with depth, collisions below the object decide how deep
+    # is possible.
     depth = rng.random(m)
     ok = (inside[:, 0] & out.any(axis=1) & (width <= gripper.max_width)
           & (width >= max(gripper.min_width, hm.pitch))
@@ -271,19 +274,6 @@ def side_height(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
     return np.where(np.isfinite(top), np.maximum(top - tip, 0.0), 0.0)
 
 
-def hold_fraction(side: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
-    """(n,) fraction of lifts a pinch on a side of height ``side`` holds:
-    side / (side + finger radius).
-
-    The points model sees no side below the silhouette, so a low side is a rounded or
-    thin rim the pads squeeze out. On the diagnostic fit heaps (issue 24,
-    docs/results/grasp_calibration_points2/fit_grasps_diag_*.csv: 479 executed jaw
-    grasps) success rose steadily with the side height (0.23 under 10 mm, 0.90 at
-    40-50 mm); of h / (h + h_half) the likeliest h_half was 10 mm, the pad's radius.
-    """
-    return side / (side + gripper.finger_radius)
-
-
 def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
                 mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
                 ) -> tuple[NDArray, NDArray]:
@@ -301,9 +291,12 @@ def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
 
 
 def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, uncertainty,
-                samples: int, screen: int, refine: int, rng) -> tuple[NDArray, NDArray]:
-    """(robust quality (n,), collision-free (n,)) of jaw grasps; see the module
-    docstring."""
+                samples: int, screen: int, refine: int, rng,
+                hold: JawHoldModel | None = JAW_HOLD_MODEL) -> tuple[NDArray, NDArray]:
+    """(quality (n,), collision-free (n,)) of jaw grasps: the robust quality (module
+    docstring) through :func:`grasp_quality.jaw_hold.hold_probability` of ``hold``
+    (None: the robust quality alone). Grasps are refined in the order of that
+    probability at their screened quality."""
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
     if n == 0:
@@ -320,18 +313,23 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
         return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
                            _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
                            gripper, probes)[0]
-    side = side_height(hm, index, on_floor(grasps.positions, gripper), axis, gripper)
-    hold = hold_fraction(side, gripper)
-    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, hold)
-    return q * hold, ~hit0
+    if hold is None:
+        return race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS), ~hit0
+    features = hold_features(hm, index, grasps.positions, axis, gripper)
+
+    def rank(q):
+        return hold_probability(q, features, hold)
+    q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
+    return rank(q), ~hit0
 
 
 def race(trial, free: NDArray, samples: int, screen: int, refine: int,
-         rng: np.random.Generator, columns: int, weight: NDArray | None = None
-         ) -> NDArray[np.float64]:
+         rng: np.random.Generator, columns: int,
+         rank: Callable[[NDArray], NDArray] | None = None) -> NDArray[np.float64]:
     """Screen all ``free`` grasps with ``screen`` samples, refine the best ``refine``
-    (by screened success times ``weight`` (n,), default 1) with all ``samples`` (their
-    first samples are the screening ones).
+    (by ``rank`` (n,) -> (n,) of the screened success, default the success itself,
+    ranks of 0 never) with all ``samples`` (their first samples are the screening
+    ones).
 
     ``trial(z, rows)`` -> (m,) bool: success of grasps ``rows`` (m,) under the
     standard-normal rows ``z`` (m, columns). The table of every grasp is drawn whether
@@ -347,9 +345,9 @@ def race(trial, free: NDArray, samples: int, screen: int, refine: int,
     rows = np.repeat(idx, used)
     hits = trial(table[idx, :used].reshape(-1, columns), rows).reshape(-1, used)
     q[idx] = hits.mean(axis=1)
-    rank = q if weight is None else q * weight
-    top = idx[np.argsort(-rank[idx], kind='stable')[:refine]]
-    top = top[rank[top] > 0.0]
+    order = q if rank is None else rank(q)
+    top = idx[np.argsort(-order[idx], kind='stable')[:refine]]
+    top = top[order[top] > 0.0]
     out = np.zeros(n)
     if len(top) == 0 or used == samples:
         out[top] = q[top]

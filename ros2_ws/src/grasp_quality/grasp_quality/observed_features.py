@@ -11,6 +11,7 @@ Every feature is an (n,) float array over the grasps; NaN where it is undefined.
 """
 
 from grasp_quality.heightmap import HeightMap
+from grasp_quality.jaw_hold import line_profile, run_extent
 from grasp_quality.observed import Candidates, close_jaws, project_rim, RIM_POINTS
 from grasp_quality.suction import seal_strain
 import numpy as np
@@ -20,15 +21,6 @@ from scipy import ndimage
 
 #: Gravity, m/s^2.
 GRAVITY = 9.81
-
-
-def _run_extent(mask: NDArray, step: float) -> NDArray[np.float64]:
-    """(n,) extent (first to last True, m) of each row of an (n, k) bool mask, 0 if
-    none."""
-    k = mask.shape[1]
-    first = np.argmax(mask, axis=1)
-    last = k - 1 - np.argmax(mask[:, ::-1], axis=1)
-    return np.where(mask.any(axis=1), (last - first + 1) * step, 0.0)
 
 
 def _profile_tilt(surf, seen, tip, pitch, start, step) -> NDArray[np.float64]:
@@ -48,16 +40,6 @@ def _profile_tilt(surf, seen, tip, pitch, start, step) -> NDArray[np.float64]:
     rise = h[r, j] - np.where(np.isfinite(prev), prev, h[r, j])
     angle = np.arctan2(pitch, np.maximum(rise, 1e-9))
     return np.where(above.any(axis=1) & (j > 0), angle, 0.0)
-
-
-def line_profile(hm: HeightMap, centres: NDArray, axis_xy: NDArray, half: float
-                 ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
-    """Cells along each jaw line: offsets s (k,), observed surface (n, k) (NaN: no
-    point), occupied (n, k) and label (n, k), one sample per cell pitch."""
-    s = np.arange(-half, half + 0.5 * hm.pitch, hm.pitch)
-    xy = centres[:, None, :2] + s[None, :, None] * axis_xy[:, None, :]
-    surface, occupied, label = hm.sample(xy, 'surface', 'occupied', 'label')
-    return s, surface, occupied, label
 
 
 def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: ParallelJawGripper,
@@ -107,8 +89,8 @@ def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: Paralle
     z = centres[:, 2]
     tip = z - gripper.finger_radius
     h = np.where(seen, surf, -np.inf)
-    w_tip = _run_extent(h >= tip[:, None], hm.pitch)
-    w_mid = _run_extent(h >= z[:, None], hm.pitch)
+    w_tip = run_extent(h >= tip[:, None], hm.pitch)
+    w_mid = run_extent(h >= z[:, None], hm.pitch)
     top = np.where(seen.any(axis=1), h.max(axis=1), np.nan)
     k = surf.shape[1]
     first = np.argmax(seen, axis=1)

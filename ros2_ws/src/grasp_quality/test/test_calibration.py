@@ -107,3 +107,51 @@ def test_a_fitted_map_calibrates_an_overconfident_quality():
 def test_bad_calibration_maps_are_refused(x, y, match):
     with pytest.raises(ValueError, match=match):
         calibration.calibrated([0.5], x, y)
+
+
+def test_logistic_fit_recovers_the_coefficients_in_the_features_units():
+    rng = np.random.default_rng(0)
+    x = np.column_stack([rng.normal(0.03, 0.01, 20000), rng.normal(5.0, 2.0, 20000)])
+    z = -1.0 + 60.0 * x[:, 0] - 0.3 * x[:, 1]
+    y = (rng.random(20000) < 1.0 / (1.0 + np.exp(-z))).astype(float)
+    b, w = calibration.logistic_fit(x, y, l2=0.0)
+    assert b == pytest.approx(-1.0, abs=0.15)
+    assert w == pytest.approx([60.0, -0.3], rel=0.1)
+    np.testing.assert_allclose(calibration.logistic(x[:3], b, w),
+                               1.0 / (1.0 + np.exp(-(b + x[:3] @ w))))
+
+
+def test_separable_data_stay_finite_with_the_penalty():
+    x = np.array([[0.0], [1.0], [2.0], [3.0]])
+    b, w = calibration.logistic_fit(x, [0, 0, 1, 1], l2=0.01)
+    assert np.isfinite(b) and np.isfinite(w).all() and w[0] > 0.0
+
+
+def test_grouped_cv_never_scores_a_group_with_a_model_that_saw_it():
+    # Groups 0 and 1: success rises with x. Group 2, ten times larger, reversed: a fit
+    # on all three falls with x; group 2 left out, the others' fit rises.
+    x = np.array([0.0, 1.0, 0.0, 1.0] + [0.0, 1.0] * 10)[:, None]
+    y = [0, 1, 0, 1] + [1, 0] * 10
+    groups = [0, 0, 1, 1] + [2] * 20
+    _, w_all = calibration.logistic_fit(x, y)
+    assert w_all[0] < 0.0
+    p = calibration.grouped_cv_logistic(x, y, groups, folds=3, rng=np.random.default_rng(0))
+    assert p.shape == (24,)
+    assert p[5] > p[4] and p[1] < p[0] and p[3] < p[2]
+
+
+@pytest.mark.parametrize('x, y, match', [
+    (np.zeros(4), [0, 1, 0, 1], r'shape \(n, k\)'),
+    (np.array([[np.nan], [1.0]]), [0, 1], 'finite'),
+    (np.ones((4, 1)), [0, 1, 0, 1], 'constant columns'),
+    (np.arange(4.0)[:, None], [0, 2, 0, 1], 'outcomes 0 or 1'),
+])
+def test_bad_logistic_input_is_refused(x, y, match):
+    with pytest.raises(ValueError, match=match):
+        calibration.logistic_fit(x, y)
+
+
+def test_grouped_cv_refuses_too_many_folds():
+    with pytest.raises(ValueError, match='folds <= 3 groups'):
+        calibration.grouped_cv_logistic(np.arange(6.0)[:, None], [0, 1] * 3,
+                                        [0, 0, 1, 1, 2, 2], folds=4)

@@ -4,6 +4,7 @@ from dataclasses import replace
 
 from grasp_quality import evaluate as ev
 from grasp_quality.grippers import Uncertainty
+from grasp_quality.jaw_hold import hold_probability
 from grasp_quality.scene import body_from_mesh_object, ObservedObject
 from grasp_quality.synthetic import box_object as box
 import numpy as np
@@ -14,15 +15,20 @@ BAR = (0.03, 0.06, 0.03)  # graspable only across its 30 mm side
 #: Robust Q_j* of a free 30 mm box: jaws within the driver's 10 deg of vertical leave
 #: fewer near-antipodal candidates than 30 deg did (0.875 with the fixture's seed).
 FREE_BOX_Q_JAW = 0.85
-#: On observed points the pads of a 30 mm box's grasp press on its side from the tip
-#: (1 mm over the floor) up: the hold fraction of a 29 mm side (observed.hold_fraction)
-#: bounds the quality.
-HOLD_30MM = 0.029 / (0.029 + 0.01)
+#: On observed points a jaw grasp's quality is its hold probability
+#: (grasp_quality.jaw_hold): the best of a 30 mm box's candidates has its pad centre at
+#: least 15 mm below the top, where at least 28 mm of the box's points are seen.
+HOLD_FEATURES_30MM = (0.028, 0.015, 0.03)
+
+
+def observed_jaw_bound(robust: float) -> float:
+    """Lower bound of a free 30 mm box's observed Q_j* at robust quality ``robust``."""
+    return float(hold_probability([robust], [HOLD_FEATURES_30MM])[0])
 
 
 def free_box_q_jaw(kind: str, robust: float = 0.8) -> float:
     """Lower bound of a free 30 mm box's Q_j* on ``kind`` input."""
-    return FREE_BOX_Q_JAW if kind == 'mesh' else robust * HOLD_30MM
+    return FREE_BOX_Q_JAW if kind == 'mesh' else observed_jaw_bound(robust)
 
 
 def test_isolated_small_box_is_graspable_and_large_box_is_not(evaluate, kind):
@@ -50,7 +56,7 @@ def test_boxes_pressed_together_lose_jaw_grasps(evaluate, kind):
     apart = evaluate([box(BAR, (0.0, 0.0, 0.015)), box(BAR, (0.07, 0.0, 0.015))])
     alone = evaluate([box(BAR, (0.0, 0.0, 0.015))])
     assert pressed.q_jaw == 0.0
-    assert apart.q_jaw > (0.9 if kind == 'mesh' else 0.9 * HOLD_30MM)
+    assert apart.q_jaw > (0.9 if kind == 'mesh' else observed_jaw_bound(0.9))
     # Same object, same stream: apart the neighbour changes nothing.
     assert apart.objects[0].q_jaw == alone.objects[0].q_jaw
 
@@ -60,9 +66,10 @@ def test_cubes_pressed_together_reject_the_fingers_entering_the_neighbour(evalua
     alone = evaluate([box(0.03, (0.0, 0.0, 0.015))])
     if kind == 'observed':
         # Observed points: the shared face is no depth edge, so no grasp closes across
-        # it; every jaw grasp's axis is along y.
+        # it; every jaw grasp's axis lies in the friction cone (mu 0.5) about y.
         jaws = [g for g in pressed.best_grasps if g.kind == 'parallel_jaw']
-        assert jaws and all(abs(g.rotation[0, 0]) < 0.2 for g in jaws)
+        cone = np.sin(np.arctan(0.5))
+        assert len(jaws) == 2 and all(abs(g.rotation[0, 0]) <= cone + 1e-6 for g in jaws)
         return
     assert pressed.objects[0].jaw_sampled == alone.objects[0].jaw_sampled
     assert pressed.objects[0].jaw_collision_free < 0.7 * alone.objects[0].jaw_collision_free
@@ -119,7 +126,7 @@ def test_unsegmented_points_block_the_gripper():
     ring = [(x, y) for v in s for x, y in ((v, 0.028), (v, -0.028), (0.028, v), (-0.028, v))]
     wall = np.array([[x, y, z] for z in np.arange(0.0, 0.04, 0.004) for x, y in ring])
     blocked = ev.evaluate_observed_scene([obj], wall, rng=np.random.default_rng(0))
-    assert free.q_jaw > 0.9 * HOLD_30MM and blocked.q_jaw == 0.0
+    assert free.q_jaw > observed_jaw_bound(0.9) and blocked.q_jaw == 0.0
 
 
 def test_bad_parameters():

@@ -6,6 +6,7 @@ from grasp_quality import observed
 from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import Uncertainty
 from grasp_quality.heightmap import FREE, HeightMap, HeightMapParams, WALL
+from grasp_quality.jaw_hold import hold_features, hold_probability
 from grasp_quality.scene import ObservedObject
 from grasp_quality.suction import seal_strain
 import numpy as np
@@ -49,14 +50,21 @@ def test_an_isolated_box_is_grasped_with_its_width():
     result = evaluate_observed_scene([box(0.0, 0.0, 0.03, 0.04, 0.04, 3)], None,
                                      params=EXACT, rng=np.random.default_rng(0))
     jaw = next(g for g in result.best_grasps if g.kind == 'parallel_jaw')
-    # No noise: the nominal grasp holds, times the hold fraction of the 40 mm side
-    # from the finger tip up.
-    side = 0.04 - max(jaw.position[2] - 0.01, 0.0)
-    assert result.q_jaw == pytest.approx(side / (side + 0.01), abs=0.01)
-    assert result.q_jaw > 0.75 and jaw.object_id == 3
-    # Across the 30 mm side, the axis within the friction cone (mu 0.5) of its normal.
-    assert 0.029 <= jaw.width <= 0.03 / np.cos(np.arctan(0.5)) + 0.002
-    assert abs(jaw.rotation[0, 0]) >= np.cos(np.arctan(0.5))
+    # No noise: the nominal grasp closes (q = 1); its quality is the hold probability
+    # of what the points show at its pads, the largest of the candidates': pads deep
+    # on the 40 mm side.
+    hm = HeightMap([top(0.0, 0.0, 0.03, 0.04, 0.04)], None, (0.4, 0.3, 0.1),
+                   EXACT.heightmap)
+    f = hold_features(hm, 0, jaw.position[None], jaw.rotation[None, :2, 0], EXACT.jaw)
+    assert result.q_jaw == pytest.approx(hold_probability([1.0], f)[0], abs=1e-9)
+    assert f[0, 1] > 0.02 and f[0, 2] == pytest.approx(0.04, abs=1e-6)
+    assert result.q_jaw > 0.8 and jaw.object_id == 3
+    # Across one of its sides (the hold model prefers the wider seen pinch, the 40 mm
+    # one; both within the stroke), the axis within the friction cone (mu 0.5) of a
+    # face normal.
+    cone = np.cos(np.arctan(0.5))
+    assert 0.029 <= jaw.width <= 0.04 / cone + 0.002
+    assert np.abs(jaw.rotation[:2, 0]).max() >= cone
     assert jaw.rotation[:, 2] == pytest.approx([0.0, 0.0, -1.0])
     assert 0.011 <= jaw.position[2] < 0.04
     assert result.q_suction == 1.0
@@ -146,7 +154,6 @@ def test_the_side_under_the_pads_runs_from_the_tip_to_the_top_on_the_jaw_line():
     side = observed.side_height(hm, 0, observed.on_floor(centres, jaw), axis, jaw)
     # tip at 10 mm; tip below the floor raised onto it; a line off the object.
     assert side == pytest.approx([0.03, 0.04, 0.0], abs=1e-9)
-    assert observed.hold_fraction(side, jaw) == pytest.approx([0.75, 0.8, 0.0])
 
 
 def surface_points(height, half=0.02, spacing=0.001):
