@@ -7,6 +7,7 @@ the known answers are those of issue 3.
 
 from graph_utils import call_service, spin_until
 from grasp_quality import conversions, synthetic
+from grasp_quality.grippers import POINTS_SUCTION_CALIBRATION
 import numpy as np
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import EvaluateGrasps
@@ -18,10 +19,11 @@ import trimesh
 pytestmark = pytest.mark.ros_graph
 
 BAR = (0.03, 0.06, 0.03)
-#: An easy jaw grasp's calibrated quality: the 'points' model's jaw map tops out at 0.89
-#: (grippers.POINTS_JAW_CALIBRATION), and a 30 mm tall box holds its pads over 0.75 of
-#: their reach (the hold fraction h / (h + r), r = 10 mm): about 0.84.
-EASY_JAW = 0.8
+#: An easy jaw grasp's calibrated quality: a free 30 mm tall box's best pinch has a hold
+#: probability of about 0.8 (grasp_quality.jaw_hold: q = 1, 30 mm of points seen, pads
+#: about 19 mm below the top), which the jaw map (grippers.POINTS_JAW_CALIBRATION) takes
+#: to 0.78 to 0.80 (seeds 0..3 in-process).
+EASY_JAW = 0.75
 
 
 def _scene(*objects):
@@ -50,7 +52,9 @@ def test_known_answers_over_the_service(evaluator):
     assert small.best_grasps[0].quality == pytest.approx(small.overall_quality)
     large = _call(rclpy_node, _scene(box(0.08, (0.0, 0.0, 0.04), 0.1)))
     assert large.success and large.parallel_jaw_quality == 0.0
-    assert large.suction_quality > 0.9 and large.best_grasps[0].kind == 'suction'
+    # A flat 80 mm top seals under every perturbation: robust quality 1, the map's top.
+    assert large.suction_quality == pytest.approx(POINTS_SUCTION_CALIBRATION[1][-1])
+    assert large.best_grasps[0].kind == 'suction'
     corner = _call(rclpy_node, _scene(box(0.03, (0.185, 0.135, 0.015))))
     moved = _call(rclpy_node, _scene(box(0.03, (0.14, 0.09, 0.015))))
     assert corner.parallel_jaw_quality == 0.0 and moved.parallel_jaw_quality > EASY_JAW

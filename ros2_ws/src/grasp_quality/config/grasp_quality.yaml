@@ -24,9 +24,9 @@ grasp_quality_node:
     grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad
-    # Monotone maps robust quality -> success probability, fitted on executed grasps
-    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points2)
-    jaw_calibration_quality: [0.108846, 0.214622, 0.403724, 0.523356, 0.571086, 0.631601, 0.691508, 0.74552, 0.780697]
-    jaw_calibration_probability: [0.463415, 0.482759, 0.554585, 0.652174, 0.691358, 0.736842, 0.769231, 0.853659, 0.892857]
-    suction_calibration_quality: [0.044085, 0.110887, 0.15625, 0.235169, 0.377604, 0.483929, 0.634267, 0.766509, 0.830163, 0.934429, 1.0]
-    suction_calibration_probability: [0.25, 0.258065, 0.333333, 0.40678, 0.52381, 0.714286, 0.751724, 0.754717, 0.76087, 0.861272, 0.900763]
+    # Monotone maps quality -> success probability, fitted on executed grasps
+    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points4)
+    jaw_calibration_quality: [0.227496, 0.354171, 0.532934, 0.624529, 0.67386, 0.700642, 0.714056, 0.798583, 0.863438, 0.874328, 0.888183]
+    jaw_calibration_probability: [0.058824, 0.333333, 0.513514, 0.608696, 0.64, 0.714286, 0.727273, 0.788889, 0.833333, 0.9, 0.928571]
+    suction_calibration_quality: [0.03125, 0.0625, 0.172535, 0.31108, 0.427591, 0.638178, 0.78125, 0.8125, 0.923878, 1.0]
+    suction_calibration_probability: [0.1, 0.210526, 0.28169, 0.409091, 0.414634, 0.578313, 0.7, 0.818182, 0.837607, 0.896359]

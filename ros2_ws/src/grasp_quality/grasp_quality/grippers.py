@@ -66,23 +66,24 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
                                  object_translation=0.0, object_rotation=0.0,
                                  friction_sd=0.1, com_translation=0.002)
 
-#: Monotone maps (knots_x, knots_y) of the points model's robust quality to a success
+#: Monotone maps (knots_x, knots_y) of the points model's quality (the jaws' hold
+#: probability, :mod:`grasp_quality.jaw_hold`; suction's robust quality) to a success
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
-#: regression on the executed grasps of the fit split (issue 24,
-#: docs/results/grasp_calibration_points2/calibration.json).
-#: 1,969 grasps of heaps 400..599 (614 jaw, 1,355 suction), blocks of >= 10 grasps;
-#: in-sample ECE jaw 0.145 -> 0.029, suction 0.110 -> 0.006.
+#: regression on the executed grasps of fit heaps 1100..1199 of seed 2026 with the
+#: current model (issue 24, third pass; docs/results/grasp_calibration_points4/
+#: calibration.json): 1,040 grasps (279 jaw, 761 suction), blocks of >= 10
+#: grasps; in-sample ECE jaw 0.077 -> 0.061, suction 0.111 -> 0.016.
 POINTS_JAW_CALIBRATION = (
-    (0.108846, 0.214622, 0.403724, 0.523356, 0.571086, 0.631601, 0.691508, 0.74552,
-     0.780697),
-    (0.463415, 0.482759, 0.554585, 0.652174, 0.691358, 0.736842, 0.769231, 0.853659,
-     0.892857))
+    (0.227496, 0.354171, 0.532934, 0.624529, 0.67386, 0.700642, 0.714056, 0.798583,
+     0.863438, 0.874328, 0.888183),
+    (0.058824, 0.333333, 0.513514, 0.608696, 0.64, 0.714286, 0.727273, 0.788889,
+     0.833333, 0.9, 0.928571))
 POINTS_SUCTION_CALIBRATION = (
-    (0.044085, 0.110887, 0.15625, 0.235169, 0.377604, 0.483929, 0.634267, 0.766509,
-     0.830163, 0.934429, 1.0),
-    (0.25, 0.258065, 0.333333, 0.40678, 0.52381, 0.714286, 0.751724, 0.754717, 0.76087,
-     0.861272, 0.900763))
+    (0.03125, 0.0625, 0.172535, 0.31108, 0.427591, 0.638178, 0.78125, 0.8125, 0.923878,
+     1.0),
+    (0.1, 0.210526, 0.28169, 0.409091, 0.414634, 0.578313, 0.7, 0.818182, 0.837607,
+     0.896359))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

@@ -116,6 +116,8 @@ POINTS2 = f'{RESULTS}/grasp_calibration_points2'
 #: The seal strain fix's held-out run and its checks (issue 24).
 POINTS3 = f'{RESULTS}/grasp_calibration_points3'
 SEAL = f'{RESULTS}/observed_seal_strain'
+#: The jaw hold model's refit maps and pre-registered held-out run (issue 24, third pass).
+POINTS4 = f'{RESULTS}/grasp_calibration_points4'
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -236,6 +238,23 @@ STAGES = [
            [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
             f'{POINTS3}/heldout_grasps_900_999.csv', '--out', POINTS3]],
           stamp=(POINTS3,)),
+    # The jaw hold model (issue 24, third pass): the calibration maps refit on fit heaps
+    # 1100..1199, the pre-registered held-out run (1200..1499, its PLAN.md). The hold
+    # model's own fit (jaw_hold.json, scripts/fit_jaw_hold.py) reads grasps logged by the
+    # second pass's model (fit_grasps_diag_1000_1099.csv, points2's 400..599): not one
+    # commit's output; a make-study run removes them, and they stay in git history.
+    Stage('grasp_calibration_points4', (POINTS4,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '100',
+            '--first', '1100', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--features', '--tag', '_1100_1199', '--out', POINTS4],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS4}/fit_grasps_1100_1199.csv', '--out', POINTS4],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
+            '--first', '1200', '--workers', '{workers}', '--sources', 'observed', '--out',
+            POINTS4],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{POINTS4}/heldout_grasps_1200_1499.csv', '--out', POINTS4]],
+          stamp=(POINTS4,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
     # the noise floor. The folder's 'before' files (the model before the fix, its

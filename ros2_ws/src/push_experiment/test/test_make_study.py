@@ -227,7 +227,8 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: grasp_calibration_points3, observed_seal_strain: the seal strain fix, made outside a
 #: make-study run (their config.json).
 PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentation',
-           'clutter_removal', 'grasp_calibration_points3', 'observed_seal_strain')
+           'clutter_removal', 'grasp_calibration_points3', 'observed_seal_strain',
+           'grasp_calibration_points4')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
