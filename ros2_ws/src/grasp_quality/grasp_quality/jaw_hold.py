@@ -53,8 +53,8 @@ class JawHoldModel:
 
 #: Fitted on 907 executed jaw grasps of fit heaps 400..599 and 1000..1099 of seed 2026
 #: (docs/results/grasp_calibration_points4/jaw_hold.json, ``scripts/fit_jaw_hold.py``;
-#: heap-CV AUC 0.734, against 0.633 of the hold fraction it replaces and 0.510 of q
-#: alone). Deep pads on a tall object, wide where they press, hold.
+#: heap-CV AUC 0.734; on the same grasps the hold fraction it replaces ranks at 0.633,
+#: q alone at 0.532). Deep pads on a tall object, wide where they press, hold.
 JAW_HOLD_MODEL = JawHoldModel(intercept=-0.457528, log_quality=0.575192,
                               weights=(38.884666, 77.542036, -27.894577))
 
