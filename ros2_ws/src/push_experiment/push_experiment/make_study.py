@@ -281,9 +281,9 @@ STAGES = [
     # Issue 26's benchmark, sized to one session (its PLAN.md); it replaces cell_cycle.
     Stage('clutter_removal', (f'{RESULTS}/clutter_removal',),
           [[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', 'packed_5',
-            'pile_10', '--rounds', '50', '--hard-heaps', '60', '--seed', '26', '--workers',
+            'pile_10', '--rounds', '50', '--hard-heaps', '200', '--seed', '26', '--workers',
             '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
-            'threshold:max_clearance', 'value:sim_lookahead', '--out',
+            'threshold:max_clearance', '--out',
             f'{RESULTS}/clutter_removal'],
            # the same hard heaps again, for the value rule's push calibration (pushes.csv)
            [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '60', '--seed', '26',
