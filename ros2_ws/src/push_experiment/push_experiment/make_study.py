@@ -281,7 +281,7 @@ STAGES = [
     # Issue 26's benchmark, sized to one session (its PLAN.md); it replaces cell_cycle.
     Stage('clutter_removal', (f'{RESULTS}/clutter_removal',),
           [[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', 'packed_5',
-            'pile_10', '--rounds', '50', '--hard-heaps', '200', '--seed', '26', '--workers',
+            'pile_10', '--rounds', '100', '--hard-heaps', '200', '--seed', '26', '--workers',
             '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
             'threshold:max_clearance', '--out',
             f'{RESULTS}/clutter_removal'],
