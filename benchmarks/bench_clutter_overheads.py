@@ -32,7 +32,6 @@ Usage: ``python benchmarks/bench_clutter_overheads.py [--repeats 7] [--seed 3]
 import argparse
 from dataclasses import replace
 import json
-import statistics
 import time
 import warnings
 
@@ -47,6 +46,7 @@ from push_planner.policies import PlanContext
 from push_planner.scene import BinGeometry, PlannerConfig, Scene, SceneObject
 from push_sim import camera
 from push_sim.sim_cell import SimCell, SimConfig
+from timing import median_ms
 
 SCANS = 3
 
@@ -70,16 +70,6 @@ def frame_scans(cell, width: int, height: int, seed: int) -> np.ndarray:
     z, _, _ = camera.render_rgbd(cell.client, params)
     return np.stack([camera.points_from_depth(camera.add_noise(z, params, g), params)
                      for g in camera.scan_generators([seed, 1], SCANS)])
-
-
-def median_ms(call, repeats: int) -> float:
-    call()
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def same_cloud(a: np.ndarray, b: np.ndarray) -> bool:

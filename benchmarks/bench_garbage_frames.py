@@ -19,14 +19,13 @@ line printed is one JSON object (``*_ms`` medians, ``max_garbage_over_valid``).
 
 import argparse
 import json
-import statistics
-import time
 
 import numpy as np
 from push_perception import cloud, conversions, record_synthetic as rs, sanity
 from push_perception.pipeline import segment_cloud
 from push_perception.segmentation_node import process_cloud, SegmentationNodeParams
 from sensor_msgs.msg import PointCloud2
+from timing import median_ms
 
 WIDTH, HEIGHT = 1032, 772
 
@@ -66,16 +65,6 @@ def previous_rule(msg: PointCloud2, params: SegmentationNodeParams) -> None:
     if not segment_cloud(columns, cfg):
         sanity.floor_point_count(columns, cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
                                  cfg.wall_margin)
-
-
-def median_ms(call, repeats: int) -> float:
-    call()  # warm caches
-    times = []
-    for _ in range(repeats):
-        t0 = time.perf_counter()
-        call()
-        times.append(time.perf_counter() - t0)
-    return 1e3 * statistics.median(times)
 
 
 def main(argv=None) -> int:

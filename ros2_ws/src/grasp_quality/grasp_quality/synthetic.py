@@ -116,3 +116,16 @@ def _random_shape(rng: np.random.Generator) -> trimesh.Trimesh:
     pts = rng.normal(size=(20, 3))
     pts /= np.linalg.norm(pts, axis=1, keepdims=True)
     return trimesh.convex.convex_hull(pts * rng.uniform(0.01, 0.025, 3))
+
+
+def height_grid(height, half: float = 0.015, spacing: float = 0.001) -> NDArray[np.float64]:
+    """(n, 3) points of the surface z = ``height(x, y)`` on a square grid of half-size
+    ``half`` and pitch ``spacing`` (metres), centred on the origin."""
+    x = np.arange(-half, half + 1e-9, spacing)
+    xx, yy = np.meshgrid(x, x)
+    return np.column_stack([xx.ravel(), yy.ravel(), height(xx.ravel(), yy.ravel())])
+
+
+def lying_cylinder_top(radius: float):
+    """``height(x, y)`` of the top of a cylinder of ``radius`` lying on the floor along y."""
+    return lambda x, y: radius + np.sqrt(np.maximum(radius ** 2 - x ** 2, 0.0))

@@ -4,20 +4,12 @@ from grasp_quality import jaw_hold, observed, observed_features
 from grasp_quality.evaluate import QualityParams
 from grasp_quality.heightmap import HeightMap
 from grasp_quality.jaw_hold import hold_features, hold_probability, JawHoldModel
+from grasp_quality.synthetic import height_grid as grid
+from grasp_quality.synthetic import lying_cylinder_top as lying_cylinder
 import numpy as np
 import pytest
 
 JAW = QualityParams().jaw
-
-
-def grid(height, half=0.015, spacing=0.001):
-    x = np.arange(-half, half + 1e-9, spacing)
-    xx, yy = np.meshgrid(x, x)
-    return np.column_stack([xx.ravel(), yy.ravel(), height(xx.ravel(), yy.ravel())])
-
-
-def lying_cylinder(radius):
-    return lambda x, y: radius + np.sqrt(np.maximum(radius ** 2 - x ** 2, 0.0))
 
 
 def test_a_deep_pinch_on_a_box_holds_better_than_one_on_a_cylinders_rim():

@@ -3,21 +3,12 @@
 from grasp_quality import observed, observed_features
 from grasp_quality.evaluate import QualityParams
 from grasp_quality.heightmap import HeightMap
+from grasp_quality.synthetic import height_grid as grid
+from grasp_quality.synthetic import lying_cylinder_top as lying_cylinder
 import numpy as np
 import pytest
 
 JAW, CUP = QualityParams().jaw, QualityParams().suction
-
-
-def grid(height, half=0.015, spacing=0.001):
-    x = np.arange(-half, half + 1e-9, spacing)
-    xx, yy = np.meshgrid(x, x)
-    return np.column_stack([xx.ravel(), yy.ravel(), height(xx.ravel(), yy.ravel())])
-
-
-def lying_cylinder(radius):
-    """Top of a cylinder of ``radius`` lying on the floor along y."""
-    return lambda x, y: radius + np.sqrt(np.maximum(radius ** 2 - x ** 2, 0.0))
 
 
 def test_a_box_has_vertical_sides_and_a_lying_cylinder_a_rounded_top():
