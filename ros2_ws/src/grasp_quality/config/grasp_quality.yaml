@@ -25,8 +25,8 @@ grasp_quality_node:
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad
     # Monotone maps quality -> success probability, fitted on executed grasps
-    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points4)
-    jaw_calibration_quality: [0.227496, 0.354171, 0.532934, 0.624529, 0.67386, 0.700642, 0.714056, 0.798583, 0.863438, 0.874328, 0.888183]
-    jaw_calibration_probability: [0.058824, 0.333333, 0.513514, 0.608696, 0.64, 0.714286, 0.727273, 0.788889, 0.833333, 0.9, 0.928571]
-    suction_calibration_quality: [0.03125, 0.0625, 0.172535, 0.31108, 0.427591, 0.638178, 0.78125, 0.8125, 0.923878, 1.0]
-    suction_calibration_probability: [0.1, 0.210526, 0.28169, 0.409091, 0.414634, 0.578313, 0.7, 0.818182, 0.837607, 0.896359]
+    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points5)
+    jaw_calibration_quality: [0.10865, 0.202559, 0.273838, 0.299839, 0.315373, 0.410167, 0.506948, 0.601554, 0.668172, 0.686655, 0.720043, 0.754533, 0.798599, 0.846806, 0.865781, 0.874951, 0.888504, 0.900047]
+    jaw_calibration_probability: [0.0, 0.1, 0.119048, 0.307692, 0.375, 0.432432, 0.45098, 0.567568, 0.596774, 0.686275, 0.730061, 0.75, 0.761905, 0.844262, 0.857143, 0.9, 0.924528, 1.0]
+    suction_calibration_quality: [0.03125, 0.0625, 0.09375, 0.167289, 0.25, 0.28125, 0.3125, 0.378205, 0.453547, 0.516859, 0.642346, 0.800761, 0.875, 0.944209, 1.0]
+    suction_calibration_probability: [0.082353, 0.108108, 0.18, 0.244565, 0.30303, 0.405405, 0.448276, 0.461538, 0.486486, 0.565789, 0.648305, 0.771574, 0.8, 0.855978, 0.901892]

@@ -70,20 +70,21 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: probability, :mod:`grasp_quality.jaw_hold`; suction's robust quality) to a success
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
-#: regression on the executed grasps of fit heaps 1100..1199 of seed 2026 with the
-#: current model (issue 24, third pass; docs/results/grasp_calibration_points4/
-#: calibration.json): 1,040 grasps (279 jaw, 761 suction), blocks of >= 10
-#: grasps; in-sample ECE jaw 0.077 -> 0.061, suction 0.111 -> 0.016.
+#: regression on the executed grasps of fit heaps 1100..1199 and 1500..1799 of seed 2026
+#: with the current model (issue 24, third pass; docs/results/grasp_calibration_points5/
+#: calibration.json): 4,282 grasps (1,220 jaw, 3,062 suction), blocks of >= 10
+#: grasps; in-sample ECE jaw 0.034 -> 0.010, suction 0.083 -> 0.002.
 POINTS_JAW_CALIBRATION = (
-    (0.227496, 0.354171, 0.532934, 0.624529, 0.67386, 0.700642, 0.714056, 0.798583,
-     0.863438, 0.874328, 0.888183),
-    (0.058824, 0.333333, 0.513514, 0.608696, 0.64, 0.714286, 0.727273, 0.788889,
-     0.833333, 0.9, 0.928571))
+    (0.10865, 0.202559, 0.273838, 0.299839, 0.315373, 0.410167, 0.506948, 0.601554,
+     0.668172, 0.686655, 0.720043, 0.754533, 0.798599, 0.846806, 0.865781, 0.874951,
+     0.888504, 0.900047),
+    (0.0, 0.1, 0.119048, 0.307692, 0.375, 0.432432, 0.45098, 0.567568, 0.596774,
+     0.686275, 0.730061, 0.75, 0.761905, 0.844262, 0.857143, 0.9, 0.924528, 1.0))
 POINTS_SUCTION_CALIBRATION = (
-    (0.03125, 0.0625, 0.172535, 0.31108, 0.427591, 0.638178, 0.78125, 0.8125, 0.923878,
-     1.0),
-    (0.1, 0.210526, 0.28169, 0.409091, 0.414634, 0.578313, 0.7, 0.818182, 0.837607,
-     0.896359))
+    (0.03125, 0.0625, 0.09375, 0.167289, 0.25, 0.28125, 0.3125, 0.378205, 0.453547,
+     0.516859, 0.642346, 0.800761, 0.875, 0.944209, 1.0),
+    (0.082353, 0.108108, 0.18, 0.244565, 0.30303, 0.405405, 0.448276, 0.461538,
+     0.486486, 0.565789, 0.648305, 0.771574, 0.8, 0.855978, 0.901892))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

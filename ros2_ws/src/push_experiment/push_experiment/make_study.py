@@ -118,6 +118,8 @@ POINTS3 = f'{RESULTS}/grasp_calibration_points3'
 SEAL = f'{RESULTS}/observed_seal_strain'
 #: The jaw hold model's refit maps and pre-registered held-out run (issue 24, third pass).
 POINTS4 = f'{RESULTS}/grasp_calibration_points4'
+#: The same model's maps refit on more fit heaps, and their pre-registered held-out run.
+POINTS5 = f'{RESULTS}/grasp_calibration_points5'
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -255,6 +257,20 @@ STAGES = [
            [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
             f'{POINTS4}/heldout_grasps_1200_1499.csv', '--out', POINTS4]],
           stamp=(POINTS4,)),
+    # After grasp_calibration_points4: its fit_grasps_1100_1199.csv is half the maps' fit.
+    Stage('grasp_calibration_points5', (POINTS5,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
+            '--first', '1500', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--tag', '_1500_1799', '--out', POINTS5],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS4}/fit_grasps_1100_1199.csv', f'{POINTS5}/fit_grasps_1500_1799.csv',
+            '--out', POINTS5],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
+            '--first', '1800', '--workers', '{workers}', '--sources', 'observed', '--out',
+            POINTS5],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{POINTS5}/heldout_grasps_1800_2099.csv', '--out', POINTS5]],
+          stamp=(POINTS5,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
     # the noise floor. The folder's 'before' files (the model before the fix, its
