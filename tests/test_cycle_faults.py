@@ -15,6 +15,7 @@ heap_3, 3 objects, where a grasp is found at once, for the grasp-mid-goal tests)
    is refused, stop_now cancels the running goal; two simultaneous starts: one runs.
 """
 
+from collections import Counter
 import re
 import subprocess
 import sys
@@ -73,7 +74,7 @@ class Watch:
         from diagnostic_msgs.msg import DiagnosticArray
         from push_interfaces.msg import CycleStatus
         from rclpy.qos import DurabilityPolicy, QoSProfile
-        self.node, self.statuses, self.diags, self.heard = node, [], [], set()
+        self.node, self.statuses, self.diags, self.heard = node, [], [], Counter()
         node.create_subscription(CycleStatus, '/cell_cycle/status', self.statuses.append,
                                  QoSProfile(depth=50,
                                             durability=DurabilityPolicy.TRANSIENT_LOCAL))
@@ -81,13 +82,14 @@ class Watch:
 
     def _diag(self, msg):
         self.diags.extend((time.monotonic(), s) for s in msg.status if s.name == CYCLE)
-        self.heard.update(s.name.split(':')[0] for s in msg.status)
+        self.heard.update({s.name.split(':')[0] for s in msg.status})
 
     def until_heard(self, node_name, timeout=30.0):
-        """Wait until ``node_name``'s /diagnostics reach this test (and so, discovery done,
-        the cycle too): the cycle notices a lost node only once it has heard it."""
-        assert spin_until(self.node, lambda: node_name in self.heard, timeout), \
-            f'no /diagnostics from {node_name}'
+        """Wait until 3 of ``node_name``'s /diagnostics reached this test (and so, with
+        discovery done under load too, the cycle): the cycle notices a lost node only once
+        it has heard it (a node it never heard is unknown, not lost)."""
+        assert spin_until(self.node, lambda: self.heard[node_name] >= 3, timeout), \
+            f'fewer than 3 /diagnostics from {node_name}'
         spin_until(self.node, lambda: False, 1.5)  # one more status period for the cycle
 
     def diag(self, predicate, timeout, since=0.0):
