@@ -107,6 +107,17 @@ def _compare(policy: str, reference: str, studies: list, name: str, *extra: str)
             '--reference', reference, *extra, '--out', f'{RESULTS}/{name}']
 
 
+def _heldout_and_report(out: str, first: int, heaps: int) -> list:
+    """grasp_calibration's held-out run on observed input (heaps first..first+heaps-1 of
+    seed 2026) and its report, into ``out``."""
+    csv = f'{out}/heldout_grasps_{first}_{first + heaps - 1}.csv'
+    return [[PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', str(heaps),
+             '--first', str(first), '--workers', '{workers}', '--sources', 'observed',
+             '--out', out],
+            [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv', csv, '--out',
+             out]]
+
+
 S2018 = f'{RESULTS}/study_s2018'
 SIM = f'{RESULTS}/study_s2018_sim_lookahead'
 S31 = f'{RESULTS}/study_s31_heldout'
@@ -221,12 +232,7 @@ STAGES = [
             '_400_599', '--out', POINTS2],
            [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
             f'{POINTS2}/fit_grasps_400_599.csv', '--out', POINTS2],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
-            '--first', '600', '--workers', '{workers}', '--sources', 'observed', '--out',
-            POINTS2],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS2}/heldout_grasps_600_899.csv', '--out',
-            POINTS2],
+           *_heldout_and_report(POINTS2, 600, 300),
            [PY, 'scripts/quality_noise_floor.py', '--heaps', '20', '--frames', '10',
             '--fuse', '3', '--out', f'{POINTS2}/noise_floor_fuse3_h20.json'],
            [PY, 'scripts/seal_strain_check.py', '--heaps', '30', '--first', '400', '--out',
@@ -234,11 +240,7 @@ STAGES = [
           stamp=(POINTS2,)),
     # The seal strain fix's pre-registered held-out run (heaps 900..999, its PLAN.md).
     Stage('grasp_calibration_points3', (POINTS3,),
-          [[PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '100',
-            '--first', '900', '--workers', '{workers}', '--sources', 'observed', '--out',
-            POINTS3],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS3}/heldout_grasps_900_999.csv', '--out', POINTS3]],
+          [*_heldout_and_report(POINTS3, 900, 100)],
           stamp=(POINTS3,)),
     # The jaw hold model (issue 24, third pass): the calibration maps refit on fit heaps
     # 1100..1199, the pre-registered held-out run (1200..1499, its PLAN.md). The hold
@@ -251,11 +253,7 @@ STAGES = [
             '--no-grid', '--features', '--tag', '_1100_1199', '--out', POINTS4],
            [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
             f'{POINTS4}/fit_grasps_1100_1199.csv', '--out', POINTS4],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
-            '--first', '1200', '--workers', '{workers}', '--sources', 'observed', '--out',
-            POINTS4],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS4}/heldout_grasps_1200_1499.csv', '--out', POINTS4]],
+           *_heldout_and_report(POINTS4, 1200, 300)],
           stamp=(POINTS4,)),
     # After grasp_calibration_points4: its fit_grasps_1100_1199.csv is half the maps' fit.
     Stage('grasp_calibration_points5', (POINTS5,),
@@ -265,11 +263,7 @@ STAGES = [
            [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
             f'{POINTS4}/fit_grasps_1100_1199.csv', f'{POINTS5}/fit_grasps_1500_1799.csv',
             '--out', POINTS5],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
-            '--first', '1800', '--workers', '{workers}', '--sources', 'observed', '--out',
-            POINTS5],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS5}/heldout_grasps_1800_2099.csv', '--out', POINTS5]],
+           *_heldout_and_report(POINTS5, 1800, 300)],
           stamp=(POINTS5,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
