@@ -276,13 +276,13 @@ def evaluate_bodies(bodies: Sequence[Body], bin_size: ArrayLike = DEFAULT_BIN_SI
         jaw_rng, cup_rng = stream.spawn(2)
         jaw, q_jaw, free_jaw = _jaw(body, obs, params, jaw_rng, timings)
         cup, q_cup, free_cup = _suction(body, obs, params, cup_rng, timings)
-        jaw_c = Candidates(jaw.centres, jaw.frames, jaw.widths)
-        cup_c = Candidates(cup.points, cup.frames, np.zeros(len(cup)))
         best += _best(body.object_id, 'parallel_jaw', q_jaw, jaw.centres, jaw.frames,
                       jaw.widths)
         best += _best(body.object_id, 'suction', q_cup, cup.points, cup.frames,
-                      cup_c.widths)
+                      np.zeros(len(cup)))
         if params.include_zero_quality:
+            jaw_c = Candidates(jaw.centres, jaw.frames, jaw.widths)
+            cup_c = Candidates(cup.points, cup.frames, np.zeros(len(cup)))
             # Mesh candidates carry no unperturbed success here: the first in sample
             # order of the collision-free ones within the limits.
             zero += _zero(body.object_id, 'parallel_jaw', q_jaw, free_jaw, jaw_c, params)

@@ -253,14 +253,10 @@ def moved_meshes(scene, transforms: NDArray, hulls: list | None = None) -> list:
     lookahead moves the same prisms for every candidate push: profiled, recomputing the
     hulls was 5 % of a ``value:sim_lookahead`` clutter-removal round).
     """
+    hulls = prism_hulls(scene) if hulls is None else hulls
     out = []
-    for i, (obj, t) in enumerate(zip(scene.objects, transforms)):
-        if obj.mesh is not None:
-            mesh = obj.mesh.copy()
-        elif hulls is not None:
-            mesh = hulls[i].copy(include_cache=True)
-        else:
-            mesh = trimesh.convex.convex_hull(object_parts(obj)[0])
+    for obj, hull, t in zip(scene.objects, hulls, transforms):
+        mesh = obj.mesh.copy() if obj.mesh is not None else hull.copy(include_cache=True)
         mesh.apply_transform(t)
         out.append(mesh)
     return out
