@@ -453,7 +453,8 @@ def test_sim_mode_grasp_places_the_object_outside_the_bin(start_node, rclpy_node
     # place_pose may change at run time, but never into the bin or outside the limits.
     for pose, why in (((0.0, 0.0, 0.15, 1.0, 0, 0, 0), 'inside the bin'),
                       ((0.0, -0.5, 0.15, 1.0, 0, 0, 0), "outside the layout's place limits"),
-                      ((0.0, -0.22, float('nan'), 1.0, 0, 0, 0), 'finite place_pose')):
+                      ((0.0, -0.22, float('nan'), 1.0, 0, 0, 0), 'finite place_pose'),
+                      ((0.0, -0.34, 0.15, 1.0, 0, 0, 0), 'place point over the output tray')):
         reply = call_service(rclpy_node, SetParameters, '/driver_node/set_parameters',
                              SetParameters.Request(parameters=[_double_array('place_pose',
                                                                              pose)]))

@@ -310,11 +310,25 @@ def render_cloud(client: int, params: CameraParams,
 
 
 def render_cloud_rgb(client: int, params: CameraParams,
-                     rng: np.random.Generator | Sequence[np.random.Generator] | None = None
+                     rng: np.random.Generator | Sequence[np.random.Generator] | None = None,
+                     others: Sequence[int] = ()
                      ) -> tuple[NDArray[np.float32], NDArray, NDArray[np.uint8]]:
-    """As :func:`render_cloud`, plus the colour image (h, w, 3) uint8 (no noise)."""
+    """As :func:`render_cloud`, plus the colour image (h, w, 3) uint8 (no noise).
+
+    ``others``: more pybullet clients seen by the same camera (the output area's world
+    beside the bin's): each pixel shows the nearest surface of all worlds (the first
+    world's on a tie) and its body id is -1 where another world's is nearer. The noise
+    is drawn after the merge, the same draws as for the first world alone, so a pixel
+    no other world covers has the same bits.
+    """
     k = check_scan_multiplier(params.scan_multiplier)
     z, body, rgb = render_rgbd(client, params)
+    for other in others:
+        z_other, _, rgb_other = render_rgbd(other, params)
+        nearer = np.isfinite(z_other) & ~(z <= z_other)
+        z = np.where(nearer, z_other, z)
+        body = np.where(nearer, -1, body)
+        rgb[nearer] = rgb_other[nearer]
     if rng is None:
         return points_from_depth(z, params), body, rgb
     rngs = rng.spawn(k) if isinstance(rng, np.random.Generator) and k > 1 else (

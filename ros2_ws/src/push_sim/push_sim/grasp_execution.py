@@ -45,22 +45,28 @@ Success: the seal held and the object rose with the cup.
 A picked object leaves the bin (removed from the world and from ``cell.bodies``);
 then (``settle=True``) the heap settles. With a ``place`` point (driver_node's
 ``place_pose``: an output area outside the bin) the grasp goes on with the phases
-``place``, ``release`` and ``return`` and the outcome records ``placed_at``: the carry is
-not simulated (the free gripper has no arm to collide with the walls and the output
-area no physics), the object is taken out of the world as above, so the heap, the
-ground truth and the camera hold only what is in the bin. Everything is deterministic:
-the same heap state and grasp give the same outcome.
+``place``, ``release`` and ``return`` (:mod:`push_sim.grasp_place`): the held object is
+carried in physics to the place point, released over the output tray
+(:class:`~push_sim.output_area.OutputArea`, ``cell.output_area``) and the grasp succeeds
+when it rests there (the outcome records ``placed_at``); an object that falls off the
+gripper on the way fails the grasp (``failure='dropped'``). The carry runs in the
+output area's own world: the bin's world is stepped exactly as without a place point
+(the same calls, the same bits), so the heap, the ground truth and the camera hold only
+what is in the bin, and nothing in the output area touches the bin's objects.
+Everything is deterministic: the same heap state and grasp give the same outcome.
 """
 
 import numpy as np
 from numpy.typing import ArrayLike
 from push_sim import heap
 from push_sim.grasp_gripper import CupRun, JawRun
+from push_sim.grasp_place import place_held, planned_time
 from push_sim.grasp_run import Canceled
 # The settings, the request and the results are part of this module's interface
 # (re-exported).
 from push_sim.grasp_types import (FAILURE_KINDS, GraspExecParams,  # noqa: F401
                                   GraspOutcome)
+from push_sim.objects import ObjectSpec
 import pybullet
 from scipy.spatial.transform import Rotation
 from yumi_motion.grasp_request import (check_grasp, GRASP_KINDS,  # noqa: F401
@@ -93,6 +99,9 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     should_cancel : callable() -> bool, optional
         Polled every step; when true the gripper lets go (the jaws open, the seal is
         released), leaves, and the outcome has ``canceled=True``.
+    place : (3,) float, optional
+        Place point, bin frame: the picked object is carried there and released into
+        the output area (``cell.output_area(place)``; see the module docstring).
 
     Returns
     -------
@@ -101,22 +110,37 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     Raises
     ------
     ValueError
-        A bad grasp (see :func:`check_grasp`) or no heap loaded; nothing moved.
+        A bad grasp (see :func:`check_grasp`), no heap loaded, a place point with no
+        output tray beside the bin, or a heap object the output area cannot rebuild;
+        nothing moved.
     """
     params = params or GraspExecParams()
+    area = None
     if place is not None:
         place = np.asarray(place, dtype=np.float64)
         if place.shape != (3,) or not np.all(np.isfinite(place)):
             raise ValueError(f'expected a finite place point (3,), got {place.tolist()}')
+        rebuilt = [i for i, spec in cell.specs.items() if not isinstance(spec, ObjectSpec)]
+        if rebuilt:
+            raise ValueError(f'expected heap objects described by an ObjectSpec with a '
+                             f'place point (the output area rebuilds the carried object), '
+                             f'got objects {rebuilt}')
     if not cell.has_heap:
         raise ValueError('expected a loaded heap, got none (call load_heap first)')
     grasp = check_grasp(kind, position, orientation, width, object_id, cell.bodies.keys(),
                         params.jaw)
+    if place is not None:
+        area = cell.output_area(place)
     grasp = _perturbed(grasp, params, rng)
     run = (JawRun if grasp.kind == 'parallel_jaw' else CupRun)(cell, grasp, params, feedback,
                                                                should_cancel)
+    if area is not None:
+        run.planned += planned_time(run, place, cell.config.layout.approach_height)
+    held = None
     try:
         outcome = run.execute()
+        if outcome.success and area is not None:
+            held = run.snapshot()    # reads only: the bin's world steps on as without
     except Canceled:
         outcome = GraspOutcome(False, f'canceled during {run.phase}', run.phase,
                                run._rise(), canceled=True, failure='canceled')
@@ -124,18 +148,23 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
         run.cleanup()
     outcome.duration = run.t
     outcome.object_id = run.object_id
+    spec = None
     if outcome.success:
         pybullet.removeBody(cell.bodies.pop(run.object_id), physicsClientId=cell.client)
-        cell.specs.pop(run.object_id)
-        if place is not None:
-            for phase in ('place', 'release', 'return'):
-                if feedback is not None:
-                    feedback(1.0, phase)
-            outcome.phase, outcome.placed_at = 'return', tuple(place.tolist())
-            outcome.message += f'; placed at {np.round(place, 4).tolist()} m (bin frame)'
+        spec = cell.specs.pop(run.object_id)
     if settle and cell.bodies:
         outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
                                         cell.config.heap, cell.config.bin.time_step)
+    if held is not None:
+        settled = outcome.duration - run.t
+        try:
+            outcome = place_held(cell, run, held, spec, area, place, outcome)
+        finally:
+            run.cleanup()
+        outcome.duration += settled
+        if outcome.dropped_to == 'bin' and settle:
+            outcome.duration += heap.settle(cell.client, list(cell.bodies.values()),
+                                            cell.config.heap, cell.config.bin.time_step)
     return outcome
 
 

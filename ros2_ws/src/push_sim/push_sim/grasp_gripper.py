@@ -26,10 +26,7 @@ class JawRun(GraspRun):
         self._report('approach', True)
         stopped = self._approach(0.0)
         self._report('close', True)
-        for j in (0, 1):
-            pybullet.setJointMotorControl2(
-                self.body, j, pybullet.POSITION_CONTROL, targetPosition=0.5 * g.max_width,
-                force=g.grip_force, maxVelocity=p.finger_speed, physicsClientId=self.client)
+        self._drive_fingers(0.5 * g.max_width)
         for _ in range(int(round(p.close_time / self.dt))):
             self._step('close')
         if self.target is None:
@@ -52,6 +49,22 @@ class JawRun(GraspRun):
             return GraspOutcome(False, why, phase, rise, stopped, failure='slipped')
         return GraspOutcome(True, f'picked object {self.object_id} with the jaws',
                             'hold', rise, stopped)
+
+    def _respawn(self):
+        self._spawn_jaw(self.params.jaw)
+
+    def _regrip(self, held):
+        self._drive_fingers(0.5 * self.params.jaw.max_width)
+
+    def release(self):
+        self._drive_fingers(0.0)
+
+    def _drive_fingers(self, target: float):
+        for j in (0, 1):
+            pybullet.setJointMotorControl2(
+                self.body, j, pybullet.POSITION_CONTROL, targetPosition=target,
+                force=self.params.jaw.grip_force, maxVelocity=self.params.finger_speed,
+                physicsClientId=self.client)
 
     def _closed_on_nothing(self, stopped: bool) -> str:
         where = 'after the approach stopped on contact' if stopped else ''
@@ -148,6 +161,17 @@ class CupRun(GraspRun):
                                 rise, stopped, True, failure='slipped')
         return GraspOutcome(True, f'picked object {self.object_id} by suction', 'hold',
                             rise, stopped, True)
+
+    def _respawn(self):
+        self._spawn_cup(self.params.suction)
+
+    def _regrip(self, held):
+        self._attach(held.position, held.orientation)
+
+    def release(self):
+        if self.seal is not None:
+            pybullet.removeConstraint(self.seal, physicsClientId=self.client)
+            self.seal = None
 
     def _off_target(self) -> bool:
         """The cup or its shaft touches a body other than the one under the cup."""

@@ -5,6 +5,8 @@ Internal to :func:`push_sim.grasp_execution.execute_grasp`; the gripper phases
 are in :mod:`push_sim.grasp_gripper`.
 """
 
+from dataclasses import dataclass
+
 import numpy as np
 from numpy.typing import NDArray
 from push_sim.grasp_types import GraspExecParams
@@ -43,6 +45,9 @@ class GraspRun:
         self.t, self.steps = 0.0, 0
         self.planned = (params.free_run / params.approach_speed + params.close_time
                         + params.lift_time + params.hold_time)
+        #: The hold test of the lift and hold (``phase -> failure message or ''``),
+        #: kept for the carry to the place point.
+        self.check = None
 
     # ------------------------------------------------------------ plumbing
     def cleanup(self):
@@ -158,6 +163,7 @@ class GraspRun:
     def _lift(self, phase_check) -> str:
         """Lift and hold; ``phase_check(phase)`` returns a failure message or ''."""
         p = self.params
+        self.check = phase_check
         pos = np.asarray(pybullet.getBasePositionAndOrientation(
             self.body, physicsClientId=self.client)[0])
         n = max(1, int(round(p.lift_time / self.dt)))
@@ -175,3 +181,76 @@ class GraspRun:
             if why:
                 return why
         return ''
+
+    # ------------------------------------------------------------ carry
+    def snapshot(self) -> 'Held':
+        """The gripper and the held object as they are now (reads only: the world is
+        not touched, so it steps on exactly as without the carry)."""
+        c = self.client
+        pos, quat = pybullet.getBasePositionAndOrientation(self.body, physicsClientId=c)
+        joints = tuple(pybullet.getJointState(self.body, j, physicsClientId=c)[:2]
+                       for j in range(pybullet.getNumJoints(self.body, physicsClientId=c)))
+        obj_pos, obj_quat = pybullet.getBasePositionAndOrientation(self.target,
+                                                                   physicsClientId=c)
+        return Held(tuple(pos), tuple(quat),
+                    pybullet.getBaseVelocity(self.body, physicsClientId=c), joints,
+                    tuple(obj_pos) + tuple(obj_quat),
+                    pybullet.getBaseVelocity(self.target, physicsClientId=c))
+
+    def transfer(self, client: int, held: 'Held', target: int):
+        """Go on in world ``client``: the gripper rebuilt there as ``held`` says, holding
+        ``target`` (the held object, already loaded there at its pose)."""
+        self.client, self.target = client, target
+        self.ids = {target: self.object_id}
+        self.body = self.drive = self.seal = None
+        pybullet.resetBaseVelocity(target, *held.object_velocity, physicsClientId=client)
+        self._respawn()
+        pybullet.resetBasePositionAndOrientation(self.body, held.position, held.orientation,
+                                                 physicsClientId=client)
+        pybullet.resetBaseVelocity(self.body, *held.velocity, physicsClientId=client)
+        for j, (q, qd) in enumerate(held.joints):
+            pybullet.resetJointState(self.body, j, q, qd, physicsClientId=client)
+        self._move(np.asarray(held.position))
+        self._regrip(held)
+
+    def _respawn(self):
+        raise NotImplementedError
+
+    def _regrip(self, held: 'Held'):
+        raise NotImplementedError
+
+    def release(self):
+        """Let go of the object (the jaws open, the vacuum goes off)."""
+        raise NotImplementedError
+
+    def move_line(self, end: NDArray, speed: float, phase: str) -> str:
+        """Drive the gripper's body in a straight line to ``end`` (minimum jerk, average
+        ``speed``), checking the hold every step; the failure message or ''."""
+        start = np.asarray(pybullet.getBasePositionAndOrientation(
+            self.body, physicsClientId=self.client)[0])
+        n = max(1, int(round(max(np.linalg.norm(end - start) / speed, 0.1) / self.dt)))
+        for i in range(1, n + 1):
+            self._move(start + (end - start) * _min_jerk(i / n))
+            self._step(phase)
+            why = self.check(phase) if self.check is not None else ''
+            if why:
+                return why
+        return ''
+
+    def wait(self, seconds: float, phase: str):
+        for _ in range(int(round(seconds / self.dt))):
+            self._step(phase)
+
+
+@dataclass(frozen=True)
+class Held:
+    """The gripper and the held object at one instant (see :meth:`GraspRun.snapshot`):
+    the gripper's base pose, base velocity (linear, angular) and joint (position,
+    velocity) pairs; the object's (7,) pose and velocity."""
+
+    position: tuple
+    orientation: tuple
+    velocity: tuple
+    joints: tuple
+    object_pose: tuple
+    object_velocity: tuple

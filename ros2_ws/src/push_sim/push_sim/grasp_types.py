@@ -49,6 +49,12 @@ class GraspExecParams:
         Largest force of the constraint that moves the gripper, N.
     break_steps : int
         Consecutive steps over the seal's limit before it breaks.
+    carry_speed : float
+        With a place point: average speed of each straight segment of the carry and of
+        the return, m/s (minimum-jerk profile: peak 1.9 times it) [ours: 0.25].
+    release_time : float
+        With a place point: time the gripper waits at the place point after letting go
+        (after the jaws' ``close_time`` to open), s [ours: 0.3].
     position_noise, rotation_noise : float
         Standard deviation of the execution error added to the commanded grasp pose
         (per axis, m; rotation vector, rad), drawn from the ``rng`` given to
@@ -74,6 +80,8 @@ class GraspExecParams:
     min_rise_fraction: float = 0.8
     gripper_force: float = 300.0
     break_steps: int = 3
+    carry_speed: float = 0.25
+    release_time: float = 0.3
     position_noise: float = 0.0
     rotation_noise: float = 0.0
 
@@ -81,7 +89,7 @@ class GraspExecParams:
         for name in ('lip_friction', 'pad_friction', 'approach_speed', 'free_run',
                      'clearance', 'overshoot', 'contact_force', 'close_time', 'finger_speed',
                      'lift_height', 'lift_time', 'hold_time', 'min_rise_fraction',
-                     'gripper_force'):
+                     'gripper_force', 'carry_speed', 'release_time'):
             value = getattr(self, name)
             if not (np.isfinite(value) and value > 0.0):
                 raise ValueError(f'expected {name} > 0, got {value}')
@@ -122,10 +130,16 @@ class GraspOutcome:
         stopped on contact before the grasp pose and the grasp failed there),
         'closed_empty' (the jaws closed on nothing), 'slipped' (the object slipped out
         of the jaws or the seal broke during lift or hold, or it rose too little),
-        'no_seal' (the cup did not seal), 'canceled'.
+        'no_seal' (the cup did not seal), 'canceled', 'dropped' (with a place point:
+        the object fell off the gripper during the carry, or came to rest outside the
+        output area after the release).
     placed_at : tuple of 3 float or None
         With a place point: where the picked object was put (bin frame); None if it was
         not placed (no place point, or the grasp failed).
+    dropped_to : str
+        With a place point, after a drop (or a cancel) during the carry: where the
+        object came to rest, 'bin' (back in the heap), 'output' (in the output area) or
+        'outside' (on the table, in neither); '' otherwise.
     """
 
     success: bool
@@ -139,7 +153,9 @@ class GraspOutcome:
     canceled: bool = False
     failure: str = ''
     placed_at: tuple | None = None
+    dropped_to: str = ''
 
 
 #: The failure kinds of :attr:`GraspOutcome.failure` (the per-grasp log's column).
-FAILURE_KINDS = ('collision', 'closed_empty', 'slipped', 'no_seal', 'canceled')
+FAILURE_KINDS = ('collision', 'closed_empty', 'slipped', 'no_seal', 'canceled',
+                 'dropped')

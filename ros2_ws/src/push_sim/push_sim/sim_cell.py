@@ -22,6 +22,7 @@ from push_sim.bin_world import BinParams
 from push_sim.camera import CameraParams
 from push_sim.heap import HeapObject, HeapParams, HeapState
 from push_sim.objects import ObjectParams
+from push_sim.output_area import OutputArea
 import pybullet
 from yumi_motion.cell_layout import CellLayout, check_layout
 from yumi_motion.push_motion import PHASES, plan_push, PushPlan, PushRefused
@@ -117,10 +118,12 @@ class SimCell:
         self._state = None
         self._frame = 0
         self.last_rgb = None
+        self._output = None
         self._build(friction=float(np.mean(self.config.bin.friction_range)))
 
     # ----------------------------------------------------------------- world
     def _build(self, friction: float):
+        self._close_output()
         bin_world.reset_world(self.client, self.config.bin)
         self.bin_body = bin_world.create_bin(self.client, self.config.bin, friction)
         self.robot = None
@@ -129,8 +132,36 @@ class SimCell:
         self.bodies, self.specs = {}, {}
         self.friction = friction
 
+    def output_area(self, place: ArrayLike) -> OutputArea:
+        """The output tray under ``place`` (bin frame), where grasps with that place point
+        put their objects (:mod:`push_sim.output_area`, its own pybullet world). Built
+        on first use; a new place point builds a new, empty one, and so does a new heap.
+
+        Raises
+        ------
+        ValueError
+            If no tray fits beside the bin under ``place``.
+        """
+        place = tuple(float(v) for v in np.asarray(place, dtype=np.float64))
+        if self._output is None or self._output.place != place:
+            area = OutputArea(place, self.config.bin, self.friction)
+            self._close_output()
+            self._output = area
+        return self._output
+
+    @property
+    def output(self) -> OutputArea | None:
+        """The output area grasps placed into since the last heap load (None if none)."""
+        return self._output
+
+    def _close_output(self):
+        if getattr(self, '_output', None) is not None:
+            self._output.close()
+        self._output = None
+
     def close(self):
-        """Disconnect both pybullet clients."""
+        """Disconnect the pybullet clients (the output area's too)."""
+        self._close_output()
         for client in (self.client, self._kin_client):
             if pybullet.isConnected(client):
                 pybullet.disconnect(client)
@@ -256,8 +287,9 @@ class SimCell:
         given, so a sequence of frames is reproducible. ``scan_multiplier`` (default
         the camera's) > 1 fuses that many scans into the frame
         (:func:`~push_sim.camera.fuse_scans`; scan j seeded by ``[*key, j]``).
-        Mask values are object ids, -1 for the bin, table, robot, nothing, or a pixel
-        the frame has no valid point for. The colour image of the same view
+        Mask values are object ids, -1 for the bin, table, robot, the output area
+        (:meth:`output_area`, rendered with the bin's world), nothing, or a pixel the
+        frame has no valid point for. The colour image of the same view
         (h, w, 3) uint8 is kept in :attr:`last_rgb` (for figures).
         """
         params = self.config.camera
@@ -270,7 +302,10 @@ class SimCell:
                 [self._state.seed if self._state else 0, self._frame])
             rngs = camera.scan_generators(key, params.scan_multiplier)
             self._frame += 1
-        points, bodies, self.last_rgb = camera.render_cloud_rgb(self.client, params, rngs)
+        # The output area beside the bin is in the camera's view: its world is seen too.
+        others = () if self._output is None else (self._output.client,)
+        points, bodies, self.last_rgb = camera.render_cloud_rgb(self.client, params, rngs,
+                                                                others)
         ids = np.full(bodies.shape, -1, dtype=np.int64)
         for obj_id, body in self.bodies.items():
             ids[bodies == body] = obj_id

@@ -54,33 +54,93 @@ def test_isolated_box_is_picked_by_the_jaws_and_leaves_the_bin(cell):
     assert pybullet.getNumBodies(physicsClientId=cell.client) == 2
 
 
-def test_a_picked_box_is_placed_at_the_place_point_and_a_missed_one_is_not(cell):
-    place = (0.0, -0.22, 0.15)   # beyond the -y wall: driver_node's default place_pose
+PLACE = (0.0, -0.22, 0.15)   # beyond the -y wall: driver_node's default place_pose
+
+
+def test_a_picked_box_is_carried_released_and_rests_in_the_output_area(cell):
     settled(cell, box_heap(0.0, 0.0))
     phases = []
     out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
-                        feedback=lambda p, ph: phases.append((p, ph)), place=place)
+                        feedback=lambda p, ph: phases.append((p, ph)), place=PLACE)
     assert out.success, out.message
-    assert out.placed_at == pytest.approx(place) and out.phase == 'return'
-    assert 'placed at [0.0, -0.22, 0.15]' in out.message
+    assert out.placed_at == pytest.approx(PLACE) and out.phase == 'return'
+    assert 'placed at [0.0, -0.22, 0.15] m (bin frame)' in out.message
+    assert 'at rest in the output area' in out.message
     names = [ph for _, ph in phases]
-    assert names[-3:] == ['place', 'release', 'return'] and names.index('hold') < len(names) - 3
-    assert all(b[0] >= a[0] for a, b in zip(phases, phases[1:]))
+    order = ['approach', 'close', 'lift', 'hold', 'place', 'release', 'return']
+    assert [n for i, n in enumerate(names) if i == 0 or names[i - 1] != n] == order
+    assert names.count('place') > 10 and names.count('release') > 5   # simulated, stepped
+    assert all(b[0] >= a[0] for a, b in zip(phases, phases[1:])) and phases[-1][0] == 1.0
+    # The carry is simulated: more than the lift and hold's 1.6 s plus the settle.
+    assert out.duration > 3.0
     # Out of the bin: not a body, not in the heap state, not seen.
     assert 3 not in cell.bodies and not cell.state().objects and not cell.ground_truth()
+    assert pybullet.getNumBodies(physicsClientId=cell.client) == 2
+    # In the output area, inside the tray, on its floor (below its 5 cm walls), at rest.
+    area = cell.output
+    pose = area.objects()[3]
+    assert area.contains(pose) and pose[2] < 0.05
+    assert np.all(np.abs(pose[:2] - area.centre) <= area.half)
+    for _ in range(120):
+        pybullet.stepSimulation(physicsClientId=area.client)
+    np.testing.assert_allclose(area.objects()[3][:3], pose[:3], atol=5e-4)
     # A grasp that closes on nothing places nothing and names no place phase.
     settled(cell, box_heap(0.1, 0.0))
+    assert cell.output is None          # a new heap: an empty output area
     phases.clear()
     out = execute_grasp(cell, 'parallel_jaw', [-0.1, 0.0, 0.025], DOWN_Y, 0.03, None,
-                        feedback=lambda p, ph: phases.append((p, ph)), place=place)
+                        feedback=lambda p, ph: phases.append((p, ph)), place=PLACE)
     assert not out.success and out.placed_at is None and 3 in cell.bodies
     assert not {'place', 'release', 'return'} & {ph for _, ph in phases}
-    # A non-finite place point is refused before anything moves.
+    assert not cell.output.objects()
+    # A non-finite place point, or one with no tray beside the bin, is refused before
+    # anything moves.
     before = cell.state().objects[0].pose
     with pytest.raises(ValueError, match='finite place point'):
         execute_grasp(cell, 'parallel_jaw', [0.1, 0.0, 0.025], DOWN_Y, 0.03, None,
                       place=(float('nan'), 0.0, 0.1))
+    with pytest.raises(ValueError, match='place point over the output tray'):
+        execute_grasp(cell, 'parallel_jaw', [0.1, 0.0, 0.025], DOWN_Y, 0.03, None,
+                      place=(0.0, -0.17, 0.15))
     np.testing.assert_array_equal(cell.state().objects[0].pose, before)
+
+
+LONG_BOX = ObjectSpec('box', 0.10, dims=(0.10, 0.045, 0.06))   # 108 g, flat on the floor
+
+
+def test_an_object_that_falls_off_during_the_carry_fails_the_grasp(cell):
+    def top():
+        cell.restore(HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+            HeapObject(3, LONG_BOX, np.array([0.0, 0.0, 0.03, 0, 0, 0, 1.0]))]))
+        heap.settle(cell.client, list(cell.bodies.values()), cell.config.heap,
+                    cell.config.bin.time_step)
+        return [0.0, 0.0, box_top(cell)]
+    # At the default carry speed the seal holds all the way to the output area ...
+    out = execute_grasp(cell, 'suction', top(), DOWN_X, 0.0, 3, place=PLACE)
+    assert out.success and out.placed_at is not None, out.message
+    # ... carried eight times faster, it breaks over the bin: the grasp fails as the real
+    # path says a failed place, and the object falls back onto the bin's floor.
+    out = execute_grasp(cell, 'suction', top(), DOWN_X, 0.0, 3, place=PLACE,
+                        params=GraspExecParams(carry_speed=2.0))
+    assert not out.success and out.failure == 'dropped' and out.phase == 'place'
+    assert out.message.startswith('grasp failed during the place: seal broke during place')
+    assert out.placed_at is None and out.dropped_to == 'bin', out.message
+    assert 'the object fell into the bin' in out.message
+    assert 3 in cell.bodies and not cell.output.objects()
+    pose = cell.state().objects[0].pose
+    assert heap.in_bin(pose, cell.config.bin.size) and pose[2] < 0.05
+
+
+def test_a_cancel_during_the_carry_lets_go_over_the_bin(cell):
+    settled(cell, box_heap(0.0, 0.0))
+    phases = []
+    out = execute_grasp(cell, 'parallel_jaw', [0.0, 0.0, 0.025], DOWN_Y, 0.03, 3,
+                        feedback=lambda p, ph: phases.append(ph),
+                        should_cancel=lambda: phases[-1] == 'place', place=PLACE)
+    assert not out.success and out.canceled and out.failure == 'canceled'
+    assert out.phase == 'place' and out.dropped_to == 'bin', out.message
+    assert [o.id for o in cell.state().objects] == [3]
+    assert cell.state().objects[0].pose[2] < 0.03     # back on the bin floor
 
 
 def test_isolated_box_is_picked_by_suction_on_its_top(cell):

@@ -113,6 +113,10 @@ def test_a_placed_object_is_in_the_output_area_not_the_heap(sim):
     assert out.success, out.message
     assert sim.placed == [(obj.id, place)]
     assert not json.loads(sim.state_json())['objects'] and not sim.frame().truth
+    # Carried in physics: it rests in the output tray beside the bin.
+    resting = sim.cell.output.objects()
+    assert list(resting) == [obj.id] and sim.cell.output.contains(resting[obj.id])
+    assert not np.any(sim.frame().ids == obj.id)
     # A new heap empties the output area.
     sim.load_heap(0, 1)
-    assert sim.placed == []
+    assert sim.placed == [] and sim.cell.output is None

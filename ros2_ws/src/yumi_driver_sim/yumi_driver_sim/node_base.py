@@ -59,8 +59,8 @@ class DriverNodeBase(LifecycleNode):
         self.layout = layout_from_dict(
             declare_from_defaults(self, CellLayout(), LAYOUT_PARAM_NAMES))
         # Checked against the layout here: a bad place_pose stops the node at start.
-        self.common = replace(self.common, place_pose=check_place_param(
-            self.common.place_pose, self.layout))
+        self.common = replace(self.common, place_pose=self.checked_place(
+            self.common.place_pose))
         self._busy_lock = threading.Lock()
         self._busy = False
         self.action = ActionServer(
@@ -140,7 +140,7 @@ class DriverNodeBase(LifecycleNode):
         if not reason:
             try:
                 values = {p.name: p.value for p in changes if p.name != 'use_sim_time'}
-                place = (check_place_param(values.pop('place_pose'), self.layout)
+                place = (self.checked_place(values.pop('place_pose'))
                          if 'place_pose' in values else None)
                 self.apply_runtime_params(values)
                 if place is not None:   # applies to the next grasp
@@ -148,6 +148,11 @@ class DriverNodeBase(LifecycleNode):
             except (ValueError, TypeError) as err:
                 reason = str(err)
         return SetParametersResult(successful=not reason, reason=reason)
+
+    def checked_place(self, pose) -> tuple:
+        """``place_pose`` checked against the layout (a mode may check more); raises
+        ValueError naming the problem."""
+        return check_place_param(pose, self.layout)
 
     def apply_runtime_params(self, values: dict) -> None:
         """Validate and apply runtime changes (raise ValueError to refuse them)."""

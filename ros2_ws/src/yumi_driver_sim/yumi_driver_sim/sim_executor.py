@@ -52,8 +52,9 @@ class SimExecutor:
         self.cell = SimCell(config)
         self.lock = threading.Lock()
         self._last_frame: Optional[SimFrame] = None
-        #: The output area: (object id, place point (3,) bin frame) of every object placed
-        #: since the last heap load, in order. Not in the heap, the truth or the camera.
+        #: (object id, place point (3,) bin frame) of every object placed since the last
+        #: heap load, in order; they rest in ``cell.output``. Not in the heap, the truth
+        #: or the camera.
         self.placed: list[tuple[int, tuple]] = []
 
     @property
@@ -136,7 +137,8 @@ class SimExecutor:
                       should_cancel: Optional[Callable[[], bool]] = None,
                       place: Optional[ArrayLike] = None) -> GraspOutcome:
         """Execute one grasp (bin frame) on whatever object the gripper meets; with
-        ``place`` (bin frame) a picked object is placed there (:attr:`placed`).
+        ``place`` (bin frame) a picked object is carried there and released into the
+        output area (:attr:`placed`); one that falls off on the way fails the grasp.
 
         The grasp's object id is not used: grasps planned on an observed cloud carry
         segmentation cluster ids, not the simulator's. The heap counts as changed after

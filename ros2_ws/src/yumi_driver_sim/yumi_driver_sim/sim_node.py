@@ -7,9 +7,13 @@ grasp, and at ``publish_rate`` if > 0; each cloud fuses ``scan_multiplier`` scan
 PhoXi's ``CapturingSettings.ScanMultiplier``), loads heaps on ``/load_heap`` (the HeapState
 file ``heap_file`` if set, else the seeded heap of ``heap_seed`` and ``n_objects``; all
 three may change at run time), and publishes the ground truth on ``/sim/ground_truth``
-and the heap JSON on ``/sim/heap_state`` (both latched). A picked object is placed at
-``place_pose`` (outside the bin): it leaves the heap, the truth and the camera, and
-/diagnostics counts it (``placed``).
+and the heap JSON on ``/sim/heap_state`` (both latched). A picked object is carried to
+``place_pose`` and released over the output tray beside the bin (phases ``place``,
+``release``, ``return``; :mod:`push_sim.grasp_place`): it leaves the heap, the truth and
+the camera, rests in the output area (its own pybullet world, never touching the bin's
+objects), and /diagnostics counts it (``placed``). An object that falls off the gripper
+on the way fails the grasp. A ``place_pose`` with no tray beside the bin under it is
+refused (at start and at run time).
 """
 
 import time
@@ -18,7 +22,9 @@ from push_core.health import HealthMonitor
 from push_core.params import declare_from_defaults
 from push_interfaces.msg import SegmentedScene
 from push_ros.conversions import SESSION
+from push_sim.bin_world import BinParams
 from push_sim.camera import CameraParams
+from push_sim.output_area import OutputAreaParams, tray_box
 from push_sim.sim_cell import SimConfig
 from rclpy.callback_groups import MutuallyExclusiveCallbackGroup
 from rclpy.qos import DurabilityPolicy, QoSProfile
@@ -82,6 +88,12 @@ class SimDriverNode(DriverNodeBase):
         value before knows the heap it worked on is gone."""
         world = f'{SESSION}/heap {self.heap_loads}' if self.heap_loads else f'{SESSION}/empty'
         return (('world', world), ('placed', str(len(self.sim.placed))))
+
+    def checked_place(self, pose) -> tuple:
+        """As the layout checks it, and over the sim's output tray."""
+        place = super().checked_place(pose)
+        tray_box(place[:3], BinParams(), OutputAreaParams())
+        return place
 
     def apply_runtime_params(self, values: dict) -> None:
         self.params = sim_params_from_values(values, self.params)
