@@ -135,7 +135,7 @@ def execute_grasp(cell, kind: str, position: ArrayLike, orientation: ArrayLike,
     run = (JawRun if grasp.kind == 'parallel_jaw' else CupRun)(cell, grasp, params, feedback,
                                                                should_cancel)
     if area is not None:
-        run.planned += planned_time(run, place, cell.config.layout.approach_height)
+        run.planned += planned_time(run, place, cell.config.layout)
     held = None
     try:
         outcome = run.execute()

@@ -9,9 +9,11 @@ and the table but not the heap: the gripper and the object are rebuilt there as 
 were at the end of the hold (poses, velocities, finger joints, the seal), and
 
 1. ``place``: the tool point (the jaws' fingertips, half a finger below the jaw centre;
-   the cup's lip) goes straight up to the layout's ``approach_height`` (if the hold
-   ended lower), in a straight line to :data:`~yumi_motion.grasp_motion.PLACE_CLEARANCE`
-   above the place point, and down to it: the heights of the real arm's place path.
+   the cup's lip) goes straight up to the layout's ``approach_height`` or the carry
+   height (:func:`~yumi_motion.grasp_motion.carry_floor`), whichever is higher (if the
+   hold ended lower), in a straight line to
+   :data:`~yumi_motion.grasp_motion.PLACE_CLEARANCE` above the place point (or the carry
+   height), and down to it: the heights of the real arm's place path.
    Each segment has a minimum-jerk profile at ``carry_speed`` on average. The hold test
    of the lift runs at every step (jaws: both fingers touch the object; cup: the seal's
    wrench limit);
@@ -34,7 +36,8 @@ from push_sim.grasp_run import Canceled, GraspRun, Held
 from push_sim.grasp_types import GraspExecParams, GraspOutcome
 from push_sim.output_area import OutputArea
 import pybullet
-from yumi_motion.grasp_motion import PLACE_CLEARANCE
+from yumi_motion.cell_layout import CellLayout
+from yumi_motion.grasp_motion import carry_floor, PLACE_CLEARANCE
 
 
 def tool_offset(run: GraspRun) -> NDArray:
@@ -45,13 +48,23 @@ def tool_offset(run: GraspRun) -> NDArray:
     return np.zeros(3)
 
 
-def carry_waypoints(base: NDArray, place: NDArray, offset: NDArray,
-                    approach_height: float) -> list:
-    """The gripper body's targets of the ``place`` phase from ``base``: up, over, down."""
+def carry_waypoints(base: NDArray, place: NDArray, offset: NDArray, layout: CellLayout,
+                    grasp_tool_z: float) -> list:
+    """The gripper body's targets of the ``place`` phase from ``base``: up, over, down.
+
+    ``grasp_tool_z`` is the tool point's height above the floor at the grasp (it sets
+    the carry height, as on the real arm).
+    """
+    floor = carry_floor(layout, grasp_tool_z)
     tool = base + offset
-    rise = base + [0.0, 0.0, max(0.0, approach_height - float(tool[2]))]
-    above = place + [0.0, 0.0, PLACE_CLEARANCE] - offset
+    rise = base + [0.0, 0.0, max(0.0, max(layout.approach_height, floor) - float(tool[2]))]
+    above = place + [0.0, 0.0, max(PLACE_CLEARANCE, floor - float(place[2]))] - offset
     return [rise, above, place - offset]
+
+
+def grasp_tool_z(run: GraspRun) -> float:
+    """Height above the floor of the grasp's tool point as planned, m."""
+    return float((run.grasp.position + tool_offset(run))[2])
 
 
 def segment_time(a: NDArray, b: NDArray, speed: float) -> float:
@@ -59,11 +72,12 @@ def segment_time(a: NDArray, b: NDArray, speed: float) -> float:
     return max(float(np.linalg.norm(np.asarray(b) - a)) / speed, 0.1)
 
 
-def planned_time(run: GraspRun, place: NDArray, approach_height: float) -> float:
+def planned_time(run: GraspRun, place: NDArray, layout: CellLayout) -> float:
     """Expected simulated seconds of place, release and return (for progress)."""
     p = run.params
     base = run.grasp.position + [0.0, 0.0, p.lift_height]
-    points = [base] + carry_waypoints(base, place, tool_offset(run), approach_height)
+    points = [base] + carry_waypoints(base, place, tool_offset(run), layout,
+                                      grasp_tool_z(run))
     carry = sum(segment_time(a, b, p.carry_speed) for a, b in zip(points, points[1:]))
     opening = p.close_time if run.grasp.kind == 'parallel_jaw' else 0.0
     return carry + opening + p.release_time + segment_time(
@@ -83,7 +97,7 @@ def place_held(cell, run: GraspRun, held: Held, spec, area: OutputArea,
                              cell.config.objects, cell.config.cache_dir)
     run.transfer(area.client, held, body)
     targets = carry_waypoints(np.asarray(held.position), place, tool_offset(run),
-                              cell.config.layout.approach_height)
+                              cell.config.layout, grasp_tool_z(run))
     why = ''
     try:
         run._report('place', True)

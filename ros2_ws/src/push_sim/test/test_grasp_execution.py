@@ -57,6 +57,22 @@ def test_isolated_box_is_picked_by_the_jaws_and_leaves_the_bin(cell):
 PLACE = (0.0, -0.22, 0.15)   # beyond the -y wall: driver_node's default place_pose
 
 
+TALL = ObjectSpec('box', 0.14, dims=(0.06, 0.05, 0.14))   # taller than the 0.10 m walls
+
+
+def test_a_tall_object_is_carried_over_the_wall_not_into_it(cell):
+    # Grasped on top, 0.14 m up, near the -y wall the tray stands beyond: lifted 0.10 m
+    # its bottom is at the wall's top, so the carry must rise by the grasp's height
+    # (yumi_motion.grasp_motion.carry_floor) before it crosses the wall.
+    settled(cell, HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+        HeapObject(3, TALL, np.array([0.0, -0.09, 0.07, 0, 0, 0, 1.0]))]))
+    top = box_top(cell)
+    out = execute_grasp(cell, 'suction', [0.0, -0.09, top], DOWN_Y, 0.0, 3, place=PLACE)
+    assert out.success, out.message
+    assert out.placed_at == pytest.approx(PLACE)
+    assert cell.output.contains(cell.output.objects()[3])
+
+
 def test_a_picked_box_is_carried_released_and_rests_in_the_output_area(cell):
     settled(cell, box_heap(0.0, 0.0))
     phases = []

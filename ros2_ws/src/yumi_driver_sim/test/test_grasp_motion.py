@@ -13,8 +13,8 @@ from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, ja
                                            release_steps, RwsSmartGripper)
 from yumi_driver_sim.tracking import JointStateBuffer
 from yumi_motion.cell_layout import CellLayout
-from yumi_motion.grasp_motion import (check_place_pose, DEFAULT_PLACE_POSE, GraspRefused,
-                                      LIFT_HEIGHT, PLACE_CLEARANCE, plan_grasp)
+from yumi_motion.grasp_motion import (carry_floor, check_place_pose, DEFAULT_PLACE_POSE,
+                                      GraspRefused, LIFT_HEIGHT, PLACE_CLEARANCE, plan_grasp)
 from yumi_motion.push_motion import PushRefused
 from yumi_motion.yumi import CHAIN_ORDER, joint_name, YumiKinematics
 
@@ -125,6 +125,27 @@ def test_place_path_carries_to_the_place_pose_and_returns_home(kin, position):
     assert kin.within_limits(plan.place_q) and kin.within_limits(plan.return_q)
     # Without a place pose the plan ends with the lift, as before.
     assert plan_grasp(kin, LAYOUT, 'parallel_jaw', position, DOWN_Y, 0.03).place_q is None
+
+
+@pytest.mark.parametrize('kind, position', [('suction', [0.0, -0.09, 0.14]),
+                                            ('parallel_jaw', [0.1, 0.05, 0.13])])
+def test_a_tall_object_is_carried_above_the_walls_not_through_them(kin, kind, position):
+    # Grasped 0.11-0.14 m above the floor, the object hangs that far below the fingertip:
+    # the carry keeps the fingertip min_transit_height above that, until the descent.
+    plan = plan_grasp(kin, LAYOUT, kind, position, DOWN_Y, 0.03 if kind != 'suction' else 0.0,
+                      place_pose=DEFAULT_PLACE_POSE)
+    hang = plan.tcp_grasp[2]
+    floor = carry_floor(LAYOUT, hang)
+    assert floor == pytest.approx(LAYOUT.min_transit_height + hang) and floor > 0.22
+    ppos, _ = fk_bin(kin, plan.arm, plan.place_q)
+    place = np.array(DEFAULT_PLACE_POSE[:3])
+    over = np.linalg.norm(ppos[:, :2] - place[:2], axis=1) <= 0.002
+    descent = np.flatnonzero(~over)[-1] + 1          # the last stretch over the place
+    rise = np.flatnonzero(ppos[:, 2] >= floor - 2e-3)[0]
+    assert ppos[rise:descent + 1, 2].min() >= floor - 2e-3
+    np.testing.assert_allclose(ppos[:rise + 1, :2], np.repeat(ppos[:1, :2], rise + 1, 0),
+                               atol=0.002)                    # straight up first
+    assert ppos[-1, 2] == pytest.approx(place[2], abs=0.002)
 
 
 @pytest.mark.parametrize('pose, match', [

@@ -10,9 +10,12 @@ step between them (:class:`GraspPlan`):
 2. the gripper closes (parallel jaw) or the vacuum goes on (suction): not a joint motion,
    commanded by the node between the two trajectories;
 3. ``lift``: ``lift_height`` (0.10 m) straight up;
-4. ``place`` (with a ``place_pose``): straight up to ``approach_height`` if the lift
-   ended lower, a joint move (fingertip above ``min_transit_height``) to
-   :data:`PLACE_CLEARANCE` above the place point, and the Cartesian descent to it;
+4. ``place`` (with a ``place_pose``): straight up to the carry height if the lift
+   ended lower, a joint move (fingertip above the carry height) to
+   :data:`PLACE_CLEARANCE` above the place point (or the carry height, if higher), and
+   the Cartesian descent to it. The carry height (:func:`carry_floor`) is
+   ``min_transit_height`` plus the grasp's height: the held object hangs at most that far
+   below the fingertip, so the object, not only the fingers, clears the walls;
 5. the gripper opens (GRIP_OUT) or the vacuum goes off: the node's release step;
 6. ``return``: straight back up to the point above the place, then a joint move home
    (the arm clear of the bin).
@@ -63,6 +66,17 @@ PLACE_CLEARANCE = 0.05
 #: The place point's distance beyond the workspace's footprint (the wall, and half an
 #: object held over it), m.
 PLACE_WALL_CLEARANCE = 0.05
+
+
+def carry_floor(layout: CellLayout, grasp_tool_z: float) -> float:
+    """Lowest height above the bin floor of the tool point carrying a picked object, m.
+
+    The object rested on the floor (or on other objects) when the tool point grasped it
+    ``grasp_tool_z`` above the floor, so it hangs at most that far below the tool point:
+    ``min_transit_height`` plus that keeps the whole object above the walls, as
+    ``min_transit_height`` keeps the empty gripper.
+    """
+    return layout.min_transit_height + max(0.0, float(grasp_tool_z))
 
 
 class GraspRefused(ValueError):
@@ -236,10 +250,7 @@ def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: Arr
     place = None
     if place_pose is not None:
         place_pos, place_rot = check_place_pose(place_pose, layout)
-        above = place_pos + [0.0, 0.0, PLACE_CLEARANCE]
-        above[2] = max(above[2], layout.min_transit_height)
-        place = (transform_points(kin.world_T_bin, np.array([above, place_pos])),
-                 tool_yaws('parallel_jaw', place_rot, kin.world_T_bin), place_pos)
+        place = (place_pos, tool_yaws('parallel_jaw', place_rot, kin.world_T_bin))
     pts_bin = grasp_points(grasp.kind, grasp.position, grasp.rotation, layout, jaw)
     pre, tcp, lifted = transform_points(kin.world_T_bin, np.array(pts_bin))
     mid_base = transform_points(invert_transform(kin.world_T_base), tcp[None])[0]
@@ -268,7 +279,11 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
     IkError
         No place yaw is reachable by the plan's arm (each reason is in ``reasons``).
     """
-    (above, point), yaws, place_bin = place
+    place_bin, yaws = place
+    floor = carry_floor(layout, plan.tcp_grasp[2])
+    above_bin = place_bin + [0.0, 0.0, PLACE_CLEARANCE]
+    above_bin[2] = max(above_bin[2], floor)
+    above, point = transform_points(kin.world_T_bin, np.array([above_bin, place_bin]))
     arm = plan.arm
     joint_speed = kin.speed * layout.joint_speed_scale
     speed = min(layout.approach_speed, layout.max_push_speed)
@@ -277,14 +292,14 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
     lift_end = transform_points(kin.world_T_bin, plan.lift_tcp[-1:])[0]
     for yaw in yaws:
         try:
-            # Up to the transit height first if the lift ended lower (the joint move
-            # must not sweep the walls), then across, then down to the place point.
+            # Up to the carry height first if the lift ended lower (the joint move must
+            # not sweep the held object through the walls), across, down to the place.
             qs, ts, tcps = [lift_end_q[None]], [np.array([0.0])], [lift_end[None]]
             t_end, q_end = 0.0, lift_end_q
             z_bin = plan.lift_tcp[-1, 2]
-            if z_bin < layout.approach_height:
-                raised = lift_end + kin.world_T_bin[:3, :3] @ [
-                    0.0, 0.0, layout.approach_height - z_bin]
+            rise = max(layout.approach_height, floor)
+            if z_bin < rise:
+                raised = lift_end + kin.world_T_bin[:3, :3] @ [0.0, 0.0, rise - z_bin]
                 up = kin.follow_line(arm, lift_end, raised, _yaw_of(kin, arm, lift_end_q),
                                      lift_end_q)
                 t_up = _segment_times(up.q, up.tcp, speed, joint_speed, t_end)
@@ -293,8 +308,21 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
                 tcps.append(up.tcp[1:])
                 t_end, q_end = t_up[-1], up.q[-1]
             down = kin.follow_line(arm, above, point, yaw, kin.ready(arm))
-            q_move, t_move, tcp_move = _transit(kin, layout, arm, q_end, down.q[0],
-                                                joint_speed, t_end)
+            try:
+                q_move, t_move, tcp_move = _transit(kin, layout, arm, q_end, down.q[0],
+                                                    joint_speed, t_end, floor)
+            except IkError:
+                # The joint move sags below the carry height: across in a straight line
+                # at it (the tool yaw of the lift), then turn to the place yaw there.
+                across = kin.follow_line(arm, tcps[-1][-1], above,
+                                         _yaw_of(kin, arm, q_end), q_end)
+                t_across = _segment_times(across.q, across.tcp, speed, joint_speed, t_end)
+                q_turn, t_turn, tcp_turn = _transit(kin, layout, arm, across.q[-1],
+                                                    down.q[0], joint_speed, t_across[-1],
+                                                    floor)
+                q_move = np.concatenate([across.q[1:], q_turn])
+                t_move = np.concatenate([t_across[1:], t_turn])
+                tcp_move = np.concatenate([across.tcp[1:], tcp_turn])
             t_down = _segment_times(down.q, down.tcp, speed, joint_speed, t_move[-1])
             qs += [q_move, down.q[1:]]
             ts += [t_move, t_down[1:]]

@@ -135,38 +135,41 @@ def _joint_move(q0: NDArray, q1: NDArray, joint_speed: NDArray, t0: float,
 
 
 def _check_transit(kin: YumiKinematics, layout: CellLayout, arm: str,
-                   q_path: NDArray) -> NDArray:
+                   q_path: NDArray, floor: float | None = None) -> NDArray:
     """FK fingertip positions (world frame) of a joint move, kept above the bin.
 
     The joint moves to and from the approach point are not Cartesian; every
-    waypoint's fingertip must stay at least ``min_transit_height`` above the bin
-    floor so the move cannot sweep through the heap or the walls.
+    waypoint's fingertip must stay at least ``floor`` (default ``min_transit_height``)
+    above the bin floor so the move cannot sweep through the heap or the walls.
 
     Raises
     ------
     IkError
         If a waypoint dips below the transit height.
     """
+    floor = layout.min_transit_height if floor is None else floor
     tcp = np.array([kin.fk(arm, q)[0] for q in q_path])
     z_bin = transform_points(invert_transform(kin.world_T_bin), tcp)[:, 2]
-    low = np.flatnonzero(z_bin < layout.min_transit_height - 1e-3)
+    low = np.flatnonzero(z_bin < floor - 1e-3)
     if len(low):
         raise IkError(f'{arm} arm joint move dips to {z_bin[low].min():.3f} m above the '
-                      f'floor (min_transit_height {layout.min_transit_height} m)')
+                      f'floor (transit height {floor:.3f} m)')
     return tcp
 
 
 def _transit(kin: YumiKinematics, layout: CellLayout, arm: str, q0: NDArray, q1: NDArray,
-             joint_speed: NDArray, t0: float) -> tuple[NDArray, NDArray, NDArray]:
-    """Joint move q0 -> q1 above the bin: direct, or via the READY pose if that dips."""
+             joint_speed: NDArray, t0: float,
+             floor: float | None = None) -> tuple[NDArray, NDArray, NDArray]:
+    """Joint move q0 -> q1 above the bin (fingertip above ``floor``, default
+    ``min_transit_height``): direct, or via the READY pose if that dips."""
     q, t = _joint_move(q0, q1, joint_speed, t0)
     try:
-        return q, t, _check_transit(kin, layout, arm, q)
+        return q, t, _check_transit(kin, layout, arm, q, floor)
     except IkError:
         q_a, t_a = _joint_move(q0, kin.ready(arm), joint_speed, t0)
         q_b, t_b = _joint_move(kin.ready(arm), q1, joint_speed, t_a[-1])
         q = np.concatenate([q_a, q_b])
-        return q, np.concatenate([t_a, t_b]), _check_transit(kin, layout, arm, q)
+        return q, np.concatenate([t_a, t_b]), _check_transit(kin, layout, arm, q, floor)
 
 
 def _plan_arm(kin: YumiKinematics, layout: CellLayout, arm: str, yaw: float,
