@@ -304,6 +304,12 @@ STAGES = [
            [PY, '-m', 'push_experiment.push_value_calibration', 'fit', '--pushes',
             f'{RESULTS}/clutter_removal/push_calibration/pushes.csv', '--out',
             f'{RESULTS}/clutter_removal/push_calibration/calibration.json']]),
+    # Issue 26's ceiling of grasping alone on pile_5: every candidate the observed model
+    # proposes, executed from the same state (seed 2426: no other result's heaps).
+    Stage('grasp_oracle_pile5', (f'{RESULTS}/grasp_oracle_pile5',),
+          [[PY, '-m', 'push_experiment.grasp_oracle', '--scene', 'pile_5', '--rounds', '100',
+            '--seed', '2426', '--workers', '{workers}', '--out',
+            f'{RESULTS}/grasp_oracle_pile5']]),
     # The pre-registered single run (docs/results/lookahead_heldout/PLAN.md, committed
     # before it ran): this stage is that run, or its exact regeneration.
     Stage('lookahead_heldout', (f'{RESULTS}/lookahead_heldout',),
