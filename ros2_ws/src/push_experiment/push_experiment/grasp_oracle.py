@@ -107,8 +107,8 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
     from grasp_quality.calibration import calibrated
     from grasp_quality.evaluate import within_limits
     from grasp_quality.heightmap import HeightMap
-    from push_core.validation import check_points
     from grasp_quality.scene import MIN_OBJECT_POINTS
+    from push_core.validation import check_points
     p = params
     points = [check_points(o.points, f'points of object {int(o.object_id)}',
                            min_count=MIN_OBJECT_POINTS) for o in objects]
