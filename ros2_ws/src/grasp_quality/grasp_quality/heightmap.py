@@ -98,6 +98,9 @@ class HeightMap:
         self.edge = self._edges()
         #: What blocks a gripper part: the occupied height, -inf on the free floor.
         self.blocking = np.where(self.label == FREE, -np.inf, self.occupied)
+        #: The highest occupied column (the walls at least), m: above it an approach
+        #: path is free.
+        self.highest = float(self.occupied.max())
 
     # ------------------------------------------------------------ construction
     def _rasterise(self, pts, labels):

@@ -71,6 +71,9 @@ PATCH_MIN_SAMPLES = 12
 #: A box counts as hitting a column higher than its lowest face by more than this, m
 #: [ours: about two sensor sd of a fused cell].
 CLEARANCE = 0.001
+#: Most steps of an approach path checked (:func:`probes_hit`; 10 deg of tilt over a
+#: 0.1 m rise is 9 cells of sideways travel).
+MAX_PATH_STEPS = 16
 #: Columns of the jaw noise table: dx, dy, dz, yaw, friction.
 JAW_COLUMNS = 5
 #: Columns of the suction noise table: translation (3), rotation vector (3), centre of
@@ -241,15 +244,44 @@ def cup_probes(gripper: SuctionGripper, spacing: float) -> tuple[NDArray, NDArra
 
 def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArray,
                skip_label: NDArray | None = None) -> NDArray[np.bool_]:
-    """(n,) bool: a column under a probe point reaches above it (descending straight
-    down, it blocks the box or its way); columns labelled ``skip_label`` (n,) do not
-    count (the object a suction cup touches)."""
+    """(n,) bool: a column reaches above a probe point at the grasp pose or anywhere on
+    the straight approach to it (along ``frames[:, :, 2]`` from above the highest
+    column); columns labelled ``skip_label`` (n,) do not count (the object a suction
+    cup touches).
+
+    Straight down, the pose decides (a column above a box's lowest face blocks the box
+    or its way). A tilted approach comes in sideways: the simulated cell's guarded move
+    runs along the approach from above the bin (push_sim.grasp_run), and a cup tilted
+    towards a wall meets the wall's top 40 to 90 mm before the grasp
+    (docs/results/grasp_miss_diagnosis). The path is checked at steps of at most one
+    cell of sideways travel, up to where every probe is above the highest column.
+    """
     world = positions[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
+    hit = _columns_hit(hm, world, skip_label).any(axis=1)
+    approach = frames[:, :, 2]
+    down = np.maximum(-approach[:, 2], 1e-6)
+    rise = np.maximum(hm.highest + CLEARANCE - world[..., 2].min(axis=1), 0.0)
+    travel = rise * np.hypot(approach[:, 0], approach[:, 1]) / down
+    rows = np.flatnonzero(~hit & (travel > 0.5 * hm.pitch))
+    if len(rows) == 0:
+        return hit
+    steps = int(min(np.ceil(travel[rows].max() / hm.pitch), MAX_PATH_STEPS))
+    back = (rise[rows] / down[rows])[:, None] * (np.arange(1, steps + 1) / steps)
+    path = (world[rows, None] - back[:, :, None, None] * approach[rows, None, None, :])
+    skip = None if skip_label is None else np.repeat(skip_label[rows], steps)
+    on_path = _columns_hit(hm, path.reshape(len(rows) * steps, -1, 3), skip)
+    hit[rows] = on_path.reshape(len(rows), -1).any(axis=1)
+    return hit
+
+
+def _columns_hit(hm: HeightMap, world: NDArray, skip_label: NDArray | None
+                 ) -> NDArray[np.bool_]:
+    """(n, k) bool: the column under each point (n, k, 3) reaches above it."""
     flat, _ = hm.cells(world[..., :2])
     hit = hm.blocking.reshape(-1)[flat] > world[..., 2] + CLEARANCE
     if skip_label is not None:
         hit &= hm.label.reshape(-1)[flat] != skip_label[:, None]
-    return hit.any(axis=1)
+    return hit
 
 
 def on_floor(centres: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
@@ -277,13 +309,21 @@ def side_height(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
 def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
                 mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
                 ) -> tuple[NDArray, NDArray]:
-    """(success, collision) of jaw grasps on object ``index``: no finger lands, both
-    contacts on one object, force closure; collision of fingers or palm. Centres whose
-    finger tips are below the floor are first raised onto it (:func:`on_floor`)."""
+    """(success, collision) of jaw grasps on object ``index``: the finger tips not
+    below the floor, no finger lands, both contacts on one object, force closure;
+    collision of fingers or palm.
+
+    A tip below the floor fails: the fingers press on it, and unless the guarded
+    approach stops first the floor's friction holds them open (the simulated cell's
+    jaws close on nothing a third of the time when the executed tip ends 0 to 2 mm
+    below the floor, almost never above it: docs/results/grasp_miss_diagnosis). Such
+    centres are raised onto the floor (:func:`on_floor`) for the rest of the test.
+    """
+    floor_ok = centres[:, 2] >= gripper.finger_radius
     centres = on_floor(centres, gripper)
     c = close_jaws(hm, centres, axis_xy, gripper)
     torsion = gripper.torsional_friction * gripper.finger_radius
-    ok = (~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
+    ok = (floor_ok & ~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
           & (c.width >= gripper.min_width)
           & force_closure_soft_pairs(c.p1, c.n1, c.p2, c.n2, mu, torsion))
     collide = c.landed | probes_hit(hm, centres, jaw_frames(axis_xy), probes)

@@ -90,6 +90,63 @@ def test_fingers_land_on_a_neighbour_closer_than_a_finger():
     assert hit.tolist() == [True, False] and ok.tolist() == [False, True]
 
 
+def _tilted_cup(angle_deg):
+    """A cup frame whose approach tilts ``angle_deg`` towards +x (it comes in from -x)."""
+    a = np.radians(angle_deg)
+    return observed.cup_frames(np.array([[np.sin(a), 0.0, -np.cos(a)]]))
+
+
+@pytest.mark.parametrize('angle, x, hits', [
+    (10.0, -0.180, True),     # from -x: the path 7 to 90 mm back passes over the wall
+    (-10.0, -0.180, False),   # tilted the other way the path leaves the wall behind
+    (0.0, -0.180, False),     # straight down: the pose decides, and it is clear
+    (10.0, -0.150, False),    # far enough from the wall for the whole way in
+])
+def test_a_tilted_cup_meets_the_wall_on_its_way_in(angle, x, hits):
+    # A flat object against the -x wall (inner face at x = -0.2); the cup (radius
+    # 7.5 mm) over it, 12 mm in from the wall, clears the wall at the grasp pose.
+    # Its approach, 10 deg from vertical, comes from 17 mm further out over the bin's
+    # 0.1 m: the simulated cup stops on the wall's top (docs/results/
+    # grasp_miss_diagnosis).
+    obj = top(-0.17, 0.0, 0.06, 0.04, 0.01)
+    hm = HeightMap([obj], None, (0.4, 0.3, 0.1))
+    cup, shaft = observed.cup_probes(QualityParams().suction, 2 * hm.pitch)
+    position = np.array([[x, 0.0, 0.01]])
+    frames = _tilted_cup(angle)
+    pose_only = observed._columns_hit(
+        hm, position[:, None, :] + np.einsum('nij,kj->nki', frames, shaft), None)
+    assert not pose_only.any()
+    hit = (observed.probes_hit(hm, position, frames, cup, np.array([0]))
+           | observed.probes_hit(hm, position, frames, shaft))
+    assert hit.tolist() == [hits]
+
+
+def test_a_straight_down_path_adds_nothing_to_the_pose():
+    objs = [box(0.0, 0.0, 0.03, 0.04, 0.03, 0), box(0.0395, 0.0, 0.045, 0.04, 0.05, 1)]
+    hm = HeightMap([o.points for o in objs], None, (0.4, 0.3, 0.1))
+    probes = observed.jaw_probes(QualityParams().jaw, 2 * hm.pitch)
+    rng = np.random.default_rng(3)
+    centres = np.column_stack([rng.uniform(-0.05, 0.05, (200, 2)),
+                               rng.uniform(0.011, 0.06, 200)])
+    frames = observed.jaw_frames(np.tile([1.0, 0.0], (200, 1)))
+    world = centres[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
+    pose = observed._columns_hit(hm, world, None).any(axis=1)
+    assert 0 < pose.sum() < 200
+    assert observed.probes_hit(hm, centres, frames, probes).tolist() == pose.tolist()
+
+
+def test_jaws_whose_tips_end_below_the_floor_fail():
+    # A box alone: the jaws close on it from 1 mm above the floor, not from 0.5 mm
+    # below it (the fingers press on the floor and jam in the simulated cell).
+    hm = HeightMap([top(0.0, 0.0, 0.03, 0.03, 0.04)], None, (0.4, 0.3, 0.1))
+    jaw = QualityParams().jaw
+    centres = np.array([[0.0, 0.0, 0.011], [0.0, 0.0, 0.0095], [0.0, 0.0, 0.02]])
+    ok, hit = observed.jaw_success(hm, 0, centres, np.array([[1.0, 0.0]] * 3),
+                                   np.full(3, 0.5), jaw,
+                                   observed.jaw_probes(jaw, 2 * hm.pitch))
+    assert ok.tolist() == [True, False, True] and not hit.any()
+
+
 def test_closing_stops_at_the_first_points_met_at_the_grasp_height():
     # An L-shaped object seen from above: at the grasp height the fingers meet its
     # nearer arm, not its hull.
