@@ -19,11 +19,12 @@ import trimesh
 pytestmark = pytest.mark.ros_graph
 
 BAR = (0.03, 0.06, 0.03)
-#: An easy jaw grasp's calibrated quality: a free 30 mm tall box's best pinch has a hold
-#: probability of about 0.8 (grasp_quality.jaw_hold: q = 1, 30 mm of points seen, pads
-#: about 19 mm below the top), which the jaw map (grippers.POINTS_JAW_CALIBRATION) takes
-#: to 0.78 to 0.80 (seeds 0..3 in-process).
-EASY_JAW = 0.75
+#: An easy jaw grasp's calibrated quality: a free 30 mm tall box's best pinch has a
+#: quality of about 0.7 (grasp_quality.jaw_hold: 30 mm of points seen, pads about 14 mm
+#: below the top, the lowest tip 5 mm above the floor: observed.FLOOR_CLEARANCE), which
+#: the jaw map (grippers.POINTS_JAW_CALIBRATION) takes to 0.73 to 0.75 (seeds 0..6
+#: in-process; 0.76 to 0.79 with the tip 1 mm up).
+EASY_JAW = 0.7
 
 
 def _scene(*objects):

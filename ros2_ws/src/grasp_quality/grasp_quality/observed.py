@@ -10,8 +10,8 @@ object's depth edges, the jaw axis inside the friction cone about its inward edg
 normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
 the object's cells; kept when the line lies in contact 2's cone too and the width is
 within the stroke. The grasp height puts the pad centre (radius r) uniformly from 0.2 r
-below the lower edge point down to the floor (the tip 1 mm above it; a perturbed tip
-below the floor is raised onto it, where the guarded approach stops). Closing: both
+below the lower edge point down to the floor (the tip :data:`FLOOR_CLEARANCE` above
+it; a perturbed tip below the floor fails: the fingers jam on it). Closing: both
 fingers move in from the full opening at that height; each stops at the first occupied
 column that reaches above its tip (the points it meets at the grasp height); a finger
 that starts inside a column lands on it. The two contacts must lie on one object and be
@@ -71,6 +71,10 @@ PATCH_MIN_SAMPLES = 12
 #: A box counts as hitting a column higher than its lowest face by more than this, m
 #: [ours: about two sensor sd of a fused cell].
 CLEARANCE = 0.001
+#: The lowest planned finger tip above the floor, m: a tip below the floor fails
+#: (:func:`jaw_success`), and the cell's execution error (2 mm sd in z) put a tip
+#: planned 1 mm up below it in a third of the grasps [ours: 2.5 sd].
+FLOOR_CLEARANCE = 0.005
 #: Most steps of an approach path checked (:func:`probes_hit`; 10 deg of tilt over a
 #: 0.1 m rise is 9 cells of sideways travel).
 MAX_PATH_STEPS = 16
@@ -148,8 +152,11 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     keep = np.flatnonzero(ok)[:count]
     h1 = hm.sample(xy1[keep], 'occupied')[0]
     h2 = hm.sample(last[keep], 'occupied')[0]
-    low = gripper.finger_radius + 0.001
     edge = np.minimum(h1, h2)
+    # The lowest tip: FLOOR_CLEARANCE above the floor, less (down to 1 mm) where the
+    # object is lower than twice that.
+    low = gripper.finger_radius + np.clip(0.5 * np.maximum(h1, h2), 0.001,
+                                          FLOOR_CLEARANCE)
     high = np.maximum(edge - 0.2 * gripper.finger_radius, low)
     z = high - depth[keep] * (high - low)
     xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
@@ -336,7 +343,17 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     """(quality (n,), collision-free (n,)) of jaw grasps: the robust quality (module
     docstring) through :func:`grasp_quality.jaw_hold.hold_probability` of ``hold``
     (None: the robust quality alone). Grasps are refined in the order of that
-    probability at their screened quality."""
+    probability at their screened quality.
+
+    With ``hold``, a sample whose fingers or palm collide, or whose tips end below the
+    floor, is a miss whatever the pads would hold: the quality is P = c hold(q / c),
+    c the fraction of the grasp's samples free of both, q / c the robust quality among
+    them (c = 1: the hold probability as fitted); screened grasps are ranked by it
+    too. The hold model's
+    log-odds grow only as q^0.58, so a grasp whose palm meets a bin wall in a third of
+    the samples kept most of its quality, and missed so in the simulated cell
+    (docs/results/grasp_miss_diagnosis).
+    """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
     if n == 0:
@@ -348,17 +365,27 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     yaw = np.hypot(uncertainty.grasp_rotation, uncertainty.object_rotation)
     scale = np.array([trans, trans, trans, yaw, uncertainty.friction_sd])
 
+    # Per grasp, the samples tried and those blocked (a collision, or the tips below
+    # the floor): the trial records them for the rank below.
+    tried, blocked = np.zeros(n), np.zeros(n)
+
     def trial(z, rows):
         d = z * scale
-        return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
-                           _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
-                           gripper, probes)[0]
+        centres = grasps.positions[rows] + d[:, :3]
+        ok, collide = jaw_success(hm, index, centres, _rotate(axis[rows], d[:, 3]),
+                                  np.maximum(mu + d[:, 4], 0.0), gripper, probes)
+        tried[:] += np.bincount(rows, minlength=n)
+        blocked[:] += np.bincount(rows, collide | (centres[:, 2] < gripper.finger_radius),
+                                  minlength=n)
+        return ok
     if hold is None:
         return race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS), ~hit0
     features = hold_features(hm, index, grasps.positions, axis, gripper)
 
     def rank(q):
-        return hold_probability(q, features, hold)
+        free = 1.0 - blocked / np.maximum(tried, 1.0)
+        held = hold_probability(q / np.maximum(free, 1e-12), features, hold)
+        return np.where(free > 0.0, free * held, 0.0)
     q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
     return rank(q), ~hit0
 

@@ -48,8 +48,9 @@ def test_freshness_of_the_latest_scene():
     # A request's own scene is evaluated as sent, however old its stamp.
     sent = _evaluate(_scene((0.0, 0.0), stamp_ns=now - 3600 * S), now_ns=now)
     # A free 30 mm cube: its calibrated jaw success probability (issue 24, the hold
-    # model through grasp_calibration_points4's map) is 0.749 with 10 grasps.
-    assert sent.success and sent.parallel_jaw_quality > 0.7
+    # model through the jaw map) is 0.694 with 10 grasps (0.749 before the lowest
+    # finger tip moved from 1 to 5 mm above the floor: observed.FLOOR_CLEARANCE).
+    assert sent.success and sent.parallel_jaw_quality > 0.65
 
 
 def test_a_grasp_outside_the_bin_is_refused():

@@ -39,8 +39,10 @@ def test_small_box_from_request_and_latest_scene():
     answer = respond(_request(scene), None, PARAMS)
     assert answer.success, answer.message
     # The calibrated success probability of a free 30 mm cube's jaw grasp (issue 24's
-    # maps: about 0.84; executed jaw grasps succeed at most 0.89 in the fit).
-    assert answer.parallel_jaw_quality > 0.75
+    # maps: 0.73 to 0.75 for seeds 0..6; 0.76 to 0.79 before the lowest finger tip
+    # moved from 1 to 5 mm above the floor, where the hold model rates the shallower
+    # pads lower: observed.FLOOR_CLEARANCE).
+    assert answer.parallel_jaw_quality > 0.7
     assert answer.overall_quality == max(answer.parallel_jaw_quality, answer.suction_quality)
     best = answer.best_grasps[0]
     assert best.quality == pytest.approx(answer.overall_quality) and best.object_id == 0
@@ -93,7 +95,7 @@ def test_nan_points_are_dropped_not_fatal():
     scene.objects[0].points = cloud_msg_from_points(pts, 'bin')
     answer = respond(_request(scene), None, PARAMS)
     # The node's calibrated points model gives this isolated cube about 0.84.
-    assert answer.success and answer.parallel_jaw_quality > 0.75
+    assert answer.success and answer.parallel_jaw_quality > 0.7
 
 
 def test_parameters_validated_as_a_whole():

@@ -147,6 +147,36 @@ def test_jaws_whose_tips_end_below_the_floor_fail():
     assert ok.tolist() == [True, False, True] and not hit.any()
 
 
+def test_a_jaw_sample_that_collides_is_a_miss_whatever_the_pads_hold():
+    # A box 5 mm from the +x wall, jaws across x: the palm (35 mm each side of the
+    # centre) ends a millimetre short of the wall, and under 2 mm of translation noise
+    # many samples put it on the wall. Those samples scale the hold probability:
+    # P = c hold(q / c), c the fraction of samples free of collisions and the floor.
+    hm = HeightMap([top(0.2 - 0.005 - 0.015 - 0.019, 0.0, 0.03, 0.03, 0.04)], None,
+                   (0.4, 0.3, 0.1))
+    jaw = QualityParams().jaw
+    grasps = observed.Candidates(np.array([[0.2 - 0.036, 0.0, 0.025],
+                                           [0.2 - 0.036, 0.0, 0.03]]),
+                                 observed.jaw_frames(np.array([[1.0, 0.0]] * 2)),
+                                 np.array([0.03, 0.03]))
+    u = Uncertainty(0.002, 0.02, 0.0, 0.0, 0.1, 0.0)
+    quality, free = observed.jaw_quality(hm, 0, grasps, jaw, 0.5, u, 32, 32, 2,
+                                         np.random.default_rng(4))
+    assert free.all()
+    z = np.random.default_rng(4).standard_normal((2, 32, observed.JAW_COLUMNS))
+    d = z.reshape(-1, observed.JAW_COLUMNS) * np.array([0.002, 0.002, 0.002, 0.02, 0.1])
+    rows = np.repeat([0, 1], 32)
+    ok, hit = observed.jaw_success(hm, 0, grasps.positions[rows] + d[:, :3],
+                                   observed._rotate(grasps.frames[rows, :2, 0], d[:, 3]),
+                                   0.5 + d[:, 4], jaw, observed.jaw_probes(jaw, 0.004))
+    q = ok.reshape(2, 32).mean(axis=1)
+    c = 1.0 - hit.reshape(2, 32).mean(axis=1)
+    assert 0.2 < c.min() and c.max() < 0.95
+    f = hold_features(hm, 0, grasps.positions, grasps.frames[:, :2, 0], jaw)
+    assert quality == pytest.approx(c * hold_probability(q / c, f), abs=1e-12)
+    assert np.all(quality < hold_probability(q, f) - 0.05)
+
+
 def test_closing_stops_at_the_first_points_met_at_the_grasp_height():
     # An L-shaped object seen from above: at the grasp height the fingers meet its
     # nearer arm, not its hull.
