@@ -18,11 +18,13 @@ Run on fit heaps only (the held-out heaps of seed 2026 are 1800..2699)::
 
     python scripts/grasp_miss_diagnosis.py --first 1100 --heaps 100 --workers 2 \
         --out docs/results/grasp_miss_diagnosis/rows_1100_1199.csv
+    python scripts/grasp_miss_diagnosis.py --summary ROWS.csv ... --out summary.json
 """
 
 import argparse
 import collections
 import csv
+import json
 import multiprocessing
 import pathlib
 import sys
@@ -242,18 +244,76 @@ def heap_rows(index: int, master_seed: int) -> dict:
     return {'index': index, 'rows': rows, 'seconds': time.perf_counter() - t0}
 
 
+def _bucket(value: float, edges) -> str:
+    for lo, hi in zip(edges[:-1], edges[1:]):
+        if lo <= value < hi:
+            return f'[{lo * 1000:g}, {hi * 1000:g}) mm'
+    return 'other'
+
+
+def summarise(paths) -> dict:
+    """Counts of the misses of rows CSVs: per gripper the outcomes of the grasps the
+    model passed (rated above 0); for 'collision' the part, face and body the approach
+    stopped on and the model's verdict at the executed pose; for 'closed_empty' what
+    the parts touch after closing; the jaws' outcomes by the executed tip height (the
+    commanded tip plus the error dz)."""
+    rows = []
+    for path in paths:
+        with open(path, newline='') as f:
+            rows += [r for r in csv.DictReader(f) if float(r['predicted_quality']) > 0]
+    out = {'csv': [str(p) for p in paths], 'grasps': len(rows)}
+    for kind in ('parallel_jaw', 'suction'):
+        sel = [r for r in rows if r['gripper'] == kind]
+        misses = [r for r in sel if r['failure'] == 'collision']
+        empty = [r for r in sel if r['failure'] == 'closed_empty']
+
+        def verdict(r):
+            if r['exec_collide'] == '1':
+                return 'model: collides'
+            return 'model: succeeds' if r['exec_ok'] == '1' else 'model: fails'
+        entry = {
+            'grasps': len(sel),
+            'outcomes': dict(collections.Counter(r['failure'] or 'success' for r in sel)),
+            'collision_stop': dict(collections.Counter(
+                f"{r['stop_part']}.{r['stop_face']} on {r['stop_body']}"
+                for r in misses).most_common()),
+            'collision_model_at_executed_pose': dict(collections.Counter(
+                verdict(r) for r in misses)),
+            'collision_stop_short_mm': sorted(round(float(r['stop_short']) * 1000)
+                                              for r in misses),
+        }
+        if kind == 'parallel_jaw':
+            entry['closed_empty_contacts'] = dict(collections.Counter(
+                r['end_contacts'] or 'none' for r in empty).most_common())
+            edges = (-1.0, -0.002, 0.0, 0.002, 0.004, 1.0)
+            table = collections.defaultdict(collections.Counter)
+            for r in sel:
+                tip = float(r['tip_z']) + float(r['dz'])
+                table[_bucket(tip, edges)][r['failure'] or 'success'] += 1
+            entry['by_executed_tip_height'] = {k: dict(v) for k, v in sorted(table.items())}
+        out[kind] = entry
+    return out
+
+
 def _task(args):
     return heap_rows(*args)
 
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--first', type=int, required=True)
-    parser.add_argument('--heaps', type=int, required=True)
+    parser.add_argument('--first', type=int)
+    parser.add_argument('--heaps', type=int)
+    parser.add_argument('--summary', type=pathlib.Path, nargs='+',
+                        help='rows CSVs to summarise into --out (JSON) instead of a run')
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--workers', type=int, default=1)
     parser.add_argument('--out', type=pathlib.Path, required=True)
     args = parser.parse_args(argv)
+    if args.summary:
+        args.out.write_text(json.dumps(summarise(args.summary), indent=1) + '\n')
+        return 0
+    if args.first is None or args.heaps is None:
+        parser.error('expected --first and --heaps (or --summary)')
     if args.seed == 2026 and not (args.first + args.heaps <= 1800 or args.first >= 2700):
         parser.error('heaps 1800..2699 of seed 2026 are held out or reserved')
     args.out.parent.mkdir(parents=True, exist_ok=True)
