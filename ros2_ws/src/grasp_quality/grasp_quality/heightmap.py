@@ -232,6 +232,15 @@ class HeightMap:
             out.append(grid.reshape(-1, *grid.shape[2:])[flat])
         return out
 
+    def highest_within(self, cells: int) -> NDArray[np.float64]:
+        """(nx, ny) the highest blocking column in the square of ``cells`` cells each
+        side of each cell (cached per size; the grid's border continues as walls)."""
+        cache = self.__dict__.setdefault('_highest_within', {})
+        if cells not in cache:
+            cache[cells] = ndimage.maximum_filter(self.blocking, size=2 * cells + 1,
+                                                  mode='nearest')
+        return cache[cells]
+
     def object_cells(self, index: int) -> NDArray[np.int64]:
         """Flat indices of the cells labelled ``index``."""
         return np.flatnonzero(self.label.reshape(-1) == index)

@@ -250,7 +250,8 @@ def cup_probes(gripper: SuctionGripper, spacing: float) -> tuple[NDArray, NDArra
 
 
 def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArray,
-               skip_label: NDArray | None = None) -> NDArray[np.bool_]:
+               skip_label: NDArray | None = None, prune: bool = True
+               ) -> NDArray[np.bool_]:
     """(n,) bool: a column reaches above a probe point at the grasp pose or anywhere on
     the straight approach to it (along ``frames[:, :, 2]`` from above the highest
     column); columns labelled ``skip_label`` (n,) do not count (the object a suction
@@ -262,18 +263,38 @@ def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArr
     towards a wall meets the wall's top 40 to 90 mm before the grasp
     (docs/results/grasp_miss_diagnosis). The path is checked at steps of at most one
     cell of sideways travel, up to where every probe is above the highest column.
+    ``prune`` (the default) skips the paths no column nearby can block (same answer).
     """
     world = positions[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
     hit = _columns_hit(hm, world, skip_label).any(axis=1)
     approach = frames[:, :, 2]
     down = np.maximum(-approach[:, 2], 1e-6)
-    rise = np.maximum(hm.highest + CLEARANCE - world[..., 2].min(axis=1), 0.0)
+    low = world[..., 2].min(axis=1)
+    rise = np.maximum(hm.highest + CLEARANCE - low, 0.0)
     travel = rise * np.hypot(approach[:, 0], approach[:, 1]) / down
     rows = np.flatnonzero(~hit & (travel > 0.5 * hm.pitch))
     if len(rows) == 0:
         return hit
     steps = int(min(np.ceil(travel[rows].max() / hm.pitch), MAX_PATH_STEPS))
-    back = (rise[rows] / down[rows])[:, None] * (np.arange(1, steps + 1) / steps)
+    if not prune:
+        return _path_hit(hm, world, approach, rise / down, steps, rows, skip_label, hit)
+    # Only a column higher than the lowest probe within reach of the path can block it
+    # (the highest column in a square about the grasp, one query per grasp): most
+    # grasps in the bin's middle skip the path.
+    reach = (np.abs(world[rows, :, :2] - positions[rows, None, :2]).max(axis=(1, 2))
+             + travel[rows])
+    near = hm.highest_within(int(np.ceil(reach.max() / hm.pitch)) + 1)
+    flat, _ = hm.cells(positions[rows, :2])
+    rows = rows[near.reshape(-1)[flat] > low[rows] + CLEARANCE]
+    if len(rows) == 0:
+        return hit
+    return _path_hit(hm, world, approach, rise / down, steps, rows, skip_label, hit)
+
+
+def _path_hit(hm, world, approach, length, steps, rows, skip_label, hit):
+    """``hit`` with the approach paths (``length`` back along the approach, in
+    ``steps``) of grasps ``rows`` checked (:func:`probes_hit`)."""
+    back = length[rows, None] * (np.arange(1, steps + 1) / steps)
     path = (world[rows, None] - back[:, :, None, None] * approach[rows, None, None, :])
     skip = None if skip_label is None else np.repeat(skip_label[rows], steps)
     on_path = _columns_hit(hm, path.reshape(len(rows) * steps, -1, 3), skip)

@@ -135,6 +135,29 @@ def test_a_straight_down_path_adds_nothing_to_the_pose():
     assert observed.probes_hit(hm, centres, frames, probes).tolist() == pose.tolist()
 
 
+def test_pruning_the_approach_paths_gives_the_same_answer():
+    # Tilted cups all over a cluttered bin, walls and tall neighbours included: the
+    # paths no column nearby can block are skipped, with the same verdicts.
+    rng = np.random.default_rng(11)
+    objs = [top(*rng.uniform([-0.18, -0.13], [0.18, 0.13]), *rng.uniform(0.02, 0.06, 2),
+                rng.uniform(0.01, 0.12)) for _ in range(12)]
+    hm = HeightMap(objs, None, (0.4, 0.3, 0.1))
+    cup, shaft = observed.cup_probes(QualityParams().suction, 2 * hm.pitch)
+    n = 400
+    a = np.radians(rng.uniform(0.0, 10.0, n))
+    b = rng.uniform(0.0, 2 * np.pi, n)
+    frames = observed.cup_frames(np.column_stack([np.sin(a) * np.cos(b),
+                                                  np.sin(a) * np.sin(b), -np.cos(a)]))
+    positions = np.column_stack([rng.uniform(-0.2, 0.2, n), rng.uniform(-0.15, 0.15, n),
+                                 rng.uniform(0.0, 0.1, n)])
+    skip = rng.integers(-1, 12, n)
+    for probes, label in ((cup, skip), (shaft, None)):
+        pruned = observed.probes_hit(hm, positions, frames, probes, label)
+        full = observed.probes_hit(hm, positions, frames, probes, label, prune=False)
+        assert pruned.tolist() == full.tolist()
+        assert 0.1 < pruned.mean() < 0.9
+
+
 def test_jaws_whose_tips_end_below_the_floor_fail():
     # A box alone: the jaws close on it from 1 mm above the floor, not from 0.5 mm
     # below it (the fingers press on the floor and jam in the simulated cell).
