@@ -19,6 +19,7 @@ Run on fit heaps only (the held-out heaps of seed 2026 are 1800..2699)::
     python scripts/grasp_miss_diagnosis.py --first 1100 --heaps 100 --workers 2 \
         --out docs/results/grasp_miss_diagnosis/rows_1100_1199.csv
     python scripts/grasp_miss_diagnosis.py --summary ROWS.csv ... --out summary.json
+    python scripts/grasp_miss_diagnosis.py --compare LABEL=CSV:FIRST:LAST ... --out c.json
 """
 
 import argparse
@@ -295,6 +296,50 @@ def summarise(paths) -> dict:
     return out
 
 
+def outcomes(path, first: int, last: int) -> dict:
+    """Per gripper the outcomes of the observed grasps rated above 0 on heaps
+    ``first .. last`` of a rows CSV or a calibration fit CSV (``source`` observed)."""
+    with open(path, newline='') as f:
+        rows = [r for r in csv.DictReader(f)
+                if first <= int(r['heap_id']) <= last
+                and r.get('source', 'observed') == 'observed'
+                and float(r['predicted_quality']) > 0]
+    out = {'csv': str(path), 'heaps': [first, last]}
+    for kind in ('parallel_jaw', 'suction'):
+        sel = [r for r in rows if r['gripper'] == kind]
+        out[kind] = dict(grasps=len(sel), **dict(sorted(collections.Counter(
+            r['failure'] or 'success' for r in sel).items())))
+    return out
+
+
+def wall_path_rejections(paths) -> dict:
+    """Suction grasps of rows CSVs (rated above 0) that the approach-path check
+    (``observed.probes_hit``) rejects on the bin walls alone, by outcome: the walls are
+    known exactly, so this part of the check needs no heap's points."""
+    from grasp_quality import observed
+    from grasp_quality.evaluate import QualityParams
+    from grasp_quality.heightmap import HeightMap
+    params = QualityParams()
+    hm = HeightMap([], None, (0.40, 0.30, 0.10), params.heightmap)
+    cup, shaft = observed.cup_probes(params.suction, 2 * hm.pitch)
+    rows = []
+    for path in paths:
+        with open(path, newline='') as f:
+            rows += [r for r in csv.DictReader(f)
+                     if r['gripper'] == 'suction' and float(r['predicted_quality']) > 0]
+    pos = np.array([[float(r[f'p{a}']) for a in 'xyz'] for r in rows]).reshape(-1, 3)
+    rot = np.array([[[float(r[f'r{i}{j}']) for j in range(3)] for i in range(3)]
+                    for r in rows]).reshape(-1, 3, 3)
+    skip = np.full(len(rows), -1)
+    hit = (observed.probes_hit(hm, pos, rot, cup, skip)
+           | observed.probes_hit(hm, pos, rot, shaft))
+    return {'csv': [str(p) for p in paths], 'suction_grasps': len(rows),
+            'rejected_by_outcome': dict(collections.Counter(
+                r['failure'] or 'success' for r, h in zip(rows, hit) if h)),
+            'wall_collisions': sum(r['failure'] == 'collision' and r['stop_body'] == 'wall'
+                                   for r in rows)}
+
+
 def _task(args):
     return heap_rows(*args)
 
@@ -305,12 +350,24 @@ def main(argv=None) -> int:
     parser.add_argument('--heaps', type=int)
     parser.add_argument('--summary', type=pathlib.Path, nargs='+',
                         help='rows CSVs to summarise into --out (JSON) instead of a run')
+    parser.add_argument('--compare', nargs='+', metavar='LABEL=CSV:FIRST:LAST',
+                        help='outcome counts of CSVs on heap ranges into --out (JSON)')
     parser.add_argument('--seed', type=int, default=2026)
     parser.add_argument('--workers', type=int, default=1)
     parser.add_argument('--out', type=pathlib.Path, required=True)
     args = parser.parse_args(argv)
     if args.summary:
-        args.out.write_text(json.dumps(summarise(args.summary), indent=1) + '\n')
+        out = summarise(args.summary)
+        out['suction_wall_path'] = wall_path_rejections(args.summary)
+        args.out.write_text(json.dumps(out, indent=1) + '\n')
+        return 0
+    if args.compare:
+        out = {}
+        for item in args.compare:
+            label, spec = item.split('=', 1)
+            path, first, last = spec.rsplit(':', 2)
+            out[label] = outcomes(path, int(first), int(last))
+        args.out.write_text(json.dumps(out, indent=1) + '\n')
         return 0
     if args.first is None or args.heaps is None:
         parser.error('expected --first and --heaps (or --summary)')

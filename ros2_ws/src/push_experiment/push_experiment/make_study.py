@@ -131,6 +131,9 @@ SEAL = f'{RESULTS}/observed_seal_strain'
 POINTS4 = f'{RESULTS}/grasp_calibration_points4'
 #: The same model's maps refit on more fit heaps, and their pre-registered held-out run.
 POINTS5 = f'{RESULTS}/grasp_calibration_points5'
+#: What the simulated gripper hits when an observed grasp misses, and the misses of the
+#: model with the approach path and floor checks (issue 24).
+MISSES = f'{RESULTS}/grasp_miss_diagnosis'
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -265,6 +268,26 @@ STAGES = [
             '--out', POINTS5],
            *_heldout_and_report(POINTS5, 1800, 300)],
           stamp=(POINTS5,)),
+    # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
+    # 'before' (at this change the model before it; at a later commit the model of that
+    # commit, so before equals after). The diagnosis of the model before the change
+    # (rows_1500_1691.csv, diagnosis_1500_1691.json) is not one commit's output: a
+    # make-study run removes it, and it stays in git history.
+    Stage('grasp_miss_diagnosis', (MISSES,),
+          [[PY, 'scripts/grasp_miss_diagnosis.py', '--first', '1100', '--heaps', '100',
+            '--workers', '{workers}', '--out', f'{MISSES}/after_1100_1199.csv'],
+           [PY, 'scripts/grasp_miss_diagnosis.py', '--first', '1500', '--heaps', '100',
+            '--workers', '{workers}', '--out', f'{MISSES}/after_1500_1599.csv'],
+           [PY, 'scripts/grasp_miss_diagnosis.py', '--summary',
+            f'{MISSES}/after_1100_1199.csv', f'{MISSES}/after_1500_1599.csv',
+            '--out', f'{MISSES}/diagnosis_after.json'],
+           [PY, 'scripts/grasp_miss_diagnosis.py', '--compare',
+            f'before_1100_1199={POINTS4}/fit_grasps_1100_1199.csv:1100:1199',
+            f'after_1100_1199={MISSES}/after_1100_1199.csv:1100:1199',
+            f'before_1500_1599={POINTS5}/fit_grasps_1500_1799.csv:1500:1599',
+            f'after_1500_1599={MISSES}/after_1500_1599.csv:1500:1599',
+            '--out', f'{MISSES}/compare.json']],
+          stamp=(MISSES,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
     # the noise floor. The folder's 'before' files (the model before the fix, its

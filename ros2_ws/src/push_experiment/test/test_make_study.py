@@ -228,7 +228,7 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: make-study run (their config.json).
 PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentation',
            'clutter_removal', 'grasp_calibration_points3', 'observed_seal_strain',
-           'grasp_calibration_points4', 'grasp_calibration_points5')
+           'grasp_calibration_points4', 'grasp_calibration_points5', 'grasp_miss_diagnosis')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
