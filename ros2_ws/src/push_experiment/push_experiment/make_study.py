@@ -286,7 +286,9 @@ STAGES = [
             f'after_1100_1199={MISSES}/after_1100_1199.csv:1100:1199',
             f'before_1500_1599={POINTS5}/fit_grasps_1500_1799.csv:1500:1599',
             f'after_1500_1599={MISSES}/after_1500_1599.csv:1500:1599',
-            '--out', f'{MISSES}/compare.json']],
+            '--out', f'{MISSES}/compare.json'],
+           [PY, 'scripts/quality_noise_floor.py', '--heaps', '50', '--frames', '10',
+            '--fuse', '3', '--out', f'{MISSES}/noise_floor_fuse3_h50.json']],
           stamp=(MISSES,)),
     # The seal strain fix's checks at one commit: what rejects the candidates of demo
     # heaps 4 and 2, the seal against the sim cup's rays (fit heaps 430..459, demo heaps),
