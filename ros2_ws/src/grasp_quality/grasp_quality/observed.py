@@ -32,10 +32,14 @@ density).
 
 Collisions: fingers (at the full opening), palm, suction cup and tool shaft against
 every occupied column; descending straight down, a column that reaches above a box's
-lowest face anywhere under it blocks the box or its way down.
+lowest face anywhere under it blocks the box or its way down; a tilted grasp comes in
+along its approach from above the highest column, and that path is checked too
+(:func:`probes_hit`).
 
 Robust quality: the fraction of perturbed grasps (gripper and object translation and
-yaw, friction, the centre of mass) that still succeed and do not collide, screened with
+yaw, friction, the centre of mass) that still succeed and do not collide (jaws: and
+whose tips do not end below the floor; a sample that collides or does so scales the
+hold probability, :func:`jaw_quality`), screened with
 ``screen_samples`` and refined with ``num_samples`` for the best ``refine_count``.
 Everything is vectorised over grasps x samples x probe points. A monotone map fitted on
 executed grasps turns it into a success probability
@@ -370,10 +374,9 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     floor, is a miss whatever the pads would hold: the quality is P = c hold(q / c),
     c the fraction of the grasp's samples free of both, q / c the robust quality among
     them (c = 1: the hold probability as fitted); screened grasps are ranked by it
-    too. The hold model's
-    log-odds grow only as q^0.58, so a grasp whose palm meets a bin wall in a third of
-    the samples kept most of its quality, and missed so in the simulated cell
-    (docs/results/grasp_miss_diagnosis).
+    too. The hold model's odds grow only as q^0.58, so a grasp whose palm meets a bin
+    wall in a third of the samples kept most of its quality, and missed so in the
+    simulated cell (docs/results/grasp_miss_diagnosis).
     """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
