@@ -98,6 +98,9 @@ class HeightMap:
         self.edge = self._edges()
         #: What blocks a gripper part: the occupied height, -inf on the free floor.
         self.blocking = np.where(self.label == FREE, -np.inf, self.occupied)
+        #: The highest occupied column (the walls at least), m: above it an approach
+        #: path is free.
+        self.highest = float(self.occupied.max())
 
     # ------------------------------------------------------------ construction
     def _rasterise(self, pts, labels):
@@ -228,6 +231,15 @@ class HeightMap:
             grid = getattr(self, name)
             out.append(grid.reshape(-1, *grid.shape[2:])[flat])
         return out
+
+    def highest_within(self, cells: int) -> NDArray[np.float64]:
+        """(nx, ny) the highest blocking column in the square of ``cells`` cells each
+        side of each cell (cached per size; the grid's border continues as walls)."""
+        cache = self.__dict__.setdefault('_highest_within', {})
+        if cells not in cache:
+            cache[cells] = ndimage.maximum_filter(self.blocking, size=2 * cells + 1,
+                                                  mode='nearest')
+        return cache[cells]
 
     def object_cells(self, index: int) -> NDArray[np.int64]:
         """Flat indices of the cells labelled ``index``."""

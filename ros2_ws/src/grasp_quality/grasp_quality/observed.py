@@ -10,8 +10,8 @@ object's depth edges, the jaw axis inside the friction cone about its inward edg
 normal (horizontal: jaws approach straight down); contact 2 is where that line leaves
 the object's cells; kept when the line lies in contact 2's cone too and the width is
 within the stroke. The grasp height puts the pad centre (radius r) uniformly from 0.2 r
-below the lower edge point down to the floor (the tip 1 mm above it; a perturbed tip
-below the floor is raised onto it, where the guarded approach stops). Closing: both
+below the lower edge point down to the floor (the tip :data:`FLOOR_CLEARANCE` above
+it; a perturbed tip below the floor fails: the fingers jam on it). Closing: both
 fingers move in from the full opening at that height; each stops at the first occupied
 column that reaches above its tip (the points it meets at the grasp height); a finger
 that starts inside a column lands on it. The two contacts must lie on one object and be
@@ -32,10 +32,14 @@ density).
 
 Collisions: fingers (at the full opening), palm, suction cup and tool shaft against
 every occupied column; descending straight down, a column that reaches above a box's
-lowest face anywhere under it blocks the box or its way down.
+lowest face anywhere under it blocks the box or its way down; a tilted grasp comes in
+along its approach from above the highest column, and that path is checked too
+(:func:`probes_hit`).
 
 Robust quality: the fraction of perturbed grasps (gripper and object translation and
-yaw, friction, the centre of mass) that still succeed and do not collide, screened with
+yaw, friction, the centre of mass) that still succeed and do not collide (jaws: and
+whose tips do not end below the floor; a sample that collides or does so scales the
+hold probability, :func:`jaw_quality`), screened with
 ``screen_samples`` and refined with ``num_samples`` for the best ``refine_count``.
 Everything is vectorised over grasps x samples x probe points. A monotone map fitted on
 executed grasps turns it into a success probability
@@ -71,6 +75,13 @@ PATCH_MIN_SAMPLES = 12
 #: A box counts as hitting a column higher than its lowest face by more than this, m
 #: [ours: about two sensor sd of a fused cell].
 CLEARANCE = 0.001
+#: The lowest planned finger tip above the floor, m: a tip below the floor fails
+#: (:func:`jaw_success`), and the cell's execution error (2 mm sd in z) put a tip
+#: planned 1 mm up below it in a third of the grasps [ours: 2.5 sd].
+FLOOR_CLEARANCE = 0.005
+#: Most steps of an approach path checked (:func:`probes_hit`; 10 deg of tilt over a
+#: 0.1 m rise is 9 cells of sideways travel).
+MAX_PATH_STEPS = 16
 #: Columns of the jaw noise table: dx, dy, dz, yaw, friction.
 JAW_COLUMNS = 5
 #: Columns of the suction noise table: translation (3), rotation vector (3), centre of
@@ -145,8 +156,11 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     keep = np.flatnonzero(ok)[:count]
     h1 = hm.sample(xy1[keep], 'occupied')[0]
     h2 = hm.sample(last[keep], 'occupied')[0]
-    low = gripper.finger_radius + 0.001
     edge = np.minimum(h1, h2)
+    # The lowest tip: FLOOR_CLEARANCE above the floor, less (down to 1 mm) where the
+    # object is lower than twice that.
+    low = gripper.finger_radius + np.clip(0.5 * np.maximum(h1, h2), 0.001,
+                                          FLOOR_CLEARANCE)
     high = np.maximum(edge - 0.2 * gripper.finger_radius, low)
     z = high - depth[keep] * (high - low)
     xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
@@ -240,16 +254,66 @@ def cup_probes(gripper: SuctionGripper, spacing: float) -> tuple[NDArray, NDArra
 
 
 def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArray,
-               skip_label: NDArray | None = None) -> NDArray[np.bool_]:
-    """(n,) bool: a column under a probe point reaches above it (descending straight
-    down, it blocks the box or its way); columns labelled ``skip_label`` (n,) do not
-    count (the object a suction cup touches)."""
+               skip_label: NDArray | None = None, prune: bool = True
+               ) -> NDArray[np.bool_]:
+    """(n,) bool: a column reaches above a probe point at the grasp pose or anywhere on
+    the straight approach to it (along ``frames[:, :, 2]`` from above the highest
+    column); columns labelled ``skip_label`` (n,) do not count (the object a suction
+    cup touches).
+
+    Straight down, the pose decides (a column above a box's lowest face blocks the box
+    or its way). A tilted approach comes in sideways: the simulated cell's guarded move
+    runs along the approach from above the bin (push_sim.grasp_run), and a cup tilted
+    towards a wall meets the wall's top 40 to 90 mm before the grasp
+    (docs/results/grasp_miss_diagnosis). The path is checked at steps of at most one
+    cell of sideways travel, up to where every probe is above the highest column.
+    ``prune`` (the default) skips the paths no column nearby can block (same answer).
+    """
     world = positions[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
+    hit = _columns_hit(hm, world, skip_label).any(axis=1)
+    approach = frames[:, :, 2]
+    down = np.maximum(-approach[:, 2], 1e-6)
+    low = world[..., 2].min(axis=1)
+    rise = np.maximum(hm.highest + CLEARANCE - low, 0.0)
+    travel = rise * np.hypot(approach[:, 0], approach[:, 1]) / down
+    rows = np.flatnonzero(~hit & (travel > 0.5 * hm.pitch))
+    if len(rows) == 0:
+        return hit
+    steps = int(min(np.ceil(travel[rows].max() / hm.pitch), MAX_PATH_STEPS))
+    if not prune:
+        return _path_hit(hm, world, approach, rise / down, steps, rows, skip_label, hit)
+    # Only a column higher than the lowest probe within reach of the path can block it
+    # (the highest column in a square about the grasp, one query per grasp): most
+    # grasps in the bin's middle skip the path.
+    reach = (np.abs(world[rows, :, :2] - positions[rows, None, :2]).max(axis=(1, 2))
+             + travel[rows])
+    near = hm.highest_within(int(np.ceil(reach.max() / hm.pitch)) + 1)
+    flat, _ = hm.cells(positions[rows, :2])
+    rows = rows[near.reshape(-1)[flat] > low[rows] + CLEARANCE]
+    if len(rows) == 0:
+        return hit
+    return _path_hit(hm, world, approach, rise / down, steps, rows, skip_label, hit)
+
+
+def _path_hit(hm, world, approach, length, steps, rows, skip_label, hit):
+    """``hit`` with the approach paths (``length`` back along the approach, in
+    ``steps``) of grasps ``rows`` checked (:func:`probes_hit`)."""
+    back = length[rows, None] * (np.arange(1, steps + 1) / steps)
+    path = (world[rows, None] - back[:, :, None, None] * approach[rows, None, None, :])
+    skip = None if skip_label is None else np.repeat(skip_label[rows], steps)
+    on_path = _columns_hit(hm, path.reshape(len(rows) * steps, -1, 3), skip)
+    hit[rows] = on_path.reshape(len(rows), -1).any(axis=1)
+    return hit
+
+
+def _columns_hit(hm: HeightMap, world: NDArray, skip_label: NDArray | None
+                 ) -> NDArray[np.bool_]:
+    """(n, k) bool: the column under each point (n, k, 3) reaches above it."""
     flat, _ = hm.cells(world[..., :2])
     hit = hm.blocking.reshape(-1)[flat] > world[..., 2] + CLEARANCE
     if skip_label is not None:
         hit &= hm.label.reshape(-1)[flat] != skip_label[:, None]
-    return hit.any(axis=1)
+    return hit
 
 
 def on_floor(centres: NDArray, gripper: ParallelJawGripper) -> NDArray[np.float64]:
@@ -277,13 +341,21 @@ def side_height(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
 def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
                 mu: NDArray, gripper: ParallelJawGripper, probes: NDArray
                 ) -> tuple[NDArray, NDArray]:
-    """(success, collision) of jaw grasps on object ``index``: no finger lands, both
-    contacts on one object, force closure; collision of fingers or palm. Centres whose
-    finger tips are below the floor are first raised onto it (:func:`on_floor`)."""
+    """(success, collision) of jaw grasps on object ``index``: the finger tips not
+    below the floor, no finger lands, both contacts on one object, force closure;
+    collision of fingers or palm.
+
+    A tip below the floor fails: the fingers press on it, and unless the guarded
+    approach stops first the floor's friction holds them open (the simulated cell's
+    jaws close on nothing a third of the time when the executed tip ends 0 to 2 mm
+    below the floor, almost never above it: docs/results/grasp_miss_diagnosis). Such
+    centres are raised onto the floor (:func:`on_floor`) for the rest of the test.
+    """
+    floor_ok = centres[:, 2] >= gripper.finger_radius
     centres = on_floor(centres, gripper)
     c = close_jaws(hm, centres, axis_xy, gripper)
     torsion = gripper.torsional_friction * gripper.finger_radius
-    ok = (~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
+    ok = (floor_ok & ~c.landed & ~c.empty & (c.label1 == c.label2) & (c.label1 >= 0)
           & (c.width >= gripper.min_width)
           & force_closure_soft_pairs(c.p1, c.n1, c.p2, c.n2, mu, torsion))
     collide = c.landed | probes_hit(hm, centres, jaw_frames(axis_xy), probes)
@@ -296,7 +368,16 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     """(quality (n,), collision-free (n,)) of jaw grasps: the robust quality (module
     docstring) through :func:`grasp_quality.jaw_hold.hold_probability` of ``hold``
     (None: the robust quality alone). Grasps are refined in the order of that
-    probability at their screened quality."""
+    probability at their screened quality.
+
+    With ``hold``, a sample whose fingers or palm collide, or whose tips end below the
+    floor, is a miss whatever the pads would hold: the quality is P = c hold(q / c),
+    c the fraction of the grasp's samples free of both, q / c the robust quality among
+    them (c = 1: the hold probability as fitted); screened grasps are ranked by it
+    too. The hold model's odds grow only as q^0.58, so a grasp whose palm meets a bin
+    wall in a third of the samples kept most of its quality, and missed so in the
+    simulated cell (docs/results/grasp_miss_diagnosis).
+    """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
     if n == 0:
@@ -308,17 +389,27 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     yaw = np.hypot(uncertainty.grasp_rotation, uncertainty.object_rotation)
     scale = np.array([trans, trans, trans, yaw, uncertainty.friction_sd])
 
+    # Per grasp, the samples tried and those blocked (a collision, or the tips below
+    # the floor): the trial records them for the rank below.
+    tried, blocked = np.zeros(n), np.zeros(n)
+
     def trial(z, rows):
         d = z * scale
-        return jaw_success(hm, index, grasps.positions[rows] + d[:, :3],
-                           _rotate(axis[rows], d[:, 3]), np.maximum(mu + d[:, 4], 0.0),
-                           gripper, probes)[0]
+        centres = grasps.positions[rows] + d[:, :3]
+        ok, collide = jaw_success(hm, index, centres, _rotate(axis[rows], d[:, 3]),
+                                  np.maximum(mu + d[:, 4], 0.0), gripper, probes)
+        tried[:] += np.bincount(rows, minlength=n)
+        blocked[:] += np.bincount(rows, collide | (centres[:, 2] < gripper.finger_radius),
+                                  minlength=n)
+        return ok
     if hold is None:
         return race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS), ~hit0
     features = hold_features(hm, index, grasps.positions, axis, gripper)
 
     def rank(q):
-        return hold_probability(q, features, hold)
+        free = 1.0 - blocked / np.maximum(tried, 1.0)
+        held = hold_probability(q / np.maximum(free, 1e-12), features, hold)
+        return np.where(free > 0.0, free * held, 0.0)
     q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
     return rank(q), ~hit0
 
