@@ -70,21 +70,22 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: probability, :mod:`grasp_quality.jaw_hold`; suction's robust quality) to a success
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
-#: regression on the executed grasps of fit heaps 1100..1199 and 1500..1799 of seed 2026
-#: with the current model (issue 24, third pass; docs/results/grasp_calibration_points5/
-#: calibration.json): 4,282 grasps (1,220 jaw, 3,062 suction), blocks of >= 10
-#: grasps; in-sample ECE jaw 0.034 -> 0.010, suction 0.083 -> 0.002.
+#: regression on the executed grasps of fit heaps 2100..2399 of seed 2026 with the
+#: current model (issue 24, the approach-path and floor checks;
+#: docs/results/grasp_calibration_points6/calibration.json): 3,205 grasps (946 jaw,
+#: 2,259 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.147 -> 0.016,
+#: suction 0.064 -> 0.007.
 POINTS_JAW_CALIBRATION = (
-    (0.10865, 0.202559, 0.273838, 0.299839, 0.315373, 0.410167, 0.506948, 0.601554,
-     0.668172, 0.686655, 0.720043, 0.754533, 0.798599, 0.846806, 0.865781, 0.874951,
-     0.888504, 0.900047),
-    (0.0, 0.1, 0.119048, 0.307692, 0.375, 0.432432, 0.45098, 0.567568, 0.596774,
-     0.686275, 0.730061, 0.75, 0.761905, 0.844262, 0.857143, 0.9, 0.924528, 1.0))
+    (0.043098, 0.090246, 0.173197, 0.238119, 0.249749, 0.267455, 0.287153, 0.351377,
+     0.430082, 0.472516, 0.52708, 0.588914, 0.624923, 0.674889, 0.719967, 0.753402,
+     0.790617, 0.833376),
+    (0.12, 0.25, 0.260417, 0.357143, 0.4, 0.41573, 0.5, 0.521277, 0.57971, 0.642857,
+     0.663793, 0.714286, 0.767442, 0.844828, 0.888889, 0.907407, 0.957447, 1.0))
 POINTS_SUCTION_CALIBRATION = (
-    (0.03125, 0.0625, 0.09375, 0.167289, 0.25, 0.28125, 0.3125, 0.378205, 0.453547,
-     0.516859, 0.642346, 0.800761, 0.875, 0.944209, 1.0),
-    (0.082353, 0.108108, 0.18, 0.244565, 0.30303, 0.405405, 0.448276, 0.461538,
-     0.486486, 0.565789, 0.648305, 0.771574, 0.8, 0.855978, 0.901892))
+    (0.042898, 0.11, 0.15625, 0.231938, 0.324074, 0.375, 0.440341, 0.534766, 0.626502,
+     0.705196, 0.764785, 0.83113, 0.891576, 0.9375, 0.96875, 1.0),
+    (0.109091, 0.186667, 0.21875, 0.247706, 0.388889, 0.423077, 0.469697, 0.4875, 0.653846,
+     0.686747, 0.752688, 0.798077, 0.826087, 0.868132, 0.875969, 0.919028))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

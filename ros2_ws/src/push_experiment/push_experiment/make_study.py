@@ -131,6 +131,8 @@ SEAL = f'{RESULTS}/observed_seal_strain'
 POINTS4 = f'{RESULTS}/grasp_calibration_points4'
 #: The same model's maps refit on more fit heaps, and their pre-registered held-out run.
 POINTS5 = f'{RESULTS}/grasp_calibration_points5'
+#: The maps refit for the approach-path and floor checks, and their held-out run.
+POINTS6 = f'{RESULTS}/grasp_calibration_points6'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
 #: model with the approach path and floor checks (issue 24).
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
@@ -268,6 +270,16 @@ STAGES = [
             '--out', POINTS5],
            *_heldout_and_report(POINTS5, 1800, 300)],
           stamp=(POINTS5,)),
+    # The approach-path and floor checks (merge coll): maps refit on fit heaps
+    # 2100..2399, held out on 2400..2699 (its PLAN.md).
+    Stage('grasp_calibration_points6', (POINTS6,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
+            '--first', '2100', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--tag', '_2100_2399', '--out', POINTS6],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS6}/fit_grasps_2100_2399.csv', '--out', POINTS6],
+           *_heldout_and_report(POINTS6, 2400, 300)],
+          stamp=(POINTS6,)),
     # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
     # 'before' (at this change the model before it; at a later commit the model of that
     # commit, so before equals after). The diagnosis of the model before the change
