@@ -70,22 +70,26 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: probability, :mod:`grasp_quality.jaw_hold`; suction's robust quality) to a success
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
-#: regression on the executed grasps of fit heaps 2100..2399 of seed 2026 with the
-#: current model (issue 24, the approach-path and floor checks;
-#: docs/results/grasp_calibration_points6/calibration.json): 3,205 grasps (946 jaw,
-#: 2,259 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.147 -> 0.016,
-#: suction 0.064 -> 0.007.
+#: regression on the executed grasps of fit heaps 2100..2399 and 2760..3059 of seed 2026
+#: with the current model (issue 24, the approach-path and floor checks;
+#: docs/results/grasp_calibration_points7/calibration.json): 6,455 grasps (1,939 jaw,
+#: 4,516 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.132 -> 0.009,
+#: suction 0.069 -> 0.004.
 POINTS_JAW_CALIBRATION = (
-    (0.043098, 0.090246, 0.173197, 0.238119, 0.249749, 0.267455, 0.287153, 0.351377,
-     0.430082, 0.472516, 0.52708, 0.588914, 0.624923, 0.674889, 0.719967, 0.753402,
-     0.790617, 0.833376),
-    (0.12, 0.25, 0.260417, 0.357143, 0.4, 0.41573, 0.5, 0.521277, 0.57971, 0.642857,
-     0.663793, 0.714286, 0.767442, 0.844828, 0.888889, 0.907407, 0.957447, 1.0))
+    (0.045368, 0.085898, 0.152419, 0.2132, 0.235519, 0.25416, 0.274807, 0.317126, 0.380358,
+     0.414799, 0.445197, 0.488494, 0.517723, 0.528353, 0.559101, 0.589077, 0.619215,
+     0.658518, 0.681517, 0.698625, 0.711053, 0.732556, 0.759372, 0.791803, 0.822652,
+     0.846011),
+    (0.125, 0.153846, 0.233577, 0.246377, 0.344828, 0.354545, 0.429907, 0.496403, 0.549451,
+     0.559322, 0.602564, 0.617647, 0.648649, 0.666667, 0.672269, 0.681818, 0.765101,
+     0.785714, 0.814286, 0.837209, 0.852941, 0.902913, 0.90625, 0.92437, 0.979592, 1.0))
 POINTS_SUCTION_CALIBRATION = (
-    (0.042898, 0.11, 0.15625, 0.231938, 0.324074, 0.375, 0.440341, 0.534766, 0.626502,
-     0.705196, 0.764785, 0.83113, 0.891576, 0.9375, 0.96875, 1.0),
-    (0.109091, 0.186667, 0.21875, 0.247706, 0.388889, 0.423077, 0.469697, 0.4875, 0.653846,
-     0.686747, 0.752688, 0.798077, 0.826087, 0.868132, 0.875969, 0.919028))
+    (0.043629, 0.09375, 0.125, 0.15625, 0.1875, 0.21875, 0.265046, 0.324653, 0.375,
+     0.437911, 0.517636, 0.5625, 0.609783, 0.65625, 0.704257, 0.766533, 0.830676, 0.891218,
+     0.9375, 0.96875, 1.0),
+    (0.135266, 0.157895, 0.189189, 0.216667, 0.245902, 0.27451, 0.277778, 0.361111,
+     0.413793, 0.486842, 0.514851, 0.553571, 0.634783, 0.65625, 0.688406, 0.738372,
+     0.790816, 0.822785, 0.854054, 0.866935, 0.913128))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

@@ -133,6 +133,8 @@ POINTS4 = f'{RESULTS}/grasp_calibration_points4'
 POINTS5 = f'{RESULTS}/grasp_calibration_points5'
 #: The maps refit for the approach-path and floor checks, and their held-out run.
 POINTS6 = f'{RESULTS}/grasp_calibration_points6'
+#: The same model's maps refit on twice the fit heaps, and their held-out run.
+POINTS7 = f'{RESULTS}/grasp_calibration_points7'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
 #: model with the approach path and floor checks (issue 24).
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
@@ -280,6 +282,16 @@ STAGES = [
             f'{POINTS6}/fit_grasps_2100_2399.csv', '--out', POINTS6],
            *_heldout_and_report(POINTS6, 2400, 300)],
           stamp=(POINTS6,)),
+    # After grasp_calibration_points6: its fit_grasps_2100_2399.csv is half the maps' fit.
+    Stage('grasp_calibration_points7', (POINTS7,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
+            '--first', '2760', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--tag', '_2760_3059', '--out', POINTS7],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS6}/fit_grasps_2100_2399.csv', f'{POINTS7}/fit_grasps_2760_3059.csv',
+            '--out', POINTS7],
+           *_heldout_and_report(POINTS7, 3060, 300)],
+          stamp=(POINTS7,)),
     # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
     # 'before' (at this change the model before it; at a later commit the model of that
     # commit, so before equals after). The diagnosis of the model before the change
