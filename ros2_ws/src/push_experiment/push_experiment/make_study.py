@@ -118,6 +118,22 @@ def _heldout_and_report(out: str, first: int, heaps: int) -> list:
              out]]
 
 
+def _refit_and_heldout(out: str, first: int, heaps: int, heldout_first: int,
+                       earlier: tuple = (), features: bool = False) -> list:
+    """A calibration maps' refit and its held-out run (issue 24, observed input, seed
+    2026): grasp_calibration's fit on heaps first..first+heaps-1 into ``out``, the maps
+    calibrated on ``earlier`` fit CSVs and that fit's, then :func:`_heldout_and_report`
+    on 300 heaps from ``heldout_first``."""
+    tag = f'_{first}_{first + heaps - 1}'
+    fit = [PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', str(heaps),
+           '--first', str(first), '--workers', '{workers}', '--sources', 'observed',
+           '--no-grid', *(['--features'] if features else []), '--tag', tag, '--out', out]
+    return [fit,
+            [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv', *earlier,
+             f'{out}/fit_grasps{tag}.csv', '--out', out],
+            *_heldout_and_report(out, heldout_first, 300)]
+
+
 S2018 = f'{RESULTS}/study_s2018'
 SIM = f'{RESULTS}/study_s2018_sim_lookahead'
 S31 = f'{RESULTS}/study_s31_heldout'
@@ -255,43 +271,19 @@ STAGES = [
     # second pass's model (fit_grasps_diag_1000_1099.csv, points2's 400..599): not one
     # commit's output; a make-study run removes them, and they stay in git history.
     Stage('grasp_calibration_points4', (POINTS4,),
-          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '100',
-            '--first', '1100', '--workers', '{workers}', '--sources', 'observed',
-            '--no-grid', '--features', '--tag', '_1100_1199', '--out', POINTS4],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
-            f'{POINTS4}/fit_grasps_1100_1199.csv', '--out', POINTS4],
-           *_heldout_and_report(POINTS4, 1200, 300)],
-          stamp=(POINTS4,)),
+          _refit_and_heldout(POINTS4, 1100, 100, 1200, features=True), stamp=(POINTS4,)),
     # After grasp_calibration_points4: its fit_grasps_1100_1199.csv is half the maps' fit.
     Stage('grasp_calibration_points5', (POINTS5,),
-          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
-            '--first', '1500', '--workers', '{workers}', '--sources', 'observed',
-            '--no-grid', '--tag', '_1500_1799', '--out', POINTS5],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
-            f'{POINTS4}/fit_grasps_1100_1199.csv', f'{POINTS5}/fit_grasps_1500_1799.csv',
-            '--out', POINTS5],
-           *_heldout_and_report(POINTS5, 1800, 300)],
-          stamp=(POINTS5,)),
+          _refit_and_heldout(POINTS5, 1500, 300, 1800,
+                             (f'{POINTS4}/fit_grasps_1100_1199.csv',)), stamp=(POINTS5,)),
     # The approach-path and floor checks (merge coll): maps refit on fit heaps
     # 2100..2399, held out on 2400..2699 (its PLAN.md).
     Stage('grasp_calibration_points6', (POINTS6,),
-          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
-            '--first', '2100', '--workers', '{workers}', '--sources', 'observed',
-            '--no-grid', '--tag', '_2100_2399', '--out', POINTS6],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
-            f'{POINTS6}/fit_grasps_2100_2399.csv', '--out', POINTS6],
-           *_heldout_and_report(POINTS6, 2400, 300)],
-          stamp=(POINTS6,)),
+          _refit_and_heldout(POINTS6, 2100, 300, 2400), stamp=(POINTS6,)),
     # After grasp_calibration_points6: its fit_grasps_2100_2399.csv is half the maps' fit.
     Stage('grasp_calibration_points7', (POINTS7,),
-          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
-            '--first', '2760', '--workers', '{workers}', '--sources', 'observed',
-            '--no-grid', '--tag', '_2760_3059', '--out', POINTS7],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
-            f'{POINTS6}/fit_grasps_2100_2399.csv', f'{POINTS7}/fit_grasps_2760_3059.csv',
-            '--out', POINTS7],
-           *_heldout_and_report(POINTS7, 3060, 300)],
-          stamp=(POINTS7,)),
+          _refit_and_heldout(POINTS7, 2760, 300, 3060,
+                             (f'{POINTS6}/fit_grasps_2100_2399.csv',)), stamp=(POINTS7,)),
     # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
     # 'before' (at this change the model before it; at a later commit the model of that
     # commit, so before equals after). The diagnosis of the model before the change
