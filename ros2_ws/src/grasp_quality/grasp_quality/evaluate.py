@@ -489,6 +489,32 @@ def _observed_points(obj: ObservedObject) -> NDArray[np.float64]:
     return pts
 
 
+def observed_object_grasps(hm: HeightMap, k: int, mass: float, com: NDArray,
+                           params: QualityParams, stream: np.random.Generator,
+                           timings: dict | None = None) -> tuple:
+    """(jaw, q_jaw, free_jaw, cup, q_cup, free_cup) of object ``k`` of ``hm``: both
+    grippers' candidates (:class:`observed.Candidates`), robust qualities (before the
+    calibration maps) and collision-free flags, drawn from the object's ``stream`` as
+    :func:`evaluate_observed_points` draws them (stage times added to ``timings``)."""
+    p, timings = params, {} if timings is None else timings
+    t = time.perf_counter()
+    jaw_rng, cup_rng = stream.spawn(2)
+    jaw = observed.sample_jaw_grasps(hm, k, p.jaw, p.friction, p.grasps_per_object,
+                                     jaw_rng)
+    t = _stage(timings, 'jaw_sampling', t)
+    q_jaw, free_jaw = observed.jaw_quality(hm, k, jaw, p.jaw, p.friction, p.uncertainty,
+                                           p.num_samples, p.screen_samples,
+                                           p.refine_count, jaw_rng)
+    t = _stage(timings, 'jaw_quality', t)
+    cup = observed.sample_suction_grasps(hm, k, p.suction, p.grasps_per_object, cup_rng)
+    t = _stage(timings, 'suction_sampling', t)
+    q_cup, free_cup = observed.suction_quality(
+        hm, k, cup, com, max(mass, 1e-6), p.suction, p.friction, p.uncertainty,
+        p.num_samples, p.screen_samples, p.refine_count, cup_rng)
+    _stage(timings, 'suction_quality', t)
+    return jaw, q_jaw, free_jaw, cup, q_cup, free_cup
+
+
 def evaluate_observed_points(objects: Sequence[ObservedObject],
                              rest_points: ArrayLike | None = None,
                              bin_size: ArrayLike = DEFAULT_BIN_SIZE,
@@ -518,23 +544,10 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
     best, zero, summaries = [], [], []
     p = params
     for k, (obj, stream) in enumerate(zip(objects, rng.spawn(len(objects)))):
-        jaw_rng, cup_rng = stream.spawn(2)
         oid = int(obj.object_id)
         mass = masses[k] if given[k] is None else float(given[k])
-        jaw = observed.sample_jaw_grasps(hm, k, p.jaw, p.friction, p.grasps_per_object,
-                                         jaw_rng)
-        t = _stage(timings, 'jaw_sampling', t)
-        q_jaw, free_jaw = observed.jaw_quality(hm, k, jaw, p.jaw, p.friction,
-                                               p.uncertainty, p.num_samples,
-                                               p.screen_samples, p.refine_count, jaw_rng)
-        t = _stage(timings, 'jaw_quality', t)
-        cup = observed.sample_suction_grasps(hm, k, p.suction, p.grasps_per_object,
-                                             cup_rng)
-        t = _stage(timings, 'suction_sampling', t)
-        q_cup, free_cup = observed.suction_quality(
-            hm, k, cup, coms[k], max(mass, 1e-6), p.suction, p.friction, p.uncertainty,
-            p.num_samples, p.screen_samples, p.refine_count, cup_rng)
-        t = _stage(timings, 'suction_quality', t)
+        jaw, q_jaw, free_jaw, cup, q_cup, free_cup = observed_object_grasps(
+            hm, k, mass, coms[k], p, stream, timings)
         # The best grasp is chosen on the robust quality, then reported as a success
         # probability: the maps are monotone but flat beyond their end knots.
         best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths,

@@ -105,7 +105,7 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
     candidates and qualities are exactly those the evaluation ranks."""
     from grasp_quality import observed
     from grasp_quality.calibration import calibrated
-    from grasp_quality.evaluate import within_limits
+    from grasp_quality.evaluate import observed_object_grasps, within_limits
     from grasp_quality.heightmap import HeightMap
     from grasp_quality.scene import MIN_OBJECT_POINTS
     from push_core.validation import check_points
@@ -116,18 +116,9 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
     masses, coms = hm.mass_properties(len(points), p.density)
     out = []
     for k, (obj, stream) in enumerate(zip(objects, rng.spawn(len(objects)))):
-        jaw_rng, cup_rng = stream.spawn(2)
         mass = max(masses[k] if obj.mass is None else float(obj.mass), 1e-6)
-        jaw = observed.sample_jaw_grasps(hm, k, p.jaw, p.friction, p.grasps_per_object,
-                                         jaw_rng)
-        q_jaw, free_jaw = observed.jaw_quality(hm, k, jaw, p.jaw, p.friction,
-                                               p.uncertainty, p.num_samples,
-                                               p.screen_samples, p.refine_count, jaw_rng)
-        cup = observed.sample_suction_grasps(hm, k, p.suction, p.grasps_per_object,
-                                             cup_rng)
-        q_cup, free_cup = observed.suction_quality(
-            hm, k, cup, coms[k], mass, p.suction, p.friction, p.uncertainty,
-            p.num_samples, p.screen_samples, p.refine_count, cup_rng)
+        jaw, q_jaw, free_jaw, cup, q_cup, free_cup = observed_object_grasps(
+            hm, k, mass, coms[k], p, stream)
         nom_jaw = observed.jaw_nominal_success(hm, k, jaw, p.jaw, p.friction)
         nom_cup = observed.suction_nominal_success(hm, k, cup, coms[k], mass, p.suction,
                                                    p.friction)
