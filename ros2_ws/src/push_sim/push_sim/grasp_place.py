@@ -32,7 +32,7 @@ from both).
 import numpy as np
 from numpy.typing import NDArray
 from push_sim import heap
-from push_sim.grasp_run import Canceled, GraspRun, Held
+from push_sim.grasp_run import Canceled, GraspRun, Held, segment_time
 from push_sim.grasp_types import GraspExecParams, GraspOutcome
 from push_sim.output_area import OutputArea
 import pybullet
@@ -65,11 +65,6 @@ def carry_waypoints(base: NDArray, place: NDArray, offset: NDArray, layout: Cell
 def grasp_tool_z(run: GraspRun) -> float:
     """Height above the floor of the grasp's tool point as planned, m."""
     return float((run.grasp.position + tool_offset(run))[2])
-
-
-def segment_time(a: NDArray, b: NDArray, speed: float) -> float:
-    """Duration of one carry segment, s (as :meth:`GraspRun.move_line` times it)."""
-    return max(float(np.linalg.norm(np.asarray(b) - a)) / speed, 0.1)
 
 
 def planned_time(run: GraspRun, place: NDArray, layout: CellLayout) -> float:

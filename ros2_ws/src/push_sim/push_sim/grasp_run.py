@@ -24,6 +24,12 @@ def _min_jerk(s: float) -> float:
     return s ** 3 * (10.0 - 15.0 * s + 6.0 * s * s)
 
 
+def segment_time(a: NDArray, b: NDArray, speed: float) -> float:
+    """Duration of a straight move a -> b at average ``speed``, at least 0.1 s
+    (:meth:`GraspRun.move_line`; the carry's planned time)."""
+    return max(float(np.linalg.norm(np.asarray(b) - a)) / speed, 0.1)
+
+
 class GraspRun:
     """One grasp's bodies, constraint and clock (internal to
     :func:`~push_sim.grasp_execution.execute_grasp`)."""
@@ -228,7 +234,7 @@ class GraspRun:
         ``speed``), checking the hold every step; the failure message or ''."""
         start = np.asarray(pybullet.getBasePositionAndOrientation(
             self.body, physicsClientId=self.client)[0])
-        n = max(1, int(round(max(np.linalg.norm(end - start) / speed, 0.1) / self.dt)))
+        n = max(1, int(round(segment_time(start, end, speed) / self.dt)))
         for i in range(1, n + 1):
             self._move(start + (end - start) * _min_jerk(i / n))
             self._step(phase)
