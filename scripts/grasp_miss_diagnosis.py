@@ -212,7 +212,7 @@ def heap_rows(index: int, master_seed: int) -> dict:
     from grasp_quality.evaluate import evaluate_observed_scene
     from grasp_quality.heightmap import HeightMap
     from push_experiment import grasp_calibration as gc
-    from push_experiment.dataset import attempt_seed, generate_scenario
+    from push_experiment.dataset import generate_scenario
     from push_experiment.runner import heap_seed
     world, cell = gc._world()
     config, observed = gc.phase_settings('fit')
@@ -220,12 +220,9 @@ def heap_rows(index: int, master_seed: int) -> dict:
     scenario, _ = generate_scenario(index, heap_seed(master_seed, index), config, world.cell)
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0}
-    stages = (('start', gc.start_state(scenario, world.cell, config),
-               [attempt_seed(scenario.seed, scenario.attempt), 0]),
-              ('saved', scenario.state, list(scenario.quality_key)))
     size = tuple(cell.config.bin.size)
     rows = []
-    for stage, state, key in stages:
+    for stage, state, key in gc.heap_stages(scenario, world.cell, config):
         key = [int(k) for k in key]
         cell.restore(state)
         params = gc.observed_params(cell, observed)

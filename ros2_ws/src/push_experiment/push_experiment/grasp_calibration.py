@@ -316,13 +316,23 @@ def start_state(scenario, cell, config):
     return cell.load_heap(sim_seed, n_objects)
 
 
+def heap_stages(scenario, cell, config) -> tuple:
+    """The two stages of a heap's grasp trials, (name, state, quality key) each: 'start'
+    (the heap as Algorithm 1 drew it, :func:`start_state`) and 'saved' (where it
+    stopped)."""
+    from push_experiment.dataset import attempt_seed
+    return (('start', start_state(scenario, cell, config),
+             [attempt_seed(scenario.seed, scenario.attempt), 0]),
+            ('saved', scenario.state, list(scenario.quality_key)))
+
+
 def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
               features: bool = False) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
     stages and sources (fit: the noise grid when ``grid``, the points model's
     diagnostics when ``features``). Returns ``index``, ``rows``, ``seconds`` and
     ``reason``."""
-    from push_experiment.dataset import attempt_seed, generate_scenario
+    from push_experiment.dataset import generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
     world, cell = _world()
@@ -334,11 +344,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: b
                 'reason': 'every attempt was discarded'}
     context = {'mesh_params': quality_params(config), 'observed_params': observed,
                'features': features}
-    stages = (('start', start_state(scenario, world.cell, config),
-               [attempt_seed(scenario.seed, scenario.attempt), 0]),
-              ('saved', scenario.state, list(scenario.quality_key)))
     rows = []
-    for stage, state, key in stages:
+    for stage, state, key in heap_stages(scenario, world.cell, config):
         context['row'] = {'phase': phase, 'heap_id': scenario.heap_id,
                           'heap_seed': scenario.seed, 'attempt': scenario.attempt,
                           'stage': stage}
