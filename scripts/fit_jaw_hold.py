@@ -1,11 +1,22 @@
 """Fit the jaws' hold model of the points model on executed fit grasps (issue 24).
 
-Reads fit CSVs of ``push_experiment.grasp_calibration fit --features`` made with the
-second pass's points model, whose logged jaw quality is the robust quality times the
-hold fraction h / (h + r) (h the side from the finger tip, or the floor, up to the local
-top on the jaw line: ``f_local_top`` - max(``f_tip_height``, 0); r the pad radius). The
-robust quality q is recovered from it. Then, by heap (5 folds dealt at random, 5
-deals), the out-of-fold AUC of:
+Two kinds of fit CSVs of ``push_experiment.grasp_calibration fit --features``:
+
+``--current-csv``: made with the current points model, which logs the hold model's
+inputs for every jaw grasp (``f_hold_q``, the robust quality q, and ``f_hold_free``, the
+collision-free fraction c; the model is P = c hold(q / c)). By heap (as below), the
+out-of-fold AUC of the logged quality (the current model, identity maps) against the
+refit (``adopted``: a logistic model over ln(q / c) and the features, times c), with
+each of a few other logged features added (``EXTRA_FEATURES``), and the refit's
+coefficients on every row. With ``--rescore-csv``, those rows again with every jaw
+grasp's ``predicted_quality`` the refit model's P (from the logged q, c and features;
+other rows as they are): fit rows for the calibration maps of the refit model.
+
+``--csv``: made with the second pass's points model, whose logged jaw quality is the
+robust quality times the hold fraction h / (h + r) (h the side from the finger tip, or
+the floor, up to the local top on the jaw line: ``f_local_top`` - max(``f_tip_height``,
+0); r the pad radius). The robust quality q is recovered from it. Then, by heap (5 folds
+dealt at random, 5 deals), the out-of-fold AUC of:
 
 - ``second_pass``: the logged quality (q times the hold fraction) as it is;
 - ``robust_quality``: q alone;
@@ -19,6 +30,7 @@ seal (``--suction-csv``), the same out-of-fold AUC of a logistic model over ln q
 and over ln q with each of a few seal features, to see whether they beat the seal.
 
     python scripts/fit_jaw_hold.py --csv A.csv B.csv --suction-csv B.csv --out FILE
+    python scripts/fit_jaw_hold.py --current-csv C.csv --out FILE [--rescore-csv OUT]
 """
 
 import argparse
@@ -27,7 +39,7 @@ import json
 import pathlib
 
 from grasp_quality.calibration import grouped_cv_logistic, logistic_fit, roc_auc
-from grasp_quality.jaw_hold import HOLD_FEATURES
+from grasp_quality.jaw_hold import HOLD_FEATURES, hold_probability, JawHoldModel
 import numpy as np
 from push_core.gripper import ParallelJawGripper
 
@@ -38,6 +50,9 @@ Q_FLOOR = 1e-2
 #: Seal features tried beside ln q for suction (``f_`` columns).
 SUCTION_SETS = (('rim_strain',), ('quadric_flatness',), ('tilt',),
                 ('rim_strain', 'quadric_flatness', 'tilt'))
+#: Other jaw diagnostics tried beside the hold model's features (``f_`` columns).
+EXTRA_FEATURES = ('normal_angle', 'edge_slope', 'unseen_fraction', 'profile_tilt',
+                  'contact_wall', 'tip_height')
 
 
 def rows_of(paths, gripper):
@@ -95,6 +110,61 @@ def jaw_section(paths):
                   'features': list(HOLD_FEATURES)}}
 
 
+def current_section(paths):
+    """The hold model refit on rows of the current model (module docstring)."""
+    rows = [r for r in rows_of(paths, 'parallel_jaw') if float(r['f_hold_free']) > 0.0
+            and all(np.isfinite(float(r[f'f_{n}'])) for n in HOLD_FEATURES)]
+    y = column(rows, 'outcome')
+    heaps = column(rows, 'heap_id').astype(int)
+    free = column(rows, 'f_hold_free')
+    q = np.clip(column(rows, 'f_hold_q') / free, 0.0, 1.0)
+    f = np.column_stack([column(rows, f'f_{n}') for n in HOLD_FEATURES])
+    adopted = np.hstack([np.log(np.maximum(q, Q_FLOOR))[:, None], f])
+    times_free = (lambda p: p * free)
+    cv = {'current_model': round(roc_auc(column(rows, 'predicted_quality'), y), 4),
+          'robust_quality_times_free': round(roc_auc(q * free, y), 4),
+          'adopted': cv_auc(adopted, y, heaps, times_free)}
+    for name in EXTRA_FEATURES:
+        extra = column(rows, f'f_{name}')
+        if np.all(np.isfinite(extra)):
+            cv[f'adopted+{name}'] = cv_auc(np.hstack([adopted, extra[:, None]]), y, heaps,
+                                           times_free)
+    b, w = logistic_fit(adopted, y)
+    return {'n': len(rows), 'heaps': len(set(heaps.tolist())), 'success_rate': float(y.mean()),
+            'free_below_1': int((free < 1.0).sum()),
+            'auc': cv, 'auc_note': 'current_model and robust_quality_times_free in sample '
+                                   '(nothing fitted); the others out of fold by heap',
+            'model': {'intercept': round(b, 6), 'log_quality': round(float(w[0]), 6),
+                      'weights': [round(float(v), 6) for v in w[1:]],
+                      'features': list(HOLD_FEATURES)}}
+
+
+def rescore(paths, model: dict, out: str) -> int:
+    """Write ``paths``' rows to ``out`` with each jaw row's predicted quality the hold
+    model ``model``'s P = c hold(q / c); returns the rows rescored."""
+    hold = JawHoldModel(model['intercept'], model['log_quality'], tuple(model['weights']))
+    rows, columns = [], None
+    for path in paths:
+        with open(path, newline='') as f:
+            reader = csv.DictReader(f)
+            columns = columns or reader.fieldnames
+            rows += list(reader)
+    done = 0
+    for r in rows:
+        if r['source'] != 'observed' or r['gripper'] != 'parallel_jaw':
+            continue
+        free, q = float(r['f_hold_free']), float(r['f_hold_q'])
+        f = np.array([[float(r[f'f_{n}']) for n in HOLD_FEATURES]])
+        p = free * hold_probability([q / free], f, hold)[0] if free > 0.0 else 0.0
+        r['predicted_quality'] = round(float(p), 6)
+        done += 1
+    with open(out, 'w', newline='') as f:
+        writer = csv.DictWriter(f, columns)
+        writer.writeheader()
+        writer.writerows(rows)
+    return done
+
+
 def suction_section(paths):
     rows = rows_of(paths, 'suction')
     y = column(rows, 'outcome')
@@ -111,16 +181,31 @@ def suction_section(paths):
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument('--csv', nargs='+', required=True, help='second-pass fit CSVs')
+    parser.add_argument('--csv', nargs='*', default=[], help='second-pass fit CSVs')
+    parser.add_argument('--current-csv', nargs='*', default=[],
+                        help='fit CSVs of the current model (f_hold_q, f_hold_free)')
+    parser.add_argument('--rescore-csv', help='with --current-csv: its rows rescored by '
+                        'the refit model')
     parser.add_argument('--suction-csv', nargs='*', default=[],
                         help='fit CSVs of the current seal')
     parser.add_argument('--out', required=True)
     args = parser.parse_args(argv)
-    result = {'csv': [pathlib.Path(p).name for p in args.csv], 'folds': FOLDS,
-              'deals': DEALS, 'parallel_jaw': jaw_section(args.csv)}
+    if not args.csv and not args.current_csv:
+        parser.error('expected --csv or --current-csv')
+    result = {'folds': FOLDS, 'deals': DEALS}
+    if args.csv:
+        result.update(csv=[pathlib.Path(p).name for p in args.csv],
+                      parallel_jaw=jaw_section(args.csv))
+    if args.current_csv:
+        result.update(current_csv=[pathlib.Path(p).name for p in args.current_csv],
+                      parallel_jaw_current=current_section(args.current_csv))
     if args.suction_csv:
         result['suction_csv'] = [pathlib.Path(p).name for p in args.suction_csv]
         result['suction'] = suction_section(args.suction_csv)
+    if args.rescore_csv and args.current_csv:
+        result['rescored_rows'] = rescore(args.current_csv,
+                                          result['parallel_jaw_current']['model'],
+                                          args.rescore_csv)
     pathlib.Path(args.out).write_text(json.dumps(result, indent=1) + '\n')
     print(json.dumps(result, indent=1))
     return 0

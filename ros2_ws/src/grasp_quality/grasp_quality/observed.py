@@ -364,7 +364,8 @@ def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
 
 def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, uncertainty,
                 samples: int, screen: int, refine: int, rng,
-                hold: JawHoldModel | None = JAW_HOLD_MODEL) -> tuple[NDArray, NDArray]:
+                hold: JawHoldModel | None = JAW_HOLD_MODEL,
+                detail: dict | None = None) -> tuple[NDArray, NDArray]:
     """(quality (n,), collision-free (n,)) of jaw grasps: the robust quality (module
     docstring) through :func:`grasp_quality.jaw_hold.hold_probability` of ``hold``
     (None: the robust quality alone). Grasps are refined in the order of that
@@ -377,6 +378,10 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     too. The hold model's odds grow only as q^0.58, so a grasp whose palm meets a bin
     wall in a third of the samples kept most of its quality, and missed so in the
     simulated cell (docs/results/grasp_miss_diagnosis).
+
+    ``detail``, a dict, receives the hold model's inputs per grasp: ``robust`` (q, the
+    fraction of samples that close in force closure free of collisions) and ``free``
+    (c), as the refit of the hold model needs them (``scripts/fit_jaw_hold.py``).
     """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
@@ -403,7 +408,9 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
                                   minlength=n)
         return ok
     if hold is None:
-        return race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS), ~hit0
+        q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS)
+        _fill_detail(detail, q, tried, blocked)
+        return q, ~hit0
     features = hold_features(hm, index, grasps.positions, axis, gripper)
 
     def rank(q):
@@ -411,7 +418,14 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
         held = hold_probability(q / np.maximum(free, 1e-12), features, hold)
         return np.where(free > 0.0, free * held, 0.0)
     q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
+    _fill_detail(detail, q, tried, blocked)
     return rank(q), ~hit0
+
+
+def _fill_detail(detail: dict | None, q: NDArray, tried: NDArray, blocked: NDArray):
+    if detail is not None:
+        detail['robust'] = q.copy()
+        detail['free'] = 1.0 - blocked / np.maximum(tried, 1.0)
 
 
 def jaw_nominal_success(hm: HeightMap, index: int, grasps: Candidates,

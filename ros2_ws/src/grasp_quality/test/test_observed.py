@@ -198,6 +198,13 @@ def test_a_jaw_sample_that_collides_is_a_miss_whatever_the_pads_hold():
     f = hold_features(hm, 0, grasps.positions, grasps.frames[:, :2, 0], jaw)
     assert quality == pytest.approx(c * hold_probability(q / c, f), abs=1e-12)
     assert np.all(quality < hold_probability(q, f) - 0.05)
+    # The hold model's inputs, as its refit reads them, with and without the model.
+    for hold in (observed.JAW_HOLD_MODEL, None):
+        detail = {}
+        observed.jaw_quality(hm, 0, grasps, jaw, 0.5, u, 32, 32, 2,
+                             np.random.default_rng(4), hold=hold, detail=detail)
+        assert detail['robust'] == pytest.approx(q, abs=1e-12)
+        assert detail['free'] == pytest.approx(c, abs=1e-12)
 
 
 def test_closing_stops_at_the_first_points_met_at_the_grasp_height():

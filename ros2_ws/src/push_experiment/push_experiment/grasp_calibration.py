@@ -210,7 +210,7 @@ JAW_FEATURES = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz', 'closing
                 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
                 'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
                 'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
-                'gravity_torque')
+                'gravity_torque', 'hold_q', 'hold_free')
 SUCTION_FEATURES = ('rim_strain', 'rim_residual', 'rim_coverage', 'quadric_flatness', 'roughness',
                     'tilt', 'edge_distance', 'com_arm', 'gravity_torque', 'torque_ratio',
                     'mass')
@@ -218,19 +218,27 @@ FEATURE_COLUMNS = tuple(f'f_{k}' for k in dict.fromkeys(JAW_FEATURES + SUCTION_F
 
 
 def points_featurer(objects, size, params):
-    """``features(grasp)`` -> {f_name: value} of a grasp planned on the observed
-    points (grasp_quality.observed_features at the nominal grasp)."""
+    """``features(grasp, key)`` -> {f_name: value} of a grasp planned on the observed
+    points (grasp_quality.observed_features at the nominal grasp; for jaws also the
+    hold model's inputs, ``hold_q`` and ``hold_free``, sampled with seed ``key``)."""
     from grasp_quality import observed, observed_features
     from grasp_quality.heightmap import HeightMap
     hm = HeightMap([o.points for o in objects], None, size, params.heightmap)
     masses, coms = hm.mass_properties(len(objects), params.density)
     index = {int(o.object_id): k for k, o in enumerate(objects)}
 
-    def features(g):
+    def features(g, key):
         k = index[g.object_id]
         c = observed.Candidates(g.position[None], g.rotation[None], np.array([g.width]))
         if g.kind == 'parallel_jaw':
             f = observed_features.jaw_features(hm, k, c, params.jaw, masses[k], coms[k])
+            # The hold model's inputs re-sampled (RESCORE_SAMPLES): the robust quality q
+            # and the collision-free fraction c of observed.jaw_quality.
+            detail = {}
+            observed.jaw_quality(hm, k, c, params.jaw, params.friction, params.uncertainty,
+                                 RESCORE_SAMPLES, RESCORE_SAMPLES, 1,
+                                 np.random.default_rng(key), hold=None, detail=detail)
+            f.update({'hold_q': detail['robust'], 'hold_free': detail['free']})
         else:
             f = observed_features.suction_features(hm, k, objects[k].points, c,
                                                    params.suction, masses[k], coms[k])
@@ -283,7 +291,7 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
                    phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
                    exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure)
         if featurer is not None:
-            row.update(featurer(g))
+            row.update(featurer(g, [*key, SOURCES.index(source), g_no, 2]))
         if grid:
             row.update(rescored(score, g, params, [*key, SOURCES.index(source), g_no, 1],
                                 base))
