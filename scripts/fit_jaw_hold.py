@@ -7,7 +7,8 @@ inputs for every jaw grasp (``f_hold_q``, the robust quality q, and ``f_hold_fre
 collision-free fraction c; the model is P = c hold(q / c)). By heap (as below), the
 out-of-fold AUC of the logged quality (the current model, identity maps) against the
 refit (``adopted``: a logistic model over ln(q / c) and the features, times c), with
-each of a few other logged features added (``EXTRA_FEATURES``), and the refit's
+each of a few other logged features added (``EXTRA_FEATURES``), a linear model of every
+logged diagnostic (``every_logged_feature``; for suction too), and the refit's
 coefficients on every row. With ``--rescore-csv``, those rows again with every jaw
 grasp's ``predicted_quality`` the refit model's P (from the logged q, c and features;
 other rows as they are): fit rows for the calibration maps of the refit model.
@@ -129,6 +130,7 @@ def current_section(paths):
         if np.all(np.isfinite(extra)):
             cv[f'adopted+{name}'] = cv_auc(np.hstack([adopted, extra[:, None]]), y, heaps,
                                            times_free)
+    cv['every_logged_feature'] = cv_auc(_logged(rows), y, heaps)
     b, w = logistic_fit(adopted, y)
     return {'n': len(rows), 'heaps': len(set(heaps.tolist())), 'success_rate': float(y.mean()),
             'free_below_1': int((free < 1.0).sum()),
@@ -137,6 +139,27 @@ def current_section(paths):
             'model': {'intercept': round(b, 6), 'log_quality': round(float(w[0]), 6),
                       'weights': [round(float(v), 6) for v in w[1:]],
                       'features': list(HOLD_FEATURES)}}
+
+
+def _logged(rows) -> np.ndarray:
+    """(n, k) every ``f_`` column finite in all ``rows``, standardised, with ln of the
+    logged quality: how much a linear model of all the diagnostics could rank."""
+    names = [k for k in rows[0] if k.startswith('f_') and all(r[k] != '' for r in rows)
+             and np.all(np.isfinite(column(rows, k)))]
+    x = np.column_stack([column(rows, k) for k in names]
+                        + [np.log(np.maximum(column(rows, 'predicted_quality'), Q_FLOOR))])
+    return (x - x.mean(axis=0)) / np.maximum(x.std(axis=0), 1e-12)
+
+
+def current_suction_section(paths):
+    """Suction rows of the current model: the logged quality's AUC, and the
+    out-of-fold AUC of a linear model of every logged diagnostic with it."""
+    rows = rows_of(paths, 'suction')
+    y = column(rows, 'outcome')
+    heaps = column(rows, 'heap_id').astype(int)
+    return {'n': len(rows), 'success_rate': float(y.mean()),
+            'auc': {'current_model': round(roc_auc(column(rows, 'predicted_quality'), y), 4),
+                    'every_logged_feature': cv_auc(_logged(rows), y, heaps)}}
 
 
 def rescore(paths, model: dict, out: str) -> int:
@@ -198,7 +221,8 @@ def main(argv=None) -> int:
                       parallel_jaw=jaw_section(args.csv))
     if args.current_csv:
         result.update(current_csv=[pathlib.Path(p).name for p in args.current_csv],
-                      parallel_jaw_current=current_section(args.current_csv))
+                      parallel_jaw_current=current_section(args.current_csv),
+                      suction_current=current_suction_section(args.current_csv))
     if args.suction_csv:
         result['suction_csv'] = [pathlib.Path(p).name for p in args.suction_csv]
         result['suction'] = suction_section(args.suction_csv)

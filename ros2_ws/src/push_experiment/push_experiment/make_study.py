@@ -151,6 +151,8 @@ POINTS5 = f'{RESULTS}/grasp_calibration_points5'
 POINTS6 = f'{RESULTS}/grasp_calibration_points6'
 #: The same model's maps refit on twice the fit heaps, and their held-out run.
 POINTS7 = f'{RESULTS}/grasp_calibration_points7'
+#: The jaw hold model refit for the current geometry (not adopted).
+POINTS8 = f'{RESULTS}/grasp_calibration_points8'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
 #: model with the approach path and floor checks (issue 24).
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
@@ -284,6 +286,17 @@ STAGES = [
     Stage('grasp_calibration_points7', (POINTS7,),
           _refit_and_heldout(POINTS7, 2760, 300, 3060,
                              (f'{POINTS6}/fit_grasps_2100_2399.csv',)), stamp=(POINTS7,)),
+    # The jaw hold model refit on fit heaps 3360..3659, logged with its inputs (its
+    # PLAN.md; the refit was not adopted, so the plan's later steps never ran). At a
+    # later commit the fit logs that commit's hold model: the numbers move.
+    Stage('grasp_calibration_points8', (POINTS8,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300',
+            '--first', '3360', '--workers', '{workers}', '--sources', 'observed',
+            '--no-grid', '--features', '--tag', '_3360_3659', '--out', POINTS8],
+           [PY, 'scripts/fit_jaw_hold.py', '--current-csv',
+            f'{POINTS8}/fit_grasps_3360_3659.csv', '--rescore-csv',
+            f'{POINTS8}/fit_rescored_3360_3659.csv', '--out', f'{POINTS8}/jaw_hold.json']],
+          stamp=(POINTS8,)),
     # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
     # 'before' (at this change the model before it; at a later commit the model of that
     # commit, so before equals after). The diagnosis of the model before the change
