@@ -53,7 +53,7 @@ from typing import Callable
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
 from grasp_quality.jaw_hold import (hold_features, hold_probability, JAW_HOLD_MODEL,
-                                    JawHoldModel)
+                                    JawHoldModel, line_profile)
 from grasp_quality.suction import resists_gravity, seal_strain
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -164,7 +164,43 @@ def sample_jaw_grasps(hm: HeightMap, index: int, gripper: ParallelJawGripper, mu
     high = np.maximum(edge - 0.2 * gripper.finger_radius, low)
     z = high - depth[keep] * (high - low)
     xy = xy1[keep] + 0.5 * width[keep, None] * axis[keep]
+    z = above_landing(hm, index, xy, axis[keep], z, gripper)
     return Candidates(np.column_stack([xy, z]), jaw_frames(axis[keep]), width[keep])
+
+
+#: Gap between a raised grasp's finger tips and the highest column under the open
+#: fingers, m (:func:`above_landing`).
+LANDING_GAP = 0.001
+
+
+def above_landing(hm: HeightMap, index: int, xy: NDArray, axis_xy: NDArray, z: NDArray,
+                  gripper: ParallelJawGripper) -> NDArray[np.float64]:
+    """(n,) pad-centre heights ``z`` raised where the open fingers would land.
+
+    A vertical grasp whose open fingers reach a column higher than their tips before
+    the grasp height stops there: the simulated gripper's guarded approach on contact,
+    a collision on the real arm. Such a grasp is planned where the descent would
+    stop: tips :data:`LANDING_GAP` above the highest column under either finger's
+    footprint (full opening), if the pad centre stays below the object's highest
+    observed point on the jaw line (else the grasp is left as it is, and lands).
+    """
+    g = gripper
+    n = len(z)
+    if n == 0:
+        return z
+    half = 0.5 * g.max_width
+    a = np.linspace(half, half + g.finger_thickness, 3)
+    u = np.linspace(-g.finger_radius, g.finger_radius, 5)
+    perp = np.column_stack([-axis_xy[:, 1], axis_xy[:, 0]])
+    side = np.concatenate([a, -a])
+    probe = (xy[:, None, None, :] + side[None, :, None, None] * axis_xy[:, None, None]
+             + u[None, None, :, None] * perp[:, None, None])
+    flat, _ = hm.cells(probe)
+    land = hm.blocking.reshape(-1)[flat].reshape(n, -1).max(axis=1)
+    raised = land + LANDING_GAP + g.finger_radius
+    _, surf, _, lab = line_profile(hm, np.column_stack([xy, z]), axis_xy, half)
+    top = np.where((lab == index) & np.isfinite(surf), surf, -np.inf).max(axis=1)
+    return np.where((raised > z) & (raised < top), raised, z)
 
 
 @dataclass(frozen=True)
