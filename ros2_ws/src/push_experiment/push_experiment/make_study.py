@@ -153,6 +153,10 @@ POINTS6 = f'{RESULTS}/grasp_calibration_points6'
 POINTS7 = f'{RESULTS}/grasp_calibration_points7'
 #: The jaw hold model refit for the current geometry (not adopted).
 POINTS8 = f'{RESULTS}/grasp_calibration_points8'
+#: Jaw grasps planned where the open fingers would land: selection, maps, held out.
+POINTS9 = f'{RESULTS}/grasp_calibration_points9'
+#: What any observed candidate picks on make demo's heaps, first view (issue 24).
+CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
 #: model with the approach path and floor checks (issue 24).
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
@@ -297,6 +301,14 @@ STAGES = [
             f'{POINTS8}/fit_grasps_3360_3659.csv', '--rescore-csv',
             f'{POINTS8}/fit_rescored_3360_3659.csv', '--out', f'{POINTS8}/jaw_hold.json']],
           stamp=(POINTS8,)),
+    # Jaw grasps raised above where the open fingers land (its PLAN.md): the selection
+    # fit on points7's fit heaps 2760..3059, the maps on it, held out on 4260..4559.
+    Stage('grasp_calibration_points9', (POINTS9,),
+          _refit_and_heldout(POINTS9, 2760, 300, 4260), stamp=(POINTS9,)),
+    # make demo's heaps: every observed candidate executed from the first view.
+    Stage('demo_ceiling', (CEILING,),
+          [[PY, 'scripts/demo_ceiling.py', '--out', f'{CEILING}/summary.json']],
+          stamp=(CEILING,)),
     # After grasp_calibration_points4 and _points5: their fit logs are compare.json's
     # 'before' (at this change the model before it; at a later commit the model of that
     # commit, so before equals after). The diagnosis of the model before the change
