@@ -70,26 +70,24 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: probability, :mod:`grasp_quality.jaw_hold`; suction's robust quality) to a success
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
-#: regression on the executed grasps of fit heaps 2100..2399 and 2760..3059 of seed 2026
-#: with the current model (issue 24, the approach-path and floor checks;
-#: docs/results/grasp_calibration_points7/calibration.json): 6,455 grasps (1,939 jaw,
-#: 4,516 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.132 -> 0.009,
-#: suction 0.069 -> 0.004.
+#: regression on the executed grasps of fit heaps 2760..3059 of seed 2026 with the
+#: current model (issue 24, jaw grasps raised above where the open fingers land;
+#: docs/results/grasp_calibration_points9/calibration.json): 3,858 grasps (1,601 jaw,
+#: 2,257 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.133 -> 0.014,
+#: suction 0.077 -> 0.005.
 POINTS_JAW_CALIBRATION = (
-    (0.045368, 0.085898, 0.152419, 0.2132, 0.235519, 0.25416, 0.274807, 0.317126, 0.380358,
-     0.414799, 0.445197, 0.488494, 0.517723, 0.528353, 0.559101, 0.589077, 0.619215,
-     0.658518, 0.681517, 0.698625, 0.711053, 0.732556, 0.759372, 0.791803, 0.822652,
-     0.846011),
-    (0.125, 0.153846, 0.233577, 0.246377, 0.344828, 0.354545, 0.429907, 0.496403, 0.549451,
-     0.559322, 0.602564, 0.617647, 0.648649, 0.666667, 0.672269, 0.681818, 0.765101,
-     0.785714, 0.814286, 0.837209, 0.852941, 0.902913, 0.90625, 0.92437, 0.979592, 1.0))
+    (0.056879, 0.097475, 0.154728, 0.228065, 0.252275, 0.262593, 0.273705, 0.279437,
+     0.304454, 0.342895, 0.439942, 0.554484, 0.584278, 0.597377, 0.624656, 0.669101,
+     0.699134, 0.717075, 0.764995, 0.822197, 0.844894),
+    (0.08046, 0.190476, 0.258333, 0.305556, 0.333333, 0.358209, 0.368421, 0.413793,
+     0.490385, 0.59322, 0.615894, 0.694444, 0.695652, 0.764706, 0.777778, 0.780822,
+     0.840909, 0.9, 0.905325, 0.965517, 1.0))
 POINTS_SUCTION_CALIBRATION = (
-    (0.043629, 0.09375, 0.125, 0.15625, 0.1875, 0.21875, 0.265046, 0.324653, 0.375,
-     0.437911, 0.517636, 0.5625, 0.609783, 0.65625, 0.704257, 0.766533, 0.830676, 0.891218,
-     0.9375, 0.96875, 1.0),
-    (0.135266, 0.157895, 0.189189, 0.216667, 0.245902, 0.27451, 0.277778, 0.361111,
-     0.413793, 0.486842, 0.514851, 0.553571, 0.634783, 0.65625, 0.688406, 0.738372,
-     0.790816, 0.822785, 0.854054, 0.866935, 0.913128))
+    (0.03125, 0.0625, 0.108333, 0.185617, 0.29517, 0.375, 0.40625, 0.4375, 0.500386,
+     0.577806, 0.625, 0.6875, 0.768592, 0.8125, 0.860491, 0.90625, 0.9375, 0.96875, 1.0),
+    (0.107143, 0.121951, 0.146667, 0.228916, 0.327273, 0.40625, 0.484848, 0.541667,
+     0.54321, 0.591837, 0.625, 0.695122, 0.721519, 0.75, 0.803571, 0.83871, 0.840426,
+     0.857143, 0.907634))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

@@ -304,7 +304,10 @@ STAGES = [
     # Jaw grasps raised above where the open fingers land (its PLAN.md): the selection
     # fit on points7's fit heaps 2760..3059, the maps on it, held out on 4260..4559.
     Stage('grasp_calibration_points9', (POINTS9,),
-          _refit_and_heldout(POINTS9, 2760, 300, 4260), stamp=(POINTS9,)),
+          [(steps := _refit_and_heldout(POINTS9, 2760, 300, 4260))[0],
+           [PY, 'scripts/compare_fit_rows.py', f'{POINTS7}/fit_grasps_2760_3059.csv',
+            f'{POINTS9}/fit_grasps_2760_3059.csv', '--out',
+            f'{POINTS9}/selection/compare.json'], *steps[1:]], stamp=(POINTS9,)),
     # make demo's heaps: every observed candidate executed from the first view.
     Stage('demo_ceiling', (CEILING,),
           [[PY, 'scripts/demo_ceiling.py', '--out', f'{CEILING}/summary.json']],
