@@ -40,10 +40,13 @@ def main(argv=None) -> int:
     parser.add_argument('--out', required=True)
     args = parser.parse_args(argv)
     result = {'before': summary(args.before), 'after': summary(args.after)}
-    text = json.dumps(result, indent=1) + '\n'
-    pathlib.Path(args.out).parent.mkdir(parents=True, exist_ok=True)
-    pathlib.Path(args.out).write_text(text)
-    print(text)
+    out = pathlib.Path(args.out)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(json.dumps(result, indent=1) + '\n')
+    for gripper in ('parallel_jaw', 'suction'):
+        b, a = result['before'][gripper], result['after'][gripper]
+        print(f"{gripper}: grasps {b['grasps']} -> {a['grasps']}, successes "
+              f"{b['successes']} -> {a['successes']}, AUC {b['auc_raw']} -> {a['auc_raw']}")
     return 0
 
 
