@@ -50,6 +50,13 @@ def fk_in_bin(q_chain, arm):
     return transform_points(invert_transform(CellLayout().base_T_bin()), tcp), lo, hi, speed
 
 
+#: The drivers' joint_state_timeout in the tests whose joint states come from the test's
+#: own 20 Hz timer: a loaded CI machine can leave the test process unscheduled for more
+#: than the default 0.2 s (a push once refused at 0.27 s). What staleness refuses is
+#: tested in yumi_driver_sim's test_real_executor and test_tracking.
+STAND_IN_STATE_TIMEOUT = 1.0
+
+
 def publish_joint_states(node, q_by_arm):
     """Publish the arms' joint states at 20 Hz (while the node is spun)."""
     from sensor_msgs.msg import JointState
@@ -81,7 +88,8 @@ def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rcl
     from yumi_motion.yumi import CHAIN_ORDER, YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'trajectory_topic': '/test/joint_trajectory',
-        'wait_for_execution': False, 'robot_state_check': False, 'max_joint_velocity': 10.0})
+        'wait_for_execution': False, 'robot_state_check': False, 'max_joint_velocity': 10.0,
+        'joint_state_timeout': STAND_IN_STATE_TIMEOUT})
     received = []
     rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
                                    received.append, 10)
@@ -388,7 +396,8 @@ def test_real_mode_grasp_dry_run_plans_and_refuses_without_a_gripper(start_node,
     from yumi_motion.yumi import YumiKinematics
     start_node('yumi_driver_sim', 'driver_node', params={
         'mode': 'real', 'dry_run': False, 'gripper': 'rws_smart_gripper',
-        'trajectory_topic': '/test/joint_trajectory', 'robot_state_check': False})
+        'trajectory_topic': '/test/joint_trajectory', 'robot_state_check': False,
+        'joint_state_timeout': STAND_IN_STATE_TIMEOUT})
     received = []
     rclpy_node.create_subscription(JointTrajectory, '/test/joint_trajectory',
                                    received.append, 10)
