@@ -207,6 +207,31 @@ def test_a_jaw_sample_that_collides_is_a_miss_whatever_the_pads_hold():
         assert detail['free'] == pytest.approx(c, abs=1e-12)
 
 
+def test_a_grasp_whose_open_fingers_land_is_planned_where_the_descent_stops():
+    # A stepped object: a 70 mm base 10 mm high under a 30 mm block 40 mm high. Jaws
+    # across x opened to 50 mm reach the base before tips 5 mm up: the grasp is raised
+    # to tips 1 mm above the base, where the fingers close on the block, not land.
+    base = top(0.0, 0.0, 0.07, 0.03, 0.01)
+    base = base[np.abs(base[:, 0]) > 0.015]
+    hm = HeightMap([np.vstack([base, top(0.0, 0.0, 0.03, 0.03, 0.04)])], None,
+                   (0.4, 0.3, 0.1))
+    jaw = QualityParams().jaw
+    axis = np.array([[1.0, 0.0]])
+    z = np.array([jaw.finger_radius + 0.005])
+    before = observed.close_jaws(hm, np.array([[0.0, 0.0, z[0]]]), axis, jaw)
+    assert before.landed[0]
+    raised = observed.above_landing(hm, 0, np.zeros((1, 2)), axis, z, jaw)
+    assert raised[0] == pytest.approx(0.01 + observed.LANDING_GAP + jaw.finger_radius,
+                                      abs=1e-9)
+    after = observed.close_jaws(hm, np.array([[0.0, 0.0, raised[0]]]), axis, jaw)
+    assert not after.landed[0] and not after.empty[0]
+    assert after.width[0] == pytest.approx(0.03, abs=0.0025)
+    # A flat object wider than the stroke: raising the tips above it would put the pads
+    # above its top, so the grasp stays as sampled (and lands).
+    flat = HeightMap([top(0.0, 0.0, 0.07, 0.03, 0.02)], None, (0.4, 0.3, 0.1))
+    assert observed.above_landing(flat, 0, np.zeros((1, 2)), axis, z, jaw) == z
+
+
 def test_closing_stops_at_the_first_points_met_at_the_grasp_height():
     # An L-shaped object seen from above: at the grasp height the fingers meet its
     # nearer arm, not its hull.
