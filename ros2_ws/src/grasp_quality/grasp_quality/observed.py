@@ -450,7 +450,7 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     features = hold_features(hm, index, grasps.positions, axis, gripper)
 
     def rank(q):
-        free = 1.0 - blocked / np.maximum(tried, 1.0)
+        free = _free_fraction(tried, blocked)
         held = hold_probability(q / np.maximum(free, 1e-12), features, hold)
         return np.where(free > 0.0, free * held, 0.0)
     q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
@@ -458,10 +458,16 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     return rank(q), ~hit0
 
 
+def _free_fraction(tried: NDArray, blocked: NDArray) -> NDArray[np.float64]:
+    """(n,) fraction of each grasp's tried samples free of collisions and the floor
+    (1 where none was tried)."""
+    return 1.0 - blocked / np.maximum(tried, 1.0)
+
+
 def _fill_detail(detail: dict | None, q: NDArray, tried: NDArray, blocked: NDArray):
     if detail is not None:
         detail['robust'] = q.copy()
-        detail['free'] = 1.0 - blocked / np.maximum(tried, 1.0)
+        detail['free'] = _free_fraction(tried, blocked)
 
 
 def jaw_nominal_success(hm: HeightMap, index: int, grasps: Candidates,
