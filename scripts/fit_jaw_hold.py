@@ -40,7 +40,7 @@ import json
 import pathlib
 
 from grasp_quality.calibration import grouped_cv_logistic, logistic_fit, roc_auc
-from grasp_quality.jaw_hold import HOLD_FEATURES, hold_probability, JawHoldModel
+from grasp_quality.jaw_hold import free_scaled_probability, HOLD_FEATURES, JawHoldModel
 import numpy as np
 from push_core.gripper import ParallelJawGripper
 
@@ -172,20 +172,18 @@ def rescore(paths, model: dict, out: str) -> int:
             reader = csv.DictReader(f)
             columns = columns or reader.fieldnames
             rows += list(reader)
-    done = 0
-    for r in rows:
-        if r['source'] != 'observed' or r['gripper'] != 'parallel_jaw':
-            continue
-        free, q = float(r['f_hold_free']), float(r['f_hold_q'])
-        f = np.array([[float(r[f'f_{n}']) for n in HOLD_FEATURES]])
-        p = free * hold_probability([q / free], f, hold)[0] if free > 0.0 else 0.0
-        r['predicted_quality'] = round(float(p), 6)
-        done += 1
+    jaw = [r for r in rows if r['source'] == 'observed' and r['gripper'] == 'parallel_jaw']
+    if jaw:
+        p = free_scaled_probability(
+            column(jaw, 'f_hold_q'), column(jaw, 'f_hold_free'),
+            np.column_stack([column(jaw, f'f_{n}') for n in HOLD_FEATURES]), hold)
+        for r, v in zip(jaw, p):
+            r['predicted_quality'] = round(float(v), 6)
     with open(out, 'w', newline='') as f:
         writer = csv.DictWriter(f, columns)
         writer.writeheader()
         writer.writerows(rows)
-    return done
+    return len(jaw)
 
 
 def suction_section(paths):

@@ -114,3 +114,14 @@ def hold_probability(quality: ArrayLike, features: ArrayLike,
     z = (model.intercept + model.log_quality * np.log(np.where(ok, q, 1.0))
          + np.nan_to_num(f) @ np.asarray(model.weights, dtype=np.float64))
     return np.where(ok, 1.0 / (1.0 + np.exp(-z)), 0.0)
+
+
+def free_scaled_probability(quality: ArrayLike, free: ArrayLike, features: ArrayLike,
+                            model: JawHoldModel = JAW_HOLD_MODEL) -> NDArray[np.float64]:
+    """(n,) P = c hold(q / c) of jaw grasps whose samples are a fraction ``free`` (c, n,)
+    free of collisions and the floor, with robust quality ``quality`` (q, n,) over all
+    samples (``grasp_quality.observed.jaw_quality``); 0 where c is 0."""
+    q = np.asarray(quality, dtype=np.float64).reshape(-1)
+    c = np.asarray(free, dtype=np.float64).reshape(-1)
+    held = hold_probability(q / np.maximum(c, 1e-12), features, model)
+    return np.where(c > 0.0, c * held, 0.0)

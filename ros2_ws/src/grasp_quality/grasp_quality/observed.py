@@ -52,8 +52,8 @@ from typing import Callable
 
 from grasp_quality.force_closure import force_closure_soft_pairs
 from grasp_quality.heightmap import HeightMap
-from grasp_quality.jaw_hold import (hold_features, hold_probability, JAW_HOLD_MODEL,
-                                    JawHoldModel, line_profile)
+from grasp_quality.jaw_hold import (free_scaled_probability, hold_features,
+                                    JAW_HOLD_MODEL, JawHoldModel, line_profile)
 from grasp_quality.suction import resists_gravity, seal_strain
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -450,9 +450,7 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     features = hold_features(hm, index, grasps.positions, axis, gripper)
 
     def rank(q):
-        free = _free_fraction(tried, blocked)
-        held = hold_probability(q / np.maximum(free, 1e-12), features, hold)
-        return np.where(free > 0.0, free * held, 0.0)
+        return free_scaled_probability(q, _free_fraction(tried, blocked), features, hold)
     q = race(trial, ~hit0, samples, screen, refine, rng, JAW_COLUMNS, rank)
     _fill_detail(detail, q, tried, blocked)
     return rank(q), ~hit0
