@@ -25,4 +25,10 @@ cell_cycle_node:
     # docs/results/clutter_removal/push_calibration/calibration.json; [0., 1.] both = raw)
     push_calibration_predicted: [0.933793]
     push_calibration_picked: [0.202454]
+    # an object whose grasp missed, followed from scene to scene within this (floor plane)
+    miss_radius: 0.04              # m
+    # its grasps' quality -> chance they pick (isotonic,
+    # docs/results/retry_memory/fit/calibration.json; [0., 1.] both = as it is)
+    retry_calibration_predicted: [0.0, 1.0]
+    retry_calibration_picked: [0.0, 1.0]
     autostart: false

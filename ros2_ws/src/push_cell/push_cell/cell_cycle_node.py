@@ -74,6 +74,11 @@ def centroids(scene) -> list:
     return [[o.centroid.x, o.centroid.y, o.centroid.z] for o in scene.objects]
 
 
+def object_centroids(scene) -> list:
+    """[(id, (x, y, z))] of the scene's objects."""
+    return [(o.id, (o.centroid.x, o.centroid.y, o.centroid.z)) for o in scene.objects]
+
+
 def target_points(scene, object_id: int) -> np.ndarray:
     """(n, 3) points of the scene's object ``object_id`` (every object's when none has it).
 
@@ -488,6 +493,10 @@ class CellCycleNode(CycleWaits, Node):
     @staticmethod
     def centroids(scene) -> list:
         return centroids(scene)
+
+    @staticmethod
+    def object_centroids(scene) -> list:
+        return object_centroids(scene)
 
     @staticmethod
     def target_points(scene, object_id: int):

@@ -9,6 +9,11 @@ import numpy as np
 
 from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRATION
 
+#: Grasp quality -> chance that a grasp on an object that already missed on an earlier
+#: scene picks (isotonic, fitted on such grasps:
+#: docs/results/clutter_removal/retry_calibration/calibration.json).
+RETRY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+
 
 @dataclass(frozen=True)
 class CycleParams:
@@ -76,6 +81,14 @@ class CycleParams:
         action picks) of the monotone map that turns the planner's prediction into
         ``Psi_p`` (:data:`push_cell.decision.PUSH_CALIBRATION`; x strictly increasing,
         y non-decreasing, all in [0, 1]). ``(0, 1), (0, 1)``: the raw prediction.
+    miss_radius : float
+        Metres: an object whose grasp missed is followed from scene to scene as the
+        nearest object (on the floor plane) within this of where it was
+        (:class:`push_cell.step.MissedGrasps`).
+    retry_calibration_predicted, retry_calibration_picked : tuple of float
+        The knots (x: a grasp's quality, y: chance it picks) of the monotone map that
+        rates grasps on an object that missed on an earlier scene
+        (:data:`RETRY_CALIBRATION`); ``(0, 1), (0, 1)``: their quality as it is.
     autostart : bool
         Start the cycle as soon as the node is up.
     """
@@ -102,12 +115,20 @@ class CycleParams:
     node_wait: float = 60.0
     push_calibration_predicted: tuple = PUSH_CALIBRATION[0]
     push_calibration_picked: tuple = PUSH_CALIBRATION[1]
+    miss_radius: float = 0.04
+    retry_calibration_predicted: tuple = RETRY_CALIBRATION[0]
+    retry_calibration_picked: tuple = RETRY_CALIBRATION[1]
     autostart: bool = False
 
     @property
     def push_calibration(self) -> tuple:
         """(knots_x, knots_y) of value mode's map of the predicted Q_o* after a push."""
         return (tuple(self.push_calibration_predicted), tuple(self.push_calibration_picked))
+
+    @property
+    def retry_calibration(self) -> tuple:
+        """(knots_x, knots_y) of the map rating grasps on an object that missed before."""
+        return (tuple(self.retry_calibration_predicted), tuple(self.retry_calibration_picked))
 
 
 PARAM_NAMES = tuple(f.name for f in fields(CycleParams))
@@ -132,7 +153,7 @@ def check_params(params: CycleParams) -> CycleParams:
         if int(getattr(params, name)) < 0:
             raise ValueError(f'expected {name} >= 0, got {getattr(params, name)}')
     for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance',
-                 'node_timeout', 'node_wait'):
+                 'node_timeout', 'node_wait', 'miss_radius'):
         value = float(getattr(params, name))
         if not math.isfinite(value) or value <= 0.0:
             raise ValueError(f'expected {name} > 0, got {getattr(params, name)}')
@@ -150,6 +171,11 @@ def check_params(params: CycleParams) -> CycleParams:
         check_calibration_map(*params.push_calibration)
     except ValueError as err:
         raise ValueError(f'expected push_calibration_predicted / _picked as a monotone '
+                         f'map: {err}') from None
+    try:
+        check_calibration_map(*params.retry_calibration)
+    except ValueError as err:
+        raise ValueError(f'expected retry_calibration_predicted / _picked as a monotone '
                          f'map: {err}') from None
     return params
 

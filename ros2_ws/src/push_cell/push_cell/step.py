@@ -12,6 +12,8 @@ call). The decision is :mod:`push_cell.decision`'s, the bookkeeping
 from dataclasses import dataclass, field, replace
 from typing import Any, Optional, Protocol, Sequence
 
+from grasp_quality.calibration import calibrated
+import numpy as np
 from push_cell import decision as dec
 from push_cell.cycle import (best_grasp_index, CycleCounters, push_contact_points,
                              scene_moved)
@@ -65,6 +67,8 @@ class StepResult:
         Push: whether some object moved (None when it was not executed or for a grasp).
     message : str
         The executor's message.
+    retried : bool
+        Grasp: its object had missed on an earlier scene (the retry map rated it).
     """
 
     action: str
@@ -74,22 +78,30 @@ class StepResult:
     success: bool
     moved: Optional[bool]
     message: str
+    retried: bool = False
 
 
 @dataclass
 class MissedGrasps:
-    """The objects whose grasp missed since the scene last changed (the retry rule).
+    """The objects whose grasp missed: skipped on the unchanged scene, rated lower after.
 
     After a miss the cycle does not retry the same grasp on an unchanged scene: while
     the observed centroids stay within ``moved_tolerance`` of those at the last miss,
     grasps on a missed object are skipped (the next best on another object is taken);
     when none is left the step decides as if no grasp was found (a push, or the end).
-    A grasp's object is its ``object_id`` attribute (``push_interfaces/Grasp``,
-    ``grasp_quality.evaluate.GraspResult``).
+    Once the scene changed, a missed object is still remembered by where it is
+    (``places``, followed from scene to scene: each place's nearest object on the floor
+    plane within ``miss_radius``; a place with none there is forgotten, as is the place
+    of an object then picked): its grasps are rated by the retry map
+    (``CycleParams.retry_calibration``), since a grasp on an object that already missed
+    picks less often than its quality says. A grasp's object is its ``object_id``
+    attribute (``push_interfaces/Grasp``, ``grasp_quality.evaluate.GraspResult``).
     """
 
     objects: set = field(default_factory=set)
     centroids: Any = None
+    places: list = field(default_factory=list)
+    matched: dict = field(default_factory=dict)
 
     def current(self, io: 'CycleIO', scene, tolerance: float) -> set:
         """The missed objects still to skip on ``scene`` (forgotten once it moved)."""
@@ -97,10 +109,47 @@ class MissedGrasps:
             self.objects, self.centroids = set(), None
         return self.objects
 
-    def record(self, io: 'CycleIO', scene, grasp) -> None:
-        """A grasp on ``scene`` missed."""
-        self.objects.add(getattr(grasp, 'object_id', None))
+    def earlier(self, io: 'CycleIO', scene, radius: float) -> set:
+        """The objects of ``scene`` that missed on an earlier scene (``places`` follow
+        them: moved onto each one's nearest object within ``radius``, the others dropped)."""
+        self.matched = {}
+        if not self.places:
+            return set()
+        ids, centres = object_centroids(io, scene)
+        kept = []
+        for place in self.places:
+            if not ids:
+                break
+            gap = np.hypot(*(centres[:, :2] - place[:2]).T)
+            nearest = int(np.argmin(gap))
+            if gap[nearest] <= radius and ids[nearest] not in self.matched:
+                self.matched[ids[nearest]] = len(kept)
+                kept.append(centres[nearest])
+        self.places = kept
+        return set(self.matched)
+
+    def record(self, io: 'CycleIO', scene, grasp, picked: bool) -> None:
+        """A grasp on ``scene`` picked or missed."""
+        object_id = getattr(grasp, 'object_id', None)
+        index = self.matched.pop(object_id, None)
+        if picked:
+            if index is not None:
+                del self.places[index]
+                self.matched = {k: v - (v > index) for k, v in self.matched.items()}
+            return
+        self.objects.add(object_id)
         self.centroids = io.centroids(scene)
+        ids, centres = object_centroids(io, scene)
+        if index is None and object_id in ids:
+            self.places.append(centres[ids.index(object_id)])
+
+
+def object_centroids(io: 'CycleIO', scene) -> tuple[list, np.ndarray]:
+    """(ids, (n, 3) centroids) of the scene's objects (bin frame)."""
+    pairs = io.object_centroids(scene)
+    ids = [int(k) for k, _ in pairs]
+    centres = np.array([c for _, c in pairs], dtype=np.float64).reshape(-1, 3)
+    return ids, centres
 
 
 class CycleIO(Protocol):
@@ -125,6 +174,9 @@ class CycleIO(Protocol):
 
     def centroids(self, scene) -> list:
         """(n, 3) object centroids of a scene, bin frame."""
+
+    def object_centroids(self, scene) -> list:
+        """[(object_id, (3,) centroid)] of a scene's objects, bin frame."""
 
     def target_points(self, scene, object_id: int):
         """(n, 3) observed points of object ``object_id`` of ``scene`` (bin frame); all
@@ -193,22 +245,31 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
     # grasp_only grasps its best collision-free grasp whatever its quality; the other
     # modes keep Q_o* 0 as "no grasp worth taking" (they push, or the cycle ends).
     evaluation = io.evaluate(scene, include_zero_quality=params.decision == 'grasp_only')
-    skipped = ''
+    note = ''
     if misses is not None and evaluation.grasps:
         missed = misses.current(io, scene, params.moved_tolerance)
         keep = [i for i, g in enumerate(evaluation.grasps)
                 if getattr(g, 'object_id', None) not in missed]
         if len(keep) < len(evaluation.grasps):
-            skipped = (f'; skipped {len(evaluation.grasps) - len(keep)} grasps on objects '
-                       f'{sorted(missed)} that missed on this unchanged scene')
+            note = (f'; skipped {len(evaluation.grasps) - len(keep)} grasps on objects '
+                    f'{sorted(missed)} that missed on this unchanged scene')
             grasps = [evaluation.grasps[i] for i in keep]
             qualities = [evaluation.qualities[i] for i in keep]
             q = max((float(v) for v in qualities), default=0.0)
             evaluation = replace(evaluation, q_overall=q, grasps=grasps,
                                  qualities=qualities)
+    if misses is not None and evaluation.grasps:
+        earlier = misses.earlier(io, scene, params.miss_radius)
+        if earlier:
+            rated = [float(calibrated(float(v), *params.retry_calibration))
+                     if getattr(g, 'object_id', None) in earlier else float(v)
+                     for g, v in zip(evaluation.grasps, evaluation.qualities)]
+            note += (f'; objects {sorted(earlier)} missed on an earlier scene: their '
+                     f'grasps rated by the retry map')
+            evaluation = replace(evaluation, q_overall=max(rated), qualities=rated)
     choice, q, push = decide(io, scene, evaluation, params, counters)
-    if skipped:
-        choice = replace(choice, reason=choice.reason + skipped)
+    if note:
+        choice = replace(choice, reason=choice.reason + note)
     if choice.action == 'push':
         ok, message = io.push(push)
         moved = None
@@ -221,8 +282,9 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
         raise NothingToDo(f'nothing to do: no grasp found and no push available '
                           f'({choice.reason})')
     grasp = evaluation.grasps[best_grasp_index(evaluation.qualities)]
+    retried = misses is not None and getattr(grasp, 'object_id', None) in misses.matched
     ok, message = io.grasp(grasp)
     counters.record_grasp(ok)
-    if misses is not None and not ok:
-        misses.record(io, scene, grasp)
-    return StepResult('grasp', choice, q, grasp, ok, None, message)
+    if misses is not None:
+        misses.record(io, scene, grasp, ok)
+    return StepResult('grasp', choice, q, grasp, ok, None, message, retried)

@@ -48,6 +48,9 @@ class Cell:
     def centroids(self, scene):
         return [list(c) for c in scene]
 
+    def object_centroids(self, scene):
+        return list(enumerate(scene))
+
     def target_points(self, scene, object_id):
         self.calls.append(f'points of {object_id}')
         return self.target
@@ -232,6 +235,49 @@ def test_a_missed_object_is_tried_again_once_the_scene_moved():
     moved = ((0.02, 0.0, 0.0),)
     assert cycle_step(cell, moved, CycleParams(), CycleCounters(), misses).target is a
     assert misses.centroids == [[0.02, 0.0, 0.0]]
+
+
+#: Grasps on an object that missed before pick 0.3 to 0.4 of the time.
+RETRY = CycleParams(retry_calibration_predicted=(0.5, 1.0),
+                    retry_calibration_picked=(0.3, 0.4))
+
+
+def test_an_object_that_missed_is_rated_by_the_retry_map_once_the_scene_changed():
+    a, b = Grasp('a', 0), Grasp('b', 1)
+    cell = Cell(0.9, [(a, 0.9), (b, 0.7)], picked=False)
+    misses = MissedGrasps()
+    two = ((0.0, 0.0, 0.0), (0.1, 0.0, 0.0))
+    assert cycle_step(cell, two, RETRY, CycleCounters(), misses).target is a
+    # Object 0 dropped 1 cm away: a changed scene, but the same object (within
+    # miss_radius): its 0.9 is rated 0.38, so b (0.7) is taken.
+    dropped = ((0.01, 0.0, 0.0), (0.1, 0.0, 0.0))
+    second = cycle_step(cell, dropped, RETRY, CycleCounters(), misses)
+    assert second.target is b and second.quality == pytest.approx(0.7)
+    assert 'objects [0] missed on an earlier scene' in second.decision.reason
+    # b missed too: both remembered where they are.
+    assert np.allclose(misses.places, [[0.01, 0.0, 0.0], [0.1, 0.0, 0.0]])
+    # Both rated by the map on the next changed scene: a's 0.38 wins over b's 0.34.
+    moved = ((0.012, 0.0, 0.0), (0.09, 0.0, 0.0))
+    cell.picked = True
+    third = cycle_step(cell, moved, RETRY, CycleCounters(), misses)
+    assert third.target is a and third.quality == pytest.approx(0.38)
+    # a picked: its place is forgotten, b's (followed to 0.09 m) is kept.
+    assert np.allclose(misses.places, [[0.09, 0.0, 0.0]])
+
+
+def test_a_missed_object_is_forgotten_when_no_object_is_near_where_it_was():
+    a, b = Grasp('a', 0), Grasp('b', 1)
+    cell = Cell(0.9, [(a, 0.9), (b, 0.7)], picked=False)
+    misses = MissedGrasps()
+    cycle_step(cell, ((0.0, 0.0, 0.0), (0.2, 0.0, 0.0)), RETRY, CycleCounters(), misses)
+    # Object 0 is now 5 cm from where it missed (miss_radius 4 cm): a new object to the
+    # cycle, its grasp taken at its quality.
+    far = ((0.05, 0.0, 0.0), (0.2, 0.0, 0.0))
+    step = cycle_step(cell, far, RETRY, CycleCounters(), misses)
+    assert step.target is a and step.quality == pytest.approx(0.9)
+    assert 'earlier scene' not in step.decision.reason
+    # it missed again at 0.05 m: remembered there only
+    assert np.allclose(misses.places, [[0.05, 0.0, 0.0]])
 
 
 def test_without_misses_the_best_grasp_is_retried():

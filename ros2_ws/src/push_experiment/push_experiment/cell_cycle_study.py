@@ -240,6 +240,10 @@ class StudyIO:
         return [[float(v) for v in o.centroid] for o in scene]
 
     @staticmethod
+    def object_centroids(scene) -> list:
+        return [(int(o.id), tuple(float(v) for v in o.centroid)) for o in scene]
+
+    @staticmethod
     def target_points(scene, object_id: int):
         """The object's points as the ObjectCluster carries them (float32)."""
         objects = [o for o in scene if int(o.id) == object_id] or list(scene)
