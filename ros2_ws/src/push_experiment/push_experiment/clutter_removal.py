@@ -23,7 +23,9 @@ Scenes: ``pile``/``packed`` (``--objects-per-round``) or ``pile_<n>``/``packed_<
 ``--rounds`` each; ``--hard-heaps H`` adds ``hard_heaps``: H Algorithm-1 leftover heaps
 (``dataset.generate_scenario``, the heaps of ``cell_cycle_study``), one round each.
 ``--objects DIR`` draws the objects from a VGN-layout folder (``DIR/*.urdf``, meshes
-beside them) instead of the project's set.
+beside them) instead of the project's set. ``--no-retry-map`` turns the cycle's retry
+map off (``push_cell.step.MissedGrasps``: grasps on an object that missed on an earlier
+scene are then rated by their quality as it is): the same rounds with and without it.
 
 Cell time: each grasp's YuMi motion (``yumi_motion.grasp_motion.plan_grasp`` from home
 to the place pose and back, plus :data:`GRIPPER_SECONDS` to close and to open; the
@@ -72,9 +74,11 @@ ROUND_COLUMNS = ('scene', 'round_id', 'seed', 'mode', 'objects', 'picks', 'grasp
                  'grasp_failures', 'pushes', 'pushes_without_motion', 'ejected', 'actions',
                  'failures', 'cleared', 'objects_left', 'stop_reason', 'motion_seconds',
                  'planning_seconds', 'cell_seconds', 'wall_seconds', 'error')
+#: ``target``: the object the gripper closed or sealed on (misses too; '' when none);
+#: ``retried``: the cycle rated the grasp by its retry map (its object missed before).
 GRASP_COLUMNS = ('scene', 'round_id', 'mode', 'grasp', 'gripper', 'predicted_quality',
                  'success', 'failure', 'object_id', 'ejected', 'motion_seconds',
-                 'motion_model', 'message')
+                 'motion_model', 'message', 'target', 'retried')
 PUSH_COLUMNS = ('scene', 'round_id', 'mode', 'push', 'predicted', 'picked_next')
 
 
@@ -103,7 +107,8 @@ class ClutterIO(StudyIO):
         before = list(self.cell.bodies)
         ok, message = super().grasp(grasp)
         outcome = self.last_grasp
-        picked = outcome.object_id if outcome is not None and outcome.success else None
+        target = outcome.object_id if outcome is not None else None
+        picked = target if outcome is not None and outcome.success else None
         ejected = self._ejected_since(before, picked)
         seconds, model = grasp_motion_seconds(self.cell, grasp)
         if seconds is None:
@@ -115,7 +120,7 @@ class ClutterIO(StudyIO):
             'failure': '' if ok else (outcome.failure if outcome is not None else 'refused'),
             'object_id': '' if picked is None else int(picked), 'ejected': len(ejected),
             'motion_seconds': round(float(seconds), 3), 'motion_model': model,
-            'message': message})
+            'message': message, 'target': '' if target is None else int(target)})
         return ok, message
 
     def push(self, push) -> tuple[bool, str]:
@@ -199,6 +204,8 @@ def run_round(cell, scene, mode: str, overrides: dict) -> tuple:
     def after_step(result, counters):
         counters.record_ejected(len(io.ejected))
         io.ejected = []
+        if result.action == 'grasp' and io.grasp_log:
+            io.grasp_log[-1]['retried'] = bool(result.retried)
         steps.append({'action': result.action, 'success': result.success,
                       'predicted': clip_quality(getattr(result.target, 'score', 0.0))
                       if result.action == 'push' else None})
@@ -227,12 +234,19 @@ def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | 
                    ) -> tuple:
     """The task's scene, then every mode on it: (records, grasp rows, push rows).
 
-    An exception in a mode is recorded in its ``error`` (that round is left out of the
-    summary) rather than raised: one bad round must not end a long run.
+    An exception in a mode, or a scene the sim cannot build (an object model it cannot
+    load: random_urdfs/168's mesh is NaN), is recorded in the ``error`` of the mode's
+    record (that round is left out of the summary) rather than raised: one bad round
+    must not end a long run.
     """
     from push_experiment.runner import _process_world
     cell = _process_world(StudyConfig()).cell
-    scene = start_scene(cell, task, objects_dir)
+    base = {'scene': task['scene'], 'round_id': task['round_id'], 'seed': task['seed']}
+    try:
+        scene = start_scene(cell, task, objects_dir)
+    except ValueError as err:
+        why = f'the scene could not be built: {type(err).__name__}: {err}'
+        return [{**base, 'mode': mode, 'error': why} for mode in modes], [], []
     if scene is None:
         return [], [], []
     records, grasps, pushes = [], [], []
@@ -240,8 +254,7 @@ def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | 
         try:
             record, rows, pushed = run_round(cell, scene, mode, overrides)
         except Exception as err:  # noqa: B902 - recorded, the round is left out
-            record, rows, pushed = {'scene': task['scene'], 'round_id': task['round_id'],
-                                    'seed': task['seed'], 'mode': mode,
+            record, rows, pushed = {**base, 'mode': mode,
                                     'error': f'{type(err).__name__}: {err}'}, [], []
         records.append(record)
         grasps += rows
@@ -367,10 +380,16 @@ def parse_args(argv: list):
                    help='failed actions in a row that end a round (default 2, VGN)')
     p.add_argument('--objects', default=None,
                    help='a VGN-layout folder of URDF files (default: the project set)')
+    p.add_argument('--no-retry-map', action='store_true',
+                   help='rate grasps on an object that missed before by their quality as '
+                        "it is (the cycle's retry map off)")
     add_run_arguments(p, 26, MODES_DEFAULT)
     args = p.parse_args(argv)
     modes = modes_of(args.modes)
     overrides = {'max_consecutive_failures': args.max_failures}
+    if args.no_retry_map:
+        overrides.update(retry_calibration_predicted=(0.0, 1.0),
+                         retry_calibration_picked=(0.0, 1.0))
     for name, value, least in (('--rounds', args.rounds, 1), ('--workers', args.workers, 1),
                                ('--seed', args.seed, 0), ('--hard-heaps', args.hard_heaps, 0),
                                ('--objects-per-round', args.objects_per_round, 1),

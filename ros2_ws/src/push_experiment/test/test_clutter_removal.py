@@ -310,3 +310,16 @@ def test_end_to_end_one_round_two_modes_same_numbers(tmp_path):
             return [{k: v for k, v in r.items() if 'seconds' not in k}
                     for r in csv.DictReader(f)]
     assert numbers(tmp_path / 'b') == numbers(out)
+
+
+def test_a_round_whose_scene_cannot_be_built_is_recorded_not_raised():
+    """pile_10 round 53 of seed 27 draws random_urdfs/168, whose mesh is NaN: the round is
+    an error in every mode (left out of the summary), and the run goes on."""
+    task = {'scene': 'pile_10', 'round_id': 53, 'seed': cr.round_seed(27, 'pile_10', 53),
+            'kind': 'pile', 'n': 10}
+    records, grasps, pushes = cr.run_round_task(task, ['grasp_only', 'threshold:p'], {},
+                                                None)
+    assert [r['mode'] for r in records] == ['grasp_only', 'threshold:p']
+    assert all(r['error'].startswith('the scene could not be built: ValueError')
+               for r in records)
+    assert (grasps, pushes) == ([], [])
