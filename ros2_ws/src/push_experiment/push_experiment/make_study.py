@@ -160,6 +160,18 @@ CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
 #: model with the approach path and floor checks (issue 24).
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
+#: The cycle's memory of missed objects: its retry map fitted, then held out (issue 24).
+RETRY = f'{RESULTS}/retry_memory'
+
+
+def _retry_run(seed: int, out: str, *extra: str) -> list:
+    """retry_memory's clutter-removal run of ``seed`` (its PLAN.md)."""
+    return [PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', 'pile_10',
+            '--rounds', '60', '--hard-heaps', '60', '--seed', str(seed), '--workers',
+            '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear', *extra, '--out',
+            out]
+
+
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -308,6 +320,20 @@ STAGES = [
            [PY, 'scripts/compare_fit_rows.py', f'{POINTS7}/fit_grasps_2760_3059.csv',
             f'{POINTS9}/fit_grasps_2760_3059.csv', '--out',
             f'{POINTS9}/selection/compare.json'], *steps[1:]], stamp=(POINTS9,)),
+    # The retry map: fitted with the map off (seed 27), then the same held-out rounds
+    # (seed 28) with and without it (its PLAN.md).
+    Stage('retry_memory', (RETRY,),
+          [_retry_run(27, f'{RETRY}/fit', '--no-retry-map'),
+           [PY, '-m', 'push_experiment.retry_calibration', 'fit', '--grasps',
+            f'{RETRY}/fit/grasps.csv', '--out', f'{RETRY}/fit/calibration.json'],
+           _retry_run(28, f'{RETRY}/heldout_with'),
+           _retry_run(28, f'{RETRY}/heldout_without', '--no-retry-map'),
+           [PY, '-m', 'push_experiment.retry_calibration', 'compare', '--with-map',
+            f'{RETRY}/heldout_with', '--without-map', f'{RETRY}/heldout_without', '--out',
+            f'{RETRY}/compare.json'],
+           [PY, '-m', 'push_experiment.retry_calibration', 'check', '--grasps',
+            f'{RETRY}/heldout_without/grasps.csv', '--out', f'{RETRY}/heldout_check.json']],
+          stamp=(RETRY,)),
     # make demo's heaps: every observed candidate executed from the first view.
     Stage('demo_ceiling', (CEILING,),
           [[PY, 'scripts/demo_ceiling.py', '--out', f'{CEILING}/summary.json']],
