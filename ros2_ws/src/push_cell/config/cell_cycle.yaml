@@ -29,6 +29,6 @@ cell_cycle_node:
     miss_radius: 0.04              # m
     # its grasps' quality -> chance they pick (isotonic,
     # docs/results/retry_memory/fit/calibration.json; [0., 1.] both = as it is)
-    retry_calibration_predicted: [0.0, 1.0]
-    retry_calibration_picked: [0.0, 1.0]
+    retry_calibration_predicted: [0.113462, 0.555505, 0.748003, 0.897026]
+    retry_calibration_picked: [0.0, 0.529412, 0.576923, 0.732394]
     autostart: false

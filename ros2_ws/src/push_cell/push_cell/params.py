@@ -12,7 +12,8 @@ from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRA
 #: Grasp quality -> chance that a grasp on an object that already missed on an earlier
 #: scene picks (isotonic, fitted on such grasps:
 #: docs/results/clutter_removal/retry_calibration/calibration.json).
-RETRY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+RETRY_CALIBRATION = ((0.113462, 0.555505, 0.748003, 0.897026),
+                     (0.0, 0.529412, 0.576923, 0.732394))
 
 
 @dataclass(frozen=True)

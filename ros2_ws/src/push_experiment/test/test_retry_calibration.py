@@ -85,3 +85,16 @@ def test_compare_pairs_the_rounds_of_the_two_runs(tmp_path):
     assert summary['paired']['grasp_only']['declutter_rate']['mean'] == pytest.approx(2 / 15)
     assert rc.main(['compare', '--with-map', str(tmp_path / 'with'), '--out',
                     str(out)]) == 2
+
+
+def test_the_committed_fit_is_the_cycle_default():
+    import pathlib
+    from push_cell.params import RETRY_CALIBRATION
+    folder = pathlib.Path(__file__).parents[4] / 'docs' / 'results' / 'retry_memory' / 'fit'
+    result = json.loads((folder / 'calibration.json').read_text())
+    assert result['command'] == 'fit' and result['n'] == 147
+    assert (tuple(result['map']['predicted']), tuple(result['map']['picked'])) == \
+        RETRY_CALIBRATION
+    # Refitting the committed grasps gives the same map.
+    again = rc.report(rc.read_grasps(str(folder / 'grasps.csv')), 'fit')
+    assert again['map'] == result['map']
