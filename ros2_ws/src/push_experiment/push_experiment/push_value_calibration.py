@@ -69,6 +69,13 @@ def check(predicted, picked) -> dict:
             **summaries(predicted, picked, knots)}
 
 
+def write_result(path: str, result: dict) -> None:
+    """``result`` as indented JSON with a final newline."""
+    with open(path, 'w') as f:
+        json.dump(result, f, indent=1)
+        f.write('\n')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('command', choices=('fit', 'check'))
@@ -79,10 +86,8 @@ def main(argv=None) -> int:
     predicted, picked = read_pushes(args.pushes)
     result = fit(predicted, picked, args.min_block) if args.command == 'fit' \
         else check(predicted, picked)
-    result = {'command': args.command, 'pushes': os.path.relpath(args.pushes), **result}
-    with open(args.out, 'w') as f:
-        json.dump(result, f, indent=1)
-        f.write('\n')
+    write_result(args.out, {'command': args.command, 'pushes': os.path.relpath(args.pushes),
+                            **result})
     return 0
 
 

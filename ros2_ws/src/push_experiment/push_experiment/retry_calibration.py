@@ -24,11 +24,10 @@ minus without; :func:`push_experiment.clutter_metrics.scene_summary`'s bootstrap
 
 import argparse
 import csv
-import json
 import os
 
 import numpy as np
-from push_experiment.push_value_calibration import fit, MIN_BLOCK, summaries
+from push_experiment.push_value_calibration import fit, MIN_BLOCK, summaries, write_result
 
 
 def retries(rows: list) -> tuple[list, list]:
@@ -165,9 +164,7 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f'retry_calibration: error: {err}')
         return 2
-    with open(args.out, 'w') as f:
-        json.dump(result, f, indent=1)
-        f.write('\n')
+    write_result(args.out, result)
     return 0
 
 
