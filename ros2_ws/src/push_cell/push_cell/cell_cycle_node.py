@@ -424,7 +424,7 @@ class CellCycleNode(CycleWaits, Node):
     def _step(self, scene) -> None:
         """One :func:`push_cell.step.cycle_step` with this node as its IO; log it."""
         step = cycle_step(self, scene, self.params, self.counters, self.misses)
-        self.last = step.decision
+        self.last, self.last_quality = step.decision, step.quality
         if step.action == 'grasp':
             g = step.target
             self.get_logger().info(
