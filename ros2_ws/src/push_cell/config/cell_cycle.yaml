@@ -27,8 +27,8 @@ cell_cycle_node:
     push_calibration_picked: [0.202454]
     # an object whose grasp missed, followed from scene to scene within this (floor plane)
     miss_radius: 0.04              # m
-    # its grasps' quality -> chance they pick (isotonic,
-    # docs/results/retry_memory/fit/calibration.json; [0., 1.] both = as it is)
-    retry_calibration_predicted: [0.113462, 0.555505, 0.748003, 0.897026]
-    retry_calibration_picked: [0.0, 0.529412, 0.576923, 0.732394]
+    # its grasps' quality -> chance they pick; [0., 1.] both = as it is (the map fitted in
+    # docs/results/retry_memory/fit/calibration.json did not pick more held out)
+    retry_calibration_predicted: [0.0, 1.0]
+    retry_calibration_picked: [0.0, 1.0]
     autostart: false

@@ -10,10 +10,11 @@ import numpy as np
 from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRATION
 
 #: Grasp quality -> chance that a grasp on an object that already missed on an earlier
-#: scene picks (isotonic, fitted on such grasps:
-#: docs/results/clutter_removal/retry_calibration/calibration.json).
-RETRY_CALIBRATION = ((0.113462, 0.555505, 0.748003, 0.897026),
-                     (0.0, 0.529412, 0.576923, 0.732394))
+#: scene picks: identity. The map fitted on 147 such grasps (they picked 0.58 against a
+#: mean quality of 0.71; docs/results/retry_memory/fit/calibration.json) was held out on
+#: the same 360 rounds with and without it and picked one object fewer (1,469 against
+#: 1,470, docs/results/retry_memory/README.md), so by its plan it is not the default.
+RETRY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
 
 
 @dataclass(frozen=True)

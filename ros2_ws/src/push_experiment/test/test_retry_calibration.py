@@ -87,14 +87,14 @@ def test_compare_pairs_the_rounds_of_the_two_runs(tmp_path):
                     str(out)]) == 2
 
 
-def test_the_committed_fit_is_the_cycle_default():
+def test_the_committed_fit_refits_and_is_not_the_cycle_default():
+    """Held out it picked one object fewer (retry_memory/README.md): the default is the
+    identity, the committed fit stays reproducible."""
     import pathlib
     from push_cell.params import RETRY_CALIBRATION
     folder = pathlib.Path(__file__).parents[4] / 'docs' / 'results' / 'retry_memory' / 'fit'
     result = json.loads((folder / 'calibration.json').read_text())
     assert result['command'] == 'fit' and result['n'] == 147
-    assert (tuple(result['map']['predicted']), tuple(result['map']['picked'])) == \
-        RETRY_CALIBRATION
-    # Refitting the committed grasps gives the same map.
+    assert RETRY_CALIBRATION == ((0.0, 1.0), (0.0, 1.0))
     again = rc.report(rc.read_grasps(str(folder / 'grasps.csv')), 'fit')
     assert again['map'] == result['map']
