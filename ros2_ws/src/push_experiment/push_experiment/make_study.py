@@ -398,7 +398,14 @@ STAGES = [
            # test_push_value_calibration checks that the two agree)
            [PY, '-m', 'push_experiment.push_value_calibration', 'fit', '--pushes',
             f'{RESULTS}/clutter_removal/push_calibration/pushes.csv', '--out',
-            f'{RESULTS}/clutter_removal/push_calibration/calibration.json']]),
+            f'{RESULTS}/clutter_removal/push_calibration/calibration.json'],
+           # the installed map held out on other heaps (push_value_heldout/PLAN.md)
+           [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '150', '--seed', '29',
+            '--workers', '{workers}', '--modes', 'grasp_only', 'value:sim_lookahead',
+            '--out', f'{RESULTS}/clutter_removal/push_value_heldout'],
+           [PY, '-m', 'push_experiment.push_value_calibration', 'check', '--pushes',
+            f'{RESULTS}/clutter_removal/push_value_heldout/pushes.csv', '--out',
+            f'{RESULTS}/clutter_removal/push_value_heldout/calibration.json']]),
     # Issue 26's ceiling of grasping alone on pile_5: every candidate the observed model
     # proposes, executed from the same state (seed 2426: no other result's heaps).
     Stage('grasp_oracle_pile5', (f'{RESULTS}/grasp_oracle_pile5',),
