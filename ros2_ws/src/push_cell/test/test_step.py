@@ -110,7 +110,7 @@ def test_value_mode_pushes_only_when_the_calibrated_chance_beats_the_grasp_now()
     sure = Cell(0.6, [('a', 0.6)], PlanAnswer(True, 'P', 1.0))
     assert cycle_step(sure, SCENE, params, CycleCounters()).action == 'grasp'
     assert sure.calls == ['evaluate', 'grasp a']
-    # The fitted default (every push 0.202): a grasp of 0.3 is never pushed past.
+    # The fitted default (every push 0.193): a grasp of 0.3 is never pushed past.
     default = CycleParams(decision='value', policy='sim_lookahead')
     fair = Cell(0.3, [('a', 0.3)], PlanAnswer(True, 'P', 1.0))
     assert cycle_step(fair, SCENE, default, CycleCounters()).action == 'grasp'
