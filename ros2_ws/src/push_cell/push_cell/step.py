@@ -260,10 +260,10 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
                                  qualities=qualities)
     if misses is not None and evaluation.grasps:
         earlier = misses.earlier(io, scene, params.miss_radius)
-        if earlier:
-            rated = [float(calibrated(float(v), *params.retry_calibration))
-                     if getattr(g, 'object_id', None) in earlier else float(v)
-                     for g, v in zip(evaluation.grasps, evaluation.qualities)]
+        rated = [float(calibrated(float(v), *params.retry_calibration))
+                 if getattr(g, 'object_id', None) in earlier else float(v)
+                 for g, v in zip(evaluation.grasps, evaluation.qualities)]
+        if rated != [float(v) for v in evaluation.qualities]:   # not with the identity
             note += (f'; objects {sorted(earlier)} missed on an earlier scene: their '
                      f'grasps rated by the retry map')
             evaluation = replace(evaluation, q_overall=max(rated), qualities=rated)

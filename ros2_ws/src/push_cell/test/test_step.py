@@ -265,6 +265,16 @@ def test_an_object_that_missed_is_rated_by_the_retry_map_once_the_scene_changed(
     assert np.allclose(misses.places, [[0.09, 0.0, 0.0]])
 
 
+def test_the_default_identity_map_leaves_a_retry_as_it_is_and_flags_it():
+    a = Grasp('a', 0)
+    cell = Cell(0.9, [(a, 0.9)], picked=False)
+    misses = MissedGrasps()
+    assert not cycle_step(cell, SCENE, CycleParams(), CycleCounters(), misses).retried
+    step = cycle_step(cell, ((0.01, 0.0, 0.0),), CycleParams(), CycleCounters(), misses)
+    assert step.target is a and step.quality == pytest.approx(0.9) and step.retried
+    assert 'earlier scene' not in step.decision.reason
+
+
 def test_a_missed_object_is_forgotten_when_no_object_is_near_where_it_was():
     a, b = Grasp('a', 0), Grasp('b', 1)
     cell = Cell(0.9, [(a, 0.9), (b, 0.7)], picked=False)
