@@ -260,13 +260,16 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
                                  qualities=qualities)
     if misses is not None and evaluation.grasps:
         earlier = misses.earlier(io, scene, params.miss_radius)
-        rated = [float(calibrated(float(v), *params.retry_calibration))
-                 if getattr(g, 'object_id', None) in earlier else float(v)
-                 for g, v in zip(evaluation.grasps, evaluation.qualities)]
-        if rated != [float(v) for v in evaluation.qualities]:   # not with the identity
+        quality = np.asarray(evaluation.qualities, dtype=np.float64)
+        rated = quality.copy()
+        on = np.array([getattr(g, 'object_id', None) in earlier for g in evaluation.grasps])
+        if on.any():
+            rated[on] = calibrated(quality[on], *params.retry_calibration)
+        if not np.array_equal(rated, quality):   # the identity map changes nothing
             note += (f'; objects {sorted(earlier)} missed on an earlier scene: their '
                      f'grasps rated by the retry map')
-            evaluation = replace(evaluation, q_overall=max(rated), qualities=rated)
+            evaluation = replace(evaluation, q_overall=float(rated.max()),
+                                 qualities=[float(v) for v in rated])
     choice, q, push = decide(io, scene, evaluation, params, counters)
     if note:
         choice = replace(choice, reason=choice.reason + note)
