@@ -68,7 +68,7 @@ class StepResult:
     message : str
         The executor's message.
     retried : bool
-        Grasp: its object had missed on an earlier scene (the retry map rated it).
+        Grasp: its object had missed on an earlier scene (rated by the retry map).
     """
 
     action: str

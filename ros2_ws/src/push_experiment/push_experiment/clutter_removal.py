@@ -75,7 +75,8 @@ ROUND_COLUMNS = ('scene', 'round_id', 'seed', 'mode', 'objects', 'picks', 'grasp
                  'failures', 'cleared', 'objects_left', 'stop_reason', 'motion_seconds',
                  'planning_seconds', 'cell_seconds', 'wall_seconds', 'error')
 #: ``target``: the object the gripper closed or sealed on (misses too; '' when none);
-#: ``retried``: the cycle rated the grasp by its retry map (its object missed before).
+#: ``retried``: the cycle's memory held the grasp's object as one that missed on an
+#: earlier scene (its grasps rated by the retry map, the identity by default).
 GRASP_COLUMNS = ('scene', 'round_id', 'mode', 'grasp', 'gripper', 'predicted_quality',
                  'success', 'failure', 'object_id', 'ejected', 'motion_seconds',
                  'motion_model', 'message', 'target', 'retried')
