@@ -69,14 +69,14 @@ from std_srvs.srv import Trigger
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
-def centroids(scene) -> list:
-    """(n, 3) list of the scene's object centroids."""
-    return [[o.centroid.x, o.centroid.y, o.centroid.z] for o in scene.objects]
-
-
 def object_centroids(scene) -> list:
     """[(id, (x, y, z))] of the scene's objects."""
     return [(o.id, (o.centroid.x, o.centroid.y, o.centroid.z)) for o in scene.objects]
+
+
+def centroids(scene) -> list:
+    """(n, 3) list of the scene's object centroids."""
+    return [list(c) for _, c in object_centroids(scene)]
 
 
 def target_points(scene, object_id: int) -> np.ndarray:

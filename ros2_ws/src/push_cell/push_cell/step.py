@@ -131,15 +131,15 @@ class MissedGrasps:
     def record(self, io: 'CycleIO', scene, grasp, picked: bool) -> None:
         """A grasp on ``scene`` picked or missed."""
         object_id = getattr(grasp, 'object_id', None)
-        index = self.matched.pop(object_id, None)
+        index = self.matched.get(object_id)
+        self.matched = {}   # it held for the scene now acted on
         if picked:
             if index is not None:
                 del self.places[index]
-                self.matched = {k: v - (v > index) for k, v in self.matched.items()}
             return
         self.objects.add(object_id)
-        self.centroids = io.centroids(scene)
         ids, centres = object_centroids(io, scene)
+        self.centroids = centres.tolist()
         if index is None and object_id in ids:
             self.places.append(centres[ids.index(object_id)])
 
@@ -260,16 +260,16 @@ def cycle_step(io: CycleIO, scene, params: CycleParams, counters: CycleCounters,
                                  qualities=qualities)
     if misses is not None and evaluation.grasps:
         earlier = misses.earlier(io, scene, params.miss_radius)
-        quality = np.asarray(evaluation.qualities, dtype=np.float64)
-        rated = quality.copy()
         on = np.array([getattr(g, 'object_id', None) in earlier for g in evaluation.grasps])
         if on.any():
+            quality = np.asarray(evaluation.qualities, dtype=np.float64)
+            rated = quality.copy()
             rated[on] = calibrated(quality[on], *params.retry_calibration)
-        if not np.array_equal(rated, quality):   # the identity map changes nothing
-            note += (f'; objects {sorted(earlier)} missed on an earlier scene: their '
-                     f'grasps rated by the retry map')
-            evaluation = replace(evaluation, q_overall=float(rated.max()),
-                                 qualities=[float(v) for v in rated])
+            if not np.array_equal(rated, quality):   # the identity map changes nothing
+                note += (f'; objects {sorted(earlier)} missed on an earlier scene: their '
+                         f'grasps rated by the retry map')
+                evaluation = replace(evaluation, q_overall=float(rated.max()),
+                                     qualities=[float(v) for v in rated])
     choice, q, push = decide(io, scene, evaluation, params, counters)
     if note:
         choice = replace(choice, reason=choice.reason + note)

@@ -237,7 +237,7 @@ class StudyIO:
 
     @staticmethod
     def centroids(scene) -> list:
-        return [[float(v) for v in o.centroid] for o in scene]
+        return [list(c) for _, c in StudyIO.object_centroids(scene)]
 
     @staticmethod
     def object_centroids(scene) -> list:

@@ -172,6 +172,14 @@ def _retry_run(seed: int, out: str, *extra: str) -> list:
             out]
 
 
+def _value_run(heaps: int, seed: int, out: str) -> list:
+    """The value rule against grasping alone on ``heaps`` hard heaps of ``seed``
+    (clutter_removal's push_calibration/ and push_value_heldout/)."""
+    return [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', str(heaps), '--seed',
+            str(seed), '--workers', '{workers}', '--modes', 'grasp_only',
+            'value:sim_lookahead', '--out', out]
+
+
 STAGES = [
     Stage('study_s2018', (S2018,),
           [_study(S2018, 1000, 2018, '--policies', *MAIN_POLICIES)], studies=(S2018,),
@@ -391,18 +399,14 @@ STAGES = [
             'threshold:max_clearance', '--out',
             f'{RESULTS}/clutter_removal'],
            # the same hard heaps again, for the value rule's push calibration (pushes.csv)
-           [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '60', '--seed', '26',
-            '--workers', '{workers}', '--modes', 'grasp_only', 'value:sim_lookahead',
-            '--out', f'{RESULTS}/clutter_removal/push_calibration'],
+           _value_run(60, 26, f'{RESULTS}/clutter_removal/push_calibration'),
            # the value rule's map fitted on them (CycleParams' default must then be refit:
            # test_push_value_calibration checks that the two agree)
            [PY, '-m', 'push_experiment.push_value_calibration', 'fit', '--pushes',
             f'{RESULTS}/clutter_removal/push_calibration/pushes.csv', '--out',
             f'{RESULTS}/clutter_removal/push_calibration/calibration.json'],
            # the installed map held out on other heaps (push_value_heldout/PLAN.md)
-           [PY, '-m', 'push_experiment.clutter_removal', '--hard-heaps', '150', '--seed', '29',
-            '--workers', '{workers}', '--modes', 'grasp_only', 'value:sim_lookahead',
-            '--out', f'{RESULTS}/clutter_removal/push_value_heldout'],
+           _value_run(150, 29, f'{RESULTS}/clutter_removal/push_value_heldout'),
            [PY, '-m', 'push_experiment.push_value_calibration', 'check', '--pushes',
             f'{RESULTS}/clutter_removal/push_value_heldout/pushes.csv', '--out',
             f'{RESULTS}/clutter_removal/push_value_heldout/calibration.json']]),
