@@ -25,7 +25,8 @@ Scenes: ``pile``/``packed`` (``--objects-per-round``) or ``pile_<n>``/``packed_<
 ``--objects DIR`` draws the objects from a VGN-layout folder (``DIR/*.urdf``, meshes
 beside them) instead of the project's set. ``--no-retry-map`` turns the cycle's retry
 map off (``push_cell.step.MissedGrasps``: grasps on an object that missed on an earlier
-scene are then rated by their quality as it is): the same rounds with and without it.
+scene are then rated by their quality as it is), ``--retry-map FILE`` uses the map of a
+``retry_calibration`` json: the same rounds with and without a map.
 
 Cell time: each grasp's YuMi motion (``yumi_motion.grasp_motion.plan_grasp`` from home
 to the place pose and back, plus :data:`GRIPPER_SECONDS` to close and to open; the
@@ -381,9 +382,13 @@ def parse_args(argv: list):
                    help='failed actions in a row that end a round (default 2, VGN)')
     p.add_argument('--objects', default=None,
                    help='a VGN-layout folder of URDF files (default: the project set)')
-    p.add_argument('--no-retry-map', action='store_true',
-                   help='rate grasps on an object that missed before by their quality as '
-                        "it is (the cycle's retry map off)")
+    retry = p.add_mutually_exclusive_group()
+    retry.add_argument('--no-retry-map', action='store_true',
+                       help='rate grasps on an object that missed before by their quality '
+                            "as it is (the cycle's retry map off)")
+    retry.add_argument('--retry-map', default=None,
+                       help="the retry map of a retry_calibration json ('map') instead of "
+                            "the cycle's default")
     add_run_arguments(p, 26, MODES_DEFAULT)
     args = p.parse_args(argv)
     modes = modes_of(args.modes)
@@ -391,6 +396,11 @@ def parse_args(argv: list):
     if args.no_retry_map:
         overrides.update(retry_calibration_predicted=(0.0, 1.0),
                          retry_calibration_picked=(0.0, 1.0))
+    if args.retry_map is not None:
+        from push_experiment.retry_calibration import read_map
+        knots = read_map(args.retry_map)
+        overrides.update(retry_calibration_predicted=knots[0],
+                         retry_calibration_picked=knots[1])
     for name, value, least in (('--rounds', args.rounds, 1), ('--workers', args.workers, 1),
                                ('--seed', args.seed, 0), ('--hard-heaps', args.hard_heaps, 0),
                                ('--objects-per-round', args.objects_per_round, 1),

@@ -334,13 +334,16 @@ STAGES = [
           [_retry_run(27, f'{RETRY}/fit', '--no-retry-map'),
            [PY, '-m', 'push_experiment.retry_calibration', 'fit', '--grasps',
             f'{RETRY}/fit/grasps.csv', '--out', f'{RETRY}/fit/calibration.json'],
-           _retry_run(28, f'{RETRY}/heldout_with'),
+           # the fitted map given explicitly: the cycle's default is the identity again
+           _retry_run(28, f'{RETRY}/heldout_with', '--retry-map',
+                      f'{RETRY}/fit/calibration.json'),
            _retry_run(28, f'{RETRY}/heldout_without', '--no-retry-map'),
            [PY, '-m', 'push_experiment.retry_calibration', 'compare', '--with-map',
             f'{RETRY}/heldout_with', '--without-map', f'{RETRY}/heldout_without', '--out',
             f'{RETRY}/compare.json'],
            [PY, '-m', 'push_experiment.retry_calibration', 'check', '--grasps',
-            f'{RETRY}/heldout_without/grasps.csv', '--out', f'{RETRY}/heldout_check.json']],
+            f'{RETRY}/heldout_without/grasps.csv', '--map', f'{RETRY}/fit/calibration.json',
+            '--out', f'{RETRY}/heldout_check.json']],
           stamp=(RETRY,)),
     # make demo's heaps: every observed candidate executed from the first view.
     Stage('demo_ceiling', (CEILING,),

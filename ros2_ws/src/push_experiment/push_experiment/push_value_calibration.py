@@ -60,10 +60,12 @@ def fit(predicted, picked, min_block: int = MIN_BLOCK) -> dict:
             **summaries(predicted, picked, knots)}
 
 
-def check(predicted, picked) -> dict:
-    """The cycle's default map (``CycleParams().push_calibration``) on other pushes."""
-    from push_cell.params import CycleParams
-    knots = CycleParams().push_calibration
+def check(predicted, picked, knots: tuple | None = None) -> dict:
+    """``knots`` (default the cycle's, ``CycleParams().push_calibration``) on other
+    predictions."""
+    if knots is None:
+        from push_cell.params import CycleParams
+        knots = CycleParams().push_calibration
     return {'n': int(len(predicted)),
             'map': {'predicted': list(knots[0]), 'picked': list(knots[1])},
             **summaries(predicted, picked, knots)}

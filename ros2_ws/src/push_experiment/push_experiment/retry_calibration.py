@@ -4,7 +4,7 @@
         --grasps docs/results/clutter_removal/retry_calibration/grasps.csv \
         --out docs/results/clutter_removal/retry_calibration/calibration.json
     python -m push_experiment.retry_calibration check --grasps DIR/grasps.csv \
-        --out DIR/calibration.json
+        [--map FIT.json] --out DIR/calibration.json
     python -m push_experiment.retry_calibration compare --with-map DIR --without-map DIR2 \
         --out compare.json
 
@@ -14,9 +14,10 @@ too). A grasp is a *retry* when its target missed earlier in the same round and 
 ``fit`` fits the monotone map from a retry's predicted quality to whether it picked
 (:func:`push_experiment.push_value_calibration.fit`: isotonic, blocks of >= ``min_block``);
 ``check`` applies the cycle's default (``push_cell.params.CycleParams.retry_calibration``)
-to other retries. Both write the reliability bins, ECE, Brier and AUC of the raw and the
-mapped quality, and how well the cycle's own memory (``retried``: the cycle rated the
-grasp by the retry map, :class:`push_cell.step.MissedGrasps`) found the retries.
+or ``--map``'s to other retries. Both write the reliability bins, ECE, Brier and AUC of
+the raw and the mapped quality, and how well the cycle's own memory (``retried``: it held
+the grasp's object as missed before, :class:`push_cell.step.MissedGrasps`) found the
+retries.
 ``compare`` pairs two clutter_removal runs of the same rounds, one with the map and one
 ``--no-retry-map``: per scene and mode, each run's rates and the paired difference (with
 minus without; :func:`push_experiment.clutter_metrics.scene_summary`'s bootstrap).
@@ -24,10 +25,11 @@ minus without; :func:`push_experiment.clutter_metrics.scene_summary`'s bootstrap
 
 import argparse
 import csv
+import json
 import os
 
 import numpy as np
-from push_experiment.push_value_calibration import fit, MIN_BLOCK, summaries, write_result
+from push_experiment.push_value_calibration import check, fit, MIN_BLOCK, write_result
 
 
 def retries(rows: list) -> tuple[list, list]:
@@ -85,8 +87,30 @@ def memory(again: list, first: list) -> dict:
             'recall': flagged_again / len(again) if again else None}
 
 
-def report(rows: list, command: str, min_block: int = MIN_BLOCK) -> dict:
-    """``fit`` or ``check`` on the retries of ``rows``, with the first tries for reference."""
+def read_map(path: str) -> tuple:
+    """(knots_x, knots_y) of the ``map`` of a ``fit`` or ``check`` json.
+
+    Raises
+    ------
+    ValueError
+        The file cannot be read, has no ``map``, or its knots are not a monotone map.
+    """
+    from grasp_quality.calibration import check_calibration_map
+    try:
+        with open(path) as f:
+            knots = json.load(f)['map']
+        x, y = tuple(knots['predicted']), tuple(knots['picked'])
+    except (OSError, ValueError, KeyError, TypeError) as err:
+        raise ValueError(f'expected a retry map json with map.predicted / map.picked in '
+                         f'{path}, got {type(err).__name__}: {err}') from None
+    check_calibration_map(x, y)
+    return tuple(float(v) for v in x), tuple(float(v) for v in y)
+
+
+def report(rows: list, command: str, min_block: int = MIN_BLOCK,
+           knots: tuple | None = None) -> dict:
+    """``fit`` or ``check`` (of ``knots``, default the cycle's map) on the retries of
+    ``rows``, with the first tries for reference."""
     again, first = retries(rows)
     if not again:
         raise ValueError('expected at least one retry (a grasp on an object that missed '
@@ -95,11 +119,10 @@ def report(rows: list, command: str, min_block: int = MIN_BLOCK) -> dict:
     if command == 'fit':
         result = fit(predicted, picked, min_block)
     else:
-        from push_cell.params import CycleParams
-        knots = CycleParams().retry_calibration
-        result = {'n': int(len(predicted)),
-                  'map': {'predicted': list(knots[0]), 'picked': list(knots[1])},
-                  **summaries(predicted, picked, knots)}
+        if knots is None:
+            from push_cell.params import CycleParams
+            knots = CycleParams().retry_calibration
+        result = check(predicted, picked, knots)
     fp, fo = arrays(first) if first else (np.zeros(0), np.zeros(0))
     result['first_tries'] = {'n': len(first),
                              'mean_predicted': float(fp.mean()) if len(first) else None,
@@ -144,6 +167,8 @@ def main(argv=None) -> int:
     parser.add_argument('--with-map', help='compare: a clutter_removal --out folder')
     parser.add_argument('--without-map', help='compare: the same rounds, --no-retry-map')
     parser.add_argument('--out', required=True, help='the json to write')
+    parser.add_argument('--map', default=None,
+                        help="check: the map of this fit json instead of the cycle's")
     parser.add_argument('--min-block', type=int, default=MIN_BLOCK)
     args = parser.parse_args(argv)
     try:
@@ -160,7 +185,8 @@ def main(argv=None) -> int:
             rows = [row for path in args.grasps for row in read_grasps(path)]
             result = {'command': args.command,
                       'grasps': [os.path.relpath(p) for p in args.grasps],
-                      **report(rows, args.command, args.min_block)}
+                      **report(rows, args.command, args.min_block,
+                               read_map(args.map) if args.map else None)}
     except ValueError as err:
         print(f'retry_calibration: error: {err}')
         return 2

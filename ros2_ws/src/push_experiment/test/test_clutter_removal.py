@@ -241,6 +241,7 @@ def test_vgn_layout_loader(tmp_path):
     (['--scene', 'pile', '--modes', 'threshold:nope'], 'nope'),
     (['--scene', 'pile', '--objects', '/nonexistent'], 'not a directory'),
     (['--scene', 'pile', '--objects', '.', '--hard-heaps', '3'], 'no hard_heaps'),
+    (['--scene', 'pile', '--retry-map', '/nonexistent.json'], 'expected a retry map json'),
 ])
 def test_bad_arguments_exit_2_naming_the_problem(argv, words, capsys, tmp_path):
     assert cr.main(argv + ['--out', str(tmp_path)]) == 2
@@ -323,3 +324,15 @@ def test_a_round_whose_scene_cannot_be_built_is_recorded_not_raised():
     assert all(r['error'].startswith('the scene could not be built: ValueError')
                for r in records)
     assert (grasps, pushes) == ([], [])
+
+
+def test_the_retry_map_options_set_the_cycle_parameters(tmp_path):
+    (tmp_path / 'fit.json').write_text(json.dumps({'map': {'predicted': [0.5, 0.9],
+                                                           'picked': [0.3, 0.6]}}))
+    args, _, _, overrides = cr.parse_args(['--scene', 'pile', '--retry-map',
+                                           str(tmp_path / 'fit.json'), '--out', 'x'])
+    params = cr.cycle_params_of('grasp_only', **overrides)
+    assert params.retry_calibration == ((0.5, 0.9), (0.3, 0.6))
+    _, _, _, off = cr.parse_args(['--scene', 'pile', '--no-retry-map', '--out', 'x'])
+    assert cr.cycle_params_of('grasp_only', **off).retry_calibration == ((0.0, 1.0),
+                                                                         (0.0, 1.0))

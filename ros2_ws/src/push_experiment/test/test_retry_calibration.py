@@ -98,3 +98,19 @@ def test_the_committed_fit_refits_and_is_not_the_cycle_default():
     assert RETRY_CALIBRATION == ((0.0, 1.0), (0.0, 1.0))
     again = rc.report(rc.read_grasps(str(folder / 'grasps.csv')), 'fit')
     assert again['map'] == result['map']
+
+
+def test_check_takes_a_fit_json_s_map_and_refuses_a_bad_one(tmp_path):
+    _write(tmp_path / 'g.csv', [(0, 0.9, False, 7, False), (0, 0.9, True, 7, True)])
+    (tmp_path / 'fit.json').write_text(json.dumps({'map': {'predicted': [0.9],
+                                                           'picked': [0.25]}}))
+    out = tmp_path / 'check.json'
+    assert rc.main(['check', '--grasps', str(tmp_path / 'g.csv'), '--map',
+                    str(tmp_path / 'fit.json'), '--out', str(out)]) == 0
+    result = json.loads(out.read_text())
+    assert result['map'] == {'predicted': [0.9], 'picked': [0.25]}
+    assert result['calibrated']['mean_predicted'] == pytest.approx(0.25)
+    (tmp_path / 'bad.json').write_text(json.dumps({'map': {'predicted': [0.9, 0.5],
+                                                           'picked': [0.2, 0.3]}}))
+    with pytest.raises(ValueError):
+        rc.read_map(str(tmp_path / 'bad.json'))
