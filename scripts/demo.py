@@ -85,13 +85,14 @@ class Client:
         if not predicate():
             raise TimeoutError(f'timed out after {timeout:.0f} s waiting for {what}')
 
-    def call(self, srv_type, name, request, timeout=60.0, retries=2):
-        """Call a service; a lost answer is retried ``retries`` times (the demo's calls
-        are idempotent: the same request gives the same effect), then reported."""
+    def call(self, srv_type, name, request, timeout=60.0, retries=2, ready_timeout=60.0):
+        """Call a service (up to ``ready_timeout`` s for it to appear, ``timeout`` s for
+        each answer); a lost answer is retried ``retries`` times (the demo's calls are
+        idempotent: the same request gives the same effect), then reported."""
         client = self.node.create_client(srv_type, name)
         try:
             for attempt in range(retries + 1):
-                self.spin_until(client.service_is_ready, timeout, f'service {name}')
+                self.spin_until(client.service_is_ready, ready_timeout, f'service {name}')
                 future = client.call_async(request)
                 try:
                     self.spin_until(future.done, timeout, f'the answer of {name}')
@@ -119,7 +120,10 @@ class Client:
                 pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER,
                                     integer_value=int(value))
             request.parameters.append(Parameter(name=name, value=pv))
-        result = self.call(SetParameters, f'/{node_name}/set_parameters', request)
+        # Answered at once; a first answer lost while discovery completes is retried
+        # after 10 s, not 60.
+        result = self.call(SetParameters, f'/{node_name}/set_parameters', request,
+                           timeout=10.0)
         bad = [r.reason for r in result.results if not r.successful]
         if bad:
             raise RuntimeError(f'{node_name} refused parameters: {bad}')
