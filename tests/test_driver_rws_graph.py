@@ -76,8 +76,14 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
         assert 'robot state lost' in result.message and why in result.message, result.message
         assert 'hold sent' in result.message
         saying = runtime if lost == 'egm' else states
-        off = [stamp(m) for _, m in saying if stamp(m) >= t_set - 0.01 and not ready(m)]
-        assert off and t_result - off[0] <= FAULT_BOUND, (lost, t_result - off[0])
+
+        def said_off():
+            return [stamp(m) for _, m in saying if stamp(m) >= t_set - 0.01 and not ready(m)]
+        # The driver can hear the state before this test's subscription does (a loaded
+        # machine): wait for it here, then bound the result by the message's own stamp.
+        assert spin_until(rclpy_node, lambda: bool(said_off()), 5.0), lost
+        off = said_off()
+        assert t_result - off[0] <= FAULT_BOUND, (lost, t_result - off[0])
         assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
         cell.set_params('rws_client', **{lost: True})
         n = len(states)
