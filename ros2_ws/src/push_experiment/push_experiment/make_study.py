@@ -162,6 +162,8 @@ CEILING = f'{RESULTS}/demo_ceiling'
 MISSES = f'{RESULTS}/grasp_miss_diagnosis'
 #: The cycle's memory of missed objects: its retry map fitted, then held out (issue 24).
 RETRY = f'{RESULTS}/retry_memory'
+#: What a wider suction approach cone would take from pile_5 start states (issues 24, 26).
+TILT = f'{RESULTS}/tilt_cone'
 
 
 def _retry_run(seed: int, out: str, *extra: str) -> list:
@@ -345,6 +347,10 @@ STAGES = [
             f'{RETRY}/heldout_without/grasps.csv', '--map', f'{RETRY}/fit/calibration.json',
             '--out', f'{RETRY}/heldout_check.json']],
           stamp=(RETRY,)),
+    # pile_5 start states (grasp_oracle_pile5's seed): the suction cone at 10 and 30 deg.
+    Stage('tilt_cone', (TILT,),
+          [[PY, 'scripts/tilt_cone_check.py', '--rounds', '60', '--seed', '2426',
+            '--workers', '{workers}', '--out', f'{TILT}/summary.json']], stamp=(TILT,)),
     # make demo's heaps: every observed candidate executed from the first view.
     Stage('demo_ceiling', (CEILING,),
           [[PY, 'scripts/demo_ceiling.py', '--out', f'{CEILING}/summary.json']],

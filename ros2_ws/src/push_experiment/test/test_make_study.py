@@ -235,7 +235,7 @@ PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentatio
            'grasp_calibration_points4', 'grasp_calibration_points5', 'grasp_oracle_pile5',
            'grasp_miss_diagnosis', 'grasp_calibration_points6', 'grasp_calibration_points7',
            'grasp_calibration_points8', 'grasp_calibration_points9', 'demo_ceiling',
-           'retry_memory')
+           'retry_memory', 'tilt_cone')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
