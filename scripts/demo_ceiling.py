@@ -12,6 +12,12 @@ with the gripper counts). An object "some candidate picks" if at least one execu
 lifted it. Only the first view: pushes and picks change what later views offer.
 
     python scripts/demo_ceiling.py --out docs/results/demo_ceiling/summary.json
+    python scripts/demo_ceiling.py --suction-cone 30 \
+        --out docs/results/tilt_cone/demo_ceiling_30.json
+
+``--suction-cone DEG``: the suction approach cone raised from the driver's 10 deg in this
+process only (the sim executes any approach; the real path refuses more; see
+``docs/results/tilt_cone``).
 
 Writes, per heap, the objects some candidate picks and, per cluster and gripper, the
 candidates executed, their successes, the best predicted quality and whether the
@@ -21,6 +27,7 @@ model's best candidate (``grasp_oracle.model_order``) succeeded.
 import argparse
 from dataclasses import replace
 import json
+import math
 import pathlib
 
 import numpy as np
@@ -30,7 +37,7 @@ HEAPS = pathlib.Path(__file__).resolve().parent / 'demo_heaps'
 FRAME_SEED = (7, 0)
 
 
-def heap_ceiling(path: pathlib.Path, heap_no: int) -> dict:
+def heap_ceiling(path: pathlib.Path, heap_no: int, cone: float | None = None) -> dict:
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment import grasp_calibration as gc
     from push_experiment.config import CELL_GRASP_ERROR
@@ -43,6 +50,9 @@ def heap_ceiling(path: pathlib.Path, heap_no: int) -> dict:
     cell.restore(state)
     params = replace(gc.observed_params(cell, GraspQualityNodeParams().quality_params()),
                      include_zero_quality=True)
+    if cone is not None:
+        params = replace(params, suction=replace(params.suction,
+                                                 max_approach_angle=math.radians(cone)))
     objects, _ = gc.observed_objects(cell, list(FRAME_SEED), params)
     cands = observed_candidates(objects, tuple(cell.config.bin.size), params,
                                 np.random.default_rng(0))
@@ -72,9 +82,23 @@ def heap_ceiling(path: pathlib.Path, heap_no: int) -> dict:
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--out', required=True)
+    parser.add_argument('--suction-cone', type=float, default=None,
+                        help='suction approach cone, deg from vertical (default: the '
+                             "driver's limit)")
     args = parser.parse_args(argv)
-    heaps = [heap_ceiling(p, k) for k, p in enumerate(sorted(HEAPS.glob('heap_*.json')))]
-    result = {'frame_seed': list(FRAME_SEED), 'heaps': heaps,
+    cone = args.suction_cone
+    if cone is not None and not 0.0 < cone <= 90.0:
+        parser.error(f'expected --suction-cone in (0, 90] deg, got {cone}')
+    import push_core.gripper as gripper
+    limit = gripper.MAX_APPROACH_TILT
+    if cone is not None:
+        gripper.MAX_APPROACH_TILT = max(limit, math.radians(cone))
+    try:
+        heaps = [heap_ceiling(p, k, cone)
+                 for k, p in enumerate(sorted(HEAPS.glob('heap_*.json')))]
+    finally:
+        gripper.MAX_APPROACH_TILT = limit
+    result = {'frame_seed': list(FRAME_SEED), 'suction_cone_deg': cone, 'heaps': heaps,
               'objects': sum(h['objects'] for h in heaps),
               'picked_by_some_candidate': sum(len(h['picked_by_some_candidate'])
                                               for h in heaps)}

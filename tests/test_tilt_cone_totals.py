@@ -27,3 +27,11 @@ def test_bad_arguments_are_refused(argv, tmp_path):
     with pytest.raises(SystemExit) as err:
         tc.main(argv + ['--out', str(tmp_path / 'x.json')])
     assert err.value.code == 2
+
+
+def test_demo_ceiling_refuses_a_cone_outside_0_to_90_deg(tmp_path):
+    import demo_ceiling
+    for cone in ('0', '95'):
+        with pytest.raises(SystemExit) as err:
+            demo_ceiling.main(['--suction-cone', cone, '--out', str(tmp_path / 'x.json')])
+        assert err.value.code == 2
