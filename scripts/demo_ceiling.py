@@ -27,7 +27,6 @@ model's best candidate (``grasp_oracle.model_order``) succeeded.
 import argparse
 from dataclasses import replace
 import json
-import math
 import pathlib
 
 import numpy as np
@@ -41,21 +40,19 @@ def heap_ceiling(path: pathlib.Path, heap_no: int, cone: float | None = None) ->
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment import grasp_calibration as gc
     from push_experiment.config import CELL_GRASP_ERROR
-    from push_experiment.grasp_oracle import model_order, observed_candidates
+    from push_experiment.grasp_oracle import model_order, observed_candidates, suction_cone
     from push_sim.grasp_execution import execute_grasp, GraspExecParams
     from push_sim.heap import HeapState
     data = json.loads(path.read_text())
     state = HeapState.from_dict(data['state'])
     _, cell = gc._world()
     cell.restore(state)
-    params = replace(gc.observed_params(cell, GraspQualityNodeParams().quality_params()),
-                     include_zero_quality=True)
-    if cone is not None:
-        params = replace(params, suction=replace(params.suction,
-                                                 max_approach_angle=math.radians(cone)))
-    objects, _ = gc.observed_objects(cell, list(FRAME_SEED), params)
-    cands = observed_candidates(objects, tuple(cell.config.bin.size), params,
-                                np.random.default_rng(0))
+    base = replace(gc.observed_params(cell, GraspQualityNodeParams().quality_params()),
+                   include_zero_quality=True)
+    with suction_cone(base, cone) as params:
+        objects, _ = gc.observed_objects(cell, list(FRAME_SEED), params)
+        cands = observed_candidates(objects, tuple(cell.config.bin.size), params,
+                                    np.random.default_rng(0))
     exec_params = GraspExecParams(position_noise=CELL_GRASP_ERROR[0],
                                   rotation_noise=CELL_GRASP_ERROR[1])
     clusters, picked = [], set()
@@ -89,15 +86,7 @@ def main(argv=None) -> int:
     cone = args.suction_cone
     if cone is not None and not 0.0 < cone <= 90.0:
         parser.error(f'expected --suction-cone in (0, 90] deg, got {cone}')
-    import push_core.gripper as gripper
-    limit = gripper.MAX_APPROACH_TILT
-    if cone is not None:
-        gripper.MAX_APPROACH_TILT = max(limit, math.radians(cone))
-    try:
-        heaps = [heap_ceiling(p, k, cone)
-                 for k, p in enumerate(sorted(HEAPS.glob('heap_*.json')))]
-    finally:
-        gripper.MAX_APPROACH_TILT = limit
+    heaps = [heap_ceiling(p, k, cone) for k, p in enumerate(sorted(HEAPS.glob('heap_*.json')))]
     result = {'frame_seed': list(FRAME_SEED), 'suction_cone_deg': cone, 'heaps': heaps,
               'objects': sum(h['objects'] for h in heaps),
               'picked_by_some_candidate': sum(len(h['picked_by_some_candidate'])

@@ -23,7 +23,6 @@ gain and lose against the first.
 
 import argparse
 import json
-import math
 import multiprocessing
 import pathlib
 
@@ -33,7 +32,6 @@ import numpy as np
 def round_taken(task: dict, cones: tuple, top: int) -> dict:
     """``{'round', 'objects', 'jaw': [...], 'suction': {cone: [...]}}`` of one round."""
     from dataclasses import replace
-    import push_core.gripper as gripper
     from push_experiment import clutter_scenes, grasp_oracle as go
     from push_experiment.cell_cycle_study import QUALITY_SEED, StudyIO
     from push_experiment.config import StudyConfig
@@ -46,28 +44,21 @@ def round_taken(task: dict, cones: tuple, top: int) -> dict:
     io = StudyIO(cell, scene.seed, cell.config.bin.size)
     io.frames = 0
     seen = io.current_scene()
-    limit = gripper.MAX_APPROACH_TILT
     taken = {'parallel_jaw': set(), **{c: set() for c in cones}}
-    try:
-        for cone in cones:
-            gripper.MAX_APPROACH_TILT = max(limit, math.radians(cone))
-            q = io.quality
-            params = replace(q, include_zero_quality=True,
-                             suction=replace(q.suction, max_approach_angle=math.radians(cone)))
+    for cone in cones:
+        with go.suction_cone(replace(io.quality, include_zero_quality=True), cone) as params:
             cands = go.observed_candidates(go.observed_objects(seen), io.bin_size, params,
                                            np.random.default_rng(QUALITY_SEED))
-            for g, c in enumerate(cands):
-                if c.kind == 'parallel_jaw' and cone != cones[0]:
-                    continue
-                key = 'parallel_jaw' if c.kind == 'parallel_jaw' else cone
-                order = [int(i) for i in go.model_order(c) if c.within[i]][:top]
-                for j, i in enumerate(order):
-                    out = go._execute(cell, scene, c.kind, c.positions[i], c.frames[i],
-                                      c.widths[i], [int(task['seed']), int(cone), g, j])
-                    if getattr(out, 'success', False) and out.object_id is not None:
-                        taken[key].add(int(out.object_id))
-    finally:
-        gripper.MAX_APPROACH_TILT = limit
+        for g, c in enumerate(cands):
+            if c.kind == 'parallel_jaw' and cone != cones[0]:
+                continue
+            key = 'parallel_jaw' if c.kind == 'parallel_jaw' else cone
+            order = [int(i) for i in go.model_order(c) if c.within[i]][:top]
+            for j, i in enumerate(order):
+                out = go._execute(cell, scene, c.kind, c.positions[i], c.frames[i],
+                                  c.widths[i], [int(task['seed']), int(cone), g, j])
+                if getattr(out, 'success', False) and out.object_id is not None:
+                    taken[key].add(int(out.object_id))
     return {'round': rid, 'objects': len(scene.objects),
             'jaw': sorted(taken['parallel_jaw']),
             'suction': {str(c): sorted(taken[c]) for c in cones}}

@@ -38,9 +38,11 @@ candidate), ``states.csv`` (:data:`STATE_COLUMNS`), ``summary.json``
 """
 
 import argparse
+import contextlib
 import csv
 from dataclasses import dataclass, replace
 import json
+import math
 import multiprocessing
 import os
 import sys
@@ -132,6 +134,28 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
                 np.asarray(free, dtype=bool), np.asarray(nominal, dtype=bool),
                 within_limits(kind, c.frames, c.widths, p)))
     return out
+
+
+@contextlib.contextmanager
+def suction_cone(params, cone: float | None):
+    """``params`` (grasp_quality's QualityParams) with the suction approach cone at
+    ``cone`` deg from vertical, the one tilt limit (``push_core.gripper.MAX_APPROACH_TILT``)
+    raised to it in this process until the block ends; ``cone`` None: ``params`` as given.
+
+    A what-if for checks (``scripts/tilt_cone_check.py``, ``scripts/demo_ceiling.py``): the
+    sim executes any approach, the real path refuses more than the limit.
+    """
+    if cone is None:
+        yield params
+        return
+    import push_core.gripper as gripper
+    limit = gripper.MAX_APPROACH_TILT
+    gripper.MAX_APPROACH_TILT = max(limit, math.radians(cone))
+    try:
+        yield replace(params, suction=replace(params.suction,
+                                              max_approach_angle=math.radians(cone)))
+    finally:
+        gripper.MAX_APPROACH_TILT = limit
 
 
 def model_order(c: ObjectCandidates) -> np.ndarray:

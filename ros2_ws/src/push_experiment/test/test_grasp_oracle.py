@@ -182,3 +182,20 @@ def test_a_rebuilt_state_gives_the_same_outcome_twice_and_the_summary_follows(tm
     assert (one.success, one.failure, one.phase, one.rise, one.object_id) == (
         two.success, two.failure, two.phase, two.rise, two.object_id)
     assert len(cell.bodies) == len(scene.objects) - int(one.success)
+
+
+def test_suction_cone_widens_the_suction_approach_only_inside_the_block():
+    import math
+    from grasp_quality.evaluate import QualityParams
+    import push_core.gripper as gripper
+    from push_core.gripper import SuctionGripper
+    params = QualityParams()
+    limit = gripper.MAX_APPROACH_TILT
+    with go.suction_cone(params, None) as same:
+        assert same is params
+    with go.suction_cone(params, 30.0) as wide:
+        assert wide.suction.max_approach_angle == pytest.approx(math.radians(30.0))
+        assert wide.jaw == params.jaw and gripper.MAX_APPROACH_TILT >= math.radians(30.0)
+    assert gripper.MAX_APPROACH_TILT == limit
+    with pytest.raises(ValueError, match='max_approach_angle'):
+        SuctionGripper(max_approach_angle=math.radians(30.0))
