@@ -4,7 +4,7 @@ import array
 from dataclasses import dataclass, fields, replace
 import math
 
-from grasp_quality.calibration import check_calibration_map
+from grasp_quality.calibration import check_calibration_map, IDENTITY_MAP
 import numpy as np
 
 from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRATION
@@ -14,7 +14,7 @@ from push_cell.decision import DECISION_MODES, PREDICTIVE_POLICIES, PUSH_CALIBRA
 #: mean quality of 0.71; docs/results/retry_memory/fit/calibration.json) was held out on
 #: the same 360 rounds with and without it and picked one object fewer (1,469 against
 #: 1,470, docs/results/retry_memory/README.md), so by its plan it is not the default.
-RETRY_CALIBRATION = ((0.0, 1.0), (0.0, 1.0))
+RETRY_CALIBRATION = IDENTITY_MAP
 
 
 @dataclass(frozen=True)

@@ -394,8 +394,9 @@ def parse_args(argv: list):
     modes = modes_of(args.modes)
     overrides = {'max_consecutive_failures': args.max_failures}
     if args.no_retry_map:
-        overrides.update(retry_calibration_predicted=(0.0, 1.0),
-                         retry_calibration_picked=(0.0, 1.0))
+        from grasp_quality.calibration import IDENTITY_MAP
+        overrides.update(retry_calibration_predicted=IDENTITY_MAP[0],
+                         retry_calibration_picked=IDENTITY_MAP[1])
     if args.retry_map is not None:
         from push_experiment.retry_calibration import read_map
         knots = read_map(args.retry_map)
