@@ -15,8 +15,8 @@ lifted it. Only the first view: pushes and picks change what later views offer.
     python scripts/demo_ceiling.py --suction-cone 30 \
         --out docs/results/tilt_cone/demo_ceiling_30.json
 
-``--suction-cone DEG``: the suction approach cone raised from the driver's 10 deg in this
-process only (the sim executes any approach; the real path refuses more; see
+``--suction-cone DEG``: the suction approach cone set to DEG (the driver's limit raised to
+it if below) in this process only (the sim executes any approach; the real path refuses more; see
 ``docs/results/tilt_cone``).
 
 Writes, per heap, the objects some candidate picks and, per cluster and gripper, the

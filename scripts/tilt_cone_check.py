@@ -2,16 +2,16 @@
 some executed candidate lifts with the cone at today's limit and wider (issues 24, 26).
 
 Grasp quality samples suction approaches along the observed patch normal clipped into
-``push_core.gripper.MAX_APPROACH_TILT_DEG`` (10 deg: yumi_motion's IK points the tool
-straight down); an object leaning on others offers no face within it. This check rebuilds
-each round's start state (``clutter_removal``'s rounds of ``--seed``, the
+``push_core.gripper.MAX_APPROACH_TILT_DEG`` (the real driver's limit, 10 deg when this
+check was made, 20 deg since); an object leaning on others offers no face within it.
+This check rebuilds each round's start state (``clutter_removal``'s rounds of ``--seed``, the
 ``grasp_oracle_pile5`` states for 2426), observes it as the cycle does (``StudyIO``,
 frame 0), and executes, per cluster and gripper, the ``--top`` best candidates the
 points model ranks (``grasp_oracle.model_order``) within the limits, each from the
 state restored exactly, with the cell's execution error. Jaws approach straight down
 whatever the cone, so they run once; suction runs once per cone in ``--cones``, the
 limit raised in this process only (the sim executes any approach; the real driver
-refuses more than 10 deg).
+refuses more than the limit).
 
     python scripts/tilt_cone_check.py --rounds 60 --seed 2426 --workers 2 \
         --out docs/results/tilt_cone/summary.json

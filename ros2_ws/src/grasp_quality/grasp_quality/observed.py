@@ -2,8 +2,8 @@
 
 The scene is a :class:`~grasp_quality.heightmap.HeightMap` of every observed point
 (objects, unsegmented points, walls; unseen space below silhouettes and in shadows
-occupied). Both grippers approach from above within ``max_approach_angle`` (the real
-driver's tilt limit, :data:`push_core.gripper.MAX_APPROACH_TILT_DEG`).
+occupied). Both grippers approach from above within ``max_approach_angle`` (at most the
+real driver's tilt limit, :data:`push_core.gripper.MAX_APPROACH_TILT_DEG`).
 
 Parallel jaws (Dex-Net 2.0 Sec. V-A on a depth image): contact 1 is drawn on the
 object's depth edges, the jaw axis inside the friction cone about its inward edge
@@ -79,9 +79,9 @@ CLEARANCE = 0.001
 #: (:func:`jaw_success`), and the cell's execution error (2 mm sd in z) put a tip
 #: planned 1 mm up below it in a third of the grasps [ours: 2.5 sd].
 FLOOR_CLEARANCE = 0.005
-#: Most steps of an approach path checked (:func:`probes_hit`; 10 deg of tilt over a
-#: 0.1 m rise is 9 cells of sideways travel).
-MAX_PATH_STEPS = 16
+#: Most steps of an approach path checked (:func:`probes_hit`; the driver's 20 deg of
+#: tilt over a 0.1 m rise is 18 cells of sideways travel).
+MAX_PATH_STEPS = 18
 #: Columns of the jaw noise table: dx, dy, dz, yaw, friction.
 JAW_COLUMNS = 5
 #: Columns of the suction noise table: translation (3), rotation vector (3), centre of

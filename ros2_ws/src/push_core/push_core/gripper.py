@@ -15,11 +15,16 @@ from push_core.validation import check_positive_fields
 
 #: Largest angle between a grasp's approach and straight down, degrees: the real driver's
 #: limit, the one limit of every package (grasp quality samples within it, the sim and the
-#: real driver refuse beyond it). yumi_motion's IK points the tool straight down; a 10 deg
-#: tilt moves a 40 mm finger's tip by 7 mm, within the jaws' opening.
-MAX_APPROACH_TILT_DEG = 10.0
+#: real driver refuse beyond it). yumi_motion's IK tilts the tool along the approach;
+#: both arms reach every point of the default bin at 20 deg (``yumi_motion`` README), and
+#: near a wall the driver refuses an approach whose pre-grasp point leaves the bin.
+MAX_APPROACH_TILT_DEG = 20.0
 #: :data:`MAX_APPROACH_TILT_DEG` in radians.
 MAX_APPROACH_TILT = math.radians(MAX_APPROACH_TILT_DEG)
+#: The jaws' default tilt limit, degrees: below the driver's. The observed jaw model
+#: approaches straight down, and the mesh model's jaw quality and its calibration were made
+#: with 10 deg; a wider jaw cone is a change of those models, not of the driver [ours].
+JAW_APPROACH_TILT_DEG = 10.0
 
 
 def check_approach_angle(angle: float) -> float:
@@ -53,8 +58,8 @@ class ParallelJawGripper:
         Grip force, N [YuMi: 20 N]; force closure does not depend on it.
     max_approach_angle : float
         Largest angle between the approach and -z, rad, at most
-        :data:`MAX_APPROACH_TILT` [the real driver's 10 deg; a top-down bin picker,
-        Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
+        :data:`MAX_APPROACH_TILT` [ours: :data:`JAW_APPROACH_TILT_DEG`, 10 deg; a top-down
+        bin picker, Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
     torsional_friction : float
         Soft-finger torsional coefficient (torque = coefficient * radius * normal force)
         [DN2 uses soft-finger contacts; ours: 0.5 * finger radius lever].
@@ -72,7 +77,7 @@ class ParallelJawGripper:
     finger_length: float = 0.040
     palm_size: tuple = (0.070, 0.040, 0.050)
     grip_force: float = 20.0
-    max_approach_angle: float = MAX_APPROACH_TILT
+    max_approach_angle: float = math.radians(JAW_APPROACH_TILT_DEG)
     torsional_friction: float = 0.5
     num_pad_rays: int = 5
     pad_compliance: float = 0.001
@@ -111,7 +116,8 @@ class SuctionGripper:
         bending limit is V r, the moment at which one side of the lip unloads].
     max_approach_angle : float
         Largest angle between the approach and -z, rad, at most
-        :data:`MAX_APPROACH_TILT` [the real driver's 10 deg, top-down picker].
+        :data:`MAX_APPROACH_TILT` [the real driver's 20 deg: the cup seals on faces
+        that lean, and the tool tilts to meet them].
     cup_length : float
         Cup collision box along the approach, m [ours: 15 mm].
     shaft_size : (3,) float

@@ -347,14 +347,19 @@ STAGES = [
             f'{RETRY}/heldout_without/grasps.csv', '--map', f'{RETRY}/fit/calibration.json',
             '--out', f'{RETRY}/heldout_check.json']],
           stamp=(RETRY,)),
-    # pile_5 start states (grasp_oracle_pile5's seed): the suction cone at 10 and 30 deg.
-    # And make demo's heaps, every candidate from the first view, at 10 and 30 deg.
+    # pile_5 start states (grasp_oracle_pile5's seed): the suction cone at 10, 20, 30 deg.
+    # And make demo's heaps, every candidate from the first view, at 10 and 30 deg; how
+    # much of the bin the arm reaches with the tool tilted.
     Stage('tilt_cone', (TILT,),
           [[PY, 'scripts/tilt_cone_check.py', '--rounds', '60', '--seed', '2426',
-            '--workers', '{workers}', '--out', f'{TILT}/summary.json'],
-           [PY, 'scripts/demo_ceiling.py', '--out', f'{TILT}/demo_ceiling_10.json'],
+            '--cones', '10', '20', '30', '--workers', '{workers}', '--out',
+            f'{TILT}/summary.json'],
+           [PY, 'scripts/demo_ceiling.py', '--suction-cone', '10', '--out',
+            f'{TILT}/demo_ceiling_10.json'],
            [PY, 'scripts/demo_ceiling.py', '--suction-cone', '30', '--out',
-            f'{TILT}/demo_ceiling_30.json']], stamp=(TILT,)),
+            f'{TILT}/demo_ceiling_30.json'],
+           [PY, 'scripts/tilt_reach.py', '--grasps', '200', '--seed', '0', '--out',
+            f'{TILT}/reach.json']], stamp=(TILT,)),
     # make demo's heaps: every observed candidate executed from the first view.
     Stage('demo_ceiling', (CEILING,),
           [[PY, 'scripts/demo_ceiling.py', '--out', f'{CEILING}/summary.json']],

@@ -11,16 +11,15 @@ the orientation's columns are x = jaw axis and z = approach (pointing from the g
 into the bin), bin frame (the pybullet world of :class:`~push_sim.sim_cell.
 SimCell`).
 
-The gripper is a free-floating body, not the YuMi arm. Reasons: the stand-in's IK
-(``YumiKinematics.solve``) only points the tool straight down, while grasps approach up
-to 30 deg from vertical; and a calibration needs thousands of grasps at well under a
-second each. The free gripper is driven by a stiff fixed constraint (the arm's
-position control) and has the geometry ``grasp_quality`` checks grasps with
-(``grasp_quality.grippers.ParallelJawGripper``: fingers 8 x 20 x 40 mm at the full
-50 mm opening, pads centred on the jaw centre, 70 x 40 x 50 mm palm behind them;
-``SuctionGripper``: a 15 mm cup 15 mm long on a 20 x 20 x 60 mm shaft), so what the
-quality model calls a collision is one here too; collisions of the arm's links above
-the gripper are not modelled. Its pose never depends on the arm's joint state.
+The gripper is a free-floating body, not the YuMi arm: a calibration needs thousands of
+grasps at well under a second each (the real arm's plan, ``yumi_motion.grasp_motion``,
+tilts the tool along the approach as this gripper does). The free gripper is driven by a
+stiff fixed constraint (the arm's position control) and has the geometry
+``grasp_quality`` checks grasps with (``grasp_quality.grippers.ParallelJawGripper``:
+fingers 8 x 20 x 40 mm at the full 50 mm opening, pads centred on the jaw centre, 70 x
+40 x 50 mm palm behind them; ``SuctionGripper``: a 15 mm cup 15 mm long on a 20 x 20 x
+60 mm shaft), so what the quality model calls a collision is one here too; collisions of
+the arm's links above the gripper are not modelled. Its pose never depends on the arm's joint state.
 
 Parallel jaw (Dex-Net 2.0 style top-down grasp):
 

@@ -77,7 +77,7 @@ def tilted(deg):
 
 
 @pytest.mark.parametrize('kind, position, rotation, width, match', [
-    ('parallel_jaw', [0.0, 0.0, 0.03], tilted(20.0), 0.03, 'approach 20.0 deg from vertical'),
+    ('parallel_jaw', [0.0, 0.0, 0.03], tilted(25.0), 0.03, 'approach 25.0 deg from vertical'),
     ('parallel_jaw', [0.0, 0.0, 0.002], DOWN_Y, 0.03, 'below min_push_height'),
     ('parallel_jaw', [0.195, 0.0, 0.03], DOWN_Y, 0.03, 'outside the workspace'),
     ('parallel_jaw', [0.0, 0.0, 0.03], DOWN_Y, 0.08, 'jaw width in'),
@@ -89,10 +89,26 @@ def test_refused_grasps_name_the_problem(kin, kind, position, rotation, width, m
         plan_grasp(kin, LAYOUT, kind, position, rotation, width)
 
 
-def test_tilt_within_the_limit_is_planned(kin):
-    plan = plan_grasp(kin, LAYOUT, 'parallel_jaw', [0.0, 0.0, 0.04], tilted(8.0), 0.03)
-    pos, _ = fk_bin(kin, plan.arm, plan.approach_q[-1:])
-    np.testing.assert_allclose(pos[-1], plan.tcp_grasp, atol=0.002)
+@pytest.mark.parametrize('kind, position, deg', [('parallel_jaw', [0.0, 0.0, 0.04], 8.0),
+                                                 ('suction', [0.08, -0.05, 0.03], 20.0),
+                                                 ('suction', [-0.1, 0.06, 0.03], -20.0)])
+def test_a_tilted_grasp_tilts_the_tool_along_its_approach(kin, kind, position, deg):
+    rotation = tilted(deg)
+    plan = plan_grasp(kin, LAYOUT, kind, position, rotation, 0.03 if kind != 'suction' else 0,
+                      place_pose=DEFAULT_PLACE_POSE)
+    pos, rot = fk_bin(kin, plan.arm, np.concatenate([plan.approach_q[plan.line_start:],
+                                                     plan.lift_q]))
+    np.testing.assert_allclose(pos[len(plan.approach_q) - plan.line_start - 1],
+                               plan.tcp_grasp, atol=0.002)
+    # Down the approach line and up the lift, the tool axis is the grasp's approach.
+    approach = rotation[:, 2]
+    assert min(r[:, 2] @ approach for r in rot) > math.cos(math.radians(2.0))
+    if kind == 'parallel_jaw':
+        assert min(abs(r[:, 0] @ rotation[:, 0]) for r in rot) > math.cos(math.radians(3.0))
+    # The carry and the place: the tool upright again at the place.
+    _, place_rot = fk_bin(kin, plan.arm, plan.place_q[-1:])
+    assert place_rot[0][:, 2] @ [0, 0, -1] > math.cos(math.radians(2.0))
+    assert kin.within_limits(plan.place_q) and kin.within_limits(plan.return_q)
 
 
 @pytest.mark.parametrize('position', [[0.05, 0.03, 0.04], [-0.15, 0.1, 0.01],
@@ -273,6 +289,6 @@ def test_grasp_quality_samples_within_the_drivers_tilt_limit():
     from push_core.gripper import (MAX_APPROACH_TILT, MAX_APPROACH_TILT_DEG,
                                    ParallelJawGripper, SuctionGripper)
     from yumi_motion.grasp_motion import MAX_TILT_DEG
-    assert MAX_TILT_DEG == MAX_APPROACH_TILT_DEG == 10.0
-    assert ParallelJawGripper().max_approach_angle == SuctionGripper().max_approach_angle \
+    assert MAX_TILT_DEG == MAX_APPROACH_TILT_DEG == 20.0
+    assert ParallelJawGripper().max_approach_angle < SuctionGripper().max_approach_angle \
         == MAX_APPROACH_TILT

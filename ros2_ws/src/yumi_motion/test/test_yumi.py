@@ -58,6 +58,29 @@ def test_ik_is_verified_by_fk(kin, arm, target):
     assert rot[2, 2] == pytest.approx(-1.0, abs=1e-3)
 
 
+@pytest.mark.parametrize('arm,target,tilt_axis', [('right', [0.35, -0.1, 0.03], [1, 0, 0]),
+                                                  ('left', [0.3, 0.12, 0.05], [0, 1, 0]),
+                                                  ('right', [0.28, -0.05, 0.04], [1, 1, 0])])
+def test_ik_tilts_the_tool_to_a_given_orientation(kin, arm, target, tilt_axis):
+    from scipy.spatial.transform import Rotation
+    axis = np.asarray(tilt_axis, dtype=np.float64) / np.linalg.norm(tilt_axis)
+    want = (Rotation.from_rotvec(math.radians(20.0) * axis) * yumi.tool_rotation(0.4)).as_matrix()
+    q = kin.solve(arm, target, 0.0, kin.ready(arm), rotation=want)
+    pos, rot = kin.fk(arm, q)
+    np.testing.assert_allclose(pos, target, atol=1e-3)
+    # The tool axis 20 deg from straight down, along the wanted one; the fingers open
+    # along the wanted x axis (the yaw about the tool axis is not free).
+    assert rot[:, 2] @ want[:, 2] > math.cos(kin.params.angle_tol)
+    assert -rot[2, 2] == pytest.approx(math.cos(math.radians(20.0)), abs=0.02)
+    assert rot[:, 0] @ want[:, 0] > math.cos(math.radians(3.0))
+
+
+def test_ik_refuses_a_bad_tool_rotation(kin):
+    with pytest.raises(IkError, match='rotation matrix'):
+        kin.solve('right', [0.35, -0.1, 0.03], 0.0, kin.ready('right'),
+                  rotation=2.0 * np.eye(3))
+
+
 def test_ik_refuses_out_of_reach(kin):
     with pytest.raises(IkError, match='cannot reach'):
         kin.solve('right', [1.0, -0.1, 0.03], 0.0, kin.ready('right'))

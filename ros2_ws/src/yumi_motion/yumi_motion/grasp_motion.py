@@ -10,8 +10,9 @@ step between them (:class:`GraspPlan`):
 2. the gripper closes (parallel jaw) or the vacuum goes on (suction): not a joint motion,
    commanded by the node between the two trajectories;
 3. ``lift``: ``lift_height`` (0.10 m) straight up;
-4. ``place`` (with a ``place_pose``): straight up to the carry height if the lift
-   ended lower, a joint move (fingertip above the carry height) to
+4. ``place`` (with a ``place_pose``): a tilted tool turns upright about the fingertip
+   (a wrist move, the fingertip dipping at most :data:`TURN_DIP`), straight up to the
+   carry height if the lift ended lower, a joint move (fingertip above the carry height) to
    :data:`PLACE_CLEARANCE` above the place point (or the carry height, if higher), and
    the Cartesian descent to it. The carry height (:func:`carry_floor`) is
    ``min_transit_height`` plus the grasp's height: the held object hangs at most that far
@@ -29,10 +30,10 @@ The fingertip (the IK's tool point) goes to the jaw centre moved half a finger l
 along the approach (the pads are centred on the jaw centre, as ``grasp_quality`` models
 the YuMi fingers), but never below ``min_push_height`` above the floor: there the
 approach stops short, as the simulated gripper's guarded approach stops on the floor. A
-suction grasp puts the tool point on the contact. The stand-in's IK
-points the tool straight down (tool yaw free), so grasps whose approach is more than
-:data:`MAX_TILT_DEG` from vertical are refused, never executed differently; the jaw axis
-sets the tool yaw (the fingers open along the tool's x axis). Every point is checked
+suction grasp puts the tool point on the contact. The IK turns the tool to the grasp's
+frame (tool axis = approach, the fingers opening along the jaw axis: the grasp and its
+flip are tried, a cup four turns about its axis); grasps whose approach is more than
+:data:`MAX_TILT_DEG` from vertical are refused, never executed differently. Every point is checked
 against the layout's workspace and the floor (``min_push_height``), every path against
 the joint limits, the transit height and the joint speeds, before anything moves.
 """
@@ -47,8 +48,9 @@ from push_core.gripper import MAX_APPROACH_TILT_DEG, ParallelJawGripper
 from scipy.spatial.transform import Rotation
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_request import check_grasp
-from yumi_motion.push_motion import _arm_order, _segment_times, _transit
-from yumi_motion.yumi import IkError, YumiKinematics
+from yumi_motion.push_motion import (_arm_order, _check_transit, _joint_move,
+                                     _segment_times, _transit)
+from yumi_motion.yumi import IkError, upright, YumiKinematics
 
 #: Largest angle between a grasp's approach and straight down that is executed, degrees:
 #: push_core.gripper's one limit, which grasp quality samples within.
@@ -63,6 +65,11 @@ LIFT_HEIGHT = 0.10
 DEFAULT_PLACE_POSE = (0.0, -0.22, 0.15, 1.0, 0.0, 0.0, 0.0)
 #: The arm comes down to the place point, and retreats, from this far above it, m.
 PLACE_CLEARANCE = 0.05
+#: A tool axis this far from straight down at the end of the lift is turned upright
+#: before the carry, rad.
+UPRIGHT_TOL = math.radians(0.5)
+#: How far the fingertip may dip while the tool turns upright after the lift, m.
+TURN_DIP = 0.01
 #: The place point's distance beyond the workspace's footprint (the wall, and half an
 #: object held over it), m.
 PLACE_WALL_CLEARANCE = 0.05
@@ -207,13 +214,17 @@ def grasp_points(kind: str, position: NDArray, rotation: NDArray, layout: CellLa
     return pre, tcp, lifted
 
 
-def tool_yaws(kind: str, rotation: NDArray, world_T_bin: NDArray) -> list:
-    """World tool yaws to try: the jaw axis and its flip; suction any (0, pi/2, ...)."""
-    if kind != 'parallel_jaw':
-        return [0.0, 0.5 * math.pi, math.pi, -0.5 * math.pi]
-    axis = world_T_bin[:3, :3] @ rotation[:, 0]
-    yaw = math.atan2(axis[1], axis[0])
-    return [yaw, yaw + math.pi]
+def tool_rotations(kind: str, rotation: NDArray, world_T_bin: NDArray) -> list:
+    """World tool orientations (3, 3) to try for a grasp of bin-frame ``rotation``.
+
+    The tool axis is the grasp's approach (tilted as the grasp is); parallel jaw: the
+    fingers open along the jaw axis, either way round; suction: the cup is round, so
+    four turns about the approach.
+    """
+    world = world_T_bin[:3, :3] @ np.asarray(rotation, dtype=np.float64)
+    turns = (0.0, math.pi) if kind == 'parallel_jaw' else (
+        0.0, 0.5 * math.pi, math.pi, -0.5 * math.pi)
+    return [world @ Rotation.from_euler('z', turn).as_matrix() for turn in turns]
 
 
 def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: ArrayLike,
@@ -250,16 +261,16 @@ def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: Arr
     place = None
     if place_pose is not None:
         place_pos, place_rot = check_place_pose(place_pose, layout)
-        place = (place_pos, tool_yaws('parallel_jaw', place_rot, kin.world_T_bin))
+        place = (place_pos, tool_rotations('parallel_jaw', place_rot, kin.world_T_bin))
     pts_bin = grasp_points(grasp.kind, grasp.position, grasp.rotation, layout, jaw)
     pre, tcp, lifted = transform_points(kin.world_T_bin, np.array(pts_bin))
     mid_base = transform_points(invert_transform(kin.world_T_base), tcp[None])[0]
     reasons = []
     for arm in _arm_order(layout, mid_base):
         q0 = kin.home(arm) if not q_start or arm not in q_start else np.asarray(q_start[arm])
-        for yaw in tool_yaws(grasp.kind, grasp.rotation, kin.world_T_bin):
+        for tool in tool_rotations(grasp.kind, grasp.rotation, kin.world_T_bin):
             try:
-                plan = _plan_arm(kin, layout, arm, yaw, (pre, tcp, lifted), q0, grasp)
+                plan = _plan_arm(kin, layout, arm, tool, (pre, tcp, lifted), q0, grasp)
                 if place is None:
                     return plan
                 return _with_place(kin, layout, plan, place, reasons)
@@ -272,14 +283,15 @@ def plan_grasp(kin: YumiKinematics, layout: CellLayout, kind: str, position: Arr
 
 def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
                 reasons: list) -> GraspPlan:
-    """``plan`` with the place and return paths, for the first place yaw that works.
+    """``plan`` with the place and return paths, for the first place orientation that works.
 
     Raises
     ------
     IkError
-        No place yaw is reachable by the plan's arm (each reason is in ``reasons``).
+        No place orientation is reachable by the plan's arm (each reason is in
+        ``reasons``).
     """
-    place_bin, yaws = place
+    place_bin, tools = place
     floor = carry_floor(layout, plan.tcp_grasp[2])
     above_bin = place_bin + [0.0, 0.0, PLACE_CLEARANCE]
     above_bin[2] = max(above_bin[2], floor)
@@ -290,32 +302,44 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
     bin_T_world = invert_transform(kin.world_T_bin)
     lift_end_q = plan.lift_q[-1]
     lift_end = transform_points(kin.world_T_bin, plan.lift_tcp[-1:])[0]
-    for yaw in yaws:
+    for tool in tools:
         try:
             # Up to the carry height first if the lift ended lower (the joint move must
             # not sweep the held object through the walls), across, down to the place.
             qs, ts, tcps = [lift_end_q[None]], [np.array([0.0])], [lift_end[None]]
             t_end, q_end = 0.0, lift_end_q
             z_bin = plan.lift_tcp[-1, 2]
+            tilted = _rotation_of(kin, arm, lift_end_q)
+            if -tilted[2, 2] < math.cos(UPRIGHT_TOL):
+                # A tilted grasp's tool turns upright about the fingertip at the end of
+                # the lift, a wrist move (the held object may swing down TURN_DIP): the
+                # carry and the place are planned as for a vertical grasp from there.
+                q_end = kin.solve(arm, lift_end, 0.0, lift_end_q, upright(tilted))
+                q_turn, t_turn = _joint_move(lift_end_q, q_end, joint_speed, 0.0)
+                tcp_turn = _check_transit(kin, layout, arm, q_turn, z_bin - TURN_DIP)
+                qs.append(q_turn)
+                ts.append(t_turn)
+                tcps.append(tcp_turn)
+                t_end = t_turn[-1]
             rise = max(layout.approach_height, floor)
             if z_bin < rise:
                 raised = lift_end + kin.world_T_bin[:3, :3] @ [0.0, 0.0, rise - z_bin]
-                up = kin.follow_line(arm, lift_end, raised, _yaw_of(kin, arm, lift_end_q),
-                                     lift_end_q)
+                up = kin.follow_line(arm, lift_end, raised, 0.0, q_end,
+                                     _rotation_of(kin, arm, q_end))
                 t_up = _segment_times(up.q, up.tcp, speed, joint_speed, t_end)
                 qs.append(up.q[1:])
                 ts.append(t_up[1:])
                 tcps.append(up.tcp[1:])
                 t_end, q_end = t_up[-1], up.q[-1]
-            down = kin.follow_line(arm, above, point, yaw, kin.ready(arm))
+            down = kin.follow_line(arm, above, point, 0.0, kin.ready(arm), tool)
             try:
                 q_move, t_move, tcp_move = _transit(kin, layout, arm, q_end, down.q[0],
                                                     joint_speed, t_end, floor)
             except IkError:
                 # The joint move sags below the carry height: across in a straight line
-                # at it (the tool yaw of the lift), then turn to the place yaw there.
-                across = kin.follow_line(arm, tcps[-1][-1], above,
-                                         _yaw_of(kin, arm, q_end), q_end)
+                # at it (the tool as it is), then turn to the place orientation there.
+                across = kin.follow_line(arm, tcps[-1][-1], above, 0.0, q_end,
+                                         _rotation_of(kin, arm, q_end))
                 t_across = _segment_times(across.q, across.tcp, speed, joint_speed, t_end)
                 q_turn, t_turn, tcp_turn = _transit(kin, layout, arm, across.q[-1],
                                                     down.q[0], joint_speed, t_across[-1],
@@ -328,7 +352,7 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
             ts += [t_move, t_down[1:]]
             tcps += [tcp_move, down.tcp[1:]]
             q_p, t_p, tcp_p = np.concatenate(qs), np.concatenate(ts), np.concatenate(tcps)
-            back = kin.follow_line(arm, point, above, yaw, down.q[-1])
+            back = kin.follow_line(arm, point, above, 0.0, down.q[-1], tool)
             t_back = _segment_times(back.q, back.tcp, speed, joint_speed, 0.0)
             q_home, t_home, tcp_home = _transit(kin, layout, arm, back.q[-1], kin.home(arm),
                                                 joint_speed, t_back[-1])
@@ -348,19 +372,18 @@ def _with_place(kin: YumiKinematics, layout: CellLayout, plan: GraspPlan, place,
     raise IkError(f'{arm} arm cannot reach the place_pose')
 
 
-def _yaw_of(kin: YumiKinematics, arm: str, q: NDArray) -> float:
-    """World tool yaw (of the tool x axis) at ``q``."""
-    rot = np.asarray(kin.fk(arm, q)[1])
-    return math.atan2(rot[1, 0], rot[0, 0])
+def _rotation_of(kin: YumiKinematics, arm: str, q: NDArray) -> NDArray:
+    """World tool orientation (3, 3) at ``q``."""
+    return np.asarray(kin.fk(arm, q)[1])
 
 
-def _plan_arm(kin: YumiKinematics, layout: CellLayout, arm: str, yaw: float, points,
+def _plan_arm(kin: YumiKinematics, layout: CellLayout, arm: str, tool: NDArray, points,
               q_start: NDArray, grasp) -> GraspPlan:
     pre, tcp, lifted = points
     joint_speed = kin.speed * layout.joint_speed_scale
     speed = min(layout.approach_speed, layout.max_push_speed)
-    approach = kin.follow_line(arm, pre, tcp, yaw, kin.ready(arm))
-    lift = kin.follow_line(arm, tcp, lifted, yaw, approach.q[-1])
+    approach = kin.follow_line(arm, pre, tcp, 0.0, kin.ready(arm), tool)
+    lift = kin.follow_line(arm, tcp, lifted, 0.0, approach.q[-1], tool)
     q_move, t_move, tcp_move = _transit(kin, layout, arm, q_start, approach.q[0],
                                         joint_speed, 0.0)
     t_line = _segment_times(approach.q, approach.tcp, speed, joint_speed, t_move[-1])

@@ -241,6 +241,31 @@ class ArmPath:
     yaw: float = 0.0
 
 
+def tool_rotation(yaw: float) -> Rotation:
+    """The tool pointing straight down, its x axis (the fingers' opening) at world ``yaw``."""
+    return Rotation.from_euler('xyz', [math.pi, 0.0, float(yaw)])
+
+
+def upright(rotation: ArrayLike) -> NDArray[np.float64]:
+    """The tool turned to point straight down, keeping the yaw of its x axis (3, 3)."""
+    rot = _check_rotation(rotation).as_matrix()
+    x = rot[:, 0] if np.linalg.norm(rot[:2, 0]) > 1e-6 else rot[:, 1]
+    return tool_rotation(math.atan2(x[1], x[0])).as_matrix()
+
+
+def _check_rotation(rotation: ArrayLike) -> Rotation:
+    arr = np.asarray(rotation, dtype=np.float64)
+    if arr.shape != (3, 3) or not np.all(np.isfinite(arr)) or not np.allclose(
+            arr.T @ arr, np.eye(3), atol=1e-6) or np.linalg.det(arr) < 0.0:
+        raise IkError(f'expected a (3, 3) rotation matrix for the tool, got {arr.tolist()}')
+    return Rotation.from_matrix(arr)
+
+
+def _angle(a: NDArray, b: NDArray) -> float:
+    """Angle between unit vectors ``a`` and ``b``, radians."""
+    return math.acos(float(np.clip(np.dot(a, b), -1.0, 1.0)))
+
+
 class IkError(ValueError):
     """A Cartesian target or path the arm cannot follow."""
 
@@ -364,12 +389,15 @@ class YumiKinematics:
         by_joint = dict(zip(self.movable, sol))
         return np.array([by_joint[j] for j in self.arm_joints[arm]])
 
-    def solve(self, arm: str, target_world: ArrayLike, yaw: float,
-              seed_q: ArrayLike) -> NDArray[np.float64]:
-        """IK of the fingertip at ``target_world`` pointing down with tool yaw ``yaw``.
+    def solve(self, arm: str, target_world: ArrayLike, yaw: float, seed_q: ArrayLike,
+              rotation: ArrayLike | None = None) -> NDArray[np.float64]:
+        """IK of the fingertip at ``target_world`` with the tool pointing down at yaw ``yaw``.
 
-        Starts from ``seed_q``, refines up to four times, then checks the answer by
-        forward kinematics and the joint limits.
+        With ``rotation`` ((3, 3), world frame: columns x = the fingers' opening axis,
+        z = the tool axis, pointing from the gripper out of the fingertips) the tool
+        takes that orientation instead and ``yaw`` is ignored: a tilted tool for a
+        tilted grasp. Starts from ``seed_q``, refines up to four times, then checks the
+        answer by forward kinematics (position and tool axis) and the joint limits.
 
         Raises
         ------
@@ -377,7 +405,7 @@ class YumiKinematics:
             If no solution within the tolerances of :class:`IkParams` is found.
         """
         target = check_point(target_world, 'target')
-        want = Rotation.from_euler('xyz', [math.pi, 0.0, yaw])
+        want = tool_rotation(yaw) if rotation is None else _check_rotation(rotation)
         self.set_arm(arm, seed_q)
         for _ in range(4):
             # Each pybullet IK call starts from the current joint state: repeat to converge.
@@ -402,11 +430,12 @@ class YumiKinematics:
         boundary; a few Newton steps on the full 6-D error bring it under tolerance.
         """
         movable_q = None
+        axis = want.as_matrix()[:, 2]
         for _ in range(self.params.refine_steps):
             pos, rot = self.fk(arm, q)
             err_p = target - pos
             err_r = (want * Rotation.from_matrix(rot).inv()).as_rotvec()
-            err, axis_err = np.linalg.norm(err_p), math.acos(np.clip(-rot[2, 2], -1.0, 1.0))
+            err, axis_err = np.linalg.norm(err_p), _angle(rot[:, 2], axis)
             if err <= self.params.position_tol / 4 and axis_err <= self.params.angle_tol / 4:
                 break
             movable_q = [s[0] for s in pybullet.getJointStates(
@@ -422,11 +451,14 @@ class YumiKinematics:
             dq *= min(1.0, 0.1 / max(float(np.max(np.abs(dq))), 1e-12))
             q = np.clip(q + dq, self.lower, self.upper)
         pos, rot = self.fk(arm, q)
-        return q, float(np.linalg.norm(target - pos)), math.acos(np.clip(-rot[2, 2], -1, 1))
+        return q, float(np.linalg.norm(target - pos)), _angle(rot[:, 2], axis)
 
     def follow_line(self, arm: str, start_world: ArrayLike, end_world: ArrayLike,
-                    yaw: float, seed_q: ArrayLike) -> ArmPath:
+                    yaw: float, seed_q: ArrayLike,
+                    rotation: ArrayLike | None = None) -> ArmPath:
         """IK along the straight segment ``start -> end`` (world frame), seeded forward.
+
+        The tool points down at ``yaw``, or holds ``rotation`` (see :meth:`solve`).
 
         Raises
         ------
@@ -441,7 +473,7 @@ class YumiKinematics:
         qs, tcps = [], []
         q = np.asarray(seed_q, dtype=np.float64)
         for point in points:
-            q_new = self.solve(arm, point, yaw, q)
+            q_new = self.solve(arm, point, yaw, q, rotation)
             if qs and np.max(np.abs(q_new - qs[-1])) > self.params.max_joint_step:
                 raise IkError(f'{arm} arm path jumps in joint space near '
                               f'{np.round(point, 4).tolist()}')
