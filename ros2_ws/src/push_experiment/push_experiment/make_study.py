@@ -155,6 +155,8 @@ POINTS7 = f'{RESULTS}/grasp_calibration_points7'
 POINTS8 = f'{RESULTS}/grasp_calibration_points8'
 #: Jaw grasps planned where the open fingers would land: selection, maps, held out.
 POINTS9 = f'{RESULTS}/grasp_calibration_points9'
+#: Suction within the driver's 20 deg: selection, maps, held out.
+POINTS10 = f'{RESULTS}/grasp_calibration_points10'
 #: What any observed candidate picks on make demo's heaps, first view (issue 24).
 CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
@@ -330,6 +332,13 @@ STAGES = [
            [PY, 'scripts/compare_fit_rows.py', f'{POINTS7}/fit_grasps_2760_3059.csv',
             f'{POINTS9}/fit_grasps_2760_3059.csv', '--out',
             f'{POINTS9}/selection/compare.json'], *steps[1:]], stamp=(POINTS9,)),
+    # The cup's cone widened to the driver's 20 deg (its PLAN.md): the selection fit on
+    # points9's fit heaps 2760..3059, the maps on it, held out on 3660..3959.
+    Stage('grasp_calibration_points10', (POINTS10,),
+          [(steps := _refit_and_heldout(POINTS10, 2760, 300, 3660))[0],
+           [PY, 'scripts/compare_fit_rows.py', f'{POINTS9}/fit_grasps_2760_3059.csv',
+            f'{POINTS10}/fit_grasps_2760_3059.csv', '--out',
+            f'{POINTS10}/selection/compare.json'], *steps[1:]], stamp=(POINTS10,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
     Stage('retry_memory', (RETRY,),

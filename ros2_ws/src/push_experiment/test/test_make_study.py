@@ -228,14 +228,15 @@ def test_a_process_saves_only_its_own_stage_into_the_record(tmp_path):
 #: make-study run (their config.json).
 #: grasp_oracle_pile5: issue 26's grasp ceiling on pile_5, made outside a make-study run
 #: (its config.json). grasp_calibration_points6 and 7, grasp_miss_diagnosis: the approach-path
-#: and floor checks, made outside a make-study run (their config.json); points8, points9 and
-#: demo_ceiling: the jaw hold refit, the raised jaw grasps, the demo's ceiling, likewise.
+#: and floor checks, made outside a make-study run (their config.json); points8, points9,
+#: points10 and demo_ceiling: the jaw hold refit, the raised jaw grasps, the wider suction
+#: cone, the demo's ceiling, likewise.
 PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentation',
            'clutter_removal', 'grasp_calibration_points3', 'observed_seal_strain',
            'grasp_calibration_points4', 'grasp_calibration_points5', 'grasp_oracle_pile5',
            'grasp_miss_diagnosis', 'grasp_calibration_points6', 'grasp_calibration_points7',
            'grasp_calibration_points8', 'grasp_calibration_points9', 'demo_ceiling',
-           'retry_memory', 'tilt_cone')
+           'retry_memory', 'tilt_cone', 'grasp_calibration_points10')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
