@@ -2,8 +2,9 @@
 some executed candidate lifts with the cone at today's limit and wider (issues 24, 26).
 
 Grasp quality samples suction approaches along the observed patch normal clipped into
-``push_core.gripper.MAX_APPROACH_TILT_DEG`` (the real driver's limit, 10 deg when this
-check was made, 20 deg since); an object leaning on others offers no face within it.
+the cup's cone (``SuctionGripper.max_approach_angle``, 10 deg, within the real driver's
+``push_core.gripper.MAX_APPROACH_TILT_DEG``); an object leaning on others offers no face
+within it.
 This check rebuilds each round's start state (``clutter_removal``'s rounds of ``--seed``, the
 ``grasp_oracle_pile5`` states for 2426), observes it as the cycle does (``StudyIO``,
 frame 0), and executes, per cluster and gripper, the ``--top`` best candidates the

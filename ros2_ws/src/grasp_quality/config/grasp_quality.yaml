@@ -16,10 +16,10 @@ grasp_quality_node:
     jaw_max_width: 0.05               # YuMi smart gripper: 0 to 50 mm
     jaw_finger_radius: 0.01           # finger pad radius
     jaw_finger_length: 0.04           # finger length along the approach
-    jaw_max_approach_angle: 0.17453292519943295  # 10 deg from -z (push_core.gripper.JAW_APPROACH_TILT_DEG)
+    jaw_max_approach_angle: 0.17453292519943295  # 10 deg from -z (push_core.gripper.GRASP_APPROACH_TILT_DEG)
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
-    suction_max_approach_angle: 0.3490658503988659  # 20 deg from -z: the driver's limit (push_core.gripper)
+    suction_max_approach_angle: 0.17453292519943295
     grasp_translation_sd: 0.002       # m, the cell's execution error (README)
     grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)

@@ -19,7 +19,8 @@ stiff fixed constraint (the arm's position control) and has the geometry
 fingers 8 x 20 x 40 mm at the full 50 mm opening, pads centred on the jaw centre, 70 x
 40 x 50 mm palm behind them; ``SuctionGripper``: a 15 mm cup 15 mm long on a 20 x 20 x
 60 mm shaft), so what the quality model calls a collision is one here too; collisions of
-the arm's links above the gripper are not modelled. Its pose never depends on the arm's joint state.
+the arm's links above the gripper are not modelled. Its pose never depends on the arm's
+joint state.
 
 Parallel jaw (Dex-Net 2.0 style top-down grasp):
 

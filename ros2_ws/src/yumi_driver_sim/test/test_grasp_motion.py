@@ -290,5 +290,5 @@ def test_grasp_quality_samples_within_the_drivers_tilt_limit():
                                    ParallelJawGripper, SuctionGripper)
     from yumi_motion.grasp_motion import MAX_TILT_DEG
     assert MAX_TILT_DEG == MAX_APPROACH_TILT_DEG == 20.0
-    assert ParallelJawGripper().max_approach_angle < SuctionGripper().max_approach_angle \
-        == MAX_APPROACH_TILT
+    assert max(ParallelJawGripper().max_approach_angle,
+               SuctionGripper().max_approach_angle) <= MAX_APPROACH_TILT
