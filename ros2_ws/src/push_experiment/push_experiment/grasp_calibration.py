@@ -47,6 +47,7 @@ import argparse
 import csv
 from dataclasses import replace
 import json
+import math
 import multiprocessing
 import pathlib
 import sys
@@ -77,7 +78,8 @@ GRASP_KINDS = ('parallel_jaw', 'suction')
 
 COLUMNS = ('phase', 'source', 'gripper', 'predicted_quality', 'outcome', 'heap_id',
            'heap_seed', 'attempt', 'stage', 'object_id', 'picked_id', 'n_objects',
-           'n_clusters', 'phase_reached', 'rise', 'message', 'exec_wall_s', 'failure')
+           'n_clusters', 'phase_reached', 'rise', 'message', 'exec_wall_s', 'failure',
+           'approach_tilt')
 
 
 def noise_grid() -> list[tuple[float, float]]:
@@ -289,7 +291,8 @@ def source_rows(cell, state, source: str, key, context: dict, grid: bool) -> lis
                    picked_id=-1 if out.object_id is None else int(out.object_id),
                    n_objects=len(state.objects), n_clusters=clusters,
                    phase_reached=out.phase, rise=round(out.rise, 5), message=out.message,
-                   exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure)
+                   exec_wall_s=round(time.perf_counter() - start, 4), failure=out.failure,
+                   approach_tilt=approach_tilt_deg(g.rotation))
         if featurer is not None:
             row.update(featurer(g, [*key, SOURCES.index(source), g_no, 2]))
         if grid:
@@ -334,12 +337,27 @@ def heap_stages(scenario, cell, config) -> tuple:
             ('saved', scenario.state, list(scenario.quality_key)))
 
 
+def approach_tilt_deg(rotation) -> float:
+    """Degrees between a grasp's approach (its rotation's z column) and straight down."""
+    z = np.asarray(rotation, dtype=np.float64)[:, 2]
+    return round(math.degrees(math.acos(float(np.clip(-z[2] / np.linalg.norm(z), -1, 1)))), 3)
+
+
+def with_suction_cone(params, cone: float | None):
+    """Observed ``params`` (QualityParams) with the cup's approach cone at ``cone`` deg
+    (at most the driver's limit); None: ``params`` as given."""
+    if cone is None:
+        return params
+    return replace(params, suction=replace(params.suction,
+                                           max_approach_angle=math.radians(cone)))
+
+
 def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
-              features: bool = False) -> dict:
+              features: bool = False, suction_cone: float | None = None) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
     stages and sources (fit: the noise grid when ``grid``, the points model's
-    diagnostics when ``features``). Returns ``index``, ``rows``, ``seconds`` and
-    ``reason``."""
+    diagnostics when ``features``; the observed cup's cone ``suction_cone`` deg when
+    given). Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
     from push_experiment.dataset import generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
@@ -350,7 +368,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: b
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
-    context = {'mesh_params': quality_params(config), 'observed_params': observed,
+    context = {'mesh_params': quality_params(config),
+               'observed_params': with_suction_cone(observed, suction_cone),
                'features': features}
     rows = []
     for stage, state, key in heap_stages(scenario, world.cell, config):
@@ -369,13 +388,14 @@ def _task(args):
 
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
         out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES, grid: bool = True,
-        features: bool = False) -> list[dict]:
+        features: bool = False, suction_cone: float | None = None) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
+    with_suction_cone(phase_settings(phase)[1], suction_cone)   # a bad cone fails here
     grid = grid and phase == 'fit'
     columns = (list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if grid else [])
                + (list(FEATURE_COLUMNS) if features else []))
-    tasks = [(i, master_seed, phase, tuple(sources), grid, features)
+    tasks = [(i, master_seed, phase, tuple(sources), grid, features, suction_cone)
              for i in range(first, first + n_heaps)]
     rows, start = [], time.perf_counter()
     pool = multiprocessing.Pool(workers) if workers > 1 else None
@@ -574,6 +594,9 @@ def main(argv=None) -> int:
                         help='fit: do not re-score every grasp under the noise grid')
     parser.add_argument('--features', action='store_true',
                         help="log the points model's per-grasp diagnostics (f_ columns)")
+    parser.add_argument('--suction-cone', type=float, default=None,
+                        help="fit, heldout: the observed cup's approach cone, deg from "
+                        "vertical (default the model's; at most the driver's limit)")
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
@@ -600,7 +623,8 @@ def main(argv=None) -> int:
     name = (f'{args.phase}_grasps{args.tag}.csv' if args.phase == 'fit'
             else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}{args.tag}.csv')
     rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name,
-               sources=args.sources, grid=not args.no_grid, features=args.features)
+               sources=args.sources, grid=not args.no_grid, features=args.features,
+               suction_cone=args.suction_cone)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),

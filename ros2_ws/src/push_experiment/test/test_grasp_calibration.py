@@ -91,12 +91,26 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     assert {r['stage'] for r in rows} == {'start', 'saved'}
     for r in rows:
         assert r['outcome'] in (0, 1) and 0.0 < r['predicted_quality'] <= 1.0
+        assert 0.0 <= r['approach_tilt'] <= 10.0 + 1e-3   # the grippers' 10 deg cones
         if r['source'] == 'mesh' and r['outcome']:
             assert r['picked_id'] == r['object_id']
     assert 0 < np.mean([r['outcome'] for r in rows]) < 1
     again = gc.heap_task(1, 2026, 'heldout')['rows']
     strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
+
+
+def test_the_observed_cups_cone_is_set_within_the_drivers_limit():
+    from grasp_quality.evaluate import QualityParams
+    params = QualityParams()
+    assert gc.with_suction_cone(params, None) is params
+    wide = gc.with_suction_cone(params, 20.0)
+    assert wide.suction.max_approach_angle == pytest.approx(np.radians(20.0))
+    assert wide.jaw == params.jaw
+    with pytest.raises(ValueError, match='max_approach_angle'):
+        gc.with_suction_cone(params, 25.0)
+    rot = np.array([[1.0, 0, 0], [0, -np.cos(0.2), np.sin(0.2)], [0, -np.sin(0.2), -np.cos(0.2)]])
+    assert gc.approach_tilt_deg(rot) == pytest.approx(np.degrees(0.2), abs=1e-3)
 
 
 def _write(path, rows):
