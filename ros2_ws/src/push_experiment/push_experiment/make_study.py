@@ -157,6 +157,8 @@ POINTS8 = f'{RESULTS}/grasp_calibration_points8'
 POINTS9 = f'{RESULTS}/grasp_calibration_points9'
 #: Suction within the driver's 20 deg: selection, maps, held out.
 POINTS10 = f'{RESULTS}/grasp_calibration_points10'
+#: The 20 deg suction cone judged by what the cell picks: selection, maps, held out.
+POINTS11 = f'{RESULTS}/grasp_calibration_points11'
 #: What any observed candidate picks on make demo's heaps, first view (issue 24).
 CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
@@ -338,7 +340,26 @@ STAGES = [
           [(steps := _refit_and_heldout(POINTS10, 2760, 300, 3660))[0],
            [PY, 'scripts/compare_fit_rows.py', f'{POINTS9}/fit_grasps_2760_3059.csv',
             f'{POINTS10}/fit_grasps_2760_3059.csv', '--out',
-            f'{POINTS10}/selection/compare.json'], *steps[1:]], stamp=(POINTS10,)),
+            f'{POINTS10}/selection/compare.json'],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'fit', '--heaps', '300', '--first',
+            '2760', '--workers', '{workers}', '--sources', 'observed', '--no-grid',
+            '--features', '--suction-cone', '20', '--tag', '_2760_3059_cone20', '--out',
+            f'{POINTS10}/diagnosis'],
+           [PY, 'scripts/tilt_bins.py', f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv',
+            '--out', f'{POINTS10}/diagnosis/tilt_bins.json']], stamp=(POINTS10,)),
+    # The 20 deg cup cone judged by pile_5 declutter (its PLAN.md): maps on points10's
+    # diagnosis rows; pile_5 grasping alone, seed 30, before (the plan's commit) and
+    # after; held out on 3660..3959. At one commit before and after are the same code.
+    Stage('grasp_calibration_points11', (POINTS11,),
+          [[PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
+            f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out', POINTS11],
+           *[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
+              '200', '--seed', '30', '--workers', '{workers}', '--modes', 'grasp_only',
+              '--out', f'{POINTS11}/{arm}'] for arm in ('before', 'after')],
+           [PY, 'scripts/compare_rounds.py', f'{POINTS11}/before', f'{POINTS11}/after',
+            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
+            f'{POINTS11}/selection.json'],
+           *_heldout_and_report(POINTS11, 3660, 300)], stamp=(POINTS11,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
     Stage('retry_memory', (RETRY,),
