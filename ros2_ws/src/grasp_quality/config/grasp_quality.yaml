@@ -16,17 +16,17 @@ grasp_quality_node:
     jaw_max_width: 0.05               # YuMi smart gripper: 0 to 50 mm
     jaw_finger_radius: 0.01           # finger pad radius
     jaw_finger_length: 0.04           # finger length along the approach
-    jaw_max_approach_angle: 0.17453292519943295  # 10 deg from -z (push_core.gripper.GRASP_APPROACH_TILT_DEG)
+    jaw_max_approach_angle: 0.17453292519943295  # 10 deg from -z (push_core.gripper.JAW_APPROACH_TILT_DEG)
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
-    suction_max_approach_angle: 0.17453292519943295
+    suction_max_approach_angle: 0.3490658503988659  # 20 deg: the driver's limit
     grasp_translation_sd: 0.002       # m, the cell's execution error (README)
     grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)
     object_rotation_sd: 0.0           # rad
     # Monotone maps quality -> success probability, fitted on executed grasps
-    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points9)
-    jaw_calibration_quality: [0.056879, 0.097475, 0.154728, 0.228065, 0.252275, 0.262593, 0.273705, 0.279437, 0.304454, 0.342895, 0.439942, 0.554484, 0.584278, 0.597377, 0.624656, 0.669101, 0.699134, 0.717075, 0.764995, 0.822197, 0.844894]
-    jaw_calibration_probability: [0.08046, 0.190476, 0.258333, 0.305556, 0.333333, 0.358209, 0.368421, 0.413793, 0.490385, 0.59322, 0.615894, 0.694444, 0.695652, 0.764706, 0.777778, 0.780822, 0.840909, 0.9, 0.905325, 0.965517, 1.0]
-    suction_calibration_quality: [0.03125, 0.0625, 0.108333, 0.185617, 0.29517, 0.375, 0.40625, 0.4375, 0.500386, 0.577806, 0.625, 0.6875, 0.768592, 0.8125, 0.860491, 0.90625, 0.9375, 0.96875, 1.0]
-    suction_calibration_probability: [0.107143, 0.121951, 0.146667, 0.228916, 0.327273, 0.40625, 0.484848, 0.541667, 0.54321, 0.591837, 0.625, 0.695122, 0.721519, 0.75, 0.803571, 0.83871, 0.840426, 0.857143, 0.907634]
+    # (grasp_quality.grippers.POINTS_*_CALIBRATION; docs/results/grasp_calibration_points11)
+    jaw_calibration_quality: [0.028977, 0.064844, 0.097515, 0.109457, 0.156438, 0.208248, 0.235703, 0.251152, 0.262593, 0.273705, 0.298999, 0.343534, 0.406568, 0.490621, 0.559703, 0.633357, 0.693748, 0.741303, 0.782131, 0.820074, 0.844894]
+    jaw_calibration_probability: [0.05, 0.136364, 0.217391, 0.235294, 0.260664, 0.278689, 0.297619, 0.318182, 0.38806, 0.421053, 0.473684, 0.532258, 0.593407, 0.59434, 0.711712, 0.80531, 0.853933, 0.893333, 0.909091, 0.971429, 1.0]
+    suction_calibration_quality: [0.044271, 0.121875, 0.1875, 0.235035, 0.28125, 0.3125, 0.34375, 0.397959, 0.537294, 0.65625, 0.701389, 0.783385, 0.84375, 0.912024, 0.96875, 1.0]
+    suction_calibration_probability: [0.135417, 0.163636, 0.25, 0.352113, 0.4, 0.411765, 0.461538, 0.571429, 0.59434, 0.631579, 0.666667, 0.720497, 0.787234, 0.797101, 0.877193, 0.894897]

@@ -71,23 +71,22 @@ POINTS_UNCERTAINTY = Uncertainty(grasp_translation=0.002, grasp_rotation=0.02,
 #: probability per gripper (``QualityParams.jaw_calibration`` / ``suction_calibration``,
 #: grasp_quality_node's ``*_calibration_quality`` / ``*_probability``): isotonic
 #: regression on the executed grasps of fit heaps 2760..3059 of seed 2026 with the
-#: current model (issue 24, jaw grasps raised above where the open fingers land;
-#: docs/results/grasp_calibration_points9/calibration.json): 3,858 grasps (1,601 jaw,
-#: 2,257 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.133 -> 0.014,
-#: suction 0.077 -> 0.005.
+#: current model (issue 24, the cup's cone 20 deg; docs/results/grasp_calibration_points11/
+#: calibration.json, on grasp_calibration_points10's diagnosis rows): 4,340 grasps (1,601
+#: jaw, 2,739 suction), blocks of >= 10 grasps; in-sample ECE jaw 0.134 -> 0.015,
+#: suction 0.094 -> 0.006.
 POINTS_JAW_CALIBRATION = (
-    (0.056879, 0.097475, 0.154728, 0.228065, 0.252275, 0.262593, 0.273705, 0.279437,
-     0.304454, 0.342895, 0.439942, 0.554484, 0.584278, 0.597377, 0.624656, 0.669101,
-     0.699134, 0.717075, 0.764995, 0.822197, 0.844894),
-    (0.08046, 0.190476, 0.258333, 0.305556, 0.333333, 0.358209, 0.368421, 0.413793,
-     0.490385, 0.59322, 0.615894, 0.694444, 0.695652, 0.764706, 0.777778, 0.780822,
-     0.840909, 0.9, 0.905325, 0.965517, 1.0))
+    (0.028977, 0.064844, 0.097515, 0.109457, 0.156438, 0.208248, 0.235703, 0.251152, 0.262593,
+     0.273705, 0.298999, 0.343534, 0.406568, 0.490621, 0.559703, 0.633357, 0.693748, 0.741303,
+     0.782131, 0.820074, 0.844894),
+    (0.05, 0.136364, 0.217391, 0.235294, 0.260664, 0.278689, 0.297619, 0.318182, 0.38806,
+     0.421053, 0.473684, 0.532258, 0.593407, 0.59434, 0.711712, 0.80531, 0.853933, 0.893333,
+     0.909091, 0.971429, 1.0))
 POINTS_SUCTION_CALIBRATION = (
-    (0.03125, 0.0625, 0.108333, 0.185617, 0.29517, 0.375, 0.40625, 0.4375, 0.500386,
-     0.577806, 0.625, 0.6875, 0.768592, 0.8125, 0.860491, 0.90625, 0.9375, 0.96875, 1.0),
-    (0.107143, 0.121951, 0.146667, 0.228916, 0.327273, 0.40625, 0.484848, 0.541667,
-     0.54321, 0.591837, 0.625, 0.695122, 0.721519, 0.75, 0.803571, 0.83871, 0.840426,
-     0.857143, 0.907634))
+    (0.044271, 0.121875, 0.1875, 0.235035, 0.28125, 0.3125, 0.34375, 0.397959, 0.537294, 0.65625,
+     0.701389, 0.783385, 0.84375, 0.912024, 0.96875, 1.0),
+    (0.135417, 0.163636, 0.25, 0.352113, 0.4, 0.411765, 0.461538, 0.571429, 0.59434, 0.631579,
+     0.666667, 0.720497, 0.787234, 0.797101, 0.877193, 0.894897))
 
 #: The noise of the footprint-prism quality on observed (segmented) clouds (issue 12;
 #: ``observed_model`` 'prism'): calibrated like :class:`Uncertainty`'s defaults, on 658

@@ -253,12 +253,14 @@ def test_within_limits_is_the_tilt_limit_and_the_stroke():
         a = np.deg2rad(deg)
         return np.array([[1.0, 0.0, 0.0], [0.0, -np.cos(a), np.sin(a)],
                          [0.0, -np.sin(a), -np.cos(a)]])   # z = approach, tilted in y
-    frames = np.stack([tilted(0.0), tilted(9.9), tilted(10.5), tilted(0.0)])
-    widths = [0.03, 0.03, 0.03, 0.051]
+    # The jaws within their own 10 deg, the cup within the driver's 20 deg.
+    frames = np.stack([tilted(0.0), tilted(9.9), tilted(10.5), tilted(0.0), tilted(19.9),
+                       tilted(20.5)])
+    widths = [0.03, 0.03, 0.03, 0.051, 0.03, 0.03]
     assert ev.within_limits('parallel_jaw', frames, widths, ev.QualityParams()).tolist() == [
-        True, True, False, False]
+        True, True, False, False, False, False]
     assert ev.within_limits('suction', frames, widths, ev.QualityParams()).tolist() == [
-        True, True, False, True]
+        True, True, True, True, True, False]
     with pytest.raises(ValueError, match="got 'vacuum'"):
         ev.within_limits('vacuum', frames, widths, ev.QualityParams())
 

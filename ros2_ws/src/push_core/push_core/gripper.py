@@ -21,11 +21,13 @@ from push_core.validation import check_positive_fields
 MAX_APPROACH_TILT_DEG = 20.0
 #: :data:`MAX_APPROACH_TILT_DEG` in radians.
 MAX_APPROACH_TILT = math.radians(MAX_APPROACH_TILT_DEG)
-#: The grippers' default tilt limit, degrees: below the driver's. The observed jaw model
-#: approaches straight down, and the models' quality and calibration maps were made with
-#: 10 deg; a 20 deg suction cone took more objects but ranked them worse, and was not
-#: adopted (docs/results/grasp_calibration_points10) [ours].
-GRASP_APPROACH_TILT_DEG = 10.0
+#: The jaws' default tilt limit, degrees: below the driver's. The observed jaw model
+#: approaches straight down, and the jaw models and their calibration were made with
+#: 10 deg [ours].
+JAW_APPROACH_TILT_DEG = 10.0
+#: The cup's default tilt limit, degrees: the driver's. A cup seals on a face that leans;
+#: pile_5 declutter with it: docs/results/grasp_calibration_points11 [ours].
+SUCTION_APPROACH_TILT_DEG = MAX_APPROACH_TILT_DEG
 
 
 def check_approach_angle(angle: float) -> float:
@@ -59,7 +61,7 @@ class ParallelJawGripper:
         Grip force, N [YuMi: 20 N]; force closure does not depend on it.
     max_approach_angle : float
         Largest angle between the approach and -z, rad, at most
-        :data:`MAX_APPROACH_TILT` [ours: :data:`GRASP_APPROACH_TILT_DEG`, 10 deg; a top-down
+        :data:`MAX_APPROACH_TILT` [ours: :data:`JAW_APPROACH_TILT_DEG`, 10 deg; a top-down
         bin picker, Danielczuk et al. 2018 Sec. III, reaches into the bin from above].
     torsional_friction : float
         Soft-finger torsional coefficient (torque = coefficient * radius * normal force)
@@ -78,7 +80,7 @@ class ParallelJawGripper:
     finger_length: float = 0.040
     palm_size: tuple = (0.070, 0.040, 0.050)
     grip_force: float = 20.0
-    max_approach_angle: float = math.radians(GRASP_APPROACH_TILT_DEG)
+    max_approach_angle: float = math.radians(JAW_APPROACH_TILT_DEG)
     torsional_friction: float = 0.5
     num_pad_rays: int = 5
     pad_compliance: float = 0.001
@@ -117,7 +119,7 @@ class SuctionGripper:
         bending limit is V r, the moment at which one side of the lip unloads].
     max_approach_angle : float
         Largest angle between the approach and -z, rad, at most
-        :data:`MAX_APPROACH_TILT` [ours: :data:`GRASP_APPROACH_TILT_DEG`, 10 deg].
+        :data:`MAX_APPROACH_TILT` [ours: :data:`SUCTION_APPROACH_TILT_DEG`, 20 deg].
     cup_length : float
         Cup collision box along the approach, m [ours: 15 mm].
     shaft_size : (3,) float
@@ -134,7 +136,7 @@ class SuctionGripper:
     vacuum_force: float = float(70e3 * np.pi * 0.0075 ** 2)
     torsional_friction: float = 0.5
     elastic_limit: float = float(70e3 * np.pi * 0.0075 ** 2 / np.pi)
-    max_approach_angle: float = math.radians(GRASP_APPROACH_TILT_DEG)
+    max_approach_angle: float = math.radians(SUCTION_APPROACH_TILT_DEG)
     cup_length: float = 0.015
     shaft_size: tuple = (0.020, 0.020, 0.060)
     hole_tolerance: float = 0.002

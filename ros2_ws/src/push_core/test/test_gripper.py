@@ -29,9 +29,9 @@ def test_bad_values_are_rejected():
 def test_one_approach_limit_the_real_drivers():
     from push_core.gripper import check_approach_angle, MAX_APPROACH_TILT
     assert MAX_APPROACH_TILT == pytest.approx(np.deg2rad(20.0), abs=1e-15)
-    # The grippers sample a narrower cone than the driver executes, by default.
+    # The jaws sample a narrower cone than the driver executes; the cup all of it.
     assert ParallelJawGripper().max_approach_angle == pytest.approx(np.deg2rad(10.0))
-    assert SuctionGripper().max_approach_angle == pytest.approx(np.deg2rad(10.0))
+    assert SuctionGripper().max_approach_angle == pytest.approx(np.deg2rad(20.0))
     assert SuctionGripper(max_approach_angle=MAX_APPROACH_TILT).max_approach_angle \
         == MAX_APPROACH_TILT
     assert check_approach_angle(MAX_APPROACH_TILT) == MAX_APPROACH_TILT

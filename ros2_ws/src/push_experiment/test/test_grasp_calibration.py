@@ -91,7 +91,9 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     assert {r['stage'] for r in rows} == {'start', 'saved'}
     for r in rows:
         assert r['outcome'] in (0, 1) and 0.0 < r['predicted_quality'] <= 1.0
-        assert 0.0 <= r['approach_tilt'] <= 10.0 + 1e-3   # the grippers' 10 deg cones
+        # The jaws' 10 deg, the cup's 20.
+        cone = 10.0 if r['gripper'] == 'parallel_jaw' else 20.0
+        assert 0.0 <= r['approach_tilt'] <= cone + 1e-3
         if r['source'] == 'mesh' and r['outcome']:
             assert r['picked_id'] == r['object_id']
     assert 0 < np.mean([r['outcome'] for r in rows]) < 1
