@@ -359,7 +359,11 @@ STAGES = [
            [PY, 'scripts/compare_rounds.py', f'{POINTS11}/before', f'{POINTS11}/after',
             '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
             f'{POINTS11}/selection.json'],
-           *_heldout_and_report(POINTS11, 3660, 300)], stamp=(POINTS11,)),
+           *_heldout_and_report(POINTS11, 3660, 300),
+           [PY, 'scripts/quality_noise_floor.py', '--heaps', '8', '--frames', '10',
+            '--fuse', '3', '--out', f'{POINTS11}/noise_floor_fuse3_h8.json'],
+           [PY, 'scripts/demo_ceiling.py', '--out', f'{POINTS11}/demo_ceiling.json']],
+          stamp=(POINTS11,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
     Stage('retry_memory', (RETRY,),
