@@ -15,9 +15,10 @@ from push_core.validation import check_positive_fields
 
 #: Largest angle between a grasp's approach and straight down, degrees: the real driver's
 #: limit, the one limit of every package (grasp quality samples within it, the sim and the
-#: real driver refuse beyond it). yumi_motion's IK tilts the tool along the approach;
-#: both arms reach every point of the default bin at 20 deg (``yumi_motion`` README), and
-#: near a wall the driver refuses an approach whose pre-grasp point leaves the bin.
+#: real driver refuse beyond it). yumi_motion's IK tilts the tool along the approach; the
+#: driver plans 183 of 200 random suction grasps at 20 deg, nearly every refusal an
+#: approach whose pre-grasp point leaves the bin near a wall
+#: (docs/results/tilt_cone/reach.json).
 MAX_APPROACH_TILT_DEG = 20.0
 #: :data:`MAX_APPROACH_TILT_DEG` in radians.
 MAX_APPROACH_TILT = math.radians(MAX_APPROACH_TILT_DEG)
