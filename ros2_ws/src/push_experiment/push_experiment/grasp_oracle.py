@@ -149,11 +149,11 @@ def suction_cone(params, cone: float | None):
         yield params
         return
     import push_core.gripper as gripper
+    from push_experiment.grasp_calibration import with_suction_cone
     limit = gripper.MAX_APPROACH_TILT
     gripper.MAX_APPROACH_TILT = max(limit, math.radians(cone))
     try:
-        yield replace(params, suction=replace(params.suction,
-                                              max_approach_angle=math.radians(cone)))
+        yield with_suction_cone(params, cone)
     finally:
         gripper.MAX_APPROACH_TILT = limit
 
