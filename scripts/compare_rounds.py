@@ -1,6 +1,7 @@
 """Two clutter-removal runs of the same rounds (same scene, seed and round ids), one mode:
-declutter and grasp success of each and their paired difference (after - before), a
-bootstrap over rounds (docs/results/grasp_calibration_points11, the selection step).
+the clutter-removal rates of each and their paired difference (after - before), the
+study's own bootstrap over rounds (``push_experiment.clutter_metrics``;
+docs/results/grasp_calibration_points11, the selection step).
 
     python scripts/compare_rounds.py BEFORE_DIR AFTER_DIR --scene pile_5 --mode grasp_only \
         --out FILE
@@ -11,57 +12,31 @@ import csv
 import json
 import pathlib
 
-import numpy as np
+from push_experiment.clutter_metrics import mode_metrics, paired_rates
+from push_experiment.cycle_summary import (bootstrap_indices, BOOTSTRAP_SEED,
+                                           paired_records, RESAMPLES)
 
-RESAMPLES = 10_000
-SEED = 12
 
-
-def _rounds(folder: str, scene: str, mode: str) -> dict:
+def _rounds(folder: str, scene: str, mode: str, arm: str) -> list:
+    """``folder``'s rounds of ``scene`` and ``mode``, relabelled as mode ``arm``."""
     with open(pathlib.Path(folder) / 'rounds.csv', newline='') as f:
-        return {int(r['round_id']): r for r in csv.DictReader(f)
-                if r['scene'] == scene and r['mode'] == mode and not r.get('error')}
-
-
-def _rates(rows) -> tuple:
-    """(declutter, grasp success) pooled over ``rows``' objects and grasps, as arrays of
-    per-round counts: picks, objects, grasps."""
-    picks = np.array([int(r['picks']) for r in rows], dtype=np.float64)
-    objects = np.array([int(r['objects']) for r in rows], dtype=np.float64)
-    grasps = np.array([int(r['grasps']) for r in rows], dtype=np.float64)
-    return picks, objects, grasps
+        return [dict(r, mode=arm) for r in csv.DictReader(f)
+                if r['scene'] == scene and r['mode'] == mode]
 
 
 def compare(before: str, after: str, scene: str, mode: str) -> dict:
-    a, b = _rounds(before, scene, mode), _rounds(after, scene, mode)
-    ids = sorted(set(a) & set(b))
+    records = _rounds(before, scene, mode, 'before') + _rounds(after, scene, mode, 'after')
+    ids, rows = paired_records(records, ['before', 'after'], 'round_id')
     if not ids:
         raise ValueError(f'no common {scene} {mode} rounds in {before} and {after}')
-    pa, oa, ga = _rates([a[i] for i in ids])
-    pb, ob, gb = _rates([b[i] for i in ids])
-    if not np.array_equal(oa, ob):
+    if [r['objects'] for r in rows['before']] != [r['objects'] for r in rows['after']]:
         raise ValueError('the runs differ in objects per round: not the same rounds')
-    out = {'scene': scene, 'mode': mode, 'rounds': len(ids),
-           'before': {'declutter_rate': pa.sum() / oa.sum(),
-                      'grasp_success_rate': pa.sum() / max(ga.sum(), 1.0),
-                      'picks': int(pa.sum()), 'grasps': int(ga.sum())},
-           'after': {'declutter_rate': pb.sum() / ob.sum(),
-                     'grasp_success_rate': pb.sum() / max(gb.sum(), 1.0),
-                     'picks': int(pb.sum()), 'grasps': int(gb.sum())}}
-    rng = np.random.default_rng(SEED)
-    idx = rng.integers(0, len(ids), size=(RESAMPLES, len(ids)))
-    sums = lambda v: v[idx].sum(axis=1)   # noqa: E731
-    dec = sums(pb) / sums(ob) - sums(pa) / sums(oa)
-    suc = sums(pb) / np.maximum(sums(gb), 1.0) - sums(pa) / np.maximum(sums(ga), 1.0)
-    out['paired'] = {
-        'declutter_rate': {'mean': out['after']['declutter_rate']
-                           - out['before']['declutter_rate'],
-                           'ci95': np.percentile(dec, [2.5, 97.5]).tolist()},
-        'grasp_success_rate': {'mean': out['after']['grasp_success_rate']
-                               - out['before']['grasp_success_rate'],
-                               'ci95': np.percentile(suc, [2.5, 97.5]).tolist()}}
-    out['bootstrap'] = {'seed': SEED, 'resamples': RESAMPLES, 'paired_by': 'round_id'}
-    return out
+    index = bootstrap_indices(len(ids), RESAMPLES, BOOTSTRAP_SEED)
+    return {'scene': scene, 'mode': mode, 'rounds': len(ids),
+            'before': mode_metrics(rows['before']), 'after': mode_metrics(rows['after']),
+            'paired': paired_rates(rows['after'], rows['before'], index),
+            'bootstrap': {'seed': BOOTSTRAP_SEED, 'resamples': RESAMPLES,
+                          'paired_by': 'round_id'}}
 
 
 def main(argv=None):

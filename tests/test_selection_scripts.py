@@ -38,9 +38,10 @@ def test_tilt_bands_split_grasps_and_the_last_band_holds_the_cones_edge(tmp_path
 def _rounds(folder, picks, grasps, objects=5):
     folder.mkdir()
     _write(folder / 'rounds.csv', ['scene', 'round_id', 'mode', 'objects', 'picks', 'grasps',
-                                   'error'],
+                                   'pushes', 'actions', 'cell_seconds', 'error'],
            [{'scene': 'pile_5', 'round_id': i, 'mode': 'grasp_only', 'objects': objects,
-             'picks': p, 'grasps': g, 'error': ''} for i, (p, g) in enumerate(zip(picks, grasps))])
+             'picks': p, 'grasps': g, 'pushes': 0, 'actions': g, 'cell_seconds': 30.0,
+             'error': ''} for i, (p, g) in enumerate(zip(picks, grasps))])
 
 
 def test_paired_rounds_difference_and_its_bootstrap(tmp_path):
