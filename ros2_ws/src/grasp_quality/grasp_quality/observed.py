@@ -289,6 +289,18 @@ def cup_probes(gripper: SuctionGripper, spacing: float) -> tuple[NDArray, NDArra
     return cup, shaft
 
 
+def in_frames(frames: NDArray, points: NDArray) -> NDArray[np.float64]:
+    """(n, k, 3) the points (k, 3) of a frame in each of the frames (n, 3, 3): the
+    rotation only, one multiply-add per term (six times einsum's 'nij,kj->nki' here,
+    without the threaded BLAS; see quadric_patches)."""
+    out = np.empty((len(frames), len(points), 3))
+    for i in range(3):
+        np.multiply(frames[:, i, 0, None], points[:, 0], out=out[..., i])
+        out[..., i] += frames[:, i, 1, None] * points[:, 1]
+        out[..., i] += frames[:, i, 2, None] * points[:, 2]
+    return out
+
+
 def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArray,
                skip_label: NDArray | None = None, prune: bool = True
                ) -> NDArray[np.bool_]:
@@ -305,7 +317,7 @@ def probes_hit(hm: HeightMap, positions: NDArray, frames: NDArray, probes: NDArr
     cell of sideways travel, up to where every probe is above the highest column.
     ``prune`` (the default) skips the paths no column nearby can block (same answer).
     """
-    world = positions[:, None, :] + np.einsum('nij,kj->nki', frames, probes)
+    world = positions[:, None, :] + in_frames(frames, probes)
     hit = _columns_hit(hm, world, skip_label).any(axis=1)
     approach = frames[:, :, 2]
     down = np.maximum(-approach[:, 2], 1e-6)
@@ -593,7 +605,7 @@ def project_rim(hm: HeightMap, contacts: NDArray, frames: NDArray, gripper: Suct
     a = np.linspace(0.0, 2 * np.pi, RIM_POINTS, endpoint=False)
     ring = gripper.cup_radius * np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
     ring = np.vstack([np.zeros((1, 3)), ring])
-    start = contacts[:, None, :] + np.einsum('nij,kj->nki', frames, ring)
+    start = contacts[:, None, :] + in_frames(frames, ring)
     d = frames[:, None, :, 2]
     dz = np.minimum(d[..., 2], -1e-6)
     t = np.zeros(start.shape[:2])
@@ -666,7 +678,7 @@ def ring_on_quadric(coef: NDArray, contacts: NDArray, frames: NDArray, radius: f
     a = np.linspace(0.0, 2 * np.pi, RIM_POINTS, endpoint=False)
     ring = radius * np.column_stack([np.cos(a), np.sin(a), np.zeros_like(a)])
     ring = np.vstack([np.zeros((1, 3)), ring])
-    start = np.einsum('nij,kj->nki', frames, ring)          # relative to the contact
+    start = in_frames(frames, ring)          # relative to the contact
     d = frames[:, None, :, 2]
     dz = np.minimum(d[..., 2], -1e-6)
     support = SEAL_SUPPORT * radius
@@ -766,15 +778,20 @@ def _rotations(v: NDArray) -> NDArray:
 
 
 def suction_success(hm, index, contacts, frames, com, mass, mu, gripper, probes,
-                    ) -> tuple[NDArray, NDArray]:
-    """(success, collision) of suction grasps on object ``index``."""
+                    collisions: bool = True) -> tuple[NDArray, NDArray | None]:
+    """(success, collision) of suction grasps on object ``index``. Without
+    ``collisions`` the collision is None and checked only for the grasps that seal and
+    hold (the success is the same, the robust quality's samples are faster)."""
     cup, shaft = probes
-    skip = np.full(len(contacts), index)
-    collide = (probes_hit(hm, contacts, frames, cup, skip)
-               | probes_hit(hm, contacts, frames, shaft))
     ok = seal(hm, index, contacts, frames, gripper)
     ok &= resists_gravity(contacts, frames, com, mass, mu, gripper)
-    return ok & ~collide, collide
+    rows = np.arange(len(contacts)) if collisions else np.flatnonzero(ok)
+    collide = np.zeros(len(contacts), dtype=bool)
+    if len(rows):
+        skip = np.full(len(rows), index)
+        collide[rows] = (probes_hit(hm, contacts[rows], frames[rows], cup, skip)
+                         | probes_hit(hm, contacts[rows], frames[rows], shaft))
+    return ok & ~collide, collide if collisions else None
 
 
 def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
@@ -797,6 +814,6 @@ def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
         frames = np.einsum('nij,njk->nik', _rotations(d[:, 3:6]), grasps.frames[rows])
         return suction_success(hm, index, grasps.positions[rows] + d[:, :3], frames,
                                com + d[:, 6:9], mass, np.maximum(mu + d[:, 9], 0.0),
-                               gripper, probes)[0]
+                               gripper, probes, collisions=False)[0]
     q = race(trial, ~hit0, samples, screen, refine, rng, CUP_COLUMNS)
     return q, ~hit0

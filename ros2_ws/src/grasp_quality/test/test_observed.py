@@ -158,6 +158,51 @@ def test_pruning_the_approach_paths_gives_the_same_answer():
         assert 0.1 < pruned.mean() < 0.9
 
 
+def test_points_in_frames_are_the_rotation_applied_to_each():
+    rng = np.random.default_rng(5)
+    frames = observed._rotations(rng.normal(size=(50, 3)))
+    points = rng.normal(size=(7, 3))
+    expected = np.stack([points @ f.T for f in frames])
+    assert np.allclose(observed.in_frames(frames, points), expected, atol=1e-15)
+
+
+def test_suction_success_without_collisions_is_the_same_success():
+    # Tilted cups over a cluttered bin: collisions checked only where the cup seals
+    # and holds give the same successes as checking every grasp.
+    rng = np.random.default_rng(12)
+    objs = [top(*rng.uniform([-0.18, -0.13], [0.18, 0.13]), *rng.uniform(0.03, 0.07, 2),
+                rng.uniform(0.01, 0.09)) for _ in range(10)]
+    hm = HeightMap(objs, None, (0.4, 0.3, 0.1))
+    g = QualityParams().suction
+    probes = observed.cup_probes(g, 2 * hm.pitch)
+    n = 600
+    index = rng.integers(0, 10, n)
+    seen = hm.observed.reshape(-1) & np.isfinite(hm.surface.reshape(-1))
+    cells = [np.flatnonzero((hm.label.reshape(-1) == k) & seen) for k in range(10)]
+    pick = np.array([rng.choice(cells[k]) for k in index])
+    xy = hm.centres().reshape(-1, 2)[pick]
+    z = hm.surface.reshape(-1)[pick]
+    a, b = np.radians(rng.uniform(0.0, 20.0, n)), rng.uniform(0.0, 2 * np.pi, n)
+    frames = observed.cup_frames(np.column_stack([np.sin(a) * np.cos(b),
+                                                  np.sin(a) * np.sin(b), -np.cos(a)]))
+    positions = np.column_stack([xy, z])
+    decided = 0
+    for k in range(10):
+        rows = index == k
+        com = np.array([*xy[rows].mean(axis=0), 0.0])
+        full, collide = observed.suction_success(
+            hm, k, positions[rows], frames[rows], com, 0.1, np.full(rows.sum(), 0.5), g,
+            probes)
+        lazy, none = observed.suction_success(
+            hm, k, positions[rows], frames[rows], com, 0.1, np.full(rows.sum(), 0.5), g,
+            probes, collisions=False)
+        assert none is None
+        assert lazy.tolist() == full.tolist()
+        sealed = observed.seal(hm, k, positions[rows], frames[rows], g)
+        decided += int((sealed & collide).sum())
+    assert decided > 0      # grasps that seal but collide: the lazy check matters
+
+
 def test_jaws_whose_tips_end_below_the_floor_fail():
     # A box alone: the jaws close on it from 1 mm above the floor, not from 0.5 mm
     # below it (the fingers press on the floor and jam in the simulated cell).
