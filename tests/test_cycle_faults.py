@@ -32,7 +32,7 @@ HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_4.json'    # 6 objects
 GRASP_HEAP = ROOT / 'scripts' / 'demo_heaps' / 'heap_3.json'    # 3 objects
 GARBAGE = ROOT / 'tests' / 'standins' / 'garbage_camera.py'
 CYCLE = 'cell_cycle_node: /perception/objects'
-OK, WARN, ERROR = b'\x00', b'\x01', b'\x02'
+OK, WARN, ERROR, STALE = b'\x00', b'\x01', b'\x02', b'\x03'
 
 
 def params_file(pkg, name):
@@ -211,7 +211,7 @@ def test_only_garbage_frames_stop_the_cycle_naming_the_rejected_frame(
     first = watch.start()
     warn = watch.diag(lambda s: 'frames rejected by segmentation_node' in s.message, 10.0,
                       since=started)
-    assert warn is not None and warn.level in (WARN, b'\x03'), \
+    assert warn is not None and warn.level in (WARN, STALE), \
         [s.message for _, s in watch.diags[-3:]]
     last = watch.stopped(first, 60.0)
     assert last.frames_rejected > 0 and last.actions == 0
@@ -269,11 +269,15 @@ def test_a_restarted_planner_holds_the_cycle_a_lost_grasp_quality_stops_it(
     first = watch.start()
     nodes['planner'].kill()
     killed = time.monotonic()
-    # Within node_timeout (1.75 s) of the cycle's next look; a loaded machine (the grasp
-    # evaluation of six objects in flight) can take several seconds more.
-    warn = watch.diag(lambda s: s.level == WARN and 'planner_node' in s.message, 30.0,
-                      since=killed)
-    assert warn is not None, [s.message for _, s in watch.diags[-5:]]
+    # The cycle's 0.25 s watch says so within node_timeout (1.75 s); a loaded machine
+    # (the grasp evaluation of six objects in flight) can take several seconds more. The
+    # level is WARN, or STALE when the cycle has also waited too long for a scene (the
+    # message then carries the degraded state too).
+    warn = watch.diag(lambda s: s.level in (WARN, STALE)
+                      and 'planner_node' in s.message and 'not heard for' in s.message,
+                      60.0, since=killed)
+    assert warn is not None, ([s.message for _, s in watch.diags[-5:]],
+                              ros_env.log_text(nodes['cycle'])[-2000:])
     spin_until(rclpy_node, lambda: time.monotonic() - killed >= 3.0, 4.0)
     nodes['planner'] = start_node('push_planner', 'planner_node',
                                   *params_file('push_planner', 'planner.yaml'))
