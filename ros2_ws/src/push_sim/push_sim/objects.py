@@ -205,6 +205,14 @@ def _cached_parts(spec: ObjectSpec) -> tuple:
     """:func:`object_parts` without copies (specs are frozen, so results are reusable)."""
     if spec.kind == 'urdf':
         raw = trimesh.load(random_urdf_obj_path(spec.index), force='mesh')
+        vertices = np.asarray(raw.vertices, dtype=np.float64)
+        finite = int(np.isfinite(vertices).all(axis=1).sum())
+        if finite < 4 or finite < len(vertices):
+            # random_urdfs/168 ships every vertex as nan: a heap that draws it cannot be
+            # built (a study discards the attempt, a clutter round records the error).
+            raise ValueError(f'random_urdfs/{spec.index:03d}: its mesh loads with {finite} '
+                             f'finite vertices of {len(vertices)}; the object cannot be '
+                             f'built')
         parts = [raw.convex_hull]
     else:
         parts = generated_parts(spec)

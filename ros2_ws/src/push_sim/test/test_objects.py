@@ -77,6 +77,12 @@ def test_urdf_is_cached_and_loads_with_the_right_mass(tmp_path):
     np.testing.assert_allclose(np.subtract(hi, lo), [0.106, 0.056, 0.026], atol=1e-3)
 
 
+def test_an_object_whose_mesh_has_no_finite_vertices_is_refused_by_name():
+    # pybullet_data's random_urdfs/168/168.obj: every vertex is nan.
+    with pytest.raises(ValueError, match='random_urdfs/168: its mesh loads with 0 finite'):
+        objects.object_parts(objects.ObjectSpec('urdf', 0.05, index=168))
+
+
 def test_spec_round_trips_through_dict():
     spec = objects.random_spec(np.random.default_rng(11), ObjectParams())
     assert ObjectSpec.from_dict(spec.to_dict()) == spec
