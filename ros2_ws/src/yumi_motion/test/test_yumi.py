@@ -91,3 +91,13 @@ def test_line_following_is_continuous(kin):
                            kin.ready('right'))
     assert np.max(np.abs(np.diff(path.q, axis=0))) <= kin.params.max_joint_step
     np.testing.assert_allclose(path.tcp[:, 2], 0.03, atol=1e-3)
+
+
+def test_a_path_held_at_a_rotation_reports_its_yaw(kin):
+    from scipy.spatial.transform import Rotation
+    want = (Rotation.from_rotvec(math.radians(10.0) * np.array([1.0, 0.0, 0.0]))
+            * yumi.tool_rotation(0.4)).as_matrix()
+    path = kin.follow_line('right', [0.33, -0.1, 0.06], [0.33, -0.1, 0.03], 0.0,
+                           kin.ready('right'), rotation=want)
+    assert path.yaw == pytest.approx(yumi.tool_yaw(want))
+    assert yumi.tool_yaw(yumi.tool_rotation(0.4).as_matrix()) == pytest.approx(0.4)

@@ -248,9 +248,15 @@ def tool_rotation(yaw: float) -> Rotation:
 
 def upright(rotation: ArrayLike) -> NDArray[np.float64]:
     """The tool turned to point straight down, keeping the yaw of its x axis (3, 3)."""
+    return tool_rotation(tool_yaw(rotation)).as_matrix()
+
+
+def tool_yaw(rotation: ArrayLike) -> float:
+    """World yaw (radians) of the tool's x axis (the fingers' opening); of its y axis
+    when x is vertical."""
     rot = _check_rotation(rotation).as_matrix()
     x = rot[:, 0] if np.linalg.norm(rot[:2, 0]) > 1e-6 else rot[:, 1]
-    return tool_rotation(math.atan2(x[1], x[0])).as_matrix()
+    return math.atan2(x[1], x[0])
 
 
 def _check_rotation(rotation: ArrayLike) -> Rotation:
@@ -480,4 +486,5 @@ class YumiKinematics:
             q = q_new
             qs.append(q)
             tcps.append(self.tcp_world(arm)[0])
-        return ArmPath(arm=arm, q=np.array(qs), tcp=np.array(tcps), yaw=yaw)
+        return ArmPath(arm=arm, q=np.array(qs), tcp=np.array(tcps),
+                       yaw=yaw if rotation is None else tool_yaw(rotation))
