@@ -40,6 +40,16 @@ def check_approach_angle(angle: float) -> float:
     return float(angle)
 
 
+def approach_tilt_deg(approach) -> float:
+    """Degrees between an approach vector (3,) (any length; a grasp frame's z column)
+    and straight down: what :data:`MAX_APPROACH_TILT_DEG` limits."""
+    z = np.asarray(approach, dtype=np.float64)
+    norm = float(np.linalg.norm(z))
+    if z.shape != (3,) or not np.isfinite(norm) or norm == 0.0:
+        raise ValueError(f'expected a finite non-zero approach vector (3,), got {z.tolist()}')
+    return math.degrees(math.acos(float(np.clip(-z[2] / norm, -1.0, 1.0))))
+
+
 @dataclass(frozen=True)
 class ParallelJawGripper:
     """Parallel-jaw gripper; grasp frame x = jaw axis, z = approach, origin = jaw centre.

@@ -41,6 +41,17 @@ def test_one_approach_limit_the_real_drivers():
         SuctionGripper(max_approach_angle=0.36)
 
 
+def test_approach_tilt_is_measured_from_straight_down():
+    from push_core.gripper import approach_tilt_deg
+    assert approach_tilt_deg([0.0, 0.0, -2.0]) == 0.0
+    a = np.deg2rad(20.0)
+    assert approach_tilt_deg([np.sin(a), 0.0, -np.cos(a)]) == pytest.approx(20.0)
+    assert approach_tilt_deg([0.0, 1.0, 0.0]) == pytest.approx(90.0)
+    for bad in ([0.0, 0.0, 0.0], [np.nan, 0.0, -1.0], [0.0, -1.0]):
+        with pytest.raises(ValueError, match='expected a finite non-zero approach'):
+            approach_tilt_deg(bad)
+
+
 def test_smart_gripper_targets_stay_within_its_range():
     from push_core.gripper import sg_target_from_opening, SG_MAX_TARGET_MM
     assert sg_target_from_opening(0.04) == pytest.approx(20.0)         # one finger

@@ -54,6 +54,7 @@ import sys
 import time
 
 import numpy as np
+from push_core import gripper
 from push_experiment.config import CELL_GRASP_ERROR, CELL_SCAN_MULTIPLIER
 
 #: Execution error of the cell (per axis, m; rotation vector, rad; see
@@ -338,9 +339,9 @@ def heap_stages(scenario, cell, config) -> tuple:
 
 
 def approach_tilt_deg(rotation) -> float:
-    """Degrees between a grasp's approach (its rotation's z column) and straight down."""
-    z = np.asarray(rotation, dtype=np.float64)[:, 2]
-    return round(math.degrees(math.acos(float(np.clip(-z[2] / np.linalg.norm(z), -1, 1)))), 3)
+    """Degrees between a grasp's approach (its rotation's z column) and straight down,
+    to 3 decimals (push_core.gripper.approach_tilt_deg)."""
+    return round(gripper.approach_tilt_deg(np.asarray(rotation, dtype=np.float64)[:, 2]), 3)
 
 
 def with_suction_cone(params, cone: float | None):

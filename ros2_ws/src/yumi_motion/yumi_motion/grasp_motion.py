@@ -44,7 +44,7 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.frames import check_pose, invert_transform, transform_points
-from push_core.gripper import MAX_APPROACH_TILT_DEG, ParallelJawGripper
+from push_core.gripper import approach_tilt_deg, MAX_APPROACH_TILT_DEG, ParallelJawGripper
 from scipy.spatial.transform import Rotation
 from yumi_motion.cell_layout import CellLayout
 from yumi_motion.grasp_request import check_grasp
@@ -157,7 +157,7 @@ def check_place_pose(pose: ArrayLike, layout: CellLayout) -> tuple[NDArray, NDAr
     except ValueError as exc:
         raise GraspRefused(str(exc)) from None
     position, rotation = arr[:3], Rotation.from_quat(arr[3:]).as_matrix()
-    tilt = math.degrees(math.acos(float(np.clip(-rotation[2, 2], -1.0, 1.0))))
+    tilt = approach_tilt_deg(rotation[:, 2])
     if tilt > MAX_TILT_DEG:
         raise GraspRefused(f'place_pose tool axis {tilt:.1f} deg from straight down: the '
                            f'driver places within {MAX_TILT_DEG:.0f} deg of it')
@@ -187,7 +187,7 @@ def grasp_points(kind: str, position: NDArray, rotation: NDArray, layout: CellLa
         workspace or below ``min_push_height`` above the floor.
     """
     approach = rotation[:, 2] / np.linalg.norm(rotation[:, 2])
-    tilt = math.degrees(math.acos(float(np.clip(-approach[2], -1.0, 1.0))))
+    tilt = approach_tilt_deg(approach)
     if tilt > MAX_TILT_DEG:
         raise GraspRefused(f'approach {tilt:.1f} deg from vertical: the driver executes '
                            f'grasps within {MAX_TILT_DEG:.0f} deg of straight down')
