@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import ParallelJawGripper, SuctionGripper
+from push_core.reach import GraspReach, within_reach
 from push_core.validation import check_bin_size, check_points
 from scipy.special import ndtri
 from scipy.stats import qmc
@@ -76,6 +77,12 @@ class QualityParams:
         best executable grasp whose robust quality is 0 (:func:`zero_quality_grasp`;
         the cell cycle's ``grasp_only`` asks for them: it grasps whatever the quality).
         Q_j*, Q_s*, Q_o* and the grasps of quality above 0 are the same either way.
+    reach : push_core.reach.GraspReach or None
+        The driver's workspace rule (:func:`push_core.reach.within_reach`): the 'points'
+        model's grasps whose fingertip or pre-grasp point leaves the workspace's
+        footprint (a cup tilted towards a wall near it) are not collision-free and get
+        no quality, since the driver refuses them. None: no such check. The mesh and
+        prism models do not apply it.
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -94,6 +101,7 @@ class QualityParams:
     jaw_calibration: tuple = IDENTITY_MAP
     suction_calibration: tuple = IDENTITY_MAP
     include_zero_quality: bool = False
+    reach: GraspReach | None = field(default_factory=GraspReach)
 
     def __post_init__(self):
         for name in ('jaw_calibration', 'suction_calibration'):
@@ -504,15 +512,25 @@ def observed_object_grasps(hm: HeightMap, k: int, mass: float, com: NDArray,
     t = _stage(timings, 'jaw_sampling', t)
     q_jaw, free_jaw = observed.jaw_quality(hm, k, jaw, p.jaw, p.friction, p.uncertainty,
                                            p.num_samples, p.screen_samples,
-                                           p.refine_count, jaw_rng)
+                                           p.refine_count, jaw_rng,
+                                           allowed=_reachable('parallel_jaw', jaw, p))
     t = _stage(timings, 'jaw_quality', t)
     cup = observed.sample_suction_grasps(hm, k, p.suction, p.grasps_per_object, cup_rng)
     t = _stage(timings, 'suction_sampling', t)
     q_cup, free_cup = observed.suction_quality(
         hm, k, cup, com, max(mass, 1e-6), p.suction, p.friction, p.uncertainty,
-        p.num_samples, p.screen_samples, p.refine_count, cup_rng)
+        p.num_samples, p.screen_samples, p.refine_count, cup_rng,
+        allowed=_reachable('suction', cup, p))
     _stage(timings, 'suction_quality', t)
     return jaw, q_jaw, free_jaw, cup, q_cup, free_cup
+
+
+def _reachable(kind: str, grasps: Candidates, params: QualityParams) -> NDArray | None:
+    """(n,) bool: candidates the driver's workspace rule allows (None: no rule)."""
+    if params.reach is None or len(grasps) == 0:
+        return None
+    return within_reach(kind, grasps.positions, grasps.frames, params.jaw.finger_length,
+                        params.reach)
 
 
 def evaluate_observed_points(objects: Sequence[ObservedObject],

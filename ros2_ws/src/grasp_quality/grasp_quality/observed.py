@@ -413,7 +413,8 @@ def jaw_success(hm: HeightMap, index: int, centres: NDArray, axis_xy: NDArray,
 def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, uncertainty,
                 samples: int, screen: int, refine: int, rng,
                 hold: JawHoldModel | None = JAW_HOLD_MODEL,
-                detail: dict | None = None) -> tuple[NDArray, NDArray]:
+                detail: dict | None = None, allowed: NDArray | None = None
+                ) -> tuple[NDArray, NDArray]:
     """(quality (n,), collision-free (n,)) of jaw grasps: the robust quality (module
     docstring) through :func:`grasp_quality.jaw_hold.hold_probability` of ``hold``
     (None: the robust quality alone). Grasps are refined in the order of that
@@ -430,6 +431,10 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     ``detail``, a dict, receives the hold model's inputs per grasp: ``robust`` (q, the
     fraction of samples that close in force closure free of collisions) and ``free``
     (c), as the refit of the hold model needs them (``scripts/fit_jaw_hold.py``).
+
+    ``allowed`` (n,) bool: grasps the arm may execute (``push_core.reach``); the others
+    are not collision-free and get no quality. Every grasp's samples are drawn either
+    way, so the allowed grasps' qualities do not depend on the others.
     """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)
@@ -438,6 +443,8 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
     axis = grasps.frames[:, :2, 0]
     ok0, hit0 = jaw_success(hm, index, grasps.positions, axis, np.full(n, mu), gripper,
                             probes)
+    if allowed is not None:
+        hit0 = hit0 | ~np.asarray(allowed, dtype=bool)
     trans = np.hypot(uncertainty.grasp_translation, uncertainty.object_translation)
     yaw = np.hypot(uncertainty.grasp_rotation, uncertainty.object_rotation)
     scale = np.array([trans, trans, trans, yaw, uncertainty.friction_sd])
@@ -795,15 +802,18 @@ def suction_success(hm, index, contacts, frames, com, mass, mu, gripper, probes,
 
 
 def suction_quality(hm: HeightMap, index: int, grasps: Candidates, com: NDArray,
-                    mass: float, gripper, mu, uncertainty, samples, screen, refine, rng
-                    ) -> tuple[NDArray, NDArray]:
-    """(robust quality (n,), collision-free (n,)) of suction grasps."""
+                    mass: float, gripper, mu, uncertainty, samples, screen, refine, rng,
+                    allowed: NDArray | None = None) -> tuple[NDArray, NDArray]:
+    """(robust quality (n,), collision-free (n,)) of suction grasps; ``allowed`` as in
+    :func:`jaw_quality`."""
     n = len(grasps)
     if n == 0:
         return np.zeros(0), np.zeros(0, dtype=bool)
     probes = cup_probes(gripper, 2 * hm.pitch)
     _, hit0 = suction_success(hm, index, grasps.positions, grasps.frames, com, mass,
                               np.full(n, mu), gripper, probes)
+    if allowed is not None:
+        hit0 = hit0 | ~np.asarray(allowed, dtype=bool)
     u = uncertainty
     trans = np.hypot(u.grasp_translation, u.object_translation)
     rot = np.hypot(u.grasp_rotation, u.object_rotation)

@@ -203,6 +203,36 @@ def test_suction_success_without_collisions_is_the_same_success():
     assert decided > 0      # grasps that seal but collide: the lazy check matters
 
 
+def test_grasps_the_driver_refuses_get_no_quality():
+    # Full heaps, walls near: with the driver's workspace rule (the default) every
+    # reported grasp, those of quality 0 that grasp_only executes too, has its
+    # fingertip and pre-grasp point over the workspace; without it some tilted cups
+    # near a wall do not (heap 501: two of quality 0; 515: one of 0.78); here the other
+    # objects' best grasps keep their quality.
+    from grasp_quality import synthetic
+    from push_core.reach import within_reach
+    jaw = QualityParams().jaw
+    params = replace(QualityParams(), include_zero_quality=True)
+    outside = 0
+    for seed in (501, 515):
+        heap = synthetic.random_heap(np.random.default_rng(seed), 10)
+        objs, _ = synthetic.observe_mesh_scene(heap)
+        ruled = evaluate_observed_scene(objs, params=params, rng=np.random.default_rng(0))
+        free = evaluate_observed_scene(objs, params=replace(params, reach=None),
+                                       rng=np.random.default_rng(0))
+        for g in ruled.best_grasps:
+            assert within_reach(g.kind, g.position, g.rotation, jaw.finger_length)[0]
+        refused = [g for g in free.best_grasps
+                   if not within_reach(g.kind, g.position, g.rotation, jaw.finger_length)[0]]
+        outside += len(refused)
+        kept = {(g.kind, g.object_id): g.quality for g in free.best_grasps
+                if (g.kind, g.object_id) not in {(r.kind, r.object_id) for r in refused}}
+        for g in ruled.best_grasps:
+            if (g.kind, g.object_id) in kept:
+                assert g.quality == kept[(g.kind, g.object_id)]
+    assert outside == 3
+
+
 def test_jaws_whose_tips_end_below_the_floor_fail():
     # A box alone: the jaws close on it from 1 mm above the floor, not from 0.5 mm
     # below it (the fingers press on the floor and jam in the simulated cell).

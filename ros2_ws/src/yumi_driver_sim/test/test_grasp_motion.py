@@ -292,3 +292,36 @@ def test_grasp_quality_samples_within_the_drivers_tilt_limit():
     assert MAX_TILT_DEG == MAX_APPROACH_TILT_DEG == 20.0
     assert max(ParallelJawGripper().max_approach_angle,
                SuctionGripper().max_approach_angle) <= MAX_APPROACH_TILT
+
+
+def test_grasp_quality_reach_rule_is_the_drivers():
+    # push_core.reach.within_reach (what grasp quality applies) refuses exactly the
+    # grasps whose points grasp_points refuses, both grippers, tilts within the limit.
+    from push_core.gripper import MAX_APPROACH_TILT_DEG, ParallelJawGripper
+    from push_core.reach import within_reach
+    from yumi_motion.grasp_motion import grasp_points
+    rng = np.random.default_rng(4)
+    jaw = ParallelJawGripper()
+    n = 400
+    a = np.radians(rng.uniform(0.0, MAX_APPROACH_TILT_DEG - 0.1, n))
+    b = rng.uniform(0.0, 2 * np.pi, n)
+    approach = np.column_stack([np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), -np.cos(a)])
+    positions = np.column_stack([rng.uniform(-0.2, 0.2, n), rng.uniform(-0.15, 0.15, n),
+                                 rng.uniform(0.0, 0.1, n)])
+    frames = []
+    for z in approach:
+        x = np.cross([0.0, 1.0, 0.0], z)
+        x /= np.linalg.norm(x)
+        frames.append(np.column_stack([x, np.cross(z, x), z]))
+    frames = np.array(frames)
+    for kind in ('parallel_jaw', 'suction'):
+        allowed = within_reach(kind, positions, frames, jaw.finger_length)
+        driver = []
+        for p, r in zip(positions, frames):
+            try:
+                grasp_points(kind, p, r, LAYOUT, jaw)
+                driver.append(True)
+            except GraspRefused:
+                driver.append(False)
+        assert allowed.tolist() == driver
+        assert 0.2 < allowed.mean() < 0.9, allowed.mean()

@@ -12,6 +12,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 from numpy.typing import NDArray
+from push_core import reach
 from push_core.frames import check_pose, invert_transform, matrix_from_pose
 import yaml
 
@@ -58,14 +59,14 @@ class CellLayout:
     """
 
     base_to_bin: tuple = DEFAULT_BASE_TO_BIN
-    workspace_min: tuple = (-0.19, -0.14, 0.0)
-    workspace_max: tuple = (0.19, 0.14, 0.25)
-    min_push_height: float = 0.005
+    workspace_min: tuple = reach.WORKSPACE_MIN
+    workspace_max: tuple = reach.WORKSPACE_MAX
+    min_push_height: float = reach.MIN_PUSH_HEIGHT
     max_push_height: float = 0.08
     max_push_speed: float = 0.25
     push_speed: float = 0.05
     approach_speed: float = 0.1
-    approach_height: float = 0.15
+    approach_height: float = reach.APPROACH_HEIGHT
     min_transit_height: float = 0.12
     max_push_length: float = 0.45
     joint_speed_scale: float = 0.5

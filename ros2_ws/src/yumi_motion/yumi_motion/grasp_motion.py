@@ -43,6 +43,7 @@ import math
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core import reach
 from push_core.frames import check_pose, invert_transform, transform_points
 from push_core.gripper import approach_tilt_deg, MAX_APPROACH_TILT_DEG, ParallelJawGripper
 from scipy.spatial.transform import Rotation
@@ -194,14 +195,12 @@ def grasp_points(kind: str, position: NDArray, rotation: NDArray, layout: CellLa
     if position[2] < layout.min_push_height:
         raise GraspRefused(f'grasp point {position[2]:.4f} m above the floor, below '
                            f'min_push_height {layout.min_push_height} m')
-    tcp = position + (0.5 * jaw.finger_length if kind == 'parallel_jaw' else 0.0) * approach
-    if tcp[2] < layout.min_push_height:
-        # The fingertips would reach below the allowed height: they stop there, as the
-        # simulated gripper's guarded approach stops on the floor (the pads, 40 mm
-        # long, still span the jaw centre's height band less the difference).
-        tcp = tcp - approach * (layout.min_push_height - tcp[2]) / -approach[2]
-    height = max(layout.approach_height, tcp[2] + 0.02)
-    pre = tcp - approach * (height - tcp[2]) / -approach[2]
+    # Below min_push_height the fingertips stop there, as the simulated gripper's
+    # guarded approach stops on the floor (the pads, 40 mm long, still span the jaw
+    # centre's height band less the difference); push_core.reach is grasp quality's too.
+    tcp = reach.fingertips(kind, position, approach, jaw.finger_length,
+                           layout.min_push_height)[0]
+    pre = reach.pre_grasp_points(tcp, approach, layout.approach_height)[0]
     lifted = tcp + np.array([0.0, 0.0, LIFT_HEIGHT])
     lo = np.asarray(layout.workspace_min, dtype=np.float64)
     hi = np.asarray(layout.workspace_max, dtype=np.float64)
