@@ -434,7 +434,7 @@ def jaw_quality(hm: HeightMap, index: int, grasps: Candidates, gripper, mu, unce
 
     ``allowed`` (n,) bool: grasps the arm may execute (``push_core.reach``); the others
     are not collision-free and get no quality. Every grasp's samples are drawn either
-    way, so the allowed grasps' qualities do not depend on the others.
+    way, so the allowed grasps keep their draws.
     """
     n = len(grasps)
     probes = jaw_probes(gripper, 2 * hm.pitch)

@@ -7,7 +7,8 @@ workspace's footprint (the bin interior less the tool's half width). A cup tilte
 towards a wall near it has its pre-grasp point beyond the wall: the driver refuses it
 (nearly every refusal of 200 random cups planned at 20 deg,
 docs/results/tilt_cone/reach.json). Grasp quality's observed model gives such grasps no
-quality (:func:`within_reach`), so the cycle never picks a grasp the arm refuses.
+quality (:func:`within_reach`), so the cycle does not pick a grasp the driver refuses by
+this rule (the IK's own refusals, rare, remain).
 
 The fingertip is the IK's tool point: a suction grasp's contact; a jaw grasp's centre
 moved half a finger length along the approach, never below ``min_push_height`` (there
