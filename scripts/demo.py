@@ -187,6 +187,7 @@ def save_figure(path, before, after, push, bin_size, title):
 
 def run_sim(args):
     out = pathlib.Path(args.out).resolve()
+    from yumi_driver_sim.cell_config import reach_params
     out.mkdir(parents=True, exist_ok=True)
     heaps = sorted(HEAPS.glob('heap_*.json'), key=lambda p: int(p.stem.split('_')[1]))
     heaps = heaps[:args.heaps] if args.heaps else heaps
@@ -201,7 +202,9 @@ def run_sim(args):
         graph.start('push_perception', 'segmentation_node',
                     ros_args=['--params-file', config_file('push_perception',
                                                            'segmentation.yaml')])
+        # The driver's workspace rule from its cell.yaml, as the launch files pass it.
         graph.start('grasp_quality', 'grasp_quality_node',
+                    params=reach_params(config_file('yumi_driver_sim', 'cell.yaml')),
                     ros_args=['--params-file', config_file('grasp_quality',
                                                            'grasp_quality.yaml')])
         graph.start('push_planner', 'planner_node', params={'seed': args.seed},

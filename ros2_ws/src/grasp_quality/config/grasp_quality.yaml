@@ -20,6 +20,13 @@ grasp_quality_node:
     suction_cup_radius: 0.0075        # 15 mm cup
     suction_vacuum_force: 12.37002107350981       # N: 70 kPa on the cup area
     suction_max_approach_angle: 0.3490658503988659  # 20 deg: the driver's limit
+    # The driver's workspace rule (push_core.reach): grasps whose fingertip or pre-grasp
+    # point leaves the footprint get no quality. The driver's values (yumi_driver_sim's
+    # config/cell.yaml); cell.launch.py and sim.launch.py pass cell.yaml's over these.
+    workspace_min: [-0.19, -0.14, 0.0]
+    workspace_max: [0.19, 0.14, 0.25]
+    approach_height: 0.15
+    min_push_height: 0.005
     grasp_translation_sd: 0.002       # m, the cell's execution error (README)
     grasp_rotation_sd: 0.02           # rad
     object_translation_sd: 0.0        # m (folded into the grasp's)

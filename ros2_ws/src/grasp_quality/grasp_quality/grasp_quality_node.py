@@ -28,6 +28,7 @@ from grasp_quality.evaluate import evaluate_observed_scene, QualityParams
 from grasp_quality.grippers import (POINTS_JAW_CALIBRATION, POINTS_SUCTION_CALIBRATION,
                                     POINTS_UNCERTAINTY)
 import numpy as np
+from push_core import reach
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import MAX_APPROACH_TILT, ParallelJawGripper, SuctionGripper
 from push_core.params import check_ranges, replace_known
@@ -75,6 +76,10 @@ class GraspQualityNodeParams:
     jaw_calibration_probability: tuple = POINTS_JAW_CALIBRATION[1]
     suction_calibration_quality: tuple = POINTS_SUCTION_CALIBRATION[0]
     suction_calibration_probability: tuple = POINTS_SUCTION_CALIBRATION[1]
+    workspace_min: tuple = reach.WORKSPACE_MIN
+    workspace_max: tuple = reach.WORKSPACE_MAX
+    approach_height: float = reach.APPROACH_HEIGHT
+    min_push_height: float = reach.MIN_PUSH_HEIGHT
     max_scene_age: float = 2.0
     max_objects: int = 50
     max_points: int = 1_000_000
@@ -109,7 +114,10 @@ class GraspQualityNodeParams:
                              jaw_calibration=(tuple(self.jaw_calibration_quality),
                                               tuple(self.jaw_calibration_probability)),
                              suction_calibration=(tuple(self.suction_calibration_quality),
-                                                  tuple(self.suction_calibration_probability)))
+                                                  tuple(self.suction_calibration_probability)),
+                             reach=reach.check_reach(reach.GraspReach(
+                                 tuple(self.workspace_min), tuple(self.workspace_max),
+                                 self.approach_height, self.min_push_height)))
 
 
 PARAM_NAMES = tuple(f.name for f in fields(GraspQualityNodeParams))
@@ -142,6 +150,10 @@ PARAM_RANGES = {
     'jaw_calibration_probability': (0.0, 1.0),
     'suction_calibration_quality': (0.0, 1.0),
     'suction_calibration_probability': (0.0, 1.0),
+    'workspace_min': (-5.0, 5.0),
+    'workspace_max': (-5.0, 5.0),
+    'approach_height': (0.0, 5.0),
+    'min_push_height': (0.0, 5.0),
     'max_scene_age': (0.01, 3600.0),
     'max_objects': (1, 500),
     'max_points': (0, 10_000_000),

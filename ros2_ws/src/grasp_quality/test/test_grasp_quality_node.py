@@ -110,6 +110,18 @@ def test_parameters_validated_as_a_whole():
         replace(PARAMS, friction=0.0).quality_params()
 
 
+def test_the_workspace_rule_follows_the_parameters():
+    from push_core.reach import GraspReach
+    assert PARAMS.quality_params().reach == GraspReach()
+    narrow = params_from_values({'workspace_min': [-0.1, -0.1, 0.0],
+                                 'approach_height': 0.2}, PARAMS).quality_params().reach
+    assert narrow == GraspReach(workspace_min=(-0.1, -0.1, 0.0), approach_height=0.2)
+    with pytest.raises(ValueError, match='expected workspace_min < workspace_max'):
+        params_from_values({'workspace_min': [0.3, -0.1, 0.0]}, PARAMS)
+    with pytest.raises(ValueError, match='expected 0 <= min_push_height < approach_height'):
+        params_from_values({'min_push_height': 0.2}, PARAMS)
+
+
 def test_the_yaml_holds_the_dataclass_defaults():
     path = pathlib.Path(__file__).parents[1] / 'config' / 'grasp_quality.yaml'
     values = yaml.safe_load(path.read_text())['grasp_quality_node']['ros__parameters']

@@ -44,6 +44,21 @@ class GraspReach:
     min_push_height: float = MIN_PUSH_HEIGHT
 
 
+def check_reach(reach: GraspReach) -> GraspReach:
+    """``reach`` with tuples of floats, or ValueError naming the bad field."""
+    lo = np.asarray(reach.workspace_min, dtype=np.float64)
+    hi = np.asarray(reach.workspace_max, dtype=np.float64)
+    if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(lo) & np.isfinite(hi)) \
+            or np.any(lo >= hi):
+        raise ValueError(f'expected workspace_min < workspace_max (3 finite floats each), '
+                         f'got {reach.workspace_min} and {reach.workspace_max}')
+    if not 0.0 <= reach.min_push_height < reach.approach_height:
+        raise ValueError(f'expected 0 <= min_push_height < approach_height, got '
+                         f'{reach.min_push_height} and {reach.approach_height}')
+    return GraspReach(tuple(lo.tolist()), tuple(hi.tolist()), float(reach.approach_height),
+                      float(reach.min_push_height))
+
+
 def fingertips(kind: str, positions: ArrayLike, approaches: ArrayLike,
                finger_length: float, min_push_height: float = MIN_PUSH_HEIGHT
                ) -> NDArray[np.float64]:

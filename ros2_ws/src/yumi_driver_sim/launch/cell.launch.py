@@ -36,6 +36,7 @@ from launch_ros.events.lifecycle import ChangeState
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 from lifecycle_msgs.msg import Transition
+from yumi_driver_sim.cell_config import reach_params
 
 #: abb_ros2 YuMi (PR #86): robl_joint_1..7, robr_joint_1..7 in the ros2_control order.
 YUMI_JOINTS = '[' + ', '.join(f'rob{side}_joint_{n}' for side in 'lr'
@@ -50,6 +51,12 @@ def config(pkg, name):
     """[path] of a package's config YAML, or [] if that package ships none."""
     path = os.path.join(get_package_share_directory(pkg), 'config', name)
     return [path] if os.path.exists(path) else []
+
+
+def cell_reach():
+    """[{name: value}] of the driver's workspace rule in cell.yaml, for grasp_quality_node
+    (yumi_driver_sim.cell_config; [] without the file)."""
+    return [reach_params(path) for path in config('yumi_driver_sim', 'cell.yaml')]
 
 
 def arg(name, default, description=''):
@@ -124,7 +131,8 @@ def our_nodes():
         remappings=[('/camera/points', LaunchConfiguration('points_topic'))])
     grasp = Node(
         package='grasp_quality', executable='grasp_quality_node', name='grasp_quality_node',
-        output='screen', parameters=config('grasp_quality', 'grasp_quality.yaml'))
+        output='screen',
+        parameters=config('grasp_quality', 'grasp_quality.yaml') + cell_reach())
     planner = Node(
         package='push_planner', executable='planner_node', name='planner_node',
         output='screen', parameters=config('push_planner', 'planner.yaml') + [

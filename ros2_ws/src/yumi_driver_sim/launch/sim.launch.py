@@ -13,12 +13,19 @@ from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
+from yumi_driver_sim.cell_config import reach_params
 
 
 def config(pkg, name):
     """[path] of a package's config YAML, or [] if that package ships none."""
     path = os.path.join(get_package_share_directory(pkg), 'config', name)
     return [path] if os.path.exists(path) else []
+
+
+def cell_reach():
+    """[{name: value}] of the driver's workspace rule in cell.yaml, for grasp_quality_node
+    (yumi_driver_sim.cell_config; [] without the file)."""
+    return [reach_params(path) for path in config('yumi_driver_sim', 'cell.yaml')]
 
 
 def generate_launch_description():
@@ -44,7 +51,8 @@ def generate_launch_description():
         output='screen', parameters=config('push_perception', 'segmentation.yaml'))
     grasp = Node(
         package='grasp_quality', executable='grasp_quality_node', name='grasp_quality_node',
-        output='screen', parameters=config('grasp_quality', 'grasp_quality.yaml'))
+        output='screen',
+        parameters=config('grasp_quality', 'grasp_quality.yaml') + cell_reach())
     planner = Node(
         package='push_planner', executable='planner_node', name='planner_node',
         output='screen', parameters=config('push_planner', 'planner.yaml') + [
