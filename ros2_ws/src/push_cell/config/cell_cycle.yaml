@@ -23,8 +23,8 @@ cell_cycle_node:
     node_wait: 60.0                # s the cycle holds for a lost node, then stops with ERROR
     # value mode: predicted Q_o* after a push -> chance the next action picks (isotonic,
     # docs/results/clutter_removal/push_calibration/calibration.json; [0., 1.] both = raw)
-    push_calibration_predicted: [0.932148]
-    push_calibration_picked: [0.192661]
+    push_calibration_predicted: [0.9375]
+    push_calibration_picked: [0.261364]
     # an object whose grasp missed, followed from scene to scene within this (floor plane)
     miss_radius: 0.04              # m
     # its grasps' quality -> chance they pick; [0., 1.] both = as it is (the map fitted in

@@ -13,7 +13,7 @@ grasp):
   ``Psi_p`` is the planner's predicted Q_o* after the push (a policy of
   :data:`PREDICTIVE_POLICIES`) mapped through :data:`PUSH_CALIBRATION`, an isotonic map
   fitted on executed pushes and whether the next action picked: the raw prediction
-  (mean 0.932) was followed by a pick after only 0.19 of 109 pushes (issue 26,
+  (mean 0.94) was followed by a pick after only 0.26 of 88 pushes (issue 26,
   docs/results/clutter_removal/push_calibration/calibration.json). Planning is skipped
   when ``Q_o*`` is at or above the map's highest chance: no push can then win.
 """
@@ -31,11 +31,11 @@ PREDICTIVE_POLICIES = ('sim_lookahead', 'quality_lookahead')
 #: Monotone map (knots_x, knots_y) of the predicted Q_o* after a push to the chance that
 #: the next action picks (``CycleParams.push_calibration_predicted`` / ``_picked``):
 #: isotonic regression (:func:`grasp_quality.calibration.isotonic_map`, blocks of >= 10)
-#: on the 109 executed pushes of ``value:sim_lookahead`` on the 60 hard heaps of seed 26
-#: (docs/results/clutter_removal/push_calibration/calibration.json). The predictions
-#: barely rank the pushes (AUC 0.53), so the map pools them into one knot: a push, whatever
-#: its prediction, is followed by a pick 0.19 of the time.
-PUSH_CALIBRATION = ((0.932148,), (0.192661,))
+#: on the 88 executed pushes of ``value:sim_lookahead`` on the 60 hard heaps of seed 26
+#: (docs/results/clutter_removal/push_calibration/calibration.json). The predictions do
+#: not rank the pushes (AUC 0.50), so the map pools them into one knot: a push, whatever
+#: its prediction, is followed by a pick 0.26 of the time.
+PUSH_CALIBRATION = ((0.9375,), (0.261364,))
 
 #: No calibration: the raw prediction is taken as the pick chance.
 IDENTITY_CALIBRATION = IDENTITY_MAP

@@ -50,18 +50,18 @@ def test_value_mode_plans_a_push_only_below_the_best_calibrated_chance():
     assert before_planning(1.0, 'value', 0.5, IDENTITY_CALIBRATION).action == 'grasp'
 
 
-def test_the_fitted_default_pushes_only_when_a_grasp_is_unlikelier_than_0_19():
-    # The committed map pools every push at 0.193: the cell pushes only on heaps whose
-    # best grasp is below that (the calibrated grasp maps start at 0.25: no grasp at all).
+def test_the_fitted_default_pushes_only_when_a_grasp_is_unlikelier_than_0_26():
+    # The committed map pools every push at 0.261: the cell pushes only on heaps whose
+    # best grasp is below that.
     chance = best_push_chance(PUSH_CALIBRATION)
-    assert chance == pytest.approx(0.192661)
+    assert chance == pytest.approx(0.261364)
     assert push_pick_chance(0.9375) == pytest.approx(chance)
     assert push_pick_chance(0.75) == pytest.approx(chance)
-    assert before_planning(0.25, 'value', 0.5).action == 'grasp'
-    assert before_planning(0.2, 'value', 0.5).action == 'grasp'
-    assert before_planning(0.19, 'value', 0.5).action == 'consider_push'
+    assert before_planning(0.27, 'value', 0.5).action == 'grasp'
+    assert before_planning(0.2614, 'value', 0.5).action == 'grasp'
+    assert before_planning(0.26, 'value', 0.5).action == 'consider_push'
     assert after_planning(0.0, 'value', True, 0.9375).action == 'push'
-    assert after_planning(0.21, 'value', True, 1.0).action == 'grasp'
+    assert after_planning(0.27, 'value', True, 1.0).action == 'grasp'
 
 
 def test_errors():

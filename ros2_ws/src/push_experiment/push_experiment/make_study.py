@@ -458,7 +458,7 @@ STAGES = [
             f'{RESULTS}/clutter_removal/push_calibration/pushes.csv', '--out',
             f'{RESULTS}/clutter_removal/push_calibration/calibration.json'],
            # the installed map held out on other heaps (push_value_heldout/PLAN.md)
-           _value_run(150, 29, f'{RESULTS}/clutter_removal/push_value_heldout'),
+           _value_run(150, 32, f'{RESULTS}/clutter_removal/push_value_heldout'),
            [PY, '-m', 'push_experiment.push_value_calibration', 'check', '--pushes',
             f'{RESULTS}/clutter_removal/push_value_heldout/pushes.csv', '--out',
             f'{RESULTS}/clutter_removal/push_value_heldout/calibration.json']]),

@@ -54,7 +54,7 @@ def test_cli_check_applies_the_cycle_default_and_refuses_an_empty_file(tmp_path)
 
 def test_the_committed_fit_is_the_cycle_default():
     result = json.loads((RESULTS / 'push_calibration' / 'calibration.json').read_text())
-    assert result['command'] == 'fit' and result['n'] == 109
+    assert result['command'] == 'fit' and result['n'] == 88
     assert tuple(result['map']['predicted']) == PUSH_CALIBRATION[0]
     assert tuple(result['map']['picked']) == PUSH_CALIBRATION[1]
     # Refitting the committed pushes gives the same map.
