@@ -440,6 +440,13 @@ def test_sim_mode_grasp_places_the_object_outside_the_bin(start_node, rclpy_node
     assert spin_until(rclpy_node, lambda: truths and truths[-1].objects, 60.0)
     target = truths[-1].objects[0]
     n_truths = len(truths)
+    # As the real driver: a grasp no arm of the YuMi model reaches is refused before
+    # anything moves (the sim's free gripper could execute it).
+    result, _ = send_grasp(rclpy_node, 'suction', (0.195, 0.0, 0.03), (1.0, 0, 0, 0), 0.0)
+    assert not result.success and result.message.startswith('grasp refused:')
+    assert 'outside the workspace' in result.message, result.message
+    spin_until(rclpy_node, lambda: len(truths) > n_truths, 0.5)
+    assert len(truths) == n_truths
     # Straight down on the top of the one object (seed 0: a seal, as the unit test finds).
     result, feedback = send_grasp(rclpy_node, 'suction', (target.centroid.x, target.centroid.y,
                                                           target.height), (1.0, 0, 0, 0), 0.0)

@@ -102,8 +102,16 @@ class StudyIO:
     What happened is kept for the caller: ``planning_seconds`` (wall time of
     segmentation, /evaluate_grasps and /plan_push: what the cell computes between
     motions), ``last_grasp`` (the ``GraspOutcome`` of the latest grasp, None when it was
-    refused) and ``last_push`` (the latest ``PushResult``, None when refused).
+    refused), ``last_grasp_plan`` (its ``GraspPlan`` on the YuMi model, None when refused
+    or not planned) and ``last_push`` (the latest ``PushResult``, None when refused).
+
+    With ``arm_check`` (the default) every grasp is planned on the YuMi model from home
+    to :data:`~yumi_motion.grasp_motion.DEFAULT_PLACE_POSE` first, as the real driver
+    plans it, and one no arm reaches is refused without moving (``grasp refused: ...``):
+    the sim's free gripper would execute it, the cell cannot.
     """
+
+    arm_check = True
 
     def __init__(self, cell, seed: int, bin_size):
         from dataclasses import replace
@@ -118,7 +126,7 @@ class StudyIO:
         self.frames = self.grasps = 0
         self.scene = None          # the latest frame's scene (None: no frame since a motion)
         self.planning_seconds = 0.0
-        self.last_grasp = self.last_push = None
+        self.last_grasp = self.last_push = self.last_grasp_plan = None
 
     # ---------------------------------------------------------------- capture
     def current_scene(self):
@@ -211,7 +219,15 @@ class StudyIO:
         rng = np.random.default_rng([self.seed, GRASP_STREAM, self.grasps])
         self.grasps += 1
         self.scene = None       # whatever happened, the heap may have moved: a new frame
-        self.last_grasp = None
+        self.last_grasp = self.last_grasp_plan = None
+        if self.arm_check:
+            from yumi_motion.grasp_motion import DEFAULT_PLACE_POSE, GraspRefused
+            try:
+                self.last_grasp_plan = self.cell.plan_grasp(
+                    grasp.kind, grasp.position, grasp.rotation, float(grasp.width),
+                    place_pose=DEFAULT_PLACE_POSE)
+            except GraspRefused as err:
+                return False, f'grasp refused: {err}'
         try:
             outcome = execute_grasp(self.cell, grasp.kind, grasp.position, grasp.rotation,
                                     float(grasp.width), None, params=params, rng=rng)

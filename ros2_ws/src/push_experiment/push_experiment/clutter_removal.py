@@ -28,11 +28,13 @@ map off (``push_cell.step.MissedGrasps``: grasps on an object that missed on an 
 scene are then rated by their quality as it is), ``--retry-map FILE`` uses the map of a
 ``retry_calibration`` json: the same rounds with and without a map.
 
+Grasps are planned on the YuMi model first, as the real driver plans them
+(``StudyIO.arm_check``): one no arm reaches is refused before anything moves, a failed
+grasp with ``failure`` ``refused`` and ``motion_model`` ``refused`` in ``grasps.csv``.
 Cell time: each grasp's YuMi motion (``yumi_motion.grasp_motion.plan_grasp`` from home
-to the place pose and back, plus :data:`GRIPPER_SECONDS` to close and to open; the
-free gripper's simulated time where no arm reaches the grasp), each push's simulated
-arm time and settling (``PushResult.duration``), plus the measured wall time of
-segmentation, grasp evaluation and push planning.
+to the place pose and back, plus :data:`GRIPPER_SECONDS` to close and to open), each
+push's simulated arm time and settling (``PushResult.duration``), plus the measured wall
+time of segmentation, grasp evaluation and push planning.
 
 Outputs in ``--out``: ``rounds.csv`` (:data:`ROUND_COLUMNS`), ``grasps.csv``
 (:data:`GRASP_COLUMNS`), ``pushes.csv`` (:data:`PUSH_COLUMNS`: every executed push, its
@@ -112,9 +114,14 @@ class ClutterIO(StudyIO):
         target = outcome.object_id if outcome is not None else None
         picked = target if outcome is not None and outcome.success else None
         ejected = self._ejected_since(before, picked)
-        seconds, model = grasp_motion_seconds(self.cell, grasp)
-        if seconds is None:
-            seconds = outcome.duration if outcome is not None else 0.0
+        if self.last_grasp_plan is not None:
+            seconds, model = plan_seconds(self.last_grasp_plan), 'yumi'
+        elif outcome is None:       # refused (by the arm model or the grasp check)
+            seconds, model = 0.0, 'refused'
+        else:
+            seconds, model = grasp_motion_seconds(self.cell, grasp)
+            if seconds is None:
+                seconds = outcome.duration
         self.motion_seconds += seconds
         self.grasp_log.append({
             'grasp': len(self.grasp_log), 'gripper': grasp.kind,
@@ -143,8 +150,14 @@ def grasp_motion_seconds(cell, grasp) -> tuple:
                           grasp.rotation, float(grasp.width), place_pose=DEFAULT_PLACE_POSE)
     except GraspRefused:
         return None, 'sim'
+    return plan_seconds(plan), 'yumi'
+
+
+def plan_seconds(plan) -> float:
+    """Seconds of a GraspPlan's motion (approach, lift, place, return) and the gripper
+    closing and opening (:data:`GRIPPER_SECONDS` each)."""
     paths = (plan.approach_t, plan.lift_t, plan.place_t, plan.return_t)
-    return float(sum(t[-1] for t in paths) + 2 * GRIPPER_SECONDS), 'yumi'
+    return float(sum(t[-1] for t in paths) + 2 * GRIPPER_SECONDS)
 
 
 def round_seed(master: int, scene: str, index: int) -> int:

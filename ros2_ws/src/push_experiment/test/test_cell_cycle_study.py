@@ -115,3 +115,35 @@ def test_same_seed_same_numbers_on_two_small_heaps():
     assert numbers(alone) == numbers(first[2:])
     assert numbers(study.run_study(2, 12, modes, overrides={'max_actions': 3})) \
         == numbers(first)
+
+
+@pytest.mark.slow_physics
+def test_a_grasp_no_arm_reaches_is_refused_before_anything_moves(tmp_path):
+    from types import SimpleNamespace
+    from push_sim.camera import CameraParams
+    from push_sim.heap import HeapObject, HeapState
+    from push_sim.objects import ObjectSpec
+    from push_sim.sim_cell import SimCell, SimConfig
+    cell = SimCell(SimConfig(camera=CameraParams(width=96, height=72),
+                             cache_dir=str(tmp_path)))
+    try:
+        box = ObjectSpec('box', 0.05, dims=(0.04, 0.03, 0.05))
+        cell.restore(HeapState(seed=0, friction=0.6, bin_size=(0.4, 0.3, 0.1), objects=[
+            HeapObject(3, box, np.array([0.17, 0.0, 0.025, 0, 0, 0, 1.0]))]))
+        io = study.StudyIO(cell, 0, cell.config.bin.size)
+        down_y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])
+        # On the box's top, beyond the workspace the real driver keeps to: the sim's free
+        # gripper would lift it; the cell refuses it, and nothing moves.
+        outside = SimpleNamespace(kind='suction', position=(0.195, 0.0, 0.05),
+                                  rotation=down_y, width=0.0)
+        before = cell.state().to_json()
+        ok, message = io.grasp(outside)
+        assert not ok and message.startswith('grasp refused:') and 'workspace' in message
+        assert io.last_grasp is None and io.last_grasp_plan is None
+        assert cell.state().to_json() == before
+        io.arm_check = False
+        ok, message = io.grasp(outside)
+        assert io.last_grasp is not None and io.last_grasp_plan is None, message
+        assert cell.state().to_json() != before
+    finally:
+        cell.close()

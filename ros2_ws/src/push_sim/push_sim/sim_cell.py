@@ -25,6 +25,7 @@ from push_sim.objects import ObjectParams
 from push_sim.output_area import OutputArea
 import pybullet
 from yumi_motion.cell_layout import CellLayout, check_layout
+from yumi_motion.grasp_motion import GraspPlan, plan_grasp
 from yumi_motion.push_motion import PHASES, plan_push, PushPlan, PushRefused
 from yumi_motion.yumi import default_cache_dir, YumiKinematics
 
@@ -322,6 +323,15 @@ class SimCell:
                   speed: float | None = None) -> PushPlan:
         """Check and plan a push (bin frame) without moving; raises PushRefused."""
         return plan_push(self.kinematics, self.config.layout, start, end, speed)
+
+    def plan_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
+                   width: float, place_pose: ArrayLike | None = None) -> GraspPlan:
+        """Check and plan a grasp (bin frame) on the YuMi model from home, as the real
+        driver does before it moves (:func:`yumi_motion.grasp_motion.plan_grasp`), without
+        moving; raises GraspRefused. The sim's free gripper executes grasps no arm
+        reaches: the cycle's callers ask this first and refuse what the arm cannot do."""
+        return plan_grasp(self.kinematics, self.config.layout, kind, position, orientation,
+                          float(width), place_pose=place_pose)
 
     def execute_push(self, start: ArrayLike, end: ArrayLike, speed: float | None = None,
                      feedback=None, should_cancel=None) -> PushResult:

@@ -120,3 +120,26 @@ def test_a_placed_object_is_in_the_output_area_not_the_heap(sim):
     # A new heap empties the output area.
     sim.load_heap(0, 1)
     assert sim.placed == [] and sim.cell.output is None
+
+
+def test_plan_grasp_refuses_what_no_arm_reaches_as_the_real_driver(sim, tmp_path):
+    from yumi_motion.grasp_motion import DEFAULT_PLACE_POSE, GraspRefused
+    path = tmp_path / 'box.json'
+    path.write_text(_box_state().to_json())
+    sim.load_heap_file(str(path))
+    before = sim.state_json()
+    down_y = np.column_stack([[0, 1.0, 0], [1.0, 0, 0], [0, 0, -1.0]])
+    plan = sim.plan_grasp('parallel_jaw', (0.0, 0.0, 0.025), down_y, 0.03, DEFAULT_PLACE_POSE)
+    assert plan.arm in ('left', 'right') and plan.place_q is not None
+    # Beyond the workspace, and (found by search) one inside it the IK cannot reach
+    # with the cup tilted 7.8 deg: the sim's free gripper would execute both.
+    a, b = np.radians(7.8), np.radians(331.1)
+    z = np.array([np.sin(a) * np.cos(b), np.sin(a) * np.sin(b), -np.cos(a)])
+    x = np.cross([0.0, 1.0, 0.0], z)
+    x /= np.linalg.norm(x)
+    corner = np.column_stack([x, np.cross(z, x), z])
+    for position, rotation, match in (((0.195, 0.0, 0.03), down_y, 'outside the workspace'),
+                                      ((-0.1431, 0.1196, 0.0817), corner, 'cannot reach')):
+        with pytest.raises(GraspRefused, match=match):
+            sim.plan_grasp('suction', position, rotation, 0.0, DEFAULT_PLACE_POSE)
+    assert sim.state_json() == before

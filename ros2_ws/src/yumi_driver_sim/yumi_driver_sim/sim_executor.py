@@ -131,6 +131,14 @@ class SimExecutor:
             return self.cell.execute_push(start, end, feedback=feedback,
                                           should_cancel=should_cancel)
 
+    def plan_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
+                   width: float, place_pose: Optional[ArrayLike] = None):
+        """The grasp's plan on the YuMi model from home (:meth:`SimCell.plan_grasp`), as
+        the real driver plans it; raises GraspRefused (a ValueError) when no arm
+        reaches it. Nothing moves."""
+        with self.lock:
+            return self.cell.plan_grasp(kind, position, orientation, width, place_pose)
+
     def execute_grasp(self, kind: str, position: ArrayLike, orientation: ArrayLike,
                       width: float, params: Optional[GraspExecParams] = None,
                       feedback: Optional[Callable] = None,

@@ -13,7 +13,9 @@ and the heap JSON on ``/sim/heap_state`` (both latched). A picked object is carr
 the camera, rests in the output area (its own pybullet world, never touching the bin's
 objects), and /diagnostics counts it (``placed``). An object that falls off the gripper
 on the way fails the grasp. A ``place_pose`` with no tray beside the bin under it is
-refused (at start and at run time).
+refused (at start and at run time). With ``refuse_unreachable_grasps`` (default) a
+grasp is first planned on the YuMi model, as the real driver plans it, and one no arm
+reaches (with the place) is refused before anything moves.
 """
 
 import time
@@ -165,6 +167,11 @@ class SimDriverNode(DriverNodeBase):
         return outcome.success, outcome.message
 
     def run_grasp(self, goal_handle, kind, position, quat, width) -> tuple[bool, str]:
+        if self.params.refuse_unreachable_grasps:
+            # The real driver plans every grasp on the arm first; the sim's free gripper
+            # would execute one no arm reaches. GraspRefused is a ValueError: the base
+            # answers 'grasp refused: ...', nothing moved.
+            self.sim.plan_grasp(kind, position, quat, width, self.common.place_pose)
         if not self._hold(goal_handle):
             return False, f'{kind} grasp cancelled before its motion'
         # object_id None: a grasp from grasp_quality_node names a perception cluster,

@@ -29,6 +29,9 @@ class SimParams:
     ``min_goal_time``: wall seconds every goal takes at least, held before its motion
     (cancellable): the simulator runs a motion faster than an arm, and whole-graph tests
     need goals that last to stop, cancel or kill one mid-goal; 0 = as fast as it runs.
+    ``refuse_unreachable_grasps``: plan every grasp on the YuMi model from home to
+    ``place_pose`` first, as the real driver does, and refuse one no arm reaches (the
+    sim's free gripper would execute it); false executes every checked grasp.
     """
 
     n_objects: int = HeapParams.n_objects
@@ -41,6 +44,7 @@ class SimParams:
     publish_rate: float = 0.0
     load_heap_on_start: bool = True
     min_goal_time: float = 0.0
+    refuse_unreachable_grasps: bool = True
 
 
 SIM_PARAM_NAMES = tuple(f.name for f in fields(SimParams))
