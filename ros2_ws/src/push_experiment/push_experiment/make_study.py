@@ -448,7 +448,7 @@ STAGES = [
           [[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', 'packed_5',
             'pile_10', '--rounds', '100', '--hard-heaps', '200', '--seed', '26', '--workers',
             '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear',
-            'threshold:max_clearance', '--out',
+            'threshold:max_clearance', 'value:sim_lookahead', '--out',
             f'{RESULTS}/clutter_removal'],
            # the same hard heaps again, for the value rule's push calibration (pushes.csv)
            _value_run(60, 26, f'{RESULTS}/clutter_removal/push_calibration'),
