@@ -44,12 +44,17 @@ class GraspReach:
     min_push_height: float = MIN_PUSH_HEIGHT
 
 
+def finite_box(lo: ArrayLike, hi: ArrayLike) -> bool:
+    """Finite bounds with lo < hi on every axis (a NaN compares false both ways: refused)."""
+    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    return bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi))
+
+
 def check_reach(reach: GraspReach) -> GraspReach:
     """``reach`` with tuples of floats, or ValueError naming the bad field."""
     lo = np.asarray(reach.workspace_min, dtype=np.float64)
     hi = np.asarray(reach.workspace_max, dtype=np.float64)
-    if lo.shape != (3,) or hi.shape != (3,) or not np.all(np.isfinite(lo) & np.isfinite(hi)) \
-            or np.any(lo >= hi):
+    if lo.shape != (3,) or hi.shape != (3,) or not finite_box(lo, hi):
         raise ValueError(f'expected workspace_min < workspace_max (3 finite floats each), '
                          f'got {reach.workspace_min} and {reach.workspace_max}')
     if not 0.0 <= reach.min_push_height < reach.approach_height:

@@ -89,3 +89,11 @@ def test_layout_validation():
         check_layout(CellLayout(arm='both'))
     with pytest.raises(ValueError, match='place_min < place_max'):
         check_layout(CellLayout(place_min=(0, 0, 0.3), place_max=(1, 1, 0.2)))
+    # NaN compares false both ways: a NaN bound is refused, never a box that holds nothing.
+    nan = float('nan')
+    with pytest.raises(ValueError, match='workspace_min < workspace_max'):
+        check_layout(CellLayout(workspace_max=(0.19, nan, 0.25)))
+    with pytest.raises(ValueError, match='place_min < place_max'):
+        check_layout(CellLayout(place_min=(nan, -0.35, 0.05)))
+    with pytest.raises(ValueError, match='workspace_min < workspace_max'):
+        check_layout(CellLayout(workspace_min=(-float('inf'), -0.14, 0.0)))
