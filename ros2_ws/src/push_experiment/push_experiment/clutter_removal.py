@@ -79,7 +79,10 @@ ROUND_COLUMNS = ('scene', 'round_id', 'seed', 'mode', 'objects', 'picks', 'grasp
                  'planning_seconds', 'cell_seconds', 'wall_seconds', 'error')
 #: ``target``: the object the gripper closed or sealed on (misses too; '' when none);
 #: ``retried``: the cycle's memory held the grasp's object as one that missed on an
-#: earlier scene (its grasps rated by the retry map, the identity by default).
+#: earlier scene (its grasps rated by the retry map, the identity by default);
+#: ``motion_model``: ``yumi`` (timed on the YuMi model's plan of the grasp), ``refused``
+#: (no arm reaches it or the grasp check refused it: not executed, no time), ``sim`` (the
+#: free gripper's time, only with ``StudyIO.arm_check`` off).
 GRASP_COLUMNS = ('scene', 'round_id', 'mode', 'grasp', 'gripper', 'predicted_quality',
                  'success', 'failure', 'object_id', 'ejected', 'motion_seconds',
                  'motion_model', 'message', 'target', 'retried')
@@ -118,10 +121,8 @@ class ClutterIO(StudyIO):
             seconds, model = plan_seconds(self.last_grasp_plan), 'yumi'
         elif outcome is None:       # refused (by the arm model or the grasp check)
             seconds, model = 0.0, 'refused'
-        else:
-            seconds, model = grasp_motion_seconds(self.cell, grasp)
-            if seconds is None:
-                seconds = outcome.duration
+        else:                       # arm_check off: the free gripper's simulated time
+            seconds, model = outcome.duration, 'sim'
         self.motion_seconds += seconds
         self.grasp_log.append({
             'grasp': len(self.grasp_log), 'gripper': grasp.kind,
@@ -139,18 +140,6 @@ class ClutterIO(StudyIO):
             self.motion_seconds += float(self.last_push.duration)
         self._ejected_since(before, None)
         return ok, message
-
-
-def grasp_motion_seconds(cell, grasp) -> tuple:
-    """(seconds, 'yumi') of a grasp's motion on the YuMi model (home, grasp, lift, place,
-    home; the gripper twice), or (None, 'sim') when no arm reaches it."""
-    from yumi_motion.grasp_motion import DEFAULT_PLACE_POSE, GraspRefused, plan_grasp
-    try:
-        plan = plan_grasp(cell.kinematics, cell.config.layout, grasp.kind, grasp.position,
-                          grasp.rotation, float(grasp.width), place_pose=DEFAULT_PLACE_POSE)
-    except GraspRefused:
-        return None, 'sim'
-    return plan_seconds(plan), 'yumi'
 
 
 def plan_seconds(plan) -> float:
