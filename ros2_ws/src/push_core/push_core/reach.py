@@ -44,24 +44,25 @@ class GraspReach:
     min_push_height: float = MIN_PUSH_HEIGHT
 
 
-def finite_box(lo: ArrayLike, hi: ArrayLike) -> bool:
-    """Finite bounds with lo < hi on every axis (a NaN compares false both ways: refused)."""
-    lo, hi = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
-    return bool(np.all(np.isfinite(lo)) and np.all(np.isfinite(hi)) and np.all(lo < hi))
+def check_box(lo: ArrayLike, hi: ArrayLike, lo_name: str, hi_name: str) -> tuple:
+    """(lo, hi) as tuples of floats: 3 finite floats each, lo < hi on every axis (a NaN
+    compares false both ways: refused); else ValueError naming both."""
+    lo_a, hi_a = np.asarray(lo, dtype=np.float64), np.asarray(hi, dtype=np.float64)
+    if lo_a.shape != (3,) or hi_a.shape != (3,) or not (
+            np.all(np.isfinite(lo_a)) and np.all(np.isfinite(hi_a)) and np.all(lo_a < hi_a)):
+        raise ValueError(f'expected {lo_name} < {hi_name} (3 finite floats each), got {lo} '
+                         f'and {hi}')
+    return tuple(lo_a.tolist()), tuple(hi_a.tolist())
 
 
 def check_reach(reach: GraspReach) -> GraspReach:
     """``reach`` with tuples of floats, or ValueError naming the bad field."""
-    lo = np.asarray(reach.workspace_min, dtype=np.float64)
-    hi = np.asarray(reach.workspace_max, dtype=np.float64)
-    if lo.shape != (3,) or hi.shape != (3,) or not finite_box(lo, hi):
-        raise ValueError(f'expected workspace_min < workspace_max (3 finite floats each), '
-                         f'got {reach.workspace_min} and {reach.workspace_max}')
+    lo, hi = check_box(reach.workspace_min, reach.workspace_max, 'workspace_min',
+                       'workspace_max')
     if not 0.0 <= reach.min_push_height < reach.approach_height:
         raise ValueError(f'expected 0 <= min_push_height < approach_height, got '
                          f'{reach.min_push_height} and {reach.approach_height}')
-    return GraspReach(tuple(lo.tolist()), tuple(hi.tolist()), float(reach.approach_height),
-                      float(reach.min_push_height))
+    return GraspReach(lo, hi, float(reach.approach_height), float(reach.min_push_height))
 
 
 def fingertips(kind: str, positions: ArrayLike, approaches: ArrayLike,

@@ -93,11 +93,8 @@ def check_layout(layout: CellLayout) -> CellLayout:
         non-positive limit.
     """
     pose = check_pose(layout.base_to_bin, 'base_to_bin')
-    lo = np.asarray(layout.workspace_min, dtype=np.float64)
-    hi = np.asarray(layout.workspace_max, dtype=np.float64)
-    if lo.shape != (3,) or hi.shape != (3,) or not reach.finite_box(lo, hi):
-        raise ValueError(f'expected workspace_min < workspace_max (3 finite floats each), '
-                         f'got {layout.workspace_min} and {layout.workspace_max}')
+    lo, hi = reach.check_box(layout.workspace_min, layout.workspace_max, 'workspace_min',
+                             'workspace_max')
     if not 0.0 <= layout.min_push_height < layout.max_push_height:
         raise ValueError(f'expected 0 <= min_push_height < max_push_height, got '
                          f'{layout.min_push_height}, {layout.max_push_height}')
@@ -110,16 +107,12 @@ def check_layout(layout: CellLayout) -> CellLayout:
             raise ValueError(f'expected {name} > 0, got {getattr(layout, name)!r}')
     if not 0 < layout.joint_speed_scale <= 1:
         raise ValueError(f'expected 0 < joint_speed_scale <= 1, got {layout.joint_speed_scale}')
-    p_lo = np.asarray(layout.place_min, dtype=np.float64)
-    p_hi = np.asarray(layout.place_max, dtype=np.float64)
-    if p_lo.shape != (3,) or p_hi.shape != (3,) or not reach.finite_box(p_lo, p_hi):
-        raise ValueError(f'expected place_min < place_max (3 finite floats each), got '
-                         f'{layout.place_min} and {layout.place_max}')
+    p_lo, p_hi = reach.check_box(layout.place_min, layout.place_max, 'place_min',
+                                 'place_max')
     if layout.arm not in ('auto', 'left', 'right'):
         raise ValueError(f"expected arm 'auto', 'left' or 'right', got {layout.arm!r}")
     return replace(layout, base_to_bin=tuple(pose.tolist()),
-                   workspace_min=tuple(lo.tolist()), workspace_max=tuple(hi.tolist()),
-                   place_min=tuple(p_lo.tolist()), place_max=tuple(p_hi.tolist()))
+                   workspace_min=lo, workspace_max=hi, place_min=p_lo, place_max=p_hi)
 
 
 def layout_from_dict(values: dict) -> CellLayout:
