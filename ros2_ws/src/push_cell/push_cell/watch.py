@@ -197,11 +197,12 @@ class NodeGuard:
     def start_run(self, nodes, after_ns: Optional[int] = None) -> None:
         """A run starts: the nodes' identities now are the run's.
 
-        With ``after_ns`` (the node clock at the start), a node's first status stamped at
-        or after it may still change its world within the same session without that
-        being a reset: a status sent before the start can show a world the client
-        replaced just before starting (make demo loads a heap, then starts). A new
-        session is a restart whenever it shows.
+        With ``after_ns`` (the node clock at the start), a node's statuses up to and
+        including its first one stamped at or after it may still change its world within
+        the same session without that being a reset: the status the cycle last heard
+        before the start can show a world the client replaced just before starting (make
+        demo loads a heap, then starts), and one stamped before the start can arrive
+        after it. A new session is a restart whenever it shows.
         """
         self.known = {node: self.watch.last(node) for node in nodes}
         self._after_ns = after_ns
@@ -239,9 +240,9 @@ class NodeGuard:
 
     def _identity(self, node: str, doing: str, in_flight: bool) -> None:
         before, heard = self.known.get(node), self.watch.last(node)
-        if (self._after_ns is not None and node not in self._settled and heard is not None
-                and heard.stamp_ns >= self._after_ns):
-            self._settled.add(node)
+        if self._after_ns is not None and node not in self._settled and heard is not None:
+            if heard.stamp_ns >= self._after_ns:
+                self._settled.add(node)
             if before is None or before.session == heard.session:
                 self.known[node] = heard  # the world the run was started on
                 return

@@ -143,6 +143,30 @@ def test_a_world_loaded_just_before_the_start_is_the_runs_not_a_reset():
         guard.check('driver_node', 'during x', 2.0)
 
 
+def test_a_status_sent_before_the_start_and_heard_after_it_is_not_a_reset():
+    # make demo loads a heap and starts within a status period: the driver's status of
+    # the new world, stamped before the start, reaches the cycle after it (seen in make
+    # demo as "driver_node loaded another heap before /execute_grasp").
+    guard, watch, _, log = _guard()
+    watch.heard('driver_node', 0.0, 'd1', 'd1/heap 1', stamp_ns=100)
+    guard.start_run(['driver_node'], after_ns=200)
+    watch.heard('driver_node', 0.1, 'd1', 'd1/heap 2', stamp_ns=190)
+    assert guard.check('driver_node', 'before /execute_grasp', 0.1) is False
+    watch.heard('driver_node', 1.0, 'd1', 'd1/heap 2', stamp_ns=290)
+    assert guard.check('driver_node', 'during x', 1.0) is False
+    watch.heard('driver_node', 2.0, 'd1', 'd1/heap 3', stamp_ns=390)
+    with pytest.raises(NodeTrouble, match=r'its world was reset \(world d1/heap 2 -> '
+                                          r'd1/heap 3\)'):
+        guard.check('driver_node', 'during x', 2.0)
+    # A restart stamped before the start is still a restart.
+    guard, watch, _, log = _guard()
+    watch.heard('driver_node', 0.0, 'd1', 'd1/heap 1', stamp_ns=100)
+    guard.start_run(['driver_node'], after_ns=200)
+    watch.heard('driver_node', 0.1, 'd2', 'd2/empty', stamp_ns=190)
+    with pytest.raises(NodeTrouble, match=r'restarted .*its world was reset'):
+        guard.check('driver_node', 'before /execute_grasp', 0.1)
+
+
 def test_a_restart_just_after_the_start_is_a_restart():
     # The driver dies before any status after the start reached the cycle and comes back:
     # its first status after the start has a new session, which is a restart.
