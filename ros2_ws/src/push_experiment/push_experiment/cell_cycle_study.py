@@ -100,10 +100,11 @@ class StudyIO:
     heap's streams (camera frames, planner, grasp execution error).
 
     What happened is kept for the caller: ``planning_seconds`` (wall time of
-    segmentation, /evaluate_grasps and /plan_push: what the cell computes between
-    motions), ``last_grasp`` (the ``GraspOutcome`` of the latest grasp, None when it was
-    refused), ``last_grasp_plan`` (its ``GraspPlan`` on the YuMi model, None when refused
-    or not planned) and ``last_push`` (the latest ``PushResult``, None when refused).
+    segmentation, /evaluate_grasps, /plan_push and, with ``arm_check``, the arm's grasp
+    plan: what the cell computes between motions), ``last_grasp`` (the ``GraspOutcome``
+    of the latest grasp, None when it was refused), ``last_grasp_plan`` (its
+    ``GraspPlan`` on the YuMi model, None when refused or not planned) and
+    ``last_push`` (the latest ``PushResult``, None when refused).
 
     With ``arm_check`` (the default) every grasp is planned on the YuMi model from home
     to :data:`~yumi_motion.grasp_motion.DEFAULT_PLACE_POSE` first, as the real driver
@@ -222,12 +223,15 @@ class StudyIO:
         self.last_grasp = self.last_grasp_plan = None
         if self.arm_check:
             from yumi_motion.grasp_motion import DEFAULT_PLACE_POSE, GraspRefused
+            start = time.perf_counter()
             try:
                 self.last_grasp_plan = self.cell.plan_grasp(
                     grasp.kind, grasp.position, grasp.rotation, float(grasp.width),
                     place_pose=DEFAULT_PLACE_POSE)
             except GraspRefused as err:
                 return False, f'grasp refused: {err}'
+            finally:    # the real driver plans every grasp before it moves: cell time
+                self.planning_seconds += time.perf_counter() - start
         try:
             outcome = execute_grasp(self.cell, grasp.kind, grasp.position, grasp.rotation,
                                     float(grasp.width), None, params=params, rng=rng)

@@ -141,9 +141,12 @@ def test_a_grasp_no_arm_reaches_is_refused_before_anything_moves(tmp_path):
         assert not ok and message.startswith('grasp refused:') and 'workspace' in message
         assert io.last_grasp is None and io.last_grasp_plan is None
         assert cell.state().to_json() == before
+        planned = io.planning_seconds   # the arm's plan is the cell's planning time
+        assert planned > 0.0
         io.arm_check = False
         ok, message = io.grasp(outside)
         assert io.last_grasp is not None and io.last_grasp_plan is None, message
         assert cell.state().to_json() != before
+        assert io.planning_seconds == planned
     finally:
         cell.close()
