@@ -265,11 +265,15 @@ def _outcome_fields(out) -> dict:
 
 
 def run_state(cell, scene, stage: str, frame: int, ids: list, top: int, n_random: int,
-              oracle_repeats: int) -> tuple:
+              oracle_repeats: int, key_index: int | None = None,
+              keep: dict | None = None) -> tuple:
     """Observe ``scene`` once (camera frame ``frame`` of its seed), execute its selected
     candidates, each from the scene rebuilt; (state row, candidate rows).
 
-    ``ids``: the round's object ids of ``scene``'s objects (in its order).
+    ``ids``: the round's object ids of ``scene``'s objects (in its order). The state's
+    seed key is [round seed, ``key_index``] (None: the stage's index in :data:`STAGES`);
+    row j was executed with [*key, EXECUTE_STREAM, j]. ``keep``, a dict, receives the
+    state's ``cands`` (:func:`observed_candidates`) and ``key``.
     """
     from push_cell.step import best_grasp_index
     from push_experiment import clutter_scenes
@@ -277,7 +281,7 @@ def run_state(cell, scene, stage: str, frame: int, ids: list, top: int, n_random
                                                   SCAN_MULTIPLIER, StudyIO)
     from push_sim import camera
     start = time.perf_counter()
-    key = [int(scene.seed), STAGES.index(stage)]
+    key = [int(scene.seed), STAGES.index(stage) if key_index is None else int(key_index)]
     name = f'{scene.round_id}:{stage}'
     clutter_scenes.load_round(cell, scene)
     io = StudyIO(cell, scene.seed, cell.config.bin.size)
@@ -294,6 +298,8 @@ def run_state(cell, scene, stage: str, frame: int, ids: list, top: int, n_random
     cands = observed_candidates(observed_objects(seen), io.bin_size, params,
                                 np.random.default_rng(QUALITY_SEED))
     reported = match_reported(cands, evaluation.grasps)
+    if keep is not None:
+        keep.update(cands=cands, key=key)
     base = {'state': name, 'round_id': scene.round_id, 'seed': scene.seed, 'stage': stage}
     rows, top1_row = [], None
     for g, c in enumerate(cands):
@@ -372,20 +378,28 @@ def after_first(cell, scene, ids: list, grasp) -> tuple:
     """(scene, ids, picked) after ``grasp_only``'s first grasp on ``scene``: the cycle's
     execution seed, the heap settled, objects out of the bin removed; scene None when
     the bin is empty."""
-    from push_experiment import clutter_scenes
     from push_experiment.cell_cycle_study import GRASP_STREAM
+    scene, ids, out = after_grasp(cell, scene, ids, grasp.kind, grasp.position,
+                                  grasp.rotation, grasp.width,
+                                  [int(scene.seed), GRASP_STREAM, 0])
+    return scene, ids, not isinstance(out, Exception) and bool(out.success)
+
+
+def after_grasp(cell, scene, ids: list, kind, position, rotation, width, key) -> tuple:
+    """(scene, ids, outcome) after a grasp executed from ``scene`` rebuilt with
+    execution seed ``key``: the heap settled, objects out of the bin removed; scene None
+    when the bin is empty; outcome as :func:`_execute` gives it."""
+    from push_experiment import clutter_scenes
     from push_sim import heap
-    out = _execute(cell, scene, grasp.kind, grasp.position, grasp.rotation, grasp.width,
-                   [int(scene.seed), GRASP_STREAM, 0], settle=True)
-    picked = not isinstance(out, Exception) and bool(out.success)
+    out = _execute(cell, scene, kind, position, rotation, width, key, settle=True)
     cell.remove_escaped()
     left = sorted(cell.bodies)
     if not left:
-        return None, [], picked
+        return None, [], out
     objects = [(cell.specs[i], heap.body_pose(cell.client, cell.bodies[i])) for i in left]
     return (clutter_scenes.RoundScene(scene.scene, scene.round_id, scene.seed,
                                       scene.friction, objects),
-            [ids[i] for i in left], picked)
+            [ids[i] for i in left], out)
 
 
 def run_round_task(task: dict, stages: list, top: int, n_random: int,
