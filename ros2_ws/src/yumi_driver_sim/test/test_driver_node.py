@@ -158,3 +158,55 @@ def test_diagnostics_levels_of_both_modes():
     values = dict(report.values)
     assert values['last processing time (ms)'] == '2500.0' and values['refused'] == '1'
     assert sim.report(10**15).level == OK
+
+
+class _ControllerGoal:
+    """A follow_joint_trajectory goal handle: accepted, counts its cancels."""
+
+    accepted = True
+
+    def __init__(self):
+        self.cancels = 0
+
+    def cancel_goal_async(self):
+        self.cancels += 1
+
+    def get_result_async(self):
+        from types import SimpleNamespace
+        return SimpleNamespace(add_done_callback=lambda _: None)
+
+
+def test_a_controller_goal_accepted_after_its_run_failed_is_cancelled(monkeypatch):
+    """use_action: the hold of a failed run may go out before the controller's answer to
+    the goal; that goal is cancelled when the answer comes, or it plays after the hold."""
+    import threading
+    from types import SimpleNamespace
+    from yumi_driver_sim import real_node
+    from yumi_driver_sim.real_node import _Run, RealDriverNode
+    monkeypatch.setattr(real_node.conversions, 'trajectory_msg_from_controller',
+                        lambda traj: traj)
+    holds = []
+    node = SimpleNamespace(_run_lock=threading.Lock(), states=None,
+                           traj_pub=SimpleNamespace(publish=holds.append),
+                           real=SimpleNamespace(hold=lambda _: 'hold'),
+                           _on_action_result=lambda run, future: None)
+
+    def run():
+        return _Run(None, None, None, None, threading.Event())
+
+    def answer(handle):
+        return SimpleNamespace(result=lambda: handle)
+    for failed_first in (True, False):      # the hold before or after the answer
+        r, goal = run(), _ControllerGoal()
+        if failed_first:
+            RealDriverNode._finish(node, r, False, 'canceled')
+            RealDriverNode._on_goal_response(node, r, answer(goal))
+        else:
+            RealDriverNode._on_goal_response(node, r, answer(goal))
+            RealDriverNode._finish(node, r, False, 'canceled')
+        assert goal.cancels == 1 and r.outcome == (False, 'canceled; hold sent')
+    assert holds == ['hold', 'hold']
+    r, goal = run(), _ControllerGoal()      # arrived: the goal is the controller's to end
+    RealDriverNode._finish(node, r, True, 'arrived', hold=False)
+    RealDriverNode._on_goal_response(node, r, answer(goal))
+    assert goal.cancels == 0 and len(holds) == 2

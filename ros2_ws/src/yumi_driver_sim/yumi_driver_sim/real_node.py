@@ -468,11 +468,12 @@ class RealDriverNode(DriverNodeBase):
             if run.outcome is not None:
                 return
             run.outcome = (ok, message if ok or not hold else f'{message}; hold sent')
+            handle = run.action_handle  # None: _on_goal_response cancels it on arrival
         if hold:
             self.traj_pub.publish(conversions.trajectory_msg_from_controller(
                 self.real.hold(self.states)))
-            if run.action_handle is not None:
-                run.action_handle.cancel_goal_async()
+            if handle is not None:
+                handle.cancel_goal_async()
         run.done.set()
 
     # --------------------------------------------------------------- action
@@ -487,11 +488,18 @@ class RealDriverNode(DriverNodeBase):
         future.add_done_callback(lambda f: self._on_goal_response(run, f))
 
     def _on_goal_response(self, run: _Run, future) -> None:
+        """The controller took the goal or not. A run that already failed (a fault, a
+        cancel: its hold went out before this answer) has the goal cancelled at once, or
+        the controller would play the trajectory after the hold."""
         handle = future.result()
         if not handle.accepted:
             run.action_outcome = outcome_from_action_result(False)
             return
-        run.action_handle = handle
+        with self._run_lock:
+            run.action_handle = handle
+            failed = run.outcome is not None and not run.outcome[0]
+        if failed:
+            handle.cancel_goal_async()
         handle.get_result_async().add_done_callback(
             lambda f: self._on_action_result(run, f))
 
