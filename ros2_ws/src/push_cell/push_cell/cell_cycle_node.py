@@ -212,7 +212,7 @@ class CellCycleNode(CycleWaits, Node):
                 continue
             values = {kv.key: kv.value for kv in status.values}
             self.watch.heard(node, now, values.get('session', ''), values.get('world', ''),
-                             stamp_ns_from_msg(msg.header.stamp))
+                             stamp_ns_from_msg(msg.header.stamp), status.hardware_id)
 
     def _on_rejected(self, msg: FrameRejection) -> None:
         """A cloud segmentation_node skipped: counted when it was taken after the last

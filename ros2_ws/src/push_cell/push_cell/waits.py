@@ -12,7 +12,7 @@ from typing import Optional
 from action_msgs.srv import CancelGoal
 from push_cell.capture import capture_request, earliest_frame_ns
 from push_cell.step import StepError
-from push_cell.watch import SERVERS
+from push_cell.watch import arm_may_be_away, NodeTrouble, SERVERS
 from push_ros.conversions import stamp_ns_from_msg
 
 
@@ -99,37 +99,62 @@ class CycleWaits:
         raise StepError(f'{name}: {errors[-1]} ({len(errors)} attempts)')
 
     def _execute(self, client, goal, name: str) -> tuple[bool, str]:
-        """Send an action goal (never retried: motion is not idempotent); its result."""
+        """Send an action goal (never retried: motion is not idempotent); its result.
+
+        A failed goal after which the arm may not be home (:func:`push_cell.watch.
+        arm_may_be_away`: the real driver held it where it was) stops the cycle with
+        StepError: it never captures or plans with the arm in the bin or the view."""
         timeout = self.params.motion_timeout
         node = SERVERS.get(name)
-        self._check_node(node, f'before {name}', in_flight=False)
+        while self._check_node(node, f'before {name}', in_flight=False):
+            if self._stop.wait(0.1):    # the driver is lost: hold for it, as a step does
+                raise StopRequested()
         if not client.wait_for_server(timeout_sec=self.params.service_timeout):
             raise StepError(f'action {name} not available')
         with self._lock:
+            if self._stop.is_set():     # a stop since the decision: no goal is sent
+                raise StopRequested()
             self._goal_name = name  # in flight from here: a stop names it
         self._frames_after_ns = None  # frames taken while the arm moves are not the cycle's
         try:
-            return self._run_goal(client, goal, name, node, timeout)
+            ok, message = self._run_goal(client, goal, name, node, timeout)
         finally:
             with self._lock:
                 self._goal, self._goal_name = None, ''
+        if not self._stop_now and arm_may_be_away(
+                None if node is None else self.watch.last(node), ok, message):
+            raise StepError(f'{name} failed and the arm may not be home ({message}): the '
+                            'cycle stops before it captures or plans with the arm in the '
+                            'bin; bring the arm home, then start a new run')
+        return ok, message
 
     def _run_goal(self, client, goal, name: str, node: Optional[str], timeout: float):
+        """The goal's (success, message). A restart of its server meanwhile is fatal
+        (NodeTrouble): the arm may be anywhere; during the goal request the new process
+        may have taken the goal, so every goal of the action is cancelled first."""
         try:
             handle = self._wait(client.send_goal_async(goal), self.params.service_timeout,
                                 f'{name} goal', node)
         except TimeoutError as err:
             raise StepError(f'{err}: the driver may have accepted the goal and be moving; '
                             f'{self._cancel_all(name)}') from None
+        except NodeTrouble as trouble:
+            raise NodeTrouble(f'{trouble}; {self._cancel_all(name)}', fatal=True) from None
         if not handle.accepted:
             return False, f'{name} rejected the goal'
         with self._lock:
             self._goal = handle
+        if self._stop_now:      # stop_now's cancel may have reached the server first
+            handle.cancel_goal_async()
         try:
             result = self._wait(handle.get_result_async(), timeout, f'{name} result', node)
         except TimeoutError as err:
             handle.cancel_goal_async()
             raise StepError(f'{err}; asked {node or "the server"} to cancel the goal') from None
+        except NodeTrouble as trouble:    # the goal died with the old process
+            if trouble.fatal:
+                raise
+            raise NodeTrouble(f'{trouble}; the arm may be anywhere', fatal=True) from None
         message = result.result.message
         if self._stop_now and not result.result.success:
             message = f'cancelled by /cell_cycle/stop_now: {message}'

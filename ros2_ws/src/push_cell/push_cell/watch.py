@@ -49,6 +49,7 @@ class Heard:
     session: str = ''
     world: str = ''
     stamp_ns: int = 0  # the status's header stamp (the node's clock when it sent it)
+    hardware_id: str = ''  # the status's hardware_id (driver_node: 'yumi (real)' or 'yumi (sim)')
 
 
 class ServerWatch:
@@ -69,10 +70,11 @@ class ServerWatch:
         self._lock = threading.Lock()
 
     def heard(self, node: str, now: float, session: str = '', world: str = '',
-              stamp_ns: int = 0) -> None:
+              stamp_ns: int = 0, hardware_id: str = '') -> None:
         """A status of ``node`` stamped ``stamp_ns`` arrived at monotonic ``now``."""
         with self._lock:
-            self._heard[node] = Heard(float(now), session, world, int(stamp_ns))
+            self._heard[node] = Heard(float(now), session, world, int(stamp_ns),
+                                      str(hardware_id))
 
     def last(self, node: str) -> Optional[Heard]:
         """What was last heard of ``node`` (None: never)."""
@@ -106,6 +108,28 @@ def identity_change(before: Optional[Heard], after: Optional[Heard]) -> Optional
     if before.session and after.session and before.session != after.session:
         return 'session'
     return None
+
+
+#: driver_node's diagnostics hardware_id in sim mode: its motions never leave an arm in the
+#: bin (the sim's gripper is not in the camera's view after a grasp or push, whatever its
+#: outcome).
+SIM_DRIVER = 'yumi (sim)'
+#: How a driver answers a goal it refused before anything moved.
+REFUSED = ('grasp refused:', 'push refused:')
+
+
+def arm_may_be_away(driver: Optional[Heard], ok: bool, message: str) -> bool:
+    """After a motion goal's result: may the arm be anywhere but home?
+
+    A failed goal of the real driver ended where the arm was held (a fault, a stall, a
+    cancel), at the grasp pose after a failed close, at the place pose after a failed
+    release (yumi_driver_sim README): the next capture would see the arm, the next plan
+    start in the bin. Only a success, a refusal (nothing moved) or the sim driver's
+    failure leave it home; a driver never heard (no ``hardware_id``) counts as real.
+    """
+    if ok or str(message).startswith(REFUSED):
+        return False
+    return driver is None or driver.hardware_id != SIM_DRIVER
 
 
 class NodeTrouble(StepError):

@@ -178,3 +178,17 @@ def test_a_restart_just_after_the_start_is_a_restart():
                                           r'result \(session d1 -> d2\)') as err:
         guard.check('driver_node', 'during /execute_grasp result', 6.0)
     assert err.value.fatal
+
+
+def test_the_arm_may_be_away_after_any_failed_real_motion_but_a_refusal():
+    from push_cell.watch import arm_may_be_away, Heard
+    real, sim = Heard(0.0, hardware_id='yumi (real)'), Heard(0.0, hardware_id='yumi (sim)')
+    assert arm_may_be_away(real, False, 'push failed: stalled; hold sent')
+    assert arm_may_be_away(real, False, 'grasp failed closing the gripper: ...; the arm '
+                                        'stays at the grasp pose')
+    assert arm_may_be_away(None, False, 'whatever')          # never heard: as real
+    assert arm_may_be_away(Heard(0.0), False, 'whatever')    # no hardware id: as real
+    assert not arm_may_be_away(real, True, 'grasp executed')
+    assert not arm_may_be_away(real, False, 'grasp refused: outside the workspace')
+    assert not arm_may_be_away(real, False, 'push refused: pushes in the bin only')
+    assert not arm_may_be_away(sim, False, 'object slipped out during lift')
