@@ -67,14 +67,32 @@ class ServerWatch:
             raise ValueError(f'expected timeout > 0 s, got {timeout}')
         self.timeout = float(timeout)
         self._heard: dict = {}
+        self._after_ns: Optional[int] = None
+        self._first_after: dict = {}
         self._lock = threading.Lock()
 
     def heard(self, node: str, now: float, session: str = '', world: str = '',
               stamp_ns: int = 0, hardware_id: str = '') -> None:
         """A status of ``node`` stamped ``stamp_ns`` arrived at monotonic ``now``."""
         with self._lock:
-            self._heard[node] = Heard(float(now), session, world, int(stamp_ns),
-                                      str(hardware_id))
+            status = Heard(float(now), session, world, int(stamp_ns), str(hardware_id))
+            self._heard[node] = status
+            if (self._after_ns is not None and status.stamp_ns >= self._after_ns
+                    and node not in self._first_after):
+                self._first_after[node] = status
+
+    def mark(self, after_ns: Optional[int]) -> None:
+        """From now on keep each node's first status stamped at or after ``after_ns``
+        (:meth:`first_after`), as it arrives; None: keep none."""
+        with self._lock:
+            self._after_ns = None if after_ns is None else int(after_ns)
+            self._first_after = {}
+
+    def first_after(self, node: str) -> Optional[Heard]:
+        """The first status of ``node`` stamped at or after the last :meth:`mark`
+        (None: none yet)."""
+        with self._lock:
+            return self._first_after.get(node)
 
     def last(self, node: str) -> Optional[Heard]:
         """What was last heard of ``node`` (None: never)."""
@@ -222,15 +240,18 @@ class NodeGuard:
         """A run starts: the nodes' identities now are the run's.
 
         With ``after_ns`` (the node clock at the start), a node's statuses up to and
-        including its first one stamped at or after it may still change its world within
-        the same session without that being a reset: the status the cycle last heard
-        before the start can show a world the client replaced just before starting (make
-        demo loads a heap, then starts), and one stamped before the start can arrive
-        after it. A new session is a restart whenever it shows.
+        including its first one stamped at or after it (kept as it arrives,
+        :meth:`ServerWatch.first_after`) may still change its world within the same
+        session without that being a reset: the status the cycle last heard before the
+        start can show a world the client replaced just before starting (make demo loads
+        a heap, then starts), and one stamped before the start can arrive after it. A
+        change after that first status is a reset, however late the cycle looks. A new
+        session is a restart whenever it shows.
         """
         self.known = {node: self.watch.last(node) for node in nodes}
         self._after_ns = after_ns
         self._settled: set = set()
+        self.watch.mark(after_ns)
 
     def check(self, node: Optional[str], doing: str, now: float,
               in_flight: bool = True) -> bool:
@@ -265,11 +286,14 @@ class NodeGuard:
     def _identity(self, node: str, doing: str, in_flight: bool) -> None:
         before, heard = self.known.get(node), self.watch.last(node)
         if self._after_ns is not None and node not in self._settled and heard is not None:
-            if heard.stamp_ns >= self._after_ns:
+            # The run's identity: the first status stamped after the start (kept as it
+            # arrived), or until there is one the latest; a later change is a reset.
+            first = self.watch.first_after(node)
+            if first is not None:
                 self._settled.add(node)
-            if before is None or before.session == heard.session:
-                self.known[node] = heard  # the world the run was started on
-                return
+            base = heard if first is None else first
+            if before is None or before.session == base.session:
+                self.known[node] = before = base
         change = identity_change(before, heard)
         if heard is not None:
             self.known[node] = heard

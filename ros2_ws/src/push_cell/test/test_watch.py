@@ -167,6 +167,19 @@ def test_a_status_sent_before_the_start_and_heard_after_it_is_not_a_reset():
         guard.check('driver_node', 'before /execute_grasp', 0.1)
 
 
+def test_a_reset_after_the_first_status_since_the_start_is_seen_however_late_checked():
+    # Two statuses since the start, the second of another world, both heard before the
+    # cycle looks: the run's world is the first one's, so the second is a reset.
+    guard, watch, _, log = _guard()
+    watch.heard('driver_node', 0.0, 'd1', 'd1/heap 1', stamp_ns=100)
+    guard.start_run(['driver_node'], after_ns=250)
+    watch.heard('driver_node', 1.0, 'd1', 'd1/heap 1', stamp_ns=300)
+    watch.heard('driver_node', 2.0, 'd1', 'd1/heap 2', stamp_ns=400)
+    with pytest.raises(NodeTrouble, match=r'its world was reset \(world d1/heap 1 -> '
+                                          r'd1/heap 2\)'):
+        guard.check('driver_node', 'during x', 2.0)
+
+
 def test_a_restart_just_after_the_start_is_a_restart():
     # The driver dies before any status after the start reached the cycle and comes back:
     # its first status after the start has a new session, which is a restart.
