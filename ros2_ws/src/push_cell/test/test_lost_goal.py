@@ -2,7 +2,6 @@
 reason and the goal, accepted late by the driver, is cancelled (the real node object and
 a real rclpy action server in this process, over DDS in a private domain)."""
 
-import threading
 import time
 
 from push_interfaces.action import ExecutePush
@@ -47,27 +46,9 @@ class SlowDriver:
 
 
 @pytest.fixture
-def graph(ros_domain_id):
-    import rclpy
-    from push_ros.executor import SteadyMultiThreadedExecutor
-    from rclpy.parameter import Parameter
-    from push_cell.cell_cycle_node import CellCycleNode
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=ros_domain_id)
-    driver = SlowDriver(context, delay=1.5, run=6.0)
-    cycle = CellCycleNode(context=context, parameter_overrides=[
-        Parameter('service_timeout', value=1.0)])
-    executor = SteadyMultiThreadedExecutor(num_threads=4, context=context)
-    executor.add_node(driver.node)
-    executor.add_node(cycle)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    yield cycle, driver
-    executor.shutdown()
-    cycle.destroy_node()
-    driver.node.destroy_node()
-    rclpy.try_shutdown(context=context)
-    spinner.join(timeout=5.0)
+def graph(in_process_cycle):
+    return in_process_cycle(lambda context: SlowDriver(context, delay=1.5, run=6.0),
+                            service_timeout=1.0)
 
 
 def test_a_goal_accepted_after_the_wait_stops_the_step_and_is_cancelled(graph):

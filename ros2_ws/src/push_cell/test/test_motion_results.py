@@ -38,27 +38,10 @@ class Driver:
 
 
 @pytest.fixture
-def graph(ros_domain_id):
-    import rclpy
-    from push_ros.executor import SteadyMultiThreadedExecutor
-    from rclpy.parameter import Parameter
-    from push_cell.cell_cycle_node import CellCycleNode
-    context = rclpy.context.Context()
-    rclpy.init(context=context, domain_id=ros_domain_id)
-    driver = Driver(context, (False, 'grasp failed during the lift: stalled; hold sent'))
-    cycle = CellCycleNode(context=context, parameter_overrides=[
-        Parameter('service_timeout', value=2.0)])
-    executor = SteadyMultiThreadedExecutor(num_threads=4, context=context)
-    executor.add_node(driver.node)
-    executor.add_node(cycle)
-    spinner = threading.Thread(target=executor.spin, daemon=True)
-    spinner.start()
-    yield cycle, driver
-    executor.shutdown()
-    cycle.destroy_node()
-    driver.node.destroy_node()
-    rclpy.try_shutdown(context=context)
-    spinner.join(timeout=5.0)
+def graph(in_process_cycle):
+    return in_process_cycle(
+        lambda context: Driver(context, (False, 'grasp failed during the lift: stalled')),
+        service_timeout=2.0)
 
 
 def heard(cycle, hardware_id, session='d1'):

@@ -26,16 +26,13 @@ stages ``step_<k>``), ``rounds.csv`` (:data:`ROUND_COLUMNS`), ``summary.json``
 (:func:`summarize`) and ``config.json``.
 """
 
-import argparse
 import csv
 import json
-import multiprocessing
 import os
 import sys
 import time
 
 from push_experiment import grasp_oracle as go
-from push_experiment.config import CELL_GRASP_ERROR
 
 ROUND_COLUMNS = ('round_id', 'seed', 'objects', 'picks', 'steps', 'end', 'arm_refused',
                  'ejected', 'error')
@@ -183,33 +180,10 @@ def write_outputs(rounds: list, states: list, rows: list, out: str, run: dict,
 
 def parse_args(argv: list):
     """The parsed arguments; ValueError naming the first bad one."""
-    from push_experiment import clutter_scenes
-    p = argparse.ArgumentParser(prog='python -m push_experiment.grasp_hindsight',
-                                description=__doc__.splitlines()[0])
-    p.add_argument('--scene', default='pile_5', help='pile_<n> or packed_<n> (default pile_5)')
-    p.add_argument('--rounds', type=int, default=60)
-    p.add_argument('--first', type=int, default=0, help='first round index (default 0)')
-    p.add_argument('--seed', type=int, default=2426, help='master seed (default 2426)')
-    p.add_argument('--top', type=int, default=6,
-                   help='best candidates per object and gripper (default 6)')
-    p.add_argument('--random', type=int, default=4,
-                   help='random candidates of the rest per object and gripper (default 4)')
-    p.add_argument('--oracle-repeats', type=int, default=3,
-                   help="new execution seeds for each state's oracle grasp (default 3)")
-    p.add_argument('--workers', type=int, default=1)
-    p.add_argument('--out', required=True)
+    p = go.candidate_parser('python -m push_experiment.grasp_hindsight',
+                            __doc__.splitlines()[0])
     args = p.parse_args(argv)
-    for name, value, least in (('--rounds', args.rounds, 1), ('--first', args.first, 0),
-                               ('--seed', args.seed, 0), ('--top', args.top, 1),
-                               ('--random', args.random, 0),
-                               ('--oracle-repeats', args.oracle_repeats, 0),
-                               ('--workers', args.workers, 1)):
-        if value < least:
-            raise ValueError(f'expected {name} >= {least}, got {value}')
-    if args.seed == 26:
-        raise ValueError('expected a master seed other than 26 (the committed '
-                         'clutter_removal benchmark), got 26')
-    args.kind, args.n = clutter_scenes.parse_scene_name(args.scene, 5)
+    go.check_candidate_args(args)
     return args
 
 
@@ -221,47 +195,19 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f'grasp_hindsight: error: {err}', file=sys.stderr)
         return 2
-    from push_experiment.cli import source_version
-    from push_experiment.clutter_removal import machine, round_seed
-    run = {'command': ' '.join(['python -m push_experiment.grasp_hindsight'] + argv),
-           'source': source_version(), 'machine': machine(), 'scene': args.scene,
-           'rounds': args.rounds, 'first': args.first, 'top': args.top,
-           'random': args.random, 'oracle_repeats': args.oracle_repeats,
-           'workers': args.workers,
-           'seeds': {'master': args.seed,
-                     'round': 'SeedSequence([master, crc32(scene)], spawn_key=(i,))',
-                     'selection': f'[round seed, step, {go.SELECT_STREAM}, group]',
-                     'execution': f'[round seed, step, {go.EXECUTE_STREAM}, row]',
-                     'oracle_repeats': f'[round seed, step, {go.ORACLE_STREAM}, repeat]'},
-           'grasp_execution_noise': {'position': CELL_GRASP_ERROR[0],
-                                     'rotation': CELL_GRASP_ERROR[1]}}
-    tasks = [{'scene': args.scene, 'round_id': i, 'seed': round_seed(args.seed, args.scene, i),
-              'kind': args.kind, 'n': args.n}
-             for i in range(args.first, args.first + args.rounds)]
-    jobs = [(t, args.top, args.random, args.oracle_repeats) for t in tasks]
+    run = go.run_config('push_experiment.grasp_hindsight', argv, args, stage='step')
+    jobs = [(t, args.top, args.random, args.oracle_repeats) for t in go.round_tasks(args)]
     rounds, states, rows = [], [], []
     start = time.perf_counter()
-    pool = None
-    if args.workers > 1 and len(jobs) > 1:
-        pool = multiprocessing.get_context('spawn').Pool(min(args.workers, len(jobs)))
-        iterator = pool.imap_unordered(_pool_call, jobs)
-    else:
-        iterator = map(_pool_call, jobs)
-    try:
-        for done, (record, s, r) in enumerate(iterator, 1):
-            rounds.append(record)
-            states += s
-            rows += r
-            print(json.dumps({**{k: record[k] for k in ('round_id', 'objects', 'picks',
-                                                        'end')},
-                              'seconds': round(time.perf_counter() - start, 1)}),
-                  file=sys.stderr, flush=True)
-            if done % 10 == 0:
-                write_outputs(rounds, states, rows, args.out, run, False)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    for done, (record, s, r) in enumerate(go.run_jobs(_pool_call, jobs, args.workers), 1):
+        rounds.append(record)
+        states += s
+        rows += r
+        print(json.dumps({**{k: record[k] for k in ('round_id', 'objects', 'picks', 'end')},
+                          'seconds': round(time.perf_counter() - start, 1)}),
+              file=sys.stderr, flush=True)
+        if done % 10 == 0:
+            write_outputs(rounds, states, rows, args.out, run, False)
     run['wall_seconds'] = round(time.perf_counter() - start, 1)
     summary = write_outputs(rounds, states, rows, args.out, run, True)
     print(json.dumps(summary, indent=1))

@@ -641,16 +641,14 @@ def write_outputs(states: list, rows: list, out: str, run: dict, complete: bool)
     return summary
 
 
-def parse_args(argv: list):
-    """The parsed arguments; ValueError naming the first bad one."""
-    from push_experiment import clutter_scenes
-    p = argparse.ArgumentParser(prog='python -m push_experiment.grasp_oracle',
-                                description=__doc__.splitlines()[0])
+def candidate_parser(prog: str, description: str) -> argparse.ArgumentParser:
+    """The options this module and :mod:`push_experiment.grasp_hindsight` share (which
+    rounds, which candidates, workers, output)."""
+    p = argparse.ArgumentParser(prog=prog, description=description)
     p.add_argument('--scene', default='pile_5', help='pile_<n> or packed_<n> (default pile_5)')
     p.add_argument('--rounds', type=int, default=60)
     p.add_argument('--first', type=int, default=0, help='first round index (default 0)')
     p.add_argument('--seed', type=int, default=2426, help='master seed (default 2426)')
-    p.add_argument('--states', nargs='+', default=list(STAGES), help=f'of {STAGES}')
     p.add_argument('--top', type=int, default=6,
                    help='best candidates per object and gripper (default 6)')
     p.add_argument('--random', type=int, default=4,
@@ -659,7 +657,12 @@ def parse_args(argv: list):
                    help="new execution seeds for each state's oracle grasp (default 3)")
     p.add_argument('--workers', type=int, default=1)
     p.add_argument('--out', required=True)
-    args = p.parse_args(argv)
+    return p
+
+
+def check_candidate_args(args) -> None:
+    """ValueError naming the first bad shared option; sets ``args.kind``, ``args.n``."""
+    from push_experiment import clutter_scenes
     for name, value, least in (('--rounds', args.rounds, 1), ('--first', args.first, 0),
                                ('--seed', args.seed, 0), ('--top', args.top, 1),
                                ('--random', args.random, 0),
@@ -667,13 +670,71 @@ def parse_args(argv: list):
                                ('--workers', args.workers, 1)):
         if value < least:
             raise ValueError(f'expected {name} >= {least}, got {value}')
-    bad = [s for s in args.states if s not in STAGES]
-    if bad or 'start' not in args.states:
-        raise ValueError(f"expected --states from {STAGES} with 'start', got {args.states}")
     if args.seed == 26:
         raise ValueError('expected a master seed other than 26 (the committed '
                          'clutter_removal benchmark), got 26')
     args.kind, args.n = clutter_scenes.parse_scene_name(args.scene, 5)
+
+
+def run_config(module: str, argv: list, args, states: list | None = None,
+               stage: str = 'stage') -> dict:
+    """config.json's run description (``states`` only when given; ``stage`` names a
+    state's index in the seed keys)."""
+    from push_experiment.cli import source_version
+    from push_experiment.clutter_removal import machine
+    run = {'command': ' '.join([f'python -m {module}'] + argv),
+           'source': source_version(), 'machine': machine(), 'scene': args.scene,
+           'rounds': args.rounds, 'first': args.first}
+    if states is not None:
+        run['states'] = states
+    run.update({'top': args.top, 'random': args.random,
+                'oracle_repeats': args.oracle_repeats, 'workers': args.workers,
+                'seeds': {'master': args.seed,
+                          'round': 'SeedSequence([master, crc32(scene)], spawn_key=(i,))',
+                          'selection': f'[round seed, {stage}, {SELECT_STREAM}, group]',
+                          'execution': f'[round seed, {stage}, {EXECUTE_STREAM}, row]',
+                          'oracle_repeats': f'[round seed, {stage}, {ORACLE_STREAM}, '
+                                            'repeat]'},
+                'grasp_execution_noise': {'position': CELL_GRASP_ERROR[0],
+                                          'rotation': CELL_GRASP_ERROR[1]}})
+    return run
+
+
+def round_tasks(args) -> list:
+    """One task per round ``--first`` .. ``--first + --rounds - 1``, round seeds as
+    ``clutter_removal``'s."""
+    from push_experiment.clutter_removal import round_seed
+    return [{'scene': args.scene, 'round_id': i, 'seed': round_seed(args.seed, args.scene, i),
+             'kind': args.kind, 'n': args.n}
+            for i in range(args.first, args.first + args.rounds)]
+
+
+def run_jobs(call, jobs: list, workers: int):
+    """Yield ``call(job)`` for every job, in ``workers`` spawned processes (in any
+    order) or here; the pool is closed when the caller stops."""
+    pool = None
+    if workers > 1 and len(jobs) > 1:
+        pool = multiprocessing.get_context('spawn').Pool(min(workers, len(jobs)))
+        iterator = pool.imap_unordered(call, jobs)
+    else:
+        iterator = map(call, jobs)
+    try:
+        yield from iterator
+    finally:
+        if pool is not None:
+            pool.close()
+            pool.join()
+
+
+def parse_args(argv: list):
+    """The parsed arguments; ValueError naming the first bad one."""
+    p = candidate_parser('python -m push_experiment.grasp_oracle', __doc__.splitlines()[0])
+    p.add_argument('--states', nargs='+', default=list(STAGES), help=f'of {STAGES}')
+    args = p.parse_args(argv)
+    check_candidate_args(args)
+    bad = [s for s in args.states if s not in STAGES]
+    if bad or 'start' not in args.states:
+        raise ValueError(f"expected --states from {STAGES} with 'start', got {args.states}")
     return args
 
 
@@ -685,47 +746,20 @@ def main(argv=None) -> int:
     except ValueError as err:
         print(f'grasp_oracle: error: {err}', file=sys.stderr)
         return 2
-    from push_experiment.cli import source_version
-    from push_experiment.clutter_removal import machine, round_seed
-    run = {'command': ' '.join(['python -m push_experiment.grasp_oracle'] + argv),
-           'source': source_version(), 'machine': machine(), 'scene': args.scene,
-           'rounds': args.rounds, 'first': args.first, 'states': args.states,
-           'top': args.top, 'random': args.random, 'oracle_repeats': args.oracle_repeats,
-           'workers': args.workers,
-           'seeds': {'master': args.seed,
-                     'round': 'SeedSequence([master, crc32(scene)], spawn_key=(i,))',
-                     'selection': f'[round seed, stage, {SELECT_STREAM}, group]',
-                     'execution': f'[round seed, stage, {EXECUTE_STREAM}, row]',
-                     'oracle_repeats': f'[round seed, stage, {ORACLE_STREAM}, repeat]'},
-           'grasp_execution_noise': {'position': CELL_GRASP_ERROR[0],
-                                     'rotation': CELL_GRASP_ERROR[1]}}
-    tasks = [{'scene': args.scene, 'round_id': i, 'seed': round_seed(args.seed, args.scene, i),
-              'kind': args.kind, 'n': args.n}
-             for i in range(args.first, args.first + args.rounds)]
+    run = run_config('push_experiment.grasp_oracle', argv, args, states=args.states)
     jobs = [(t, list(args.states), args.top, args.random, args.oracle_repeats)
-            for t in tasks]
+            for t in round_tasks(args)]
     states, rows = [], []
     start = time.perf_counter()
-    pool = None
-    if args.workers > 1 and len(jobs) > 1:
-        pool = multiprocessing.get_context('spawn').Pool(min(args.workers, len(jobs)))
-        iterator = pool.imap_unordered(_pool_call, jobs)
-    else:
-        iterator = map(_pool_call, jobs)
-    try:
-        for done, (s, r) in enumerate(iterator, 1):
-            states += s
-            rows += r
-            print(json.dumps({'round': s[0]['round_id'] if s else None, 'states': len(s),
-                              'candidates': len(r),
-                              'seconds': round(time.perf_counter() - start, 1)}),
-                  file=sys.stderr, flush=True)
-            if done % 10 == 0:
-                write_outputs(states, rows, args.out, run, False)
-    finally:
-        if pool is not None:
-            pool.close()
-            pool.join()
+    for done, (s, r) in enumerate(run_jobs(_pool_call, jobs, args.workers), 1):
+        states += s
+        rows += r
+        print(json.dumps({'round': s[0]['round_id'] if s else None, 'states': len(s),
+                          'candidates': len(r),
+                          'seconds': round(time.perf_counter() - start, 1)}),
+              file=sys.stderr, flush=True)
+        if done % 10 == 0:
+            write_outputs(states, rows, args.out, run, False)
     run['wall_seconds'] = round(time.perf_counter() - start, 1)
     summary = write_outputs(states, rows, args.out, run, True)
     print(json.dumps({k: summary[k] for k in ('states', 'all', 'restore_check',

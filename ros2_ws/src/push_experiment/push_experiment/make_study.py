@@ -464,10 +464,17 @@ STAGES = [
             f'{RESULTS}/clutter_removal/push_value_heldout/calibration.json']]),
     # Issue 26's ceiling of grasping alone on pile_5: every candidate the observed model
     # proposes, executed from the same state (seed 2426: no other result's heaps).
+    # Then whole rounds followed with hindsight, beside grasp_only on the same rounds.
     Stage('grasp_oracle_pile5', (f'{RESULTS}/grasp_oracle_pile5',),
           [[PY, '-m', 'push_experiment.grasp_oracle', '--scene', 'pile_5', '--rounds', '100',
             '--seed', '2426', '--workers', '{workers}', '--out',
-            f'{RESULTS}/grasp_oracle_pile5']]),
+            f'{RESULTS}/grasp_oracle_pile5'],
+           [PY, '-m', 'push_experiment.grasp_hindsight', '--scene', 'pile_5', '--rounds',
+            '60', '--seed', '2426', '--workers', '{workers}', '--out',
+            f'{RESULTS}/grasp_oracle_pile5/hindsight'],
+           [PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
+            '60', '--seed', '2426', '--workers', '{workers}', '--modes', 'grasp_only',
+            '--out', f'{RESULTS}/grasp_oracle_pile5/hindsight/grasp_only']]),
     # The pre-registered single run (docs/results/lookahead_heldout/PLAN.md, committed
     # before it ran): this stage is that run, or its exact regeneration.
     Stage('lookahead_heldout', (f'{RESULTS}/lookahead_heldout',),
