@@ -188,7 +188,7 @@ def test_a_controller_goal_accepted_after_its_run_failed_is_cancelled(monkeypatc
     holds = []
     node = SimpleNamespace(_run_lock=threading.Lock(), states=None,
                            traj_pub=SimpleNamespace(publish=holds.append),
-                           real=SimpleNamespace(hold=lambda _: 'hold'),
+                           real=SimpleNamespace(hold=lambda states, fallback=None: 'hold'),
                            _on_action_result=lambda run, future: None)
 
     def run():
@@ -210,3 +210,84 @@ def test_a_controller_goal_accepted_after_its_run_failed_is_cancelled(monkeypatc
     RealDriverNode._finish(node, r, True, 'arrived', hold=False)
     RealDriverNode._on_goal_response(node, r, answer(goal))
     assert goal.cancels == 0 and len(holds) == 2
+
+
+def _grasping_driver(send, path_from, dry_run=False):
+    """A RealDriverNode stand-in with what run_grasp reads: ``send(phase)`` answers each
+    trajectory (or raises), ``path_from(which)`` builds the lift, place and return."""
+    from types import SimpleNamespace
+    import numpy as np
+    sent = []
+
+    def traj(name):
+        return SimpleNamespace(name=name, duration=1.0)
+    prepared = SimpleNamespace(plan=SimpleNamespace(arm='left'), summary='suction',
+                               duration=lambda: 4.0, approach=traj('approach'),
+                               lift=traj('lift'), place=traj('place'), ret=traj('return'))
+
+    def send_and_follow(_goal, trajectory, _on_progress):
+        sent.append(trajectory.name)
+        return send(trajectory.name)
+    node = SimpleNamespace(
+        params=SimpleNamespace(dry_run=dry_run, wait_for_execution=True,
+                               sg_target_is_gap=False, sg_task_left='T_ROB_L',
+                               sg_task_right='T_ROB_R', gripper_timeout=1.0,
+                               gripper_time=0.0),
+        _action_error='', common=SimpleNamespace(place_pose=[0.0, -0.22, 0.15, 0, 0, 0, 1]),
+        real=SimpleNamespace(prepare_grasp=lambda *a, **k: prepared, joint_names=['j'],
+                             path_from=lambda plan, which, q: path_from(which)),
+        states=SimpleNamespace(positions=lambda names: np.zeros(len(names))),
+        _gripper=SimpleNamespace(run=lambda task, steps, timeout: (True, 'ran')),
+        _verify_jaws=lambda task, target: (True, 'read back'),
+        robot_not_ready=lambda: '', _ensure_gripper_initialised=lambda: (True, 'ok'),
+        publish_grasp_feedback=lambda *a: None, _send_and_follow=send_and_follow,
+        _where=lambda: '/topic', _now=lambda: 0.0,
+        get_logger=lambda: SimpleNamespace(info=lambda *a: None))
+    return node, sent
+
+
+def test_a_refusal_after_the_approach_is_that_phases_failure_not_grasp_refused():
+    """'grasp refused' means nothing moved (the cycle goes on after it); a lift refused
+    from where the arm is, the robot not ready for the place, come after the approach."""
+    from types import SimpleNamespace
+    from yumi_driver_sim.real_node import RealDriverNode
+    from yumi_motion.push_motion import PushRefused
+    goal = SimpleNamespace(is_cancel_requested=False)
+
+    def limit(which):
+        if which == 'lift':
+            raise PushRefused('joint 3 beyond its limit from here')
+        return SimpleNamespace(name=which, duration=1.0)
+    node, sent = _grasping_driver(lambda phase: (True, 'arrived'), limit)
+    ok, message = RealDriverNode.run_grasp(node, goal, 'suction', [0, 0, 0.05],
+                                           [0, 0, 0, 1], 0.0)
+    assert not ok and sent == ['approach']
+    assert message.startswith('grasp failed during the lift (suction on /topic): the lift '
+                              'was refused (joint 3 beyond its limit from here)')
+
+    def not_ready(phase):
+        if phase == 'place':
+            raise PushRefused('robot not ready: motors off')
+        return True, 'arrived'
+    node, sent = _grasping_driver(not_ready, lambda which: SimpleNamespace(name=which,
+                                                                           duration=1.0))
+    ok, message = RealDriverNode.run_grasp(node, goal, 'suction', [0, 0, 0.05],
+                                           [0, 0, 0, 1], 0.0)
+    assert not ok and sent == ['approach', 'lift', 'place']
+    assert 'the place was refused (robot not ready: motors off)' in message
+    # Refused before the approach moved: raised, so the goal answers 'grasp refused: ...'.
+
+    def approach_refused(phase):
+        raise PushRefused('robot not ready: motors off')
+    node, sent = _grasping_driver(approach_refused, limit)
+    with pytest.raises(PushRefused, match='motors off'):
+        RealDriverNode.run_grasp(node, goal, 'suction', [0, 0, 0.05], [0, 0, 0, 1], 0.0)
+
+
+def test_a_dry_run_grasp_refuses_a_width_the_jaws_cannot_open_to():
+    from types import SimpleNamespace
+    from yumi_driver_sim.real_node import RealDriverNode
+    node, _ = _grasping_driver(lambda phase: (True, 'arrived'), None, dry_run=True)
+    with pytest.raises(ValueError):
+        RealDriverNode.run_grasp(node, SimpleNamespace(is_cancel_requested=False),
+                                 'parallel_jaw', [0, 0, 0.05], [0, 0, 0, 1], 0.2)

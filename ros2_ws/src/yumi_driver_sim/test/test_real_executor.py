@@ -149,6 +149,17 @@ def test_following_the_trajectory_arrives_and_a_stall_holds(kin):
     hold = executor.hold(states)
     assert hold.joint_names == names
     np.testing.assert_array_equal(hold.positions[0], traj.desired(last))
+    # A joint reading NaN is held where the fallback (the trajectory now) has it, never
+    # sent as NaN; without a fallback there is no hold to send.
+    broken = traj.desired(last)
+    broken[3] = np.nan
+    states.update(names, broken, 300.0)
+    hold = executor.hold(states, traj.desired(last + 0.1))
+    assert np.all(np.isfinite(hold.positions))
+    assert hold.positions[0][3] == traj.desired(last + 0.1)[3]
+    np.testing.assert_array_equal(np.delete(hold.positions[0], 3), np.delete(broken, 3))
+    with pytest.raises(ValueError, match=f'no finite position to hold for .*{names[3]}'):
+        executor.hold(states)
 
 
 def test_joint_velocity_within_the_egm_limit_and_the_speed_override(kin):

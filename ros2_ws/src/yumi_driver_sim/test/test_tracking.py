@@ -79,6 +79,20 @@ def test_stale_joint_states_are_a_fault_naming_the_oldest_joint():
     assert 0.7 < t <= 0.72
 
 
+def test_a_joint_reading_nan_is_a_fault_at_once_and_is_refused_at_the_start():
+    # NaN compares false with every tolerance: it would "run" until the deadline.
+    traj = ramp()
+    status, t = follow(traj, lambda t: traj.desired(t) + [0.0, np.nan if t > 0.3 else 0.0,
+                                                          0.0])
+    assert status.state == FAULT and status.joint == 'b'
+    assert 'joint states not finite: b reads nan' in status.message
+    assert 0.3 < t <= 0.32
+    states = JointStateBuffer()
+    states.update(['a', 'b'], [1.0, np.nan], now=5.0)
+    with pytest.raises(ValueError, match='joint states of b on /js read nan'):
+        states.check_fresh(['a', 'b'], 5.1, 0.2, '/js')
+
+
 def test_no_arrival_by_the_slack_is_a_fault():
     traj = ramp()
     # Tracks within the path tolerance but stops 0.05 rad short of the goal.

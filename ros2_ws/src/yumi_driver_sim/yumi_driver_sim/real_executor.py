@@ -226,9 +226,19 @@ class RealExecutor:
         traj = getattr(prepared, 'trajectory', prepared)
         return TrajectoryTracker(traj, self.tolerances(), t_sent)
 
-    def hold(self, states: JointStateBuffer) -> ControllerTrajectory:
-        """Every controller joint where /joint_states last put it."""
-        return hold_trajectory(self.joint_names, states.positions(self.joint_names))
+    def hold(self, states: JointStateBuffer, fallback: Optional[ArrayLike] = None
+             ) -> ControllerTrajectory:
+        """Every controller joint where /joint_states last put it; a joint whose last
+        reading is not finite (never received, NaN) where ``fallback`` (controller order,
+        e.g. the trajectory's desired positions now) has it, never NaN."""
+        q = states.positions(self.joint_names)
+        bad = ~np.isfinite(q)
+        if bad.any() and fallback is not None:
+            q[bad] = np.asarray(fallback, dtype=np.float64)[bad]
+        if not np.all(np.isfinite(q)):
+            raise ValueError('no finite position to hold for '
+                             f'{[n for n, b in zip(self.joint_names, ~np.isfinite(q)) if b]}')
+        return hold_trajectory(self.joint_names, q)
 
     def feedback(self, prepared: PreparedPush, elapsed: float,
                  positions: NDArray) -> Optional[tuple[float, NDArray]]:

@@ -276,6 +276,7 @@ class RealDriverNode(DriverNodeBase):
                                            self._now(), place_pose=place_pose)
         summary = f'{prepared.summary} on {self._where()}'
         place_at = f'place_pose {[round(v, 4) for v in place_pose[:3]]} m (bin frame)'
+        gripper_steps(kind, width, p.sg_target_is_gap)   # a width the jaws cannot take
         if p.dry_run:
             total = prepared.duration()
             t = 0.0
@@ -304,22 +305,31 @@ class RealDriverNode(DriverNodeBase):
         elapsed = [0.0]   # seconds of the trajectories already followed
 
         def follow(traj, phase):
+            """Send and follow ``traj`` (a ControllerTrajectory or a callable giving
+            one). After the approach a refusal (limits from here, robot not ready, stale
+            states) is that phase's failure, not 'grasp refused': the arm has moved."""
             t0 = elapsed[0]
-
-            def on_progress(t, _positions):
-                self.publish_grasp_feedback(
-                    goal_handle, min(1.0, (t0 + min(t, traj.duration)) / total), phase)
             if goal_handle.is_cancel_requested:   # nothing more is sent once canceled
                 return False, f'canceled before the {phase}'
-            self.publish_grasp_feedback(goal_handle, t0 / total, phase)
-            result = self._send_and_follow(goal_handle, traj, on_progress)
+            try:
+                traj = traj() if callable(traj) else traj
+
+                def on_progress(t, _positions):
+                    self.publish_grasp_feedback(
+                        goal_handle, min(1.0, (t0 + min(t, traj.duration)) / total), phase)
+                self.publish_grasp_feedback(goal_handle, t0 / total, phase)
+                result = self._send_and_follow(goal_handle, traj, on_progress)
+            except ValueError as exc:
+                if phase == 'approach':
+                    raise
+                return False, f'the {phase} was refused ({exc})'
             elapsed[0] += traj.duration
             return result
 
         def from_here(which):
             """The next path from where the arm is now (the other arm held)."""
-            return self.real.path_from(prepared.plan, which,
-                                       self.states.positions(self.real.joint_names))
+            return lambda: self.real.path_from(prepared.plan, which,
+                                               self.states.positions(self.real.joint_names))
 
         ok, message = self._gripper.run(task, open_steps, p.gripper_timeout)
         if ok:
@@ -394,6 +404,8 @@ class RealDriverNode(DriverNodeBase):
                          on_progress: Callable) -> tuple[bool, str]:
         """Send one trajectory and follow it on /joint_states; (arrived, message)."""
         p = self.params
+        if not self.active:
+            raise PushRefused('driver_node is not active: no trajectory is sent')
         if p.use_action and not self._action_client.server_is_ready():
             raise PushRefused(f'no FollowJointTrajectory server at {p.action_name}')
         reason = self.robot_not_ready()
@@ -470,8 +482,13 @@ class RealDriverNode(DriverNodeBase):
             run.outcome = (ok, message if ok or not hold else f'{message}; hold sent')
             handle = run.action_handle  # None: _on_goal_response cancels it on arrival
         if hold:
-            self.traj_pub.publish(conversions.trajectory_msg_from_controller(
-                self.real.hold(self.states)))
+            try:   # NaN joints are held where the trajectory has them now
+                desired = None if run.trajectory is None or run.tracker is None else \
+                    run.trajectory.desired(self._now() - run.tracker.t_sent)
+                self.traj_pub.publish(conversions.trajectory_msg_from_controller(
+                    self.real.hold(self.states, desired)))
+            except ValueError as err:
+                self.get_logger().error(f'no hold sent: {err}')
             if handle is not None:
                 handle.cancel_goal_async()
         run.done.set()

@@ -71,7 +71,13 @@ class JointStateBuffer:
             what = 'never received' if np.isinf(age) else f'last received {age:.2f} s ago'
             raise ValueError(f'joint states of {name} on {topic} {what} (joint_state_timeout '
                              f'{timeout} s): refusing to move from an unknown configuration')
-        return self.positions(names)
+        positions = self.positions(names)
+        broken = np.flatnonzero(~np.isfinite(positions))
+        if len(broken):
+            raise ValueError(f'joint states of {names[broken[0]]} on {topic} read '
+                             f'{positions[broken[0]]}: refusing to move from an unknown '
+                             'configuration')
+        return positions
 
 
 @dataclass(frozen=True)
@@ -138,6 +144,12 @@ class TrajectoryTracker:
                                       f'{tol.state_timeout} s) {elapsed:.2f} s into the motion',
                                names[j], elapsed)
         positions = np.asarray(positions, dtype=np.float64)
+        broken = np.flatnonzero(~np.isfinite(positions))
+        if len(broken):     # NaN compares false with every tolerance: a fault by name
+            j = int(broken[0])
+            return TrackStatus(FAULT, f'joint states not finite: {names[j]} reads '
+                                      f'{positions[j]} {elapsed:.2f} s into the motion',
+                               names[j], elapsed)
         if elapsed <= traj.duration:
             # Each joint against where it should have been when it was measured, so
             # transport and the delay of this check do not count as tracking error.
