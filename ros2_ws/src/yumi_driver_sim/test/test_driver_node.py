@@ -5,7 +5,7 @@ import pytest
 from yumi_driver_sim.driver_params import (check_driver_params, check_place_param,
                                            default_controller_joints, DriverParams,
                                            real_params_from_values, RealParams,
-                                           runtime_change_error)
+                                           runtime_change_error, sim_time_error)
 from yumi_driver_sim.sim_params import camera_params_from_values, sim_params_from_values, SimParams
 from yumi_motion.cell_layout import CellLayout
 
@@ -291,3 +291,8 @@ def test_a_dry_run_grasp_refuses_a_width_the_jaws_cannot_open_to():
     with pytest.raises(ValueError):
         RealDriverNode.run_grasp(node, SimpleNamespace(is_cancel_requested=False),
                                  'parallel_jaw', [0, 0, 0.05], [0, 0, 0, 1], 0.2)
+
+
+def test_real_mode_refuses_sim_time():
+    assert sim_time_error('sim', True) == '' and sim_time_error('real', False) == ''
+    assert 'use_sim_time must be false in real mode' in sim_time_error('real', True)

@@ -237,6 +237,16 @@ def real_params_from_values(values: dict, base: RealParams) -> RealParams:
     return check_real_params(replace_known(base, values, REAL_PARAM_NAMES))
 
 
+def sim_time_error(mode: str, use_sim_time) -> str:
+    """'' unless ``use_sim_time`` is true in real mode: the real driver's ages (joint
+    states, robot state, the trajectory's start) must run on the wall clock; on /clock,
+    absent or frozen on a cell, nothing would ever go stale."""
+    if mode == 'real' and bool(use_sim_time):
+        return ('use_sim_time must be false in real mode: joint state and robot state ages '
+                'would run on /clock, and with /clock absent or frozen nothing goes stale')
+    return ''
+
+
 def runtime_change_error(names, mode: str) -> str:
     """'' if every name may change at run time in ``mode``, else the reason it may not."""
     allowed = set(SIM_RUNTIME_NAMES if mode == 'sim' else REAL_RUNTIME_NAMES)

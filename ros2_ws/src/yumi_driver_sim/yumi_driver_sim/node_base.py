@@ -35,7 +35,7 @@ from rclpy.lifecycle import LifecycleNode, TransitionCallbackReturn
 from yumi_driver_sim import conversions
 from yumi_driver_sim.driver_params import (check_driver_params, check_place_param,
                                            DRIVER_PARAM_NAMES, DriverParams,
-                                           runtime_change_error)
+                                           runtime_change_error, sim_time_error)
 from yumi_motion.cell_layout import CellLayout, layout_from_dict
 from yumi_motion.push_motion import PushRefused
 
@@ -136,7 +136,9 @@ class DriverNodeBase(LifecycleNode):
     # ------------------------------------------------------------ parameters
     def _on_set_parameters(self, changes) -> SetParametersResult:
         """Only the mode's runtime parameters may change; each change is validated."""
-        reason = runtime_change_error([p.name for p in changes], self.mode)
+        reason = runtime_change_error([p.name for p in changes], self.mode) or next(
+            (sim_time_error(self.mode, p.value) for p in changes
+             if p.name == 'use_sim_time' and sim_time_error(self.mode, p.value)), '')
         if not reason:
             try:
                 values = {p.name: p.value for p in changes if p.name != 'use_sim_time'}

@@ -26,7 +26,8 @@ from sensor_msgs.msg import JointState
 from trajectory_msgs.msg import JointTrajectory
 from yumi_driver_sim import conversions
 from yumi_driver_sim.driver_params import (default_controller_joints, REAL_PARAM_NAMES,
-                                           real_params_from_values, RealParams)
+                                           real_params_from_values, RealParams,
+                                           sim_time_error)
 from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.robot_state import RobotStateMonitor
@@ -75,6 +76,9 @@ class RealDriverNode(DriverNodeBase):
 
     def __init__(self, **node_kwargs):
         super().__init__(**node_kwargs)
+        reason = sim_time_error(self.mode, self.get_parameter('use_sim_time').value)
+        if reason:
+            raise ValueError(reason)
         self.params = self._declare_real_params()
         p = self.params
         self._kin_client = pybullet.connect(pybullet.DIRECT)
