@@ -207,6 +207,11 @@ def test_real_grasp_places_releases_and_returns_home(start_node, ros_env, rclpy_
     # Before it, once, both SmartGrippers initialised (3) and calibrated (4); the opening
     # was read back (sg_position_symbol) and is in the result.
     assert commands == ['3', '4', '5', '6', '5'], commands
+    # Each one run on its own (TRobSG keeps one command per task: INITIALIZE set and then
+    # overwritten by CALIBRATE before a run would never run).
+    ran = [line.split('run_sg_routine T_ROB_L ')[1].split()[0]
+           for line in log.splitlines() if 'run_sg_routine T_ROB_L ' in line]
+    assert ran == ['3', '4', '5', '6', '5'], ran
     right = [line.split('set_sg_command T_ROB_R ')[1].split()[0]
              for line in log.splitlines() if 'set_sg_command T_ROB_R ' in line]
     assert right == ['3', '4'], right

@@ -10,8 +10,11 @@ gbartyzel/abb_ros2_msgs, here the test-only copies of tests/interfaces):
   ``egm_action``) at ``polling_rate`` Hz (default 5, the real default), stamped now;
 - ``~/set_sg_command`` (``abb_rapid_sm_addin_msgs/srv/SetSGCommand``),
   ``~/run_sg_routine`` (``abb_robot_msgs/srv/TriggerWithResultCode``) and
-  ``~/get_rapid_num`` (``abb_robot_msgs/srv/GetRAPIDNum``: any symbol reads the task's
-  jaw position, the last MOVE_TO target once the routine ran); result_code 1
+  ``~/get_rapid_num`` (``abb_robot_msgs/srv/GetRAPIDNum``: ``command_input`` reads the
+  task's pending SmartGripper command, 0 (NONE) once the routine ran, as TRobSG keeps
+  it; any other symbol the task's jaw position, the last MOVE_TO target once the
+  routine ran); one command per task, a second set before the run replaces it;
+  result_code 1
   (RC_SUCCESS), 3001 (not in AUTO) when ``auto_mode`` is false.
 
 The controller's state is set by parameter, also at run time: ``motors_on``,
@@ -121,7 +124,10 @@ class RwsClientStandin(Node):
         return response
 
     def _get_rapid_num(self, request, response):
-        response.value = float(self.jaws.get(request.path.task, 0.0))
+        if request.path.symbol == 'command_input':   # TRobSG: NONE (0) once it ran
+            response.value = float(self.commands.get(request.path.task, (0, 0.0))[0])
+        else:
+            response.value = float(self.jaws.get(request.path.task, 0.0))
         response.result_code = RC_SUCCESS
         return response
 

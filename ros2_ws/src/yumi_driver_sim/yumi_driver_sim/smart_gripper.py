@@ -9,7 +9,11 @@ runs the RobotWare StateMachine Add-In with the SmartGripper option:
 - ``/rws_client/run_sg_routine`` (``abb_robot_msgs/srv/TriggerWithResultCode``):
   runs the commanded routine (RAPID must be running).
 
-One gripper step is one ``set_sg_command`` per command, then ``run_sg_routine``. A
+One gripper step is one ``set_sg_command``, then ``run_sg_routine``. The add-in's RAPID
+module ``TRobSG`` keeps one ``command_input`` per task, runs it and then sets it back to
+NONE (0): a sequence (INITIALIZE, then CALIBRATE) is run step by step, each next step
+only once ``command_input`` reads NONE again (``~/get_rapid_num``), or a second command
+would overwrite the first before it ran. A
 ``result_code`` of RC_SUCCESS means the RAPID routine was run, not that the fingers
 moved: the step is verified only where RWS offers the gripper's state, a RAPID num the
 cell's program keeps (``sg_position_module`` / ``sg_position_symbol``) read with
@@ -24,6 +28,7 @@ message.
 
 import importlib
 import threading
+import time
 
 from push_core.gripper import SG_MAX_TARGET_MM, sg_target_from_opening
 
@@ -37,6 +42,11 @@ RESULT_SUCCESS = 1
 OPEN_MARGIN = 0.010
 #: Initialise, then calibrate, each SmartGripper once when the node activates.
 INIT_STEPS = [('INITIALIZE', 0.0), ('CALIBRATE', 0.0)]
+#: The StateMachine Add-In's SmartGripper module and its command symbol (NONE = 0 once the
+#: routine ran).
+SG_MODULE, SG_COMMAND_SYMBOL = 'TRobSG', 'command_input'
+#: Seconds between reads of ``command_input`` while a step runs.
+SG_POLL_PERIOD = 0.05
 
 
 class GripperUnavailable(RuntimeError):
@@ -144,13 +154,34 @@ class RwsSmartGripper:
         for client, name in ((self._set, self.names[0]), (self._run, self.names[1])):
             if not client.service_is_ready():
                 return False, f'no service {name} (is abb_rws_client running?)'
-        for command, target in steps:
+        message = ''
+        for i, (command, target) in enumerate(steps):
+            if i and not self._ran(task, timeout):
+                return False, (f'{steps[i - 1][0]} on {task} did not finish within '
+                               f'{timeout} s ({SG_MODULE}/{SG_COMMAND_SYMBOL} never read '
+                               f'NONE); {command} not sent')
             request = self._set_type.Request(task=task, command=SG_COMMANDS[command],
                                              target_position=float(target))
             ok, message, _ = self._call(self._set, request, timeout, f'{command} on {task}')
             if not ok:
                 return False, message
-        return self._call(self._run, self._run_type.Request(), timeout, 'run_sg_routine')[:2]
+            ok, message, _ = self._call(self._run, self._run_type.Request(), timeout,
+                                        f'run_sg_routine ({command} on {task})')
+            if not ok:
+                return False, message
+        return True, message
+
+    def _ran(self, task: str, timeout: float) -> bool:
+        """Did the task's last routine end (``command_input`` back to NONE) within
+        ``timeout`` s?"""
+        deadline = time.monotonic() + timeout
+        while True:
+            ok, value, _ = self.read_num(task, SG_MODULE, SG_COMMAND_SYMBOL, timeout)
+            if ok and value == 0.0:
+                return True
+            if time.monotonic() >= deadline:
+                return False
+            time.sleep(SG_POLL_PERIOD)
 
     def read_num(self, task: str, module: str, symbol: str,
                  timeout: float) -> tuple[bool, float, str]:
