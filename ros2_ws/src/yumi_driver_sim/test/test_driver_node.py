@@ -296,3 +296,25 @@ def test_a_dry_run_grasp_refuses_a_width_the_jaws_cannot_open_to():
 def test_real_mode_refuses_sim_time():
     assert sim_time_error('sim', True) == '' and sim_time_error('real', False) == ''
     assert 'use_sim_time must be false in real mode' in sim_time_error('real', True)
+
+
+def test_the_jaws_are_read_back_until_they_reach_the_target_or_the_timeout():
+    """MOVE_TO runs with \\NoWait: the first read may see the fingers still moving."""
+    from types import SimpleNamespace
+    from yumi_driver_sim.real_node import RealDriverNode
+
+    def node(reads):
+        values = iter(reads)
+        return SimpleNamespace(
+            params=SimpleNamespace(sg_position_symbol='jaw', sg_position_module='TRobSG',
+                                   gripper_timeout=0.3, sg_position_tolerance=1.0),
+            _gripper=SimpleNamespace(read_num=lambda *a: next(values)))
+    moving = [(True, 5.0, 'ok'), (True, 12.0, 'ok'), (True, 19.6, 'ok')]
+    ok, message = RealDriverNode._verify_jaws(node(moving), 'T_ROB_L', 20.0)
+    assert ok and 'jaws read back at 19.6 mm' in message
+    blocked = [(True, 17.0, 'ok')] * 100
+    ok, message = RealDriverNode._verify_jaws(node(blocked), 'T_ROB_L', 20.0)
+    assert not ok and 'jaws at 17.0 mm read back, commanded 20.0 mm' in message
+    ok, message = RealDriverNode._verify_jaws(node([(False, float('nan'), 'no answer')]),
+                                              'T_ROB_L', 20.0)
+    assert not ok and 'reading the jaws back: no answer' in message

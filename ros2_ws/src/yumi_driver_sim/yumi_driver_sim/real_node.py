@@ -32,7 +32,8 @@ from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.robot_state import RobotStateMonitor
 from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, INIT_STEPS,
-                                           jaw_verdict, release_steps, RwsSmartGripper)
+                                           jaw_verdict, release_steps, RwsSmartGripper,
+                                           SG_POLL_PERIOD)
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
@@ -394,11 +395,20 @@ class RealDriverNode(DriverNodeBase):
         return True, 'initialised'
 
     def _verify_jaws(self, task: str, target: float) -> tuple[bool, str]:
-        """Read the jaw position back where the cell offers it (sg_position_symbol)."""
+        """Read the jaw position back where the cell offers it (sg_position_symbol),
+        until it is at the target or ``gripper_timeout`` passed: TRobSG runs MOVE_TO
+        with \\NoWait, so a read right after the routine may see the fingers moving."""
         p = self.params
-        read = (self._gripper.read_num(task, p.sg_position_module, p.sg_position_symbol,
-                                       p.gripper_timeout) if p.sg_position_symbol else None)
-        return jaw_verdict(target, read, p.sg_position_tolerance)
+        if not p.sg_position_symbol:
+            return jaw_verdict(target, None, p.sg_position_tolerance)
+        deadline = time.monotonic() + p.gripper_timeout
+        while True:
+            read = self._gripper.read_num(task, p.sg_position_module, p.sg_position_symbol,
+                                          p.gripper_timeout)
+            ok, message = jaw_verdict(target, read, p.sg_position_tolerance)
+            if ok or not read[0] or time.monotonic() >= deadline:
+                return ok, message
+            time.sleep(SG_POLL_PERIOD)
 
     def _where(self) -> str:
         p = self.params
