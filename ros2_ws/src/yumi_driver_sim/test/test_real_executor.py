@@ -214,3 +214,20 @@ def test_robot_state_says_why_the_robot_cannot_move():
                                   'egm_action NONE')
     mon.update_runtime(2.0, [('T_ROB_L', *egm)])
     assert 'no StateMachine runtime state for RAPID task T_ROB_R' in mon.not_ready(2.0)
+
+
+def test_a_motion_is_refused_while_the_other_arm_is_over_the_bin(kin):
+    """A grasp that failed at the close leaves its arm in the bin; nothing checks the two
+    arms against each other, so the other arm does not move until it is home."""
+    from yumi_driver_sim.real_executor import idle_arm_reason
+    executor = RealExecutor(kin, CellLayout(), RealParams(dry_run=False,
+                                                          max_joint_velocity=10.0))
+    assert idle_arm_reason(kin, CellLayout(), 'left', YumiKinematics.home('left')) == ''
+    states = states_near_home()
+    plan_arm = executor.prepare(START, END, states, now=0.0).plan.arm   # near home: planned
+    other = 'right' if plan_arm == 'left' else 'left'
+    states.update([joint_name(other, n) for n in CHAIN_ORDER], YumiKinematics.ready(other),
+                  0.0)                                     # the other arm above the bin
+    with pytest.raises(PushRefused, match=f'the {other} arm is over the bin .*bring it '
+                                          'home first'):
+        executor.prepare(START, END, states, now=0.0)

@@ -33,8 +33,32 @@ ASSUMPTIONS = (
     'GRIP_IN + ~/run_sg_routine, or in the RAPID program, before dry_run:=false)',
     'joint_trajectory_controller is active (abb_ros2); motors on, AUTO, RAPID running and '
     'EGM joint motion are read from abb_rws_client unless robot_state_check:=false',
-    'the arm that does not push is held at its /joint_states positions',
+    'the arm that does not push is held at its /joint_states positions (refused while '
+    'its fingertip is over the bin)',
 )
+
+
+#: The arm that does not move must have its fingertip at least this far outside the
+#: workspace's footprint (bin frame x, y), m: away from the bin, as at home (about
+#: 0.16 m beyond it), never left in it after a failed motion.
+IDLE_ARM_MARGIN = 0.05
+
+
+def idle_arm_reason(kin: YumiKinematics, layout: CellLayout, arm: str, q: ArrayLike) -> str:
+    """'' when ``arm`` at joint positions ``q`` (chain order) is clear of the bin: its
+    fingertip outside the workspace footprint grown by :data:`IDLE_ARM_MARGIN`; else
+    why not. Nothing checks the two arms against each other along a path, so the arm
+    that does not move is required to be away from where the other one works (a grasp
+    that failed at the close leaves its arm in the bin)."""
+    tip, _ = kin.fk(arm, q)
+    x, y, _ = transform_points(invert_transform(kin.world_T_bin), np.asarray(tip)[None])[0]
+    lo = np.asarray(layout.workspace_min[:2]) - IDLE_ARM_MARGIN
+    hi = np.asarray(layout.workspace_max[:2]) + IDLE_ARM_MARGIN
+    if lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]:
+        return (f'the {arm} arm is over the bin (fingertip at x {x:.3f}, y {y:.3f} m, bin '
+                f'frame; it must be {IDLE_ARM_MARGIN} m outside the workspace footprint): '
+                f'the other arm could meet it; bring it home first')
+    return ''
 
 
 @dataclass(frozen=True)
@@ -149,6 +173,7 @@ class RealExecutor:
         q_now, start_from, current = self._start_state(states, now)
         with self.lock:
             plan = plan_push(self.kin, self.layout, start, end, speed, q_start=current)
+            self._check_idle_arm(plan.arm, current)
         traj = self.controller_trajectory(plan, q_now)
         summary = (f'{plan.arm} arm from {start_from}, {len(traj.times)} points x '
                    f'{len(self.joint_names)} joints, {traj.duration:.2f} s')
@@ -171,6 +196,7 @@ class RealExecutor:
         with self.lock:
             plan = plan_grasp(self.kin, self.layout, kind, position, orientation, width,
                               q_start=current, place_pose=place_pose)
+            self._check_idle_arm(plan.arm, current)
         approach = self.controller_trajectory(
             _Path(plan.arm, plan.approach_q, plan.approach_t), q_now)
         lift = self.path_from(plan, 'lift', approach.final)
@@ -185,6 +211,15 @@ class RealExecutor:
                                for name, t in steps)
                    + f', x {len(self.joint_names)} joints')
         return PreparedGrasp(plan, approach, lift, summary, place, ret)
+
+    def _check_idle_arm(self, moving: str, current: dict) -> None:
+        """PushRefused unless the arm other than ``moving`` is clear of the bin
+        (:func:`idle_arm_reason`, at its ``current`` joint positions)."""
+        other = 'right' if moving == 'left' else 'left'
+        if other in current:
+            reason = idle_arm_reason(self.kin, self.layout, other, current[other])
+            if reason:
+                raise PushRefused(reason)
 
     def path_from(self, plan: GraspPlan, which: str,
                   q_controller: ArrayLike) -> ControllerTrajectory:
