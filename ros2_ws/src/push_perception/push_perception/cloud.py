@@ -32,6 +32,9 @@ UINT16 = 4
 INT32 = 5
 UINT32 = 6
 FLOAT32 = 7
+#: Most point fields a cloud may carry (a PhoXi cloud has a handful; each is parsed in
+#: Python, so a garbage count of a million would block the callback for seconds).
+MAX_FIELDS = 64
 FLOAT64 = 8
 
 DATATYPE_NAMES = {
@@ -134,8 +137,11 @@ def raw_cloud_from_cdr(buffer: Any) -> tuple[RawCloud, CloudHeader]:
     r = _CdrReader(memoryview(buffer).cast('B'))
     header = CloudHeader(r.take('i'), r.take('I'), r.take_string())
     height, width = r.take('I'), r.take('I')
+    n_fields = r.take('I')
+    if n_fields > MAX_FIELDS:   # each is read in Python: a garbage count costs seconds
+        raise ValueError(f'expected at most {MAX_FIELDS} point fields, got {n_fields}')
     fields = tuple(Field(r.take_string(), r.take('I'), r.take('B'), r.take('I'))
-                   for _ in range(r.take('I')))
+                   for _ in range(n_fields))
     is_bigendian = bool(r.take('B'))
     point_step, row_step = r.take('I'), r.take('I')
     data = r.take_bytes()
@@ -167,7 +173,14 @@ def _check_layout(cloud: Any) -> tuple[int, int, int, int]:
 
 
 def _xyz_offsets(fields: Sequence[Any], point_step: int) -> list[int]:
-    """Offsets of float32 x, y, z; ValueError naming what is wrong otherwise."""
+    """Offsets of float32 x, y, z, each named once, their bytes apart; ValueError naming
+    what is wrong otherwise."""
+    if len(fields) > MAX_FIELDS:
+        raise ValueError(f'expected at most {MAX_FIELDS} point fields, got {len(fields)}')
+    names = [str(f.name) for f in fields]
+    repeated = sorted({n for n in ('x', 'y', 'z') if names.count(n) > 1})
+    if repeated:
+        raise ValueError(f'expected each of x, y, z once, got {repeated} more than once')
     by_name = {str(f.name): f for f in fields}
     missing = [n for n in ('x', 'y', 'z') if n not in by_name]
     if missing:
@@ -189,6 +202,10 @@ def _xyz_offsets(fields: Sequence[Any], point_step: int) -> list[int]:
                 f'expected field {name!r} (offset {offset}, 4 bytes) inside point_step '
                 f'{point_step}, got a point_step too small for it')
         offsets.append(offset)
+    ordered = sorted(offsets)
+    if any(b - a < 4 for a, b in zip(ordered, ordered[1:])):
+        raise ValueError(f'expected x, y, z in separate 4-byte ranges, got offsets '
+                         f'{offsets}')
     return offsets
 
 

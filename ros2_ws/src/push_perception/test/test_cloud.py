@@ -112,6 +112,21 @@ def test_unknown_datatype_and_count():
         xyz_from_cloud(bad)
 
 
+def test_repeated_overlapping_or_too_many_fields_are_refused():
+    raw = pack_xyz(_grid(np.random.default_rng(16)))
+    same = replace(raw, fields=tuple(Field(n, 0, cloud.FLOAT32, 1) for n in 'xyz'))
+    with pytest.raises(ValueError, match=r'x, y, z in separate 4-byte ranges, got offsets '
+                                         r'\[0, 0, 0\]'):
+        xyz_from_cloud(same)
+    twice = replace(raw, fields=(*raw.fields, Field('x', 0, cloud.FLOAT32, 1)))
+    with pytest.raises(ValueError, match=r"each of x, y, z once, got \['x'\]"):
+        xyz_from_cloud(twice)
+    many = replace(raw, fields=(*raw.fields, *(Field(f'f{i}', 0, cloud.FLOAT32, 1)
+                                               for i in range(cloud.MAX_FIELDS))))
+    with pytest.raises(ValueError, match=f'at most {cloud.MAX_FIELDS} point fields'):
+        xyz_from_cloud(many)
+
+
 def test_wrong_point_step():
     raw = pack_xyz(_grid(np.random.default_rng(7)))
     with pytest.raises(ValueError, match=r"field 'z' \(offset 8, 4 bytes\) inside point_step 8"):
@@ -220,3 +235,7 @@ def test_raw_cloud_from_cdr_big_endian_encoding_and_errors():
         cloud.raw_cloud_from_cdr(b'\0\0\0\0' + body[:30])
     with pytest.raises(ValueError, match=r'expected a sequence of 4 bytes .* got 1 '):
         cloud.raw_cloud_from_cdr(b'\0\0\0\0' + body[:-4])
+    # A field count of a million is refused before a field is read.
+    many = body[:struct.calcsize('>iII') + 3 + 1 + 8] + struct.pack('>I', 10 ** 6)
+    with pytest.raises(ValueError, match='expected at most 64 point fields, got 1000000'):
+        cloud.raw_cloud_from_cdr(b'\0\0\0\0' + many)
