@@ -348,6 +348,20 @@ def distance_outside_convex(hull: NDArray, point: NDArray) -> float:
     return float(np.linalg.norm(nearest - point, axis=1).min())
 
 
+def cloud_stamp_problem(stamp_ns: int, now_ns: int) -> str:
+    """Why a cloud stamped ``stamp_ns`` cannot be segmented at ``now_ns`` (the node's
+    clock), or ''. A zero stamp has no age; one more than :data:`MAX_CLOCK_SKEW` ahead
+    would pass every later age check (a frame taken during a motion could count as one
+    after it)."""
+    if int(stamp_ns) == 0:
+        return 'cloud stamped 0 (its age is unknown; the camera driver stamps each frame)'
+    ahead = (int(stamp_ns) - int(now_ns)) * 1e-9
+    if ahead > MAX_CLOCK_SKEW:
+        return (f'cloud stamped {ahead:.3f} s in the future (more than {MAX_CLOCK_SKEW} s: '
+                'clocks of the camera and this node disagree?)')
+    return ''
+
+
 def check_scene_age(stamp_ns: int, now_ns: int, max_age: float) -> float:
     """Age (s) of a latest scene, refused when it cannot be used.
 

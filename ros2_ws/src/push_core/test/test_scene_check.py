@@ -143,3 +143,12 @@ def test_scene_age():
     ahead = int((MAX_CLOCK_SKEW + 1.0) * second)
     with pytest.raises(ValueError, match='stamped 1.500 s in the future'):
         check_scene_age(100 * second + ahead, 100 * second, 2.0)
+
+
+def test_a_cloud_stamped_zero_or_in_the_future_is_not_segmented():
+    from push_core.scene_check import cloud_stamp_problem, MAX_CLOCK_SKEW
+    second = 10 ** 9
+    assert cloud_stamp_problem(100 * second, 101 * second) == ''     # a past frame
+    assert cloud_stamp_problem(int((101 + 0.9 * MAX_CLOCK_SKEW) * second), 101 * second) == ''
+    assert 'stamped 0' in cloud_stamp_problem(0, 101 * second)
+    assert 'stamped 5.000 s in the future' in cloud_stamp_problem(106 * second, 101 * second)

@@ -38,6 +38,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from push_core.constants import DEFAULT_BIN_FRAME, DEFAULT_SENSOR_FRAME
 from push_core.health import CauseLatch, HealthMonitor
+from push_core.scene_check import cloud_stamp_problem
 from push_interfaces.msg import FrameRejection, SegmentedScene
 from push_perception import cloud, conversions, sanity
 from push_perception.objects import SegmentedObject
@@ -374,7 +375,8 @@ class SegmentationNode(Node):
             if isinstance(msg, bytes):  # the raw subscription
                 msg = cloud_from_serialized(msg)
             self.health.last_stamp_ns = stamp_ns_from_msg(msg.header.stamp)
-            outcome = process_cloud(msg, self.params)
+            problem = cloud_stamp_problem(self.health.last_stamp_ns, now_ns)
+            outcome = _skip('stamp', problem) if problem else process_cloud(msg, self.params)
         except ValueError as err:  # a core check this shell did not anticipate
             outcome = _skip('rejected', f'cloud rejected: {err}')
         except Exception as err:  # noqa: B902 - no input may end the process
