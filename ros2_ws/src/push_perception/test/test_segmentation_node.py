@@ -406,9 +406,11 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         # Causes alternating with valid frames at the input rate: each said once per
         # warn_period, and "segmented again" only after something was said.
         log.lines.clear()
-        mm = conversions.cloud_msg_from_points(
-            np.asarray(conversions.points_from_cloud_msg(msg)) * 1000.0, 'phoxi_camera')
-        nan = conversions.cloud_msg_from_points(np.full((50, 3), np.nan), 'phoxi_camera')
+        mm = conversions.cloud_msg_from_points(   # stamped: a zero stamp is skipped first
+            np.asarray(conversions.points_from_cloud_msg(msg)) * 1000.0, 'phoxi_camera',
+            msg.header.stamp)
+        nan = conversions.cloud_msg_from_points(np.full((50, 3), np.nan), 'phoxi_camera',
+                                                msg.header.stamp)
         for _ in range(10):
             for cloud_msg in (mm, nan, msg):
                 node.on_cloud(cloud_msg)
@@ -416,6 +418,13 @@ def test_node_warns_once_per_cause_survives_any_error_and_reports_diagnostics(
         assert len(warnings) == 2 and 'millimetres' in warnings[0]
         assert 'no valid point' in warnings[1]
         assert [t for _, t in log.lines].count('clouds are segmented again') == 1
+        assert len(node.scene_pub.messages) == 12
+        # A cloud stamped 0 has no age: skipped (cause 'stamp'), no scene.
+        log.lines.clear()
+        node.on_cloud(conversions.cloud_msg_from_points(
+            np.asarray(conversions.points_from_cloud_msg(msg)), 'phoxi_camera'))
+        assert [t for lvl, t in log.lines if lvl == 'warning'][0].startswith(
+            'cloud stamped 0 (its age is unknown')
         assert len(node.scene_pub.messages) == 12
         node.destroy_node()
     finally:
