@@ -54,9 +54,14 @@ class CycleWaits:
     def _hold_for_nodes(self) -> None:
         """Before a step: hold while a node the step needs is lost; notice restarts."""
         for node in self._needed():
-            while self._check_node(node, 'before the next step', in_flight=False):
-                if self._stop.wait(0.1):
-                    raise StopRequested()
+            self._hold_for(node, 'before the next step')
+
+    def _hold_for(self, node: Optional[str], doing: str) -> None:
+        """Hold while ``node`` is lost (nothing of the cycle's in flight there); a stop
+        ends the wait (StopRequested)."""
+        while self._check_node(node, doing, in_flight=False):
+            if self._stop.wait(0.1):
+                raise StopRequested()
 
     # ------------------------------------------------------------------ waiting
     def _wait(self, future, timeout: float, what: str, node: Optional[str] = None):
@@ -106,9 +111,7 @@ class CycleWaits:
         StepError: it never captures or plans with the arm in the bin or the view."""
         timeout = self.params.motion_timeout
         node = SERVERS.get(name)
-        while self._check_node(node, f'before {name}', in_flight=False):
-            if self._stop.wait(0.1):    # the driver is lost: hold for it, as a step does
-                raise StopRequested()
+        self._hold_for(node, f'before {name}')   # the driver lost: hold, as a step does
         if not client.wait_for_server(timeout_sec=self.params.service_timeout):
             raise StepError(f'action {name} not available')
         with self._lock:

@@ -32,10 +32,10 @@ UINT16 = 4
 INT32 = 5
 UINT32 = 6
 FLOAT32 = 7
+FLOAT64 = 8
 #: Most point fields a cloud may carry (a PhoXi cloud has a handful; each is parsed in
 #: Python, so a garbage count of a million would block the callback for seconds).
 MAX_FIELDS = 64
-FLOAT64 = 8
 
 DATATYPE_NAMES = {
     INT8: 'INT8', UINT8: 'UINT8', INT16: 'INT16', UINT16: 'UINT16',
