@@ -136,9 +136,10 @@ class DriverNodeBase(LifecycleNode):
     # ------------------------------------------------------------ parameters
     def _on_set_parameters(self, changes) -> SetParametersResult:
         """Only the mode's runtime parameters may change; each change is validated."""
-        reason = runtime_change_error([p.name for p in changes], self.mode) or next(
-            (sim_time_error(self.mode, p.value) for p in changes
-             if p.name == 'use_sim_time' and sim_time_error(self.mode, p.value)), '')
+        sim_time = [sim_time_error(self.mode, p.value) for p in changes
+                    if p.name == 'use_sim_time']
+        reason = (runtime_change_error([p.name for p in changes], self.mode)
+                  or next((e for e in sim_time if e), ''))
         if not reason:
             try:
                 values = {p.name: p.value for p in changes if p.name != 'use_sim_time'}

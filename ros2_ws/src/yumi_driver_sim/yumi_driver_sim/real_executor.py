@@ -267,12 +267,11 @@ class RealExecutor:
         reading is not finite (never received, NaN) where ``fallback`` (controller order,
         e.g. the trajectory's desired positions now) has it, never NaN."""
         q = states.positions(self.joint_names)
-        bad = ~np.isfinite(q)
-        if bad.any() and fallback is not None:
-            q[bad] = np.asarray(fallback, dtype=np.float64)[bad]
-        if not np.all(np.isfinite(q)):
-            raise ValueError('no finite position to hold for '
-                             f'{[n for n, b in zip(self.joint_names, ~np.isfinite(q)) if b]}')
+        if fallback is not None:
+            q = np.where(np.isfinite(q), q, np.asarray(fallback, dtype=np.float64))
+        missing = [n for n, v in zip(self.joint_names, q) if not np.isfinite(v)]
+        if missing:
+            raise ValueError(f'no finite position to hold for {missing}')
         return hold_trajectory(self.joint_names, q)
 
     def feedback(self, prepared: PreparedPush, elapsed: float,

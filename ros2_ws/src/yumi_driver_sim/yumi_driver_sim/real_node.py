@@ -32,8 +32,8 @@ from yumi_driver_sim.node_base import DriverNodeBase
 from yumi_driver_sim.real_executor import ASSUMPTIONS, RealExecutor
 from yumi_driver_sim.robot_state import RobotStateMonitor
 from yumi_driver_sim.smart_gripper import (gripper_steps, GripperUnavailable, INIT_STEPS,
-                                           jaw_verdict, release_steps, RwsSmartGripper,
-                                           SG_POLL_PERIOD)
+                                           jaw_verdict, poll, release_steps,
+                                           RwsSmartGripper)
 from yumi_driver_sim.tracking import (ARRIVED, FAULT, goal_tolerances, JointStateBuffer,
                                       outcome_from_action_result, TrajectoryTracker)
 from yumi_driver_sim.trajectory import ControllerTrajectory
@@ -401,14 +401,12 @@ class RealDriverNode(DriverNodeBase):
         p = self.params
         if not p.sg_position_symbol:
             return jaw_verdict(target, None, p.sg_position_tolerance)
-        deadline = time.monotonic() + p.gripper_timeout
-        while True:
-            read = self._gripper.read_num(task, p.sg_position_module, p.sg_position_symbol,
-                                          p.gripper_timeout)
-            ok, message = jaw_verdict(target, read, p.sg_position_tolerance)
-            if ok or not read[0] or time.monotonic() >= deadline:
-                return ok, message
-            time.sleep(SG_POLL_PERIOD)
+        read = poll(lambda: self._gripper.read_num(task, p.sg_position_module,
+                                                   p.sg_position_symbol, p.gripper_timeout),
+                    lambda answer: not answer[0] or jaw_verdict(
+                        target, answer, p.sg_position_tolerance)[0],
+                    p.gripper_timeout)
+        return jaw_verdict(target, read, p.sg_position_tolerance)
 
     def _where(self) -> str:
         p = self.params
@@ -497,8 +495,7 @@ class RealDriverNode(DriverNodeBase):
             handle = run.action_handle  # None: _on_goal_response cancels it on arrival
         if hold:
             try:   # NaN joints are held where the trajectory has them now
-                desired = None if run.trajectory is None or run.tracker is None else \
-                    run.trajectory.desired(self._now() - run.tracker.t_sent)
+                desired = run.trajectory.desired(self._now() - run.tracker.t_sent)
                 self.traj_pub.publish(conversions.trajectory_msg_from_controller(
                     self.real.hold(self.states, desired)))
             except ValueError as err:

@@ -49,6 +49,18 @@ SG_MODULE, SG_COMMAND_SYMBOL = 'TRobSG', 'command_input'
 SG_POLL_PERIOD = 0.05
 
 
+def poll(read, done, timeout: float) -> tuple:
+    """``read()`` (an (ok, value, message) of :meth:`RwsSmartGripper.read_num`) every
+    :data:`SG_POLL_PERIOD` s until ``done(answer)`` or ``timeout`` s passed; the last
+    answer."""
+    deadline = time.monotonic() + timeout
+    while True:
+        answer = read()
+        if done(answer) or time.monotonic() >= deadline:
+            return answer
+        time.sleep(SG_POLL_PERIOD)
+
+
 class GripperUnavailable(RuntimeError):
     """The SmartGripper interface cannot be used here (message says why)."""
 
@@ -174,14 +186,10 @@ class RwsSmartGripper:
     def _ran(self, task: str, timeout: float) -> bool:
         """Did the task's last routine end (``command_input`` back to NONE) within
         ``timeout`` s?"""
-        deadline = time.monotonic() + timeout
-        while True:
-            ok, value, _ = self.read_num(task, SG_MODULE, SG_COMMAND_SYMBOL, timeout)
-            if ok and value == 0.0:
-                return True
-            if time.monotonic() >= deadline:
-                return False
-            time.sleep(SG_POLL_PERIOD)
+        def idle(answer):
+            return answer[0] and answer[1] == 0.0
+        return idle(poll(lambda: self.read_num(task, SG_MODULE, SG_COMMAND_SYMBOL, timeout),
+                         idle, timeout))
 
     def read_num(self, task: str, module: str, symbol: str,
                  timeout: float) -> tuple[bool, float, str]:
