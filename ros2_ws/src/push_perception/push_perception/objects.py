@@ -5,8 +5,15 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
+from push_core.scene_check import MIN_FOOTPRINT_AREA, polygon_area
 from push_core.validation import check_points
 from scipy.spatial import ConvexHull, QhullError
+
+#: Half-width (m) of the footprint given to a cluster whose points project on a
+#: segment or a point (a thin edge seen end-on, points along one scan line): about
+#: the PhoXi's point spacing in the bin, so the object stays in the scene as the
+#: thin obstacle it is instead of a footprint every node's scene check refuses.
+THIN_FOOTPRINT_HALF_WIDTH = 0.001
 
 
 @dataclass(frozen=True)
@@ -19,9 +26,11 @@ class SegmentedObject:
         Cluster index (0 = the largest cluster of the frame).
     centroid : (3,) float64, metres
         Mean of ``points``.
-    footprint : (k, 2) float64, metres
+    footprint : (k >= 3, 2) float64, metres
         Convex hull of ``points`` projected on the floor (z = 0), counter-clockwise;
-        k = 1 or 2 for a degenerate (point or collinear) projection.
+        for a degenerate projection (a point, a segment or a hull of area below
+        ``push_core.scene_check.MIN_FOOTPRINT_AREA``) the rectangle of
+        :data:`THIN_FOOTPRINT_HALF_WIDTH` around it (:func:`thin_footprint`).
     height : float, metres
         Highest z of ``points``.
     points : (n, 3) float32, metres
@@ -55,6 +64,32 @@ def footprint_from_points(points: ArrayLike) -> NDArray[np.float64]:
     if pts.shape[0] == 0:
         return np.zeros((0, 2))
     return _footprints(pts[:, 0], pts[:, 1], np.zeros(1, dtype=np.intp))[0]
+
+
+def thin_footprint(footprint: ArrayLike,
+                   half_width: float = THIN_FOOTPRINT_HALF_WIDTH) -> NDArray[np.float64]:
+    """A footprint every scene check accepts: ``footprint`` itself when it is a
+    polygon of area >= ``MIN_FOOTPRINT_AREA``, else the rectangle of ``half_width``
+    around the segment between its extreme vertices (a square around a point),
+    counter-clockwise.
+
+    Parameters
+    ----------
+    footprint : (k >= 1, 2) float, metres (what :func:`footprint_from_points` gives)
+    half_width : float > 0, metres
+    """
+    ring = np.asarray(footprint, dtype=np.float64)
+    if ring.ndim != 2 or ring.shape[1] != 2 or ring.shape[0] == 0:
+        raise ValueError(f'expected (k >= 1, 2) footprint, got shape {ring.shape}')
+    if ring.shape[0] >= 3 and polygon_area(ring) >= MIN_FOOTPRINT_AREA:
+        return ring
+    ends = _segment(ring)
+    a, b = ends[0], ends[-1]
+    length = float(np.hypot(*(b - a)))
+    along = (b - a) / length if length > 0.0 else np.array([1.0, 0.0])
+    across = np.array([-along[1], along[0]])
+    u, v = half_width * along, half_width * across
+    return np.array([a - u - v, b + u - v, b + u + v, a - u + v])
 
 
 def _footprints(x: NDArray, y: NDArray, starts: NDArray[np.intp]) -> list[NDArray[np.float64]]:
@@ -224,7 +259,7 @@ def objects_from_labels(points: ArrayLike, labels: ArrayLike) -> list[SegmentedO
     cent = np.stack([np.add.reduceat(pts[:, k], starts, dtype=np.float64)
                      for k in range(3)], axis=1) / counts[ids, None]
     tops = np.maximum.reduceat(pts[:, 2], starts)
-    footprints = _footprints(pts[:, 0], pts[:, 1], starts)
+    footprints = [thin_footprint(f) for f in _footprints(pts[:, 0], pts[:, 1], starts)]
     ends = np.append(starts[1:], pts.shape[0])
     return [SegmentedObject(id=int(i), centroid=cent[k], footprint=footprints[k],
                             height=float(tops[k]),

@@ -4,7 +4,9 @@ from fractions import Fraction
 
 import numpy as np
 from numpy.testing import assert_allclose
-from push_perception.objects import footprint_from_points, objects_from_labels
+from push_core.scene_check import check_footprint_ring, MIN_FOOTPRINT_AREA, polygon_area
+from push_perception.objects import (footprint_from_points, objects_from_labels,
+                                     thin_footprint, THIN_FOOTPRINT_HALF_WIDTH)
 import pytest
 from scipy.spatial import ConvexHull
 from shapely.geometry import MultiPoint, Polygon
@@ -50,9 +52,47 @@ def test_objects_from_labels():
     assert objs[0].points.shape == (30, 3) and objs[0].points.dtype == np.float32
     assert objects_from_labels(pts, -np.ones(55, int)) == []
     one = objects_from_labels([[0.1, 0.2, 0.3]], [0])
-    assert_allclose(one[0].footprint, [[0.1, 0.2]])
+    w = THIN_FOOTPRINT_HALF_WIDTH
+    assert_allclose(np.sort(one[0].footprint, axis=0),
+                    [[0.1 - w, 0.2 - w], [0.1 - w, 0.2 - w], [0.1 + w, 0.2 + w],
+                     [0.1 + w, 0.2 + w]], atol=1e-12)
     with pytest.raises(ValueError, match=r'expected labels of shape \(55,\)'):
         objects_from_labels(pts, labels[:-1])
+
+
+def test_degenerate_clusters_get_a_thin_footprint_the_scene_check_accepts():
+    """A cluster on a segment or a point (a thin edge, one scan line) stays an object:
+    its footprint is the thin rectangle around it, never the 1- or 2-vertex ring that
+    made planner and grasp quality refuse the whole scene."""
+    w = THIN_FOOTPRINT_HALF_WIDTH
+    line = np.column_stack([np.linspace(-0.05, 0.03, 40), np.linspace(0.01, 0.07, 40),
+                            np.linspace(0.0, 0.02, 40)]).astype(np.float32)
+    column = np.tile(np.float32([[0.02, -0.04, 0.0]]), (25, 1))
+    column[:, 2] = np.linspace(0.0, 0.03, 25)
+    nearly = np.float32([[0.0, 0.0, 0.01], [0.1, 0.0, 0.01], [0.05, 1e-8, 0.01]])
+    pts = np.vstack([line, column, nearly])
+    labels = np.r_[np.zeros(40, int), np.ones(25, int), np.full(3, 2)]
+    objs = objects_from_labels(pts, labels)
+    for obj in objs:
+        hull = check_footprint_ring(obj.footprint)  # raises on a degenerate ring
+        assert polygon_area(hull) >= MIN_FOOTPRINT_AREA
+        assert polygon_area(obj.footprint) > 0  # counter-clockwise
+        # Every point (and so the centroid) lies within the rectangle.
+        xy = obj.points[:, :2].astype(np.float64)
+        a, b = hull, np.roll(hull, -1, axis=0)
+        cross = ((b[:, 0] - a[:, 0]) * (xy[:, None, 1] - a[:, 1])
+                 - (b[:, 1] - a[:, 1]) * (xy[:, None, 0] - a[:, 0]))
+        assert (cross >= -1e-12).all()
+    length = np.hypot(0.08, 0.06)
+    assert polygon_area(objs[0].footprint) == pytest.approx((length + 2 * w) * 2 * w)
+    assert polygon_area(objs[1].footprint) == pytest.approx((2 * w) ** 2)
+    assert polygon_area(objs[2].footprint) == pytest.approx((0.1 + 2 * w) * 2 * w, rel=1e-3)
+    # A proper hull is kept as it is.
+    square = np.array([[0.0, 0.0], [0.01, 0.0], [0.01, 0.01], [0.0, 0.01]])
+    assert thin_footprint(square) is not None
+    assert_allclose(thin_footprint(square), square)
+    with pytest.raises(ValueError, match=r'expected \(k >= 1, 2\) footprint'):
+        thin_footprint(np.zeros((0, 2)))
 
 
 def test_footprint_exact_on_dense_grids_and_random_clouds():
@@ -118,7 +158,7 @@ def test_objects_footprints_per_group_equal_single_calls():
     labels[3000:3040:7] = -1
     objects = objects_from_labels(pts, labels)
     flat = objects_from_labels(np.full((3, 3), 0.05, dtype=np.float32), [0, 0, 0])
-    assert_allclose(flat[0].footprint, [[0.05, 0.05]])
+    assert_allclose(flat[0].footprint, thin_footprint([[0.05, 0.05]]))
     for o in objects:
         alone = footprint_from_points(pts[labels == o.id])
         assert {tuple(v) for v in o.footprint} == {tuple(v) for v in alone}
