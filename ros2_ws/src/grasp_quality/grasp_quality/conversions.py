@@ -28,6 +28,18 @@ def check_frame(frame_id: str, bin_frame: str) -> None:
                          '(grasp_quality does not transform scenes)')
 
 
+def check_cluster_frames(msg: SegmentedScene) -> None:
+    """Raise ValueError unless every cluster cloud is in the scene's frame ('' taken as
+    it): the points are used as they are, never transformed."""
+    scene = msg.header.frame_id
+    for cluster in msg.objects:
+        frame = cluster.points.header.frame_id
+        if frame not in ('', scene):
+            raise ValueError(f"expected object {cluster.id} points in the scene's frame "
+                             f"'{scene}', got frame '{frame}' (grasp_quality does not "
+                             'transform clouds)')
+
+
 def object_data_from_cluster_msg(cluster: ObjectCluster, with_points: bool = True
                                  ) -> ObjectData:
     """The cluster as arrays for :func:`push_core.scene_check.check_scene`.

@@ -239,9 +239,11 @@ def intake(scene_msg: SegmentedScene, params: GraspQualityNodeParams) -> list:
     Raises
     ------
     ValueError
-        Wrong frame, or any refusal of :func:`push_core.scene_check.check_scene`.
+        Wrong frame (of the scene or a cluster cloud), or any refusal of
+        :func:`push_core.scene_check.check_scene`.
     """
     conversions.check_frame(scene_msg.header.frame_id, params.bin_frame)
+    conversions.check_cluster_frames(scene_msg)
     limits = params.scene_limits()
     data = conversions.scene_data_from_msg(scene_msg, with_points=False)
     check_scene(data, params.bin_size, limits)  # cheap checks (and limits) first

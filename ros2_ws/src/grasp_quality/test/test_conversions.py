@@ -30,6 +30,14 @@ def test_cluster_round_trip_and_frame_check():
     back = conversions.observed_objects_from_scene_msg(scene)[0]
     np.testing.assert_allclose(back.points, observed[0].points, atol=1e-7)  # float32
     np.testing.assert_allclose(back.footprint, observed[0].footprint, atol=1e-7)
+    conversions.check_cluster_frames(scene)  # clouds in the scene's frame
+    cluster.points.header.frame_id = ''
+    conversions.check_cluster_frames(scene)  # '' is taken as the scene's frame
+    cluster.points.header.frame_id = 'phoxi_camera'
+    with pytest.raises(ValueError, match=r"expected object 0 points in the scene's frame "
+                       r"'bin', got frame 'phoxi_camera' \(grasp_quality does not "
+                       'transform clouds'):
+        conversions.check_cluster_frames(scene)
     scene.header.frame_id = 'phoxi_camera'
     with pytest.raises(ValueError, match="got frame 'phoxi_camera'"):
         conversions.observed_objects_from_scene_msg(scene)

@@ -78,6 +78,24 @@ def test_points_outside_the_bin_are_refused():
     assert 'expected object 0 points inside the bin' in _evaluate(scene).message
 
 
+def test_points_of_another_object_or_frame_are_refused():
+    """A cluster's points must be on its own footprint, below its height and in the
+    scene's frame: grasps are labelled with the object whose points they were
+    planned on."""
+    scene = _scene((-0.1, 0.0), (0.1, 0.0))
+    pts = conversions.points_from_cloud_msg(scene.objects[1].points)
+    pts[:, 0] -= 0.15                           # object 1's points 15 cm off its outline
+    scene.objects[1].points = conversions.cloud_msg_from_points(pts, 'bin')
+    answer = _evaluate(scene)
+    assert not answer.success and answer.best_grasps == []
+    assert 'expected object 1 points within its footprint (tolerance 0.01 m)' in answer.message
+    scene = _scene((0.0, 0.0))
+    scene.objects[0].points.header.frame_id = 'phoxi_camera'
+    answer = _evaluate(scene)
+    assert not answer.success
+    assert "expected object 0 points in the scene's frame 'bin'" in answer.message
+
+
 @pytest.mark.parametrize('edit, match', [
     (lambda s: setattr(s.objects[1], 'id', 0), 'expected unique object ids, got id 0 twice'),
     (lambda s: setattr(s.objects[0].centroid, 'x', 0.15),

@@ -18,7 +18,11 @@ Checks, in this order, each raising ``ValueError('expected ... got ...')``:
 3. against each other and the bin: unique ids; centroid xy inside the bin interior
    and z >= -``bin_tolerance``; footprint at most ``bin_tolerance`` past a wall;
    decoded points (where a node decodes them) finite and at most ``bin_tolerance``
-   past a wall.
+   past a wall;
+4. decoded points on their own object: within :data:`POINTS_TOLERANCE` of the
+   footprint's bounding box in x and y, and of ``[-bin_tolerance, height]`` in z
+   (segmentation's footprint is the hull of the points and its height their top; a
+   height of 0 means "the highest point" and bounds nothing).
 
 The messages of 2 and 3 are those ``push_planner.scene`` has always given (its tests
 and users match them). :func:`check_scene_age` is the freshness rule of a latest scene.
@@ -36,6 +40,10 @@ from numpy.typing import ArrayLike, NDArray
 MIN_FOOTPRINT_AREA = 1e-8
 #: How far (m) a centroid may lie outside its own footprint's convex hull.
 CENTROID_TOLERANCE = 0.002
+#: How far (m) a decoded point may lie outside its object's footprint bounding box
+#: or above its height (segmentation sends both exactly; a client's hand-made or
+#: ground-truth footprint may be a few millimetres off the points).
+POINTS_TOLERANCE = 0.01
 #: How far (s) a latest scene's stamp may lie ahead of the node's clock (clock skew
 #: between the camera's computer and this one) and still count as age 0.
 MAX_CLOCK_SKEW = 0.5
@@ -131,6 +139,7 @@ def check_scene(scene: SceneData, bin_size: ArrayLike,
         seen.add(obj.id)
         check_inside_bin(obj, half, limits.bin_tolerance)
         check_centroid_in_footprint(obj, hull)
+        check_points_on_object(obj, limits.bin_tolerance)
 
 
 def check_limits(objects: Sequence[ObjectData], limits: SceneLimits) -> None:
@@ -196,6 +205,35 @@ def check_inside_bin(obj: ObjectData, half: NDArray, tolerance: float) -> None:
             raise ValueError(
                 f'expected object {obj.id} points inside the bin (tolerance {tolerance} '
                 f'm), got one {reach.max():.3f} m past a wall (object outside the bin)')
+
+
+def check_points_on_object(obj: ObjectData, floor_tolerance: float) -> None:
+    """Decoded points (if any) within :data:`POINTS_TOLERANCE` of the footprint's
+    bounding box and below the height, none more than ``floor_tolerance`` below the
+    floor: a cluster's points and its outline describe the same object (grasps are
+    labelled with the object whose points they were planned on)."""
+    if obj.points is None or not len(obj.points):
+        return
+    points = np.asarray(obj.points)
+    ring = np.asarray(obj.footprint, dtype=np.float64)
+    x, y, z = points[:, 0], points[:, 1], points[:, 2]  # 1-D reductions: fast
+    outside = max(ring[:, 0].min() - x.min(), ring[:, 1].min() - y.min(),
+                  x.max() - ring[:, 0].max(), y.max() - ring[:, 1].max())
+    if outside > POINTS_TOLERANCE:
+        raise ValueError(
+            f'expected object {obj.id} points within its footprint (tolerance '
+            f'{POINTS_TOLERANCE} m), got one {outside:.3f} m outside the bounding box of '
+            'its footprint (points and footprint of different objects?)')
+    top, bottom = float(z.max()), float(z.min())
+    height = float(obj.height)
+    if height > 0.0 and top > height + POINTS_TOLERANCE:
+        raise ValueError(
+            f'expected object {obj.id} points at most its height {height:.3f} m '
+            f'(tolerance {POINTS_TOLERANCE} m), got one at z = {top:.3f} m')
+    if bottom < -floor_tolerance:
+        raise ValueError(
+            f'expected object {obj.id} points above the floor (tolerance '
+            f'{floor_tolerance} m), got one at z = {bottom:.3f} m')
 
 
 def check_footprint_ring(footprint: ArrayLike, name: str = 'footprint'

@@ -33,6 +33,10 @@ def test_valid_scenes_pass():
     _check(_obj(4, footprint=concave))                                 # simple, not convex
     pts = np.array([[0.0, 0.0, 0.03], [0.005, 0.0, 0.03]])
     _check(_obj(5, points=pts, num_points=2))
+    # Points a little off a hand-made footprint or above the height; height 0 = the top.
+    near = np.array([[0.018, -0.015, 0.035], [0.0, 0.0, -0.005]])
+    _check(_obj(6, points=near, num_points=2))
+    _check(_obj(7, points=np.array([[0.0, 0.0, 0.5]]), height=0.0, num_points=1))
 
 
 @pytest.mark.parametrize('objects, match', [
@@ -59,6 +63,16 @@ def test_valid_scenes_pass():
      r'expected object 9 footprint with area >= 1e-08 m\^2 \(non-degenerate\), got area 0'),
     ([_obj(10, footprint=SQUARE[[0, 2, 1, 3]])],
      r'expected a simple object 10 footprint polygon, got a self-intersecting ring'),
+    ([_obj(12, points=np.array([[0.0, 0.0, 0.02], [0.15, 0.0, 0.02]]))],
+     r'expected object 12 points within its footprint \(tolerance 0.01 m\), got one 0.140 '
+     r'm outside the bounding box of its footprint'),
+    ([_obj(12, points=np.array([[0.0, -0.03, 0.02]]))], 'got one 0.020 m outside'),
+    ([_obj(13, points=np.array([[0.0, 0.0, 0.05]]))],
+     r'expected object 13 points at most its height 0.030 m \(tolerance 0.01 m\), got one '
+     r'at z = 0.050 m'),
+    ([_obj(14, points=np.array([[0.0, 0.0, -0.02]]))],
+     r'expected object 14 points above the floor \(tolerance 0.01 m\), got one at '
+     r'z = -0.020 m'),
     ([ObjectData(11, np.array([0.05, 0.0, 0.01]), SQUARE, 0.03)],
      r'expected object 11 centroid inside its own footprint \(tolerance 0.002 m\), got it '
      r'0.0400 m outside'),
