@@ -35,6 +35,7 @@ from push_planner.candidates import (candidate_pushes, first_collision_free,
                                      unit_directions)
 from push_planner.grouping import footprint_distances
 from push_planner.scene import convex_hull_2d, FloatArray
+import shapely
 
 #: Clearance a gripper needs beside an object, metres (one YuMi finger diameter).
 FINGER_CLEARANCE = 0.02
@@ -136,8 +137,9 @@ def translation_clearance(footprints: list, index: int, half_extents: FloatArray
 
 
 def clearance_table(footprints: list, half_extents: FloatArray,
-                    directions: FloatArray) -> FloatArray:
-    """Translational clearance of every footprint along every direction.
+                    directions: FloatArray, horizon: float = np.inf) -> FloatArray:
+    """Translational clearance of every footprint along every direction, up to
+    ``horizon``.
 
     Same result as :func:`translation_clearance` for every object, without building
     hulls: by the separating-axis theorem, footprint A translated by ``s d`` overlaps
@@ -151,6 +153,11 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     footprints : list of n (k_i, 2) float64, metres, convex counter-clockwise
     half_extents : (2,) float64
     directions : (m, 2) float64, unit
+    horizon : float, metres
+        Clearances are reported as ``min(clearance, horizon)``: a pair whose bounding
+        boxes lie ``horizon`` or more apart cannot meet before it, and is skipped
+        (what keeps a crowded scene of fine hulls cheap when only a push's reach
+        matters).
 
     Returns
     -------
@@ -158,7 +165,14 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     """
     m = len(directions)
     table = np.array([wall_clearance(f, half_extents, directions) for f in footprints])
+    table = np.minimum(table, horizon).reshape(len(footprints), m)
     rows, cols = np.triu_indices(len(footprints), k=1)
+    if np.isfinite(horizon) and len(rows):
+        lo = np.array([f.min(axis=0) for f in footprints])
+        hi = np.array([f.max(axis=0) for f in footprints])
+        box = np.maximum(np.maximum(lo[cols] - hi[rows], lo[rows] - hi[cols]), 0.0)
+        near = np.hypot(box[:, 0], box[:, 1]) < horizon
+        rows, cols = rows[near], cols[near]
     if len(rows) == 0:
         return table
     vertices, normals, real = _padded_normals(footprints)
@@ -254,6 +268,15 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
                      cap: float = FINGER_CLEARANCE) -> FloatArray:
     """Capped finger-clearance gain of moving footprint i by ``travel[i, k] * d_k``.
 
+    The pairwise distances are computed once; a moved footprint i only changes row
+    and column i, so each candidate costs the n distances from the moved footprint
+    (vectorised per object over the directions) and each other object's gap is the
+    smaller of its new distance to i and its nearest neighbour other than i (the
+    smallest and second smallest entry of its row). A distance of at least ``cap``
+    changes no capped gap, so only pairs whose bounding boxes lie nearer than
+    ``cap`` are computed. At most O(n^2 m) distances instead of
+    :func:`clearance_scores_reference`'s O(n^3 m), the same scores.
+
     Parameters
     ----------
     footprints : list of n (k_i, 2) float64, metres
@@ -266,6 +289,49 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
     -------
     (n, m) float64, metres summed over objects
     """
+    n = len(footprints)
+    directions = np.asarray(directions, dtype=np.float64).reshape(-1, 2)
+    travel = np.asarray(travel, dtype=np.float64).reshape(n, len(directions))
+    half = np.asarray(half_extents, dtype=np.float64)
+    walls = np.array([np.min(half[None, :] - np.abs(f)) for f in footprints])
+    pair = footprint_distances(footprints) + np.diag(np.full(n, np.inf))
+    before = np.minimum(np.maximum(np.minimum(pair.min(axis=1, initial=np.inf), walls),
+                                   0.0), cap).sum()
+    # Each row's nearest and second nearest neighbour: the nearest other than i.
+    rows = np.arange(n)
+    order = np.argsort(pair, axis=1, kind='stable')
+    nearest = order[:, 0] if n else np.zeros(0, dtype=np.intp)
+    first = pair[rows, nearest] if n else np.zeros(0)
+    second = pair[rows, order[:, 1]] if n >= 2 else np.full(n, np.inf)
+    polygons = np.array([shapely.Polygon(f) for f in footprints], dtype=object)
+    lo = np.array([f.min(axis=0) for f in footprints]).reshape(n, 2)
+    hi = np.array([f.max(axis=0) for f in footprints]).reshape(n, 2)
+    scores = np.zeros((n, len(directions)))
+    for i in range(n):  # one object at a time, all its directions at once
+        shift = travel[i][:, None] * directions                        # (m, 2)
+        moved = footprints[i][None, :, :] + shift[:, None, :]           # (m, k, 2)
+        moved_walls = np.min(half[None, None, :] - np.abs(moved), axis=(1, 2))
+        # A distance >= cap changes no capped gap, and the bounding boxes' distance
+        # bounds it from below: only pairs whose boxes are nearer than cap are exact.
+        box = np.maximum(np.maximum(lo[None, :, :] - (hi[i] + shift)[:, None, :],
+                                    (lo[i] + shift)[:, None, :] - hi[None, :, :]), 0.0)
+        near = np.hypot(box[..., 0], box[..., 1]) < cap                 # (m, n)
+        near[:, i] = False
+        to_i = np.full(near.shape, np.inf)
+        k, j = np.nonzero(near)
+        if len(k):
+            to_i[k, j] = shapely.distance(shapely.polygons(moved[k]), polygons[j])
+        rest = np.where(nearest == i, second, first)                    # (n,)
+        gaps = np.minimum(np.minimum(to_i, rest[None, :]), walls[None, :])
+        gaps[:, i] = np.minimum(to_i.min(axis=1), moved_walls)
+        scores[i] = np.minimum(np.maximum(gaps, 0.0), cap).sum(axis=1) - before
+    return scores
+
+
+def clearance_scores_reference(footprints: list, half_extents, directions, travel,
+                               cap: float = FINGER_CLEARANCE) -> FloatArray:
+    """:func:`clearance_scores` the direct way: every gap of every moved scene
+    recomputed (O(n^3 m) distances); the reference of its tests and benchmark."""
     before = np.minimum(footprint_gaps(footprints, half_extents), cap).sum()
     scores = np.zeros(np.shape(travel))
     for i in range(len(footprints)):
@@ -288,15 +354,17 @@ def clearance_candidates(context: PlanContext) -> tuple:
     travel : (n, m) float64
         The target's travel, metres.
     room : (n, m) float64
-        :func:`clearance_table`: how far each object can move along each direction.
+        :func:`clearance_table`: how far each object can move along each direction,
+        up to the push's reach plus the 2 mm (the horizon).
     """
     cfg = context.config
     directions = unit_directions(cfg.n_directions)
     half = context.scene.bin.half_extents
-    room = clearance_table(context.footprints, half, directions)
-    # Stop 2 mm short of contact so the target never shoves a neighbour.
-    travel = np.clip(np.minimum(room - 0.002, cfg.push_length - cfg.approach_clearance),
-                     0.0, None)
+    reach = cfg.push_length - cfg.approach_clearance
+    # Stop 2 mm short of contact so the target never shoves a neighbour; farther
+    # clearances than the reach change no travel.
+    room = clearance_table(context.footprints, half, directions, horizon=reach + 0.002)
+    travel = np.clip(np.minimum(room - 0.002, reach), 0.0, None)
     scores = clearance_scores(context.footprints, half, directions, travel).ravel()
     n, m = travel.shape
     lengths = cfg.approach_clearance + np.maximum(travel.ravel(), cfg.min_travel)

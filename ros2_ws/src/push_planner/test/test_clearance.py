@@ -99,3 +99,14 @@ def test_table_in_small_chunks_is_the_same(monkeypatch):
     whole = clearance_table(footprints, HALF, directions)
     monkeypatch.setattr(clearance, '_MAX_ELEMENTS', 1)        # one pair per chunk
     assert_allclose(clearance_table(footprints, HALF, directions), whole)
+
+
+@pytest.mark.parametrize('horizon', [0.0, 0.01, 0.05, 0.102])
+def test_table_within_a_horizon_is_the_table_clipped(horizon):
+    """Pairs whose boxes lie farther apart than the horizon are skipped: exactly the
+    full table clipped at the horizon (finger_clearance asks for the push's reach)."""
+    footprints = [o.footprint for o in random_box_scene(12, np.random.default_rng(8)).objects]
+    directions = unit_directions(16)
+    whole = clearance_table(footprints, HALF, directions)
+    assert np.array_equal(clearance_table(footprints, HALF, directions, horizon),
+                          np.minimum(whole, horizon))

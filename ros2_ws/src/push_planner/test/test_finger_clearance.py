@@ -3,8 +3,9 @@
 import numpy as np
 from numpy.testing import assert_allclose
 from push_planner.candidates import PlanContext, PushPlan, unit_directions
-from push_planner.clearance import (clearance_candidates, clearance_scores, FINGER_CLEARANCE,
-                                    footprint_gaps)
+from push_planner.clearance import (clearance_candidates, clearance_scores,
+                                    clearance_scores_reference, clearance_table,
+                                    FINGER_CLEARANCE, footprint_gaps)
 from push_planner.policies import plan_push
 from push_planner.scene import BinGeometry, PlannerConfig, Scene, SceneObject
 from push_planner.synthetic import random_box_scene
@@ -50,6 +51,21 @@ def test_clearance_scores_by_hand():
     assert_allclose(scores, [[0.03, 0.0], [0.0, 0.0]], atol=1e-6)
     far = clearance_scores(footprints, HALF, directions, np.array([[0.03, 0.0], [0.0, 0.0]]))
     assert far[0, 0] == pytest.approx(2 * FINGER_CLEARANCE, abs=1e-6)
+
+
+@pytest.mark.parametrize('count, seed', [(1, 0), (2, 1), (3, 2), (9, 3), (16, 4)])
+def test_clearance_scores_are_the_direct_computation(count, seed):
+    """Distances once, row i per moved object, far pairs skipped under the cap: the
+    same scores, to the bit, as recomputing every gap of every moved scene."""
+    scene = random_box_scene(count, np.random.default_rng(seed), max_tries=50000)
+    footprints = [o.footprint for o in scene.objects]
+    directions = unit_directions(CONFIG.n_directions)
+    room = clearance_table(footprints, HALF, directions)
+    travel = np.clip(np.minimum(room - 0.002, 0.095), 0.0, None)
+    for cap in (FINGER_CLEARANCE, 0.05):
+        assert np.array_equal(clearance_scores(footprints, HALF, directions, travel, cap),
+                              clearance_scores_reference(footprints, HALF, directions,
+                                                         travel, cap))
 
 
 def test_separates_two_touching_boxes_without_shoving_them_into_a_third():
