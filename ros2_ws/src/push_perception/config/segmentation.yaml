@@ -25,4 +25,5 @@ segmentation_node:
     min_floor_points: 1000            # an empty scene needs this many points on the bin floor
     stale_after: 5.0                  # s without a cloud: /diagnostics STALE
     min_floor_coverage: 0.6           # an empty scene needs the floor seen over this share of the bin
+    min_floor_hole: 0.02              # m: and no unseen floor patch this wide enclosed by floor (0 = off)
     warn_period: 10.0                 # s: each cause of a skipped frame is logged at most once per period

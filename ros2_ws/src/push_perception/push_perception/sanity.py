@@ -18,7 +18,10 @@ once (see :class:`push_core.health.CauseLatch`):
   (wrong ``sensor_to_bin``, camera moved, lid, lights off);
 - ``not_floor``: no object, but what was seen is not an empty bin's floor
   (:func:`empty_bin_problem`: too little of the floor's area seen, too few of the points
-  inside the walls on the floor, or the floor points too far from the calibrated plane).
+  inside the walls on the floor, or the floor points too far from the calibrated plane);
+- ``floor_hole``: no object, but in an organised cloud a patch of invalid pixels
+  enclosed by floor points is wide enough to hide an object that returns no light (a
+  dark, shiny or transparent one: :func:`floor_hole`).
 
 The scale, coherence and geometry checks look at an evenly strided sample of at most
 :data:`SAMPLE` points (well under a millisecond for any frame), so a garbage frame is
@@ -29,6 +32,7 @@ only when no object was found.
 from dataclasses import dataclass
 import math
 
+import cv2
 import numpy as np
 from numpy.typing import NDArray
 from push_core.frames import check_pose, matrix_from_quaternion
@@ -332,6 +336,118 @@ def empty_bin_problem(evidence: FloorEvidence, min_floor_points: int, min_covera
             f'calibrated floor plane (at most {1e3 * MAX_FLOOR_RMS * floor_band:.1f} mm): '
             'not a floor (noise), or sensor_to_bin is off (refit_floor)')
     return None
+
+
+#: A patch of invalid pixels is enclosed by the floor when at least this fraction of
+#: the valid pixels around it are floor points inside the walls (a wall's or an
+#: object's shadow borders a wall or the object).
+MIN_HOLE_FLOOR_RIM = 0.9
+
+
+@dataclass(frozen=True)
+class FloorHole:
+    """An unseen patch of the bin floor (:func:`floor_hole`).
+
+    Attributes
+    ----------
+    centre : (2,) float, metres, bin frame (middle of the floor points around it)
+    size : (2,) float, metres, extent in x and y of the floor points around it
+    pixels : int
+        Invalid pixels in the patch.
+    """
+
+    centre: tuple
+    size: tuple
+    pixels: int
+
+
+def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
+               floor_band: float, wall_margin: float, min_size: float) -> FloorHole | None:
+    """The largest patch of invalid pixels that the floor encloses and that holds a
+    disc of diameter ``min_size`` on the floor, or None.
+
+    An object that returns no light (dark, shiny, transparent) shows as invalid pixels
+    where the floor should be, and the floor-coverage rule cannot tell it from a clear
+    bin (a 5 cm object hides 3 % of the floor). In an organised cloud the pixels are
+    labelled into 8-connected patches of invalid points (NaN or (0, 0, 0)); a patch is
+    a hole when :data:`MIN_HOLE_FLOOR_RIM` of the valid pixels around it are floor
+    points inside the walls (a wall's structured-light shadow borders the wall), it
+    does not touch the image border, and it survives an erosion by a disc of
+    ``min_size`` at the floor's pixel spacing (the median distance of neighbouring
+    floor pixels), so scattered dropouts and thin edge shadows are no hole.
+
+    Parameters
+    ----------
+    columns : x, y, z columns, (h, w) each (an unorganised cloud gives None: no verdict)
+    sensor_to_bin : (7,) pose, ``p_bin = R p + t``
+    bin_size : (3,) [L, W, H] metres
+    floor_band, wall_margin : float, metres
+    min_size : float, metres (<= 0: the rule is off, None)
+    """
+    cols = [np.asarray(c) for c in columns]
+    if min_size <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 3:
+        return None
+    pose = check_pose(sensor_to_bin)
+    rot, t = matrix_from_quaternion(pose[3:]), pose[:3]
+    with np.errstate(invalid='ignore', over='ignore'):
+        invalid = ~(np.isfinite(cols[0]) & np.isfinite(cols[1]) & np.isfinite(cols[2]))
+        invalid |= (cols[0] == 0) & (cols[1] == 0) & (cols[2] == 0)
+        bx, by, bz = (_row(cols, rot[k], t[k]) for k in range(3))
+        half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
+        floor = (~invalid & (np.abs(bz) <= floor_band) & (np.abs(bx) <= half[0])
+                 & (np.abs(by) <= half[1]))
+    steps = []
+    for pair, dx, dy in ((floor[:, 1:] & floor[:, :-1], np.diff(bx, axis=1),
+                          np.diff(by, axis=1)),
+                         (floor[1:, :] & floor[:-1, :], np.diff(bx, axis=0),
+                          np.diff(by, axis=0))):
+        steps.append(np.hypot(dx[pair], dy[pair]))
+    steps = np.concatenate(steps)
+    if steps.shape[0] < MIN_JUDGED or not invalid.any():
+        return None
+    spacing = float(np.median(steps))
+    if not spacing > 0:
+        return None
+    mask = invalid.astype(np.uint8)
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    square = np.ones((3, 3), np.uint8)
+    # The component a valid pixel borders: the largest label among its 8 neighbours.
+    ring = (cv2.dilate(mask, square) > 0) & ~invalid
+    beside = cv2.dilate(labels.astype(np.float32), square)[ring].astype(np.intp)
+    around = np.bincount(beside, minlength=count)
+    on_floor = np.bincount(beside, weights=floor[ring], minlength=count)
+    enclosed = (around > 0) & (on_floor >= MIN_HOLE_FLOOR_RIM * around)
+    enclosed[0] = False
+    edge = np.unique(np.concatenate([labels[0], labels[-1], labels[:, 0], labels[:, -1]]))
+    enclosed[edge] = False
+    if not enclosed.any():
+        return None
+    diameter = max(1, int(round(min_size / spacing)))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (diameter, diameter))
+    core = cv2.erode(mask, disc, borderValue=1) > 0
+    holding = np.zeros(count, dtype=bool)
+    holding[labels[core]] = True
+    holes = np.flatnonzero(enclosed & holding)
+    if holes.shape[0] == 0:
+        return None
+    sizes = np.bincount(labels.reshape(-1), minlength=count)
+    best = int(holes[np.argmax(sizes[holes])])
+    rim = beside == best
+    rx, ry = bx[ring][rim], by[ring][rim]
+    return FloorHole(centre=(0.5 * float(rx.min() + rx.max()), 0.5 * float(ry.min() + ry.max())),
+                     size=(float(rx.max() - rx.min()), float(ry.max() - ry.min())),
+                     pixels=int(sizes[best]))
+
+
+def floor_hole_problem(hole: FloorHole | None, min_size: float) -> tuple[str, str] | None:
+    """``('floor_hole', message)`` for a :func:`floor_hole` result, None for None."""
+    if hole is None:
+        return None
+    return 'floor_hole', (
+        f'no object, but a patch of the floor about {100 * hole.size[0]:.1f} x '
+        f'{100 * hole.size[1]:.1f} cm around ({hole.centre[0]:.3f}, {hole.centre[1]:.3f}) '
+        f'm returned no points ({hole.pixels} pixels, min_floor_hole = {min_size:g} m): a '
+        'dark, shiny or transparent object may lie there')
 
 
 def _row(cols: list[NDArray], row: NDArray, t: float) -> NDArray[np.float64]:

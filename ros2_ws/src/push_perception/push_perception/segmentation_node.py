@@ -23,7 +23,9 @@ millimetres, an organised cloud whose pixels are not a depth image (noise), poin
 seen through the bin floor, and, when no object is found, no evidence of an empty
 floor (:func:`push_perception.sanity.empty_bin_problem`: fewer than
 ``min_floor_points`` floor points, the floor seen over less than
-``min_floor_coverage`` of the bin, too few points on it, or too far from its plane).
+``min_floor_coverage`` of the bin, too few points on it, or too far from its plane;
+:func:`push_perception.sanity.floor_hole`: in an organised cloud, a patch of invalid
+pixels enclosed by the floor and ``min_floor_hole`` wide).
 An *empty scene* is published only for a valid cloud that shows the empty bin floor.
 """
 
@@ -59,7 +61,7 @@ CONFIG_PARAMS = ('bin_size', 'sensor_to_bin', 'voxel_size', 'cluster_tolerance',
                  'refit_floor', 'floor_band', 'max_points', 'segmentation_method',
                  'depth_jump', 'crease_angle')
 NODE_PARAMS = ('bin_frame', 'sensor_frame', 'publish_markers', 'min_floor_points',
-               'stale_after', 'min_floor_coverage', 'warn_period')
+               'stale_after', 'min_floor_coverage', 'min_floor_hole', 'warn_period')
 
 #: The cloud subscription: reliable (a reliable publisher such as the PhoXi driver
 #: repairs a lost fragment instead of losing the whole sample), keep last 1 (never
@@ -84,6 +86,7 @@ RANGES = {
     'min_floor_points': (1, 10_000_000),
     'stale_after': (0.1, 3600.0),
     'min_floor_coverage': (0.05, 1.0),
+    'min_floor_hole': (0.0, 1.0),
     'warn_period': (0.0, 3600.0),
 }
 MIN_VOXEL_SIZE = 0.0005
@@ -134,6 +137,7 @@ class SegmentationNodeParams:
     min_floor_points: int = 1000  # an empty scene needs this many bin-floor points
     stale_after: float = 5.0  # s without a cloud: /diagnostics STALE
     min_floor_coverage: float = 0.6  # an empty scene needs the floor seen over this share
+    min_floor_hole: float = 0.02  # m: nor an enclosed unseen floor patch this wide (0 off)
     warn_period: float = 10.0  # s: a skip cause is logged at most once per this period
     config: SegmentationConfig = SegmentationConfig()
 
@@ -236,8 +240,12 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
     # An empty scene says "the bin is clear": only on evidence of the empty floor.
     evidence = sanity.floor_evidence(columns, cfg.sensor_to_bin, cfg.bin_size,
                                      cfg.floor_band, cfg.wall_margin, sample_bin)
-    problem = sanity.empty_bin_problem(evidence, params.min_floor_points,
-                                       params.min_floor_coverage, cfg.floor_band)
+    problem = (sanity.empty_bin_problem(evidence, params.min_floor_points,
+                                        params.min_floor_coverage, cfg.floor_band)
+               or sanity.floor_hole_problem(
+                   sanity.floor_hole(columns, cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
+                                     cfg.wall_margin, params.min_floor_hole),
+                   params.min_floor_hole))
     if problem is not None:
         cause, message = problem
         return _skip(cause, f'{message}; no scene published, an empty scene would claim '

@@ -168,3 +168,55 @@ def test_floor_evidence_of_an_empty_floor_and_of_impostors():
     # Too few floor points at all: the sensor did not see the bin.
     cause, _ = sanity.empty_bin_problem(sanity.FloorEvidence(999, 1.0, 0.0), 1000, 0.6, 0.01)
     assert cause == 'out_of_view'
+
+
+def _bin_render(camera):
+    """An empty bin (record_synthetic's ray cast and sensor model) and each pixel's
+    noise-free point in the bin frame."""
+    from push_core.frames import matrix_from_quaternion
+    from push_perception import record_synthetic as rs
+    depth, _ = rs.render([], camera)
+    xyz, _ = rs.noisy_frame(depth, camera, np.random.default_rng(0))
+    pose = np.asarray(rs.SENSOR_TO_BIN)
+    truth = rs.sensor_points(depth, camera) @ matrix_from_quaternion(pose[3:]).T + pose[:3]
+    return xyz, truth
+
+
+@pytest.mark.parametrize('width, height, f', [(256, 192, 427.0), (1032, 772, 1100.0)])
+def test_floor_hole_finds_an_object_that_returns_no_light(width, height, f):
+    """Invalid pixels enclosed by the floor and wide enough to hide an object: a hole;
+    scattered dropouts, a smaller patch, a wall's shadow: none."""
+    from push_perception import record_synthetic as rs
+    xyz, p = _bin_render(rs.Camera(width, height, f))
+
+    def hole(patch, min_size=0.02):
+        img = np.where(patch[..., None], np.nan, xyz)
+        return sanity.floor_hole(_image_columns(img), rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01,
+                                 0.005, min_size)
+
+    nothing = np.zeros(p.shape[:2], dtype=bool)
+    assert hole(nothing) is None                      # 1 % NaN, 1 % (0, 0, 0), edges
+    dark = (np.abs(p[..., 0] - 0.05) < 0.015) & (np.abs(p[..., 1] + 0.03) < 0.015)
+    found = hole(dark)
+    assert found is not None and found.pixels >= dark.sum()
+    assert np.allclose(found.centre, (0.05, -0.03), atol=0.004)
+    assert np.allclose(found.size, (0.03, 0.03), atol=0.006)
+    cause, message = sanity.floor_hole_problem(found, 0.02)
+    assert cause == 'floor_hole'
+    assert re.match(r'no object, but a patch of the floor about 3\.\d x 3\.\d cm around '
+                    r'\(0\.0\d\d, -0\.0\d\d\) m returned no points \(\d+ pixels, '
+                    r'min_floor_hole = 0.02 m\): a dark, shiny or transparent object', message)
+    near_wall = (p[..., 0] > 0.155) & (p[..., 0] < 0.185) & (np.abs(p[..., 1]) < 0.02)
+    assert hole(near_wall) is not None                # 1.5 cm of floor between it and the wall
+    disc = np.hypot(p[..., 0] + 0.1, p[..., 1] - 0.05)
+    assert hole(disc < 0.011) is not None             # 22 mm across
+    assert hole(disc < 0.008) is None                 # 16 mm: narrower than min_floor_hole
+    assert hole(disc < 0.008, min_size=0.01) is not None
+    assert hole(dark, min_size=0.0) is None           # the rule off
+    floor = p[..., 2] < 0.001
+    shadow = (p[..., 0] > 0.17) & floor               # 3 cm strip along a wall
+    corner = ((p[..., 0] > 0.17) | (p[..., 1] > 0.12)) & floor
+    assert hole(shadow) is None and hole(corner) is None
+    # Unorganised clouds: no verdict.
+    flat = tuple(c.reshape(-1) for c in _image_columns(np.where(dark[..., None], np.nan, xyz)))
+    assert sanity.floor_hole(flat, rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01, 0.005, 0.02) is None

@@ -470,3 +470,31 @@ def test_garbage_frames_are_never_an_empty_bin_and_each_names_its_cause():
     assert causes['nan'].warning.startswith('no valid point in the cloud (3588 sampled of '
                                             '796704 points')
     assert causes['noise'].cause == causes['noise_inf'].cause == 'incoherent'
+
+
+def test_a_dark_object_on_the_empty_floor_is_not_an_empty_bin():
+    """A 3 cm patch of the floor returning no points (an object that reflects no light)
+    keeps the node from publishing the empty scene; the clear floor publishes it."""
+    from push_perception import record_synthetic as rs
+    from push_perception.cloud import pack_fields
+    camera = rs.Camera()
+    depth, _ = rs.render([], camera)
+    xyz, _ = rs.noisy_frame(depth, camera, np.random.default_rng(4))
+    pose = np.asarray(rs.SENSOR_TO_BIN)
+    p = transform_points(matrix_from_pose(pose), rs.sensor_points(depth, camera).reshape(-1, 3))
+    dark = ((np.abs(p[:, 0] + 0.08) < 0.015) & (np.abs(p[:, 1] - 0.04) < 0.015)).reshape(
+        depth.shape)
+
+    def frame(img):
+        cols = {'x': img[..., 0], 'y': img[..., 1], 'z': img[..., 2]}
+        return conversions.cloud_msg_from_raw(pack_fields(cols, point_step=16),
+                                              'phoxi_camera', Time(sec=5))
+
+    out = process_cloud(frame(xyz), PARAMS)
+    assert out.scene is not None and out.scene.objects == [], out.warning
+    out = process_cloud(frame(np.where(dark[..., None], np.float32(np.nan), xyz)), PARAMS)
+    assert out.scene is None and out.cause == 'floor_hole'
+    assert 'returned no points' in out.warning and out.warning.endswith('frame skipped')
+    off = SegmentationNodeParams(sensor_frame='phoxi_camera', min_floor_hole=0.0)
+    out = process_cloud(frame(np.where(dark[..., None], np.float32(np.nan), xyz)), off)
+    assert out.scene is not None and out.scene.objects == []
