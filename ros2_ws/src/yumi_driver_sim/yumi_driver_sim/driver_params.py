@@ -80,8 +80,8 @@ class RealParams:
         Joint states older than this (seconds) are stale: refused before a push, a
         fault during one.
     wait_for_execution : bool
-        Follow the motion on /joint_states (false: answer at once that the
-        trajectory was sent, without checking arrival; not for the cell).
+        Follow the motion on /joint_states (false: answer at once, success=false,
+        that the trajectory was sent and its arrival not checked; not for the cell).
     goal_tolerance : float
         Every joint of the moving arm within this of the final point (rad) = arrived.
     goal_time_slack : float

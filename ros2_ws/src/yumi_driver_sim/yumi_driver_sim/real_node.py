@@ -435,7 +435,9 @@ class RealDriverNode(DriverNodeBase):
         else:
             self.traj_pub.publish(msg)
         if not p.wait_for_execution:
-            return True, 'trajectory sent, arrival not checked'
+            # Sent is not arrived: only /joint_states can say the motion succeeded.
+            return False, ('trajectory sent, arrival not checked (wait_for_execution:=false): '
+                           'not a motion the robot confirmed')
         with self._run_lock:
             self._run = run
         # The monitor timer ends the run; the bound only matters if it stopped running.
