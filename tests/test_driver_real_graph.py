@@ -39,23 +39,25 @@ def test_real_push_succeeds_only_on_arrival(start_node, ros_env, rclpy_node):
     last = cell.state_at(t_result)
     assert np.max(np.abs(positions(last, names)[:7] - final[:7])) <= 0.01
     assert len(cell.trajectories) == 1  # no hold after a success
-    # The arm lags 0.4 s (tolerated: path_tolerance raised): success only after arrival.
-    cell.set_params('driver_node', path_tolerance=5.0, goal_time_slack=1.0)
-    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.4)
+    # The arm lags 0.1 s (tolerated: path_tolerance raised to its upper bound, 1 rad;
+    # this push's transit moves up to about 5 rad/s, so the lag peaks near 0.55 rad):
+    # success only after arrival.
+    cell.set_params('driver_node', path_tolerance=1.0, goal_time_slack=1.0)
+    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.1)
     status, result, t_result, (t_traj, msg) = cell.push()
     assert result.success, result.message
     duration = trajectory(msg, yumi_home())[3]
-    assert duration + 0.4 - 0.05 <= t_result - t_traj <= duration + 0.4 + FAULT_BOUND, \
+    assert duration + 0.1 - 0.05 <= t_result - t_traj <= duration + 0.1 + FAULT_BOUND, \
         result.message
     # Lagging beyond the slack is not arrival: it fails, naming the joint.
     cell.reset()
-    cell.set_params('driver_node', goal_time_slack=0.1)
-    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.6)
+    cell.set_params('driver_node', goal_time_slack=0.02)
+    cell.set_params('joint_trajectory_controller', fault='lag', lag=0.1)
     status, result, t_result, (t_traj, msg) = cell.push()
     duration = trajectory(msg, yumi_home())[3]
     assert status == GoalStatus.STATUS_ABORTED and not result.success
     assert 'did not arrive: robl_joint_' in result.message and 'hold sent' in result.message
-    assert duration + 0.1 <= t_result - t_traj <= duration + 0.1 + FAULT_BOUND
+    assert duration + 0.02 <= t_result - t_traj <= duration + 0.02 + FAULT_BOUND
     # speed_override set at run time: the same push from home, on the same path, every
     # segment twice as long; success again only on arrival.
     cell.reset()

@@ -99,12 +99,23 @@ def test_real_params_defaults_and_validation():
                                     + [f'robr_joint_{n}' for n in range(1, 8)])
     assert RealParams(joint_prefix='yumi_').joints()[0] == 'yumi_robl_joint_1'
     assert default_controller_joints('p_')[-1] == 'p_robr_joint_7'
+    top = real_params_from_values({'path_tolerance': 1.0, 'joint_state_timeout': 1.0,
+                                   'goal_time_slack': 10.0, 'monitor_rate': 10.0}, params)
+    assert top.path_tolerance == 1.0 and top.monitor_rate == 10.0  # bounds inclusive
     tight = real_params_from_values({'path_tolerance': 0.05}, params)
     assert tight.path_tolerance == 0.05 and params.path_tolerance == 0.2
     for values, words in (({'goal_tolerance': 0.0}, 'goal_tolerance > 0'),
                           ({'path_tolerance': 0.005}, 'goal_tolerance < path_tolerance'),
                           ({'joint_state_timeout': float('nan')}, 'joint_state_timeout'),
                           ({'goal_time_slack': -1.0}, 'goal_time_slack >= 0'),
+                          # Upper bounds: beyond them a check means nothing.
+                          ({'path_tolerance': 10.0}, 'expected path_tolerance <= 1, got 10'),
+                          ({'goal_tolerance': 0.15}, 'expected goal_tolerance <= 0.1'),
+                          ({'joint_state_timeout': 3.0}, 'joint_state_timeout <= 1, got 3'),
+                          ({'robot_state_timeout': 2.0}, 'robot_state_timeout <= 1'),
+                          ({'goal_time_slack': 60.0}, 'goal_time_slack <= 10'),
+                          ({'monitor_rate': 2.0},
+                           r'expected monitor_rate in \[10, 1000\] Hz, got 2.0'),
                           ({'controller_joints': ['a', 'a']}, 'distinct'),
                           ({'trajectory_topic': ''}, 'non-empty trajectory_topic')):
         with pytest.raises(ValueError, match=words):

@@ -198,8 +198,29 @@ def check_place_param(pose, layout) -> tuple:
     return values
 
 
+#: Upper bounds of the real driver's tolerances and times (inclusive). Beyond them a
+#: check stops meaning anything: a path tolerance of 10 rad never faults, a joint
+#: state 3 s old is not "fresh", and a lost state or stalled arm must be held within
+#: about 1 s (the monitor notices a timeout one period after it passes).
+REAL_MAXIMA = {
+    'goal_tolerance': 0.1,          # rad
+    'path_tolerance': 1.0,          # rad
+    'goal_time_slack': 10.0,        # s
+    'joint_state_timeout': 1.0,     # s
+    'robot_state_timeout': 1.0,     # s
+    'start_delay': 5.0,             # s
+    'gripper_timeout': 60.0,        # s
+    'gripper_time': 10.0,           # s
+    'sg_position_tolerance': 10.0,  # mm
+}
+#: The monitor's rate bounds, Hz: at least 10 (a fault seen within 0.1 s), at most 1000.
+MONITOR_RATE_RANGE = (10.0, 1000.0)
+
+
 def check_real_params(params: RealParams) -> RealParams:
-    """Raise ValueError on non-positive tolerances or times, or bad joint lists."""
+    """Raise ValueError on tolerances or times not positive or above
+    :data:`REAL_MAXIMA`, a monitor rate outside :data:`MONITOR_RATE_RANGE`, or bad joint
+    lists."""
     for name in ('goal_tolerance', 'path_tolerance', 'joint_state_timeout', 'monitor_rate',
                  'gripper_timeout', 'robot_state_timeout', 'max_joint_velocity',
                  'sg_position_tolerance'):
@@ -212,6 +233,13 @@ def check_real_params(params: RealParams) -> RealParams:
         if isinstance(value, bool) or not (isinstance(value, (int, float))
                                            and math.isfinite(value) and value >= 0):
             raise ValueError(f'expected {name} >= 0 s, got {value!r}')
+    for name, top in REAL_MAXIMA.items():
+        if getattr(params, name) > top:
+            raise ValueError(f'expected {name} <= {top:g}, got {getattr(params, name)!r}')
+    low, high = MONITOR_RATE_RANGE
+    if not low <= params.monitor_rate <= high:
+        raise ValueError(f'expected monitor_rate in [{low:g}, {high:g}] Hz, got '
+                         f'{params.monitor_rate!r}')
     override = params.speed_override
     if isinstance(override, bool) or not (isinstance(override, (int, float))
                                           and 0.0 < override <= 1.0):
