@@ -88,8 +88,15 @@ def test_real_faults_fail_within_a_second_and_hold(start_node, ros_env, rclpy_no
     assert spin_until(rclpy_node, lambda: len(cell.trajectories) == 2, 5.0)
     hold = cell.trajectories[1][1]
     assert hold.joint_names == msg.joint_names and len(hold.points) == 1
-    np.testing.assert_allclose(hold.points[0].positions,
-                               positions(cell.states[-1][1], hold.joint_names), atol=1e-9)
+    # The last readings are stale (the arm moved on after them): the hold is where the
+    # trajectory has the arm when the fault is seen, not back at the last reading.
+    names, desired, grid, _ = trajectory(msg, home)
+    held = np.array(hold.points[0].positions)
+    nearest = grid[int(np.argmin(np.abs(desired - held[None]).max(axis=1)))]
+    assert np.abs(desired - held[None]).max(axis=1).min() <= 5e-3  # 1 ms grid
+    assert t_last - t_traj + 0.15 <= nearest <= t_result - t_traj + 0.05, (nearest, t_last)
+    stale = positions(cell.states[-1][1], hold.joint_names)
+    assert np.max(np.abs(held - stale)) > 1e-3
     # Stick and lag: the fault is when the desired path leaves the tolerance.
     for fault, lag, words in (('stick', 0.0, 'tracking error'), ('lag', 0.5, 'tracking error')):
         cell.reset()

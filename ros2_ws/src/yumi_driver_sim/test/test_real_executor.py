@@ -149,6 +149,14 @@ def test_following_the_trajectory_arrives_and_a_stall_holds(kin):
     hold = executor.hold(states)
     assert hold.joint_names == names
     np.testing.assert_array_equal(hold.positions[0], traj.desired(last))
+    # What the driver sends: the readings are stale (the arm has moved on since), so
+    # every joint is held where the trajectory has it now, not commanded back.
+    now = traj.desired(t)
+    hold = executor.hold(states, now, 200.0 + t, 0.2)
+    np.testing.assert_array_equal(hold.positions[0], now)
+    assert np.max(np.abs(now - traj.desired(last))) > 0.0
+    fresh = executor.hold(states, now, 200.0 + last + 0.1, 0.2)  # still fresh then
+    np.testing.assert_array_equal(fresh.positions[0], traj.desired(last))
     # A joint reading NaN is held where the fallback (the trajectory now) has it, never
     # sent as NaN; without a fallback there is no hold to send.
     broken = traj.desired(last)

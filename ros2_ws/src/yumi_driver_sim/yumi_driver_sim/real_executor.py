@@ -261,14 +261,22 @@ class RealExecutor:
         traj = getattr(prepared, 'trajectory', prepared)
         return TrajectoryTracker(traj, self.tolerances(), t_sent)
 
-    def hold(self, states: JointStateBuffer, fallback: Optional[ArrayLike] = None
+    def hold(self, states: JointStateBuffer, fallback: Optional[ArrayLike] = None,
+             now: Optional[float] = None, timeout: Optional[float] = None
              ) -> ControllerTrajectory:
         """Every controller joint where /joint_states last put it; a joint whose last
-        reading is not finite (never received, NaN) where ``fallback`` (controller order,
-        e.g. the trajectory's desired positions now) has it, never NaN."""
+        reading is not finite (never received, NaN), or older than ``timeout`` at
+        ``now`` when both are given, where ``fallback`` (controller order, e.g. the
+        trajectory's desired positions now) has it, never NaN. A stale reading is where
+        the arm was before it moved on: a hold there would command it back (at 3 rad/s,
+        0.6 rad in 0.2 s) where the setpoint it was tracking is within the path
+        tolerance of it."""
         q = states.positions(self.joint_names)
         if fallback is not None:
-            q = np.where(np.isfinite(q), q, np.asarray(fallback, dtype=np.float64))
+            usable = np.isfinite(q)
+            if now is not None and timeout is not None:
+                usable &= states.ages(self.joint_names, now) <= timeout
+            q = np.where(usable, q, np.asarray(fallback, dtype=np.float64))
         missing = [n for n, v in zip(self.joint_names, q) if not np.isfinite(v)]
         if missing:
             raise ValueError(f'no finite position to hold for {missing}')

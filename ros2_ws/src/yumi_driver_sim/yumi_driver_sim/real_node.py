@@ -496,10 +496,12 @@ class RealDriverNode(DriverNodeBase):
             run.outcome = (ok, message if ok or not hold else f'{message}; hold sent')
             handle = run.action_handle  # None: _on_goal_response cancels it on arrival
         if hold:
-            try:   # NaN joints are held where the trajectory has them now
-                desired = run.trajectory.desired(self._now() - run.tracker.t_sent)
+            try:   # NaN or stale joints are held where the trajectory has them now
+                now = self._now()
+                desired = run.trajectory.desired(now - run.tracker.t_sent)
                 self.traj_pub.publish(conversions.trajectory_msg_from_controller(
-                    self.real.hold(self.states, desired)))
+                    self.real.hold(self.states, desired, now,
+                                   self.params.joint_state_timeout)))
             except ValueError as err:
                 self.get_logger().error(f'no hold sent: {err}')
             if handle is not None:
