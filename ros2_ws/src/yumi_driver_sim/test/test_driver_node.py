@@ -199,12 +199,13 @@ def test_a_controller_goal_accepted_after_its_run_failed_is_cancelled(monkeypatc
     holds = []
     node = SimpleNamespace(_run_lock=threading.Lock(), states=None, _now=lambda: 0.0,
                            traj_pub=SimpleNamespace(publish=holds.append),
-                           real=SimpleNamespace(hold=lambda states, fallback=None: 'hold'),
+                           real=SimpleNamespace(hold=lambda *args: 'hold'),
                            _on_action_result=lambda run, future: None)
 
     def run():
         return _Run(None, SimpleNamespace(desired=lambda t: None), None,
-                    SimpleNamespace(t_sent=0.0), threading.Event())
+                    SimpleNamespace(t_sent=0.0, tolerances=SimpleNamespace(state_timeout=0.2)),
+                    threading.Event())
 
     def answer(handle):
         return SimpleNamespace(result=lambda: handle)

@@ -501,7 +501,7 @@ class RealDriverNode(DriverNodeBase):
                 desired = run.trajectory.desired(now - run.tracker.t_sent)
                 self.traj_pub.publish(conversions.trajectory_msg_from_controller(
                     self.real.hold(self.states, desired, now,
-                                   self.params.joint_state_timeout)))
+                                   run.tracker.tolerances.state_timeout)))
             except ValueError as err:
                 self.get_logger().error(f'no hold sent: {err}')
             if handle is not None:
