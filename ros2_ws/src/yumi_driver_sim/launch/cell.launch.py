@@ -20,9 +20,6 @@ cell"):
 ``dry_run`` defaults to true: motions are planned, checked and logged, nothing is sent.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import (DeclareLaunchArgument, EmitEvent, IncludeLaunchDescription,
                             RegisterEventHandler)
@@ -36,7 +33,7 @@ from launch_ros.events.lifecycle import ChangeState
 from launch_ros.parameter_descriptions import ParameterValue
 from launch_ros.substitutions import FindPackageShare
 from lifecycle_msgs.msg import Transition
-from yumi_driver_sim.cell_config import reach_params
+from yumi_driver_sim.cell_config import cell_reach, config
 
 #: abb_ros2 YuMi (PR #86): robl_joint_1..7, robr_joint_1..7 in the ros2_control order.
 YUMI_JOINTS = '[' + ', '.join(f'rob{side}_joint_{n}' for side in 'lr'
@@ -45,18 +42,6 @@ YUMI_JOINTS = '[' + ', '.join(f'rob{side}_joint_{n}' for side in 'lr'
 #: relative publisher name resolves to when it runs in no namespace, as started here.
 PHOXI_NODE = 'phoxi_camera'
 PHOXI_POINTS = '/points'
-
-
-def config(pkg, name):
-    """[path] of a package's config YAML, or [] if that package ships none."""
-    path = os.path.join(get_package_share_directory(pkg), 'config', name)
-    return [path] if os.path.exists(path) else []
-
-
-def cell_reach():
-    """[{name: value}] of the driver's workspace rule in cell.yaml, for grasp_quality_node
-    (yumi_driver_sim.cell_config; [] without the file)."""
-    return [reach_params(path) for path in config('yumi_driver_sim', 'cell.yaml')]
 
 
 def arg(name, default, description=''):

@@ -5,27 +5,12 @@
 Each node reads its package's YAML from share/<pkg>/config.
 """
 
-import os
-
-from ament_index_python.packages import get_package_share_directory
 from launch import LaunchDescription
 from launch.actions import DeclareLaunchArgument
 from launch.substitutions import LaunchConfiguration
 from launch_ros.actions import Node
 from launch_ros.parameter_descriptions import ParameterValue
-from yumi_driver_sim.cell_config import reach_params
-
-
-def config(pkg, name):
-    """[path] of a package's config YAML, or [] if that package ships none."""
-    path = os.path.join(get_package_share_directory(pkg), 'config', name)
-    return [path] if os.path.exists(path) else []
-
-
-def cell_reach():
-    """[{name: value}] of the driver's workspace rule in cell.yaml, for grasp_quality_node
-    (yumi_driver_sim.cell_config; [] without the file)."""
-    return [reach_params(path) for path in config('yumi_driver_sim', 'cell.yaml')]
+from yumi_driver_sim.cell_config import cell_reach, config
 
 
 def generate_launch_description():

@@ -38,6 +38,14 @@ def test_grasp_quality_reads_the_drivers_workspace_from_cell_yaml():
         assert "'grasp_quality.yaml') + cell_reach()" in grasp[:300], launch
 
 
+def test_the_launch_files_lookups_read_the_installed_cell_yaml():
+    from yumi_driver_sim.cell_config import cell_reach, config, reach_params
+    [path] = config('yumi_driver_sim', 'cell.yaml')
+    assert path.endswith('share/yumi_driver_sim/config/cell.yaml')
+    assert cell_reach() == [reach_params(path)]
+    assert config('yumi_driver_sim', 'no_such_file.yaml') == []
+
+
 def test_a_parameter_file_without_the_workspace_is_refused(tmp_path):
     import pytest
     from yumi_driver_sim.cell_config import reach_params
