@@ -43,6 +43,10 @@ FINGER_CLEARANCE = 0.02
 #: Penetration (metres) below which two polygons are taken as touching, not overlapping.
 _TOUCH = 1e-9
 
+#: Metres added to a cap or horizon before a pair is skipped by its bounding boxes'
+#: distance: a polygon distance may come out a few ulps below the boxes' one.
+_BOX_MARGIN = 1e-9
+
 #: Largest (pairs x axes x directions) block clearance_table builds at once.
 _MAX_ELEMENTS = 400_000
 
@@ -171,7 +175,7 @@ def clearance_table(footprints: list, half_extents: FloatArray,
         lo = np.array([f.min(axis=0) for f in footprints])
         hi = np.array([f.max(axis=0) for f in footprints])
         box = np.maximum(np.maximum(lo[cols] - hi[rows], lo[rows] - hi[cols]), 0.0)
-        near = np.hypot(box[:, 0], box[:, 1]) < horizon
+        near = np.hypot(box[:, 0], box[:, 1]) < horizon + _BOX_MARGIN
         rows, cols = rows[near], cols[near]
     if len(rows) == 0:
         return table
@@ -274,8 +278,11 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
     smaller of its new distance to i and its nearest neighbour other than i (the
     smallest and second smallest entry of its row). A distance of at least ``cap``
     changes no capped gap, so only pairs whose bounding boxes lie nearer than
-    ``cap`` are computed. At most O(n^2 m) distances instead of
-    :func:`clearance_scores_reference`'s O(n^3 m), the same scores.
+    ``cap`` (plus a nanometre: a polygon distance may come out a few ulps below the
+    boxes') are computed, each with the lower index first as the reference calls it
+    (GEOS's distance is not symmetric to the last bit). At most O(n^2 m) distances
+    instead of :func:`clearance_scores_reference`'s O(n^3 m); the same scores on every
+    scene tested.
 
     Parameters
     ----------
@@ -315,12 +322,16 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
         # bounds it from below: only pairs whose boxes are nearer than cap are exact.
         box = np.maximum(np.maximum(lo[None, :, :] - (hi[i] + shift)[:, None, :],
                                     (lo[i] + shift)[:, None, :] - hi[None, :, :]), 0.0)
-        near = np.hypot(box[..., 0], box[..., 1]) < cap                 # (m, n)
+        near = np.hypot(box[..., 0], box[..., 1]) < cap + _BOX_MARGIN   # (m, n)
         near[:, i] = False
         to_i = np.full(near.shape, np.inf)
         k, j = np.nonzero(near)
         if len(k):
-            to_i[k, j] = shapely.distance(shapely.polygons(moved[k]), polygons[j])
+            # GEOS's distance is not symmetric to the last bit: lower index first, as
+            # footprint_distances (and so the reference) calls it.
+            mover, other = shapely.polygons(moved[k]), polygons[j]
+            to_i[k, j] = shapely.distance(np.where(j > i, mover, other),
+                                          np.where(j > i, other, mover))
         rest = np.where(nearest == i, second, first)                    # (n,)
         gaps = np.minimum(np.minimum(to_i, rest[None, :]), walls[None, :])
         gaps[:, i] = np.minimum(to_i.min(axis=1), moved_walls)

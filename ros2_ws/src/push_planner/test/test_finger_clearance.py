@@ -68,6 +68,33 @@ def test_clearance_scores_are_the_direct_computation(count, seed):
                                                          travel, cap))
 
 
+def test_clearance_scores_on_grids_a_cap_apart_and_overlapping_hulls():
+    """Grids of boxes whose gaps are the cap (a polygon distance may come out a few ulps
+    below the boxes' one) and overlapping hulls: the reference's scores to the bit
+    (GEOS distances are not symmetric to the last bit: both call them alike)."""
+    from push_planner.scene import convex_hull_2d
+    from push_planner.synthetic import box_footprint
+    directions = unit_directions(CONFIG.n_directions)
+    rng = np.random.default_rng(5)
+    for trial in range(240):
+        n = int(rng.integers(2, 8))
+        if trial % 2 == 0:
+            step, half, angle = (float(rng.choice(v)) for v in
+                                 ([0.04, 0.045, 0.05, 0.06], [0.01, 0.015, 0.02],
+                                  [0.0, np.pi / 8, np.pi / 4]))
+            footprints = [box_footprint(np.array([-0.15 + step * (k % 5),
+                                                  -0.1 + step * (k // 5)]),
+                                        np.array([half, half]), angle) for k in range(n)]
+        else:
+            footprints = [convex_hull_2d(c + rng.normal(0.0, 0.01, (30, 2)))
+                          for c in rng.uniform(-0.12, 0.12, (n, 2))]
+        room = clearance_table(footprints, HALF, directions)
+        travel = np.clip(np.minimum(room - 0.002, 0.095), 0.0, None)
+        assert np.array_equal(clearance_scores(footprints, HALF, directions, travel),
+                              clearance_scores_reference(footprints, HALF, directions,
+                                                         travel)), trial
+
+
 def test_separates_two_touching_boxes_without_shoving_them_into_a_third():
     # 0 and 1 touch; 2 is 20 mm beyond 1. Before: gaps 0, 0, 20 mm (capped sum 20 mm).
     scene = Scene((box(0, 0.0, 0.0), box(1, 0.04, 0.0), box(2, 0.10, 0.0)),
