@@ -363,18 +363,19 @@ class FloorHole:
 
 def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
                floor_band: float, wall_margin: float, min_size: float) -> FloorHole | None:
-    """The largest patch of invalid pixels that the floor encloses and that holds a
-    disc of diameter ``min_size`` on the floor, or None.
+    """The largest patch of pixels not seen as floor that the floor encloses and that
+    holds a disc of diameter ``min_size`` on the floor, or None.
 
     An object that returns no light (dark, shiny, transparent) shows as invalid pixels
-    where the floor should be, and the floor-coverage rule cannot tell it from a clear
-    bin (a 5 cm object hides 3 % of the floor). In an organised cloud the pixels are
-    labelled into 8-connected patches of invalid points (NaN or (0, 0, 0)); a patch is
-    a hole when :data:`MIN_HOLE_FLOOR_RIM` of the valid pixels around it are floor
+    where the floor should be, perhaps with a few points too few for a cluster, and
+    the floor-coverage rule cannot tell it from a clear bin (a 5 cm object hides 3 % of
+    the floor). In an organised cloud the pixels are labelled into 8-connected patches
+    of invalid points (NaN or (0, 0, 0)) and points inside the walls off the floor; a
+    patch is a hole when :data:`MIN_HOLE_FLOOR_RIM` of the pixels around it are floor
     points inside the walls (a wall's structured-light shadow borders the wall), it
-    does not touch the image border, and it survives an erosion by a disc of
-    ``min_size`` at the floor's pixel spacing (the median distance of neighbouring
-    floor pixels), so scattered dropouts and thin edge shadows are no hole.
+    does not touch the image border, and it holds a disc of ``min_size`` at the floor's
+    pixel spacing (the median distance of neighbouring floor pixels; an exact distance
+    transform), so scattered dropouts and thin edge shadows are no hole.
 
     Parameters
     ----------
@@ -394,25 +395,26 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
         invalid |= (cols[0] == 0) & (cols[1] == 0) & (cols[2] == 0)
         bx, by, bz = (_row(cols, rot[k], t[k]) for k in range(3))
         half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
-        floor = (~invalid & (np.abs(bz) <= floor_band) & (np.abs(bx) <= half[0])
-                 & (np.abs(by) <= half[1]))
-    steps = []
-    for pair, dx, dy in ((floor[:, 1:] & floor[:, :-1], np.diff(bx, axis=1),
-                          np.diff(by, axis=1)),
-                         (floor[1:, :] & floor[:-1, :], np.diff(bx, axis=0),
-                          np.diff(by, axis=0))):
-        steps.append(np.hypot(dx[pair], dy[pair]))
-    steps = np.concatenate(steps)
-    if steps.shape[0] < MIN_JUDGED or not invalid.any():
+        inside = ~invalid & (np.abs(bx) <= half[0]) & (np.abs(by) <= half[1])
+        floor = inside & (np.abs(bz) <= floor_band)
+        steps = np.concatenate([
+            np.hypot(np.diff(bx, axis=a)[pair], np.diff(by, axis=a)[pair])
+            for a, pair in ((1, floor[:, 1:] & floor[:, :-1]),
+                            (0, floor[1:, :] & floor[:-1, :]))])
+    # The patch: what is not seen, and what is seen inside the walls off the floor (the
+    # few points a dark object does return, too few to be a cluster).
+    patch = invalid | (inside & ~floor)
+    if steps.shape[0] < MIN_JUDGED or not patch.any():
         return None
     spacing = float(np.median(steps))
     if not spacing > 0:
         return None
-    mask = invalid.astype(np.uint8)
+    mask = patch.astype(np.uint8)
     count, labels = cv2.connectedComponents(mask, connectivity=8)
     square = np.ones((3, 3), np.uint8)
-    # The component a valid pixel borders: the largest label among its 8 neighbours.
-    ring = (cv2.dilate(mask, square) > 0) & ~invalid
+    # The component a pixel outside the patch borders: the largest label among its 8
+    # neighbours; enclosed when that rim is (almost) all floor.
+    ring = (cv2.dilate(mask, square) > 0) & ~patch
     beside = cv2.dilate(labels.astype(np.float32), square)[ring].astype(np.intp)
     around = np.bincount(beside, minlength=count)
     on_floor = np.bincount(beside, weights=floor[ring], minlength=count)
@@ -422,11 +424,11 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
     enclosed[edge] = False
     if not enclosed.any():
         return None
-    diameter = max(1, int(round(min_size / spacing)))
-    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (diameter, diameter))
-    core = cv2.erode(mask, disc, borderValue=1) > 0
+    # Holding a disc of min_size: a pixel at least its radius from anything outside the
+    # patch (one exact distance transform, O(pixels) whatever min_size).
+    depth = cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
     holding = np.zeros(count, dtype=bool)
-    holding[labels[core]] = True
+    holding[labels[depth >= 0.5 * min_size / spacing]] = True
     holes = np.flatnonzero(enclosed & holding)
     if holes.shape[0] == 0:
         return None

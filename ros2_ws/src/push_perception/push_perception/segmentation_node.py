@@ -86,7 +86,7 @@ RANGES = {
     'min_floor_points': (1, 10_000_000),
     'stale_after': (0.1, 3600.0),
     'min_floor_coverage': (0.05, 1.0),
-    'min_floor_hole': (0.0, 1.0),
+    'min_floor_hole': (0.0, 0.1),
     'warn_period': (0.0, 3600.0),
 }
 MIN_VOXEL_SIZE = 0.0005

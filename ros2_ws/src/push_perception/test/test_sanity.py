@@ -217,6 +217,16 @@ def test_floor_hole_finds_an_object_that_returns_no_light(width, height, f):
     shadow = (p[..., 0] > 0.17) & floor               # 3 cm strip along a wall
     corner = ((p[..., 0] > 0.17) | (p[..., 1] > 0.12)) & floor
     assert hole(shadow) is None and hole(corner) is None
+    # A dark object that returns a few points (5 %, too few for a cluster) is a hole too.
+    from push_core.frames import matrix_from_quaternion
+    pose = np.asarray(rs.SENSOR_TO_BIN)
+    rot = matrix_from_quaternion(pose[3:])
+    speckled = np.where(dark[..., None], np.nan, xyz)
+    some = dark & (np.random.default_rng(3).random(dark.shape) < 0.05)
+    top = p[some] + [0.0, 0.0, 0.03]                       # on the object, 3 cm up
+    speckled[some] = (top - pose[:3]) @ rot                # back to the sensor frame
+    assert sanity.floor_hole(_image_columns(speckled), rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01,
+                             0.005, 0.02) is not None
     # Unorganised clouds: no verdict.
     flat = tuple(c.reshape(-1) for c in _image_columns(np.where(dark[..., None], np.nan, xyz)))
     assert sanity.floor_hole(flat, rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01, 0.005, 0.02) is None
