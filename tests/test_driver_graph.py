@@ -106,6 +106,7 @@ def test_real_mode_trajectory_follows_the_push_and_limits_refuse(start_node, rcl
     # Sent, never confirmed by /joint_states (wait_for_execution:=false): not a success.
     assert not result.success and 'arrival not checked' in result.message, result.message
     assert 'not a motion the robot confirmed' in result.message
+    assert result.message.startswith('push sent, not confirmed (')  # not "push failed"
     assert spin_until(rclpy_node, lambda: received, 10.0)
     msg = received[0]
     # All 14 controller joints in abb_ros2's order; the arm not pushing is held.

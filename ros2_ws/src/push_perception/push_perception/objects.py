@@ -81,6 +81,8 @@ def thin_footprint(footprint: ArrayLike,
     ring = np.asarray(footprint, dtype=np.float64)
     if ring.ndim != 2 or ring.shape[1] != 2 or ring.shape[0] == 0:
         raise ValueError(f'expected (k >= 1, 2) footprint, got shape {ring.shape}')
+    if not np.all(np.isfinite(ring)):
+        raise ValueError('expected a finite footprint, got NaN/inf vertices')
     if ring.shape[0] >= 3 and polygon_area(ring) >= MIN_FOOTPRINT_AREA:
         return ring
     ends = _segment(ring)

@@ -93,6 +93,8 @@ def test_degenerate_clusters_get_a_thin_footprint_the_scene_check_accepts():
     assert_allclose(thin_footprint(square), square)
     with pytest.raises(ValueError, match=r'expected \(k >= 1, 2\) footprint'):
         thin_footprint(np.zeros((0, 2)))
+    with pytest.raises(ValueError, match='expected a finite footprint'):
+        thin_footprint([[0.0, np.nan]])
 
 
 def test_footprint_exact_on_dense_grids_and_random_clouds():

@@ -262,6 +262,8 @@ class RealDriverNode(DriverNodeBase):
             if fb is not None:
                 self.publish_feedback(goal_handle, *fb)
         ok, message = self._send_and_follow(goal_handle, prepared.trajectory, on_progress)
+        if not p.wait_for_execution:  # sent: the arm may well be moving, nothing failed
+            return False, f'push sent, not confirmed ({summary}): {message}'
         return ok, (f'trajectory executed ({summary}): {message}' if ok
                     else f'push failed ({summary}): {message}')
 
