@@ -87,7 +87,8 @@ class MissedGrasps:
 
     After a miss the cycle does not retry the same grasp on an unchanged scene: while
     the observed centroids stay within ``moved_tolerance`` of those at the last miss,
-    grasps on a missed object are skipped (the next best on another object is taken);
+    grasps on a missed object (found by where it missed, ``spots``: object ids are per
+    frame) are skipped (the next best on another object is taken);
     when none is left the step decides as if no grasp was found (a push, or the end).
     Once the scene changed, a missed object is still remembered by where it is
     (``places``, followed from scene to scene: each place's nearest object on the floor
@@ -98,16 +99,30 @@ class MissedGrasps:
     attribute (``push_interfaces/Grasp``, ``grasp_quality.evaluate.GraspResult``).
     """
 
-    objects: set = field(default_factory=set)
+    spots: list = field(default_factory=list)
     centroids: Any = None
     places: list = field(default_factory=list)
     matched: dict = field(default_factory=dict)
 
     def current(self, io: 'CycleIO', scene, tolerance: float) -> set:
-        """The missed objects still to skip on ``scene`` (forgotten once it moved)."""
-        if self.objects and scene_moved(self.centroids, io.centroids(scene), tolerance):
-            self.objects, self.centroids = set(), None
-        return self.objects
+        """The objects of ``scene`` to skip: each missed object's nearest object within
+        ``tolerance`` of where it missed (segmentation's ids are per frame: two objects
+        of about the same size swap them between frames of an unchanged scene); none
+        once the scene moved."""
+        if self.spots and scene_moved(self.centroids, io.centroids(scene), tolerance):
+            self.spots, self.centroids = [], None
+        if not self.spots:
+            return set()
+        ids, centres = object_centroids(io, scene)
+        skip = set()
+        for spot in self.spots:
+            if not ids:
+                break
+            gap = np.linalg.norm(centres - spot, axis=1)
+            nearest = int(np.argmin(gap))
+            if gap[nearest] <= tolerance:
+                skip.add(ids[nearest])
+        return skip
 
     def earlier(self, io: 'CycleIO', scene, radius: float) -> set:
         """The objects of ``scene`` that missed on an earlier scene (``places`` follow
@@ -137,11 +152,12 @@ class MissedGrasps:
             if index is not None:
                 del self.places[index]
             return
-        self.objects.add(object_id)
         ids, centres = object_centroids(io, scene)
         self.centroids = centres.tolist()
-        if index is None and object_id in ids:
-            self.places.append(centres[ids.index(object_id)])
+        if object_id in ids:
+            self.spots.append(centres[ids.index(object_id)])
+            if index is None:
+                self.places.append(centres[ids.index(object_id)])
 
 
 def object_centroids(io: 'CycleIO', scene) -> tuple[list, np.ndarray]:

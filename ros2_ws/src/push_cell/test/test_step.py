@@ -213,18 +213,46 @@ class Grasp:
         return self.name
 
 
+#: Three objects apart: ids 0, 1, 2 (their order).
+THREE = ((0.0, 0.0, 0.0), (0.1, 0.0, 0.0), (-0.1, 0.05, 0.0))
+
+
 def test_a_missed_grasp_is_not_retried_on_the_unchanged_scene():
     a, b = Grasp('a', 1), Grasp('b', 2)
     cell = Cell(0.9, [(a, 0.9), (b, 0.6)], picked=False)
     counters, misses = CycleCounters(), MissedGrasps()
-    first = cycle_step(cell, SCENE, CycleParams(), counters, misses)
-    assert (first.target, misses.objects) == (a, {1})
-    second = cycle_step(cell, SCENE, CycleParams(), counters, misses)
+    first = cycle_step(cell, THREE, CycleParams(), counters, misses)
+    assert first.target is a and np.allclose(misses.spots, [THREE[1]])
+    second = cycle_step(cell, THREE, CycleParams(), counters, misses)
     assert second.target is b and second.quality == pytest.approx(0.6)
     assert 'skipped 1 grasps on objects [1]' in second.decision.reason
     # Both objects missed on this scene: nothing left to grasp, no push: the end.
     with pytest.raises(NothingToDo):
-        cycle_step(cell, SCENE, CycleParams(), counters, misses)
+        cycle_step(cell, THREE, CycleParams(), counters, misses)
+
+
+class Relabelled(Cell):
+    """Grasps from the scene itself, as grasp quality rates segmented objects: one per
+    object, its id the object's index in this frame (segmentation's ids are per frame),
+    the object at x = 0 rated 0.9, the others 0.6."""
+
+    def evaluate(self, scene, include_zero_quality=False):
+        self.calls.append('evaluate')
+        grasps = [Grasp(f'g at {c[0]:.1f}', k) for k, c in enumerate(scene)]
+        qualities = [0.9 if c[0] == 0.0 else 0.6 for c in scene]
+        return Evaluation(max(qualities), grasps, qualities)
+
+
+def test_a_missed_object_is_skipped_where_it_is_whatever_its_id_in_the_next_frame():
+    """Two objects of about the same size swap ids between frames of the unchanged
+    scene: the one that missed is skipped, not the other one."""
+    cell, misses = Relabelled(0.9, picked=False), MissedGrasps()
+    first = cycle_step(cell, THREE[:2], CycleParams(), CycleCounters(), misses)
+    assert first.target.name == 'g at 0.0' and first.target.object_id == 0
+    swapped = (THREE[1], THREE[0])                 # the same objects, ids 1 and 0 now
+    second = cycle_step(cell, swapped, CycleParams(), CycleCounters(), misses)
+    assert second.target.name == 'g at 0.1', second.target
+    assert 'skipped 1 grasps on objects [1]' in second.decision.reason
 
 
 def test_a_missed_object_is_tried_again_once_the_scene_moved():
