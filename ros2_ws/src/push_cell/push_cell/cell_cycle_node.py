@@ -33,6 +33,7 @@ seconds unless one is cancelled (a goal accepted late is caught too), and the cy
 stops with a message saying so: it never captures or decides while the arm may move.
 """
 
+import math
 import sys
 import threading
 import time
@@ -446,6 +447,12 @@ class CellCycleNode(CycleWaits, Node):
             include_zero_quality=bool(include_zero_quality)), '/evaluate_grasps')
         if not quality.success:
             raise StepError(f'/evaluate_grasps refused the scene: {quality.message}')
+        values = [quality.overall_quality] + [g.quality for g in quality.best_grasps]
+        if not all(math.isfinite(v) for v in values):
+            raise StepError(f'/evaluate_grasps answered a non-finite quality (overall '
+                            f'{quality.overall_quality}, grasps '
+                            f'{[g.quality for g in quality.best_grasps]}): not a rating '
+                            'the cycle can decide on')
         self.last_quality = clip_quality(quality.overall_quality)
         return Evaluation(float(quality.overall_quality), tuple(quality.best_grasps),
                           tuple(g.quality for g in quality.best_grasps))
@@ -456,6 +463,8 @@ class CellCycleNode(CycleWaits, Node):
         plan = self._call(self.plan_client, PlanPush.Request(policy=policy, scene=scene),
                           '/plan_push')
         self._action = None  # planned: the decision may still be to grasp
+        if plan.success and math.isnan(plan.push.score):  # inf is a score (a ratio)
+            raise StepError(f'/plan_push answered a push of score NaN ({plan.message})')
         return PlanAnswer(bool(plan.success), plan.push if plan.success else None,
                           float(plan.push.score), plan.message)
 

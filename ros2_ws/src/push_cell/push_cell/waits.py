@@ -143,8 +143,10 @@ class CycleWaits:
                             f'{self._cancel_all(name)}') from None
         except NodeTrouble as trouble:
             raise NodeTrouble(f'{trouble}; {self._cancel_all(name)}', fatal=True) from None
-        if not handle.accepted:
-            return False, f'{name} rejected the goal'
+        if not handle.accepted:  # nothing moved: a refusal, not a failed motion
+            kind = 'grasp' if 'grasp' in name else 'push'
+            return False, (f'{kind} refused: {name} rejected the goal (the driver is '
+                           'inactive or busy; nothing moved)')
         with self._lock:
             self._goal = handle
         if self._stop_now:      # stop_now's cancel may have reached the server first

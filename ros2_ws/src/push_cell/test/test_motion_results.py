@@ -19,14 +19,17 @@ class Driver:
     ended."""
 
     def __init__(self, context, answer, run=0.0):
-        from rclpy.action import ActionServer, CancelResponse
+        from rclpy.action import ActionServer, CancelResponse, GoalResponse
         from rclpy.callback_groups import ReentrantCallbackGroup
         from rclpy.node import Node
         self.node = Node('fake_driver', context=context)
         self.answer, self.run, self.goals, self.ended = answer, run, 0, threading.Event()
-        self.server = ActionServer(self.node, ExecuteGrasp, '/execute_grasp', self._execute,
-                                   cancel_callback=lambda _: CancelResponse.ACCEPT,
-                                   callback_group=ReentrantCallbackGroup())
+        self.reject = False  # as driver_node rejects goals while inactive or busy
+        self.server = ActionServer(
+            self.node, ExecuteGrasp, '/execute_grasp', self._execute,
+            goal_callback=lambda _: GoalResponse.REJECT if self.reject else GoalResponse.ACCEPT,
+            cancel_callback=lambda _: CancelResponse.ACCEPT,
+            callback_group=ReentrantCallbackGroup())
 
     def _execute(self, handle):
         self.goals += 1
@@ -73,6 +76,12 @@ def test_a_failed_real_motion_stops_the_cycle_a_sim_miss_or_a_refusal_does_not(g
     heard(cycle, 'yumi (real)')
     driver.answer = (True, 'grasp executed')
     assert grasp(cycle) == (True, 'grasp executed')
+    assert driver.goals == 5
+    # A goal the real driver rejects (inactive, busy): nothing moved, a refusal.
+    driver.reject = True
+    heard(cycle, 'yumi (real)')
+    assert grasp(cycle) == (False, 'grasp refused: /execute_grasp rejected the goal (the '
+                                   'driver is inactive or busy; nothing moved)')
     assert driver.goals == 5
 
 

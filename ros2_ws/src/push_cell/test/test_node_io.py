@@ -36,3 +36,30 @@ def test_an_unreadable_cloud_is_a_value_error():
     broken.points.point_step = 5
     with pytest.raises(ValueError):
         target_points(SegmentedScene(objects=[broken]), 1)
+
+
+def test_a_non_finite_quality_or_score_is_a_named_step_error():
+    """NaN from /evaluate_grasps or /plan_push: a StepError naming the service, not a
+    ValueError deep in the decision rules (inf is a paper-literal ratio score)."""
+    from types import SimpleNamespace
+    from push_cell.cell_cycle_node import CellCycleNode, StepError
+    from push_interfaces.msg import Grasp
+    from push_interfaces.srv import EvaluateGrasps, PlanPush
+
+    def node(answer):
+        return SimpleNamespace(_call=lambda client, request, name: answer, _action=None,
+                               evaluate_client=None, plan_client=None, last_quality=0.0,
+                               params=SimpleNamespace(grasps_per_object=10))
+    good = EvaluateGrasps.Response(success=True, overall_quality=0.5,
+                                   best_grasps=[Grasp(quality=0.5)])
+    assert CellCycleNode.evaluate(node(good), SegmentedScene()).q_overall == 0.5
+    for overall, grasp in ((float('nan'), 0.5), (0.5, float('nan')), (float('inf'), 0.5)):
+        bad = EvaluateGrasps.Response(success=True, overall_quality=overall,
+                                      best_grasps=[Grasp(quality=grasp)])
+        with pytest.raises(StepError, match='/evaluate_grasps answered a non-finite'):
+            CellCycleNode.evaluate(node(bad), SegmentedScene())
+    plan = PlanPush.Response(success=True, push=PushAction(score=float('inf')))
+    assert CellCycleNode.plan(node(plan), SegmentedScene(), 'p').score == float('inf')
+    plan.push.score = float('nan')
+    with pytest.raises(StepError, match='/plan_push answered a push of score NaN'):
+        CellCycleNode.plan(node(plan), SegmentedScene(), 'p')
