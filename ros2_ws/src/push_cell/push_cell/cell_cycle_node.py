@@ -49,8 +49,8 @@ from push_cell.params import CycleParams, PARAM_NAMES, params_from_values
 from push_cell.step import (clip_quality, cycle_step, Evaluation, MissedGrasps, NothingToDo,
                             PlanAnswer, StepError)
 from push_cell.waits import CycleWaits, StopRequested
-from push_cell.watch import (Degraded, node_of_status, NodeGuard, NodeTrouble, SERVERS,
-                             ServerWatch)
+from push_cell.watch import (Degraded, node_of_status, NodeGuard, NodeRetries, NodeTrouble,
+                             SERVERS, ServerWatch)
 from push_core.health import CauseLatch
 from push_core.params import declare_from_defaults
 from push_interfaces.action import ExecuteGrasp, ExecutePush
@@ -68,6 +68,10 @@ from rclpy.qos import DurabilityPolicy, QoSProfile
 from std_srvs.srv import Trigger
 
 LATCHED = QoSProfile(depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+#: Steps in a row interrupted by a lost or restarted node (each retried with a fresh
+#: scene) after which the cycle stops: a node that fails on this heap every time (a
+#: crash, a respawn) would otherwise keep it retrying without ever counting an action.
+MAX_NODE_RETRIES = 3
 
 
 def object_centroids(scene) -> list:
@@ -318,6 +322,7 @@ class CellCycleNode(CycleWaits, Node):
     def _run(self) -> None:
         reason, fault = 'stopped by /cell_cycle/stop after the current action', None
         motion_end = self.get_clock().now().nanoseconds
+        retries = NodeRetries(MAX_NODE_RETRIES)
         try:
             while not self._stop.is_set() and rclpy.ok(context=self.context):
                 try:
@@ -340,6 +345,7 @@ class CellCycleNode(CycleWaits, Node):
                         reason = why
                         break
                     self._step(scene)
+                    retries.succeeded()
                 except (StopRequested, NothingToDo):
                     raise
                 except NodeTrouble as trouble:
@@ -347,6 +353,7 @@ class CellCycleNode(CycleWaits, Node):
                     self.get_logger().warning(str(trouble))
                     if trouble.fatal:
                         raise
+                    retries.failed(trouble)
                     self.degraded.set('retry', f'retrying with a fresh scene: {trouble}',
                                       time.monotonic())
                     self.degraded.clear('retry', time.monotonic())

@@ -162,6 +162,25 @@ class NodeTrouble(StepError):
         self.fatal = fatal
 
 
+class NodeRetries:
+    """Steps in a row retried after a non-fatal :class:`NodeTrouble`, at most ``limit``:
+    a node that fails on this heap every time (a crash, a respawn) would otherwise keep
+    the cycle retrying without ever counting an action."""
+
+    def __init__(self, limit: int) -> None:
+        self.limit, self.count = int(limit), 0
+
+    def failed(self, trouble: NodeTrouble) -> None:
+        """One more step interrupted; StepError once ``limit`` are in a row."""
+        self.count += 1
+        if self.count >= self.limit:
+            raise StepError(f'{self.count} steps in a row interrupted by a lost or '
+                            f'restarted node, the last: {trouble}')
+
+    def succeeded(self) -> None:
+        self.count = 0
+
+
 class Degraded:
     """What is degraded now, by key, each kept ``recent`` s after it cleared.
 

@@ -205,3 +205,18 @@ def test_the_arm_may_be_away_after_any_failed_real_motion_but_a_refusal():
     assert not arm_may_be_away(real, False, 'grasp refused: outside the workspace')
     assert not arm_may_be_away(real, False, 'push refused: pushes in the bin only')
     assert not arm_may_be_away(sim, False, 'object slipped out during lift')
+
+
+def test_retries_after_node_trouble_are_bounded_in_a_row():
+    from push_cell.cell_cycle_node import MAX_NODE_RETRIES
+    from push_cell.watch import NodeRetries, NodeTrouble, StepError
+    retries = NodeRetries(MAX_NODE_RETRIES)
+    trouble = NodeTrouble('grasp_quality_node restarted during /evaluate_grasps', False)
+    for _ in range(MAX_NODE_RETRIES - 1):
+        retries.failed(trouble)
+    retries.succeeded()                          # a step that ran: the count restarts
+    for _ in range(MAX_NODE_RETRIES - 1):
+        retries.failed(trouble)
+    with pytest.raises(StepError, match=r'^3 steps in a row interrupted by a lost or '
+                                        r'restarted node, the last: grasp_quality_node'):
+        retries.failed(trouble)
