@@ -64,25 +64,35 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
     for lost, why in (('motors_on', 'motors on: false'), ('auto_mode', 'AUTO mode: false'),
                       ('rapid_running', 'RAPID running: false'),
                       ('egm', 'EGM joint motion not active on T_ROB_L')):
-        cell.reset()
-        n_traj = len(cell.trajectories)
-        handle = cell.send()
-        assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
-        spin_until(rclpy_node, lambda: False, 0.5)
-        t_set = time.time()
-        cell.set_params('rws_client', **{lost: False})
-        status, result, t_result = cell.result(handle)
+        saying = runtime if lost == 'egm' else states
+        for attempt in range(3):
+            cell.reset()
+            n_traj = len(cell.trajectories)
+            handle = cell.send()
+            assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
+            spin_until(rclpy_node, lambda: False, 0.5)
+            t_set = time.time()
+            cell.set_params('rws_client', **{lost: False})
+            status, result, t_result = cell.result(handle)
+
+            def said_off():
+                return [stamp(m) for _, m in saying
+                        if stamp(m) >= t_set - 0.01 and not ready(m)]
+            # The driver can hear the state before this test's subscription does (a
+            # loaded machine): wait for it here, then bound the result by its own stamp.
+            assert spin_until(rclpy_node, lambda: bool(said_off()), 5.0), lost
+            off = said_off()
+            if result.success and off[0] >= t_result - 0.05:
+                # The arm arrived before the stand-in said the state was lost (a slow
+                # parameter call under load): nothing was tested; again.
+                cell.set_params('rws_client', **{lost: True})
+                n = len(states)
+                assert spin_until(rclpy_node, lambda: len(states) > n + 1, 5.0)
+                continue
+            break
         assert status == GoalStatus.STATUS_ABORTED and not result.success, (lost, result)
         assert 'robot state lost' in result.message and why in result.message, result.message
         assert 'hold sent' in result.message
-        saying = runtime if lost == 'egm' else states
-
-        def said_off():
-            return [stamp(m) for _, m in saying if stamp(m) >= t_set - 0.01 and not ready(m)]
-        # The driver can hear the state before this test's subscription does (a loaded
-        # machine): wait for it here, then bound the result by the message's own stamp.
-        assert spin_until(rclpy_node, lambda: bool(said_off()), 5.0), lost
-        off = said_off()
         assert t_result - off[0] <= FAULT_BOUND, (lost, t_result - off[0])
         assert spin_until(rclpy_node, lambda: len(cell.trajectories[-1][1].points) == 1, 5.0)
         cell.set_params('rws_client', **{lost: True})

@@ -29,7 +29,7 @@ from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_BIN_SIZE
 from push_core.gripper import ParallelJawGripper, SuctionGripper
 from push_core.reach import GraspReach, within_reach
-from push_core.validation import check_bin_size, check_points
+from push_core.validation import check_bin_size, check_points, check_positive
 from scipy.special import ndtri
 from scipy.stats import qmc
 
@@ -489,11 +489,23 @@ def evaluate_observed_scene(objects: Sequence[ObservedObject],
 
 
 def _observed_points(obj: ObservedObject) -> NDArray[np.float64]:
+    """The cluster's points, refused (ValueError naming the object) when fewer than
+    :data:`MIN_OBJECT_POINTS` distinct ones, not above the floor, or with a given mass
+    not finite and > 0 (the prism model's rules)."""
     oid = int(obj.object_id)
     pts = check_points(obj.points, f'points of object {oid}', min_count=MIN_OBJECT_POINTS)
+    # Distinct rows are at least the distinct values of any one coordinate (a 1-D sort,
+    # cheap); the rows themselves are compared only when every coordinate repeats.
+    if not any(len(np.unique(pts[:, c])) >= MIN_OBJECT_POINTS for c in range(3)):
+        distinct = len(np.unique(pts, axis=0))
+        if distinct < MIN_OBJECT_POINTS:
+            raise ValueError(f'expected at least {MIN_OBJECT_POINTS} distinct points of '
+                             f'object {oid}, got {distinct} (of {len(pts)})')
     if float(pts[:, 2].max()) <= 1e-3:
         raise ValueError(f'expected object {oid} height > 1 mm above the floor, got '
                          f'{float(pts[:, 2].max())}')
+    if obj.mass is not None:
+        check_positive(obj.mass, f'mass of object {oid} (kg)')
     return pts
 
 

@@ -129,6 +129,25 @@ def test_unsegmented_points_block_the_gripper():
     assert free.q_jaw > observed_jaw_bound(0.9) and blocked.q_jaw == 0.0
 
 
+def test_degenerate_observed_clusters_and_masses_are_refused_by_the_points_model():
+    """As the prism model refuses them: fewer than 10 distinct points (a repeated
+    point), a given mass not finite and > 0."""
+    top = np.array([[x, y, 0.03] for x in np.arange(-0.014, 0.015, 0.002)
+                    for y in np.arange(-0.014, 0.015, 0.002)])
+    repeated = np.repeat(top[:3], 20, axis=0)              # 60 rows, 3 distinct points
+    with pytest.raises(ValueError, match=r'expected at least 10 distinct points of object '
+                                         r'4, got 3 \(of 60\)'):
+        ev.evaluate_observed_scene([ObservedObject(repeated, 4)],
+                                   rng=np.random.default_rng(0))
+    grid = np.array([[x, y, z] for x in (0.0, 0.01) for y in (0.0, 0.01)
+                     for z in (0.02, 0.03, 0.04)])         # 12 distinct, 2-3 per axis
+    ev.evaluate_observed_scene([ObservedObject(grid, 5)], rng=np.random.default_rng(0))
+    for mass in (0.0, -1.0, float('nan'), float('inf')):
+        with pytest.raises(ValueError, match=r'expected mass of object 0 \(kg\) > 0'):
+            ev.evaluate_observed_scene([ObservedObject(top, 0, mass=mass)],
+                                       rng=np.random.default_rng(0))
+
+
 def test_bad_parameters():
     with pytest.raises(ValueError, match='expected friction > 0'):
         ev.QualityParams(friction=0.0)
