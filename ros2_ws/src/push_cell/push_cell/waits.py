@@ -56,12 +56,15 @@ class CycleWaits:
         for node in self._needed():
             self._hold_for(node, 'before the next step')
 
-    def _hold_for(self, node: Optional[str], doing: str) -> None:
+    def _hold_for(self, node: Optional[str], doing: str) -> bool:
         """Hold while ``node`` is lost (nothing of the cycle's in flight there); a stop
-        ends the wait (StopRequested)."""
+        ends the wait (StopRequested). True when it held."""
+        held = False
         while self._check_node(node, doing, in_flight=False):
+            held = True
             if self._stop.wait(0.1):
                 raise StopRequested()
+        return held
 
     # ------------------------------------------------------------------ waiting
     def _wait(self, future, timeout: float, what: str, node: Optional[str] = None):
@@ -96,6 +99,8 @@ class CycleWaits:
                     return self._wait(client.call_async(request), timeout, name, node)
                 except TimeoutError as err:
                     errors.append(str(err))
+                    if attempt == self.params.retries:
+                        break   # the last attempt: no retry to announce
                     self.get_logger().warning(f'{err}; retrying')
                     self.degraded.set('retry', f'retrying {name} ({attempt + 1} of '
                                       f'{self.params.retries}): {err}', time.monotonic())
@@ -111,13 +116,21 @@ class CycleWaits:
         StepError: it never captures or plans with the arm in the bin or the view."""
         timeout = self.params.motion_timeout
         node = SERVERS.get(name)
-        self._hold_for(node, f'before {name}')   # the driver lost: hold, as a step does
+        kind, self._action = self._action, None  # counted once the goal is sent
+        start = time.monotonic()
+        if self._hold_for(node, f'before {name}'):   # the driver lost: hold, as a step does
+            # The decision's scene is from before the loss (up to node_wait old; the
+            # heap may have been touched meanwhile): decide again on a fresh one.
+            raise NodeTrouble(f'{node} was lost before {name} ({time.monotonic() - start:.1f}'
+                              ' s): no goal sent; deciding again on a fresh scene',
+                              fatal=False)
         if not client.wait_for_server(timeout_sec=self.params.service_timeout):
             raise StepError(f'action {name} not available')
         with self._lock:
             if self._stop.is_set():     # a stop since the decision: no goal is sent
                 raise StopRequested()
             self._goal_name = name  # in flight from here: a stop names it
+            self._action = kind
         self._frames_after_ns = None  # frames taken while the arm moves are not the cycle's
         try:
             ok, message = self._run_goal(client, goal, name, node, timeout)

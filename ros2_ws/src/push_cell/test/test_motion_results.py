@@ -112,3 +112,26 @@ def test_a_driver_restart_during_a_goal_is_fatal(graph):
     assert err.value.fatal
     assert driver.ended.wait(5.0)   # the fake's goal ends before the graph is torn down
     time.sleep(0.5)                 # and its result reaches the cycle's client
+
+
+def test_a_driver_lost_after_the_decision_sends_no_goal_and_counts_nothing(graph):
+    """The hold before a goal can last node_wait: the decision's scene is then from
+    before the loss, so no goal goes out; the step is decided again on a fresh scene
+    (a non-fatal NodeTrouble) and no action is counted."""
+    from push_cell.watch import NodeTrouble
+    cycle, driver = graph
+    driver.answer = (True, 'grasp executed')
+    cycle.watch.heard('driver_node', time.monotonic() - 10.0, 'd1', '', 0, 'yumi (real)')
+    cycle.guard.start_run(['driver_node'])
+    back = threading.Timer(0.5, heard, (cycle, 'yumi (real)', 'd1'))
+    back.start()
+    cycle._action = 'grasp'
+    with pytest.raises(NodeTrouble, match=r'driver_node was lost before /execute_grasp '
+                                          r'\(\d+\.\d s\): no goal sent') as err:
+        grasp(cycle)
+    back.join()
+    assert not err.value.fatal and cycle._action is None
+    time.sleep(0.3)
+    assert driver.goals == 0
+    heard(cycle, 'yumi (real)', 'd1')
+    assert grasp(cycle) == (True, 'grasp executed')    # heard again: the goal goes out
