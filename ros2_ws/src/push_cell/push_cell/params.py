@@ -136,6 +136,14 @@ class CycleParams:
 PARAM_NAMES = tuple(f.name for f in fields(CycleParams))
 
 
+#: Bounds check_params adds: the request field's range, a sane number of extra service
+#: attempts, and the shortest capture retry (shorter ones call the camera on every pass
+#: of the scene wait, flooding it until scene_timeout).
+MAX_UINT32 = 2**32 - 1
+MAX_RETRIES = 10
+MIN_CAPTURE_RETRY = 0.5
+
+
 def check_params(params: CycleParams) -> CycleParams:
     """Return ``params`` if every value is in range; raise ValueError naming the first not."""
     if params.decision not in DECISION_MODES:
@@ -154,6 +162,11 @@ def check_params(params: CycleParams) -> CycleParams:
     for name in ('grasps_per_object', 'retries', 'min_contact_points'):
         if int(getattr(params, name)) < 0:
             raise ValueError(f'expected {name} >= 0, got {getattr(params, name)}')
+    if int(params.grasps_per_object) > MAX_UINT32:   # EvaluateGrasps' uint32 field
+        raise ValueError(f'expected grasps_per_object <= {MAX_UINT32}, got '
+                         f'{params.grasps_per_object}')
+    if int(params.retries) > MAX_RETRIES:
+        raise ValueError(f'expected retries <= {MAX_RETRIES}, got {params.retries}')
     for name in ('scene_timeout', 'service_timeout', 'motion_timeout', 'moved_tolerance',
                  'node_timeout', 'node_wait', 'miss_radius'):
         value = float(getattr(params, name))
@@ -167,8 +180,10 @@ def check_params(params: CycleParams) -> CycleParams:
             0.0 <= params.frame_acquisition_time <= 60.0:
         raise ValueError(f'expected frame_acquisition_time in [0, 60] s, got '
                          f'{params.frame_acquisition_time}')
-    if not math.isfinite(params.capture_retry) or params.capture_retry < 0.0:
-        raise ValueError(f'expected capture_retry >= 0, got {params.capture_retry}')
+    if not math.isfinite(params.capture_retry) or not (
+            params.capture_retry == 0.0 or params.capture_retry >= MIN_CAPTURE_RETRY):
+        raise ValueError(f'expected capture_retry 0 (never) or >= {MIN_CAPTURE_RETRY} s, got '
+                         f'{params.capture_retry}')
     try:
         check_calibration_map(*params.push_calibration)
     except ValueError as err:
