@@ -139,8 +139,16 @@ def isotonic_map(predicted: ArrayLike, outcome: ArrayLike, min_block: int = 10
     if len(blocks) > 1 and blocks[-1][2] < min_block:
         v2, s2, c2 = blocks.pop()
         blocks[-1] = [blocks[-1][0] + v2, blocks[-1][1] + s2, blocks[-1][2] + c2]
-    return (tuple(round(b[0] / b[2], 6) for b in blocks),
-            tuple(round(b[1] / b[2], 6) for b in blocks))
+    # Knots are rounded to 6 decimals; blocks whose means round alike are pooled, or
+    # the map would repeat a quality (check_calibration_map refuses it).
+    pooled = []
+    for block in blocks:
+        if pooled and round(block[0] / block[2], 6) == round(pooled[-1][0] / pooled[-1][2], 6):
+            pooled[-1] = [a + b for a, b in zip(pooled[-1], block)]
+        else:
+            pooled.append(list(block))
+    return (tuple(round(b[0] / b[2], 6) for b in pooled),
+            tuple(round(b[1] / b[2], 6) for b in pooled))
 
 
 def check_calibration_map(knots_x: ArrayLike, knots_y: ArrayLike

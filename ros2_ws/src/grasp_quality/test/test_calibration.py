@@ -82,6 +82,16 @@ def test_isotonic_map_merges_blocks_smaller_than_min_block():
     assert len(x) == 2 and x == pytest.approx((0.15, 0.35)) and y == pytest.approx((0.5, 1.0))
 
 
+def test_isotonic_map_pools_blocks_whose_rounded_knots_coincide():
+    """Two blocks whose mean predictions differ below the knots' 6 decimals: pooled,
+    so the map is one its own check accepts."""
+    p = [0.3] * 10 + [0.3000004] * 10 + [0.9] * 10
+    o = [0] * 10 + [1] * 5 + [0] * 5 + [1] * 10
+    x, y = calibration.isotonic_map(p, o)
+    calibration.check_calibration_map(x, y)
+    assert x == (0.3, 0.9) and y == pytest.approx((0.25, 1.0))
+
+
 def test_calibrated_interpolates_clamps_and_keeps_no_grasp_at_zero():
     out = calibration.calibrated([0.0, 0.05, 0.2, 0.35, 0.9], (0.1, 0.3, 0.5), (0.2, 0.4, 0.8))
     assert out == pytest.approx([0.0, 0.2, 0.3, 0.5, 0.8])
