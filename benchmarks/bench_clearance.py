@@ -16,7 +16,8 @@ Scenes: random boxes (4 vertices, ``push_planner.synthetic.random_box_scene``) o
 and 30 objects, and a grid of 50 discs of 200 vertices (segmentation hulls have 10 to
 200), the reviewer's worst case within the default limits.
 
-Usage: ``python benchmarks/bench_clearance.py [--repeats 3] [--skip-reference-above 30]``.
+Usage: ``python benchmarks/bench_clearance.py [--repeats 3] [--skip-reference-above 30]
+[--vertices 200] [--no-reference]`` (``--vertices 1000``: the scene check's limit).
 The last line printed is one JSON object.
 """
 
@@ -51,12 +52,12 @@ def disc_grid_scene(count=50, vertices=200, radius=0.012):
     return Scene(tuple(objects), bin_geometry)
 
 
-def scenes(seed):
+def scenes(seed, vertices=200):
     from push_planner.synthetic import random_box_scene
     rng = np.random.default_rng(seed)
     return {'boxes_10': random_box_scene(10, rng, max_tries=50000),
             'boxes_30': random_box_scene(30, rng, max_tries=50000),
-            'discs_50x200': disc_grid_scene()}
+            f'discs_50x{vertices}': disc_grid_scene(vertices=vertices)}
 
 
 def best_of(fn, repeats):
@@ -74,6 +75,11 @@ def main():
     parser.add_argument('--seed', type=int, default=7)
     parser.add_argument('--skip-reference-above', type=int, default=30,
                         help='objects above which the reference runs once (it is slow)')
+    parser.add_argument('--vertices', type=int, default=200,
+                        help="the discs' vertices (the scene check allows up to 1000)")
+    parser.add_argument('--no-reference', action='store_true',
+                        help='time the policies only (the reference takes minutes on '
+                             'large discs)')
     args = parser.parse_args()
     from push_planner.candidates import unit_directions
     from push_planner.clearance import (clearance_scores, clearance_scores_reference,
@@ -83,7 +89,7 @@ def main():
     config = PlannerConfig()
     directions = unit_directions(config.n_directions)
     figures = {'load_average_1min': round(os.getloadavg()[0], 2)}
-    for name, scene in scenes(args.seed).items():
+    for name, scene in scenes(args.seed, args.vertices).items():
         footprints = [o.footprint for o in scene.objects]
         half = scene.bin.half_extents
         room = clearance_table(footprints, half, directions)
@@ -91,15 +97,19 @@ def main():
                                     config.push_length - config.approach_clearance), 0.0, None)
         fast, a = best_of(lambda: clearance_scores(footprints, half, directions, travel),
                           args.repeats)
-        ref_repeats = 1 if len(footprints) > args.skip_reference_above else args.repeats
-        slow, b = best_of(lambda: clearance_scores_reference(footprints, half, directions,
-                                                             travel), ref_repeats)
         figures[f'{name}_scores_ms'] = round(fast * 1e3, 2)
-        figures[f'{name}_reference_ms'] = round(slow * 1e3, 2)
-        figures[f'{name}_speedup'] = round(slow / fast, 1)
-        figures[f'{name}_max_difference'] = float(np.abs(a - b).max())
-        print(f'{name}: clearance_scores {fast * 1e3:.1f} ms, reference {slow * 1e3:.1f} ms '
-              f'({slow / fast:.1f}x), largest difference {np.abs(a - b).max():.3g}')
+        if args.no_reference:
+            print(f'{name}: clearance_scores {fast * 1e3:.1f} ms')
+        else:
+            ref_repeats = 1 if len(footprints) > args.skip_reference_above else args.repeats
+            slow, b = best_of(lambda: clearance_scores_reference(
+                footprints, half, directions, travel), ref_repeats)
+            figures[f'{name}_reference_ms'] = round(slow * 1e3, 2)
+            figures[f'{name}_speedup'] = round(slow / fast, 1)
+            figures[f'{name}_max_difference'] = float(np.abs(a - b).max())
+            print(f'{name}: clearance_scores {fast * 1e3:.1f} ms, reference '
+                  f'{slow * 1e3:.1f} ms ({slow / fast:.1f}x), largest difference '
+                  f'{np.abs(a - b).max():.3g}')
         for policy in POLICIES:
             start = time.perf_counter()
             result = plan_push(scene, policy, config, np.random.default_rng(0))

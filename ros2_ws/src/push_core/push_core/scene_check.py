@@ -64,7 +64,9 @@ class SceneLimits:
         Points of all objects together (``max_points``), counted from the clusters'
         PointCloud2 width x height, before decoding.
     max_footprint_vertices : int
-        Vertices per footprint (segmentation hulls have 10 to 200).
+        Vertices per footprint (segmentation hulls have 10 to 200; the planner's exact
+        clearances cost (k_i + k_j)^2 per pair: two 10,000-vertex rings took 12.5 s and
+        3.2 GB in max_clearance_paper).
     bin_tolerance : float
         Metres a footprint (or a decoded point) may reach past a wall, and a centroid
         below the floor (segmented footprints are a little noisy at the walls).
@@ -72,7 +74,7 @@ class SceneLimits:
 
     max_objects: int = 50
     max_points: int = 1_000_000
-    max_footprint_vertices: int = 10_000
+    max_footprint_vertices: int = 1000
     bin_tolerance: float = 0.01
 
 

@@ -95,6 +95,14 @@ def test_limits():
     with pytest.raises(ValueError, match='expected object 0 footprint of at most 8 vertices, '
                                          'got 9'):
         _check(_obj(0, footprint=circle), limits=limits)
+    # The default: 1,000 vertices (segmentation's hulls have 10 to 200; the planner's
+    # exact clearances cost the square of them).
+    angles = np.linspace(0.0, 2 * np.pi, 1001, endpoint=False)
+    ring = 0.01 * np.column_stack([np.cos(angles), np.sin(angles)])
+    _check(_obj(0, footprint=ring[:1000]))
+    with pytest.raises(ValueError, match='expected object 0 footprint of at most 1000 '
+                                         'vertices, got 1001'):
+        _check(_obj(0, footprint=ring))
 
 
 def test_centroid_tolerance_is_the_documented_one():

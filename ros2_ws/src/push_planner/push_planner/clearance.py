@@ -182,8 +182,10 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     vertices, normals, real = _padded_normals(footprints)
     both = np.vstack([directions, -directions])
     centres = np.array([f.mean(axis=0) for f in footprints])
-    # Chunks of pairs bound the memory of the (pairs, axes, directions) arrays.
-    chunk = max(1, _MAX_ELEMENTS // (2 * vertices.shape[1] * len(both)))
+    # Chunks of pairs bound the memory of the (pairs, axes, directions) and (pairs,
+    # axes, vertices) arrays (axes: both rings' edges).
+    k = vertices.shape[1]
+    chunk = max(1, _MAX_ELEMENTS // (2 * k * max(k, len(both))))
     for begin in range(0, len(rows), chunk):
         pick = slice(begin, begin + chunk)
         entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick], both)
