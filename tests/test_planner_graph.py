@@ -160,12 +160,14 @@ def test_a_sim_lookahead_node_starts_its_helpers_before_the_first_request(
 
 
 # Section V as the paper states it (push_planner.paper_policies); quasi_random_paper is
-# clipped to the bin but not collision-checked, so only its bounds are checked here.
+# clipped to the bin but not collision-checked by itself: the node checks its draw and
+# refuses one that is not safe (``not sent to a robot``).
 PAPER_POLICIES = ['quasi_random_paper', 'boundary_shear_paper', 'free_space_paper',
                   'max_clearance_paper', 'cluster_diffusion_paper']
 
 
 def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
+    from push_planner.candidates import plan_problem
     from push_planner.planner_node import intake, PlannerNodeParams
     from push_planner.policies import plan_push
     proc = start_node('push_planner', 'planner_node', params={'seed': 5})
@@ -175,20 +177,21 @@ def test_plain_start_serves_the_paper_literal_policies(start_node, rclpy_node):
     client = _drawing_client(rclpy_node, scene)
     for policy in PAPER_POLICIES:
         response = client.call(_request(policy, scene), retries=0)
+        # The node's push is the in-process plan on the same message's scene.
+        plan = plan_push(intake(scene, params), policy, params.planner_config(), expected_rng)
+        if policy == 'quasi_random_paper' and not response.success:
+            problem = plan_problem(intake(scene, params), params.planner_config(), plan)
+            assert problem is not None and problem in response.message, response.message
+            assert 'not sent to a robot' in response.message
+            continue
         assert response.success, f'{policy}: {response.message}'
         push = response.push
         assert push.policy == policy and push.header.frame_id == 'bin'
-        # The node's push is the in-process plan on the same message's scene.
-        plan = plan_push(intake(scene, params), policy, params.planner_config(), expected_rng)
         assert plan.object_id == push.object_id
         assert [push.start.x, push.start.y, push.start.z] == plan.start.tolist()
         assert [push.end.x, push.end.y, push.end.z] == plan.end.tolist()
         assert push.score == plan.score
-        if policy == 'quasi_random_paper':
-            interior = shapely.box(-HALF[0], -HALF[1], HALF[0], HALF[1]).buffer(1e-6)
-            assert interior.contains(_sweep(push))
-        else:
-            _check_safe(push, scene)
+        _check_safe(push, scene)     # quasi_random_paper's too: the node checked it
     client.close()
     one = _heap_msg(seed=4, n=1)
     for policy in ('boundary_shear_paper', 'free_space_paper'):
@@ -339,6 +342,9 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
         if policy in MAY_FAIL[name] and not response.success:
             assert 'no collision-free push among' in response.message, response.message
             continue
+        if policy == 'quasi_random_paper' and not response.success:
+            assert 'not sent to a robot' in response.message, response.message
+            continue
         assert response.success, f'{policy}: {response.message}'
         # The planner used one of the scenes published so far (replay loops, ids are
         # per frame): the target exists in it and the push is safe in it.
@@ -348,13 +354,10 @@ def test_replay_segmentation_planner_chain(name, start_node, rclpy_node):
         used = [s for s in scenes if s.header.stamp == stamp]
         assert used, 'push stamp is not the stamp of a published scene'
         assert response.push.object_id in [o.id for o in used[-1].objects]
-        if policy == 'quasi_random_paper':     # clipped to the bin, not collision-checked
-            interior = shapely.box(-HALF[0], -HALF[1], HALF[0], HALF[1]).buffer(1e-6)
-            assert interior.contains(_sweep(response.push))
-        else:
-            _check_safe(response.push, used[-1])
+        _check_safe(response.push, used[-1])
         answered[policy] = response.push
-    assert set(POLICIES + PAPER_POLICIES) - MAY_FAIL[name] <= set(answered)
+    refused = {'quasi_random_paper'} - set(answered)   # its one draw may be unsafe
+    assert set(POLICIES + PAPER_POLICIES) - MAY_FAIL[name] - refused <= set(answered)
 
 
 def test_installed_params_file_starts_the_node(start_node, rclpy_node):

@@ -197,6 +197,29 @@ def first_collision_free(context: PlanContext, candidates: Candidates,
             + f'{len(ranked)} collide with another object or a wall)')
 
 
+def plan_problem(scene: Scene, config: PlannerConfig, plan: PushPlan) -> Optional[str]:
+    """Why ``plan`` is not a push :func:`first_collision_free` would accept (its start
+    inside its target's footprint, the pusher's sweep meeting another object or a
+    wall), or None. For pushes of policies that do not check their own."""
+    context = PlanContext(scene, config)
+    rows = [k for k, o in enumerate(scene.objects) if o.id == plan.object_id]
+    if not rows:
+        return f'its target {plan.object_id} is not in the scene'
+    row = np.array(rows[:1])
+    start, end = np.asarray(plan.start, float)[None, :2], np.asarray(plan.end, float)[None, :2]
+    travel = end - start
+    length = float(np.linalg.norm(travel))
+    if not length > 0.0:
+        return 'it does not move'
+    direction = travel / length
+    if not start_clear_of_target(context.padded_footprints[row], start, direction,
+                                 config.pusher.depth)[0]:
+        return f'its start lies inside its target {plan.object_id}'
+    if not context.checker.collision_free(row, start, end)[0]:
+        return 'the pusher meets another object or a wall on its way'
+    return None
+
+
 def plan_from_candidate(context: PlanContext, candidates: Candidates, index: int,
                         policy: str, score: float) -> PushPlan:
     """The PushPlan of candidate ``index`` at ``push_height``."""

@@ -123,7 +123,8 @@ def quasi_random_paper(context: PlanContext, rng: np.random.Generator) -> PlanRe
     and the segment is clipped to the bin interior shrunk by the jaws' half extents and
     ``wall_clearance``.
     It is not collision-checked and not redrawn (ours: collision-checked, up to
-    ``random_tries`` draws). Score 0.
+    ``random_tries`` draws). Score 0. ``planner_node`` checks the draw before it
+    answers (``candidates.plan_problem``) and refuses an unsafe one: no robot gets it.
 
     Ambiguities, and the choice made:
 

@@ -37,6 +37,7 @@ from push_core.scene_check import check_scene, SceneLimits
 from push_interfaces.msg import SegmentedScene
 from push_interfaces.srv import PlanPush
 from push_planner import conversions
+from push_planner.candidates import plan_problem
 from push_planner.policies import check_policy_name, plan_push, PlanFailure
 from push_planner.registry import PolicyLoadError, prepare_policy
 from push_planner.scene import BinGeometry, PlannerConfig, PusherGeometry, Scene
@@ -45,6 +46,9 @@ from push_ros.scene_service import scene_for_request, SceneServiceNode
 from visualization_msgs.msg import MarkerArray
 
 _DEFAULT_CONFIG = PlannerConfig()
+#: Policies whose pushes are not collision-checked by the policy itself (the paper's
+#: literal quasi-random draw): the node checks each before it answers one.
+UNCHECKED_POLICIES = ('quasi_random_paper',)
 
 
 @dataclass(frozen=True)
@@ -181,6 +185,14 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
     if isinstance(result, PlanFailure):
         response.success, response.message = False, result.reason
         return response
+    if policy in UNCHECKED_POLICIES:
+        problem = plan_problem(scene, params.planner_config(), result)
+        if problem is not None:
+            response.success = False
+            response.message = (f'{policy}: the drawn push of object {result.object_id} is '
+                                f'not sent to a robot: {problem} (the literal baseline '
+                                'of the paper is neither collision-checked nor redrawn)')
+            return response
     response.success = True
     response.push = conversions.push_msg_from_plan(result, params.bin_frame,
                                                    scene_msg.header.stamp)

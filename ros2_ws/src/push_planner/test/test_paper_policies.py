@@ -326,6 +326,36 @@ def test_quasi_random_paper_is_one_unfiltered_draw():
     assert 10 <= unsafe < 40      # about half sweep the neighbour: nothing filtered them
 
 
+def test_the_node_refuses_an_unsafe_quasi_random_paper_draw_and_passes_a_safe_one():
+    """The in-process policy is the paper's unchecked draw; /plan_push checks it
+    (candidates.plan_problem) before a robot could receive it."""
+    from push_planner.candidates import plan_problem
+    scene = Scene((box_object(0, [-0.03, 0.0], [0.03, 0.03], 0.04),
+                   box_object(1, [0.03, 0.0], [0.03, 0.03], 0.04)))
+    msg = conversions.scene_msg_from_scene(scene)
+    params = PlannerNodeParams()
+    seen = {True: 0, False: 0}
+    for seed in range(40):
+        paper = plan_push(scene, 'quasi_random_paper', CONFIG, np.random.default_rng(seed))
+        other = shapely.Polygon(scene.objects[1 - paper.object_id].footprint)
+        unsafe = _sweep(paper.start, paper.end, CONFIG.pusher).intersects(other)
+        problem = plan_problem(scene, CONFIG, paper)
+        assert (problem is not None) == unsafe, (seed, problem)
+        answer = respond(PlanPush.Request(policy='quasi_random_paper', scene=msg), None,
+                         params, np.random.default_rng(seed), None)
+        assert answer.success == (problem is None), answer.message
+        if problem is not None:
+            assert answer.message == (
+                f'quasi_random_paper: the drawn push of object {paper.object_id} is not sent '
+                f'to a robot: {problem} (the literal baseline of the paper is neither '
+                'collision-checked nor redrawn)')
+        seen[answer.success] += 1
+    assert seen[True] >= 5 and seen[False] >= 5
+    inside = PushPlan(start=np.array([-0.03, 0.0, 0.015]), end=np.array([0.05, 0.0, 0.015]),
+                      object_id=0, policy='p', score=0.0)
+    assert plan_problem(scene, CONFIG, inside) == 'its start lies inside its target 0'
+
+
 def _angle(seed, n_objects=1):
     """The angle quasi_random_paper draws with ``seed`` (after the object)."""
     rng = np.random.default_rng(seed)
