@@ -177,10 +177,11 @@ def cluster_diffusion(context: PlanContext, rng: np.random.Generator) -> PlanRes
                            'cluster_diffusion')
     clusters = cluster_objects(context.centroids, context.config.cluster_distance,
                                context.config.max_cluster_size)
-    rows, directions = [], []
+    rows, directions, grouped = [], [], False
     for cluster in clusters:
         if len(cluster) < 2:
             continue
+        grouped = True
         centre = context.centroids[cluster].mean(axis=0)
         for row in cluster:
             away = context.centroids[row] - centre
@@ -188,9 +189,10 @@ def cluster_diffusion(context: PlanContext, rng: np.random.Generator) -> PlanRes
                 rows.append(row)
                 directions.append(away / np.linalg.norm(away))
     if not rows:
-        return PlanFailure('cluster_diffusion: no cluster of two or more objects within '
-                           f'cluster_distance {context.config.cluster_distance} m',
-                           'cluster_diffusion')
+        why = ('every clustered object has its centroid at its cluster centre (no way '
+               'away from it)' if grouped else 'no cluster of two or more objects within '
+               f'cluster_distance {context.config.cluster_distance} m')
+        return PlanFailure(f'cluster_diffusion: {why}', 'cluster_diffusion')
     rows, directions = np.array(rows), np.array(directions)
     scores = np.array([d @ context.free_space(r).direction for r, d in zip(rows, directions)])
     candidates = candidate_pushes(context, rows, directions)

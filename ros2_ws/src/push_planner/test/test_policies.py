@@ -123,6 +123,22 @@ def test_cluster_diffusion_score_is_cosine_with_free_space_direction():
     assert plan.score == pytest.approx(max(others), abs=1e-6) or plan.score <= max(others)
 
 
+def test_cluster_diffusion_says_why_when_every_way_away_is_zero():
+    """Two objects whose centroids coincide (a small box on a large one, crossing thin
+    plates) form a cluster with no direction away from its centre: the reason says so,
+    not 'no cluster'."""
+    scene = Scene((box_object(0, [0.0, 0.0], [0.04, 0.005], 0.03),
+                   box_object(1, [0.0, 0.0], [0.005, 0.04], 0.04)))
+    plan = plan_push(scene, 'cluster_diffusion', CONFIG, np.random.default_rng(0))
+    assert isinstance(plan, PlanFailure)
+    assert plan.reason == ('cluster_diffusion: every clustered object has its centroid at '
+                           'its cluster centre (no way away from it)')
+    apart = Scene((box_object(0, [-0.15, 0.0], [0.01, 0.01], 0.03),
+                   box_object(1, [0.15, 0.0], [0.01, 0.01], 0.03)))
+    assert 'no cluster of two or more objects within cluster_distance' in plan_push(
+        apart, 'cluster_diffusion', CONFIG, np.random.default_rng(0)).reason
+
+
 def test_quasi_random_is_reproducible_by_seed_and_varies_with_it():
     scene = random_box_scene(6, np.random.default_rng(11))
     first = plan_push(scene, 'quasi_random', CONFIG, np.random.default_rng(5))
