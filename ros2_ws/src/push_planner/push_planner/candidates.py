@@ -179,12 +179,9 @@ def first_collision_free(context: PlanContext, candidates: Candidates,
         # Growing batches: the best few first, then more per call once they collide.
         batch = ranked[begin:begin + size]
         begin, size = begin + size, min(2 * size, _MAX_BATCH)
-        rows = candidates.rows[batch]
-        free = start_clear_of_target(context.padded_footprints[rows], candidates.starts[batch],
-                                     candidates.directions[batch],
-                                     context.config.pusher.depth)
-        free &= context.checker.collision_free(rows, candidates.starts[batch],
-                                               candidates.ends[batch])
+        clear, swept = _push_clear(context, candidates.rows[batch], candidates.starts[batch],
+                                   candidates.ends[batch], candidates.directions[batch])
+        free = clear & swept
         if free.any():
             return int(batch[np.argmax(free)])
     low = int((~context.pushable[candidates.rows[order]]).sum())
@@ -211,13 +208,21 @@ def plan_problem(scene: Scene, config: PlannerConfig, plan: PushPlan) -> Optiona
     length = float(np.linalg.norm(travel))
     if not length > 0.0:
         return 'it does not move'
-    direction = travel / length
-    if not start_clear_of_target(context.padded_footprints[row], start, direction,
-                                 config.pusher.depth)[0]:
+    clear, swept = _push_clear(context, row, start, end, travel / length)
+    if not clear[0]:
         return f'its start lies inside its target {plan.object_id}'
-    if not context.checker.collision_free(row, start, end)[0]:
+    if not swept[0]:
         return 'the pusher meets another object or a wall on its way'
     return None
+
+
+def _push_clear(context: PlanContext, rows: np.ndarray, starts: FloatArray, ends: FloatArray,
+                directions: FloatArray) -> tuple:
+    """(m,) bool each: the pusher at the start is behind its target's footprint, and its
+    sweep start -> end meets no other object and no wall."""
+    clear = start_clear_of_target(context.padded_footprints[rows], starts, directions,
+                                  context.config.pusher.depth)
+    return clear, context.checker.collision_free(rows, starts, ends)
 
 
 def plan_from_candidate(context: PlanContext, candidates: Candidates, index: int,
