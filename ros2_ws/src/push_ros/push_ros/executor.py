@@ -43,6 +43,10 @@ class SteadyMultiThreadedExecutor(MultiThreadedExecutor):
                 ConditionReachedException):
             return
         with self._queued_lock:
+            if handler.done():
+                # rclpy checked it before a worker finished it (its generator yields
+                # from a list it checked earlier): nothing is left to run.
+                return
             started = self._queued.get(handler)
             if started is None:
                 self._queued[handler] = started = threading.Event()
