@@ -454,15 +454,14 @@ class CellCycleNode(CycleWaits, Node):
             include_zero_quality=bool(include_zero_quality)), '/evaluate_grasps')
         if not quality.success:
             raise StepError(f'/evaluate_grasps refused the scene: {quality.message}')
-        values = [quality.overall_quality] + [g.quality for g in quality.best_grasps]
-        if not all(math.isfinite(v) for v in values):
+        qualities = tuple(g.quality for g in quality.best_grasps)
+        if not all(math.isfinite(v) for v in (quality.overall_quality,) + qualities):
             raise StepError(f'/evaluate_grasps answered a non-finite quality (overall '
-                            f'{quality.overall_quality}, grasps '
-                            f'{[g.quality for g in quality.best_grasps]}): not a rating '
-                            'the cycle can decide on')
+                            f'{quality.overall_quality}, grasps {list(qualities)}): not a '
+                            'rating the cycle can decide on')
         self.last_quality = clip_quality(quality.overall_quality)
         return Evaluation(float(quality.overall_quality), tuple(quality.best_grasps),
-                          tuple(g.quality for g in quality.best_grasps))
+                          qualities)
 
     def plan(self, scene, policy: str) -> PlanAnswer:
         """/plan_push of ``policy`` on ``scene`` (a plan lost with its node: a failed push)."""

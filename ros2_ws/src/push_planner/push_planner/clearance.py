@@ -172,10 +172,8 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     table = np.minimum(table, horizon).reshape(len(footprints), m)
     rows, cols = np.triu_indices(len(footprints), k=1)
     if np.isfinite(horizon) and len(rows):
-        lo = np.array([f.min(axis=0) for f in footprints])
-        hi = np.array([f.max(axis=0) for f in footprints])
-        box = np.maximum(np.maximum(lo[cols] - hi[rows], lo[rows] - hi[cols]), 0.0)
-        near = np.hypot(box[:, 0], box[:, 1]) < horizon + _BOX_MARGIN
+        lo, hi = _boxes(footprints)
+        near = _box_gap(lo[rows], hi[rows], lo[cols], hi[cols]) < horizon + _BOX_MARGIN
         rows, cols = rows[near], cols[near]
     if len(rows) == 0:
         return table
@@ -313,8 +311,7 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
     first = pair[rows, nearest] if n else np.zeros(0)
     second = pair[rows, order[:, 1]] if n >= 2 else np.full(n, np.inf)
     polygons = np.array([shapely.Polygon(f) for f in footprints], dtype=object)
-    lo = np.array([f.min(axis=0) for f in footprints]).reshape(n, 2)
-    hi = np.array([f.max(axis=0) for f in footprints]).reshape(n, 2)
+    lo, hi = _boxes(footprints)
     scores = np.zeros((n, len(directions)))
     for i in range(n):  # one object at a time, all its directions at once
         shift = travel[i][:, None] * directions                        # (m, 2)
@@ -322,9 +319,8 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
         moved_walls = np.min(half[None, None, :] - np.abs(moved), axis=(1, 2))
         # A distance >= cap changes no capped gap, and the bounding boxes' distance
         # bounds it from below: only pairs whose boxes are nearer than cap are exact.
-        box = np.maximum(np.maximum(lo[None, :, :] - (hi[i] + shift)[:, None, :],
-                                    (lo[i] + shift)[:, None, :] - hi[None, :, :]), 0.0)
-        near = np.hypot(box[..., 0], box[..., 1]) < cap + _BOX_MARGIN   # (m, n)
+        near = _box_gap((lo[i] + shift)[:, None], (hi[i] + shift)[:, None], lo[None],
+                        hi[None]) < cap + _BOX_MARGIN                   # (m, n)
         near[:, i] = False
         to_i = np.full(near.shape, np.inf)
         k, j = np.nonzero(near)
@@ -339,6 +335,21 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
         gaps[:, i] = np.minimum(to_i.min(axis=1), moved_walls)
         scores[i] = np.minimum(np.maximum(gaps, 0.0), cap).sum(axis=1) - before
     return scores
+
+
+def _boxes(footprints: list) -> tuple:
+    """(n, 2) lower and upper corners of each footprint's bounding box."""
+    lo = np.array([f.min(axis=0) for f in footprints]).reshape(len(footprints), 2)
+    hi = np.array([f.max(axis=0) for f in footprints]).reshape(len(footprints), 2)
+    return lo, hi
+
+
+def _box_gap(lo_a: FloatArray, hi_a: FloatArray, lo_b: FloatArray, hi_b: FloatArray
+             ) -> FloatArray:
+    """Distance between boxes (..., 2) corners, 0 where they overlap: a lower bound of
+    the distance between the polygons they hold."""
+    gap = np.maximum(np.maximum(lo_b - hi_a, lo_a - hi_b), 0.0)
+    return np.hypot(gap[..., 0], gap[..., 1])
 
 
 def clearance_scores_reference(footprints: list, half_extents, directions, travel,
