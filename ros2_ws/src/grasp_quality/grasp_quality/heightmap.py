@@ -19,7 +19,13 @@ sees top surfaces, so the scene becomes a 2.5D map on an xy grid of the bin fram
   ``occupied`` map (the depth image's gradient, Dex-Net 2.0's edge normals).
 
 One-cell holes between points (edge dropout) are closed: an empty cell with at least
-``fill_neighbours`` observed neighbours takes the highest neighbour.
+``fill_neighbours`` observed neighbours takes the highest neighbour. An object sampled
+more sparsely than the grid (a dark or shiny surface, a decimated cloud) would otherwise
+be lone columns with free floor between them that the jaws pinch: an object with fewer
+than ``sparse_points_per_cell`` points per cell they occupy has the free cells of its
+points' convex hull within ``unseen_gap`` times its points' mean spacing of one of its
+cells occupied, at that cell's height, as what the camera cannot see. A densely seen
+object, concave or not, is left as seen.
 """
 
 from dataclasses import dataclass
@@ -29,6 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_SENSOR_TO_BIN
 from push_core.validation import check_bin_size, check_points, check_positive_fields
 from scipy import ndimage
+from scipy.spatial import ConvexHull, QhullError
 
 #: Labels of cells that hold no object.
 FREE, REST, WALL = -1, -2, -3
@@ -51,6 +58,14 @@ class HeightMapParams:
         lower by more than this, m [ours: 3 mm, about 4 sensor sd].
     fill_neighbours : int
         An empty cell with at least this many observed 8-neighbours is closed [ours: 5].
+    unseen_gap : float
+        A sparsely seen object's unseen hull cells are occupied out to this many times
+        the mean spacing of its points (sqrt(hull area / points)) [ours: 1.5, a
+        distance to the nearest point a uniform random sampling exceeds at 0.1 % of
+        places; 0: off].
+    sparse_points_per_cell : float
+        An object is sparsely seen when it has fewer points than this per cell its
+        points occupy [ours: 1.5; the sim's PhoXi gives at least 2.2].
     shadow_steps : int
         Samples per camera ray behind an observed point [ours: 8, a cell apart for a
         60 mm object 0.2 m off the camera axis].
@@ -62,11 +77,13 @@ class HeightMapParams:
     margin: float = 0.04
     edge_drop: float = 0.003
     fill_neighbours: int = 5
+    unseen_gap: float = 1.5
+    sparse_points_per_cell: float = 1.5
     shadow_steps: int = 8
     camera: tuple = tuple(DEFAULT_SENSOR_TO_BIN[:3])
 
     def __post_init__(self):
-        check_positive_fields(self, allow_zero=('shadow_steps',))
+        check_positive_fields(self, allow_zero=('shadow_steps', 'unseen_gap'))
         if len(self.camera) != 3 or not np.all(np.isfinite(self.camera)):
             raise ValueError(f'expected a finite (3,) camera position, got {self.camera}')
 
@@ -89,6 +106,7 @@ class HeightMap:
         self.occupied, self.surface, self.label, self.top = self._rasterise(pts, labels)
         self.observed = np.isfinite(self.surface)
         self._close_holes()
+        self._fill_unseen(len(points))
         self._shadows()
         self._walls()
         smooth = ndimage.gaussian_filter(self.occupied, 1.0, mode='nearest')
@@ -122,9 +140,9 @@ class HeightMap:
             total = np.bincount(flat, weights=pts[:, 2], minlength=n)
             seen = count > 0
             surface[seen] = total[seen] / count[seen]
-            self._points = pts
+            self._points, self._labels = pts, labels
         else:
-            self._points = np.zeros((0, 3))
+            self._points, self._labels = np.zeros((0, 3)), np.zeros(0, dtype=np.int64)
         return (occupied.reshape(self.shape), surface.reshape(self.shape),
                 label.reshape(self.shape), top.reshape(self.shape))
 
@@ -147,6 +165,44 @@ class HeightMap:
         self.label[i, j] = labels[best[i, j], i, j]
         self.surface[i, j] = self.occupied[i, j]
         self.observed = seen | fill
+
+    def _fill_unseen(self, count: int):
+        """Occupy the unseen hull cells of each sparsely seen object (module docstring)."""
+        factor, below = self.params.unseen_gap, self.params.sparse_points_per_cell
+        if factor == 0 or count == 0 or len(self._labels) == 0:
+            return
+        lab = self._labels
+        seen = (self.top >= 0) & (self.label >= 0) & (self.label < count)
+        cells = np.bincount(self.label[seen], minlength=count)[:count]
+        points = np.bincount(lab[lab >= 0], minlength=count)[:count]
+        sparse = np.flatnonzero((cells >= 3) & (points < below * cells))
+        if len(sparse) == 0:
+            return
+        order = np.argsort(lab, kind='stable')
+        start = np.searchsorted(lab[order], np.arange(count + 1))
+        boxes = ndimage.find_objects(np.where(self.label >= 0, self.label + 1, 0), count)
+        for k in sparse:
+            xy = self._points[order[start[k]:start[k + 1]], :2]
+            try:
+                hull = ConvexHull(xy)
+            except QhullError:
+                continue  # collinear: a segment, no area to fill
+            win = boxes[k]
+            eq = hull.equations
+            c = self.centres()[win]
+            fill = self.label[win] == FREE
+            fill &= np.all(c @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=-1)
+            if not fill.any():
+                continue
+            # A 2-D hull's volume is its area: the mean spacing of its points.
+            limit = factor * np.sqrt(hull.volume / len(xy))
+            gap, (ni, nj) = ndimage.distance_transform_edt(self.label[win] != k,
+                                                           return_indices=True)
+            fill &= gap * self.pitch <= limit
+            fi, fj = np.nonzero(fill)
+            occ = self.occupied[win]
+            occ[fi, fj] = occ[ni[fi, fj], nj[fi, fj]]
+            self.label[win][fi, fj] = k
 
     def _shadows(self):
         """What the camera cannot see behind each observed top point is occupied."""

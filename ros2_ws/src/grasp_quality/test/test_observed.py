@@ -307,6 +307,65 @@ def test_a_grasp_whose_open_fingers_land_is_planned_where_the_descent_stops():
     assert observed.above_landing(flat, 0, np.zeros((1, 2)), axis, z, jaw) == z
 
 
+def sparse_top(n, sx=0.03, sy=0.06, z=0.03, seed=1):
+    """``n`` random points on a box top (its corners among them): a dark surface, or a
+    decimated cloud."""
+    xy = (np.random.default_rng(seed).random((n, 2)) - 0.5) * [sx, sy]
+    xy[:4] = 0.49 * np.array([[-sx, -sy], [-sx, sy], [sx, -sy], [sx, sy]])
+    return np.column_stack([xy, np.full(n, z)])
+
+
+@pytest.mark.parametrize('n', [10, 30, 100, 300])
+def test_a_sparsely_seen_object_is_occupied_between_its_points(n):
+    # Seen as lone columns, the free floor between them is where the jaws would close
+    # on a 2 mm column; the unseen cells between the points are occupied instead.
+    pts = sparse_top(n)
+    bare = HeightMap([pts], None, (0.4, 0.3, 0.1), HeightMapParams(unseen_gap=0.0))
+    hm = HeightMap([pts], None, (0.4, 0.3, 0.1))
+    inner = top(0.0, 0.0, 0.02, 0.05, 0.0)[:, :2]
+    occ, lab = hm.sample(inner, 'occupied', 'label')
+    assert (lab == 0).mean() > 0.9 and occ[lab == 0] == pytest.approx(0.03)
+    assert (bare.sample(inner, 'label')[0] == 0).mean() < 0.8
+    # Nothing outside the points' hull, nor seen surface invented: the cup finds no rim.
+    assert hm.sample(np.array([[0.0, 0.04], [0.025, 0.0]]), 'label')[0].tolist() == [FREE] * 2
+    assert hm.observed.sum() == bare.observed.sum()
+    # Across the 30 mm side, the fingers meet the object's width, not a column.
+    c = observed.close_jaws(hm, np.array([[0.0, 0.0, 0.02]]), np.array([[1.0, 0.0]]),
+                            QualityParams().jaw)
+    assert c.width[0] > 0.02 and not c.empty[0]
+    # The best jaw grasp: its width, not a lone column's (the bare map's, below 100
+    # points).
+    widths = []
+    for gap in (0.0, 3.0):
+        p = replace(QualityParams(), heightmap=HeightMapParams(unseen_gap=gap))
+        result = evaluate_observed_scene([ObservedObject(pts, 1)], None, params=p,
+                                         rng=np.random.default_rng(0))
+        widths.append(next(g.width for g in result.best_grasps if g.kind == 'parallel_jaw'))
+    assert widths[1] >= 0.025 and (n > 100 or widths[0] < 0.01)
+
+
+def test_a_densely_seen_concave_object_is_left_as_seen():
+    # A thin L, most of its hull free floor: every cell has several points, so the floor
+    # inside the L was seen, not missed.
+    pts = np.vstack([top(0.0, 0.0, 0.10, 0.01, 0.02), top(-0.045, 0.045, 0.01, 0.10, 0.02)])
+    hm = HeightMap([pts], None, (0.4, 0.3, 0.1))
+    bare = HeightMap([pts], None, (0.4, 0.3, 0.1), HeightMapParams(unseen_gap=0.0))
+    assert np.array_equal(hm.label, bare.label) and np.array_equal(hm.occupied, bare.occupied)
+    assert hm.sample(np.array([[0.0, 0.03]]), 'label')[0][0] == FREE
+
+
+def test_a_sparse_segment_or_a_sparse_neighbour_fills_nothing_it_should_not():
+    # Collinear points have no hull to fill; a sparse object next to a dense one does
+    # not take the dense one's cells.
+    line = np.column_stack([np.linspace(-0.02, 0.02, 12), np.zeros(12), np.full(12, 0.02)])
+    hm = HeightMap([line], None, (0.4, 0.3, 0.1))
+    bare = HeightMap([line], None, (0.4, 0.3, 0.1), HeightMapParams(unseen_gap=0.0))
+    assert np.array_equal(hm.label, bare.label)
+    dense = top(0.027, 0.0, 0.02, 0.06, 0.04)
+    hm = HeightMap([sparse_top(30, sx=0.03), dense], None, (0.4, 0.3, 0.1))
+    assert (hm.sample(dense[:, :2], 'label')[0] == 1).all()
+
+
 def test_closing_stops_at_the_first_points_met_at_the_grasp_height():
     # An L-shaped object seen from above: at the grasp height the fingers meet its
     # nearer arm, not its hull.

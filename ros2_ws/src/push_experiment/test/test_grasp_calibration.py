@@ -168,3 +168,29 @@ def test_feature_aucs_read_which_way_a_feature_separates():
     out = gc.feature_aucs(rows)['parallel_jaw']
     assert out['closing_width'] == {'auc': 1.0, 'n': 5}
     assert out['predicted_quality'] == 0.5 and out['n'] == 6
+
+
+@pytest.mark.slow_physics
+def test_the_sim_cameras_clouds_are_too_dense_for_the_unseen_fill():
+    """The sim PhoXi sees every object with more than ``sparse_points_per_cell`` points
+    per cell, so the height map's fill of sparsely seen objects changes none of the
+    calibration's or the cell's observations: the maps fitted before it still hold.
+    (Should this fail, a camera change made objects sparse: refit the maps.)"""
+    from dataclasses import replace
+    from grasp_quality.heightmap import HeightMap, HeightMapParams
+    from push_sim.sim_cell import SimCell, SimConfig
+    with SimCell(SimConfig(with_robot=False)) as cell:
+        base = HeightMapParams(camera=tuple(cell.sensor_to_bin[:3]))
+        size = cell.config.bin.size
+        for heap in (3, 4):
+            cell.load_heap(heap, 10)
+            objects, _ = gc.observed_objects(cell, [heap, 7], None)
+            assert len(objects) >= 5
+            pts = [o.points for o in objects]
+            seen = HeightMap(pts, None, size, base)
+            bare = HeightMap(pts, None, size, replace(base, unseen_gap=0.0))
+            assert np.array_equal(seen.label, bare.label)
+            assert np.array_equal(seen.occupied, bare.occupied)
+            cells = np.bincount(seen.label[(seen.top >= 0) & (seen.label >= 0)])
+            per_cell = np.array([len(p) for p in pts]) / cells[:len(pts)]
+            assert per_cell.min() > base.sparse_points_per_cell
