@@ -6,7 +6,8 @@ footprints this is exact and needs no image: the translations ``t`` for which
 ``A + t`` meets ``B`` form the Minkowski difference ``B - A`` (the convex hull of all
 vertex differences), so the clearance along ``d`` is where the ray ``s d, s >= 0``
 enters that polygon (``translation_clearance``, the reference). ``clearance_table``
-computes the same for all objects at once with the separating-axis theorem.
+computes the same for all objects at once with the separating-axis theorem, on the
+pairs whose discs' bounds say they can be the nearest along some direction.
 
 The same clearances give the project's own policy ``finger_clearance``: grasps are
 lost when a neighbour or a wall is closer to an object than the gripper needs
@@ -150,7 +151,9 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     B exactly when their projections overlap on every edge normal of A and B, and each
     axis bounds ``s`` to an interval. Pairs, axes and directions are padded array
     operations (in chunks of pairs to bound memory); the clearance of j against i
-    along d is that of i along -d.
+    along d is that of i along -d. Only pairs that can be a footprint's first contact
+    along some direction are run (:func:`_pairs_that_can_bind`, bounds from
+    circumscribed and inscribed discs): the same table, to the bit.
 
     Parameters
     ----------
@@ -180,6 +183,8 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     vertices, normals, real = _padded_normals(footprints)
     both = np.vstack([directions, -directions])
     centres = np.array([f.mean(axis=0) for f in footprints])
+    rows, cols = _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
+                                      directions)
     # Chunks of pairs bound the memory of the (pairs, axes, directions) and (pairs,
     # axes, vertices) arrays (axes: both rings' edges).
     k = vertices.shape[1]
@@ -190,6 +195,61 @@ def clearance_table(footprints: list, half_extents: FloatArray,
         np.minimum.at(table, rows[pick], entry[:, :m])
         np.minimum.at(table, cols[pick], entry[:, m:])
     return table
+
+
+def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
+                         directions) -> tuple:
+    """The pairs (rows, cols) whose SAT entry can be some row's smallest: the rest are
+    skipped, the table unchanged.
+
+    Each footprint lies within its circumscribed disc about its vertex mean and holds
+    its inscribed one, so along d the pair's entry is at least the circumscribed discs'
+    (a lower bound) and at most the inscribed discs' (for polygons already overlapping,
+    exactly the SAT's rule: 0 towards the other, inf away). A pair is computed only
+    where its lower bound is within ``_BOX_MARGIN`` of the smallest upper bound of its
+    moving footprint (the walls and horizon included) along some direction, for either
+    footprint moving.
+    """
+    outer = np.array([np.sqrt(((f - c) ** 2).sum(axis=1).max())
+                      for f, c in zip(footprints, centres)])
+    offsets = np.einsum('nkj,nkj->nk', normals, np.stack(
+        [np.vstack([f, np.repeat(f[-1:], normals.shape[1] - len(f), axis=0)])
+         for f in footprints]))
+    inner = np.where(real, offsets - np.einsum('nkj,nj->nk', normals, centres),
+                     np.inf).min(axis=1)
+    inner = np.maximum(np.where(np.isfinite(inner), inner, 0.0), 0.0)
+    both = np.vstack([directions, -directions])                             # (2m, 2)
+    w = centres[cols] - centres[rows]                                       # (p, 2)
+    low = _disc_entry(w, outer[rows] + outer[cols], both)                   # (p, 2m)
+    high = _disc_entry(w, inner[rows] + inner[cols], both)
+    solid = inner[rows] + inner[cols] > 0.0
+    sunk = (np.hypot(w[:, 0], w[:, 1]) < inner[rows] + inner[cols])
+    towards = w @ both.T > 0.0
+    high = np.where(sunk[:, None], np.where(towards, 0.0, np.inf), high)
+    high = np.where(solid[:, None], high, np.inf)
+    m = len(directions)
+    # Row i moves along d (columns :m), column j along d (its entry is i's along -d).
+    bound = table.copy()
+    np.minimum.at(bound, rows, high[:, :m])
+    np.minimum.at(bound, cols, high[:, m:])
+    keep = ((low[:, :m] <= bound[rows] + _BOX_MARGIN).any(axis=1)
+            | (low[:, m:] <= bound[cols] + _BOX_MARGIN).any(axis=1))
+    return rows[keep], cols[keep]
+
+
+def _disc_entry(w: FloatArray, radius: FloatArray, directions: FloatArray) -> FloatArray:
+    """(p, m) distance a disc moves along each direction before it meets a disc
+    ``w[p]`` away, the radii summing to ``radius[p]``: 0 when they already overlap,
+    inf when it misses or moves away."""
+    along = w @ directions.T                                                # (p, m)
+    square = (w ** 2).sum(axis=1)[:, None]
+    reach = radius[:, None] ** 2 - (square - along ** 2)
+    with np.errstate(invalid='ignore'):
+        entry = along - np.sqrt(reach)
+    entry = np.where((reach >= 0.0) & (along + np.sqrt(np.maximum(reach, 0.0)) > 0.0),
+                     np.maximum(entry, 0.0), np.inf)
+    inside = square[:, 0] <= radius ** 2
+    return np.where(inside[:, None], 0.0, entry)
 
 
 def _pair_entries(vertices, normals, real, centres, rows, cols, both) -> FloatArray:

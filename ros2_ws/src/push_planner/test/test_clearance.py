@@ -110,3 +110,41 @@ def test_table_within_a_horizon_is_the_table_clipped(horizon):
     whole = clearance_table(footprints, HALF, directions)
     assert np.array_equal(clearance_table(footprints, HALF, directions, horizon),
                           np.minimum(whole, horizon))
+
+
+def _random_hulls(rng, n):
+    """Convex hulls of random point clouds, some slivers, one copy of another nudged
+    (overlapping, as segmentation noise)."""
+    from push_planner.scene import convex_hull_2d
+    hulls = []
+    while len(hulls) < n:
+        centre, size = rng.uniform(-0.17, 0.17, 2), rng.uniform(0.002, 0.05)
+        k = int(rng.integers(3, 40))
+        if rng.random() < 0.15:
+            pts = centre + np.outer(rng.normal(size=k), rng.normal(size=2)) * size
+            pts = pts + rng.normal(size=(k, 2)) * 1e-4
+        else:
+            pts = centre + rng.normal(size=(k, 2)) * size * rng.uniform(0.2, 1.0, 2)
+        hull = convex_hull_2d(pts)
+        if len(hull) >= 3:
+            hulls.append(hull)
+    hulls[1] = hulls[0] + rng.normal(size=2) * 0.001
+    return hulls
+
+
+@pytest.mark.parametrize('seed', range(6))
+def test_pairs_skipped_by_their_discs_bounds_change_no_entry(seed, monkeypatch):
+    """Only pairs that can be a row's nearest are run through SAT: the table is the
+    one every pair gives, to the bit, with and without a horizon."""
+    from push_planner import clearance
+    rng = np.random.default_rng(seed)
+    footprints = _random_hulls(rng, 20)
+    directions = unit_directions(32)
+    pruned = [clearance_table(footprints, HALF, directions, h) for h in (np.inf, 0.05)]
+    monkeypatch.setattr(clearance, '_pairs_that_can_bind', lambda *a: (a[5], a[6]))
+    for h, table in zip((np.inf, 0.05), pruned):
+        assert np.array_equal(clearance_table(footprints, HALF, directions, h), table)
+    # And the Minkowski reference's (slivers are ill-conditioned: nanometres apart).
+    for i in range(len(footprints)):
+        assert_allclose(pruned[0][i], translation_clearance(footprints, i, HALF, directions),
+                        atol=1e-7)
