@@ -1,4 +1,4 @@
-"""Benchmark: finger_clearance's scores, and every policy's plan time, as scenes grow.
+"""Benchmark: clearance tables and finger_clearance's scores, every policy's plan time.
 
 ``/plan_push`` runs a policy on whatever scene a client or the segmentation sends,
 within the planner's limits (``max_objects``, ``max_footprint_vertices``).
@@ -9,7 +9,11 @@ after that push. Measured here, in this process, on seeded scenes:
    ``clearance_scores_reference`` (every gap of every moved scene recomputed, the
    direct way) on the same inputs: wall time (best of ``--repeats``), ratio, and the
    largest difference of the two (0: the same scores);
-2. ``plan_push`` per policy (ours, the paper-literal five, finger_clearance), one call
+2. ``clearance_table`` (SAT on the pairs that can be a first contact, projections
+   from support vertices) against ``clearance_table(..., every_pair=True)`` (every
+   pair, every vertex: the direct way) on the unbounded table of 16 directions and
+   their opposites (max_clearance_paper's): wall time, ratio, whether equal to the bit;
+3. ``plan_push`` per policy (ours, the paper-literal five, finger_clearance), one call
    each (the planner's own time, FCL included; sim_lookahead has its own benchmark).
 
 Scenes: random boxes (4 vertices, ``push_planner.synthetic.random_box_scene``) of 10
@@ -110,6 +114,16 @@ def main():
             print(f'{name}: clearance_scores {fast * 1e3:.1f} ms, reference '
                   f'{slow * 1e3:.1f} ms ({slow / fast:.1f}x), largest difference '
                   f'{np.abs(a - b).max():.3g}')
+        both = np.vstack([unit_directions(16), -unit_directions(16)])
+        quick, t = best_of(lambda: clearance_table(footprints, half, both), args.repeats)
+        direct, u = best_of(lambda: clearance_table(footprints, half, both, every_pair=True),
+                            1 if len(footprints) > args.skip_reference_above else args.repeats)
+        figures[f'{name}_table_ms'] = round(quick * 1e3, 2)
+        figures[f'{name}_table_every_pair_ms'] = round(direct * 1e3, 2)
+        figures[f'{name}_table_speedup'] = round(direct / quick, 1)
+        figures[f'{name}_table_equal'] = bool(np.array_equal(t, u))
+        print(f'{name}: clearance_table {quick * 1e3:.1f} ms, every pair {direct * 1e3:.1f} ms '
+              f'({direct / quick:.1f}x), equal to the bit: {np.array_equal(t, u)}')
         for policy in POLICIES:
             start = time.perf_counter()
             result = plan_push(scene, policy, config, np.random.default_rng(0))

@@ -142,7 +142,8 @@ def translation_clearance(footprints: list, index: int, half_extents: FloatArray
 
 
 def clearance_table(footprints: list, half_extents: FloatArray,
-                    directions: FloatArray, horizon: float = np.inf) -> FloatArray:
+                    directions: FloatArray, horizon: float = np.inf,
+                    every_pair: bool = False) -> FloatArray:
     """Translational clearance of every footprint along every direction, up to
     ``horizon``.
 
@@ -153,7 +154,9 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     operations (in chunks of pairs to bound memory); the clearance of j against i
     along d is that of i along -d. Only pairs that can be a footprint's first contact
     along some direction are run (:func:`_pairs_that_can_bind`, bounds from
-    circumscribed and inscribed discs): the same table, to the bit.
+    circumscribed and inscribed discs), their projections from each axis's support
+    vertices (:func:`_extents`): the same table, to the bit, as ``every_pair`` (every
+    pair, every vertex projected: the reference of its tests and benchmark).
 
     Parameters
     ----------
@@ -165,6 +168,8 @@ def clearance_table(footprints: list, half_extents: FloatArray,
         boxes lie ``horizon`` or more apart cannot meet before it, and is skipped
         (what keeps a crowded scene of fine hulls cheap when only a push's reach
         matters).
+    every_pair : bool
+        The direct way (O(n^2 k^2 m)), for tests and benchmarks.
 
     Returns
     -------
@@ -183,15 +188,19 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     vertices, normals, real = _padded_normals(footprints)
     both = np.vstack([directions, -directions])
     centres = np.array([f.mean(axis=0) for f in footprints])
-    rows, cols = _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
-                                      directions)
+    support = None
+    if not every_pair:
+        rows, cols = _pairs_that_can_bind(footprints, centres, normals, real, table, rows,
+                                          cols, directions)
+        support = _support_table(footprints)
     # Chunks of pairs bound the memory of the (pairs, axes, directions) and (pairs,
-    # axes, vertices) arrays (axes: both rings' edges).
+    # axes, vertices or support candidates) arrays (axes: both rings' edges).
     k = vertices.shape[1]
-    chunk = max(1, _MAX_ELEMENTS // (2 * k * max(k, len(both))))
+    chunk = max(1, _MAX_ELEMENTS // (2 * k * max(k if every_pair else 6, len(both))))
     for begin in range(0, len(rows), chunk):
         pick = slice(begin, begin + chunk)
-        entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick], both)
+        entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick], both,
+                              support)
         np.minimum.at(table, rows[pick], entry[:, :m])
         np.minimum.at(table, cols[pick], entry[:, m:])
     return table
@@ -252,14 +261,65 @@ def _disc_entry(w: FloatArray, radius: FloatArray, directions: FloatArray) -> Fl
     return np.where(inside[:, None], 0.0, entry)
 
 
-def _pair_entries(vertices, normals, real, centres, rows, cols, both) -> FloatArray:
-    """(p, 2m) clearance of footprint rows[p] against cols[p] along ``both`` (SAT)."""
+def _support_table(footprints: list) -> tuple:
+    """What :func:`_extents` looks vertices up in: per footprint (counter-clockwise
+    convex), its real edges' outward normal angles from its first one's, in [0, 2 pi)
+    and sorted, offset by 8 x its index (one sorted array for all), each edge's start
+    vertex; the first angle, where each footprint's run starts, and vertex counts."""
+    keys, vertex, first, start = [], [], [], [0]
+    for index, footprint in enumerate(footprints):
+        edges = np.roll(footprint, -1, axis=0) - footprint
+        real = np.flatnonzero(np.hypot(edges[:, 0], edges[:, 1]) > 0.0)
+        angle = np.arctan2(-edges[real, 0], edges[real, 1])
+        turn = np.mod(angle - (angle[0] if len(real) else 0.0), 2.0 * np.pi)
+        order = np.argsort(turn, kind='stable')
+        keys.append(8.0 * index + turn[order])
+        vertex.append(real[order])
+        first.append(angle[0] if len(real) else 0.0)
+        start.append(start[-1] + len(real))
+    return (np.concatenate(keys), np.concatenate(vertex).astype(np.intp), np.array(first),
+            np.array(start), np.array([len(f) for f in footprints]))
+
+
+def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: FloatArray
+             ) -> tuple:
+    """(p, a) largest and smallest projection of footprint ``polygon[p]`` on each axis
+    ``axes[p, a]``: the support vertex found by its normal angles (a convex polygon's
+    largest projection on u is at the vertex between the edges whose normals bracket
+    u), the larger of it and its two neighbours' (ties within rounding), so the same
+    values as projecting every vertex in O(log k) instead of O(k)."""
+    keys, vertex, first, start, count = support
+    q = np.broadcast_to(polygon[:, None], axes.shape[:2])
+
+    def largest(u):
+        turn = np.mod(np.arctan2(u[..., 1], u[..., 0]) - first[q], 2.0 * np.pi)
+        at = np.searchsorted(keys, 8.0 * q + turn, side='left')
+        at = np.where(at >= start[q + 1], start[q], at)
+        s = np.where(start[q + 1] > start[q], vertex[np.minimum(at, len(vertex) - 1)], 0)
+        n = count[q]
+        near = np.stack([s, (s + 1) % n, (s - 1) % n], axis=-1)                # (p, a, 3)
+        points = vertices[q[..., None], near]                                 # (p, a, 3, 2)
+        return np.einsum('paij,paj->pai', points, u).max(axis=-1)
+
+    return largest(axes), -largest(-axes)
+
+
+def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=None
+                  ) -> FloatArray:
+    """(p, 2m) clearance of footprint rows[p] against cols[p] along ``both`` (SAT);
+    projections by :func:`_extents` (``support``: its table), else by every vertex."""
     axes = np.concatenate([normals[rows], normals[cols]], axis=1)           # (p, a, 2)
     valid = np.concatenate([real[rows], real[cols]], axis=1)                # (p, a)
-    project_a = np.einsum('pkj,paj->pak', vertices[rows], axes)
-    project_b = np.einsum('pkj,paj->pak', vertices[cols], axes)
-    low_gap = project_b.min(axis=2) - project_a.max(axis=2)                 # <= s rate
-    high_gap = project_b.max(axis=2) - project_a.min(axis=2)                # >= s rate
+    if support is None:
+        project_a = np.einsum('pkj,paj->pak', vertices[rows], axes)
+        project_b = np.einsum('pkj,paj->pak', vertices[cols], axes)
+        high_a, low_a = project_a.max(axis=2), project_a.min(axis=2)
+        high_b, low_b = project_b.max(axis=2), project_b.min(axis=2)
+    else:
+        high_a, low_a = _extents(vertices, support, rows, axes)
+        high_b, low_b = _extents(vertices, support, cols, axes)
+    low_gap = low_b - high_a                                                # <= s rate
+    high_gap = high_b - low_a                                               # >= s rate
     rates = axes @ both.T                                                   # (p, a, 2m)
     with np.errstate(divide='ignore', invalid='ignore'):
         bound_low = low_gap[..., None] / rates

@@ -133,18 +133,42 @@ def _random_hulls(rng, n):
 
 
 @pytest.mark.parametrize('seed', range(6))
-def test_pairs_skipped_by_their_discs_bounds_change_no_entry(seed, monkeypatch):
-    """Only pairs that can be a row's nearest are run through SAT: the table is the
-    one every pair gives, to the bit, with and without a horizon."""
-    from push_planner import clearance
+def test_pairs_skipped_by_their_discs_bounds_change_no_entry(seed):
+    """Only pairs that can be a row's nearest are run through SAT, on support vertices:
+    the table every pair gives projecting every vertex, to the bit, with and without a
+    horizon; and the Minkowski reference's."""
     rng = np.random.default_rng(seed)
     footprints = _random_hulls(rng, 20)
     directions = unit_directions(32)
-    pruned = [clearance_table(footprints, HALF, directions, h) for h in (np.inf, 0.05)]
-    monkeypatch.setattr(clearance, '_pairs_that_can_bind', lambda *a: (a[5], a[6]))
-    for h, table in zip((np.inf, 0.05), pruned):
-        assert np.array_equal(clearance_table(footprints, HALF, directions, h), table)
-    # And the Minkowski reference's (slivers are ill-conditioned: nanometres apart).
+    for h in (np.inf, 0.05):
+        assert np.array_equal(clearance_table(footprints, HALF, directions, h),
+                              clearance_table(footprints, HALF, directions, h, True))
+    # Slivers are ill-conditioned: nanometres apart from the Minkowski reference.
+    table = clearance_table(footprints, HALF, directions)
     for i in range(len(footprints)):
-        assert_allclose(pruned[0][i], translation_clearance(footprints, i, HALF, directions),
+        assert_allclose(table[i], translation_clearance(footprints, i, HALF, directions),
                         atol=1e-7)
+
+
+@pytest.mark.parametrize('seed', range(4))
+def test_support_vertex_projections_are_every_vertexs_to_the_bit(seed):
+    """SAT's projections looked up by normal angle (O(log k)) equal those of every
+    vertex, on hulls, slivers, an overlapping copy, boxes with parallel edges (ties)."""
+    from push_planner import clearance
+    rng = np.random.default_rng(seed)
+    footprints = _random_hulls(rng, 12) + [
+        o.footprint for o in random_box_scene(8, np.random.default_rng(seed)).objects]
+    vertices, normals, real = clearance._padded_normals(footprints)
+    centres = np.array([f.mean(axis=0) for f in footprints])
+    rows, cols = np.triu_indices(len(footprints), k=1)
+    d = unit_directions(16)
+    both = np.vstack([d, -d])
+    support = clearance._support_table(footprints)
+    fast = clearance._pair_entries(vertices, normals, real, centres, rows, cols, both, support)
+    every = clearance._pair_entries(vertices, normals, real, centres, rows, cols, both)
+    assert np.array_equal(fast, every)
+    axes = np.concatenate([normals[rows], normals[cols]], axis=1)
+    high, low = clearance._extents(vertices, support, rows, axes)
+    project = np.einsum('pkj,paj->pak', vertices[rows], axes)
+    assert np.array_equal(high, project.max(axis=2))
+    assert np.array_equal(low, project.min(axis=2))
