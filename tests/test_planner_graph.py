@@ -117,10 +117,10 @@ def test_every_policy_plans_request_scenes(planner):
 
 # Policies beyond the paper's five, found by entry point (push_planner.registry):
 # finger_clearance is push_planner's own, sim_lookahead push_lookahead's plugin.
-PROJECT_POLICIES = ['finger_clearance', 'sim_lookahead']
+PROJECT_POLICIES = ['finger_clearance', 'sim_lookahead', 'quality_lookahead']
 
 
-def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(planner):
+def test_plain_start_serves_finger_clearance_and_the_lookahead_plugins(planner):
     proc, rclpy_node = planner
     scene = _heap_msg(seed=4, n=6)
     ids = [o.id for o in scene.objects]
@@ -131,15 +131,16 @@ def test_plain_start_serves_finger_clearance_and_the_sim_lookahead_plugin(planne
         assert response.push.policy == policy
         assert response.push.object_id in ids
         _check_safe(response.push, scene)
-    # sim_lookahead's score is a predicted grasp quality Q_o* in [0, 1].
-    assert 0.0 <= response.push.score <= 1.0
+        if policy.endswith('_lookahead'):
+            # A predicted grasp quality Q_o* in [0, 1] (segmented input: footprint prisms).
+            assert 0.0 <= response.push.score <= 1.0
     unknown = _plan(rclpy_node, 'shove', scene)
     assert not unknown.success
     listed = re.fullmatch(r"bad request: expected policy one of \[(.*)\], got 'shove'",
                           unknown.message)
     assert listed, unknown.message
     names = [n.strip(" '") for n in listed.group(1).split(',')]
-    assert set(POLICIES + PROJECT_POLICIES + ['quality_lookahead']) <= set(names)
+    assert set(POLICIES + PROJECT_POLICIES) <= set(names)
     assert names == sorted(names)
     assert proc.poll() is None
 

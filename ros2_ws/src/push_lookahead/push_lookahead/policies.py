@@ -21,7 +21,7 @@ frictions), median 1.3 s in one process and 0.9 s split over two
 (``PlannerConfig.lookahead_workers``, planner_node's default 2) on the project's
 2-core machine (benchmarks/bench_lookahead.py).
 
-``quality_lookahead`` (ours, ground-truth meshes only): the same choice with a cheaper
+``quality_lookahead`` (ours): the same choice with a cheaper
 prediction, the target translated by the distance it can travel before contact (no
 rotation, no neighbour motion; :func:`predicted_quality`).
 """
@@ -80,14 +80,19 @@ def predicted_scene_quality(scene, meshes: list, poses: list, key: int = 0) -> f
     return float(result.q_overall)
 
 
-def predicted_quality(scene, row: int, shift, key: int = 0) -> float:
+def predicted_quality(scene, row: int, shift, key: int = 0, hulls: list | None = None
+                      ) -> float:
     """Q_o* of ``scene`` with object ``row`` translated by ``shift`` (2,), metres.
 
-    Ground-truth meshes only (``SceneObject.mesh``); see :func:`predicted_scene_quality`.
+    Objects with a mesh keep it; others are footprint prisms (``hulls``: their
+    ``forward_model.prism_hulls``, None: computed here), as :func:`simulated_quality`;
+    see :func:`predicted_scene_quality`.
     """
+    hulls = prism_hulls(scene) if hulls is None else hulls
+    meshes = [o.mesh if o.mesh is not None else hull for o, hull in zip(scene.objects, hulls)]
     poses = [np.eye(4) for _ in scene.objects]
     poses[row][:2, 3] = shift
-    return predicted_scene_quality(scene, [o.mesh for o in scene.objects], poses, key)
+    return predicted_scene_quality(scene, meshes, poses, key)
 
 
 def simulated_quality(scene, transforms, key: int = 0, hulls: list | None = None) -> float:
@@ -145,12 +150,11 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
     Candidates: the LOOKAHEAD_TOP best collision-free finger_clearance pushes and
     the pushes of LOOKAHEAD_POLICIES. Prediction: the target translated by the
     distance it can travel before contact (no rotation, no neighbour motion), then
-    grasp_quality on the predicted meshes. Needs ground-truth meshes.
+    grasp_quality on the predicted meshes: ground-truth meshes (state input), or for
+    segmented objects the prisms of their footprints (as sim_lookahead's model).
     """
     scene, cfg = context.scene, context.config
-    if any(o.mesh is None for o in scene.objects):
-        return PlanFailure('quality_lookahead needs ground-truth meshes (state input)',
-                           'quality_lookahead')
+    hulls = prism_hulls(scene)
     directions = unit_directions(cfg.n_directions)
     clearance = clearance_candidates(context)
     room = clearance[3]
@@ -166,7 +170,7 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
         k = int(np.argmax(directions @ toward))
         shift = toward * float(min(room[row, k], np.linalg.norm(plan.end[:2] - plan.start[:2])
                                    - cfg.approach_clearance))
-        return predicted_quality(scene, row, shift)
+        return predicted_quality(scene, row, shift, hulls=hulls)
 
     return _best(plans, quality, 'quality_lookahead')
 

@@ -2,6 +2,7 @@
 
 import numpy as np
 from push_lookahead import policies
+from push_lookahead.forward_model import prism_hulls
 from push_planner.candidates import PlanContext
 from push_planner.clearance import translation_clearance
 from push_planner.policies import plan_push, PushPlan
@@ -128,7 +129,17 @@ def test_quality_lookahead_picks_the_push_with_the_best_predicted_quality():
     assert policies.predicted_quality(scene, 0, np.zeros(2)) == pytest.approx(0.625, abs=1e-9)
 
 
-def test_quality_lookahead_needs_meshes():
-    flat = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.05, 0.0)), BIN)
-    failure = plan_push(flat, 'quality_lookahead', CONFIG, np.random.default_rng(0))
-    assert failure.reason == 'quality_lookahead needs ground-truth meshes (state input)'
+def test_quality_lookahead_plans_on_segmented_objects_as_footprint_prisms():
+    # What planner_node receives from segmentation: footprints and heights, no meshes.
+    flat = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.041, 0.0)), BIN)
+    push = plan_push(flat, 'quality_lookahead', CONFIG, np.random.default_rng(0))
+    assert isinstance(push, PushPlan) and push.policy == 'quality_lookahead'
+    assert push.object_id in (0, 1) and 0.0 <= push.score <= 1.0
+    # Its prediction is the prisms' Q_o* with the target moved, as sim_lookahead's meshes.
+    hulls = prism_hulls(flat)
+    row = flat.ids.index(push.object_id)
+    moved = np.repeat(np.eye(4)[None], 2, axis=0)
+    shift = np.array([0.01, 0.0])
+    moved[row, :2, 3] = shift
+    assert policies.predicted_quality(flat, row, shift, hulls=hulls) == pytest.approx(
+        policies.simulated_quality(flat, moved, hulls=hulls), abs=1e-9)
