@@ -336,8 +336,8 @@ def test_a_sparsely_seen_object_is_occupied_between_its_points(n):
     # The best jaw grasp: its width, not a lone column's (the bare map's, below 100
     # points).
     widths = []
-    for gap in (0.0, 3.0):
-        p = replace(QualityParams(), heightmap=HeightMapParams(unseen_gap=gap))
+    for p in (replace(QualityParams(), heightmap=HeightMapParams(unseen_gap=0.0)),
+              QualityParams()):
         result = evaluate_observed_scene([ObservedObject(pts, 1)], None, params=p,
                                          rng=np.random.default_rng(0))
         widths.append(next(g.width for g in result.best_grasps if g.kind == 'parallel_jaw'))
