@@ -51,6 +51,13 @@ _BOX_MARGIN = 1e-9
 #: Largest (pairs x axes x directions) block clearance_table builds at once.
 _MAX_ELEMENTS = 400_000
 
+#: Metres clearance_table's bounding discs are grown (circumscribed) and shrunk
+#: (inscribed) by, so its bounds hold through rounding and SAT's touching tolerance.
+_DISC_MARGIN = 1e-6
+
+#: Pairs whose disc bounds clearance_table computes at once.
+_BOUND_CHUNK = 20_000
+
 
 def ray_entry(polygon: FloatArray, directions: FloatArray) -> FloatArray:
     """Distance along each ray from the origin until it enters a convex polygon.
@@ -212,12 +219,15 @@ def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
     skipped, the table unchanged.
 
     Each footprint lies within its circumscribed disc about its vertex mean and holds
-    its inscribed one, so along d the pair's entry is at least the circumscribed discs'
-    (a lower bound) and at most the inscribed discs' (for polygons already overlapping,
-    exactly the SAT's rule: 0 towards the other, inf away). A pair is computed only
-    where its lower bound is within ``_BOX_MARGIN`` of the smallest upper bound of its
-    moving footprint (the walls and horizon included) along some direction, for either
-    footprint moving.
+    its inscribed one. Along d a pair cannot meet before the circumscribed discs
+    (grown by ``_DISC_MARGIN``) do: a lower bound. It meets, with an overlap SAT counts,
+    no later than the inscribed discs (shrunk by ``_DISC_MARGIN``, so a graze or a
+    touch of theirs is an overlap of the polygons) pass within each other: an upper
+    bound; where those already overlap, the polygons do, and the bound is SAT's rule
+    for them (0 towards the other, inf away). A pair is computed only where its lower
+    bound is within ``_BOX_MARGIN`` of the smallest upper bound of its moving footprint
+    (the walls and horizon included) along some direction, for either footprint moving.
+    Bounds are computed ``_BOUND_CHUNK`` pairs at a time (memory).
     """
     outer = np.array([np.sqrt(((f - c) ** 2).sum(axis=1).max())
                       for f, c in zip(footprints, centres)])
@@ -228,37 +238,43 @@ def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
                      np.inf).min(axis=1)
     inner = np.maximum(np.where(np.isfinite(inner), inner, 0.0), 0.0)
     both = np.vstack([directions, -directions])                             # (2m, 2)
-    w = centres[cols] - centres[rows]                                       # (p, 2)
-    low = _disc_entry(w, outer[rows] + outer[cols], both)                   # (p, 2m)
-    high = _disc_entry(w, inner[rows] + inner[cols], both)
-    solid = inner[rows] + inner[cols] > 0.0
-    sunk = (np.hypot(w[:, 0], w[:, 1]) < inner[rows] + inner[cols])
-    towards = w @ both.T > 0.0
-    high = np.where(sunk[:, None], np.where(towards, 0.0, np.inf), high)
-    high = np.where(solid[:, None], high, np.inf)
+    norms = np.hypot(both[:, 0], both[:, 1])
+    unit = both / norms[:, None]
     m = len(directions)
+    chunks = [slice(b, b + _BOUND_CHUNK) for b in range(0, len(rows), _BOUND_CHUNK)]
     # Row i moves along d (columns :m), column j along d (its entry is i's along -d).
     bound = table.copy()
-    np.minimum.at(bound, rows, high[:, :m])
-    np.minimum.at(bound, cols, high[:, m:])
-    keep = ((low[:, :m] <= bound[rows] + _BOX_MARGIN).any(axis=1)
-            | (low[:, m:] <= bound[cols] + _BOX_MARGIN).any(axis=1))
+    for pick in chunks:
+        r, c = rows[pick], cols[pick]
+        w = centres[c] - centres[r]                                         # (p, 2)
+        radius = inner[r] + inner[c] - _DISC_MARGIN
+        high = _disc_entry(w, radius, unit) / norms
+        sunk = np.hypot(w[:, 0], w[:, 1]) <= radius
+        high = np.where(sunk[:, None], np.where(w @ both.T > 0.0, 0.0, np.inf), high)
+        high = np.where((radius > 0.0)[:, None], high, np.inf)
+        np.minimum.at(bound, r, high[:, :m])
+        np.minimum.at(bound, c, high[:, m:])
+    keep = np.zeros(len(rows), dtype=bool)
+    for pick in chunks:
+        r, c = rows[pick], cols[pick]
+        low = _disc_entry(centres[c] - centres[r], outer[r] + outer[c] + _DISC_MARGIN,
+                          unit) / norms
+        keep[pick] = ((low[:, :m] <= bound[r] + _BOX_MARGIN).any(axis=1)
+                      | (low[:, m:] <= bound[c] + _BOX_MARGIN).any(axis=1))
     return rows[keep], cols[keep]
 
 
 def _disc_entry(w: FloatArray, radius: FloatArray, directions: FloatArray) -> FloatArray:
-    """(p, m) distance a disc moves along each direction before it meets a disc
-    ``w[p]`` away, the radii summing to ``radius[p]``: 0 when they already overlap,
-    inf when it misses or moves away."""
+    """(p, m) distance a point moves along each unit direction until it comes within
+    ``radius[p]`` of ``w[p]`` (two discs meeting): 0 where it is within now, inf where
+    it never comes strictly within (a graze) or moves away."""
     along = w @ directions.T                                                # (p, m)
     square = (w ** 2).sum(axis=1)[:, None]
     reach = radius[:, None] ** 2 - (square - along ** 2)
-    with np.errstate(invalid='ignore'):
-        entry = along - np.sqrt(reach)
-    entry = np.where((reach >= 0.0) & (along + np.sqrt(np.maximum(reach, 0.0)) > 0.0),
-                     np.maximum(entry, 0.0), np.inf)
-    inside = square[:, 0] <= radius ** 2
-    return np.where(inside[:, None], 0.0, entry)
+    root = np.sqrt(np.maximum(reach, 0.0))
+    entry = np.where((reach > 0.0) & (along + root > 0.0), np.maximum(along - root, 0.0),
+                     np.inf)
+    return np.where(square <= radius[:, None] ** 2, 0.0, entry)
 
 
 def _support_table(footprints: list) -> tuple:

@@ -172,3 +172,33 @@ def test_support_vertex_projections_are_every_vertexs_to_the_bit(seed):
     project = np.einsum('pkj,paj->pak', vertices[rows], axes)
     assert np.array_equal(high, project.max(axis=2))
     assert np.array_equal(low, project.min(axis=2))
+
+
+def _square(x, y, s=0.03):
+    return np.array([[x, y], [x + s, y], [x + s, y + s], [x, y + s]], float)
+
+
+@pytest.mark.parametrize('seed', range(5))
+def test_flush_grazing_and_barely_overlapping_squares_keep_the_direct_table(
+        seed, monkeypatch):
+    """Squares on a grid touch flush, slide past each other's corners or overlap by
+    less than the touching tolerance: exactly where disc bounds that touch or graze
+    would cut a pair that binds (review). Non-unit directions and bounds computed a
+    few pairs at a time give the same table too."""
+    from push_planner import clearance
+    rng = np.random.default_rng(seed)
+    cells = rng.choice(36, size=int(rng.integers(6, 16)), replace=False)
+    footprints = [_square(-0.09 + (c % 6) * 0.03, -0.09 + (c // 6) * 0.03) for c in cells]
+    footprints.append(footprints[0] + [0.03 - 5e-10, 0.0])
+    footprints.append(footprints[1] + [0.03, 0.05])
+    directions = unit_directions(16)
+    for d, h in ((directions, np.inf), (directions, 0.05), (directions * 2.5, np.inf)):
+        assert np.array_equal(clearance_table(footprints, HALF, d, h),
+                              clearance_table(footprints, HALF, d, h, True))
+    whole = clearance_table(footprints, HALF, directions)
+    monkeypatch.setattr(clearance, '_BOUND_CHUNK', 3)
+    assert np.array_equal(clearance_table(footprints, HALF, directions), whole)
+    # Flush neighbours block at 0 towards each other, a graze does not block.
+    pair = clearance_table([_square(0, 0), _square(0.03, 0), _square(0.03, 0.03)], HALF,
+                           np.array([[1.0, 0.0], [0.0, 1.0]]))
+    assert pair[0, 0] == 0.0 and pair[1, 1] == 0.0 and pair[0, 1] == pytest.approx(0.12)
