@@ -183,6 +183,8 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     clearance : (n, m) float64, metres
     """
     m = len(directions)
+    # Counter-clockwise, as the support lookup needs (a clockwise ring is reversed).
+    footprints = [f if _twice_area(f) >= 0.0 else f[::-1] for f in footprints]
     table = np.array([wall_clearance(f, half_extents, directions) for f in footprints])
     table = np.minimum(table, horizon).reshape(len(footprints), m)
     rows, cols = np.triu_indices(len(footprints), k=1)
@@ -277,6 +279,12 @@ def _disc_entry(w: FloatArray, radius: FloatArray, directions: FloatArray) -> Fl
     return np.where(square <= radius[:, None] ** 2, 0.0, entry)
 
 
+def _twice_area(ring: FloatArray) -> float:
+    """Twice the signed area of a ring (> 0 counter-clockwise)."""
+    x, y = ring[:, 0], ring[:, 1]
+    return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
 def _support_table(footprints: list) -> tuple:
     """What :func:`_extents` looks vertices up in: per footprint (counter-clockwise
     convex), its real edges' outward normal angles from its first one's, in [0, 2 pi)
@@ -293,8 +301,11 @@ def _support_table(footprints: list) -> tuple:
         vertex.append(real[order])
         first.append(angle[0] if len(real) else 0.0)
         start.append(start[-1] + len(real))
-    return (np.concatenate(keys), np.concatenate(vertex).astype(np.intp), np.array(first),
-            np.array(start), np.array([len(f) for f in footprints]))
+    vertex = np.concatenate(vertex).astype(np.intp)
+    if len(vertex) == 0:   # only points: every lookup takes vertex 0 (see _extents)
+        vertex = np.zeros(1, dtype=np.intp)
+    return (np.concatenate(keys), vertex, np.array(first), np.array(start),
+            np.array([len(f) for f in footprints]))
 
 
 def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: FloatArray

@@ -202,3 +202,11 @@ def test_flush_grazing_and_barely_overlapping_squares_keep_the_direct_table(
     pair = clearance_table([_square(0, 0), _square(0.03, 0), _square(0.03, 0.03)], HALF,
                            np.array([[1.0, 0.0], [0.0, 1.0]]))
     assert pair[0, 0] == 0.0 and pair[1, 1] == 0.0 and pair[0, 1] == pytest.approx(0.12)
+
+
+def test_a_clockwise_ring_gives_the_counter_clockwise_table():
+    footprints = [o.footprint for o in random_box_scene(8, np.random.default_rng(3)).objects]
+    directions = unit_directions(16)
+    flipped = [f[::-1] if k % 2 else f for k, f in enumerate(footprints)]
+    assert np.array_equal(clearance_table(flipped, HALF, directions),
+                          clearance_table(footprints, HALF, directions))
