@@ -23,7 +23,7 @@ One-cell holes between points (edge dropout) are closed: an empty cell with at l
 more sparsely than the grid (a dark or shiny surface, a decimated cloud) would otherwise
 be lone columns with free floor between them that the jaws pinch: an object with fewer
 than ``sparse_points_per_cell`` points per cell they occupy has the free cells of its
-points' convex hull within ``unseen_gap`` times its points' mean spacing of one of its
+points' convex hull within ``unseen_gap`` times its points' median spacing of one of its
 cells occupied, at that cell's height, as what the camera cannot see. A densely seen
 object, concave or not, is left as seen.
 """
@@ -35,7 +35,7 @@ from numpy.typing import ArrayLike, NDArray
 from push_core.constants import DEFAULT_SENSOR_TO_BIN
 from push_core.validation import check_bin_size, check_points, check_positive_fields
 from scipy import ndimage
-from scipy.spatial import ConvexHull, QhullError
+from scipy.spatial import cKDTree, ConvexHull, QhullError
 
 #: Labels of cells that hold no object.
 FREE, REST, WALL = -1, -2, -3
@@ -60,9 +60,9 @@ class HeightMapParams:
         An empty cell with at least this many observed 8-neighbours is closed [ours: 5].
     unseen_gap : float
         A sparsely seen object's unseen hull cells are occupied out to this many times
-        the mean spacing of its points (sqrt(hull area / points)) [ours: 1.5, a
-        distance to the nearest point a uniform random sampling exceeds at 0.1 % of
-        places; 0: off].
+        the median spacing of its points (to each one's nearest) [ours: 3; a uniform
+        random sampling leaves a place farther than that from every point at about
+        0.2 % of places; 0: off].
     sparse_points_per_cell : float
         An object is sparsely seen when it has fewer points than this per cell its
         points occupy [ours: 1.5; the sim's PhoXi gives at least 2.2].
@@ -77,7 +77,7 @@ class HeightMapParams:
     margin: float = 0.04
     edge_drop: float = 0.003
     fill_neighbours: int = 5
-    unseen_gap: float = 1.5
+    unseen_gap: float = 3.0
     sparse_points_per_cell: float = 1.5
     shadow_steps: int = 8
     camera: tuple = tuple(DEFAULT_SENSOR_TO_BIN[:3])
@@ -167,7 +167,11 @@ class HeightMap:
         self.observed = seen | fill
 
     def _fill_unseen(self, count: int):
-        """Occupy the unseen hull cells of each sparsely seen object (module docstring)."""
+        """Occupy the unseen hull cells of each sparsely seen object (module docstring).
+
+        Every fill is judged on the map as seen (no object's fill feeds another's); a
+        cell two objects' fills reach goes to the object nearer to it (the lower index
+        on a tie), so the result does not depend on the objects' order."""
         factor, below = self.params.unseen_gap, self.params.sparse_points_per_cell
         if factor == 0 or count == 0 or len(self._labels) == 0:
             return
@@ -180,7 +184,11 @@ class HeightMap:
             return
         order = np.argsort(lab, kind='stable')
         start = np.searchsorted(lab[order], np.arange(count + 1))
-        boxes = ndimage.find_objects(np.where(self.label >= 0, self.label + 1, 0), count)
+        label = self.label.copy()          # the map as seen: what every fill is judged on
+        boxes = ndimage.find_objects(np.where(label >= 0, label + 1, 0), count)
+        nearest = np.full(self.shape, np.inf)
+        owner = np.full(self.shape, -1, dtype=np.int64)
+        height = np.zeros(self.shape)
         for k in sparse:
             xy = self._points[order[start[k]:start[k + 1]], :2]
             try:
@@ -189,20 +197,25 @@ class HeightMap:
                 continue  # collinear: a segment, no area to fill
             win = boxes[k]
             eq = hull.equations
-            c = self.centres()[win]
-            fill = self.label[win] == FREE
-            fill &= np.all(c @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=-1)
+            fill = label[win] == FREE
+            fill &= np.all(self.centres()[win] @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=-1)
             if not fill.any():
                 continue
-            # A 2-D hull's volume is its area: the mean spacing of its points.
-            limit = factor * np.sqrt(hull.volume / len(xy))
-            gap, (ni, nj) = ndimage.distance_transform_edt(self.label[win] != k,
+            # The median spacing to the nearest other point: a stray point does not
+            # stretch it, as it would the hull's area.
+            unique = np.unique(xy, axis=0)
+            spacing = float(np.median(cKDTree(unique).query(unique, k=2)[0][:, 1]))
+            gap, (ni, nj) = ndimage.distance_transform_edt(label[win] != k,
                                                            return_indices=True)
-            fill &= gap * self.pitch <= limit
+            gap = gap * self.pitch
+            fill &= (gap <= factor * spacing) & (gap < nearest[win])
             fi, fj = np.nonzero(fill)
-            occ = self.occupied[win]
-            occ[fi, fj] = occ[ni[fi, fj], nj[fi, fj]]
-            self.label[win][fi, fj] = k
+            nearest[win][fi, fj] = gap[fi, fj]
+            owner[win][fi, fj] = k
+            height[win][fi, fj] = self.occupied[win][ni[fi, fj], nj[fi, fj]]
+        filled = owner >= 0
+        self.label[filled] = owner[filled]
+        self.occupied[filled] = height[filled]
 
     def _shadows(self):
         """What the camera cannot see behind each observed top point is occupied."""
