@@ -123,9 +123,11 @@ def balance(costs: list, parts: int) -> list:
     return [sorted(share) for share in shares]
 
 
-def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
+def parallel_scores(scene, pusher, jobs: list, workers: int, deadline: float | None = None
+                    ) -> list:
     """``policies.predicted_qualities`` of ``jobs`` over ``workers`` processes (this one
-    included).
+    included), each stopping at ``deadline`` (``time.monotonic()``, one clock for every
+    process of the machine; NaN for the jobs not started by then).
 
     ``workers`` <= 1 or a single job: this process alone. A helper pool that broke (a
     helper died) is remade once; a second failure raises.
@@ -133,14 +135,16 @@ def parallel_scores(scene, pusher, jobs: list, workers: int) -> list:
     from push_lookahead.policies import predicted_qualities
     parts = min(int(workers), len(jobs))
     if parts <= 1:
-        return predicted_qualities(scene, pusher, jobs)
+        return predicted_qualities(scene, pusher, jobs, deadline=deadline)
     shares = balance(job_costs(jobs), parts)
     for attempt in (0, 1):
         try:
             pool = _pool(parts - 1)
-            futures = [pool.submit(predicted_qualities, scene, pusher, [jobs[i] for i in share])
+            futures = [pool.submit(predicted_qualities, scene, pusher, [jobs[i] for i in share],
+                                   None, deadline)
                        for share in shares[1:]]
-            first = predicted_qualities(scene, pusher, [jobs[i] for i in shares[0]])
+            first = predicted_qualities(scene, pusher, [jobs[i] for i in shares[0]],
+                                        deadline=deadline)
             rest = [f.result() for f in futures]
         except BrokenProcessPool:
             shutdown()

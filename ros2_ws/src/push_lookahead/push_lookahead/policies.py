@@ -26,6 +26,8 @@ prediction, the target translated by the distance it can travel before contact (
 rotation, no neighbour motion; :func:`predicted_quality`).
 """
 
+import time
+
 from grasp_quality.evaluate import evaluate_mesh_scene, QualityParams
 from grasp_quality.scene import MeshObject
 import numpy as np
@@ -133,17 +135,6 @@ def lookahead_candidates(context: PlanContext, rng: np.random.Generator, policie
     return distinct
 
 
-def _best(plans: list, quality, policy: str) -> PushPlan:
-    """The first plan of highest ``quality(plan)``, relabelled as ``policy``'s."""
-    best, best_q = None, -1.0
-    for plan in plans:
-        q = quality(plan)
-        if q > best_q + 1e-12:
-            best, best_q = plan, q
-    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
-                    policy=policy, score=best_q)
-
-
 def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     """Choose among candidate pushes by the grasp quality they are predicted to give.
 
@@ -164,7 +155,11 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
         return PlanFailure('quality_lookahead: no collision-free candidate push',
                            'quality_lookahead')
 
+    deadline = deadline_of(cfg)
+
     def quality(plan: PushPlan) -> float:
+        if deadline is not None and time.monotonic() >= deadline:
+            return float('nan')
         row = scene.ids.index(plan.object_id)
         toward = plan.direction
         k = int(np.argmax(directions @ toward))
@@ -172,7 +167,17 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
                                    - cfg.approach_clearance))
         return predicted_quality(scene, row, shift, hulls=hulls)
 
-    return _best(plans, quality, 'quality_lookahead')
+    qualities = [quality(plan) for plan in plans]
+    predicted = int(np.isfinite(qualities).sum())
+    if predicted == 0:
+        return PlanFailure(f'quality_lookahead: no candidate predicted within '
+                           f'lookahead_budget {cfg.lookahead_budget:g} s ({len(plans)} '
+                           f'candidates, {len(scene.objects)} objects)', 'quality_lookahead')
+    index = best_index(qualities)
+    best = plans[index]
+    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
+                    policy='quality_lookahead', score=qualities[index],
+                    note=budget_note(predicted, len(plans), cfg))
 
 
 def sim_lookahead_candidates(context: PlanContext, rng: np.random.Generator) -> list:
@@ -185,7 +190,7 @@ def sim_lookahead_candidates(context: PlanContext, rng: np.random.Generator) -> 
 
 
 def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | None = None,
-                         workers: int = 1) -> list:
+                         workers: int = 1, deadline: float | None = None) -> list:
     """sim_lookahead's score of each plan: mean predicted Q_o* over SIM_LOOKAHEAD_FRICTIONS.
 
     ``model`` defaults to :func:`shared_forward_model`; it is loaded with ``scene`` and
@@ -202,16 +207,18 @@ def sim_lookahead_scores(scene, pusher, plans: list, model: PushForwardModel | N
     jobs = [(plan.start, plan.end, mu) for plan in plans for mu in frictions]
     if model is None and workers > 1:
         from push_lookahead.parallel import parallel_scores
-        q = parallel_scores(scene, pusher, jobs, workers)
+        q = parallel_scores(scene, pusher, jobs, workers, deadline)
     else:
-        q = predicted_qualities(scene, pusher, jobs, model)
+        q = predicted_qualities(scene, pusher, jobs, model, deadline)
+    # A plan not predicted at every friction before the deadline has no score (NaN).
     return [float(np.mean(q[i * len(frictions):(i + 1) * len(frictions)]))
             for i in range(len(plans))]
 
 
-def predicted_qualities(scene, pusher, jobs: list, model: PushForwardModel | None = None
-                        ) -> list:
-    """Predicted Q_o* of each (start, end, friction) job, ``model`` loaded with ``scene``.
+def predicted_qualities(scene, pusher, jobs: list, model: PushForwardModel | None = None,
+                        deadline: float | None = None) -> list:
+    """Predicted Q_o* of each (start, end, friction) job, ``model`` loaded with ``scene``;
+    NaN for the jobs not started by ``deadline`` (``time.monotonic()``; None: all).
 
     The one prediction loop of :func:`sim_lookahead_scores`, in this process or in a
     helper of :mod:`push_lookahead.parallel`; ``model`` defaults to
@@ -220,12 +227,32 @@ def predicted_qualities(scene, pusher, jobs: list, model: PushForwardModel | Non
     model = model or shared_forward_model()
     model.load(scene, pusher)
     hulls = prism_hulls(scene)
-    return [simulated_quality(scene, model.predict(start, end, mu), hulls=hulls)
-            for start, end, mu in jobs]
+    out = []
+    for start, end, mu in jobs:
+        if deadline is not None and time.monotonic() >= deadline:
+            out.append(float('nan'))
+            continue
+        out.append(simulated_quality(scene, model.predict(start, end, mu), hulls=hulls))
+    return out
+
+
+def deadline_of(config) -> float | None:
+    """``time.monotonic()`` at which ``config.lookahead_budget`` runs out (None: no limit)."""
+    budget = float(config.lookahead_budget)
+    return time.monotonic() + budget if np.isfinite(budget) else None
+
+
+def budget_note(predicted: int, candidates: int, config) -> str:
+    """The plan's note when the budget left candidates out ('' when it did not)."""
+    if predicted >= candidates:
+        return ''
+    return (f'{predicted} of {candidates} candidates predicted within lookahead_budget '
+            f'{config.lookahead_budget:g} s')
 
 
 def best_index(scores) -> int:
-    """Index of the first highest score (how the lookahead policies break ties)."""
+    """Index of the first highest score (how the lookahead policies break ties; a NaN,
+    a candidate not predicted, never wins)."""
     best, best_q = 0, -1.0
     for i, q in enumerate(scores):
         if q > best_q + 1e-12:
@@ -247,13 +274,20 @@ def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
     if not plans:
         return PlanFailure('sim_lookahead: no collision-free candidate push', 'sim_lookahead')
     try:
-        scores = sim_lookahead_scores(scene, cfg.pusher, plans, workers=cfg.lookahead_workers)
+        scores = sim_lookahead_scores(scene, cfg.pusher, plans, workers=cfg.lookahead_workers,
+                                      deadline=deadline_of(cfg))
     except ValueError as err:
         return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
+    predicted = int(np.isfinite(scores).sum())
+    if predicted == 0:
+        return PlanFailure(f'sim_lookahead: no candidate predicted within lookahead_budget '
+                           f'{cfg.lookahead_budget:g} s ({len(plans)} candidates, '
+                           f'{len(scene.objects)} objects)', 'sim_lookahead')
     index = best_index(scores)
     best = plans[index]
     return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
-                    policy='sim_lookahead', score=scores[index])
+                    policy='sim_lookahead', score=scores[index],
+                    note=budget_note(predicted, len(plans), cfg))
 
 
 def _prepare_sim_lookahead(config) -> str:

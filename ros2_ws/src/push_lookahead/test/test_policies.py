@@ -143,3 +143,47 @@ def test_quality_lookahead_plans_on_segmented_objects_as_footprint_prisms():
     moved[row, :2, 3] = shift
     assert policies.predicted_quality(flat, row, shift, hulls=hulls) == pytest.approx(
         policies.simulated_quality(flat, moved, hulls=hulls), abs=1e-9)
+
+
+class _Clock:
+    """time.monotonic for the lookahead: one second per call."""
+
+    def __init__(self):
+        self.now = 0.0
+
+    def __call__(self):
+        self.now += 1.0
+        return self.now
+
+
+def test_a_lookahead_out_of_budget_keeps_what_it_predicted_and_says_so(monkeypatch):
+    """sim_lookahead with a 4.5 s budget on a clock that moves 1 s per look: the first
+    candidate's three frictions are predicted, the rest are left out; the plan is the
+    first candidate's and its note says 1 of n; with 0.5 s nothing is predicted: a
+    failure naming the budget."""
+    from dataclasses import replace
+    scene = Scene((prism_box(0, 0.0, 0.0), prism_box(1, 0.041, 0.0)), BIN)
+    config = replace(CONFIG, lookahead_budget=4.5)
+    plans = policies.sim_lookahead_candidates(PlanContext(scene, config),
+                                              np.random.default_rng(0))
+    assert len(plans) > 1
+    monkeypatch.setattr(policies.time, 'monotonic', _Clock())
+    push = plan_push(scene, 'sim_lookahead', config, np.random.default_rng(0))
+    assert isinstance(push, PushPlan)
+    np.testing.assert_array_equal(push.start, plans[0].start)
+    assert push.note == (f'1 of {len(plans)} candidates predicted within lookahead_budget '
+                         '4.5 s')
+    monkeypatch.setattr(policies.time, 'monotonic', _Clock())
+    failure = plan_push(scene, 'sim_lookahead', replace(CONFIG, lookahead_budget=0.5),
+                        np.random.default_rng(0))
+    assert failure.reason == (f'sim_lookahead: no candidate predicted within '
+                              f'lookahead_budget 0.5 s ({len(plans)} candidates, 2 objects)')
+    # quality_lookahead: one look per candidate (budget from 1 s: looks at 2 and 3 s run).
+    monkeypatch.setattr(policies.time, 'monotonic', _Clock())
+    push = plan_push(scene, 'quality_lookahead', replace(CONFIG, lookahead_budget=2.5),
+                     np.random.default_rng(0))
+    assert isinstance(push, PushPlan) and push.note.startswith('2 of ')
+    # No budget (the studies'): every candidate, no note.
+    assert plan_push(scene, 'sim_lookahead', CONFIG, np.random.default_rng(0)).note == ''
+    with pytest.raises(ValueError, match='lookahead_budget > 0'):
+        replace(CONFIG, lookahead_budget=0.0)

@@ -19,4 +19,5 @@ planner_node:
     min_travel: 0.01                # shorter (clipped) pushes are rejected
     cluster_distance: 0.10          # cluster_diffusion: largest centroid distance in a cluster
     lookahead_workers: 2            # sim_lookahead: processes simulating its candidates (this one + helpers)
+    lookahead_budget: 10.0          # s the lookahead policies may predict for; the rest are left out (said in the message)
     collision_backend: auto         # auto | fcl | image (auto: image for segmented scenes)

@@ -40,6 +40,9 @@ class PushPlan:
     policy : str
     score : float
         The policy's own score of this push (higher is better).
+    note : str
+        What the caller should know about how it was chosen ('' if nothing; e.g. a
+        lookahead that ran out of its time budget).
     """
 
     start: FloatArray
@@ -47,6 +50,7 @@ class PushPlan:
     object_id: int
     policy: str
     score: float
+    note: str = ''
 
     @property
     def direction(self) -> FloatArray:

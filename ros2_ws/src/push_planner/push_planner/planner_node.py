@@ -76,6 +76,7 @@ class PlannerNodeParams:
     cluster_distance: float = _DEFAULT_CONFIG.cluster_distance
     collision_backend: str = _DEFAULT_CONFIG.collision_backend
     lookahead_workers: int = 2
+    lookahead_budget: float = 10.0
     max_scene_age: float = 2.0
     max_objects: int = 50
     max_points: int = 1_000_000
@@ -100,6 +101,7 @@ class PlannerNodeParams:
             cluster_distance=self.cluster_distance,
             collision_backend=self.collision_backend,
             lookahead_workers=self.lookahead_workers,
+            lookahead_budget=self.lookahead_budget,
             pusher=PusherGeometry(*pusher_size))
 
     def bin_geometry(self) -> BinGeometry:
@@ -126,6 +128,7 @@ PARAM_RANGES = {
     'min_travel': (0.0, 2.0),
     'cluster_distance': (0.001, 5.0),
     'lookahead_workers': (1, 64),
+    'lookahead_budget': (0.1, 3600.0),
     'max_scene_age': (0.01, 3600.0),
     'max_objects': (1, 500),
     'max_points': (0, 10_000_000),
@@ -197,7 +200,8 @@ def respond(request: PlanPush.Request, latest: Optional[SegmentedScene],
     response.push = conversions.push_msg_from_plan(result, params.bin_frame,
                                                    scene_msg.header.stamp)
     response.message = (f'{policy}: object {result.object_id}, score {result.score:.4g}, '
-                        f'{len(scene.objects)} objects, planned in {elapsed_ms:.1f} ms')
+                        f'{len(scene.objects)} objects, planned in {elapsed_ms:.1f} ms'
+                        + (f'; {result.note}' if result.note else ''))
     return response
 
 

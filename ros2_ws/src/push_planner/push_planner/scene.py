@@ -281,6 +281,10 @@ class PlannerConfig:
         Processes a policy that simulates its candidates may use (sim_lookahead: this
         one and ``lookahead_workers - 1`` helpers); 1 = this process alone. The push
         chosen does not depend on it.
+    lookahead_budget : float
+        Seconds a lookahead policy may spend predicting its candidates (inf: no
+        limit, the studies'; same seed, same push). Candidates not predicted in time
+        are left out, and the plan's ``note`` says how many were predicted.
     pusher : PusherGeometry
     """
 
@@ -301,6 +305,7 @@ class PlannerConfig:
     random_tries: int = 64
     collision_backend: str = 'auto'
     lookahead_workers: int = 1
+    lookahead_budget: float = float('inf')
     pusher: PusherGeometry = field(default_factory=PusherGeometry)
 
     def __post_init__(self) -> None:
@@ -310,6 +315,11 @@ class PlannerConfig:
         for name in ('push_height', 'free_space_weight', 'approach_clearance', 'min_travel',
                      'footprint_tolerance', 'wall_clearance'):
             object.__setattr__(self, name, check_non_negative(getattr(self, name), name))
+        budget = float(self.lookahead_budget)
+        if not budget > 0.0:   # inf allowed (no limit); NaN, 0 and below refused
+            raise ValueError(f'expected lookahead_budget > 0 s (inf: no limit), got '
+                             f'{self.lookahead_budget!r}')
+        object.__setattr__(self, 'lookahead_budget', budget)
         for name, low in (('n_directions', 1), ('max_cluster_size', 1), ('random_tries', 1),
                           ('lookahead_workers', 1)):
             value = getattr(self, name)

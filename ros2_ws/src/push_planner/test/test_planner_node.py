@@ -159,3 +159,17 @@ def test_invalid_objects_fail_with_a_named_reason():
     request.scene.objects[1].centroid.x = 0.9
     response = _respond(request)
     assert not response.success and 'object 5 centroid inside the bin' in response.message
+
+
+def test_a_plans_note_reaches_the_response_message(monkeypatch):
+    from push_planner import planner_node
+    from push_planner.candidates import PushPlan
+    note = '6 of 10 candidates predicted within lookahead_budget 10 s'
+    plan = PushPlan(np.array([0.05, 0.0, 0.015]), np.array([0.1, 0.0, 0.015]), 0,
+                    'boundary_shear', 0.5, note)
+    monkeypatch.setattr(planner_node, 'plan_push', lambda *a: plan)
+    response = _respond(_request(ONE))
+    assert response.success and response.message.endswith(f'; {note}')
+    assert PlannerNodeParams().planner_config().lookahead_budget == 10.0
+    with pytest.raises(ValueError, match='lookahead_budget'):
+        params_from_values({'lookahead_budget': 0.0}, PARAMS)
