@@ -8,7 +8,7 @@ from push_core.scene_check import check_footprint_ring, MIN_FOOTPRINT_AREA, poly
 from push_perception.objects import (footprint_from_points, objects_from_labels,
                                      thin_footprint, THIN_FOOTPRINT_HALF_WIDTH)
 import pytest
-from scipy.spatial import ConvexHull
+from scipy.spatial import ConvexHull, QhullError
 from shapely.geometry import MultiPoint, Polygon
 
 
@@ -113,8 +113,19 @@ def test_footprint_exact_on_dense_grids_and_random_clouds():
 
 
 def _exact_hull(points):
-    """Hull vertices in exact rational arithmetic (monotone chain; collinear dropped)."""
-    pts = sorted({(Fraction(float(x)), Fraction(float(y))) for x, y in points})
+    """Hull vertices in exact rational arithmetic (monotone chain; collinear dropped).
+
+    Points more than a nanometre inside qhull's float hull (every facet line) are
+    interior in exact arithmetic too (qhull's error at these scales is ~1e-15 m), so
+    only the others go through the exact chain."""
+    pts64 = np.unique(np.asarray(points, dtype=np.float64), axis=0)
+    if len(pts64) > 50:
+        try:
+            eq = ConvexHull(pts64).equations
+            pts64 = pts64[(pts64 @ eq[:, :2].T + eq[:, 2]).max(axis=1) > -1e-9]
+        except QhullError:
+            pass
+    pts = sorted({(Fraction(float(x)), Fraction(float(y))) for x, y in pts64})
 
     def chain(seq):
         out = []
