@@ -169,9 +169,9 @@ class HeightMap:
     def _fill_unseen(self, count: int):
         """Occupy the unseen hull cells of each sparsely seen object (module docstring).
 
-        Every fill is judged on the map as seen (no object's fill feeds another's); a
-        cell two objects' fills reach goes to the object nearer to it (the lower index
-        on a tie), so the result does not depend on the objects' order."""
+        Every fill is judged on the map as seen (no object's fill feeds another's), and
+        a cell is filled only by the object it is nearest to (one distance transform of
+        all objects' cells; a tie goes by position, not by the objects' order)."""
         factor, below = self.params.unseen_gap, self.params.sparse_points_per_cell
         if factor == 0 or count == 0 or len(self._labels) == 0:
             return
@@ -186,9 +186,7 @@ class HeightMap:
         start = np.searchsorted(lab[order], np.arange(count + 1))
         label = self.label.copy()          # the map as seen: what every fill is judged on
         boxes = ndimage.find_objects(np.where(label >= 0, label + 1, 0), count)
-        nearest = np.full(self.shape, np.inf)
-        owner = np.full(self.shape, -1, dtype=np.int64)
-        height = np.zeros(self.shape)
+        candidates = []
         for k in sparse:
             xy = self._points[order[start[k]:start[k + 1]], :2]
             try:
@@ -199,23 +197,22 @@ class HeightMap:
             eq = hull.equations
             fill = label[win] == FREE
             fill &= np.all(self.centres()[win] @ eq[:, :2].T + eq[:, 2] <= 1e-9, axis=-1)
-            if not fill.any():
-                continue
+            if fill.any():
+                candidates.append((k, win, fill, xy))
+        if not candidates:
+            return
+        gap, (ni, nj) = ndimage.distance_transform_edt(label < 0, return_indices=True)
+        gap *= self.pitch
+        nearest = label[ni, nj]
+        height = self.occupied[ni, nj]
+        for k, win, fill, xy in candidates:
             # The median spacing to the nearest other point: a stray point does not
             # stretch it, as it would the hull's area.
             unique = np.unique(xy, axis=0)
             spacing = float(np.median(cKDTree(unique).query(unique, k=2)[0][:, 1]))
-            gap, (ni, nj) = ndimage.distance_transform_edt(label[win] != k,
-                                                           return_indices=True)
-            gap = gap * self.pitch
-            fill &= (gap <= factor * spacing) & (gap < nearest[win])
-            fi, fj = np.nonzero(fill)
-            nearest[win][fi, fj] = gap[fi, fj]
-            owner[win][fi, fj] = k
-            height[win][fi, fj] = self.occupied[win][ni[fi, fj], nj[fi, fj]]
-        filled = owner >= 0
-        self.label[filled] = owner[filled]
-        self.occupied[filled] = height[filled]
+            fill &= (nearest[win] == k) & (gap[win] <= factor * spacing)
+            self.label[win][fill] = k
+            self.occupied[win][fill] = height[win][fill]
 
     def _shadows(self):
         """What the camera cannot see behind each observed top point is occupied."""

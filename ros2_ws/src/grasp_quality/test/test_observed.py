@@ -347,14 +347,15 @@ def test_a_sparsely_seen_object_is_occupied_between_its_points(n):
 def test_the_fill_is_the_same_whatever_the_objects_order_and_keeps_to_its_own():
     # Two sparse tops side by side, two of a's points (segmentation noise) inside b: b's
     # unseen cells stay b's (an object filled first took 111 of them), and the map does
-    # not depend on which object comes first (but for cells exactly as near to both).
+    # not depend on which object comes first (the tops at different heights: a cell
+    # holding points of both at one height goes by order in the rasterising).
     a = sparse_top(40, sx=0.03, sy=0.06, seed=2) + [-0.016, 0.0, 0.0]
     b = sparse_top(40, sx=0.03, sy=0.06, seed=3) + [0.016, 0.0, 0.002]
     a = np.vstack([a, [[0.02, 0.01, 0.03], [0.012, -0.015, 0.03]]])
     ab = HeightMap([a, b], None, (0.4, 0.3, 0.1))
     ba = HeightMap([b, a], None, (0.4, 0.3, 0.1))
     swapped = np.where(ba.label == 0, 1, np.where(ba.label == 1, 0, ba.label))
-    assert (ab.label != swapped).sum() <= 10 and (ab.occupied != ba.occupied).sum() <= 10
+    assert np.array_equal(ab.label, swapped) and np.array_equal(ab.occupied, ba.occupied)
     inside_b = top(0.016, 0.0, 0.028, 0.058, 0.0)[:, :2]
     lab = ab.sample(inside_b, 'label')[0]
     assert (lab == 1).mean() > 0.85 and (lab == 0).mean() < 0.1
