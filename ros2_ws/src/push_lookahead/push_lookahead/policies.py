@@ -170,9 +170,8 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
     qualities = [quality(plan) for plan in plans]
     predicted = int(np.isfinite(qualities).sum())
     if predicted == 0:
-        return PlanFailure(f'quality_lookahead: no candidate predicted within '
-                           f'lookahead_budget {cfg.lookahead_budget:g} s ({len(plans)} '
-                           f'candidates, {len(scene.objects)} objects)', 'quality_lookahead')
+        return PlanFailure(unpredicted('quality_lookahead', cfg, len(plans),
+                                       len(scene.objects)), 'quality_lookahead')
     index = best_index(qualities)
     best = plans[index]
     return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
@@ -242,6 +241,14 @@ def deadline_of(config) -> float | None:
     return time.monotonic() + budget if np.isfinite(budget) else None
 
 
+def unpredicted(policy: str, config, candidates: int, objects: int) -> str:
+    """A lookahead's failure when no candidate has a finite prediction."""
+    what = (f'within lookahead_budget {config.lookahead_budget:g} s'
+            if np.isfinite(config.lookahead_budget) else 'with a finite quality')
+    return (f'{policy}: no candidate predicted {what} ({candidates} candidates, '
+            f'{objects} objects)')
+
+
 def budget_note(predicted: int, candidates: int, config) -> str:
     """The plan's note when the budget left candidates out ('' when it did not)."""
     if predicted >= candidates:
@@ -280,9 +287,8 @@ def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
         return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
     predicted = int(np.isfinite(scores).sum())
     if predicted == 0:
-        return PlanFailure(f'sim_lookahead: no candidate predicted within lookahead_budget '
-                           f'{cfg.lookahead_budget:g} s ({len(plans)} candidates, '
-                           f'{len(scene.objects)} objects)', 'sim_lookahead')
+        return PlanFailure(unpredicted('sim_lookahead', cfg, len(plans), len(scene.objects)),
+                           'sim_lookahead')
     index = best_index(scores)
     best = plans[index]
     return PushPlan(start=best.start, end=best.end, object_id=best.object_id,

@@ -162,8 +162,9 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     along d is that of i along -d. Only pairs that can be a footprint's first contact
     along some direction are run (:func:`_pairs_that_can_bind`, bounds from
     circumscribed and inscribed discs), their projections from each axis's support
-    vertices (:func:`_extents`): the same table, to the bit, as ``every_pair`` (every
-    pair, every vertex projected: the reference of its tests and benchmark).
+    vertices (:func:`_extents`) where both rings are strictly convex: the same table,
+    to the bit, as ``every_pair`` (every pair, every vertex projected: the reference
+    of its tests and benchmark).
 
     Parameters
     ----------
@@ -197,21 +198,26 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     vertices, normals, real = _padded_normals(footprints)
     both = np.vstack([directions, -directions])
     centres = np.array([f.mean(axis=0) for f in footprints])
-    support = None
+    groups = [(rows, cols, None)]
     if not every_pair:
         rows, cols = _pairs_that_can_bind(footprints, centres, normals, real, table, rows,
                                           cols, directions)
         support = _support_table(footprints)
+        # Rings convex only to within rounding (a flat or reflex vertex, a near-duplicate
+        # one) may project highest away from the support vertex: every vertex for them.
+        quick = support[5][rows] & support[5][cols]
+        groups = [(rows[quick], cols[quick], support), (rows[~quick], cols[~quick], None)]
     # Chunks of pairs bound the memory of the (pairs, axes, directions) and (pairs,
     # axes, vertices or support candidates) arrays (axes: both rings' edges).
     k = vertices.shape[1]
-    chunk = max(1, _MAX_ELEMENTS // (2 * k * max(k if every_pair else 6, len(both))))
-    for begin in range(0, len(rows), chunk):
-        pick = slice(begin, begin + chunk)
-        entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick], both,
-                              support)
-        np.minimum.at(table, rows[pick], entry[:, :m])
-        np.minimum.at(table, cols[pick], entry[:, m:])
+    for rows, cols, support in groups:
+        chunk = max(1, _MAX_ELEMENTS // (2 * k * max(6 if support else k, len(both))))
+        for begin in range(0, len(rows), chunk):
+            pick = slice(begin, begin + chunk)
+            entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick],
+                                  both, support)
+            np.minimum.at(table, rows[pick], entry[:, :m])
+            np.minimum.at(table, cols[pick], entry[:, m:])
     return table
 
 
@@ -280,20 +286,31 @@ def _disc_entry(w: FloatArray, radius: FloatArray, directions: FloatArray) -> Fl
 
 
 def _twice_area(ring: FloatArray) -> float:
-    """Twice the signed area of a ring (> 0 counter-clockwise)."""
-    x, y = ring[:, 0], ring[:, 1]
+    """Twice the signed area of a ring (> 0 counter-clockwise), about its first vertex
+    (far from the origin the plain shoelace loses the sign)."""
+    local = ring - ring[0]
+    x, y = local[:, 0], local[:, 1]
     return float(np.dot(x, np.roll(y, -1)) - np.dot(y, np.roll(x, -1)))
+
+
+#: Smallest sine of the turn at a vertex for which a ring counts as strictly convex
+#: (the support lookup's condition; see _support_table).
+_MIN_TURN = 1e-6
 
 
 def _support_table(footprints: list) -> tuple:
     """What :func:`_extents` looks vertices up in: per footprint (counter-clockwise
     convex), its real edges' outward normal angles from its first one's, in [0, 2 pi)
     and sorted, offset by 8 x its index (one sorted array for all), each edge's start
-    vertex; the first angle, where each footprint's run starts, and vertex counts."""
-    keys, vertex, first, start = [], [], [], [0]
+    vertex; the first angle, where each footprint's run starts, vertex counts, and
+    whether the ring is strictly convex: at least 3 edges, every turn's sine at least
+    ``_MIN_TURN``, the angles increasing once round (else :func:`clearance_table`
+    projects its every vertex)."""
+    keys, vertex, first, start, strict = [], [], [], [0], []
     for index, footprint in enumerate(footprints):
         edges = np.roll(footprint, -1, axis=0) - footprint
-        real = np.flatnonzero(np.hypot(edges[:, 0], edges[:, 1]) > 0.0)
+        length = np.hypot(edges[:, 0], edges[:, 1])
+        real = np.flatnonzero(length > 0.0)
         angle = np.arctan2(-edges[real, 0], edges[real, 1])
         turn = np.mod(angle - (angle[0] if len(real) else 0.0), 2.0 * np.pi)
         order = np.argsort(turn, kind='stable')
@@ -301,11 +318,16 @@ def _support_table(footprints: list) -> tuple:
         vertex.append(real[order])
         first.append(angle[0] if len(real) else 0.0)
         start.append(start[-1] + len(real))
+        unit = edges[real] / length[real, None]
+        after = np.roll(unit, -1, axis=0)
+        sines = unit[:, 0] * after[:, 1] - unit[:, 1] * after[:, 0]
+        strict.append(len(real) >= 3 and bool(np.all(sines >= _MIN_TURN))
+                      and bool(np.all(np.diff(turn) > 0.0)))
     vertex = np.concatenate(vertex).astype(np.intp)
     if len(vertex) == 0:   # only points: every lookup takes vertex 0 (see _extents)
         vertex = np.zeros(1, dtype=np.intp)
     return (np.concatenate(keys), vertex, np.array(first), np.array(start),
-            np.array([len(f) for f in footprints]))
+            np.array([len(f) for f in footprints]), np.array(strict, dtype=bool))
 
 
 def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: FloatArray
@@ -315,7 +337,7 @@ def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: Fl
     largest projection on u is at the vertex between the edges whose normals bracket
     u), the larger of it and its two neighbours' (ties within rounding), so the same
     values as projecting every vertex in O(log k) instead of O(k)."""
-    keys, vertex, first, start, count = support
+    keys, vertex, first, start, count, _ = support
     q = np.broadcast_to(polygon[:, None], axes.shape[:2])
 
     def largest(u):

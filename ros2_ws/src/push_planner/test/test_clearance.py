@@ -210,3 +210,38 @@ def test_a_clockwise_ring_gives_the_counter_clockwise_table():
     flipped = [f[::-1] if k % 2 else f for k, f in enumerate(footprints)]
     assert np.array_equal(clearance_table(flipped, HALF, directions),
                           clearance_table(footprints, HALF, directions))
+
+
+def _voxel_hull(rng, centre):
+    """The hull of a rotated 2 mm grid cloud: convex only to within rounding (flat and
+    barely reflex vertices), as segmentation's hulls of voxelised clouds can be."""
+    from push_planner.scene import convex_hull_2d
+    nx, ny = rng.integers(5, 25, 2)
+    g = np.stack(np.meshgrid(np.arange(nx), np.arange(ny)), -1).reshape(-1, 2) * 0.002
+    t = rng.uniform(0, np.pi)
+    rotation = np.array([[np.cos(t), -np.sin(t)], [np.sin(t), np.cos(t)]])
+    return convex_hull_2d((g - g.mean(0)) @ rotation.T + centre)
+
+
+def test_rings_convex_only_to_within_rounding_keep_the_direct_table():
+    """Where the support vertex may not be the highest (flat or barely reflex vertices,
+    a vertex duplicated a picometre along its edge, a collinear midpoint, a tiny
+    clockwise ring far from the origin), every vertex is projected: the direct table
+    to the bit (review)."""
+    rng = np.random.default_rng(0)
+    directions = unit_directions(16)
+    for _ in range(300):
+        pair = [_voxel_hull(rng, [0.0, 0.0]), _voxel_hull(rng, rng.uniform(-0.1, 0.1, 2))]
+        assert np.array_equal(clearance_table(pair, HALF, directions),
+                              clearance_table(pair, HALF, directions, every_pair=True))
+    square = box_footprint([0.0, 0.0], [0.04, 0.04])
+    duplicated = np.insert(square, 1, square[0] + (square[1] - square[0]) * 1e-12 / 0.04, 0)
+    midpoint = np.insert(square, 1, 0.5 * (square[0] + square[1]), 0)
+    angles = np.linspace(0, 2 * np.pi, 11, endpoint=False)[::-1]   # clockwise
+    far = 1000.0 + 17e-6 * np.column_stack([np.cos(angles), np.sin(angles)])
+    for ring, other, half in ((duplicated, square + [0.07, 0.01], HALF),
+                              (midpoint, square + [0.05, 0.06], HALF),
+                              (far, far + [4e-5, 0.0], np.array([2000.0, 2000.0]))):
+        scene = [ring, other]
+        assert np.array_equal(clearance_table(scene, half, directions),
+                              clearance_table(scene, half, directions, every_pair=True))
