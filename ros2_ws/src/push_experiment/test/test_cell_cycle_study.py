@@ -88,11 +88,13 @@ def test_the_study_uses_the_nodes_defaults():
     assert study.quality_node_params().uncertainty == POINTS_UNCERTAINTY
     assert study.QUALITY_SEED == GraspQualityNodeParams().seed
     # The node plans sim_lookahead in two processes, the study's workers in one each:
-    # the same pushes (push_lookahead test_parallel.py); everything else is equal.
+    # the same pushes (push_lookahead test_parallel.py); the node bounds the lookahead's
+    # time (10 s), the study does not (same seed, same push); everything else is equal.
     from dataclasses import replace
     node = PlannerNodeParams().planner_config()
-    assert node.lookahead_workers == 2
-    assert PlannerConfig() == replace(node, lookahead_workers=1)
+    assert node.lookahead_workers == 2 and node.lookahead_budget == 10.0
+    assert PlannerConfig() == replace(node, lookahead_workers=1,
+                                      lookahead_budget=float('inf'))
     assert SegmentationConfig() == SegmentationNodeParams().config
     assert study.MIN_FLOOR_POINTS == SegmentationNodeParams().min_floor_points
 
