@@ -65,7 +65,8 @@ class HeightMapParams:
         0.2 % of places; 0: off].
     sparse_points_per_cell : float
         An object is sparsely seen when it has fewer points than this per cell its
-        points occupy [ours: 1.5; the sim's PhoXi gives at least 2.2].
+        points occupy [ours: 1.5; the sim camera gives more: push_experiment's
+        test_grasp_calibration].
     shadow_steps : int
         Samples per camera ray behind an observed point [ours: 8, a cell apart for a
         60 mm object 0.2 m off the camera axis].
