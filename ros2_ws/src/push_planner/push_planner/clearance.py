@@ -211,14 +211,36 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     # axes, vertices or support candidates) arrays (axes: both rings' edges).
     k = vertices.shape[1]
     for rows, cols, support in groups:
-        chunk = max(1, _MAX_ELEMENTS // (2 * k * max(6 if support else k, len(both))))
+        if len(rows) == 0:
+            continue
+        chunk = min(len(rows),
+                    max(1, _MAX_ELEMENTS // (2 * k * max(6 if support else k, len(both)))))
+        # One set of (chunk, axes, directions) buffers for every chunk: arrays made and
+        # freed per chunk went back to the system and were faulted in again each time
+        # (glibc trims a freed heap top), two thirds of a large table's time.
+        work = _Work(chunk, 2 * k, len(both))
         for begin in range(0, len(rows), chunk):
             pick = slice(begin, begin + chunk)
             entry = _pair_entries(vertices, normals, real, centres, rows[pick], cols[pick],
-                                  both, support)
+                                  both, support, work)
             np.minimum.at(table, rows[pick], entry[:, :m])
             np.minimum.at(table, cols[pick], entry[:, m:])
     return table
+
+
+class _Work:
+    """Reused (pairs, axes, directions) buffers of :func:`_pair_entries`."""
+
+    def __init__(self, pairs: int, axes: int, directions: int):
+        shape = (pairs, axes, directions)
+        self.rates, self.low, self.high = (np.empty(shape) for _ in range(3))
+        self.lower, self.upper = np.empty(shape), np.empty(shape)
+        self.still, self.rising = np.empty(shape, dtype=bool), np.empty(shape, dtype=bool)
+
+    def views(self, pairs: int) -> tuple:
+        arrays = (self.rates, self.low, self.high, self.lower, self.upper, self.still,
+                  self.rising)
+        return tuple(a[:pairs] for a in arrays)
 
 
 def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
@@ -353,10 +375,11 @@ def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: Fl
     return largest(axes), -largest(-axes)
 
 
-def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=None
-                  ) -> FloatArray:
+def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=None,
+                  work: '_Work | None' = None) -> FloatArray:
     """(p, 2m) clearance of footprint rows[p] against cols[p] along ``both`` (SAT);
-    projections by :func:`_extents` (``support``: its table), else by every vertex."""
+    projections by :func:`_extents` (``support``: its table), else by every vertex;
+    the (p, a, 2m) arrays in ``work``'s buffers (None: made here)."""
     axes = np.concatenate([normals[rows], normals[cols]], axis=1)           # (p, a, 2)
     valid = np.concatenate([real[rows], real[cols]], axis=1)                # (p, a)
     if support is None:
@@ -369,20 +392,29 @@ def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=No
         high_b, low_b = _extents(vertices, support, cols, axes)
     low_gap = low_b - high_a                                                # <= s rate
     high_gap = high_b - low_a                                               # >= s rate
-    rates = axes @ both.T                                                   # (p, a, 2m)
+    p = len(rows)
+    work = _Work(p, axes.shape[1], len(both)) if work is None else work
+    rates, bound_low, bound_high, lower, upper, still, rising = work.views(p)
+    np.matmul(axes, both.T, out=rates)                                      # (p, a, 2m)
     with np.errstate(divide='ignore', invalid='ignore'):
-        bound_low = low_gap[..., None] / rates
-        bound_high = high_gap[..., None] / rates
-    still = np.abs(rates) <= 1e-12
+        np.divide(low_gap[..., None], rates, out=bound_low)
+        np.divide(high_gap[..., None], rates, out=bound_high)
+    np.less_equal(np.abs(rates, out=lower), 1e-12, out=still)
+    np.greater(rates, 0.0, out=rising)
     # A motion parallel to an axis keeps the projections as they are: it penetrates
     # only if they already overlap strictly on that axis.
     strict = ((low_gap < -_TOUCH) & (high_gap > _TOUCH))[..., None]
-    lower = np.where(rates > 0.0, bound_low, bound_high)
-    upper = np.where(rates > 0.0, bound_high, bound_low)
-    lower = np.where(still, np.where(strict, -np.inf, np.inf), lower)
-    upper = np.where(still, np.where(strict, np.inf, -np.inf), upper)
-    lower = np.where(valid[..., None], lower, -np.inf).max(axis=1)
-    upper = np.where(valid[..., None], upper, np.inf).min(axis=1)
+    np.copyto(lower, bound_high)
+    np.copyto(lower, bound_low, where=rising)
+    np.copyto(upper, bound_low)
+    np.copyto(upper, bound_high, where=rising)
+    np.copyto(lower, np.where(strict, -np.inf, np.inf), where=still)
+    np.copyto(upper, np.where(strict, np.inf, -np.inf), where=still)
+    invalid = ~valid[..., None]
+    np.copyto(lower, -np.inf, where=invalid)
+    np.copyto(upper, np.inf, where=invalid)
+    lower = lower.max(axis=1)
+    upper = upper.min(axis=1)
     start = np.maximum(lower, 0.0)
     entry = np.where(upper > start + _TOUCH, start, np.inf)
     overlapping = np.all(((low_gap < -_TOUCH) & (high_gap > _TOUCH)) | ~valid, axis=1)
