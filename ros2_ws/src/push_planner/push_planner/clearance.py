@@ -502,7 +502,8 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
     travel = np.asarray(travel, dtype=np.float64).reshape(n, len(directions))
     half = np.asarray(half_extents, dtype=np.float64)
     walls = np.array([np.min(half[None, :] - np.abs(f)) for f in footprints])
-    pair = footprint_distances(footprints) + np.diag(np.full(n, np.inf))
+    # A distance of at least cap changes no capped gap: such pairs keep their boxes'.
+    pair = footprint_distances(footprints, cap + _BOX_MARGIN) + np.diag(np.full(n, np.inf))
     before = np.minimum(np.maximum(np.minimum(pair.min(axis=1, initial=np.inf), walls),
                                    0.0), cap).sum()
     # Each row's nearest and second nearest neighbour: the nearest other than i.

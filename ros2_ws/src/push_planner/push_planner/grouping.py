@@ -5,16 +5,32 @@ from push_planner.scene import FloatArray
 import shapely
 
 
-def footprint_distances(footprints: list) -> FloatArray:
-    """(n, n) float64 distances (metres) between footprints; 0 where they touch or overlap."""
+def footprint_distances(footprints: list, exact_below: float = np.inf) -> FloatArray:
+    """(n, n) float64 distances (metres) between footprints; 0 where they touch or overlap.
+
+    ``exact_below``: pairs whose bounding boxes lie at least this far apart get their
+    boxes' distance instead (a lower bound, itself at least ``exact_below``): for
+    callers to whom any distance from there on is the same (a capped gap).
+    """
     polygons = np.array([shapely.Polygon(f) for f in footprints], dtype=object)
     rows, cols = np.triu_indices(len(polygons), k=1)
     distances = np.zeros((len(polygons), len(polygons)))
     if len(rows):
-        values = shapely.distance(polygons[rows], polygons[cols])
+        values = box_gaps(footprints, rows, cols)
+        exact = values < exact_below
+        values[exact] = shapely.distance(polygons[rows[exact]], polygons[cols[exact]])
         distances[rows, cols] = values
         distances[cols, rows] = values
     return distances
+
+
+def box_gaps(footprints: list, rows, cols) -> FloatArray:
+    """(p,) distance between the bounding boxes of footprints rows[p] and cols[p], 0
+    where they overlap: a lower bound of the footprints' distance."""
+    lo = np.array([f.min(axis=0) for f in footprints]).reshape(len(footprints), 2)
+    hi = np.array([f.max(axis=0) for f in footprints]).reshape(len(footprints), 2)
+    gap = np.maximum(np.maximum(lo[cols] - hi[rows], lo[rows] - hi[cols]), 0.0)
+    return np.hypot(gap[:, 0], gap[:, 1])
 
 
 def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
@@ -22,7 +38,9 @@ def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
 
     Closeness is the distance between footprints, since touching objects are what
     blocks grasps; ties (e.g. several touching pairs) go to the pair whose centroids
-    are closer, then to the lower rows.
+    are closer, then to the lower rows. Distances are computed in the order of their
+    bounding boxes' distance, a lower bound, until that bound (to 0.1 mm) passes the
+    smallest found: the pair every distance would give.
 
     Parameters
     ----------
@@ -34,9 +52,22 @@ def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
     (i, j) : ints with i < j
     """
     rows, cols = np.triu_indices(len(footprints), k=1)
-    gaps = footprint_distances(footprints)[rows, cols]
+    bounds = box_gaps(footprints, rows, cols)
+    polygons = [shapely.Polygon(f) for f in footprints]
+    gaps = np.full(len(rows), np.inf)
+    order = np.argsort(bounds, kind='stable')
+    best, begin, size = np.inf, 0, 8
+    while begin < len(order):
+        pick = order[begin:begin + size]
+        if np.round(bounds[pick[0]], 4) > np.round(best, 4):
+            break
+        gaps[pick] = shapely.distance(np.array([polygons[i] for i in rows[pick]], object),
+                                      np.array([polygons[j] for j in cols[pick]], object))
+        best = min(best, float(gaps[pick].min()))
+        begin, size = begin + size, 2 * size
     spans = np.linalg.norm(centroids[rows] - centroids[cols], axis=1)
     # Distances equal to 0.1 mm are the same for choosing; lexsort keeps it stable.
+    # A pair not computed has a distance that rounds above the best: never first.
     best = np.lexsort((spans, np.round(gaps, 4)))[0]
     return int(rows[best]), int(cols[best])
 

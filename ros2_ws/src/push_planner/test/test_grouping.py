@@ -39,3 +39,37 @@ def test_clusters_respect_distance():
     assert cluster_objects(centroids, 0.06) == [[0, 1], [2]]
     assert cluster_objects(centroids, 0.04) == [[0], [1], [2]]
     assert cluster_objects(centroids, 0.5, max_size=1) == [[0], [1], [2]]
+
+
+def _closest_pair_every_distance(footprints, centroids):
+    """closest_pair's rule on every pair's distance (the direct way)."""
+    rows, cols = np.triu_indices(len(footprints), k=1)
+    gaps = footprint_distances(footprints)[rows, cols]
+    spans = np.linalg.norm(centroids[rows] - centroids[cols], axis=1)
+    best = np.lexsort((spans, np.round(gaps, 4)))[0]
+    return int(rows[best]), int(cols[best])
+
+
+@pytest.mark.parametrize('seed', range(8))
+def test_closest_pair_computes_distances_only_until_their_bound_passes_the_best(seed):
+    """Distances in the order of their boxes' distance, stopped once that lower bound
+    rounds above the best: the pair every distance gives, ties (touching squares on a
+    grid, all at 0) broken as before."""
+    from push_planner.synthetic import random_box_scene
+    rng = np.random.default_rng(seed)
+    scenes = [[o.footprint for o in random_box_scene(int(rng.integers(2, 30)), rng).objects]]
+    cells = rng.choice(36, size=int(rng.integers(3, 14)), replace=False)
+    scenes.append([box_footprint([-0.09 + (c % 6) * 0.03, -0.09 + (c // 6) * 0.03],
+                                 [0.03, 0.03]) for c in cells])
+    for footprints in scenes:
+        centroids = np.array([f.mean(axis=0) for f in footprints])
+        centroids = centroids + rng.normal(0.0, 1e-3, centroids.shape)
+        assert closest_pair(footprints, centroids) == _closest_pair_every_distance(
+            footprints, centroids)
+    # exact_below: pairs boxed at least that far apart keep their boxes' distance.
+    footprints = scenes[0]
+    full = footprint_distances(footprints)
+    capped = footprint_distances(footprints, 0.02)
+    near = full < 0.02
+    assert np.array_equal(capped[near], full[near]) and (capped[~near] >= 0.02).all()
+    assert (capped <= full + 1e-12).all()
