@@ -34,7 +34,7 @@ import numpy as np
 from push_planner.candidates import (candidate_pushes, first_collision_free,
                                      plan_from_candidate, PlanContext, PlanFailure, PlanResult,
                                      unit_directions)
-from push_planner.grouping import footprint_distances
+from push_planner.grouping import box_gap as _box_gap, boxes as _boxes, footprint_distances
 from push_planner.scene import convex_hull_2d, FloatArray
 import shapely
 
@@ -200,8 +200,8 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     centres = np.array([f.mean(axis=0) for f in footprints])
     groups = [(rows, cols, None)]
     if not every_pair:
-        rows, cols = _pairs_that_can_bind(footprints, centres, normals, real, table, rows,
-                                          cols, directions)
+        rows, cols = _pairs_that_can_bind(footprints, vertices, centres, normals, real, table,
+                                          rows, cols, directions)
         support = _support_table(footprints)
         # Rings convex only to within rounding (a flat or reflex vertex, a near-duplicate
         # one) may project highest away from the support vertex: every vertex for them.
@@ -243,7 +243,7 @@ class _Work:
         return tuple(a[:pairs] for a in arrays)
 
 
-def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
+def _pairs_that_can_bind(footprints, vertices, centres, normals, real, table, rows, cols,
                          directions) -> tuple:
     """The pairs (rows, cols) whose SAT entry can be some row's smallest: the rest are
     skipped, the table unchanged.
@@ -261,9 +261,7 @@ def _pairs_that_can_bind(footprints, centres, normals, real, table, rows, cols,
     """
     outer = np.array([np.sqrt(((f - c) ** 2).sum(axis=1).max())
                       for f, c in zip(footprints, centres)])
-    offsets = np.einsum('nkj,nkj->nk', normals, np.stack(
-        [np.vstack([f, np.repeat(f[-1:], normals.shape[1] - len(f), axis=0)])
-         for f in footprints]))
+    offsets = np.einsum('nkj,nkj->nk', normals, vertices)
     inner = np.where(real, offsets - np.einsum('nkj,nj->nk', normals, centres),
                      np.inf).min(axis=1)
     inner = np.maximum(np.where(np.isfinite(inner), inner, 0.0), 0.0)
@@ -537,21 +535,6 @@ def clearance_scores(footprints: list, half_extents, directions, travel,
         gaps[:, i] = np.minimum(to_i.min(axis=1), moved_walls)
         scores[i] = np.minimum(np.maximum(gaps, 0.0), cap).sum(axis=1) - before
     return scores
-
-
-def _boxes(footprints: list) -> tuple:
-    """(n, 2) lower and upper corners of each footprint's bounding box."""
-    lo = np.array([f.min(axis=0) for f in footprints]).reshape(len(footprints), 2)
-    hi = np.array([f.max(axis=0) for f in footprints]).reshape(len(footprints), 2)
-    return lo, hi
-
-
-def _box_gap(lo_a: FloatArray, hi_a: FloatArray, lo_b: FloatArray, hi_b: FloatArray
-             ) -> FloatArray:
-    """Distance between boxes (..., 2) corners, 0 where they overlap: a lower bound of
-    the distance between the polygons they hold."""
-    gap = np.maximum(np.maximum(lo_b - hi_a, lo_a - hi_b), 0.0)
-    return np.hypot(gap[..., 0], gap[..., 1])
 
 
 def clearance_scores_reference(footprints: list, half_extents, directions, travel,

@@ -24,13 +24,25 @@ def footprint_distances(footprints: list, exact_below: float = np.inf) -> FloatA
     return distances
 
 
-def box_gaps(footprints: list, rows, cols) -> FloatArray:
-    """(p,) distance between the bounding boxes of footprints rows[p] and cols[p], 0
-    where they overlap: a lower bound of the footprints' distance."""
+def boxes(footprints: list) -> tuple:
+    """(n, 2) lower and upper corners of each footprint's bounding box."""
     lo = np.array([f.min(axis=0) for f in footprints]).reshape(len(footprints), 2)
     hi = np.array([f.max(axis=0) for f in footprints]).reshape(len(footprints), 2)
-    gap = np.maximum(np.maximum(lo[cols] - hi[rows], lo[rows] - hi[cols]), 0.0)
-    return np.hypot(gap[:, 0], gap[:, 1])
+    return lo, hi
+
+
+def box_gap(lo_a: FloatArray, hi_a: FloatArray, lo_b: FloatArray, hi_b: FloatArray
+            ) -> FloatArray:
+    """Distance between boxes (..., 2) corners, 0 where they overlap: a lower bound of
+    the distance between the polygons they hold."""
+    gap = np.maximum(np.maximum(lo_b - hi_a, lo_a - hi_b), 0.0)
+    return np.hypot(gap[..., 0], gap[..., 1])
+
+
+def box_gaps(footprints: list, rows, cols) -> FloatArray:
+    """(p,) :func:`box_gap` of footprints rows[p] and cols[p]."""
+    lo, hi = boxes(footprints)
+    return box_gap(lo[rows], hi[rows], lo[cols], hi[cols])
 
 
 def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
