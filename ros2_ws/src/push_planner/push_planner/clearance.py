@@ -30,11 +30,15 @@ rewards freeing a crowded object and ignores space that no gripper needs, so the
 policy does not spread objects that are already graspable.
 """
 
+from typing import NamedTuple
+
 import numpy as np
+from numpy.typing import NDArray
 from push_planner.candidates import (candidate_pushes, first_collision_free,
                                      plan_from_candidate, PlanContext, PlanFailure, PlanResult,
                                      unit_directions)
-from push_planner.grouping import box_gap as _box_gap, boxes as _boxes, footprint_distances
+from push_planner.grouping import (box_gap as _box_gap, box_gaps, boxes as _boxes,
+                                   footprint_distances)
 from push_planner.scene import convex_hull_2d, FloatArray
 import shapely
 
@@ -190,8 +194,7 @@ def clearance_table(footprints: list, half_extents: FloatArray,
     table = np.minimum(table, horizon).reshape(len(footprints), m)
     rows, cols = np.triu_indices(len(footprints), k=1)
     if np.isfinite(horizon) and len(rows):
-        lo, hi = _boxes(footprints)
-        near = _box_gap(lo[rows], hi[rows], lo[cols], hi[cols]) < horizon + _BOX_MARGIN
+        near = box_gaps(footprints, rows, cols) < horizon + _BOX_MARGIN
         rows, cols = rows[near], cols[near]
     if len(rows) == 0:
         return table
@@ -205,7 +208,7 @@ def clearance_table(footprints: list, half_extents: FloatArray,
         support = _support_table(footprints)
         # Rings convex only to within rounding (a flat or reflex vertex, a near-duplicate
         # one) may project highest away from the support vertex: every vertex for them.
-        quick = support[5][rows] & support[5][cols]
+        quick = support.strict[rows] & support.strict[cols]
         groups = [(rows[quick], cols[quick], support), (rows[~quick], cols[~quick], None)]
     # Chunks of pairs bound the memory of the (pairs, axes, directions) and (pairs,
     # axes, vertices or support candidates) arrays (axes: both rings' edges).
@@ -318,7 +321,18 @@ def _twice_area(ring: FloatArray) -> float:
 _MIN_TURN = 1e-6
 
 
-def _support_table(footprints: list) -> tuple:
+class _Support(NamedTuple):
+    """:func:`_support_table`: what :func:`_extents` looks vertices up in."""
+
+    keys: FloatArray      # normal angles from each ring's first, + 8 x its index, sorted
+    vertex: NDArray       # each key's edge's start vertex
+    first: FloatArray     # (n,) each ring's first normal angle
+    start: NDArray        # (n + 1,) where each ring's keys start
+    count: NDArray        # (n,) vertices per ring
+    strict: NDArray       # (n,) bool: strictly convex (the lookup holds)
+
+
+def _support_table(footprints: list) -> _Support:
     """What :func:`_extents` looks vertices up in: per footprint (counter-clockwise
     convex), its real edges' outward normal angles from its first one's, in [0, 2 pi)
     and sorted, offset by 8 x its index (one sorted array for all), each edge's start
@@ -346,18 +360,18 @@ def _support_table(footprints: list) -> tuple:
     vertex = np.concatenate(vertex).astype(np.intp)
     if len(vertex) == 0:   # only points: every lookup takes vertex 0 (see _extents)
         vertex = np.zeros(1, dtype=np.intp)
-    return (np.concatenate(keys), vertex, np.array(first), np.array(start),
-            np.array([len(f) for f in footprints]), np.array(strict, dtype=bool))
+    return _Support(np.concatenate(keys), vertex, np.array(first), np.array(start),
+                    np.array([len(f) for f in footprints]), np.array(strict, dtype=bool))
 
 
-def _extents(vertices: FloatArray, support: tuple, polygon: FloatArray, axes: FloatArray
-             ) -> tuple:
+def _extents(vertices: FloatArray, support: _Support, polygon: FloatArray,
+             axes: FloatArray) -> tuple:
     """(p, a) largest and smallest projection of footprint ``polygon[p]`` on each axis
     ``axes[p, a]``: the support vertex found by its normal angles (a convex polygon's
     largest projection on u is at the vertex between the edges whose normals bracket
     u), the larger of it and its two neighbours' (ties within rounding), so the same
     values as projecting every vertex in O(log k) instead of O(k)."""
-    keys, vertex, first, start, count, _ = support
+    keys, vertex, first, start, count = support[:5]
     q = np.broadcast_to(polygon[:, None], axes.shape[:2])
 
     def largest(u):
@@ -401,7 +415,8 @@ def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=No
     np.greater(rates, 0.0, out=rising)
     # A motion parallel to an axis keeps the projections as they are: it penetrates
     # only if they already overlap strictly on that axis.
-    strict = ((low_gap < -_TOUCH) & (high_gap > _TOUCH))[..., None]
+    overlap = (low_gap < -_TOUCH) & (high_gap > _TOUCH)                     # (p, a)
+    strict = overlap[..., None]
     np.copyto(lower, bound_high)
     np.copyto(lower, bound_low, where=rising)
     np.copyto(upper, bound_low)
@@ -415,7 +430,7 @@ def _pair_entries(vertices, normals, real, centres, rows, cols, both, support=No
     upper = upper.min(axis=1)
     start = np.maximum(lower, 0.0)
     entry = np.where(upper > start + _TOUCH, start, np.inf)
-    overlapping = np.all(((low_gap < -_TOUCH) & (high_gap > _TOUCH)) | ~valid, axis=1)
+    overlapping = np.all(overlap | ~valid, axis=1)
     if overlapping.any():
         # Already overlapping (segmentation noise): blocked towards the other only.
         towards = (centres[cols] - centres[rows]) @ both.T > 0.0            # i towards j

@@ -65,7 +65,7 @@ def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
     """
     rows, cols = np.triu_indices(len(footprints), k=1)
     bounds = box_gaps(footprints, rows, cols)
-    polygons = [shapely.Polygon(f) for f in footprints]
+    polygons = np.array([shapely.Polygon(f) for f in footprints], dtype=object)
     gaps = np.full(len(rows), np.inf)
     order = np.argsort(bounds, kind='stable')
     best, begin, size = np.inf, 0, 8
@@ -73,8 +73,7 @@ def closest_pair(footprints: list, centroids: FloatArray) -> tuple:
         pick = order[begin:begin + size]
         if np.round(bounds[pick[0]], 4) > np.round(best, 4):
             break
-        gaps[pick] = shapely.distance(np.array([polygons[i] for i in rows[pick]], object),
-                                      np.array([polygons[j] for j in cols[pick]], object))
+        gaps[pick] = shapely.distance(polygons[rows[pick]], polygons[cols[pick]])
         best = min(best, float(gaps[pick].min()))
         begin, size = begin + size, 2 * size
     spans = np.linalg.norm(centroids[rows] - centroids[cols], axis=1)
