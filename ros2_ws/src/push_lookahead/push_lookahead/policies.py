@@ -167,16 +167,8 @@ def quality_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanRes
                                    - cfg.approach_clearance))
         return predicted_quality(scene, row, shift, hulls=hulls)
 
-    qualities = [quality(plan) for plan in plans]
-    predicted = int(np.isfinite(qualities).sum())
-    if predicted == 0:
-        return PlanFailure(unpredicted('quality_lookahead', cfg, len(plans),
-                                       len(scene.objects)), 'quality_lookahead')
-    index = best_index(qualities)
-    best = plans[index]
-    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
-                    policy='quality_lookahead', score=qualities[index],
-                    note=budget_note(predicted, len(plans), cfg))
+    return chosen('quality_lookahead', plans, [quality(plan) for plan in plans], cfg,
+                  len(scene.objects))
 
 
 def sim_lookahead_candidates(context: PlanContext, rng: np.random.Generator) -> list:
@@ -241,20 +233,22 @@ def deadline_of(config) -> float | None:
     return time.monotonic() + budget if np.isfinite(budget) else None
 
 
-def unpredicted(policy: str, config, candidates: int, objects: int) -> str:
-    """A lookahead's failure when no candidate has a finite prediction."""
-    what = (f'within lookahead_budget {config.lookahead_budget:g} s'
-            if np.isfinite(config.lookahead_budget) else 'with a finite quality')
-    return (f'{policy}: no candidate predicted {what} ({candidates} candidates, '
-            f'{objects} objects)')
-
-
-def budget_note(predicted: int, candidates: int, config) -> str:
-    """The plan's note when the budget left candidates out ('' when it did not)."""
-    if predicted >= candidates:
-        return ''
-    return (f'{predicted} of {candidates} candidates predicted within lookahead_budget '
-            f'{config.lookahead_budget:g} s')
+def chosen(policy: str, plans: list, scores: list, config, objects: int) -> PlanResult:
+    """The first plan of highest score relabelled as ``policy``'s (:func:`best_index`),
+    its note saying how many candidates the budget let be predicted; a failure when
+    none has a finite score."""
+    predicted, n = int(np.isfinite(scores).sum()), len(plans)
+    budget = float(config.lookahead_budget)
+    within = (f'within lookahead_budget {budget:g} s' if np.isfinite(budget)
+              else 'with a finite quality')
+    if predicted == 0:
+        return PlanFailure(f'{policy}: no candidate predicted {within} ({n} candidates, '
+                           f'{objects} objects)', policy)
+    index = best_index(scores)
+    best = plans[index]
+    note = '' if predicted >= n else f'{predicted} of {n} candidates predicted {within}'
+    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
+                    policy=policy, score=scores[index], note=note)
 
 
 def best_index(scores) -> int:
@@ -285,15 +279,7 @@ def sim_lookahead(context: PlanContext, rng: np.random.Generator) -> PlanResult:
                                       deadline=deadline_of(cfg))
     except ValueError as err:
         return PlanFailure(f'sim_lookahead: {err}', 'sim_lookahead')
-    predicted = int(np.isfinite(scores).sum())
-    if predicted == 0:
-        return PlanFailure(unpredicted('sim_lookahead', cfg, len(plans), len(scene.objects)),
-                           'sim_lookahead')
-    index = best_index(scores)
-    best = plans[index]
-    return PushPlan(start=best.start, end=best.end, object_id=best.object_id,
-                    policy='sim_lookahead', score=scores[index],
-                    note=budget_note(predicted, len(plans), cfg))
+    return chosen('sim_lookahead', plans, scores, cfg, len(scene.objects))
 
 
 def _prepare_sim_lookahead(config) -> str:
