@@ -16,11 +16,11 @@ NONE_IS_OK := || [ $$? -eq 5 ]
 setup:
 	@bash scripts/setup.sh
 
-# Everything, as CI does (.ci/run).
+# Everything, as CI does (.ci/run). The parallel phase ends with its 15 slowest tests.
 test: setup
 	@$(ACTIVATE); status=0; \
-	python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not real_time" $(PYTEST_ARGS) \
-	    $(NONE_IS_OK) || status=1; \
+	python -m pytest -q -n $(TEST_WORKERS) --dist loadfile -m "not real_time" --durations=15 \
+	    $(PYTEST_ARGS) $(NONE_IS_OK) || status=1; \
 	python -m pytest -q -m real_time $(PYTEST_ARGS) $(NONE_IS_OK) || status=1; \
 	exit $$status
 
