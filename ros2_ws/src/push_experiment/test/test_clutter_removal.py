@@ -336,3 +336,51 @@ def test_the_retry_map_options_set_the_cycle_parameters(tmp_path):
     _, _, _, off = cr.parse_args(['--scene', 'pile', '--no-retry-map', '--out', 'x'])
     assert cr.cycle_params_of('grasp_only', **off).retry_calibration == ((0.0, 1.0),
                                                                          (0.0, 1.0))
+
+
+@pytest.mark.slow_physics
+def test_the_sim_camera_sees_a_thin_object_as_a_raised_floor_patch():
+    """random_urdfs 297 as `pile_5` round 12 of seed 26 leaves it (a curved disc 2 to 3
+    mm high, floor to the segmentation) is a raised floor patch to segmentation_node's
+    empty check in the sim camera's frame; the same bin emptied is none (its fused
+    noise stays far below min_thin_height)."""
+    from dataclasses import replace
+    import pybullet as pb
+    from push_experiment.cell_cycle_study import SCAN_MULTIPLIER
+    from push_perception import sanity
+    from push_perception.pipeline import segment_cloud, SegmentationConfig
+    from push_perception.segmentation_node import SegmentationNodeParams
+    from push_experiment.config import StudyConfig
+    from push_experiment.rollout import StudyWorld
+    from push_sim import camera
+    node = SegmentationNodeParams()
+    world = StudyWorld(StudyConfig())      # the study's world (run_round_task's), private
+    cell = world.cell
+    try:
+        task = next(t for t in cr.round_tasks(['pile_5'], 13, 0, 26, 5) if t['round_id'] == 12)
+        scene = cr.start_scene(cell, task, None)
+        scenes.load_round(cell, scene)
+        thin = [i for i, (spec, _) in enumerate(scene.objects) if spec.index == 297]
+        assert len(thin) == 1
+        seg = SegmentationConfig(bin_size=tuple(cell.config.bin.size),
+                                 sensor_to_bin=tuple(cell.sensor_to_bin))
+        cam = replace(cell.config.camera, scan_multiplier=SCAN_MULTIPLIER)
+
+        def frame():
+            pts, _ = camera.render_cloud(cell.client, cam,
+                                         camera.scan_generators([26, 12], SCAN_MULTIPLIER))
+            cols = tuple(pts[..., k] for k in range(3))
+            return segment_cloud(pts, seg), sanity.raised_patch(
+                cols, seg.sensor_to_bin, seg.bin_size, seg.floor_band, seg.wall_margin,
+                node.min_thin_height, node.min_floor_hole)
+
+        for i in sorted(cell.bodies):
+            if i not in thin:
+                pb.removeBody(cell.bodies.pop(i), physicsClientId=cell.client)
+        objects, found = frame()
+        assert objects == [] and found is not None and 0.0015 < found.height < 0.004
+        pb.removeBody(cell.bodies.pop(thin[0]), physicsClientId=cell.client)
+        objects, found = frame()
+        assert objects == [] and found is None
+    finally:
+        world.close()

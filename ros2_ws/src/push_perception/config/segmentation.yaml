@@ -26,4 +26,5 @@ segmentation_node:
     stale_after: 5.0                  # s without a cloud: /diagnostics STALE
     min_floor_coverage: 0.6           # an empty scene needs the floor seen over this share of the bin
     min_floor_hole: 0.02              # m: and no unseen floor patch this wide enclosed by floor (0 = off)
+    min_thin_height: 0.0015           # m: nor a floor patch that wide this high above it (0 = off)
     warn_period: 10.0                 # s: each cause of a skipped frame is logged at most once per period

@@ -22,6 +22,9 @@ once (see :class:`push_core.health.CauseLatch`):
 - ``floor_hole``: no object, but in an organised cloud a patch of invalid pixels
   enclosed by floor points is wide enough to hide an object that returns no light (a
   dark, shiny or transparent one: :func:`floor_hole`).
+- ``floor_raised``: no object, but in an organised cloud a patch of the floor points
+  stands higher above the floor than its noise, wide enough to be an object thinner than
+  ``floor_margin`` (a card, a plate: :func:`raised_patch`).
 
 The scale, coherence and geometry checks look at an evenly strided sample of at most
 :data:`SAMPLE` points (well under a millisecond for any frame), so a garbage frame is
@@ -36,6 +39,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 from push_core.frames import check_pose, matrix_from_quaternion
+from push_perception.filters import fit_floor_plane
 
 #: Points looked at by the scale checks (an evenly strided sample of the frame).
 SAMPLE = 4096
@@ -346,19 +350,70 @@ MIN_HOLE_FLOOR_RIM = 0.9
 
 @dataclass(frozen=True)
 class FloorHole:
-    """An unseen patch of the bin floor (:func:`floor_hole`).
+    """A patch of the bin floor where an object may lie unseen: not seen
+    (:func:`floor_hole`) or standing above the floor (:func:`raised_patch`).
 
     Attributes
     ----------
-    centre : (2,) float, metres, bin frame (middle of the floor points around it)
-    size : (2,) float, metres, extent in x and y of the floor points around it
+    centre : (2,) float, metres, bin frame (middle of the floor points around an unseen
+        patch; of a raised patch's own points)
+    size : (2,) float, metres, extent in x and y of those points
     pixels : int
-        Invalid pixels in the patch.
+        Pixels in the patch.
+    height : float, metres
+        A raised patch's median height above the floor (0 for an unseen patch).
     """
 
     centre: tuple
     size: tuple
     pixels: int
+    height: float = 0.0
+
+
+@dataclass(frozen=True)
+class _FloorView:
+    """An organised cloud's pixels in the bin frame: invalid ones (NaN or (0, 0, 0)),
+    valid ones inside the walls, those on the floor (within ``floor_band`` of z = 0),
+    their bin coordinates and the floor's pixel spacing (the median distance of
+    neighbouring floor pixels; None when fewer than :data:`MIN_JUDGED` pairs or 0)."""
+
+    invalid: NDArray
+    inside: NDArray
+    floor: NDArray
+    x: NDArray
+    y: NDArray
+    z: NDArray
+    spacing: float | None
+
+    @classmethod
+    def of(cls, cols: list[NDArray], sensor_to_bin, bin_size, floor_band: float,
+           wall_margin: float) -> '_FloorView':
+        pose = check_pose(sensor_to_bin)
+        rot, t = matrix_from_quaternion(pose[3:]), pose[:3]
+        with np.errstate(invalid='ignore', over='ignore'):
+            invalid = ~(np.isfinite(cols[0]) & np.isfinite(cols[1]) & np.isfinite(cols[2]))
+            invalid |= (cols[0] == 0) & (cols[1] == 0) & (cols[2] == 0)
+            bx, by, bz = (_row(cols, rot[k], t[k]) for k in range(3))
+            half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
+            inside = ~invalid & (np.abs(bx) <= half[0]) & (np.abs(by) <= half[1])
+            floor = inside & (np.abs(bz) <= floor_band)
+            steps = np.concatenate([
+                np.hypot(np.diff(bx, axis=a)[pair], np.diff(by, axis=a)[pair])
+                for a, pair in ((1, floor[:, 1:] & floor[:, :-1]),
+                                (0, floor[1:, :] & floor[:-1, :]))])
+        spacing = float(np.median(steps)) if steps.shape[0] >= MIN_JUDGED else 0.0
+        return cls(invalid, inside, floor, bx, by, bz, spacing if spacing > 0 else None)
+
+
+def _holding(mask: NDArray, labels: NDArray, count: int, diameter: float) -> NDArray:
+    """(count,) which of the ``count`` labelled patches of ``mask`` (uint8) hold a disc of
+    ``diameter`` pixels: a pixel at least its radius from anything outside the patch (one
+    exact distance transform, O(pixels) whatever the diameter)."""
+    depth = cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
+    holding = np.zeros(count, dtype=bool)
+    holding[labels[depth >= 0.5 * diameter]] = True
+    holding[0] = False
+    return holding
 
 
 def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
@@ -388,26 +443,12 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
     cols = [np.asarray(c) for c in columns]
     if min_size <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 3:
         return None
-    pose = check_pose(sensor_to_bin)
-    rot, t = matrix_from_quaternion(pose[3:]), pose[:3]
-    with np.errstate(invalid='ignore', over='ignore'):
-        invalid = ~(np.isfinite(cols[0]) & np.isfinite(cols[1]) & np.isfinite(cols[2]))
-        invalid |= (cols[0] == 0) & (cols[1] == 0) & (cols[2] == 0)
-        bx, by, bz = (_row(cols, rot[k], t[k]) for k in range(3))
-        half = np.asarray(bin_size[:2], dtype=np.float64) / 2 - wall_margin
-        inside = ~invalid & (np.abs(bx) <= half[0]) & (np.abs(by) <= half[1])
-        floor = inside & (np.abs(bz) <= floor_band)
-        steps = np.concatenate([
-            np.hypot(np.diff(bx, axis=a)[pair], np.diff(by, axis=a)[pair])
-            for a, pair in ((1, floor[:, 1:] & floor[:, :-1]),
-                            (0, floor[1:, :] & floor[:-1, :]))])
+    view = _FloorView.of(cols, sensor_to_bin, bin_size, floor_band, wall_margin)
+    floor = view.floor
     # The patch: what is not seen, and what is seen inside the walls off the floor (the
     # few points a dark object does return, too few to be a cluster).
-    patch = invalid | (inside & ~floor)
-    if steps.shape[0] < MIN_JUDGED or not patch.any():
-        return None
-    spacing = float(np.median(steps))
-    if not spacing > 0:
+    patch = view.invalid | (view.inside & ~floor)
+    if view.spacing is None or not patch.any():
         return None
     mask = patch.astype(np.uint8)
     count, labels = cv2.connectedComponents(mask, connectivity=8)
@@ -424,21 +465,88 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
     enclosed[edge] = False
     if not enclosed.any():
         return None
-    # Holding a disc of min_size: a pixel at least its radius from anything outside the
-    # patch (one exact distance transform, O(pixels) whatever min_size).
-    depth = cv2.distanceTransform(mask, cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-    holding = np.zeros(count, dtype=bool)
-    holding[labels[depth >= 0.5 * min_size / spacing]] = True
-    holes = np.flatnonzero(enclosed & holding)
+    holes = np.flatnonzero(enclosed & _holding(mask, labels, count, min_size / view.spacing))
     if holes.shape[0] == 0:
         return None
     sizes = np.bincount(labels.reshape(-1), minlength=count)
     best = int(holes[np.argmax(sizes[holes])])
     rim = beside == best
-    rx, ry = bx[ring][rim], by[ring][rim]
+    rx, ry = view.x[ring][rim], view.y[ring][rim]
     return FloorHole(centre=(0.5 * float(rx.min() + rx.max()), 0.5 * float(ry.min() + ry.max())),
                      size=(float(rx.max() - rx.min()), float(ry.max() - ry.min())),
                      pixels=int(sizes[best]))
+
+
+def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
+                 floor_band: float, wall_margin: float, min_height: float,
+                 min_size: float, refit: bool = False) -> FloorHole | None:
+    """The largest patch of floor points standing more than ``min_height`` above the
+    floor that holds a disc of diameter ``min_size``, or None.
+
+    An object thinner than segmentation's ``floor_margin`` (a card, a plate lying
+    flat) is floor to the segmentation and to the floor evidence alike, and the bin
+    would be called clear with it inside. Its top is still a patch of the floor points
+    (within ``floor_band`` of z = 0, inside the walls) standing higher than the floor's
+    noise. In an organised cloud the heights are median filtered over 5 x 5 pixels
+    (invalid pixels and pixels off the floor count as the floor, z = 0; the noise of
+    a median of 25 is about a quarter of a pixel's), floor and invalid pixels whose
+    median is above ``min_height`` (a dropout on the plate takes its neighbours')
+    are labelled into 8-connected patches, and a patch holding a disc of ``min_size`` at
+    the floor's pixel spacing is raised. Nothing is asked of what is around it: a plate
+    against a wall is raised too. Heights are above the calibrated floor (z = 0), or with
+    ``refit`` above the plane fitted to the floor points (``filters.fit_floor_plane``,
+    as segmentation's ``refit_floor``); a floor bent or tilted by more than
+    ``min_height`` against it over such a patch is raised as well.
+
+    Parameters
+    ----------
+    columns : x, y, z columns, (h, w) each (an unorganised cloud gives None: no verdict)
+    sensor_to_bin : (7,) pose, ``p_bin = R p + t``
+    bin_size : (3,) [L, W, H] metres
+    floor_band, wall_margin : float, metres
+    min_height, min_size : float, metres (either <= 0: the rule is off, None)
+    """
+    cols = [np.asarray(c) for c in columns]
+    if min_size <= 0 or min_height <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 5:
+        return None
+    view = _FloorView.of(cols, sensor_to_bin, bin_size, floor_band, wall_margin)
+    if view.spacing is None:
+        return None
+    z = view.z
+    if refit:
+        on = view.floor
+        a, b, c = fit_floor_plane(np.column_stack([view.x[on], view.y[on], z[on]]), floor_band)
+        z = z - (a * view.x + b * view.y + c)
+    height = cv2.medianBlur(np.where(view.floor, z, 0.0).astype(np.float32), 5)
+    # Dropouts inside the patch take their neighbours' median (holes would shrink it).
+    raised = (view.floor | view.invalid) & (height > min_height)
+    if not raised.any():
+        return None
+    mask = raised.astype(np.uint8)
+    count, labels = cv2.connectedComponents(mask, connectivity=8)
+    patches = np.flatnonzero(_holding(mask, labels, count, min_size / view.spacing))
+    if patches.shape[0] == 0:
+        return None
+    sizes = np.bincount(labels.reshape(-1), minlength=count)
+    best = int(patches[np.argmax(sizes[patches])])
+    mine = (labels == best) & view.floor
+    px, py = view.x[mine], view.y[mine]
+    return FloorHole(centre=(0.5 * float(px.min() + px.max()), 0.5 * float(py.min() + py.max())),
+                     size=(float(px.max() - px.min()), float(py.max() - py.min())),
+                     pixels=int(sizes[best]), height=float(np.median(z[mine])))
+
+
+def raised_patch_problem(patch: FloorHole | None, min_height: float
+                         ) -> tuple[str, str] | None:
+    """``('floor_raised', message)`` for a :func:`raised_patch` result, None for None."""
+    if patch is None:
+        return None
+    return 'floor_raised', (
+        f'no object, but a patch of the floor about {100 * patch.size[0]:.1f} x '
+        f'{100 * patch.size[1]:.1f} cm around ({patch.centre[0]:.3f}, {patch.centre[1]:.3f}) '
+        f'm stands {1e3 * patch.height:.1f} mm above it ({patch.pixels} pixels, '
+        f'min_thin_height = {1e3 * min_height:g} mm): an object thinner than floor_margin '
+        'may lie there, or the floor is not flat where sensor_to_bin puts it (refit_floor)')
 
 
 def floor_hole_problem(hole: FloorHole | None, min_size: float) -> tuple[str, str] | None:

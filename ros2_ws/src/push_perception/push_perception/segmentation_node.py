@@ -25,7 +25,9 @@ floor (:func:`push_perception.sanity.empty_bin_problem`: fewer than
 ``min_floor_points`` floor points, the floor seen over less than
 ``min_floor_coverage`` of the bin, too few points on it, or too far from its plane;
 :func:`push_perception.sanity.floor_hole`: in an organised cloud, a patch of invalid
-pixels enclosed by the floor and ``min_floor_hole`` wide).
+pixels enclosed by the floor and ``min_floor_hole`` wide;
+:func:`push_perception.sanity.raised_patch`: a patch of the floor that wide standing
+more than ``min_thin_height`` above it, an object thinner than ``floor_margin``).
 An *empty scene* is published only for a valid cloud that shows the empty bin floor.
 """
 
@@ -61,7 +63,8 @@ CONFIG_PARAMS = ('bin_size', 'sensor_to_bin', 'voxel_size', 'cluster_tolerance',
                  'refit_floor', 'floor_band', 'max_points', 'segmentation_method',
                  'depth_jump', 'crease_angle')
 NODE_PARAMS = ('bin_frame', 'sensor_frame', 'publish_markers', 'min_floor_points',
-               'stale_after', 'min_floor_coverage', 'min_floor_hole', 'warn_period')
+               'stale_after', 'min_floor_coverage', 'min_floor_hole', 'min_thin_height',
+               'warn_period')
 
 #: The cloud subscription: reliable (a reliable publisher such as the PhoXi driver
 #: repairs a lost fragment instead of losing the whole sample), keep last 1 (never
@@ -87,6 +90,7 @@ RANGES = {
     'stale_after': (0.1, 3600.0),
     'min_floor_coverage': (0.05, 1.0),
     'min_floor_hole': (0.0, 0.1),
+    'min_thin_height': (0.0, 0.05),
     'warn_period': (0.0, 3600.0),
 }
 MIN_VOXEL_SIZE = 0.0005
@@ -138,6 +142,7 @@ class SegmentationNodeParams:
     stale_after: float = 5.0  # s without a cloud: /diagnostics STALE
     min_floor_coverage: float = 0.6  # an empty scene needs the floor seen over this share
     min_floor_hole: float = 0.02  # m: nor an enclosed unseen floor patch this wide (0 off)
+    min_thin_height: float = 0.0015  # m: nor floor that wide standing this high (0 off)
     warn_period: float = 10.0  # s: a skip cause is logged at most once per this period
     config: SegmentationConfig = SegmentationConfig()
 
@@ -245,7 +250,13 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
                or sanity.floor_hole_problem(
                    sanity.floor_hole(columns, cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
                                      cfg.wall_margin, params.min_floor_hole),
-                   params.min_floor_hole))
+                   params.min_floor_hole)
+               or sanity.raised_patch_problem(
+                   sanity.raised_patch(columns, cfg.sensor_to_bin, cfg.bin_size,
+                                       cfg.floor_band, cfg.wall_margin,
+                                       params.min_thin_height, params.min_floor_hole,
+                                       cfg.refit_floor),
+                   params.min_thin_height))
     if problem is not None:
         cause, message = problem
         return _skip(cause, f'{message}; no scene published, an empty scene would claim '

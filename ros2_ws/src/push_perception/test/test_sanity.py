@@ -182,6 +182,85 @@ def _bin_render(camera):
     return xyz, truth
 
 
+def _raised(shapes, camera, min_height=0.0015, min_size=0.02, pose=None, seed=0, refit=False):
+    """sanity.raised_patch of a record_synthetic frame of ``shapes`` (noise seeded) seen
+    from ``pose`` and judged with the nominal one."""
+    from push_perception import record_synthetic as rs
+    depth, _ = rs.render(shapes, camera, rs.SENSOR_TO_BIN if pose is None else pose)
+    xyz, _ = rs.noisy_frame(depth, camera, np.random.default_rng(seed))
+    return sanity.raised_patch(_image_columns(xyz), rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01,
+                               0.005, min_height, min_size, refit)
+
+
+def _plate(x, y, sx, sy, thick):
+    from push_perception import record_synthetic as rs
+    return rs.Shape('box', (x, y), (sx, sy, thick), 0.3)
+
+
+def test_raised_patch_finds_an_object_thinner_than_floor_margin():
+    """A 4 mm plate lying flat is floor to the segmentation (floor_margin 5 mm) but a
+    raised patch, against a wall too; the noisy empty floor, a 1 mm card, a plate
+    too small and a camera pose off by 0.2 deg are none; off by 2 deg, the floor is one
+    (the message names the pose)."""
+    from push_perception import record_synthetic as rs
+    camera = rs.Camera()
+    for seed in range(3):
+        assert _raised([], camera, seed=seed) is None        # 0.5 mm noise, dropouts
+    found = _raised([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera)
+    assert found is not None and abs(found.height - 0.004) < 0.0005
+    assert np.allclose(found.centre, (0.05, -0.03), atol=0.005)
+    assert np.allclose(found.size, (0.072, 0.065), atol=0.006)   # the rotated plate's box
+    cause, message = sanity.raised_patch_problem(found, 0.0015)
+    assert cause == 'floor_raised'
+    assert re.match(r'no object, but a patch of the floor about \d\.\d x \d\.\d cm around '
+                    r'\(0\.0\d\d, -0\.0\d\d\) m stands 4\.\d mm above it \(\d+ pixels, '
+                    r'min_thin_height = 1\.5 mm\): an object thinner than floor_margin', message)
+    assert 'sensor_to_bin' in message
+    assert _raised([_plate(0.165, 0.0, 0.05, 0.04, 0.004)], camera) is not None  # at a wall
+    assert _raised([_plate(0.05, -0.03, 0.06, 0.05, 0.001)], camera) is None    # 1 mm
+    assert _raised([_plate(0.05, -0.03, 0.015, 0.015, 0.004)], camera) is None  # 15 mm
+    assert _raised([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera, min_height=0) is None
+    assert _raised([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera, min_size=0) is None
+    # The camera's pose off by 0.2 deg (0.5 mm at the far wall): clear; by 2 deg (5 mm):
+    # a raised strip along one side.
+    for deg, raised in ((0.2, False), (2.0, True)):
+        tilted = (0.0, 0.0, 0.8, *_compose_x(np.pi + np.radians(deg)))
+        assert (_raised([], camera, pose=tilted) is not None) is raised, deg
+    # Refit (segmentation's refit_floor): heights from the floor's own plane, so the
+    # tilt is absorbed and the plate on the tilted floor still found.
+    assert _raised([], camera, pose=tilted, refit=True) is None
+    found = _raised([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera, pose=tilted, refit=True)
+    assert found is not None and abs(found.height - 0.004) < 0.0005
+    # Unorganised clouds: no verdict.
+    depth, _ = rs.render([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera)
+    xyz, _ = rs.noisy_frame(depth, camera, np.random.default_rng(0))
+    flat = tuple(c.reshape(-1) for c in _image_columns(xyz))
+    assert sanity.raised_patch(flat, rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01, 0.005, 0.0015,
+                               0.02) is None
+
+
+def test_raised_patch_at_the_phoxi_m_resolution():
+    """At 1032 x 772 (0.7 mm pixels, 1 % NaN and 1 % (0, 0, 0) dropouts on the plate
+    too): the plate is one patch of its size; the empty floor none."""
+    from push_perception import record_synthetic as rs
+    camera = rs.Camera(1032, 772, 1100.0)
+    depth, hit = rs.render([_plate(0.05, -0.03, 0.06, 0.05, 0.004)], camera)
+    # The camera looks straight down from 0.8 m: the floor's depth is 0.8 at every pixel.
+    for d, plate in ((depth, True), (np.where(hit == 0, 0.8, depth), False)):
+        xyz, _ = rs.noisy_frame(d, camera, np.random.default_rng(0))
+        found = sanity.raised_patch(_image_columns(xyz), rs.SENSOR_TO_BIN, rs.BIN_SIZE,
+                                    0.01, 0.005, 0.0015, 0.02)
+        if plate:
+            assert found is not None and np.allclose(found.size, (0.072, 0.065), atol=0.004)
+        else:
+            assert found is None
+
+
+def _compose_x(angle):
+    """(qx, qy, qz, qw) of a rotation by ``angle`` about x."""
+    return (np.sin(angle / 2), 0.0, 0.0, np.cos(angle / 2))
+
+
 @pytest.mark.parametrize('width, height, f', [(256, 192, 427.0), (1032, 772, 1100.0)])
 def test_floor_hole_finds_an_object_that_returns_no_light(width, height, f):
     """Invalid pixels enclosed by the floor and wide enough to hide an object: a hole;

@@ -498,3 +498,22 @@ def test_a_dark_object_on_the_empty_floor_is_not_an_empty_bin():
     off = SegmentationNodeParams(sensor_frame='phoxi_camera', min_floor_hole=0.0)
     out = process_cloud(frame(np.where(dark[..., None], np.float32(np.nan), xyz)), off)
     assert out.scene is not None and out.scene.objects == []
+
+
+def test_a_plate_thinner_than_floor_margin_is_not_an_empty_bin():
+    """A 4 mm plate is floor to the segmentation (floor_margin 5 mm): no object, but no
+    empty scene either; with min_thin_height 0 (the rule off) the bin is called clear."""
+    from push_perception import record_synthetic as rs
+    from push_perception.cloud import pack_fields
+    camera = rs.Camera()
+    depth, _ = rs.render([rs.Shape('box', (-0.06, 0.03), (0.07, 0.05, 0.004), 0.5)], camera)
+    xyz, _ = rs.noisy_frame(depth, camera, np.random.default_rng(5))
+    cols = {'x': xyz[..., 0], 'y': xyz[..., 1], 'z': xyz[..., 2]}
+    msg = conversions.cloud_msg_from_raw(pack_fields(cols, point_step=16), 'phoxi_camera',
+                                         Time(sec=5))
+    out = process_cloud(msg, PARAMS)
+    assert out.scene is None and out.cause == 'floor_raised', out.warning
+    assert 'stands 4.' in out.warning and out.warning.endswith('frame skipped')
+    off = SegmentationNodeParams(sensor_frame='phoxi_camera', min_thin_height=0.0)
+    out = process_cloud(msg, off)
+    assert out.scene is not None and out.scene.objects == []
