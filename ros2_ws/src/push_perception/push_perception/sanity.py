@@ -369,6 +369,13 @@ class FloorHole:
     pixels: int
     height: float = 0.0
 
+    @classmethod
+    def around(cls, x: NDArray, y: NDArray, pixels: int, height: float = 0.0) -> 'FloorHole':
+        """The patch whose bin-frame points (or the floor points around it) are x, y."""
+        return cls(centre=(0.5 * float(x.min() + x.max()), 0.5 * float(y.min() + y.max())),
+                   size=(float(x.max() - x.min()), float(y.max() - y.min())),
+                   pixels=int(pixels), height=float(height))
+
 
 @dataclass(frozen=True)
 class _FloorView:
@@ -471,10 +478,7 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
     sizes = np.bincount(labels.reshape(-1), minlength=count)
     best = int(holes[np.argmax(sizes[holes])])
     rim = beside == best
-    rx, ry = view.x[ring][rim], view.y[ring][rim]
-    return FloorHole(centre=(0.5 * float(rx.min() + rx.max()), 0.5 * float(ry.min() + ry.max())),
-                     size=(float(rx.max() - rx.min()), float(ry.max() - ry.min())),
-                     pixels=int(sizes[best]))
+    return FloorHole.around(view.x[ring][rim], view.y[ring][rim], sizes[best])
 
 
 def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
@@ -498,13 +502,7 @@ def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_s
     as segmentation's ``refit_floor``); a floor bent or tilted by more than
     ``min_height`` against it over such a patch is raised as well.
 
-    Parameters
-    ----------
-    columns : x, y, z columns, (h, w) each (an unorganised cloud gives None: no verdict)
-    sensor_to_bin : (7,) pose, ``p_bin = R p + t``
-    bin_size : (3,) [L, W, H] metres
-    floor_band, wall_margin : float, metres
-    min_height, min_size : float, metres (either <= 0: the rule is off, None)
+    Parameters as :func:`floor_hole`'s; ``min_height`` (m) <= 0 turns the rule off too.
     """
     cols = [np.asarray(c) for c in columns]
     if min_size <= 0 or min_height <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 5:
@@ -530,10 +528,7 @@ def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_s
     sizes = np.bincount(labels.reshape(-1), minlength=count)
     best = int(patches[np.argmax(sizes[patches])])
     mine = (labels == best) & view.floor
-    px, py = view.x[mine], view.y[mine]
-    return FloorHole(centre=(0.5 * float(px.min() + px.max()), 0.5 * float(py.min() + py.max())),
-                     size=(float(px.max() - px.min()), float(py.max() - py.min())),
-                     pixels=int(sizes[best]), height=float(np.median(z[mine])))
+    return FloorHole.around(view.x[mine], view.y[mine], sizes[best], np.median(z[mine]))
 
 
 def raised_patch_problem(patch: FloorHole | None, min_height: float
