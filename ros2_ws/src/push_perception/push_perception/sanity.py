@@ -499,8 +499,11 @@ def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_s
     the floor's pixel spacing is raised. Nothing is asked of what is around it: a plate
     against a wall is raised too. Heights are above the calibrated floor (z = 0), or with
     ``refit`` above the plane fitted to the floor points (``filters.fit_floor_plane``,
-    as segmentation's ``refit_floor``); a floor bent or tilted by more than
-    ``min_height`` against it over such a patch is raised as well.
+    as segmentation's ``refit_floor``); a floor bent, tilted or offset by more than
+    ``min_height`` against it over such a patch is raised as well, and an offset the
+    other way hides objects that much thicker. The refit plane starts from every point
+    within ``floor_band``: a thin sheet covering about half of the floor or more pulls
+    it up and is missed.
 
     Parameters as :func:`floor_hole`'s; ``min_height`` (m) <= 0 turns the rule off too.
     """
@@ -522,7 +525,9 @@ def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_s
         return None
     mask = raised.astype(np.uint8)
     count, labels = cv2.connectedComponents(mask, connectivity=8)
-    patches = np.flatnonzero(_holding(mask, labels, count, min_size / view.spacing))
+    # A patch of dropouts alone (no floor point in it) is floor_hole's to judge.
+    seen = np.bincount(labels[view.floor], minlength=count) > 0
+    patches = np.flatnonzero(_holding(mask, labels, count, min_size / view.spacing) & seen)
     if patches.shape[0] == 0:
         return None
     sizes = np.bincount(labels.reshape(-1), minlength=count)

@@ -239,6 +239,22 @@ def test_raised_patch_finds_an_object_thinner_than_floor_margin():
                                0.02) is None
 
 
+def test_raised_patch_of_dropouts_alone_is_no_patch():
+    """A patch whose only member is a dropout (its 5 x 5 median raised by the pixels
+    around it, none of them raised) has no point to place it: none, not an error."""
+    from push_perception import record_synthetic as rs
+    camera = rs.Camera()
+    depth, _ = rs.render([], camera)
+    p = rs.sensor_points(depth, camera)          # the camera looks down: bin z = 0.8 - depth
+    img, cy, cx = p.copy(), 96, 128
+    for half, z in ((3, -0.005), (2, 0.002), (1, -0.005)):   # low, a raised ring, low
+        box = (slice(cy - half, cy + half + 1), slice(cx - half, cx + half + 1))
+        img[box] = p[box] * (0.8 - z) / 0.8
+    img[cy, cx] = np.nan
+    assert sanity.raised_patch(_image_columns(img), rs.SENSOR_TO_BIN, rs.BIN_SIZE, 0.01,
+                               0.005, 0.0015, 0.003) is None
+
+
 def test_raised_patch_at_the_phoxi_m_resolution():
     """At 1032 x 772 (0.7 mm pixels, 1 % NaN and 1 % (0, 0, 0) dropouts on the plate
     too): the plate is one patch of its size; the empty floor none."""
