@@ -378,11 +378,12 @@ class FloorHole:
 
 
 @dataclass(frozen=True)
-class _FloorView:
+class FloorView:
     """An organised cloud's pixels in the bin frame: invalid ones (NaN or (0, 0, 0)),
     valid ones inside the walls, those on the floor (within ``floor_band`` of z = 0),
     their bin coordinates and the floor's pixel spacing (the median distance of
-    neighbouring floor pixels; None when fewer than :data:`MIN_JUDGED` pairs or 0)."""
+    neighbouring floor pixels; None when fewer than :data:`MIN_JUDGED` pairs or 0).
+    Made once, it serves both :func:`floor_hole` and :func:`raised_patch` (``view``)."""
 
     invalid: NDArray
     inside: NDArray
@@ -393,8 +394,10 @@ class _FloorView:
     spacing: float | None
 
     @classmethod
-    def of(cls, cols: list[NDArray], sensor_to_bin, bin_size, floor_band: float,
-           wall_margin: float) -> '_FloorView':
+    def of(cls, columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
+           floor_band: float, wall_margin: float) -> 'FloorView':
+        """The view of x, y, z columns ((h, w) each, sensor frame)."""
+        cols = [np.asarray(c) for c in columns]
         pose = check_pose(sensor_to_bin)
         rot, t = matrix_from_quaternion(pose[3:]), pose[:3]
         with np.errstate(invalid='ignore', over='ignore'):
@@ -424,7 +427,8 @@ def _holding(mask: NDArray, labels: NDArray, count: int, diameter: float) -> NDA
 
 
 def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
-               floor_band: float, wall_margin: float, min_size: float) -> FloorHole | None:
+               floor_band: float, wall_margin: float, min_size: float,
+               view: FloorView | None = None) -> FloorHole | None:
     """The largest patch of pixels not seen as floor that the floor encloses and that
     holds a disc of diameter ``min_size`` on the floor, or None.
 
@@ -446,11 +450,14 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
     bin_size : (3,) [L, W, H] metres
     floor_band, wall_margin : float, metres
     min_size : float, metres (<= 0: the rule is off, None)
+    view : FloorView or None
+        The columns' view with these arguments, when already made.
     """
-    cols = [np.asarray(c) for c in columns]
-    if min_size <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 3:
+    shape = np.shape(columns[0])
+    if min_size <= 0 or len(shape) != 2 or min(shape) < 3:
         return None
-    view = _FloorView.of(cols, sensor_to_bin, bin_size, floor_band, wall_margin)
+    if view is None:
+        view = FloorView.of(columns, sensor_to_bin, bin_size, floor_band, wall_margin)
     floor = view.floor
     # The patch: what is not seen, and what is seen inside the walls off the floor (the
     # few points a dark object does return, too few to be a cluster).
@@ -483,7 +490,8 @@ def floor_hole(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_siz
 
 def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
                  floor_band: float, wall_margin: float, min_height: float,
-                 min_size: float, refit: bool = False) -> FloorHole | None:
+                 min_size: float, refit: bool = False,
+                 view: FloorView | None = None) -> FloorHole | None:
     """The largest patch of floor points standing more than ``min_height`` above the
     floor that holds a disc of diameter ``min_size``, or None.
 
@@ -507,10 +515,11 @@ def raised_patch(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_s
 
     Parameters as :func:`floor_hole`'s; ``min_height`` (m) <= 0 turns the rule off too.
     """
-    cols = [np.asarray(c) for c in columns]
-    if min_size <= 0 or min_height <= 0 or cols[0].ndim != 2 or min(cols[0].shape) < 5:
+    shape = np.shape(columns[0])
+    if min_size <= 0 or min_height <= 0 or len(shape) != 2 or min(shape) < 5:
         return None
-    view = _FloorView.of(cols, sensor_to_bin, bin_size, floor_band, wall_margin)
+    if view is None:
+        view = FloorView.of(columns, sensor_to_bin, bin_size, floor_band, wall_margin)
     if view.spacing is None:
         return None
     z = view.z

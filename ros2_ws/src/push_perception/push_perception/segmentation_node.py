@@ -245,18 +245,18 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
     # An empty scene says "the bin is clear": only on evidence of the empty floor.
     evidence = sanity.floor_evidence(columns, cfg.sensor_to_bin, cfg.bin_size,
                                      cfg.floor_band, cfg.wall_margin, sample_bin)
-    problem = (sanity.empty_bin_problem(evidence, params.min_floor_points,
-                                        params.min_floor_coverage, cfg.floor_band)
-               or sanity.floor_hole_problem(
-                   sanity.floor_hole(columns, cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
-                                     cfg.wall_margin, params.min_floor_hole),
-                   params.min_floor_hole)
-               or sanity.raised_patch_problem(
-                   sanity.raised_patch(columns, cfg.sensor_to_bin, cfg.bin_size,
-                                       cfg.floor_band, cfg.wall_margin,
-                                       params.min_thin_height, params.min_floor_hole,
-                                       cfg.refit_floor),
-                   params.min_thin_height))
+    problem = sanity.empty_bin_problem(evidence, params.min_floor_points,
+                                       params.min_floor_coverage, cfg.floor_band)
+    if problem is None and columns[0].ndim == 2:   # organised: the two patch checks
+        floor = (cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band, cfg.wall_margin)
+        view = sanity.FloorView.of(columns, *floor)  # one view for both
+        problem = (sanity.floor_hole_problem(
+                       sanity.floor_hole(columns, *floor, params.min_floor_hole, view=view),
+                       params.min_floor_hole)
+                   or sanity.raised_patch_problem(
+                       sanity.raised_patch(columns, *floor, params.min_thin_height,
+                                           params.min_floor_hole, cfg.refit_floor, view=view),
+                       params.min_thin_height))
     if problem is not None:
         cause, message = problem
         return _skip(cause, f'{message}; no scene published, an empty scene would claim '
