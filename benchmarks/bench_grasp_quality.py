@@ -24,7 +24,8 @@ from grasp_quality import evaluate as ev
 from grasp_quality import synthetic
 import numpy as np
 
-STAGES = ('bodies', 'jaw_sampling', 'jaw_collision', 'jaw_quality', 'suction_sampling',
+STAGES = ('bodies', 'jaw_sampling', 'jaw_collision', 'jaw_quality', 'jaw_rerank',
+          'suction_sampling',
           'suction_collision', 'suction_quality')
 #: The baseline: the footprint-prism model of issue 3 on the same observation.
 PRISM = ev.QualityParams(observed_model='prism')

@@ -14,7 +14,7 @@ import functools
 import time
 from typing import Sequence
 
-from grasp_quality import observed, parallel_jaw, suction
+from grasp_quality import jaw_rerank, observed, parallel_jaw, suction
 from grasp_quality.calibration import calibrated, check_calibration_map, IDENTITY_MAP
 from grasp_quality.collision import obstacle_from_body, Obstacles, wall_obstacles
 from grasp_quality.geometry import Body
@@ -83,6 +83,11 @@ class QualityParams:
         footprint (a cup tilted towards a wall near it) are not collision-free and get
         no quality, since the driver refuses them. None: no such check. The mesh and
         prism models do not apply it.
+    jaw_rerank : bool
+        The 'points' model's refined jaw candidates of each object are rescored by the
+        committed boosted trees (:mod:`grasp_quality.jaw_rerank`): the best jaw grasp is
+        the one they rate highest and its quality is their probability (the jaw map is
+        not applied). False: the robust quality through ``jaw_calibration``.
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -102,6 +107,7 @@ class QualityParams:
     suction_calibration: tuple = IDENTITY_MAP
     include_zero_quality: bool = False
     reach: GraspReach | None = field(default_factory=GraspReach)
+    jaw_rerank: bool = True
 
     def __post_init__(self):
         for name in ('jaw_calibration', 'suction_calibration'):
@@ -537,6 +543,17 @@ def observed_object_grasps(hm: HeightMap, k: int, mass: float, com: NDArray,
     return jaw, q_jaw, free_jaw, cup, q_cup, free_cup
 
 
+def _reranked(hm: HeightMap, k: int, jaw: Candidates, q_jaw: NDArray, params: QualityParams,
+              mass: float, com: NDArray) -> NDArray[np.float64]:
+    """(n,) the jaw candidates' qualities with the refined ones (those above 0) replaced
+    by the rerank trees' probability (kept above 0: they stay the object's grasps)."""
+    rows, prob = jaw_rerank.rerank(hm, k, jaw, q_jaw, params.refine_count, params.jaw,
+                                   mass, com, jaw_rerank.default_model())
+    out = np.zeros(len(q_jaw))
+    out[rows] = np.maximum(prob, 1e-6)
+    return out
+
+
 def _reachable(kind: str, grasps: Candidates, params: QualityParams) -> NDArray | None:
     """(n,) bool: candidates the driver's workspace rule allows (None: no rule)."""
     if params.reach is None or len(grasps) == 0:
@@ -578,10 +595,15 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
         mass = masses[k] if given[k] is None else float(given[k])
         jaw, q_jaw, free_jaw, cup, q_cup, free_cup = observed_object_grasps(
             hm, k, mass, coms[k], p, stream, timings)
+        jaw_map = p.jaw_calibration
+        if p.jaw_rerank:
+            t = time.perf_counter()
+            q_jaw, jaw_map = _reranked(hm, k, jaw, q_jaw, p, mass, coms[k]), IDENTITY_MAP
+            _stage(timings, 'jaw_rerank', t)
         # The best grasp is chosen on the robust quality, then reported as a success
         # probability: the maps are monotone but flat beyond their end knots.
         best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths,
-                      p.jaw_calibration)
+                      jaw_map)
         best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths,
                       p.suction_calibration)
         if p.include_zero_quality:
@@ -590,7 +612,7 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
             zero += _zero(oid, 'suction', q_cup, free_cup, cup, p,
                           lambda: observed.suction_nominal_success(
                               hm, k, cup, coms[k], max(mass, 1e-6), p.suction, p.friction))
-        q_jaw = calibrated(q_jaw, *p.jaw_calibration)
+        q_jaw = calibrated(q_jaw, *jaw_map)
         q_cup = calibrated(q_cup, *p.suction_calibration)
         summaries.append(ObjectQuality(oid, _max(q_jaw), _max(q_cup), len(jaw),
                                        int(free_jaw.sum()), len(cup), int(free_cup.sum())))

@@ -76,6 +76,7 @@ class GraspQualityNodeParams:
     jaw_calibration_probability: tuple = POINTS_JAW_CALIBRATION[1]
     suction_calibration_quality: tuple = POINTS_SUCTION_CALIBRATION[0]
     suction_calibration_probability: tuple = POINTS_SUCTION_CALIBRATION[1]
+    jaw_rerank: bool = _Q.jaw_rerank
     workspace_min: tuple = reach.WORKSPACE_MIN
     workspace_max: tuple = reach.WORKSPACE_MAX
     approach_height: float = reach.APPROACH_HEIGHT
@@ -115,6 +116,7 @@ class GraspQualityNodeParams:
                                               tuple(self.jaw_calibration_probability)),
                              suction_calibration=(tuple(self.suction_calibration_quality),
                                                   tuple(self.suction_calibration_probability)),
+                             jaw_rerank=bool(self.jaw_rerank),
                              reach=reach.check_reach(reach.GraspReach(
                                  tuple(self.workspace_min), tuple(self.workspace_max),
                                  self.approach_height, self.min_push_height)))

@@ -47,8 +47,10 @@ def test_what_the_camera_cannot_see_behind_an_object_is_occupied():
 
 
 def test_an_isolated_box_is_grasped_with_its_width():
+    # The robust quality and hold model alone (the rerank trees: test_jaw_rerank.py).
     result = evaluate_observed_scene([box(0.0, 0.0, 0.03, 0.04, 0.04, 3)], None,
-                                     params=EXACT, rng=np.random.default_rng(0))
+                                     params=replace(EXACT, jaw_rerank=False),
+                                     rng=np.random.default_rng(0))
     jaw = next(g for g in result.best_grasps if g.kind == 'parallel_jaw')
     # No noise: the nominal grasp closes (q = 1); its quality is the hold probability
     # of what the points show at its pads, the largest of the candidates': pads deep

@@ -159,6 +159,8 @@ POINTS9 = f'{RESULTS}/grasp_calibration_points9'
 POINTS10 = f'{RESULTS}/grasp_calibration_points10'
 #: The 20 deg suction cone judged by what the cell picks: selection, maps, held out.
 POINTS11 = f'{RESULTS}/grasp_calibration_points11'
+#: Boosted trees rerank the jaws' refined candidates: fit, selection, held out.
+POINTS12 = f'{RESULTS}/grasp_calibration_points12'
 #: What any observed candidate picks on make demo's heaps, first view (issue 24).
 CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
@@ -364,6 +366,26 @@ STAGES = [
             '--fuse', '3', '--out', f'{POINTS11}/noise_floor_fuse3_h8.json'],
            [PY, 'scripts/demo_ceiling.py', '--out', f'{POINTS11}/demo_ceiling.json']],
           stamp=(POINTS11,)),
+    # The jaws' refined candidates reranked by boosted trees (its PLAN.md): fitted on
+    # points10's diagnosis rows (the package's grasp_quality/jaw_rerank.json is this
+    # copy); pile_5 grasping alone, seed 34, before (the plan's commit) and after; held
+    # out on 4560..4859 with the diagnostics. At one commit before and after are the same.
+    Stage('grasp_calibration_points12', (POINTS12,),
+          [[PY, '-m', 'grasp_quality.jaw_rerank', 'fit', '--csv',
+            f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
+            f'{POINTS12}/jaw_rerank.json', '--report', f'{POINTS12}/fit.json'],
+           *[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
+              '200', '--seed', '34', '--workers', '{workers}', '--modes', 'grasp_only',
+              '--out', f'{POINTS12}/{arm}'] for arm in ('before', 'after')],
+           [PY, 'scripts/compare_rounds.py', f'{POINTS12}/before', f'{POINTS12}/after',
+            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
+            f'{POINTS12}/selection.json'],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
+            '--first', '4560', '--workers', '{workers}', '--sources', 'observed',
+            '--features', '--out', POINTS12],
+           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
+            f'{POINTS12}/heldout_grasps_4560_4859.csv', '--out', POINTS12]],
+          stamp=(POINTS12,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
     Stage('retry_memory', (RETRY,),
