@@ -15,8 +15,10 @@ stopping by :func:`push_cell.cycle.stop_reason` with ``CycleParams`` defaults, o
   camera (its default pose and 640 x 480 image, what the graph decides on); a new frame
   after every motion (a grasp, or a push the arm started), as the sim driver publishes;
 - segmentation: ``push_perception.pipeline.segment_cloud`` (segmentation_node's
-  defaults, the pose as ``sensor_to_bin``); no object and at least ``MIN_FLOOR_POINTS``
-  floor points = the bin seen empty;
+  defaults, the pose as ``sensor_to_bin``); no object = the bin seen empty only where
+  segmentation_node would publish an empty scene (``sanity.empty_scene_problem`` with
+  its defaults: enough floor points and coverage, no unseen or raised floor patch), else
+  no scene (the cycle stops);
 - /evaluate_grasps: ``push_core.scene_check.check_scene`` then
   ``grasp_quality.evaluate_observed_scene`` with grasp_quality_node's defaults
   (``GraspQualityNodeParams().quality_params()``: the noise calibrated on observed
@@ -58,8 +60,6 @@ SCAN_MULTIPLIER = CELL_SCAN_MULTIPLIER
 GRASP_POSITION_NOISE, GRASP_ROTATION_NOISE = CELL_GRASP_ERROR
 #: grasp_quality_node's ``seed`` default: every request evaluated with this generator.
 QUALITY_SEED = 0
-#: segmentation_node's ``min_floor_points``: an empty scene needs this many floor points.
-MIN_FLOOR_POINTS = 1000
 #: Seed streams below a heap's seed (camera frames, planner, grasp execution error).
 CAMERA_STREAM, PLANNER_STREAM, GRASP_STREAM = 1, 2, 3
 RECORD_COLUMNS = ('heap_id', 'seed', 'mode', 'objects_start', 'picks', 'pushes',
@@ -146,16 +146,17 @@ class StudyIO:
                                         camera.scan_generators(key, SCAN_MULTIPLIER))
         start = time.perf_counter()
         objects = segment_cloud(points, self.segmentation)
-        floor = MIN_FLOOR_POINTS
+        problem = None
         if not objects:
             cfg = self.segmentation
-            floor = sanity.floor_point_count(tuple(points[..., i] for i in range(3)),
-                                             cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band,
-                                             cfg.wall_margin)
+            columns = tuple(points[..., i] for i in range(3))
+            sample = sanity.bin_frame_sample(sanity.sample_points(columns), cfg.sensor_to_bin)
+            problem, _ = sanity.empty_scene_problem(columns, cfg.sensor_to_bin, cfg.bin_size,
+                                                    cfg.floor_band, cfg.wall_margin,
+                                                    cfg.refit_floor, sample_bin=sample)
         self.planning_seconds += time.perf_counter() - start
-        if not objects:
-            if floor < MIN_FLOOR_POINTS:
-                raise StudyStepError(f'no scene: no object and only {floor} floor points')
+        if problem is not None:
+            raise StudyStepError(f'no scene: {problem[1]}')
         return objects
 
     # ---------------------------------------------------------------- CycleIO

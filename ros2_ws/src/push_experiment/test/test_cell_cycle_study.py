@@ -79,6 +79,7 @@ def test_modes_are_the_node_decisions_and_bad_ones_are_refused():
 def test_the_study_uses_the_nodes_defaults():
     """What the study calls in-process is what the nodes compute with by default."""
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
+    from push_perception import sanity
     from push_perception.pipeline import SegmentationConfig
     from push_perception.segmentation_node import SegmentationNodeParams
     from push_planner.planner_node import PlannerNodeParams
@@ -96,7 +97,10 @@ def test_the_study_uses_the_nodes_defaults():
     assert PlannerConfig() == replace(node, lookahead_workers=1,
                                       lookahead_budget=float('inf'))
     assert SegmentationConfig() == SegmentationNodeParams().config
-    assert study.MIN_FLOOR_POINTS == SegmentationNodeParams().min_floor_points
+    node_seg = SegmentationNodeParams()
+    assert sanity.EmptyRule() == sanity.EmptyRule(
+        node_seg.min_floor_points, node_seg.min_floor_coverage, node_seg.min_floor_hole,
+        node_seg.min_thin_height)
 
 
 @pytest.mark.slow_physics

@@ -343,10 +343,11 @@ def test_the_sim_camera_sees_a_thin_object_as_a_raised_floor_patch():
     """random_urdfs 297 as `pile_5` round 12 of seed 26 leaves it (a curved disc 2 to 3
     mm high, floor to the segmentation) is a raised floor patch to segmentation_node's
     empty check in the sim camera's frame; the same bin emptied is none (its fused
-    noise stays far below min_thin_height)."""
+    noise stays far below min_thin_height). The studies' in-process cell (StudyIO) makes
+    the node's check: no scene with the disc, an empty one without it."""
     from dataclasses import replace
     import pybullet as pb
-    from push_experiment.cell_cycle_study import SCAN_MULTIPLIER
+    from push_experiment.cell_cycle_study import SCAN_MULTIPLIER, StudyIO, StudyStepError
     from push_perception import sanity
     from push_perception.pipeline import segment_cloud, SegmentationConfig
     from push_perception.segmentation_node import SegmentationNodeParams
@@ -379,8 +380,11 @@ def test_the_sim_camera_sees_a_thin_object_as_a_raised_floor_patch():
                 pb.removeBody(cell.bodies.pop(i), physicsClientId=cell.client)
         objects, found = frame()
         assert objects == [] and found is not None and 0.0015 < found.height < 0.004
+        with pytest.raises(StudyStepError, match='no scene: .*stands .* mm above it'):
+            StudyIO(cell, 12, cell.config.bin.size).current_scene()
         pb.removeBody(cell.bodies.pop(thin[0]), physicsClientId=cell.client)
         objects, found = frame()
         assert objects == [] and found is None
+        assert StudyIO(cell, 12, cell.config.bin.size).current_scene() == []
     finally:
         world.close()

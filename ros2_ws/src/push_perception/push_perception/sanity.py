@@ -576,3 +576,40 @@ def _row(cols: list[NDArray], row: NDArray, t: float) -> NDArray[np.float64]:
         if row[k] != 0:
             out += row[k] * cols[k]
     return out
+
+
+@dataclass(frozen=True)
+class EmptyRule:
+    """What an empty scene needs: segmentation_node's parameters of the same names (their
+    defaults), which the studies' in-process cell reads too."""
+
+    min_floor_points: int = 1000
+    min_floor_coverage: float = 0.6
+    min_floor_hole: float = 0.02
+    min_thin_height: float = 0.0015
+
+
+def empty_scene_problem(columns: tuple[NDArray, NDArray, NDArray], sensor_to_bin, bin_size,
+                        floor_band: float, wall_margin: float, refit_floor: bool,
+                        rule: EmptyRule = EmptyRule(), sample_bin: NDArray | None = None
+                        ) -> tuple[tuple[str, str] | None, FloorEvidence]:
+    """``(problem, evidence)`` of a frame in which no object was found: ``problem`` (a
+    ``(cause, message)``) unless the frame shows the empty bin's floor, as
+    segmentation_node requires before it publishes an empty scene.
+
+    :func:`empty_bin_problem` of :func:`floor_evidence`; then, for an organised cloud (2-D
+    columns), :func:`floor_hole` and :func:`raised_patch` on one :class:`FloorView`.
+    """
+    evidence = floor_evidence(columns, sensor_to_bin, bin_size, floor_band, wall_margin,
+                              sample_bin)
+    problem = empty_bin_problem(evidence, rule.min_floor_points, rule.min_floor_coverage,
+                                floor_band)
+    if problem is None and np.ndim(columns[0]) == 2:
+        floor = (sensor_to_bin, bin_size, floor_band, wall_margin)
+        view = FloorView.of(columns, *floor)  # one view for both
+        problem = (floor_hole_problem(floor_hole(columns, *floor, rule.min_floor_hole,
+                                                 view=view), rule.min_floor_hole)
+                   or raised_patch_problem(raised_patch(columns, *floor, rule.min_thin_height,
+                                                        rule.min_floor_hole, refit_floor,
+                                                        view=view), rule.min_thin_height))
+    return problem, evidence

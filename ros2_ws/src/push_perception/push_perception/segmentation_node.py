@@ -131,6 +131,9 @@ def apply_transport_defaults(environ: dict | None = None) -> str | None:
     return path
 
 
+_EMPTY = sanity.EmptyRule()
+
+
 @dataclass(frozen=True)
 class SegmentationNodeParams:
     """The node's parameters, read once (and on every accepted change)."""
@@ -138,11 +141,12 @@ class SegmentationNodeParams:
     bin_frame: str = DEFAULT_BIN_FRAME
     sensor_frame: str = DEFAULT_SENSOR_FRAME  # '' accepts a cloud in any frame
     publish_markers: bool = True
-    min_floor_points: int = 1000  # an empty scene needs this many bin-floor points
+    # What an empty scene needs (sanity.EmptyRule's defaults, which the studies read):
+    min_floor_points: int = _EMPTY.min_floor_points  # this many bin-floor points
     stale_after: float = 5.0  # s without a cloud: /diagnostics STALE
-    min_floor_coverage: float = 0.6  # an empty scene needs the floor seen over this share
-    min_floor_hole: float = 0.02  # m: nor an enclosed unseen floor patch this wide (0 off)
-    min_thin_height: float = 0.0015  # m: nor floor that wide standing this high (0 off)
+    min_floor_coverage: float = _EMPTY.min_floor_coverage  # the floor seen over this share
+    min_floor_hole: float = _EMPTY.min_floor_hole  # m: no enclosed unseen patch this wide (0 off)
+    min_thin_height: float = _EMPTY.min_thin_height  # m: nor floor that wide this high (0 off)
     warn_period: float = 10.0  # s: a skip cause is logged at most once per this period
     config: SegmentationConfig = SegmentationConfig()
 
@@ -243,20 +247,11 @@ def process_cloud(msg: PointCloud2 | CloudView, params: SegmentationNodeParams) 
         return Outcome(conversions.scene_msg_from_objects(objects, params.bin_frame,
                                                           msg.header.stamp), objects, None)
     # An empty scene says "the bin is clear": only on evidence of the empty floor.
-    evidence = sanity.floor_evidence(columns, cfg.sensor_to_bin, cfg.bin_size,
-                                     cfg.floor_band, cfg.wall_margin, sample_bin)
-    problem = sanity.empty_bin_problem(evidence, params.min_floor_points,
-                                       params.min_floor_coverage, cfg.floor_band)
-    if problem is None and columns[0].ndim == 2:   # organised: the two patch checks
-        floor = (cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band, cfg.wall_margin)
-        view = sanity.FloorView.of(columns, *floor)  # one view for both
-        problem = (sanity.floor_hole_problem(
-                       sanity.floor_hole(columns, *floor, params.min_floor_hole, view=view),
-                       params.min_floor_hole)
-                   or sanity.raised_patch_problem(
-                       sanity.raised_patch(columns, *floor, params.min_thin_height,
-                                           params.min_floor_hole, cfg.refit_floor, view=view),
-                       params.min_thin_height))
+    problem, evidence = sanity.empty_scene_problem(
+        columns, cfg.sensor_to_bin, cfg.bin_size, cfg.floor_band, cfg.wall_margin,
+        cfg.refit_floor, sanity.EmptyRule(params.min_floor_points, params.min_floor_coverage,
+                                          params.min_floor_hole, params.min_thin_height),
+        sample_bin)
     if problem is not None:
         cause, message = problem
         return _skip(cause, f'{message}; no scene published, an empty scene would claim '
