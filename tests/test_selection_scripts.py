@@ -1,4 +1,5 @@
-"""scripts/tilt_bins.py and scripts/compare_rounds.py: the selection steps' arithmetic."""
+"""scripts/tilt_bins.py, compare_rounds.py and rerank_heldout.py: the selection steps'
+arithmetic."""
 
 import csv
 import pathlib
@@ -9,7 +10,10 @@ import pytest
 sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / 'scripts'))
 
 import compare_rounds as cr  # noqa: E402, I100
+import rerank_heldout as rh  # noqa: E402
 import tilt_bins as tb  # noqa: E402
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
 
 
 def _write(path, columns, rows):
@@ -64,3 +68,19 @@ def test_rounds_of_different_scenes_are_refused(tmp_path):
         cr.compare(str(tmp_path / 'a'), str(tmp_path / 'b'), 'pile_5', 'grasp_only')
     with pytest.raises(ValueError, match='no common'):
         cr.compare(str(tmp_path / 'a'), str(tmp_path / 'b'), 'pile_10', 'grasp_only')
+
+
+def test_the_robust_jaw_quality_recomputed_from_its_logged_inputs(tmp_path):
+    """On the fit rows, where the robust quality P itself is logged, P recomputed from
+    its logged inputs (q and c re-sampled) ranks the grasps as P does, within 0.02."""
+    import json
+    fit = (ROOT / 'docs/results/grasp_calibration_points10/diagnosis'
+           / 'fit_grasps_2760_3059_cone20.csv')
+    out = tmp_path / 'compare.json'
+    assert rh.main(['--heldout', str(fit), '--fit', str(fit), '--out', str(out)]) == 0
+    check = json.loads(out.read_text())['recomputation_check_on_fit_rows']
+    assert check['grasps'] == 1601 and check['correlation'] > 0.95
+    assert abs(check['auc_recomputed_p'] - check['auc_logged_p']) < 0.02
+    row = {'f_hold_q': '', 'f_hold_free': '0.5', 'f_seen_width_centre': '0.02',
+           'f_depth_below_top': '0.01', 'f_local_top': '0.04'}
+    assert rh.recomputed([row]).tolist() == [0.0]   # an input missing: no quality

@@ -114,7 +114,7 @@ SCENE = [ObservedObject(top(-0.08, 0.0, 0.03, 0.04, 0.04), 3),
 def test_the_best_jaw_grasp_is_the_refined_candidate_the_trees_rate_highest():
     from grasp_quality.evaluate import observed_object_grasps
     from grasp_quality.heightmap import HeightMap
-    p = QualityParams()
+    p = replace(QualityParams(), jaw_rerank=True)
     on = evaluate_observed_scene(SCENE, None, params=p, rng=np.random.default_rng(4))
     off = evaluate_observed_scene(SCENE, None, params=replace(p, jaw_rerank=False),
                                   rng=np.random.default_rng(4))
@@ -134,7 +134,8 @@ def test_the_best_jaw_grasp_is_the_refined_candidate_the_trees_rate_highest():
         assert best.quality == pytest.approx(prob.max(), abs=1e-12)
         assert best.position == pytest.approx(jaw.positions[i], abs=0)
         assert on.objects[k].q_jaw == pytest.approx(prob.max(), abs=1e-12)
-    # Suction is untouched; the jaws' grasps come from the same candidates either way.
+    # Off by default (not adopted); suction is untouched either way.
+    assert not QualityParams().jaw_rerank
     cups = [(g.object_id, g.quality) for g in on.best_grasps if g.kind == 'suction']
     assert cups == [(g.object_id, g.quality) for g in off.best_grasps if g.kind == 'suction']
 

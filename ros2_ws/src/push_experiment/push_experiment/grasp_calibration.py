@@ -354,11 +354,13 @@ def with_suction_cone(params, cone: float | None):
 
 
 def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
-              features: bool = False, suction_cone: float | None = None) -> dict:
+              features: bool = False, suction_cone: float | None = None,
+              jaw_rerank: bool = False) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
     stages and sources (fit: the noise grid when ``grid``, the points model's
     diagnostics when ``features``; the observed cup's cone ``suction_cone`` deg when
-    given). Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
+    given; the observed jaws reranked when ``jaw_rerank``, ``QualityParams.jaw_rerank``).
+    Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
     from push_experiment.dataset import generate_scenario
     from push_experiment.quality import quality_params
     from push_experiment.runner import heap_seed
@@ -369,6 +371,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: b
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
+    if jaw_rerank:
+        observed = replace(observed, jaw_rerank=True)
     context = {'mesh_params': quality_params(config),
                'observed_params': with_suction_cone(observed, suction_cone),
                'features': features}
@@ -389,15 +393,16 @@ def _task(args):
 
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
         out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES, grid: bool = True,
-        features: bool = False, suction_cone: float | None = None) -> list[dict]:
+        features: bool = False, suction_cone: float | None = None,
+        jaw_rerank: bool = False) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
     with_suction_cone(phase_settings(phase)[1], suction_cone)   # a bad cone fails here
     grid = grid and phase == 'fit'
     columns = (list(COLUMNS) + ([grid_column(*s) for s in noise_grid()] if grid else [])
                + (list(FEATURE_COLUMNS) if features else []))
-    tasks = [(i, master_seed, phase, tuple(sources), grid, features, suction_cone)
-             for i in range(first, first + n_heaps)]
+    tasks = [(i, master_seed, phase, tuple(sources), grid, features, suction_cone,
+              jaw_rerank) for i in range(first, first + n_heaps)]
     rows, start = [], time.perf_counter()
     pool = multiprocessing.Pool(workers) if workers > 1 else None
     results = pool.imap(_task, tasks) if pool else map(_task, tasks)
@@ -598,6 +603,9 @@ def main(argv=None) -> int:
     parser.add_argument('--suction-cone', type=float, default=None,
                         help="fit, heldout: the observed cup's approach cone, deg from "
                         "vertical (default the model's; at most the driver's limit)")
+    parser.add_argument('--jaw-rerank', action='store_true',
+                        help='fit, heldout: the observed jaws reranked by the trees '
+                        '(grasp_quality.jaw_rerank; off by default)')
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
@@ -625,7 +633,7 @@ def main(argv=None) -> int:
             else f'heldout_grasps_{args.first}_{args.first + args.heaps - 1}{args.tag}.csv')
     rows = run(args.phase, args.heaps, args.seed, args.first, args.workers, out / name,
                sources=args.sources, grid=not args.no_grid, features=args.features,
-               suction_cone=args.suction_cone)
+               suction_cone=args.suction_cone, jaw_rerank=args.jaw_rerank)
     result = {'phase': args.phase, 'heaps': [args.first, args.first + args.heaps - 1],
               'master_seed': args.seed, 'grasps': len(rows),
               'seconds': round(time.perf_counter() - start, 1),

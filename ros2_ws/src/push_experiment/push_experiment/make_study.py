@@ -369,7 +369,8 @@ STAGES = [
     # The jaws' refined candidates reranked by boosted trees (its PLAN.md): fitted on
     # points10's diagnosis rows (the package's grasp_quality/jaw_rerank.json is this
     # copy); pile_5 grasping alone, seed 34, before (the plan's commit) and after; held
-    # out on 4560..4859 with the diagnostics. At one commit before and after are the same.
+    # out on 4560..4859 with the diagnostics and the trees on. Not adopted: the default is
+    # off, so at one commit before and after are the same code.
     Stage('grasp_calibration_points12', (POINTS12,),
           [[PY, '-m', 'grasp_quality.jaw_rerank', 'fit', '--csv',
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
@@ -382,9 +383,13 @@ STAGES = [
             f'{POINTS12}/selection.json'],
            [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
             '--first', '4560', '--workers', '{workers}', '--sources', 'observed',
-            '--features', '--out', POINTS12],
+            '--features', '--jaw-rerank', '--out', POINTS12],
            [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS12}/heldout_grasps_4560_4859.csv', '--out', POINTS12]],
+            f'{POINTS12}/heldout_grasps_4560_4859.csv', '--out', POINTS12],
+           [PY, 'scripts/rerank_heldout.py', '--heldout',
+            f'{POINTS12}/heldout_grasps_4560_4859.csv', '--fit',
+            f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
+            f'{POINTS12}/heldout_compare.json']],
           stamp=(POINTS12,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).

@@ -100,6 +100,15 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     again = gc.heap_task(1, 2026, 'heldout')['rows']
     strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
+    # --jaw-rerank: the observed jaws' grasps rated by the trees, the cups' as they were.
+    reranked = gc.heap_task(1, 2026, 'heldout', sources=('observed',), jaw_rerank=True)['rows']
+
+    def kind(rs, gripper):
+        return [(r['stage'], r['object_id'], r['predicted_quality']) for r in rs
+                if r['source'] == 'observed' and r['gripper'] == gripper]
+    assert kind(reranked, 'suction') == kind(rows, 'suction')
+    assert kind(reranked, 'parallel_jaw') and kind(reranked, 'parallel_jaw') != kind(
+        rows, 'parallel_jaw')
 
 
 def test_the_observed_cups_cone_is_set_within_the_drivers_limit():
