@@ -196,13 +196,25 @@ def start_scene(cell, task: dict, objects_dir: str | None):
                                          task['kind'], task['n'], _object_set(objects_dir))
 
 
-def run_round(cell, scene, mode: str, overrides: dict) -> tuple:
-    """One mode's round from ``scene`` (loaded first): (record, grasp rows, push rows)."""
+def round_io(cell, seed: int, quality: dict | None = None) -> ClutterIO:
+    """The round's IO, its grasp quality settings with ``quality``'s fields set."""
+    from dataclasses import replace
+    io = ClutterIO(cell, seed, cell.config.bin.size)
+    if quality:
+        io.quality = replace(io.quality, **quality)
+    return io
+
+
+def run_round(cell, scene, mode: str, overrides: dict, quality: dict | None = None
+              ) -> tuple:
+    """One mode's round from ``scene`` (loaded first): (record, grasp rows, push rows).
+    ``quality``: fields of grasp_quality_node's ``QualityParams`` set otherwise (e.g.
+    ``jaw_rerank``)."""
     from push_cell.step import clip_quality
     params = cycle_params_of(mode, **overrides)
     start = time.perf_counter()
     clutter_scenes.load_round(cell, scene)
-    io = ClutterIO(cell, scene.seed, cell.config.bin.size)
+    io = round_io(cell, scene.seed, quality)
     steps = []
 
     def after_step(result, counters):
@@ -234,8 +246,8 @@ def run_round(cell, scene, mode: str, overrides: dict) -> tuple:
     return record, [{**base, **g} for g in io.grasp_log], pushes
 
 
-def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | None
-                   ) -> tuple:
+def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | None,
+                   quality: dict | None = None) -> tuple:
     """The task's scene, then every mode on it: (records, grasp rows, push rows).
 
     An exception in a mode, or a scene the sim cannot build (an object model it cannot
@@ -256,7 +268,7 @@ def run_round_task(task: dict, modes: list, overrides: dict, objects_dir: str | 
     records, grasps, pushes = [], [], []
     for mode in modes:
         try:
-            record, rows, pushed = run_round(cell, scene, mode, overrides)
+            record, rows, pushed = run_round(cell, scene, mode, overrides, quality)
         except Exception as err:  # noqa: B902 - recorded, the round is left out
             record, rows, pushed = {**base, 'mode': mode,
                                     'error': f'{type(err).__name__}: {err}'}, [], []
@@ -271,10 +283,11 @@ def _pool_call(args: tuple) -> tuple:
 
 
 def run_rounds(tasks: list, modes: list, overrides: dict, objects_dir: str | None,
-               workers: int = 1, collect=None) -> tuple:
+               workers: int = 1, collect=None, quality: dict | None = None) -> tuple:
     """Run every task; ``collect(records, grasp rows, push rows)`` after each; the sorted
-    results (:func:`sort_results`)."""
-    jobs = [(t, list(modes), dict(overrides), objects_dir) for t in tasks]
+    results (:func:`sort_results`); ``quality`` as :func:`run_round`'s."""
+    jobs = [(t, list(modes), dict(overrides), objects_dir, dict(quality or {}))
+            for t in tasks]
     results = []
     if workers <= 1 or len(jobs) <= 1:
         iterator = map(_pool_call, jobs)
@@ -365,9 +378,15 @@ def run_config(argv: list, args, modes: list, scenes: list, overrides: dict,
                       'streams': {'camera': CAMERA_STREAM, 'planner': PLANNER_STREAM,
                                   'grasp': GRASP_STREAM}},
             'cycle_params': {m: asdict(cycle_params_of(m, **overrides)) for m in modes},
+            'quality_overrides': quality_of(args),
             'scan_multiplier': SCAN_MULTIPLIER, 'gripper_seconds': GRIPPER_SECONDS,
             'grasp_execution_noise': {'position': GRASP_POSITION_NOISE,
                                       'rotation': GRASP_ROTATION_NOISE}}
+
+
+def quality_of(args) -> dict:
+    """The QualityParams fields the command line sets (``--jaw-rerank``)."""
+    return {'jaw_rerank': True} if args.jaw_rerank else {}
 
 
 def parse_args(argv: list):
@@ -388,6 +407,9 @@ def parse_args(argv: list):
     retry.add_argument('--no-retry-map', action='store_true',
                        help='rate grasps on an object that missed before by their quality '
                             "as it is (the cycle's retry map off)")
+    p.add_argument('--jaw-rerank', action='store_true',
+                   help="the observed jaws reranked by the trees (grasp_quality's "
+                        'jaw_rerank; off by default)')
     retry.add_argument('--retry-map', default=None,
                        help="the retry map of a retry_calibration json ('map') instead of "
                             "the cycle's default")
@@ -455,7 +477,8 @@ def main(argv=None) -> int:
                           objects_run)
 
     objects_run = args.objects is not None
-    results = run_rounds(tasks, modes, overrides, args.objects, args.workers, collect)
+    results = run_rounds(tasks, modes, overrides, args.objects, args.workers, collect,
+                         quality_of(args))
     summary = write_outputs(*results, modes, scenes, args.out, run, True, objects_run)
     print(json.dumps(summary, indent=1))
     return 0

@@ -161,6 +161,8 @@ POINTS10 = f'{RESULTS}/grasp_calibration_points10'
 POINTS11 = f'{RESULTS}/grasp_calibration_points11'
 #: Boosted trees rerank the jaws' refined candidates: fit, selection, held out.
 POINTS12 = f'{RESULTS}/grasp_calibration_points12'
+#: The trees judged again by pile_5 declutter, twice the rounds, both arms at one commit.
+POINTS13 = f'{RESULTS}/grasp_calibration_points13'
 #: What any observed candidate picks on make demo's heaps, first view (issue 24).
 CEILING = f'{RESULTS}/demo_ceiling'
 #: What the simulated gripper hits when an observed grasp misses, and the misses of the
@@ -391,6 +393,17 @@ STAGES = [
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
             f'{POINTS12}/heldout_compare.json']],
           stamp=(POINTS12,)),
+    # The trees judged by pile_5 declutter (its PLAN.md): seed 35, 400 rounds, without and
+    # with --jaw-rerank at one commit.
+    Stage('grasp_calibration_points13', (POINTS13,),
+          [*[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
+              '400', '--seed', '35', '--workers', '{workers}', '--modes', 'grasp_only',
+              *extra, '--out', f'{POINTS13}/{arm}']
+             for arm, extra in (('before', []), ('after', ['--jaw-rerank']))],
+           [PY, 'scripts/compare_rounds.py', f'{POINTS13}/before', f'{POINTS13}/after',
+            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
+            f'{POINTS13}/selection.json']],
+          stamp=(POINTS13,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
     Stage('retry_memory', (RETRY,),

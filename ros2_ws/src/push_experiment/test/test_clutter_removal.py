@@ -326,6 +326,21 @@ def test_a_round_whose_scene_cannot_be_built_is_recorded_not_raised():
     assert (grasps, pushes) == ([], [])
 
 
+@pytest.mark.slow_physics
+def test_jaw_rerank_reaches_the_rounds_grasp_quality():
+    from push_experiment.config import StudyConfig
+    from push_experiment.rollout import StudyWorld
+    args, *_ = cr.parse_args(['--scene', 'pile', '--jaw-rerank', '--out', 'x'])
+    assert cr.quality_of(args) == {'jaw_rerank': True}
+    assert cr.quality_of(cr.parse_args(['--scene', 'pile', '--out', 'x'])[0]) == {}
+    world = StudyWorld(StudyConfig())
+    try:
+        assert cr.round_io(world.cell, 1, cr.quality_of(args)).quality.jaw_rerank
+        assert not cr.round_io(world.cell, 1, {}).quality.jaw_rerank
+    finally:
+        world.close()
+
+
 def test_the_retry_map_options_set_the_cycle_parameters(tmp_path):
     (tmp_path / 'fit.json').write_text(json.dumps({'map': {'predicted': [0.5, 0.9],
                                                            'picked': [0.3, 0.6]}}))

@@ -237,7 +237,8 @@ PENDING = ('grasp_calibration_points', 'grasp_calibration_points2', 'segmentatio
            'grasp_miss_diagnosis', 'grasp_calibration_points6', 'grasp_calibration_points7',
            'grasp_calibration_points8', 'grasp_calibration_points9', 'demo_ceiling',
            'retry_memory', 'tilt_cone', 'grasp_calibration_points10',
-           'grasp_calibration_points11', 'grasp_calibration_points12')
+           'grasp_calibration_points11', 'grasp_calibration_points12',
+           'grasp_calibration_points13')
 
 
 #: Outputs kept from a pre-registered run, which is run once (its PLAN.md): the folder stays
