@@ -601,8 +601,9 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
             t = time.perf_counter()
             q_jaw, jaw_map = _reranked(hm, k, jaw, q_jaw, p, mass, coms[k]), IDENTITY_MAP
             _stage(timings, 'jaw_rerank', t)
-        # The best grasp is chosen on the robust quality, then reported as a success
-        # probability: the maps are monotone but flat beyond their end knots.
+        # The best grasp is chosen on the robust quality (the jaws' on the trees'
+        # probability with jaw_rerank), then reported as a success probability: the
+        # maps are monotone but flat beyond their end knots.
         best += _best(oid, 'parallel_jaw', q_jaw, jaw.positions, jaw.frames, jaw.widths,
                       jaw_map)
         best += _best(oid, 'suction', q_cup, cup.positions, cup.frames, cup.widths,
