@@ -37,6 +37,6 @@ grasp_quality_node:
     jaw_calibration_probability: [0.05, 0.136364, 0.217391, 0.235294, 0.260664, 0.278689, 0.297619, 0.318182, 0.38806, 0.421053, 0.473684, 0.532258, 0.593407, 0.59434, 0.711712, 0.80531, 0.853933, 0.893333, 0.909091, 0.971429, 1.0]
     suction_calibration_quality: [0.044271, 0.121875, 0.1875, 0.235035, 0.28125, 0.3125, 0.34375, 0.397959, 0.537294, 0.65625, 0.701389, 0.783385, 0.84375, 0.912024, 0.96875, 1.0]
     suction_calibration_probability: [0.135417, 0.163636, 0.25, 0.352113, 0.4, 0.411765, 0.461538, 0.571429, 0.59434, 0.631579, 0.666667, 0.720497, 0.787234, 0.797101, 0.877193, 0.894897]
-    # true: the refined jaw candidates rescored by boosted trees on the points at the
-    # grasp (grasp_quality.jaw_rerank; not adopted: docs/results/grasp_calibration_points12)
-    jaw_rerank: false
+    # The refined jaw candidates rescored by boosted trees on the points at the grasp
+    # (grasp_quality.jaw_rerank; docs/results/grasp_calibration_points13); false: the map
+    jaw_rerank: true

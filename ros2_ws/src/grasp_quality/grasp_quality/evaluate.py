@@ -87,8 +87,8 @@ class QualityParams:
         The 'points' model's refined jaw candidates of each object are rescored by the
         committed boosted trees (:mod:`grasp_quality.jaw_rerank`): the best jaw grasp is
         the one they rate highest and its quality is their probability (the jaw map is
-        not applied). False (the default: not adopted, docs/results/
-        grasp_calibration_points12): the robust quality through ``jaw_calibration``.
+        not applied; adopted: docs/results/grasp_calibration_points13). False: the
+        robust quality through ``jaw_calibration``.
     """
 
     jaw: ParallelJawGripper = field(default_factory=ParallelJawGripper)
@@ -108,7 +108,7 @@ class QualityParams:
     suction_calibration: tuple = IDENTITY_MAP
     include_zero_quality: bool = False
     reach: GraspReach | None = field(default_factory=GraspReach)
-    jaw_rerank: bool = False
+    jaw_rerank: bool = True
 
     def __post_init__(self):
         for name in ('jaw_calibration', 'suction_calibration'):

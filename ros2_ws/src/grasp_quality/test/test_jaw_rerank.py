@@ -134,8 +134,8 @@ def test_the_best_jaw_grasp_is_the_refined_candidate_the_trees_rate_highest():
         assert best.quality == pytest.approx(prob.max(), abs=1e-12)
         assert best.position == pytest.approx(jaw.positions[i], abs=0)
         assert on.objects[k].q_jaw == pytest.approx(prob.max(), abs=1e-12)
-    # Off by default (not adopted); suction is untouched either way.
-    assert not QualityParams().jaw_rerank
+    # On by default (points13); suction is untouched either way.
+    assert QualityParams().jaw_rerank
     cups = [(g.object_id, g.quality) for g in on.best_grasps if g.kind == 'suction']
     assert cups == [(g.object_id, g.quality) for g in off.best_grasps if g.kind == 'suction']
 

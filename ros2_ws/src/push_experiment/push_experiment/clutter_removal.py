@@ -385,8 +385,8 @@ def run_config(argv: list, args, modes: list, scenes: list, overrides: dict,
 
 
 def quality_of(args) -> dict:
-    """The QualityParams fields the command line sets (``--jaw-rerank``)."""
-    return {'jaw_rerank': True} if args.jaw_rerank else {}
+    """The QualityParams fields the command line sets (``--[no-]jaw-rerank``)."""
+    return {} if args.jaw_rerank is None else {'jaw_rerank': bool(args.jaw_rerank)}
 
 
 def parse_args(argv: list):
@@ -407,9 +407,12 @@ def parse_args(argv: list):
     retry.add_argument('--no-retry-map', action='store_true',
                        help='rate grasps on an object that missed before by their quality '
                             "as it is (the cycle's retry map off)")
-    p.add_argument('--jaw-rerank', action='store_true',
-                   help="the observed jaws reranked by the trees (grasp_quality's "
-                        'jaw_rerank; off by default)')
+    rerank = p.add_mutually_exclusive_group()
+    rerank.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
+                        help="the observed jaws reranked by the trees (grasp_quality's "
+                             'jaw_rerank, the default)')
+    rerank.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
+                        help='the observed jaws chosen on the robust quality')
     retry.add_argument('--retry-map', default=None,
                        help="the retry map of a retry_calibration json ('map') instead of "
                             "the cycle's default")

@@ -108,7 +108,9 @@ def scaled_uncertainty(scale: float, friction_sd: float, base=None):
 def phase_settings(phase: str) -> tuple:
     """(StudyConfig, observed QualityParams) of a phase: ``heldout`` the defaults as they
     are (the study's, and grasp_quality_node's: what the cell decides with), ``fit``
-    the same with the mesh noise ``PRE_CALIBRATION`` and identity calibration maps."""
+    the same with the mesh noise ``PRE_CALIBRATION``, identity calibration maps and the
+    jaws not reranked (the rows log the raw robust quality the maps and trees are fitted
+    on)."""
     from grasp_quality.calibration import IDENTITY_MAP
     from grasp_quality.grasp_quality_node import GraspQualityNodeParams
     from push_experiment.config import StudyConfig
@@ -122,7 +124,7 @@ def phase_settings(phase: str) -> tuple:
         # robust quality, which the maps are fitted on (``calibrate``); the best grasp is
         # chosen on it either way.
         observed = replace(observed, jaw_calibration=IDENTITY_MAP,
-                           suction_calibration=IDENTITY_MAP)
+                           suction_calibration=IDENTITY_MAP, jaw_rerank=False)
         return StudyConfig(quality_uncertainty=PRE_CALIBRATION), observed
     raise ValueError(f"expected phase 'fit' or 'heldout', got {phase!r}")
 
@@ -355,11 +357,11 @@ def with_suction_cone(params, cone: float | None):
 
 def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: bool = True,
               features: bool = False, suction_cone: float | None = None,
-              jaw_rerank: bool = False) -> dict:
+              jaw_rerank: bool | None = None) -> dict:
     """Heap ``index`` of ``master_seed``: Algorithm 1, then the grasp trials of both
     stages and sources (fit: the noise grid when ``grid``, the points model's
     diagnostics when ``features``; the observed cup's cone ``suction_cone`` deg when
-    given; the observed jaws reranked when ``jaw_rerank``, ``QualityParams.jaw_rerank``).
+    given; ``QualityParams.jaw_rerank`` set to ``jaw_rerank`` unless None).
     Returns ``index``, ``rows``, ``seconds`` and ``reason``."""
     from push_experiment.dataset import generate_scenario
     from push_experiment.quality import quality_params
@@ -371,8 +373,8 @@ def heap_task(index: int, master_seed: int, phase: str, sources=SOURCES, grid: b
     if scenario is None:
         return {'index': index, 'rows': [], 'seconds': time.perf_counter() - t0,
                 'reason': 'every attempt was discarded'}
-    if jaw_rerank:
-        observed = replace(observed, jaw_rerank=True)
+    if jaw_rerank is not None:
+        observed = replace(observed, jaw_rerank=jaw_rerank)
     context = {'mesh_params': quality_params(config),
                'observed_params': with_suction_cone(observed, suction_cone),
                'features': features}
@@ -394,7 +396,7 @@ def _task(args):
 def run(phase: str, n_heaps: int, master_seed: int, first: int, workers: int,
         out_csv: pathlib.Path, stream=sys.stderr, sources=SOURCES, grid: bool = True,
         features: bool = False, suction_cone: float | None = None,
-        jaw_rerank: bool = False) -> list[dict]:
+        jaw_rerank: bool | None = None) -> list[dict]:
     """Heaps ``first .. first + n_heaps - 1`` in order on ``workers`` processes; rows
     are appended to ``out_csv`` as heaps finish."""
     with_suction_cone(phase_settings(phase)[1], suction_cone)   # a bad cone fails here
@@ -603,9 +605,12 @@ def main(argv=None) -> int:
     parser.add_argument('--suction-cone', type=float, default=None,
                         help="fit, heldout: the observed cup's approach cone, deg from "
                         "vertical (default the model's; at most the driver's limit)")
-    parser.add_argument('--jaw-rerank', action='store_true',
-                        help='fit, heldout: the observed jaws reranked by the trees '
-                        '(grasp_quality.jaw_rerank; off by default)')
+    rerank = parser.add_mutually_exclusive_group()
+    rerank.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
+                        help='the observed jaws reranked by the trees (grasp_quality.'
+                        "jaw_rerank; heldout's default, fit never)")
+    rerank.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
+                        help='heldout: the observed jaws chosen on the robust quality')
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)

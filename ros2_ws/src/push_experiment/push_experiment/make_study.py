@@ -371,8 +371,8 @@ STAGES = [
     # The jaws' refined candidates reranked by boosted trees (its PLAN.md): fitted on
     # points10's diagnosis rows (the package's grasp_quality/jaw_rerank.json is this
     # copy); pile_5 grasping alone, seed 34, before (the plan's commit) and after; held
-    # out on 4560..4859 with the diagnostics and the trees on. Not adopted: the default is
-    # off, so at one commit before and after are the same code.
+    # out on 4560..4859 with the diagnostics and the trees on (points13 adopted them: at
+    # one commit before and after here are the same code, with the trees).
     Stage('grasp_calibration_points12', (POINTS12,),
           [[PY, '-m', 'grasp_quality.jaw_rerank', 'fit', '--csv',
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
@@ -394,12 +394,12 @@ STAGES = [
             f'{POINTS12}/heldout_compare.json']],
           stamp=(POINTS12,)),
     # The trees judged by pile_5 declutter (its PLAN.md): seed 35, 400 rounds, without and
-    # with --jaw-rerank at one commit.
+    # with the trees at one commit (before ran without a flag while the default was off).
     Stage('grasp_calibration_points13', (POINTS13,),
           [*[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
               '400', '--seed', '35', '--workers', '{workers}', '--modes', 'grasp_only',
               *extra, '--out', f'{POINTS13}/{arm}']
-             for arm, extra in (('before', []), ('after', ['--jaw-rerank']))],
+             for arm, extra in (('before', ['--no-jaw-rerank']), ('after', ['--jaw-rerank']))],
            [PY, 'scripts/compare_rounds.py', f'{POINTS13}/before', f'{POINTS13}/after',
             '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
             f'{POINTS13}/selection.json']],

@@ -330,13 +330,16 @@ def test_a_round_whose_scene_cannot_be_built_is_recorded_not_raised():
 def test_jaw_rerank_reaches_the_rounds_grasp_quality():
     from push_experiment.config import StudyConfig
     from push_experiment.rollout import StudyWorld
-    args, *_ = cr.parse_args(['--scene', 'pile', '--jaw-rerank', '--out', 'x'])
-    assert cr.quality_of(args) == {'jaw_rerank': True}
-    assert cr.quality_of(cr.parse_args(['--scene', 'pile', '--out', 'x'])[0]) == {}
+
+    def quality(*flags):
+        return cr.quality_of(cr.parse_args(['--scene', 'pile', *flags, '--out', 'x'])[0])
+    assert quality('--jaw-rerank') == {'jaw_rerank': True}
+    assert quality('--no-jaw-rerank') == {'jaw_rerank': False}
+    assert quality() == {}
     world = StudyWorld(StudyConfig())
     try:
-        assert cr.round_io(world.cell, 1, cr.quality_of(args)).quality.jaw_rerank
-        assert not cr.round_io(world.cell, 1, {}).quality.jaw_rerank
+        assert cr.round_io(world.cell, 1, {}).quality.jaw_rerank   # the node's default
+        assert not cr.round_io(world.cell, 1, quality('--no-jaw-rerank')).quality.jaw_rerank
     finally:
         world.close()
 

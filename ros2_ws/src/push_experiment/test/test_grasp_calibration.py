@@ -69,7 +69,9 @@ def test_scaled_uncertainty_scales_every_pose_term_of_the_pre_calibration_noise(
     from grasp_quality.grippers import POINTS_JAW_CALIBRATION, POINTS_SUCTION_CALIBRATION
     assert observed.jaw_calibration == IDENTITY_MAP
     assert observed.suction_calibration == IDENTITY_MAP
+    assert not observed.jaw_rerank          # the trees are fitted on the raw quality too
     _, held = gc.phase_settings('heldout')
+    assert held.jaw_rerank
     assert held.jaw_calibration == POINTS_JAW_CALIBRATION
     assert held.suction_calibration == POINTS_SUCTION_CALIBRATION
     # Issue 24's second pass: the execution error itself, calibrated by a monotone map.
@@ -100,8 +102,9 @@ def test_one_heap_executes_every_best_grasp_the_same_way_twice():
     again = gc.heap_task(1, 2026, 'heldout')['rows']
     strip = [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in rows]
     assert strip == [{k: v for k, v in r.items() if k != 'exec_wall_s'} for r in again]
-    # --jaw-rerank: the observed jaws' grasps rated by the trees, the cups' as they were.
-    reranked = gc.heap_task(1, 2026, 'heldout', sources=('observed',), jaw_rerank=True)['rows']
+    # --no-jaw-rerank: the observed jaws' grasps rated by the robust quality and its map
+    # rather than the trees (the default), the cups' as they were.
+    reranked = gc.heap_task(1, 2026, 'heldout', sources=('observed',), jaw_rerank=False)['rows']
 
     def kind(rs, gripper):
         return [(r['stage'], r['object_id'], r['predicted_quality']) for r in rs
