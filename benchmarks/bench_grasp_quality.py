@@ -11,7 +11,7 @@ time for the whole heap (target < 150 ms on the project's 2-core machine); CPU t
 and the load average are printed too, since other processes on a shared machine
 inflate wall time.
 
-    python benchmarks/bench_grasp_quality.py [--heaps 3] [--repeats 5] [--jaw-rerank]
+    python benchmarks/bench_grasp_quality.py [--heaps 3] [--repeats 5] [--no-jaw-rerank]
 """
 
 import argparse
@@ -48,10 +48,11 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('--heaps', type=int, default=3)
     parser.add_argument('--repeats', type=int, default=5)
-    parser.add_argument('--jaw-rerank', action='store_true',
-                        help="the points model's jaws reranked by the trees (off by default)")
+    parser.add_argument('--no-jaw-rerank', action='store_true',
+                        help="the points model's jaws chosen on the robust quality (the "
+                             'default reranks them with the trees)')
     args = parser.parse_args()
-    params = ev.QualityParams(jaw_rerank=args.jaw_rerank)
+    params = ev.QualityParams(jaw_rerank=not args.no_jaw_rerank)
     totals = {'mesh': [], 'observed': [], 'observed_prism': []}
     cpu = {k: [] for k in totals}
     stages = {k: {s: [] for s in STAGES} for k in totals}

@@ -402,7 +402,9 @@ STAGES = [
              for arm, extra in (('before', ['--no-jaw-rerank']), ('after', ['--jaw-rerank']))],
            [PY, 'scripts/compare_rounds.py', f'{POINTS13}/before', f'{POINTS13}/after',
             '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
-            f'{POINTS13}/selection.json']],
+            f'{POINTS13}/selection.json'],
+           [PY, 'scripts/quality_noise_floor.py', '--heaps', '8', '--frames', '10',
+            '--fuse', '3', '--out', f'{POINTS13}/noise_floor_fuse3_h8.json']],
           stamp=(POINTS13,)),
     # The retry map: fitted with the map off (seed 27), then the same held-out rounds
     # (seed 28) with and without it (its PLAN.md).
