@@ -608,7 +608,7 @@ def main(argv=None) -> int:
     rerank = parser.add_mutually_exclusive_group()
     rerank.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
                         help='the observed jaws reranked by the trees (grasp_quality.'
-                        "jaw_rerank; heldout's default, fit never)")
+                        "jaw_rerank): heldout's default; fit's only with this flag")
     rerank.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
                         help='heldout: the observed jaws chosen on the robust quality')
     parser.add_argument('--out', required=True, help='results folder')
