@@ -544,10 +544,12 @@ def observed_object_grasps(hm: HeightMap, k: int, mass: float, com: NDArray,
     return jaw, q_jaw, free_jaw, cup, q_cup, free_cup
 
 
-def _reranked(hm: HeightMap, k: int, jaw: Candidates, q_jaw: NDArray, params: QualityParams,
-              mass: float, com: NDArray) -> NDArray[np.float64]:
-    """(n,) the jaw candidates' qualities with the refined ones (those above 0) replaced
-    by the rerank trees' probability (kept above 0: they stay the object's grasps)."""
+def reranked_jaw_quality(hm: HeightMap, k: int, jaw: Candidates, q_jaw: NDArray,
+                         params: QualityParams, mass: float, com: NDArray
+                         ) -> NDArray[np.float64]:
+    """(n,) object ``k``'s jaw candidates' qualities with the refined ones (those above 0)
+    replaced by the rerank trees' probability (kept above 0: they stay the object's
+    grasps), as :func:`evaluate_observed_points` reports them with ``jaw_rerank``."""
     rows, prob = jaw_rerank.rerank(hm, k, jaw, q_jaw, params.refine_count, params.jaw,
                                    mass, com, jaw_rerank.default_model())
     out = np.zeros(len(q_jaw))
@@ -599,7 +601,8 @@ def evaluate_observed_points(objects: Sequence[ObservedObject],
         jaw_map = p.jaw_calibration
         if p.jaw_rerank:
             t = time.perf_counter()
-            q_jaw, jaw_map = _reranked(hm, k, jaw, q_jaw, p, mass, coms[k]), IDENTITY_MAP
+            q_jaw = reranked_jaw_quality(hm, k, jaw, q_jaw, p, mass, coms[k])
+            jaw_map = IDENTITY_MAP
             _stage(timings, 'jaw_rerank', t)
         # The best grasp is chosen on the robust quality (the jaws' on the trees'
         # probability with jaw_rerank), then reported as a success probability: the

@@ -73,7 +73,8 @@ class ObjectCandidates:
     """Every candidate of one observed object and gripper, in the sampler's order.
 
     ``robust`` is the model's robust quality (0 when not refined), ``predicted`` the
-    same through the gripper's calibration map (what /evaluate_grasps reports).
+    same through the gripper's calibration map, or for the jaws with ``jaw_rerank`` the
+    trees' probability (what /evaluate_grasps reports).
     """
 
     object_id: int
@@ -106,8 +107,9 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
     ``grasp_quality.evaluate.evaluate_observed_points`` with its streams, so the
     candidates and qualities are exactly those the evaluation ranks."""
     from grasp_quality import observed
-    from grasp_quality.calibration import calibrated
-    from grasp_quality.evaluate import observed_object_grasps, within_limits
+    from grasp_quality.calibration import calibrated, IDENTITY_MAP
+    from grasp_quality.evaluate import (observed_object_grasps, reranked_jaw_quality,
+                                        within_limits)
     from grasp_quality.heightmap import HeightMap
     from grasp_quality.scene import MIN_OBJECT_POINTS
     from push_core.validation import check_points
@@ -118,19 +120,26 @@ def observed_candidates(objects: list, bin_size, params, rng: np.random.Generato
     masses, coms = hm.mass_properties(len(points), p.density)
     out = []
     for k, (obj, stream) in enumerate(zip(objects, rng.spawn(len(objects)))):
-        mass = max(masses[k] if obj.mass is None else float(obj.mass), 1e-6)
+        given = masses[k] if obj.mass is None else float(obj.mass)
+        mass = max(given, 1e-6)
         jaw, q_jaw, free_jaw, cup, q_cup, free_cup = observed_object_grasps(
             hm, k, mass, coms[k], p, stream)
         nom_jaw = observed.jaw_nominal_success(hm, k, jaw, p.jaw, p.friction)
         nom_cup = observed.suction_nominal_success(hm, k, cup, coms[k], mass, p.suction,
                                                    p.friction)
-        for kind, c, q, free, nominal, knots in (
-                ('parallel_jaw', jaw, q_jaw, free_jaw, nom_jaw, p.jaw_calibration),
-                ('suction', cup, q_cup, free_cup, nom_cup, p.suction_calibration)):
+        # With jaw_rerank the jaws' refined candidates are rated by the trees (no map).
+        jaw_rated, jaw_knots = q_jaw, p.jaw_calibration
+        if p.jaw_rerank:
+            jaw_rated = reranked_jaw_quality(hm, k, jaw, q_jaw, p, given, coms[k])
+            jaw_knots = IDENTITY_MAP
+        for kind, c, q, rated, free, nominal, knots in (
+                ('parallel_jaw', jaw, q_jaw, jaw_rated, free_jaw, nom_jaw, jaw_knots),
+                ('suction', cup, q_cup, q_cup, free_cup, nom_cup, p.suction_calibration)):
             q = np.asarray(q, dtype=np.float64)
             out.append(ObjectCandidates(
                 int(obj.object_id), kind, c.positions, c.frames, c.widths, q,
-                np.asarray(calibrated(q, *knots), dtype=np.float64).reshape(-1),
+                np.asarray(calibrated(np.asarray(rated, dtype=np.float64), *knots),
+                           dtype=np.float64).reshape(-1),
                 np.asarray(free, dtype=bool), np.asarray(nominal, dtype=bool),
                 within_limits(kind, c.frames, c.widths, p)))
     return out
