@@ -62,6 +62,7 @@ from push_experiment.cell_cycle_study import (add_run_arguments, cycle_params_of
                                               modes_of, run_cycle, SCAN_MULTIPLIER,
                                               StudyIO)
 from push_experiment.config import StudyConfig
+from push_experiment.grasp_calibration import add_jaw_rerank_arguments
 
 MODES_DEFAULT = ('grasp_only', 'threshold:boundary_shear', 'threshold:max_clearance',
                  'value:sim_lookahead')
@@ -407,12 +408,7 @@ def parse_args(argv: list):
     retry.add_argument('--no-retry-map', action='store_true',
                        help='rate grasps on an object that missed before by their quality '
                             "as it is (the cycle's retry map off)")
-    rerank = p.add_mutually_exclusive_group()
-    rerank.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
-                        help="the observed jaws reranked by the trees (grasp_quality's "
-                             'jaw_rerank, the default)')
-    rerank.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
-                        help='the observed jaws chosen on the robust quality')
+    add_jaw_rerank_arguments(p, "grasp_quality_node's default")
     retry.add_argument('--retry-map', default=None,
                        help="the retry map of a retry_calibration json ('map') instead of "
                             "the cycle's default")

@@ -585,6 +585,17 @@ def report(csv_paths: list, out: pathlib.Path) -> dict:
     return summary
 
 
+def add_jaw_rerank_arguments(parser, default: str) -> None:
+    """``--jaw-rerank`` / ``--no-jaw-rerank`` into ``jaw_rerank`` (True / False; None when
+    neither is given, ``default`` saying what happens then)."""
+    group = parser.add_mutually_exclusive_group()
+    group.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
+                       help=f'the observed jaws reranked by the trees (grasp_quality.'
+                       f'jaw_rerank): {default}')
+    group.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
+                       help='the observed jaws chosen on the robust quality')
+
+
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument('phase', choices=('fit', 'heldout', 'report', 'features',
@@ -605,12 +616,7 @@ def main(argv=None) -> int:
     parser.add_argument('--suction-cone', type=float, default=None,
                         help="fit, heldout: the observed cup's approach cone, deg from "
                         "vertical (default the model's; at most the driver's limit)")
-    rerank = parser.add_mutually_exclusive_group()
-    rerank.add_argument('--jaw-rerank', dest='jaw_rerank', action='store_true', default=None,
-                        help='the observed jaws reranked by the trees (grasp_quality.'
-                        "jaw_rerank): heldout's default; fit's only with this flag")
-    rerank.add_argument('--no-jaw-rerank', dest='jaw_rerank', action='store_false',
-                        help='heldout: the observed jaws chosen on the robust quality')
+    add_jaw_rerank_arguments(parser, "heldout's default; fit's only with this flag")
     parser.add_argument('--out', required=True, help='results folder')
     args = parser.parse_args(argv)
     out = pathlib.Path(args.out)
