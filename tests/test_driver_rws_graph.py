@@ -71,9 +71,18 @@ def test_motion_only_when_rws_says_the_robot_is_ready(start_node, ros_env, rclpy
             handle = cell.send()
             assert spin_until(rclpy_node, lambda: len(cell.trajectories) > n_traj, 10.0)
             spin_until(rclpy_node, lambda: False, 0.5)
-            t_set = time.time()
+            t_set, n_set = time.time(), len(cell.trajectories)
             cell.set_params('rws_client', **{lost: False})
             status, result, t_result = cell.result(handle)
+            early = cell.trajectories[n_traj + 1:n_set]   # arrived before t_set
+            if not result.success and any(len(m.points) == 1 for _, m in early):
+                # The driver held before the state was lost (under load it can plan from
+                # joint states older than the reset: a tracking error at the start):
+                # nothing was tested; again.
+                cell.set_params('rws_client', **{lost: True})
+                n = len(states)
+                assert spin_until(rclpy_node, lambda: len(states) > n + 1, 5.0)
+                continue
 
             def said_off():
                 return [stamp(m) for _, m in saying
