@@ -107,13 +107,13 @@ def _compare(policy: str, reference: str, studies: list, name: str, *extra: str)
             '--reference', reference, *extra, '--out', f'{RESULTS}/{name}']
 
 
-def _heldout_and_report(out: str, first: int, heaps: int) -> list:
+def _heldout_and_report(out: str, first: int, heaps: int, *extra: str) -> list:
     """grasp_calibration's held-out run on observed input (heaps first..first+heaps-1 of
-    seed 2026) and its report, into ``out``."""
+    seed 2026, ``extra`` its further options) and its report, into ``out``."""
     csv = f'{out}/heldout_grasps_{first}_{first + heaps - 1}.csv'
     return [[PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', str(heaps),
              '--first', str(first), '--workers', '{workers}', '--sources', 'observed',
-             '--out', out],
+             *extra, '--out', out],
             [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv', csv, '--out',
              out]]
 
@@ -180,6 +180,20 @@ def _retry_run(seed: int, out: str, *extra: str) -> list:
             '--rounds', '60', '--hard-heaps', '60', '--seed', str(seed), '--workers',
             '{workers}', '--modes', 'grasp_only', 'threshold:boundary_shear', *extra, '--out',
             out]
+
+
+def _pile5_selection(out: str, rounds: int, seed: int, before: tuple = (),
+                     after: tuple = ()) -> list:
+    """A selection's runs: pile_5 grasping alone, ``rounds`` rounds of ``seed``, into
+    ``out``/before and ``out``/after (each with its extra options), then their paired
+    comparison, ``out``/selection.json."""
+    runs = [[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
+             str(rounds), '--seed', str(seed), '--workers', '{workers}', '--modes',
+             'grasp_only', *extra, '--out', f'{out}/{arm}']
+            for arm, extra in (('before', before), ('after', after))]
+    return runs + [[PY, 'scripts/compare_rounds.py', f'{out}/before', f'{out}/after',
+                    '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
+                    f'{out}/selection.json']]
 
 
 def _value_run(heaps: int, seed: int, out: str) -> list:
@@ -357,12 +371,7 @@ STAGES = [
     Stage('grasp_calibration_points11', (POINTS11,),
           [[PY, '-m', 'push_experiment.grasp_calibration', 'calibrate', '--csv',
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out', POINTS11],
-           *[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
-              '200', '--seed', '30', '--workers', '{workers}', '--modes', 'grasp_only',
-              '--out', f'{POINTS11}/{arm}'] for arm in ('before', 'after')],
-           [PY, 'scripts/compare_rounds.py', f'{POINTS11}/before', f'{POINTS11}/after',
-            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
-            f'{POINTS11}/selection.json'],
+           *_pile5_selection(POINTS11, 200, 30),
            *_heldout_and_report(POINTS11, 3660, 300),
            [PY, 'scripts/quality_noise_floor.py', '--heaps', '8', '--frames', '10',
             '--fuse', '3', '--out', f'{POINTS11}/noise_floor_fuse3_h8.json'],
@@ -377,17 +386,8 @@ STAGES = [
           [[PY, '-m', 'grasp_quality.jaw_rerank', 'fit', '--csv',
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
             f'{POINTS12}/jaw_rerank.json', '--report', f'{POINTS12}/fit.json'],
-           *[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
-              '200', '--seed', '34', '--workers', '{workers}', '--modes', 'grasp_only',
-              '--out', f'{POINTS12}/{arm}'] for arm in ('before', 'after')],
-           [PY, 'scripts/compare_rounds.py', f'{POINTS12}/before', f'{POINTS12}/after',
-            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
-            f'{POINTS12}/selection.json'],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'heldout', '--heaps', '300',
-            '--first', '4560', '--workers', '{workers}', '--sources', 'observed',
-            '--features', '--jaw-rerank', '--out', POINTS12],
-           [PY, '-m', 'push_experiment.grasp_calibration', 'report', '--csv',
-            f'{POINTS12}/heldout_grasps_4560_4859.csv', '--out', POINTS12],
+           *_pile5_selection(POINTS12, 200, 34),
+           *_heldout_and_report(POINTS12, 4560, 300, '--features', '--jaw-rerank'),
            [PY, 'scripts/rerank_heldout.py', '--heldout',
             f'{POINTS12}/heldout_grasps_4560_4859.csv', '--fit',
             f'{POINTS10}/diagnosis/fit_grasps_2760_3059_cone20.csv', '--out',
@@ -396,13 +396,7 @@ STAGES = [
     # The trees judged by pile_5 declutter (its PLAN.md): seed 35, 400 rounds, without and
     # with the trees at one commit (before ran without a flag while the default was off).
     Stage('grasp_calibration_points13', (POINTS13,),
-          [*[[PY, '-m', 'push_experiment.clutter_removal', '--scene', 'pile_5', '--rounds',
-              '400', '--seed', '35', '--workers', '{workers}', '--modes', 'grasp_only',
-              *extra, '--out', f'{POINTS13}/{arm}']
-             for arm, extra in (('before', ['--no-jaw-rerank']), ('after', ['--jaw-rerank']))],
-           [PY, 'scripts/compare_rounds.py', f'{POINTS13}/before', f'{POINTS13}/after',
-            '--scene', 'pile_5', '--mode', 'grasp_only', '--out',
-            f'{POINTS13}/selection.json'],
+          [*_pile5_selection(POINTS13, 400, 35, ('--no-jaw-rerank',), ('--jaw-rerank',)),
            [PY, 'scripts/quality_noise_floor.py', '--heaps', '8', '--frames', '10',
             '--fuse', '3', '--out', f'{POINTS13}/noise_floor_fuse3_h8.json']],
           stamp=(POINTS13,)),
