@@ -251,6 +251,23 @@ def logistic(features: ArrayLike, intercept: float, weights: ArrayLike
     return 1.0 / (1.0 + np.exp(-z))
 
 
+def grouped_folds(groups: ArrayLike, folds: int = 5, rng: np.random.Generator | None = None
+                  ) -> NDArray[np.int64]:
+    """(n,) fold of each row: the distinct groups (heaps, sorted) dealt at random into
+    ``folds`` folds (``rng``'s permutation; seed 0 when None), every row with its group's.
+
+    Raises
+    ------
+    ValueError
+        ``folds`` not an integer in [2, number of groups].
+    """
+    names, index = np.unique(np.asarray(groups).reshape(-1), return_inverse=True)
+    if isinstance(folds, bool) or int(folds) != folds or not 2 <= folds <= len(names):
+        raise ValueError(f'expected 2 <= folds <= {len(names)} groups, got {folds!r}')
+    rng = np.random.default_rng(0) if rng is None else rng
+    return (rng.permutation(len(names)) % int(folds))[index]
+
+
 def grouped_cv_logistic(features: ArrayLike, outcome: ArrayLike, groups: ArrayLike,
                         folds: int = 5, rng: np.random.Generator | None = None,
                         l2: float = 0.01) -> NDArray[np.float64]:
@@ -261,11 +278,7 @@ def grouped_cv_logistic(features: ArrayLike, outcome: ArrayLike, groups: ArrayLi
     g = np.asarray(groups).reshape(-1)
     if len(g) != len(x):
         raise ValueError(f'expected a group per grasp, got {len(g)} for {len(x)}')
-    names, index = np.unique(g, return_inverse=True)
-    if isinstance(folds, bool) or int(folds) != folds or not 2 <= folds <= len(names):
-        raise ValueError(f'expected 2 <= folds <= {len(names)} groups, got {folds!r}')
-    rng = np.random.default_rng(0) if rng is None else rng
-    fold = (rng.permutation(len(names)) % int(folds))[index]
+    fold = grouped_folds(g, folds, rng)
     out = np.zeros(len(x))
     for k in range(int(folds)):
         test = fold == k

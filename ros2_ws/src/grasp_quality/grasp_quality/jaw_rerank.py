@@ -22,16 +22,13 @@ import pathlib
 from grasp_quality import boosted
 from grasp_quality.heightmap import HeightMap
 from grasp_quality.observed import Candidates
-from grasp_quality.observed_features import jaw_features
+from grasp_quality.observed_features import JAW_FEATURES, jaw_features
 import numpy as np
 from numpy.typing import NDArray
 from push_core.gripper import ParallelJawGripper
 
 #: The diagnostics the trees read, in column order after the robust quality.
-FEATURES = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz', 'closing_width',
-            'seen_width_tip', 'seen_width_centre', 'seen_ratio', 'normal_angle',
-            'local_top', 'depth_below_top', 'height_fraction', 'edge_fraction',
-            'edge_slope', 'unseen_fraction', 'torque_arm', 'gravity_torque')
+FEATURES = JAW_FEATURES
 #: The trees' inputs: the robust quality before the jaw map, then :data:`FEATURES`.
 INPUTS = ('quality',) + FEATURES
 #: The fit's settings (docs/results/grasp_calibration_points12/PLAN.md).
@@ -103,10 +100,10 @@ def read_fit_rows(paths: list) -> tuple[NDArray, NDArray, NDArray]:
 
 def grouped_cv(x: NDArray, y: NDArray, groups: NDArray, folds: int = 5, seed: int = 0
                ) -> NDArray[np.float64]:
-    """Out-of-fold probabilities, the folds drawn over ``groups`` (heaps) with ``seed``."""
-    ids = np.unique(groups)
-    fold_of = dict(zip(ids, np.random.default_rng(seed).permutation(len(ids)) % folds))
-    fold = np.array([fold_of[g] for g in groups])
+    """Out-of-fold probabilities, the folds drawn over ``groups`` (heaps) with ``seed``
+    (:func:`grasp_quality.calibration.grouped_folds`)."""
+    from grasp_quality.calibration import grouped_folds
+    fold = grouped_folds(groups, folds, np.random.default_rng(seed))
     out = np.zeros(len(y))
     for k in range(folds):
         model = boosted.fit(x[fold != k], y[fold != k], INPUTS, **FIT_SETTINGS)

@@ -21,6 +21,11 @@ from scipy import ndimage
 
 #: Gravity, m/s^2.
 GRAVITY = 9.81
+#: The keys of :func:`jaw_features`, in its order.
+JAW_FEATURES = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz', 'closing_width',
+                'seen_width_tip', 'seen_width_centre', 'seen_ratio', 'normal_angle',
+                'local_top', 'depth_below_top', 'height_fraction', 'edge_fraction',
+                'edge_slope', 'unseen_fraction', 'torque_arm', 'gravity_torque')
 
 
 def _profile_tilt(surf, seen, tip, pitch, start, step) -> NDArray[np.float64]:
@@ -69,13 +74,8 @@ def jaw_features(hm: HeightMap, index: int, grasps: Candidates, gripper: Paralle
         centre of mass from the jaw axis), ``gravity_torque`` (N m, mass g arm).
     """
     n = len(grasps)
-    names = ('tip_height', 'contact_wall', 'profile_tilt', 'com_dz',
-             'closing_width', 'seen_width_tip', 'seen_width_centre', 'seen_ratio',
-             'normal_angle', 'local_top', 'depth_below_top', 'height_fraction',
-             'edge_fraction', 'edge_slope', 'unseen_fraction', 'torque_arm',
-             'gravity_torque')
     if n == 0:
-        return {k: np.zeros(0) for k in names}
+        return {k: np.zeros(0) for k in JAW_FEATURES}
     centres = grasps.positions
     axis = grasps.frames[:, :2, 0]
     c = close_jaws(hm, centres, axis, gripper)
