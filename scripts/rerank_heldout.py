@@ -12,23 +12,23 @@ recomputation is: on fit rows, where the exact P is logged.
 """
 
 import argparse
-import csv
 import json
 
 from grasp_quality.calibration import calibrated, calibration_summary, roc_auc
 from grasp_quality.grippers import POINTS_JAW_CALIBRATION
 from grasp_quality.jaw_hold import free_scaled_probability
 import numpy as np
+from push_experiment.grasp_calibration import read_rows
 
 
 def jaw_rows(path: str) -> list:
-    with open(path, newline='') as f:
-        return [r for r in csv.DictReader(f)
-                if r['source'] == 'observed' and r['gripper'] == 'parallel_jaw']
+    """The observed jaw rows of a trials CSV, numbers parsed (``f_`` blanks NaN)."""
+    return [r for r in read_rows(path)
+            if r['source'] == 'observed' and r['gripper'] == 'parallel_jaw']
 
 
 def column(rows: list, name: str) -> np.ndarray:
-    return np.array([float(r[name]) if r[name] != '' else np.nan for r in rows])
+    return np.array([r[name] for r in rows], dtype=np.float64)
 
 
 def recomputed(rows: list) -> np.ndarray:

@@ -81,6 +81,6 @@ def test_the_robust_jaw_quality_recomputed_from_its_logged_inputs(tmp_path):
     check = json.loads(out.read_text())['recomputation_check_on_fit_rows']
     assert check['grasps'] == 1601 and check['correlation'] > 0.95
     assert abs(check['auc_recomputed_p'] - check['auc_logged_p']) < 0.02
-    row = {'f_hold_q': '', 'f_hold_free': '0.5', 'f_seen_width_centre': '0.02',
-           'f_depth_below_top': '0.01', 'f_local_top': '0.04'}
+    row = {'f_hold_q': float('nan'), 'f_hold_free': 0.5, 'f_seen_width_centre': 0.02,
+           'f_depth_below_top': 0.01, 'f_local_top': 0.04}   # as read_rows parses a blank
     assert rh.recomputed([row]).tolist() == [0.0]   # an input missing: no quality
